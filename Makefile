@@ -1,0 +1,39 @@
+# rwp: two entry points, `make reproduce` and `make test`. Both build their own
+# virtual environment from pinned versions (requirements.lock) on first use.
+PYTHON ?= python3
+VENV   := .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.installed-stamp
+export MPLCONFIGDIR := $(CURDIR)
+export MATPLOTLIBRC := $(CURDIR)/matplotlibrc
+export PYTHONHASHSEED := 0
+
+.PHONY: reproduce test notebooks lint bench clean golden
+
+$(STAMP): requirements.lock pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check -r requirements.lock
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation -e .
+	@touch $(STAMP)
+
+reproduce: $(STAMP)
+	$(BIN)/rwp reproduce --out results
+
+test: $(STAMP)
+	$(BIN)/python -m pytest
+
+lint: $(STAMP)
+	$(BIN)/ruff check rwp tests benchmarks notebooks
+
+bench: $(STAMP)
+	$(BIN)/python benchmarks/bench_simulator.py
+
+notebooks: $(STAMP)
+	$(BIN)/jupytext --to ipynb notebooks/*.py
+	@echo "Notebooks built in notebooks/. Open them with: $(BIN)/jupyter lab notebooks/ (pip install jupyterlab into $(VENV) first)"
+
+golden: $(STAMP)
+	$(BIN)/rwp check --out results --write-golden tests/golden/claims_golden.csv
+
+clean:
+	rm -rf $(VENV) .pytest_cache .ruff_cache

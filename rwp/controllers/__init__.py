@@ -1,0 +1,11 @@
+"""Control laws of the paper, and a baseline, in a registry keyed by name.
+
+Importing this package registers: ``ioc`` (Eq. (33)), ``ioc_general`` (Eqs. (8)-(11)),
+``lyapunov`` (Eq. (34)), ``idapbc`` (Eq. (35)) and ``lqr`` (baseline).
+"""
+
+from rwp.controllers import comparators, ioc, lqr  # noqa: F401  (registration)
+from rwp.controllers.registry import ControllerDef, get, names
+from rwp.controllers.saturation import saturate
+
+__all__ = ["ControllerDef", "get", "names", "saturate"]

@@ -1,0 +1,18 @@
+"""Input saturation |u| <= U, applied as in Appendix 1, lines 18-22."""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+
+def saturate(u: ArrayLike, bound: ArrayLike) -> NDArray:
+    """Clip ``u`` to ``[-bound, bound]``; ``bound = inf`` means unsaturated.
+
+    Appendix 1 clips the computed control before it enters the plant and stores the clipped
+    value, which is what this returns.
+    """
+    bound = np.asarray(bound, dtype=float)
+    if np.any(bound <= 0):
+        raise ValueError("saturation bound must be positive (use inf for none)")
+    return np.clip(np.asarray(u, dtype=float), -bound, bound)
