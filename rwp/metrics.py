@@ -58,7 +58,9 @@ def settling_index(signal: ArrayLike, width: ArrayLike) -> NDArray:
     return np.where(idx >= n, -1, idx)
 
 
-def settling_time(signal: ArrayLike, Ts: ArrayLike, band: Band = Band(), reference: ArrayLike | None = None) -> NDArray:
+def settling_time(
+    signal: ArrayLike, Ts: ArrayLike, band: Band = Band(), reference: ArrayLike | None = None
+) -> NDArray:
     """Settling time in seconds: ``Ts`` times :func:`settling_index`; ``inf`` if never.
 
     Parameters

@@ -65,7 +65,8 @@ def plant_batch(plant: Plant | Mapping[str, ArrayLike], n: int) -> dict[str, NDA
         plant = {"a": plant.a, "b": plant.b, "c": plant.c, "Ts": plant.Ts}
     defaults = Plant()
     return {
-        k: _batch(plant.get(k, getattr(defaults, k)), n, f"plant.{k}") for k in ("a", "b", "c", "Ts")
+        k: _batch(plant.get(k, getattr(defaults, k)), n, f"plant.{k}")
+        for k in ("a", "b", "c", "Ts")
     }
 
 
@@ -170,6 +171,12 @@ def simulate(
             x1[gone, k + 1] = x2[gone, k + 1] = w[gone, k + 1] = np.nan
             alive = alive[~bad]
     return Trajectories(
-        x1=x1, x2=x2, u=u, wheel_speed=w, Ts=Ts.copy(), u_bound=bound,
-        diverged=diverged, diverged_at=diverged_at,
+        x1=x1,
+        x2=x2,
+        u=u,
+        wheel_speed=w,
+        Ts=Ts.copy(),
+        u_bound=bound,
+        diverged=diverged,
+        diverged_at=diverged_at,
     )

@@ -42,9 +42,7 @@ def ioc_general(f: ArrayLike, g: ArrayLike, Q: ArrayLike) -> NDArray:
 
 
 def _q_matrix(p: Params) -> NDArray:
-    return np.stack(
-        [np.stack([p["q11"], p["q12"]], -1), np.stack([p["q21"], p["q22"]], -1)], -2
-    )
+    return np.stack([np.stack([p["q11"], p["q12"]], -1), np.stack([p["q21"], p["q22"]], -1)], -2)
 
 
 def ioc_general_law(x1: NDArray, x2: NDArray, p: Params, model: Params, f_variant: str) -> NDArray:

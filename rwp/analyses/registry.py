@@ -1,0 +1,72 @@
+"""Analysis registry: analyses beyond a plain simulation sweep, each driven by a spec.
+
+An analysis spec (``kind: analysis``) names a registered analysis and gives its ``config``,
+which the analysis validates with its own pydantic model (unknown keys refused). The
+analysis returns plain data (:class:`AnalysisOutput`); the runner writes it atomically.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+from pydantic import BaseModel
+
+from rwp.runs.executors import Executor, SerialExecutor
+
+
+@dataclass(frozen=True)
+class AnalysisOutput:
+    """What an analysis produces: tables (CSV), figures (PNG+SVG), a JSON summary, captions."""
+
+    tables: dict[str, pd.DataFrame] = field(default_factory=dict)
+    figures: dict[str, Any] = field(default_factory=dict)
+    summary: dict[str, Any] = field(default_factory=dict)
+    captions: dict[str, str] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class AnalysisContext:
+    """Where an analysis runs: the results root (to read other experiments), its spec file,
+    and the executor for chunked batch work."""
+
+    results_root: Path
+    spec_path: Path
+    executor: Executor = field(default_factory=SerialExecutor)
+
+
+@dataclass(frozen=True)
+class AnalysisDef:
+    """A registered analysis: its name, config model and run function."""
+
+    name: str
+    config_model: type[BaseModel]
+    run: Callable[[BaseModel, AnalysisContext], AnalysisOutput]
+    description: str = ""
+
+
+_REGISTRY: dict[str, AnalysisDef] = {}
+
+
+def register(definition: AnalysisDef) -> AnalysisDef:
+    """Add an analysis (at module import); refuses duplicate names."""
+    if definition.name in _REGISTRY:
+        raise ValueError(f"analysis {definition.name!r} is already registered")
+    _REGISTRY[definition.name] = definition
+    return definition
+
+
+def get(name: str) -> AnalysisDef:
+    """Look an analysis up by name, listing the known names on failure."""
+    try:
+        return _REGISTRY[name]
+    except KeyError:
+        raise KeyError(f"unknown analysis {name!r}; known: {sorted(_REGISTRY)}") from None
+
+
+def names() -> list[str]:
+    """Sorted names of all registered analyses."""
+    return sorted(_REGISTRY)

@@ -1,0 +1,1 @@
+"""Runs: execute specs, write results atomically, record provenance."""

@@ -1,0 +1,76 @@
+"""Executors: map a function over chunks of batched runs, serially or on Dask.
+
+Results come back in input order, so any executor gives results identical to the serial one.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+
+class Executor(Protocol):
+    """Anything with ``map(fn, items) -> list`` preserving order."""
+
+    def map(self, fn: Callable[[Any], Any], items: Iterable[Any]) -> list[Any]: ...
+
+
+@dataclass(frozen=True)
+class SerialExecutor:
+    """Run every chunk in this process, in order."""
+
+    def map(self, fn: Callable[[Any], Any], items: Iterable[Any]) -> list[Any]:
+        return [fn(item) for item in items]
+
+
+@dataclass(frozen=True)
+class DaskExecutor:
+    """Run chunks on a Dask cluster: a local one by default, or ``address`` of a scheduler.
+
+    Needs the optional extra ``dask[distributed]``.
+    """
+
+    address: str | None = None
+    n_workers: int = 2
+
+    def map(self, fn: Callable[[Any], Any], items: Iterable[Any]) -> list[Any]:
+        try:
+            from dask.distributed import Client, LocalCluster
+        except ImportError as exc:  # pragma: no cover - depends on the optional extra
+            raise RuntimeError(
+                "the dask executor needs the optional extra: pip install 'rwp[dask]'"
+            ) from exc
+        items = list(items)
+        if self.address:
+            with Client(self.address) as client:
+                return client.gather(client.map(fn, items, pure=False))
+        with (
+            LocalCluster(
+                n_workers=self.n_workers,
+                threads_per_worker=1,
+                processes=True,
+                dashboard_address=None,
+            ) as cluster,
+            Client(cluster) as client,
+        ):
+            return client.gather(client.map(fn, items, pure=False))
+
+
+def chunks(n: int, size: int) -> Sequence[slice]:
+    """Slices covering ``range(n)`` in chunks of at most ``size``."""
+    if size < 1:
+        raise ValueError("chunk size must be at least 1")
+    return [slice(i, min(i + size, n)) for i in range(0, n, size)]
+
+
+def make_executor(name: str = "serial", address: str | None = None) -> Executor:
+    """Executor by name: ``serial`` or ``dask``."""
+    factories: dict[str, Callable[[], Executor]] = {
+        "serial": SerialExecutor,
+        "dask": lambda: DaskExecutor(address=address),
+    }
+    try:
+        return factories[name]()
+    except KeyError:
+        raise ValueError(f"unknown executor {name!r}; known: {sorted(factories)}") from None
