@@ -79,7 +79,13 @@ class ControllerDef:
         out = {}
         for key, default in self.defaults.items():
             value = np.asarray(given.get(key, default), dtype=float)
-            out[key] = np.broadcast_to(value, (batch,)).astype(float)
+            try:
+                out[key] = np.broadcast_to(value, (batch,)).astype(float)
+            except ValueError:
+                raise ValueError(
+                    f"controller {self.name!r}: parameter {key!r} has shape {value.shape}, "
+                    f"which does not broadcast to {batch} runs"
+                ) from None
         return out
 
 
