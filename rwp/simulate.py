@@ -60,14 +60,25 @@ def _batch(value: ArrayLike, n: int, name: str) -> NDArray:
 
 
 def plant_batch(plant: Plant | Mapping[str, ArrayLike], n: int) -> dict[str, NDArray]:
-    """The plant constants a, b, c, Ts as arrays of shape ``(n,)``."""
+    """The plant constants a, b, c, Ts as arrays of shape ``(n,)``.
+
+    Missing constants take the paper's values; unknown names, non-finite values and a
+    non-positive ``Ts`` are refused with an error naming the constant.
+    """
     if isinstance(plant, Plant):
         plant = {"a": plant.a, "b": plant.b, "c": plant.c, "Ts": plant.Ts}
+    names = ("a", "b", "c", "Ts")
+    unknown = sorted(set(plant) - set(names))
+    if unknown:
+        raise ValueError(f"plant: unknown constant(s) {unknown}; allowed a, b, c, Ts")
     defaults = Plant()
-    return {
-        k: _batch(plant.get(k, getattr(defaults, k)), n, f"plant.{k}")
-        for k in ("a", "b", "c", "Ts")
-    }
+    out = {k: _batch(plant.get(k, getattr(defaults, k)), n, f"plant.{k}") for k in names}
+    for k, v in out.items():
+        if not np.all(np.isfinite(v)):
+            raise ValueError(f"plant.{k} must be finite")
+    if np.any(out["Ts"] <= 0):
+        raise ValueError("plant.Ts must be positive")
+    return out
 
 
 def simulate(
@@ -118,7 +129,7 @@ def simulate(
     definition = controllers.get(controller)
     opts = definition.resolve_options(options)
     x0 = np.atleast_2d(np.asarray(x0, dtype=float))
-    if x0.shape[-1] != 2:
+    if x0.ndim != 2 or x0.shape[-1] != 2:
         raise ValueError(f"x0 must have shape (runs, 2), got {x0.shape}")
     n = x0.shape[0]
     pl = plant_batch(plant if plant is not None else Plant(), n)
@@ -127,6 +138,8 @@ def simulate(
         if key not in model:
             raise ValueError(f"design: unknown model constant {key!r}; allowed a, b, Ts")
         model[key] = _batch(value, n, f"design.{key}")
+        if not np.all(np.isfinite(model[key])):
+            raise ValueError(f"design.{key} must be finite")
     p = definition.resolve_params(params, n)
     if definition.prepare is not None:
         p = definition.prepare(p, model, **opts)
