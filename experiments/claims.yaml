@@ -1,0 +1,355 @@
+# Published claims of Montoya, Gil-González & Serra (2020), one checkable statement per entry.
+# Schema: rwp/claims/schema.py. Evaluated by `rwp check` on every experiment (spec in this
+# folder, results in results/<stem>/) whose setup is listed; verdicts go to results/claims.csv.
+#
+# Tolerances were fixed from the paper's wording, before any result was looked at:
+# - "about X" (a value read off a figure): +-10 % of X.
+# - a count stated without "about" ("110 samples"): +-10 samples, because the two times it is
+#   the difference of are printed to 10 ms.
+# - "at least X" read off a figure: >= X - 10 %.
+# - "no overshoot" / "first-order-like": overshoot <= 1 % of |x1(0)|, below a line width at the
+#   figures' scale; "overshoot" / "second-order-like": overshoot > 1 %.
+# - "overlapping" curves: max |x1_a - x1_b| <= 1 % of |x1(0)| (drawn on top of each other).
+# - theory statements are exact (a matrix is symmetric or not), except where a finite run
+#   stands for an infinite sum (Lemma 3: 1 %).
+# Settling times use each experiment's band (default 2 % of |x1(0)|); seconds throughout.
+claims:
+  # ------------------------------------------------------------------ Fig. 2 (Section 4.1)
+  - id: fig2_fastest_settling
+    where:
+      section: "Section 4.1, Fig. 2(a)"
+      quote: "the lowest time to stabilize the system is about 400 samples, i.e., 400 ms"
+    statement: "The fastest settling time over the q21 sweep is about 400 samples (0.4 s)."
+    source: {kind: metrics, figure: [fig2]}
+    measure:
+      select: {column: settling_time_s, where: {law: ioc}, aggregate: min}
+    compare: {op: approx, value: 0.4, rel: 0.10}
+    unit: s
+    tolerance_note: "'about 400 samples' read off Fig. 2(a): +-10 %."
+
+  - id: fig2_first_order_below_30e6
+    where:
+      section: "Section 4.1, Fig. 2(a)"
+      quote: "Values for the gain q22 lower than 30x10^6 produce responses ... such as a first-order dynamical system"
+    statement: "Every run with q21 < 30e6 approaches zero without overshoot (first-order-like)."
+    source: {kind: metrics, figure: [fig2]}
+    measure:
+      select: {column: overshoot_pct, where: {law: ioc, q21: {lt: 30.0e6}}, aggregate: max}
+    compare: {op: le, value: 1.0}
+    unit: "%"
+    tolerance_note: "No visible overshoot: at most 1 % of |x1(0)|, below a line width in Fig. 2(a)."
+
+  - id: fig2_overshoot_above_30e6
+    where:
+      section: "Section 4.1, Fig. 2(a)"
+      quote: "while values greater than these produce responses similar to second-order dynamical systems"
+    statement: "Every run with q21 > 30e6 overshoots zero (second-order-like)."
+    source: {kind: metrics, figure: [fig2]}
+    measure:
+      select: {column: overshoot_pct, where: {law: ioc, q21: {gt: 30.0e6}}, aggregate: min}
+    compare: {op: gt, value: 1.0}
+    unit: "%"
+    tolerance_note: "A visible overshoot: more than 1 % of |x1(0)|, the same threshold as above."
+
+  - id: fig2_u_saturates
+    where:
+      section: "Section 4.1, Fig. 2(c)"
+      quote: "the control input is saturated to its bounds"
+    statement: "In every run of the sweep the control input reaches its saturation bound."
+    source: {kind: metrics, figure: [fig2]}
+    measure:
+      select: {column: frac_at_bound, where: {law: ioc}, aggregate: min}
+    compare: {op: gt, value: 0.0}
+    tolerance_note: "Qualitative: at least one sample at the bound in every run (none: fails)."
+
+  - id: fig2_x2_at_least_500ms
+    where:
+      section: "Section 4.1, Fig. 2(b)"
+      quote: "the convergence of the angular speed to the origin ... takes at least 500 ms in the best scenario"
+    statement: "The fastest x2 settling time over the sweep is at least 500 ms (and finite)."
+    source: {kind: metrics, figure: [fig2]}
+    measure:
+      select: {column: x2_settling_time_s, where: {law: ioc}, aggregate: min}
+    compare: {op: ge, value: 0.5, rel: 0.10}
+    unit: s
+    tolerance_note: "'at least 500 ms' read off Fig. 2(b): >= 500 ms - 10 %; x2 band 2 % of max |x2|."
+
+  # ------------------------------------------------------------------ Fig. 3 (Section 4.2)
+  - id: fig3_ioc_370ms
+    where:
+      section: "Section 4.2, Fig. 3"
+      quote: "the proposed inverse optimal control approach reaches the reference signal in about 370 ms"
+    statement: "The IOC eq. (33) settles in about 370 ms."
+    source: {kind: metrics, figure: [fig3]}
+    measure:
+      select: {column: settling_time_s, where: {law: ioc}, aggregate: only}
+    compare: {op: approx, value: 0.37, rel: 0.10}
+    unit: s
+    tolerance_note: "'about 370 ms' read off Fig. 3: +-10 %."
+
+  - id: fig3_ioc_360ms_conclusion
+    where:
+      section: "Section 5 (Conclusions)"
+      quote: "the proposed controller stabilized the system in about 360 ms"
+    statement: "The IOC eq. (33) settles in about 360 ms."
+    source: {kind: metrics, figure: [fig3]}
+    measure:
+      select: {column: settling_time_s, where: {law: ioc}, aggregate: only}
+    compare: {op: approx, value: 0.36, rel: 0.10}
+    unit: s
+    tolerance_note: "'about 360 ms': +-10 %, the same rule as the 370 ms of Section 4.2."
+
+  - id: fig3_lyapunov_470ms
+    where:
+      section: "Section 4.2, Fig. 3"
+      quote: "these controllers take about 470 ms to establish around the reference"
+    statement: "The Lyapunov law eq. (34) settles in about 470 ms."
+    source: {kind: metrics, figure: [fig3]}
+    measure:
+      select: {column: settling_time_s, where: {law: lyapunov}, aggregate: only}
+    compare: {op: approx, value: 0.47, rel: 0.10}
+    unit: s
+    tolerance_note: "'about 470 ms' read off Fig. 3: +-10 %."
+
+  - id: fig3_idapbc_470ms
+    where:
+      section: "Section 4.2, Fig. 3"
+      quote: "these controllers take about 470 ms to establish around the reference"
+    statement: "The IDA-PBC law eq. (35) settles in about 470 ms."
+    source: {kind: metrics, figure: [fig3]}
+    measure:
+      select: {column: settling_time_s, where: {law: idapbc}, aggregate: only}
+    compare: {op: approx, value: 0.47, rel: 0.10}
+    unit: s
+    tolerance_note: "'about 470 ms' read off Fig. 3: +-10 %."
+
+  - id: fig3_comparators_overlap
+    where:
+      section: "Section 4.2, Fig. 3"
+      quote: "the Lyapunov-based and the passivity-based approaches have the same numerical performances since the angular position are overlapping"
+    statement: "The x1 curves of eqs. (34) and (35) overlap sample by sample."
+    source: {kind: trajectories, figure: [fig3]}
+    measure:
+      pair:
+        left: {column: x1, where: {law: lyapunov}}
+        right: {column: x1, where: {law: idapbc}}
+        align_on: k
+        relative: true
+    compare: {op: le, value: 0.01}
+    unit: "of |x1(0)|"
+    tolerance_note: "Overlapping in a plot: max |x1_Lyap - x1_IDA| <= 1 % of |x1(0)|."
+
+  - id: fig3_comparators_overshoot
+    where:
+      section: "Section 4.2, Fig. 3"
+      quote: "the comparative approaches present an overpass to the reference signal"
+    statement: "Both comparators, eqs. (34) and (35), overshoot zero."
+    source: {kind: metrics, figure: [fig3]}
+    measure:
+      select:
+        column: overshoot_pct
+        where: {law: {in: [lyapunov, idapbc]}}
+        aggregate: min
+    compare: {op: gt, value: 1.0}
+    unit: "%"
+    tolerance_note: "A visible overshoot: more than 1 % of |x1(0)|."
+
+  - id: fig3_ioc_no_overshoot
+    where:
+      section: "Section 4.2, Fig. 3"
+      quote: "the proposed method does not present this behavior"
+    statement: "The IOC eq. (33) approaches zero without overshoot."
+    source: {kind: metrics, figure: [fig3]}
+    measure:
+      select: {column: overshoot_pct, where: {law: ioc}, aggregate: only}
+    compare: {op: le, value: 1.0}
+    unit: "%"
+    tolerance_note: "No visible overshoot: at most 1 % of |x1(0)|."
+
+  - id: fig3_ioc_110_samples_faster
+    where:
+      section: "Section 5 (Conclusions)"
+      quote: "the comparative approaches make it in 470 ms, i.e., 110 samples before"
+    statement: "The IOC settles 110 samples (110 ms) before the faster of the two comparators."
+    source: {kind: metrics, figure: [fig3]}
+    measure:
+      select:
+        column: settling_time_s
+        where: {law: {in: [lyapunov, idapbc]}}
+        aggregate: min
+      minus: {column: settling_time_s, where: {law: ioc}, aggregate: only}
+    compare: {op: approx, value: 0.110, abs: 0.010}
+    unit: s
+    tolerance_note: "A count without 'about': +-10 samples, the printing precision of 470 and 360 ms."
+
+  - id: fig3_ioc_faster
+    where:
+      section: "Section 4.2, Fig. 3"
+      quote: "which demonstrates its superiority in performance"
+    statement: "The IOC settles strictly before both comparators."
+    source: {kind: metrics, figure: [fig3]}
+    measure:
+      select:
+        column: settling_time_s
+        where: {law: {in: [lyapunov, idapbc]}}
+        aggregate: min
+      minus: {column: settling_time_s, where: {law: ioc}, aggregate: only}
+    compare: {op: gt, value: 0.0}
+    unit: s
+    tolerance_note: "Qualitative: any positive margin; an IOC that does not settle fails."
+
+  # ------------------------------------------------------------------ Appendix 1
+  - id: appendix_regulates
+    where:
+      section: "Appendix 1"
+      quote: "the MATLAB/OCTAVE implementation of the proposed inverse optimal control to regulate state variables"
+    statement: "The appendix script, run as printed, regulates x1 to zero within its N samples."
+    source: {kind: metrics, experiments: ["appendix*"]}
+    measure:
+      select: {column: settled, aggregate: all}
+    compare: {op: eq, value: true}
+    fallen_runs: ignore
+    tolerance_note: "Exact: the run settles in the experiment's band or it does not."
+
+  # ------------------------------------------------------------------ Theory (Section 3)
+  - id: q_printed_symmetric
+    where:
+      section: "Section 3, Definition 1 and Appendix 1, line 9"
+      quote: "being Q a symmetry positive definite matrix, i.e., Q = Q^T > 0"
+    statement: "The printed Q = [12e3, 2e4; 32e6, 12e5] is symmetric."
+    source: {kind: summary, analysis: theory_checks, key: q_printed_symmetric}
+    compare: {op: eq, value: true}
+    setups: [as_printed]
+    tolerance_note: "Exact: a matrix is symmetric or it is not."
+
+  - id: q_printed_positive_definite
+    where:
+      section: "Section 3, Definition 1 and Appendix 1, line 9"
+      quote: "being Q a symmetry positive definite matrix, i.e., Q = Q^T > 0"
+    statement: "x^T Q x > 0 for x != 0: the symmetric part of the printed Q has a positive smallest eigenvalue."
+    source: {kind: summary, analysis: theory_checks, key: q_printed_sym_min_eig}
+    compare: {op: gt, value: 0.0}
+    setups: [as_printed]
+    tolerance_note: "Exact sign of an eigenvalue of a 2x2 matrix."
+
+  - id: lemma2_v_decreases
+    where:
+      section: "Section 3.2, Lemma 2, eq. (23)"
+      quote: "Delta V = 1/2 (f~^T Q f~ - x^T Q x) - ||w||^2 < 0"
+    statement: "V = 1/2 x^T Q x decreases at every step of the closed-loop trajectory."
+    source: {kind: summary, analysis: theory_checks, key: "lemma2_frac_dV_nonneg_{setup}"}
+    compare: {op: eq, value: 0.0}
+    setups: [as_printed, reconstructed]
+    tolerance_note: "Exact: the fraction of steps with Delta V >= 0 must be zero."
+
+  - id: ineq12_holds
+    where:
+      section: "Section 3, Definition 2, inequality (12)"
+      quote: "(f + g beta)^T Q (f + g beta) <= x^T Q x"
+    statement: "Inequality (12) holds at every state of the checked grid."
+    source: {kind: summary, analysis: theory_checks, key: ineq12_violation_fraction}
+    compare: {op: eq, value: 0.0}
+    setups: [as_printed]
+    tolerance_note: "Exact: the fraction of grid states violating (12) must be zero."
+
+  - id: ineq12_holds_near_origin
+    where:
+      section: "Section 3, Definition 2, inequality (12)"
+      quote: "The dynamical system (7) exhibits passivity properties if there is a matrix Q such that the following inequality is held"
+    statement: "No state violating inequality (12) lies arbitrarily close to the origin."
+    source: {kind: summary, analysis: theory_checks, key: ineq12_violation_reaches_origin}
+    compare: {op: eq, value: false}
+    setups: [as_printed]
+    tolerance_note: "Exact: whether the violating set reaches the origin."
+
+  - id: lemma3_cost_equals_v0
+    where:
+      section: "Section 3.3, Lemma 3"
+      quote: "the optimal solution for the functional cost is F* = V(x0)"
+    statement: "The cost eq. (24) accumulated along the closed loop equals V(x0)."
+    source: {kind: summary, analysis: theory_checks, key: "lemma3_cost_over_V0_{setup}"}
+    compare: {op: approx, value: 1.0, rel: 0.01}
+    setups: [as_printed, reconstructed]
+    tolerance_note: "Equality, with 1 % for truncating the infinite sum at N samples."
+
+  - id: gas_ioc_runs
+    where:
+      section: "Section 3.2 (Lemma 2) and Section 4.2"
+      quote: "all of them have global asymptotic stability properties for the closed-loop operation"
+    statement: "Every simulated run of the IOC eq. (33), from any initial state, settles."
+    source: {kind: metrics}
+    measure:
+      select: {column: settled, where: {law: ioc}, aggregate: all}
+    compare: {op: eq, value: true}
+    fallen_runs: ignore
+    tolerance_note: "Exact: one run that does not settle contradicts global asymptotic stability."
+
+  - id: gas_lyapunov_runs
+    where:
+      section: "Section 4.2"
+      quote: "all of them have global asymptotic stability properties for the closed-loop operation"
+    statement: "Every simulated run of the Lyapunov law eq. (34) settles."
+    source: {kind: metrics}
+    measure:
+      select: {column: settled, where: {law: lyapunov}, aggregate: all}
+    compare: {op: eq, value: true}
+    fallen_runs: ignore
+    tolerance_note: "Exact: one run that does not settle contradicts global asymptotic stability."
+
+  - id: gas_idapbc_runs
+    where:
+      section: "Section 4.2"
+      quote: "all of them have global asymptotic stability properties for the closed-loop operation"
+    statement: "Every simulated run of the IDA-PBC law eq. (35) settles."
+    source: {kind: metrics}
+    measure:
+      select: {column: settled, where: {law: idapbc}, aggregate: all}
+    compare: {op: eq, value: true}
+    fallen_runs: ignore
+    tolerance_note: "Exact: one run that does not settle contradicts global asymptotic stability."
+
+  - id: gas_ioc_region
+    where:
+      section: "Section 3.2 (Lemma 2)"
+      quote: "the system (7) is globally asymptotically stable in x_k = 0"
+    statement: "The IOC eq. (33) stabilises every initial state of the region-of-attraction grid."
+    source: {kind: summary, analysis: roa, key: fraction_stabilised_ioc}
+    compare: {op: eq, value: 1.0}
+    setups: [as_printed]
+    tolerance_note: "Exact: global means the whole grid (fraction 1)."
+
+  - id: gas_lyapunov_region
+    where:
+      section: "Section 4.2"
+      quote: "all of them have global asymptotic stability properties for the closed-loop operation"
+    statement: "The Lyapunov law eq. (34) stabilises every initial state of the region-of-attraction grid."
+    source: {kind: summary, analysis: roa, key: fraction_stabilised_lyapunov}
+    compare: {op: eq, value: 1.0}
+    setups: [as_printed]
+    tolerance_note: "Exact: global means the whole grid (fraction 1)."
+
+  - id: gas_idapbc_region
+    where:
+      section: "Section 4.2"
+      quote: "all of them have global asymptotic stability properties for the closed-loop operation"
+    statement: "The IDA-PBC law eq. (35) stabilises every initial state of the region-of-attraction grid."
+    source: {kind: summary, analysis: roa, key: fraction_stabilised_idapbc}
+    compare: {op: eq, value: 1.0}
+    setups: [as_printed]
+    tolerance_note: "Exact: global means the whole grid (fraction 1)."
+
+  - id: wheel_speed_to_zero
+    where:
+      section: "Section 2.1"
+      quote: "the speed position of the wheel will tend to zero when the angular position of the pendulum reach the equilibrium point"
+    statement: "In every run that settles, the wheel speed at the end is near zero."
+    source: {kind: metrics}
+    measure:
+      select:
+        expr: "abs(final_wheel_speed) / peak_abs_wheel_speed"
+        where: {settled: true, peak_abs_wheel_speed: {gt: 0.0}}
+        aggregate: max
+    compare: {op: le, value: 0.05}
+    unit: "of peak"
+    fallen_runs: ignore
+    tolerance_note: "'tends to zero' within one run: the final speed at most 5 % of its peak."
