@@ -1,0 +1,487 @@
+"""Continuous-time reference: the plant eq. (2) and the wheel, integrated with ``solve_ivp``.
+
+Two references are provided.
+
+:func:`simulate_reference`
+    The *same sampled controller* as :func:`rwp.simulate.simulate` (registry law evaluated at
+    ``x(k Ts)``, saturated, held constant over ``[k Ts, (k+1) Ts)``: a zero-order hold) acting
+    on the continuous plant eq. (2), ``x1' = x2``, ``x2' = a sin(x1) - b u``, instead of the
+    Euler model eq. (4). The difference between the two is the error of the Euler model.
+:func:`simulate_continuous_law`
+    A law evaluated continuously inside the ODE, ``u(t) = sat(law(x(t)))``, on the continuous
+    plant: the comparators eqs. (34)-(35) as the continuous-time laws of ref. [8] (``scaling:
+    ref8``, the ``1/b`` form, is the default for laws that have that option).
+
+Both return :class:`rwp.simulate.Trajectories` sampled at ``t = k Ts`` (the same instants as
+the discrete run), with the same divergence convention: a run whose state becomes non-finite
+or exceeds the threshold is flagged at that sample and is NaN afterwards.
+
+Numerics
+--------
+``scipy.integrate.solve_ivp`` with ``DOP853`` (explicit Runge-Kutta of order 8 with an
+embedded error estimate and order-7 dense output): the plant is smooth and non-stiff over a
+sample interval (time scale ``1/sqrt(a)`` ~ 0.11 s against ``Ts`` = 1 ms), where a high-order
+explicit method reaches ``rtol = 1e-10`` in one or two steps per interval. Default tolerances
+``rtol = 1e-10``, ``atol = 1e-12`` (on x1 in rad and x2 in rad/s).
+
+All runs of a batch are integrated as one ODE system. scipy's error norm is the RMS over all
+components, which would let one run's local error exceed the stated tolerance by up to
+``sqrt(n_components)``; the tolerances passed to the solver are therefore divided by
+``sqrt(n_components)``, so that every component of every run meets the stated ``rtol``,
+``atol`` on each step. Time is normalised per run, ``tau = t / Ts``, so runs with different
+``Ts`` share one integration over ``tau`` in ``[k, k+1]``.
+
+Under the hold the wheel equation ``theta'' = c u`` has the exact solution
+``w(t) = w(k Ts) + c u_k (t - k Ts)``, which is used directly (with the continuous law it is
+integrated with the other states).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.integrate import solve_ivp
+
+from rwp import controllers
+from rwp.metrics import Band, overshoot_pct, settling_time
+from rwp.model import Plant
+from rwp.simulate import DIVERGENCE_THRESHOLD, Trajectories, _batch, plant_batch
+
+DEFAULT_RTOL = 1e-10
+DEFAULT_ATOL = 1e-12
+DEFAULT_METHOD = "DOP853"
+#: The default settling band (2 % of |x1(0)|), as in :func:`rwp.metrics.summarise`.
+DEFAULT_BAND = Band()
+
+#: ``control(idx, x1, x2) -> u`` (unsaturated) for the runs ``idx`` of a batch.
+Control = Callable[[NDArray, NDArray, NDArray], NDArray]
+
+
+def make_control(
+    controller: str,
+    n: int,
+    *,
+    params: Mapping[str, ArrayLike] | None = None,
+    options: Mapping[str, str] | None = None,
+    model: Mapping[str, NDArray],
+) -> Control:
+    """A registry law as ``control(idx, x1, x2) -> u`` over a subset ``idx`` of ``n`` runs.
+
+    Parameters and options are resolved (and ``prepare`` run) exactly as in
+    :func:`rwp.simulate.simulate`; ``model`` holds the design ``a, b, Ts`` per run.
+    """
+    definition = controllers.get(controller)
+    opts = definition.resolve_options(options)
+    p = definition.resolve_params(params, n)
+    if definition.prepare is not None:
+        p = definition.prepare(p, model, **opts)
+
+    def control(idx: NDArray, x1: NDArray, x2: NDArray) -> NDArray:
+        sub_p = {key: np.asarray(val)[idx] for key, val in p.items()}
+        sub_m = {key: np.asarray(val)[idx] for key, val in model.items()}
+        with np.errstate(all="ignore"):
+            return np.asarray(definition.law(x1, x2, sub_p, sub_m, **opts), dtype=float)
+
+    return control
+
+
+def _design_model(
+    pl: Mapping[str, NDArray], design: Mapping[str, ArrayLike] | None, n: int
+) -> dict[str, NDArray]:
+    model = {k: pl[k] for k in ("a", "b", "Ts")}
+    for key, value in (design or {}).items():
+        if key not in model:
+            raise ValueError(f"design: unknown model constant {key!r}; allowed a, b, Ts")
+        model[key] = _batch(value, n, f"design.{key}")
+    return model
+
+
+def _x0_batch(x0: ArrayLike) -> NDArray:
+    x0 = np.atleast_2d(np.asarray(x0, dtype=float))
+    if x0.ndim != 2 or x0.shape[-1] != 2:
+        raise ValueError(f"x0 must have shape (runs, 2), got {x0.shape}")
+    return x0
+
+
+def _check_n(n_samples: int) -> int:
+    if int(n_samples) != n_samples or n_samples < 1:
+        raise ValueError(f"n_samples must be a positive integer, got {n_samples!r}")
+    return int(n_samples)
+
+
+def zoh_interval(
+    x1: NDArray,
+    x2: NDArray,
+    u: NDArray,
+    a: NDArray,
+    b: NDArray,
+    Ts: NDArray,
+    *,
+    rtol: float = DEFAULT_RTOL,
+    atol: float = DEFAULT_ATOL,
+    method: str = DEFAULT_METHOD,
+) -> tuple[NDArray, NDArray, NDArray]:
+    """Flow of eq. (2) over one sample interval with ``u`` held, for a batch of runs.
+
+    Integrates ``dx/dtau = Ts (x2, a sin x1 - b u)`` over ``tau`` in ``[0, 1]`` as one ODE
+    system. Returns ``(x1, x2, ok)``; ``ok`` is False for runs whose integration failed
+    (each run is retried alone when the batch fails, so one bad run does not spoil others).
+    """
+    m = x1.size
+    scale = np.sqrt(2.0 * m)
+    bu = b * u
+
+    def rhs(_tau: float, y: NDArray) -> NDArray:
+        out = np.empty_like(y)
+        out[:m] = Ts * y[m:]
+        out[m:] = Ts * (a * np.sin(y[:m]) - bu)
+        return out
+
+    with np.errstate(all="ignore"):
+        sol = solve_ivp(
+            rhs,
+            (0.0, 1.0),
+            np.concatenate([x1, x2]),
+            method=method,
+            rtol=rtol / scale,
+            atol=atol / scale,
+            first_step=1.0,
+        )
+    if sol.success:
+        y = sol.y[:, -1]
+        return y[:m], y[m:], np.isfinite(y[:m]) & np.isfinite(y[m:])
+    if m == 1:
+        return np.full(1, np.nan), np.full(1, np.nan), np.zeros(1, dtype=bool)
+    n1, n2, ok = np.empty(m), np.empty(m), np.empty(m, dtype=bool)
+    for i in range(m):
+        s = slice(i, i + 1)
+        n1[s], n2[s], ok[s] = zoh_interval(
+            x1[s], x2[s], u[s], a[s], b[s], Ts[s], rtol=rtol, atol=atol, method=method
+        )
+    return n1, n2, ok
+
+
+def sampled_reference(
+    control: Control,
+    x0: NDArray,
+    n_samples: ArrayLike,
+    pl: Mapping[str, NDArray],
+    bound: NDArray,
+    wheel_speed0: NDArray,
+    *,
+    rtol: float = DEFAULT_RTOL,
+    atol: float = DEFAULT_ATOL,
+    method: str = DEFAULT_METHOD,
+    divergence_threshold: float = DIVERGENCE_THRESHOLD,
+) -> Trajectories:
+    """Core of :func:`simulate_reference` for an arbitrary ``control`` and per-run ``N``.
+
+    ``n_samples`` may differ per run (shape ``(runs,)``); the arrays have ``max N`` columns and
+    a run's samples beyond its own ``N`` are NaN (used by the Ts study to integrate runs with
+    different ``Ts`` over one horizon in a single batch).
+    """
+    n = x0.shape[0]
+    n_each = np.broadcast_to(np.asarray(n_samples, dtype=int), (n,))
+    n_max = int(n_each.max())
+    a, b, c, Ts = pl["a"], pl["b"], pl["c"], pl["Ts"]
+    x1 = np.full((n, n_max), np.nan)
+    x2 = np.full((n, n_max), np.nan)
+    u = np.full((n, n_max), np.nan)
+    w = np.full((n, n_max), np.nan)
+    x1[:, 0], x2[:, 0], w[:, 0] = x0[:, 0], x0[:, 1], wheel_speed0
+    diverged = ~np.isfinite(x0).all(axis=1)
+    diverged_at = np.where(diverged, 0, -1)
+    alive = np.flatnonzero(~diverged)
+    for k in range(n_max):
+        alive = alive[n_each[alive] > k]
+        if alive.size == 0:
+            break
+        s1, s2 = x1[alive, k], x2[alive, k]
+        uk = np.clip(control(alive, s1, s2), -bound[alive], bound[alive])
+        u[alive, k] = uk
+        step = alive[n_each[alive] > k + 1]
+        if step.size == 0:
+            continue
+        sel = np.isin(alive, step)
+        us = uk[sel]
+        finite_u = np.isfinite(us)
+        n1 = np.full(step.size, np.nan)
+        n2 = np.full(step.size, np.nan)
+        ok = np.zeros(step.size, dtype=bool)
+        go = np.flatnonzero(finite_u)
+        if go.size:
+            r = step[go]
+            n1[go], n2[go], ok[go] = zoh_interval(
+                x1[r, k], x2[r, k], us[go], a[r], b[r], Ts[r], rtol=rtol, atol=atol, method=method
+            )
+        with np.errstate(all="ignore"):
+            nw = w[step, k] + Ts[step] * c[step] * us
+        bad = ~ok | (np.abs(n1) > divergence_threshold) | (np.abs(n2) > divergence_threshold)
+        x1[step, k + 1], x2[step, k + 1], w[step, k + 1] = n1, n2, nw
+        if bad.any():
+            gone = step[bad]
+            diverged[gone] = True
+            diverged_at[gone] = k + 1
+            x1[gone, k + 1] = x2[gone, k + 1] = w[gone, k + 1] = np.nan
+            alive = alive[~np.isin(alive, gone)]
+    return Trajectories(
+        x1=x1,
+        x2=x2,
+        u=u,
+        wheel_speed=w,
+        Ts=Ts.copy(),
+        u_bound=bound,
+        diverged=diverged,
+        diverged_at=diverged_at,
+    )
+
+
+def simulate_reference(
+    controller: str,
+    x0: ArrayLike,
+    n_samples: int,
+    *,
+    params: Mapping[str, ArrayLike] | None = None,
+    options: Mapping[str, str] | None = None,
+    plant: Plant | Mapping[str, ArrayLike] | None = None,
+    design: Mapping[str, ArrayLike] | None = None,
+    u_bound: ArrayLike = np.inf,
+    wheel_speed0: ArrayLike = 0.0,
+    rtol: float = DEFAULT_RTOL,
+    atol: float = DEFAULT_ATOL,
+    method: str = DEFAULT_METHOD,
+    divergence_threshold: float = DIVERGENCE_THRESHOLD,
+) -> Trajectories:
+    """The sampled controller on the continuous plant eq. (2), input held over each sample.
+
+    Same arguments, sample convention and output as :func:`rwp.simulate.simulate`: sample
+    ``k`` is ``t = k Ts``, ``u[k] = sat(law(x(k Ts)))`` is held on ``[k Ts, (k+1) Ts)``, and
+    ``x[k+1]`` is the exact (to ``rtol``, ``atol``) flow of eq. (2) over that interval instead
+    of the Euler step eq. (4). The wheel speed is ``w[k+1] = w[k] + Ts c u[k]`` (exact under
+    the hold).
+
+    Parameters
+    ----------
+    controller, x0, n_samples, params, options, plant, design, u_bound, wheel_speed0
+        As in :func:`rwp.simulate.simulate`.
+    rtol, atol : float
+        Per-component tolerances on every step of every run (see module notes).
+    method : str
+        ``solve_ivp`` method (default ``DOP853``).
+    divergence_threshold : float
+        A state beyond this magnitude counts as diverged.
+
+    Returns
+    -------
+    rwp.simulate.Trajectories
+    """
+    n_samples = _check_n(n_samples)
+    x0 = _x0_batch(x0)
+    n = x0.shape[0]
+    pl = plant_batch(plant if plant is not None else Plant(), n)
+    model = _design_model(pl, design, n)
+    control = make_control(controller, n, params=params, options=options, model=model)
+    bound = _batch(u_bound, n, "u_bound")
+    if np.any(~(bound > 0)):
+        raise ValueError("u_bound must be positive (inf for none)")
+    return sampled_reference(
+        control,
+        x0,
+        n_samples,
+        pl,
+        bound,
+        _batch(wheel_speed0, n, "wheel_speed0"),
+        rtol=rtol,
+        atol=atol,
+        method=method,
+        divergence_threshold=divergence_threshold,
+    )
+
+
+def simulate_continuous_law(
+    controller: str,
+    x0: ArrayLike,
+    n_samples: int,
+    *,
+    params: Mapping[str, ArrayLike] | None = None,
+    options: Mapping[str, str] | None = None,
+    plant: Plant | Mapping[str, ArrayLike] | None = None,
+    design: Mapping[str, ArrayLike] | None = None,
+    u_bound: ArrayLike = np.inf,
+    wheel_speed0: ArrayLike = 0.0,
+    rtol: float = DEFAULT_RTOL,
+    atol: float = DEFAULT_ATOL,
+    method: str = DEFAULT_METHOD,
+    divergence_threshold: float = DIVERGENCE_THRESHOLD,
+) -> Trajectories:
+    """A law evaluated continuously, ``u(t) = sat(law(x(t)))``, on the continuous plant eq. (2).
+
+    For laws with a ``scaling`` option (eqs. (34)-(35)) the default is ``"ref8"``: the
+    continuous-time ``1/b`` form of ref. [8]. Laws that contain ``Ts`` (eq. (33), LQR) are
+    evaluated with the model's ``Ts`` as a constant. The state ``(x1, x2, w)``, with the wheel
+    ``w' = c u``, is integrated in one ``solve_ivp`` call over the horizon and sampled at
+    ``t = k Ts``; ``u[k]`` is the law at the sampled state. A divergence (``|x1|`` or ``|x2|``
+    above the threshold) is detected by a terminal event; the run is flagged at the first
+    sample at or after the event, and the others continue.
+
+    Parameters and return value as in :func:`simulate_reference`.
+    """
+    n_samples = _check_n(n_samples)
+    definition = controllers.get(controller)
+    opts = dict(options or {})
+    if "scaling" in definition.options and "scaling" not in opts:
+        opts["scaling"] = "ref8"
+    x0 = _x0_batch(x0)
+    n = x0.shape[0]
+    pl = plant_batch(plant if plant is not None else Plant(), n)
+    model = _design_model(pl, design, n)
+    control = make_control(controller, n, params=params, options=opts, model=model)
+    bound = _batch(u_bound, n, "u_bound")
+    if np.any(~(bound > 0)):
+        raise ValueError("u_bound must be positive (inf for none)")
+    a, b, c, Ts = pl["a"], pl["b"], pl["c"], pl["Ts"]
+    x1 = np.full((n, n_samples), np.nan)
+    x2 = np.full((n, n_samples), np.nan)
+    w = np.full((n, n_samples), np.nan)
+    diverged = ~np.isfinite(x0).all(axis=1)
+    diverged_at = np.where(diverged, 0, -1)
+    alive = np.flatnonzero(~diverged)
+    y0 = np.concatenate([x0[alive, 0], x0[alive, 1], _batch(wheel_speed0, n, "w0")[alive]])
+    tau0 = 0.0
+    while alive.size and tau0 <= n_samples - 1:
+        m = alive.size
+        aa, bb, cc, tt, uu = a[alive], b[alive], c[alive], Ts[alive], bound[alive]
+        idx = alive
+
+        def rhs(_tau, y, aa=aa, bb=bb, cc=cc, tt=tt, uu=uu, idx=idx, m=m):
+            uk = np.clip(control(idx, y[:m], y[m : 2 * m]), -uu, uu)
+            return np.concatenate(
+                [tt * y[m : 2 * m], tt * (aa * np.sin(y[:m]) - bb * uk), tt * cc * uk]
+            )
+
+        def blow_up(_tau, y, m=m):
+            return divergence_threshold - np.max(np.abs(y[: 2 * m]))
+
+        blow_up.terminal = True
+        t_eval = np.arange(np.ceil(tau0), n_samples, dtype=float)
+        scale = np.sqrt(3.0 * m)
+        with np.errstate(all="ignore"):
+            sol = solve_ivp(
+                rhs,
+                (tau0, float(n_samples - 1)),
+                y0,
+                method=method,
+                t_eval=t_eval,
+                events=blow_up,
+                rtol=rtol / scale,
+                atol=atol / scale,
+            )
+        ks = np.rint(sol.t).astype(int)
+        x1[np.ix_(alive, ks)] = sol.y[:m]
+        x2[np.ix_(alive, ks)] = sol.y[m : 2 * m]
+        w[np.ix_(alive, ks)] = sol.y[2 * m :]
+        if sol.status == 1 and sol.t_events[0].size:
+            tau_e = float(sol.t_events[0][0])
+            ye = sol.y_events[0][0]
+            out = np.abs(ye[:m]) >= divergence_threshold * (1 - 1e-9)
+            out |= np.abs(ye[m : 2 * m]) >= divergence_threshold * (1 - 1e-9)
+            if not out.any():  # pragma: no cover - event fired on a component at the limit
+                out = np.abs(ye[: 2 * m]).reshape(2, m).max(axis=0) >= np.max(np.abs(ye[: 2 * m]))
+            gone = alive[out]
+            k_flag = int(np.ceil(tau_e))
+            diverged[gone] = True
+            diverged_at[gone] = min(k_flag, n_samples - 1)
+            x1[gone, k_flag:] = x2[gone, k_flag:] = w[gone, k_flag:] = np.nan
+            keep = ~out
+            alive = alive[keep]
+            y0 = np.concatenate([ye[:m][keep], ye[m : 2 * m][keep], ye[2 * m :][keep]])
+            tau0 = tau_e
+        elif not sol.success:
+            gone = alive
+            k_flag = int(np.ceil(sol.t[-1])) if sol.t.size else 0
+            diverged[gone] = True
+            diverged_at[gone] = k_flag
+            x1[gone, k_flag:] = x2[gone, k_flag:] = w[gone, k_flag:] = np.nan
+            break
+        else:
+            break
+    u = np.full((n, n_samples), np.nan)
+    ok = np.isfinite(x1) & np.isfinite(x2)
+    rows = np.flatnonzero(ok.any(axis=1))
+    for k in range(n_samples):
+        r = rows[ok[rows, k]]
+        if r.size:
+            u[r, k] = np.clip(control(r, x1[r, k], x2[r, k]), -bound[r], bound[r])
+    return Trajectories(
+        x1=x1,
+        x2=x2,
+        u=u,
+        wheel_speed=w,
+        Ts=Ts.copy(),
+        u_bound=bound,
+        diverged=diverged,
+        diverged_at=diverged_at,
+    )
+
+
+def _max_abs_diff(s: NDArray, r: NDArray) -> NDArray:
+    """``max_k |s[k] - r[k]|``; ``inf`` where one of the two is NaN at a sample and the other
+    is not (one diverged, the other did not) or where both diverged."""
+    s, r = np.asarray(s, dtype=float), np.asarray(r, dtype=float)
+    both = np.isfinite(s) & np.isfinite(r)
+    mismatch = (np.isfinite(s) != np.isfinite(r)).any(axis=1)
+    d = np.where(both, np.abs(s - r), 0.0).max(axis=1)
+    return np.where(mismatch | ~both.all(axis=1), np.inf, d)
+
+
+def _difference(x: NDArray, y: NDArray) -> NDArray:
+    """``x - y`` with ``inf - inf`` (neither settles) reported as NaN (undefined)."""
+    with np.errstate(invalid="ignore"):
+        d = x - y
+    return np.where(np.isinf(x) & np.isinf(y), np.nan, d)
+
+
+def compare(
+    traj: Trajectories,
+    ref: Trajectories,
+    band: Band = DEFAULT_BAND,
+    x2_band: Band = DEFAULT_BAND,
+) -> dict[str, NDArray]:
+    """Per-run comparison of a discrete run with its reference: the ``ref_*`` metrics columns.
+
+    Parameters
+    ----------
+    traj, ref : Trajectories
+        The discrete run and its reference, same runs and sample instants.
+    band : Band
+        Settling band on x1 (as in :func:`rwp.metrics.summarise`).
+    x2_band : Band
+        Accepted for symmetry with :func:`rwp.metrics.summarise`; none of the returned
+        columns uses it.
+
+    Returns
+    -------
+    dict
+        ``ref_settling_time_s`` and ``ref_overshoot_pct`` (the reference's own metrics, same
+        definitions as the discrete run's), ``ref_max_abs_dx1``, ``ref_max_abs_dx2``
+        (``max_k |x - x_ref|`` over the common instants; ``inf`` if exactly one of them
+        diverged or both did), ``ref_d_settling_time_s`` and ``ref_d_overshoot_pct``
+        (discrete minus reference; ``inf`` if only one settles, NaN if neither does).
+    """
+    del x2_band
+    if traj.x1.shape != ref.x1.shape:
+        raise ValueError(f"shapes differ: run {traj.x1.shape}, reference {ref.x1.shape}")
+    st = settling_time(traj.x1, traj.Ts, band)
+    st_ref = settling_time(ref.x1, ref.Ts, band)
+    os_ = overshoot_pct(traj.x1)
+    os_ref = overshoot_pct(ref.x1)
+    return {
+        "ref_settling_time_s": st_ref,
+        "ref_overshoot_pct": os_ref,
+        "ref_max_abs_dx1": _max_abs_diff(traj.x1, ref.x1),
+        "ref_max_abs_dx2": _max_abs_diff(traj.x2, ref.x2),
+        "ref_d_settling_time_s": _difference(st, st_ref),
+        "ref_d_overshoot_pct": os_ - os_ref,
+    }

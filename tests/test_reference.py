@@ -1,0 +1,155 @@
+"""rwp.reference: the continuous reference against exact solutions of linear cases."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.linalg import expm
+
+from rwp.metrics import Band, overshoot_pct, settling_time
+from rwp.reference import compare, simulate_continuous_law, simulate_reference
+from rwp.simulate import simulate
+
+K1, K2 = 3500.0, 135.0
+
+
+def _zoh_matrices(A: np.ndarray, B: np.ndarray, Ts: float) -> tuple[np.ndarray, np.ndarray]:
+    """Exact ZOH discretisation via the augmented matrix exponential."""
+    n = A.shape[0]
+    M = np.zeros((n + 1, n + 1))
+    M[:n, :n], M[:n, n:] = A, B
+    E = expm(M * Ts)
+    return E[:n, :n], E[:n, n:]
+
+
+def test_double_integrator_zoh_is_exact_with_saturation():
+    # a = 0: x1' = x2, x2' = -b u; with u held, x2 and x1 are polynomials in t (exact).
+    b, c, Ts, U = 1.08, 198.0, 1e-3, 10.0
+    x0 = np.array([[0.3, -0.5], [0.01, 0.2]])
+    n = 300
+    ref = simulate_reference(
+        "lyapunov",
+        x0,
+        n,
+        options={"scaling": "ref8"},
+        plant={"a": 0.0, "b": b, "c": c, "Ts": Ts},
+        u_bound=U,
+    )
+    x = x0.copy()
+    w = np.zeros(2)
+    for k in range(n):
+        u = np.clip((K1 * x[:, 0] + K2 * x[:, 1]) / b, -U, U)
+        np.testing.assert_allclose(ref.x1[:, k], x[:, 0], rtol=0, atol=1e-11)
+        np.testing.assert_allclose(ref.x2[:, k], x[:, 1], rtol=0, atol=1e-10)
+        np.testing.assert_allclose(ref.u[:, k], u, rtol=1e-9, atol=1e-9)
+        np.testing.assert_allclose(ref.wheel_speed[:, k], w, rtol=1e-12, atol=1e-9)
+        x = np.column_stack([x[:, 0] + Ts * x[:, 1] - 0.5 * b * u * Ts**2, x[:, 1] - b * u * Ts])
+        w = w + c * u * Ts
+    assert np.any(np.abs(ref.u) >= U)  # saturation was active
+
+
+def test_small_angle_matches_exact_linear_zoh():
+    # |x1| ~ 1e-6: sin x1 = x1 to relative 1e-13, so the plant is linear and the ZOH exact.
+    a, b, Ts = 78.4, 1.08, 1e-3
+    x0 = np.array([[1e-6, 0.0], [-2e-6, 1e-5]])
+    n = 400
+    ref = simulate_reference("lyapunov", x0, n, options={"scaling": "ref8"})
+    A = np.array([[0.0, 1.0], [a, 0.0]])
+    B = np.array([[0.0], [-b]])
+    Phi, Gam = _zoh_matrices(A, B, Ts)
+    K = np.array([K1 + 2 * a, K2]) / b
+    x = x0.T.copy()
+    expected = np.empty((2, 2, n))
+    for k in range(n):
+        expected[:, :, k] = x
+        x = Phi @ x + Gam @ (K @ x)[None, :]
+    scale = np.abs(x0).max()
+    np.testing.assert_allclose(ref.x1, expected[0], rtol=0, atol=1e-9 * scale)
+    np.testing.assert_allclose(ref.x2, expected[1], rtol=0, atol=1e-8 * scale)
+
+
+def test_continuous_law_matches_matrix_exponential():
+    a, Ts = 78.4, 1e-3
+    x0 = np.array([[1e-6, 0.0]])
+    n = 300
+    traj = simulate_continuous_law("lyapunov", x0, n)  # scaling defaults to ref8
+    Acl = np.array([[0.0, 1.0], [a - (K1 + 2 * a), -K2]])
+    for k in (0, 10, 57, 299):
+        expected = expm(Acl * k * Ts) @ x0[0]
+        np.testing.assert_allclose(traj.x1[0, k], expected[0], rtol=0, atol=1e-14)
+        np.testing.assert_allclose(traj.x2[0, k], expected[1], rtol=0, atol=1e-13)
+
+
+def test_continuous_law_saturated_double_integrator():
+    # a = 0 and u saturated at +U throughout a short horizon: x2 = -b U t, x1 = x1(0) - b U t^2/2.
+    b, c, Ts, U = 1.08, 198.0, 1e-3, 10.0
+    traj = simulate_continuous_law(
+        "lyapunov", [[1.0, 0.0]], 50, plant={"a": 0.0, "b": b, "c": c, "Ts": Ts}, u_bound=U
+    )
+    t = np.arange(50) * Ts
+    assert np.all(traj.u[0] == U)
+    np.testing.assert_allclose(traj.x2[0], -b * U * t, rtol=1e-10, atol=1e-12)
+    np.testing.assert_allclose(traj.x1[0], 1.0 - 0.5 * b * U * t**2, rtol=1e-10, atol=1e-12)
+    np.testing.assert_allclose(traj.wheel_speed[0], c * U * t, rtol=1e-10, atol=1e-9)
+
+
+def test_reference_close_to_euler_run_and_flags_divergence():
+    x0 = [[0.12, 0.0]]
+    disc = simulate("ioc", x0, 600, u_bound=10.0)
+    ref = simulate_reference("ioc", x0, 600, u_bound=10.0)
+    assert not ref.diverged[0]
+    gap = np.max(np.abs(disc.x1 - ref.x1))
+    assert 1e-6 < gap < 1e-2  # the Euler model's error: present, and of order Ts
+    bad = simulate_reference("lyapunov", x0, 200, options={"scaling": "printed"})
+    assert bad.diverged[0] and bad.diverged_at[0] > 0
+    assert np.all(np.isnan(bad.x1[0, bad.diverged_at[0] :]))
+    assert np.all(np.isfinite(bad.x1[0, : bad.diverged_at[0]]))
+
+
+def test_per_run_plant_and_sample_time():
+    x0 = np.array([[0.1, 0.0], [0.1, 0.0]])
+    both = simulate_reference("ioc", x0, 100, plant={"Ts": [1e-3, 5e-4]}, u_bound=10.0)
+    one = simulate_reference("ioc", x0[1:], 100, plant={"Ts": 5e-4}, u_bound=10.0)
+    np.testing.assert_allclose(both.x1[1], one.x1[0], rtol=0, atol=1e-11)
+    assert both.Ts.tolist() == [1e-3, 5e-4]
+
+
+def test_compare_columns():
+    x0 = [[0.12, 0.0], [0.05, 0.0]]
+    disc = simulate("ioc", x0, 800, u_bound=10.0)
+    ref = simulate_reference("ioc", x0, 800, u_bound=10.0)
+    band = Band("relative", 0.02)
+    out = compare(disc, ref, band)
+    assert set(out) == {
+        "ref_settling_time_s",
+        "ref_overshoot_pct",
+        "ref_max_abs_dx1",
+        "ref_max_abs_dx2",
+        "ref_d_settling_time_s",
+        "ref_d_overshoot_pct",
+    }
+    np.testing.assert_allclose(out["ref_settling_time_s"], settling_time(ref.x1, ref.Ts, band))
+    np.testing.assert_allclose(
+        out["ref_d_overshoot_pct"], overshoot_pct(disc.x1) - overshoot_pct(ref.x1)
+    )
+    np.testing.assert_allclose(out["ref_max_abs_dx2"], np.max(np.abs(disc.x2 - ref.x2), axis=1))
+    same = compare(ref, ref, band)
+    assert np.all(same["ref_max_abs_dx1"] == 0) and np.all(same["ref_d_settling_time_s"] == 0)
+
+
+def test_compare_with_one_diverged_run_is_inf():
+    x0 = [[0.12, 0.0]]
+    stable = simulate_reference("lyapunov", x0, 200, options={"scaling": "ref8"})
+    bad = simulate_reference("lyapunov", x0, 200, options={"scaling": "printed"})
+    out = compare(bad, stable)
+    assert out["ref_max_abs_dx1"][0] == np.inf
+    assert np.isnan(compare(bad, bad)["ref_d_settling_time_s"][0])
+
+
+def test_bad_arguments():
+    with pytest.raises(ValueError, match="n_samples"):
+        simulate_reference("ioc", [[0.1, 0.0]], 0)
+    with pytest.raises(ValueError, match="u_bound"):
+        simulate_reference("ioc", [[0.1, 0.0]], 5, u_bound=-1.0)
+    with pytest.raises(ValueError, match="x0"):
+        simulate_reference("ioc", [[0.1, 0.0, 0.0]], 5)
