@@ -1,0 +1,260 @@
+"""Metrics against analytic first- and second-order responses and python-control."""
+
+from __future__ import annotations
+
+import control
+import numpy as np
+import pytest
+
+from rwp.metrics import (
+    Band,
+    fell,
+    final_abs,
+    fraction_at_bound,
+    iae,
+    ise,
+    overshoot_pct,
+    peak_abs,
+    settling_index,
+    settling_time,
+    summarise,
+)
+from rwp.simulate import simulate
+
+TS = 1e-3
+
+
+def first_order(x0, tau, n, Ts=TS):
+    t = np.arange(n) * Ts
+    return t, x0 * np.exp(-t / tau)
+
+
+def second_order(x0, zeta, wn, n, Ts=TS):
+    """Free response of ``x'' + 2 zeta wn x' + wn^2 x = 0`` from ``x(0) = x0, x'(0) = 0``."""
+    t = np.arange(n) * Ts
+    wd = wn * np.sqrt(1 - zeta**2)
+    x = (
+        x0
+        * np.exp(-zeta * wn * t)
+        * (np.cos(wd * t) + zeta / np.sqrt(1 - zeta**2) * np.sin(wd * t))
+    )
+    return t, x
+
+
+# ---------------------------------------------------------------- settling time
+
+
+@pytest.mark.parametrize("x0", [0.2, -1.3])
+@pytest.mark.parametrize("tau", [0.05, 0.1, 0.137])
+def test_first_order_settling_is_tau_ln50_quantised(x0, tau):
+    _, x = first_order(x0, tau, 2000)
+    st = settling_time(x[None, :], TS)[0]
+    t_exact = tau * np.log(50.0)  # exp(-t/tau) = 0.02
+    # Sample-quantised: the first sample k Ts at or after t_exact.
+    assert st == pytest.approx(np.ceil(t_exact / TS) * TS, abs=1e-15)
+    assert t_exact <= st < t_exact + TS
+    assert overshoot_pct(x[None, :])[0] == 0.0
+
+
+def test_relative_band_value_is_selectable():
+    tau = 0.08
+    _, x = first_order(0.5, tau, 3000)
+    for frac in (0.05, 0.02, 0.01):
+        st = settling_time(x[None, :], TS, Band("relative", frac))[0]
+        t_exact = tau * np.log(1 / frac)
+        assert t_exact <= st < t_exact + TS
+
+
+def test_absolute_band_in_rad():
+    tau, x0 = 0.1, 0.2
+    _, x = first_order(x0, tau, 2000)
+    st = settling_time(x[None, :], TS, Band("absolute", 0.01))[0]
+    t_exact = tau * np.log(x0 / 0.01)
+    assert t_exact <= st < t_exact + TS
+    # An absolute band wider than |x1(0)| is met from the first sample.
+    assert settling_time(x[None, :], TS, Band("absolute", 1.0))[0] == 0.0
+
+
+@pytest.mark.parametrize("zeta", [0.2, 0.35, 0.6])
+def test_second_order_overshoot_and_settling(zeta):
+    wn, x0 = 20.0, 0.1
+    _, x = second_order(x0, zeta, wn, 3000)
+    wd = wn * np.sqrt(1 - zeta**2)
+    sigma = zeta * wn
+    # Overshoot: the first peak on the opposite side, at t = pi/wd, of size
+    # x0 exp(-zeta pi / sqrt(1 - zeta^2)). Sampling can only miss the top of the peak, by at
+    # most |x''| (Ts/2)^2 / 2 with |x''| <= wn^2 |x| there.
+    expected = 100 * np.exp(-zeta * np.pi / np.sqrt(1 - zeta**2))
+    got = overshoot_pct(x[None, :])[0]
+    assert got <= expected + 1e-9
+    assert expected - got <= 100 * 0.5 * wn**2 * (TS / 2) ** 2 + 1e-9
+    # Settling: |x| is bounded by the envelope x0 exp(-sigma t) / sqrt(1 - zeta^2), so it is
+    # inside the 2 % band for good once the envelope is; the peaks of |x| are
+    # x0 exp(-sigma n pi / wd) at t = n pi / wd, so the last exit lies after the last peak
+    # above the band.
+    st = settling_time(x[None, :], TS)[0]
+    t_env = np.log(1 / (0.02 * np.sqrt(1 - zeta**2))) / sigma
+    n_last = np.floor(np.log(1 / 0.02) / (sigma * np.pi / wd))  # last peak above 2 %
+    assert n_last * np.pi / wd < st <= t_env + TS
+    assert st < (n_last + 1) * np.pi / wd + TS
+
+
+def test_did_not_settle_is_inf():
+    t = np.arange(500) * TS
+    const = np.full((1, 500), 0.1)
+    assert settling_time(const, TS)[0] == np.inf
+    assert settling_index(const, [0.001])[0] == -1
+    # Inside the band except at the very last sample: not settled.
+    x = 0.1 * np.exp(-t / 0.01)
+    x[-1] = 0.05
+    assert settling_time(x[None, :], TS)[0] == np.inf
+    # Settled exactly at the last sample.
+    x[-1] = 0.0
+    x[-2] = 0.05
+    assert settling_time(x[None, :], TS)[0] == pytest.approx(499 * TS)
+
+
+def test_batch_per_run_ts_and_reference():
+    _, a = first_order(0.1, 0.05, 1000)
+    _, b = first_order(0.1, 0.05, 1000, Ts=2e-3)
+    st = settling_time(np.stack([a, b]), np.array([1e-3, 2e-3]))
+    t_exact = 0.05 * np.log(50)
+    assert t_exact <= st[0] < t_exact + 1e-3
+    assert t_exact <= st[1] < t_exact + 2e-3
+    # An explicit reference magnitude replaces |x(0)|.
+    st_ref = settling_time(a[None, :], TS, reference=np.array([0.05]))[0]
+    assert 0.05 * np.log(100) <= st_ref < 0.05 * np.log(100) + TS
+
+
+def test_nan_handling():
+    _, x = first_order(0.1, 0.05, 400)
+    x = x.copy()
+    x[300:] = np.nan  # a diverged run after sample 300
+    s = x[None, :]
+    assert settling_time(s, TS)[0] == np.inf
+    assert overshoot_pct(s)[0] == 0.0
+    assert peak_abs(s)[0] == pytest.approx(0.1)
+    assert ise(s, TS)[0] == np.inf and iae(s, TS)[0] == np.inf
+    assert final_abs(s)[0] == np.inf
+    assert fell(s)[0]
+    u = np.array([[10.0, -10.0, np.nan, 3.0]])
+    assert fraction_at_bound(u, np.array([10.0]))[0] == pytest.approx(2 / 3)
+
+
+def test_overshoot_sign_and_scale():
+    x = np.array([[0.2, 0.1, -0.03, -0.05, 0.01, 0.0], [-0.2, -0.1, 0.04, 0.0, 0.0, 0.0]])
+    np.testing.assert_allclose(overshoot_pct(x), [25.0, 20.0])
+    assert overshoot_pct(np.array([[0.0, 0.1, -0.1]]))[0] == 0.0  # x1(0) = 0
+
+
+def test_fraction_at_bound():
+    u = np.array([[10.0, -10.0, 5.0, 10.0 * (1 - 1e-12), 3.0], [1.0, 2.0, 3.0, 4.0, 5.0]])
+    np.testing.assert_allclose(fraction_at_bound(u, np.array([10.0, np.inf])), [0.6, 0.0])
+
+
+@pytest.mark.parametrize("tau", [0.02, 0.1])
+def test_ise_iae_of_exponential(tau):
+    x0, n = 0.3, 1500
+    T = n * TS
+    _, x = first_order(x0, tau, n)
+    s = x[None, :]
+    ise_exact = x0**2 * tau / 2 * (1 - np.exp(-2 * T / tau))
+    iae_exact = x0 * tau * (1 - np.exp(-T / tau))
+    # Left rectangle rule on a decreasing function overestimates by at most Ts (f(0) - f(T)).
+    assert 0 < ise(s, TS)[0] - ise_exact <= TS * x0**2
+    assert 0 < iae(s, TS)[0] - iae_exact <= TS * x0
+    # And it is exactly the geometric sum.
+    r = np.exp(-TS / tau)
+    assert ise(s, TS)[0] == pytest.approx(TS * x0**2 * (1 - r ** (2 * n)) / (1 - r**2), rel=1e-12)
+    assert iae(-s, TS)[0] == pytest.approx(TS * x0 * (1 - r**n) / (1 - r), rel=1e-12)
+
+
+def test_fell():
+    x = np.array([[0.1, 1.5, np.pi / 2, 0.0], [0.1, -1.6, 0.0, 0.0], [0.1, 1.5708, 0.0, 0.0]])
+    assert fell(x).tolist() == [False, True, True]
+    assert fell(x, limit=2.0).tolist() == [False, False, False]
+
+
+def test_band_validation():
+    with pytest.raises(ValueError, match="kind"):
+        Band("percent", 0.02)
+    for bad in (0.0, -0.1, np.inf, np.nan):
+        with pytest.raises(ValueError, match="band value"):
+            Band("relative", bad)
+
+
+# ---------------------------------------------------------------- cross-check: python-control
+
+
+@pytest.mark.parametrize("kind, zeta", [("over", 1.5), ("critical", 1.0), ("under", 0.3)])
+def test_against_control_step_info(kind, zeta):
+    # python-control's step_info measures a step to a final value; a response regulated to
+    # zero from x1(0) becomes one with y = 1 - x1/x1(0) (from 0 to 1), with the final value
+    # given as 1 (its default would be the last sample). Its SettlingTime is a sample time
+    # T[k] with the "outside" test |y - 1| >= 2 %, ours |x1| > 2 % |x1(0)|: both are
+    # quantised to the same grid (sample k at k Ts), so they agree exactly; they could differ
+    # by one sample only if a sample lay on the band edge to within rounding
+    # (1 - (1 - r) vs r), which none of these does. Overshoot of y past 1 is the excursion
+    # of x1 past 0, so those agree to rounding.
+    wn, x0, n = 15.0, 0.12, 2000
+    sys = control.ss([[0, 1], [-(wn**2), -2 * zeta * wn]], [[0], [1]], [[1, 0]], [[0]])
+    t = np.arange(n) * TS
+    resp = control.initial_response(sys, T=t, X0=[x0, 0.0])
+    x1 = np.asarray(resp.outputs).reshape(-1)
+    info = control.step_info(1 - x1 / x1[0], T=t, yfinal=1.0, SettlingTimeThreshold=0.02)
+    st = settling_time(x1[None, :], TS)[0]
+    assert np.isfinite(st)
+    assert st == pytest.approx(info["SettlingTime"], abs=1e-12)
+    # Against the analytic value where there is one.
+    if kind == "under":
+        assert info["Overshoot"] == pytest.approx(
+            100 * np.exp(-zeta * np.pi / np.sqrt(1 - zeta**2)), rel=1e-4
+        )
+    assert overshoot_pct(x1[None, :])[0] == pytest.approx(info["Overshoot"], abs=1e-9)
+    if kind == "under":
+        assert info["Overshoot"] > 10
+    else:
+        assert info["Overshoot"] == 0
+
+
+# ---------------------------------------------------------------- summarise
+
+SUMMARY_COLUMNS = [
+    "settling_time_s",
+    "settling_samples",
+    "settled",
+    "overshoot_pct",
+    "x2_settling_time_s",
+    "peak_abs_u",
+    "frac_at_bound",
+    "ise_x1",
+    "iae_x1",
+    "final_abs_x1",
+    "final_wheel_speed",
+    "peak_abs_wheel_speed",
+    "fell",
+    "diverged",
+]
+
+
+def test_summarise_columns_and_consistency():
+    traj = simulate("ioc", [[0.12, 0.0], [0.05, 0.0], [1.0, 0.0]], 1000, u_bound=10.0)
+    m = summarise(traj)
+    assert list(m) == SUMMARY_COLUMNS
+    for col in m.values():
+        assert np.shape(col) == (3,)
+    settled = m["settled"]
+    np.testing.assert_array_equal(settled, np.isfinite(m["settling_time_s"]))
+    np.testing.assert_array_equal(
+        m["settling_samples"][settled], np.rint(m["settling_time_s"][settled] / TS)
+    )
+    assert np.all(m["settling_samples"][~settled] == -1)
+    np.testing.assert_allclose(m["peak_abs_u"], np.max(np.abs(traj.u), axis=1))
+    np.testing.assert_allclose(m["final_wheel_speed"], traj.wheel_speed[:, -1])
+    # x2 band relative to max |x2| of each run.
+    for i in range(3):
+        ref = np.max(np.abs(traj.x2[i]))
+        st2 = settling_time(traj.x2[i : i + 1], TS, reference=np.array([ref]))[0]
+        assert m["x2_settling_time_s"][i] == st2
+    # 1 rad is far beyond the 7.9 deg holding limit: the bar falls, the others do not.
+    assert m["fell"].tolist() == [False, False, True]
