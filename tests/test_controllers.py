@@ -293,3 +293,13 @@ def test_duplicate_registration_refused():
     with pytest.raises(ValueError, match="already registered"):
         register(clone)
     assert controllers.get("ioc") is existing
+
+
+def test_laws_called_directly_refuse_unknown_options():
+    x, p = np.array([0.1]), {"q21": np.array([1.0]), "q22": np.array([1.0])}
+    with pytest.raises(ValueError, match="f variant"):
+        ioc_closed_law(x, x, p, _model(**PAPER, n=1), f_variant="typo")
+    with pytest.raises(ValueError, match="f variant"):
+        ioc_general_law(x, x, {**p, "q11": x, "q12": x}, _model(**PAPER, n=1), f_variant="typo")
+    with pytest.raises(ValueError, match="scaling"):
+        lyapunov_law(x, x, {"k1": x, "k2": x}, _model(**PAPER, n=1), scaling="typo")

@@ -15,8 +15,18 @@ from rwp.controllers.registry import ControllerDef, Params, register
 SCALINGS = ("printed", "ref8")
 
 
+#: Gain factor of Eqs. (34)-(35) per scaling: as printed ``1/(Ts b)``, or ref. [8]'s ``1/b``.
+_SCALE = {
+    "printed": lambda model: 1.0 / (model["Ts"] * model["b"]),
+    "ref8": lambda model: 1.0 / model["b"],
+}
+
+
 def _scale(model: Params, scaling: str) -> NDArray:
-    return 1.0 / (model["Ts"] * model["b"]) if scaling == "printed" else 1.0 / model["b"]
+    try:
+        return _SCALE[scaling](model)
+    except KeyError:
+        raise ValueError(f"unknown scaling {scaling!r}; expected one of {SCALINGS}") from None
 
 
 def lyapunov_law(x1: NDArray, x2: NDArray, p: Params, model: Params, scaling: str) -> NDArray:

@@ -6,7 +6,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from rwp.controllers.registry import ControllerDef, Params, register
-from rwp.model import discrete_f, discrete_g
+from rwp.model import F_VARIANTS, discrete_f, discrete_g
 
 #: Appendix 1, line 9: ``Q = [12e3, 2e4; 32e6, 12e5]`` (row-major; not symmetric).
 APPENDIX_Q = ((12e3, 2e4), (32e6, 12e5))
@@ -61,6 +61,8 @@ def ioc_closed_law(x1: NDArray, x2: NDArray, p: Params, model: Params, f_variant
     enter: since ``g = [0, -Ts b]``, the first row of Q is multiplied by zero.
     """
     a, b, Ts = model["a"], model["b"], model["Ts"]
+    if f_variant not in F_VARIANTS:
+        raise ValueError(f"unknown f variant {f_variant!r}; expected one of {F_VARIANTS}")
     f1 = (Ts * a if f_variant == "appendix" else Ts) * x2 + x1
     f2 = Ts * a * np.sin(x1) + x2
     tb = Ts * b
@@ -79,7 +81,7 @@ IOC = register(
         name="ioc",
         law=ioc_closed_law,
         defaults={"q21": APPENDIX_Q[1][0], "q22": APPENDIX_Q[1][1]},
-        options={"f_variant": ("paper", "appendix")},
+        options={"f_variant": F_VARIANTS},
         equation="Eq. (33)",
         description="Inverse optimal control, closed form",
     )
@@ -90,7 +92,7 @@ IOC_GENERAL = register(
         name="ioc_general",
         law=ioc_general_law,
         defaults=dict(_Q_DEFAULTS),
-        options={"f_variant": ("paper", "appendix")},
+        options={"f_variant": F_VARIANTS},
         equation="Eqs. (8)-(11)",
         description="Inverse optimal control, general form",
     )
