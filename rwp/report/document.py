@@ -1,0 +1,62 @@
+"""The report as a list of plain blocks, rendered to Markdown and HTML by separate modules.
+
+Every cell is already a string here (see :mod:`rwp.report.formatting`), so both renderers
+print the same numbers.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class Heading:
+    """A section heading; ``anchor`` is its HTML id."""
+
+    level: int
+    text: str
+    anchor: str = ""
+
+
+@dataclass(frozen=True)
+class Paragraph:
+    """Running text. ``style`` is ``text``, ``note`` (small print) or ``missing``
+    (an optional input that is not available)."""
+
+    text: str
+    style: str = "text"
+
+
+@dataclass(frozen=True)
+class Image:
+    """A PNG figure; ``path`` is relative to the results root."""
+
+    path: str
+    caption: str
+
+
+@dataclass(frozen=True)
+class Table:
+    """A table of formatted cells; ``row_classes`` (optional) colour rows in HTML."""
+
+    header: tuple[str, ...]
+    rows: tuple[tuple[str, ...], ...]
+    caption: str = ""
+    row_classes: tuple[str, ...] = ()
+    css_class: str = ""
+
+
+@dataclass(frozen=True)
+class Fields:
+    """Name/value pairs shown as a compact list (title, setup, reading, ...)."""
+
+    items: tuple[tuple[str, str], ...]
+
+
+Block = Heading | Paragraph | Image | Table | Fields
+
+
+def slug(text: str) -> str:
+    """An HTML id made of ``[a-z0-9-]`` from any text."""
+    return re.sub(r"[^a-z0-9]+", "-", text.lower()).strip("-") or "section"

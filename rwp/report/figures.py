@@ -1,0 +1,447 @@
+"""Figures in the paper's form, per experiment and side by side across setups.
+
+- Fig. 2 (Section 4.1): three panels, (a) x1, (b) x2, (c) u against samples k, one curve per
+  q21 of the IOC law Eq. (33).
+- Fig. 3 (Section 4.2): x1 against samples for each controller (IOC Eq. (33), Lyapunov
+  Eq. (34), IDA-PBC Eq. (35)).
+- A wheel-speed panel per experiment (the wheel, ``theta'' = c u`` of Eq. (1)).
+
+The continuous-time reference (``x1_ref`` etc. in ``trajectories.csv``) is drawn dashed in
+the colour of its run. Runs that fell (|x1| left the holding region) or diverged are marked in
+the legend. Figures use the object-oriented API only (``Figure()``, no pyplot state), and
+identical inputs give identical files (:func:`figure_bytes`).
+"""
+
+from __future__ import annotations
+
+import io
+import numbers
+import os
+import tempfile
+import textwrap
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import matplotlib as mpl
+import numpy as np
+import pandas as pd
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+
+from rwp.report.results import Experiment, load_experiments
+
+#: Panels of Fig. 2: trajectory column, panel title, axis label.
+FIG2_PANELS = (
+    ("x1", "(a) angle of the pendulum $x_1$", "$x_1$ [rad]"),
+    ("x2", "(b) speed of the pendulum $x_2$", "$x_2$ [rad/s]"),
+    ("u", "(c) control input $u$", "$u$"),
+)
+FIG3_PANEL = ("x1", "angle of the pendulum $x_1$", "$x_1$ [rad]")
+WHEEL_PANEL = ("wheel_speed", "wheel speed", "wheel speed [rad/s]")
+
+#: q21 is shown in units of 1e6 in Fig. 2's legend, as in the paper's text.
+Q21_UNIT = 1e6
+
+#: Columns that, when they vary between runs of one experiment, are added to curve labels.
+VARYING_COLUMNS = (
+    "controller",
+    "q21",
+    "q22",
+    "x1_0_deg",
+    "x2_0",
+    "u_bound",
+    "f_variant",
+    "scaling",
+    "a",
+    "b",
+    "c",
+    "Ts",
+    "band_value",
+)
+
+#: Legends with more entries than this are left off (the caption says how many runs).
+MAX_LEGEND_ENTRIES = 16
+
+PNG_METADATA: dict[str, Any] = {"Software": None}
+SVG_METADATA: dict[str, Any] = {"Date": None}
+DETERMINISTIC_RC = {"svg.hashsalt": "rwp", "svg.fonttype": "none"}
+
+
+@dataclass(frozen=True)
+class Curve:
+    """One run's sampled signals and its legend label."""
+
+    run_id: Any
+    label: str
+    k: np.ndarray
+    signals: dict[str, np.ndarray] = field(repr=False)
+
+    def ref(self, name: str) -> np.ndarray | None:
+        """The continuous reference of ``name`` if it holds any finite sample."""
+        values = self.signals.get(f"{name}_ref")
+        if values is None or not np.isfinite(values).any():
+            return None
+        return values
+
+
+def _as_bool(values: pd.Series) -> np.ndarray:
+    """``True``/``False`` columns as read from CSV (bool, or strings where NaN mixed in)."""
+    if values.dtype == bool:
+        return values.to_numpy()
+    text = values.astype(str).str.strip().str.lower()
+    return text.isin(("true", "1", "1.0", "yes")).to_numpy()
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, numbers.Real) and not isinstance(value, bool | np.bool_)
+
+
+def _fmt(value: Any) -> str:
+    if _is_number(value):
+        if np.isinf(value):
+            return "none" if value > 0 else "-inf"
+        return f"{value:.4g}"
+    return str(value)
+
+
+def _varying(metrics: pd.DataFrame, exclude: str) -> list[str]:
+    """Columns of :data:`VARYING_COLUMNS` that vary between runs of the same controller.
+
+    A column that only differs between controllers (a law's own parameter, empty for the
+    others) is named by the controller label already, so it is not repeated.
+    """
+    has_controller = "controller" in metrics.columns
+    cols = []
+    for col in VARYING_COLUMNS:
+        if col == exclude or col not in metrics.columns:
+            continue
+        text = metrics[col].astype(str)
+        if has_controller and col != "controller":
+            spread = text.groupby(metrics["controller"].astype(str)).nunique(dropna=False).max()
+        else:
+            spread = text.nunique(dropna=False)
+        if spread > 1:
+            cols.append(col)
+    return cols
+
+
+def _status(row: pd.Series) -> str:
+    marks = [name for name in ("fell", "diverged") if name in row and bool(row[name])]
+    return f" [{', '.join(marks)}]" if marks else ""
+
+
+def build_curves(metrics: pd.DataFrame, traj: pd.DataFrame, kind: str) -> list[Curve]:
+    """One :class:`Curve` per run that has trajectories, in a deterministic order.
+
+    Fig. 2 orders and labels runs by q21 (in units of 1e6); other kinds by controller label
+    in run order. Columns that vary between runs (:data:`VARYING_COLUMNS`) are added to the
+    label, and runs that fell or diverged are marked ``[fell]`` / ``[diverged]``.
+    """
+    metrics = metrics.copy()
+    for flag in ("fell", "diverged"):
+        if flag in metrics.columns:
+            metrics[flag] = _as_bool(metrics[flag])
+    primary = "q21" if kind == "fig2" and "q21" in metrics.columns else "controller"
+    if primary not in metrics.columns:
+        primary = "run_id"
+    sort_keys = [primary, "run_id"] if primary != "run_id" else ["run_id"]
+    metrics = metrics.sort_values(sort_keys, kind="stable")
+    extra = _varying(metrics, exclude=primary)
+    groups = {rid: g.sort_values("k") for rid, g in traj.groupby("run_id", sort=True)}
+    names = [c for c in traj.columns if c not in ("run_id", "k", "t")]
+    curves = []
+    for _, row in metrics.iterrows():
+        group = groups.get(row["run_id"])
+        if group is None:
+            continue
+        value = row[primary]
+        if primary == "q21" and _is_number(value) and np.isfinite(value):
+            label = f"{value / Q21_UNIT:g}"
+        else:
+            label = _fmt(value)
+        if extra:
+            label += " (" + ", ".join(f"{c}={_fmt(row[c])}" for c in extra) + ")"
+        label += _status(row)
+        signals = {n: group[n].to_numpy(dtype=float) for n in names}
+        curves.append(Curve(row["run_id"], label, group["k"].to_numpy(), signals))
+    return curves
+
+
+def _bounds(metrics: pd.DataFrame) -> list[float]:
+    if "u_bound" not in metrics.columns:
+        return []
+    values = pd.to_numeric(metrics["u_bound"], errors="coerce").to_numpy(dtype=float)
+    return sorted({float(v) for v in values if np.isfinite(v)})
+
+
+def draw_panel(
+    ax: Axes,
+    curves: Sequence[Curve],
+    signal: str,
+    *,
+    title: str,
+    ylabel: str,
+    bounds: Sequence[float] = (),
+) -> bool:
+    """Draw ``signal`` of every curve against samples on ``ax``; reference dashed.
+
+    Returns whether any continuous reference was drawn.
+    """
+    colours = mpl.rcParams["axes.prop_cycle"].by_key()["color"]
+    any_ref = False
+    for i, curve in enumerate(curves):
+        colour = colours[i % len(colours)]
+        ax.plot(curve.k, curve.signals[signal], color=colour, lw=1.3, label=curve.label)
+        ref = curve.ref(signal)
+        if ref is not None:
+            ax.plot(curve.k, ref, color=colour, lw=1.0, ls="--", label="_nolegend_")
+            any_ref = True
+    for bound in bounds:
+        for sign in (1.0, -1.0):
+            ax.axhline(sign * bound, color="0.5", lw=0.8, ls=":", label="_nolegend_")
+    ax.set_title(title, fontsize=10)
+    ax.set_xlabel("samples $k$")
+    ax.set_ylabel(ylabel)
+    ax.grid(True, lw=0.4, alpha=0.6)
+    return any_ref
+
+
+def _legend(ax: Axes, curves: Sequence[Curve], title: str, any_ref: bool) -> None:
+    if len(curves) > MAX_LEGEND_ENTRIES:
+        return
+    handles, labels = ax.get_legend_handles_labels()
+    if any_ref:
+        handles.append(Line2D([], [], color="0.3", ls="--", lw=1.0))
+        labels.append("continuous reference")
+    if handles:
+        ax.legend(handles, labels, title=title, fontsize=7, title_fontsize=8, loc="best")
+
+
+def _legend_title(kind: str) -> str:
+    return r"$q_{21}$ [$\times 10^6$]" if kind == "fig2" else "controller"
+
+
+def _heading(spec: Any) -> str:
+    figure = getattr(spec, "figure", None)
+    title = getattr(figure, "title", None) or getattr(spec, "title", "") or ""
+    setup = getattr(spec, "setup", "") or ""
+    return f"{title} [{setup}]" if setup else str(title)
+
+
+def _fig2(heading: str, curves: Sequence[Curve], bounds: Sequence[float]) -> Figure:
+    fig = Figure(figsize=(7.0, 8.0), layout="constrained")
+    axes = fig.subplots(3, 1, sharex=True)
+    any_ref = False
+    for ax, (signal, title, ylabel) in zip(axes, FIG2_PANELS, strict=True):
+        any_ref |= draw_panel(
+            ax, curves, signal, title=title, ylabel=ylabel, bounds=bounds if signal == "u" else ()
+        )
+    _legend(axes[0], curves, _legend_title("fig2"), any_ref)
+    fig.suptitle(heading, fontsize=11)
+    return fig
+
+
+def _single(
+    heading: str, curves: Sequence[Curve], panel: tuple[str, str, str], kind: str
+) -> Figure:
+    fig = Figure(figsize=(7.0, 4.0), layout="constrained")
+    ax = fig.subplots()
+    signal, title, ylabel = panel
+    any_ref = draw_panel(ax, curves, signal, title=title, ylabel=ylabel)
+    _legend(ax, curves, _legend_title(kind), any_ref)
+    fig.suptitle(heading, fontsize=11)
+    return fig
+
+
+def experiment_figures(
+    spec: Any, metrics_df: pd.DataFrame, traj_df: pd.DataFrame | None
+) -> dict[str, Figure]:
+    """Figures of one simulation experiment, keyed by file stem.
+
+    Parameters
+    ----------
+    spec : simulation spec
+        Read duck-typed: ``spec.figure.kind`` (``fig2`` | ``fig3`` | ``none``),
+        ``spec.figure.title``, ``spec.title``, ``spec.setup``.
+    metrics_df : DataFrame
+        The experiment's ``metrics.csv`` rows (``run_id``, ``controller``, ``q21``, ``fell``,
+        ``diverged``, ...).
+    traj_df : DataFrame or None
+        Long-format trajectories (``run_id, k, x1, x2, u, wheel_speed`` and optionally the
+        ``*_ref`` columns). None or empty: no figures (metrics-only experiment).
+
+    Returns
+    -------
+    dict
+        ``"fig2"`` (Fig. 2's three panels, Eq. (33) swept over q21) or ``"fig3"`` (x1 per
+        controller, Eqs. (33)-(35)) according to ``spec.figure.kind``, and ``"wheel_speed"``.
+    """
+    if traj_df is None or traj_df.empty:
+        return {}
+    kind = str(getattr(getattr(spec, "figure", None), "kind", "none") or "none")
+    curves = build_curves(metrics_df, traj_df, kind)
+    if not curves:
+        return {}
+    heading = _heading(spec)
+    figures: dict[str, Figure] = {}
+    if kind == "fig2":
+        figures["fig2"] = _fig2(heading, curves, _bounds(metrics_df))
+    elif kind == "fig3":
+        figures["fig3"] = _single(heading, curves, FIG3_PANEL, kind)
+    if "wheel_speed" in traj_df.columns:
+        figures["wheel_speed"] = _single(heading, curves, WHEEL_PANEL, kind)
+    return figures
+
+
+def _count(metrics: pd.DataFrame, flag: str) -> int:
+    return int(_as_bool(metrics[flag]).sum()) if flag in metrics.columns else 0
+
+
+def experiment_captions(spec: Any, metrics_df: pd.DataFrame) -> dict[str, str]:
+    """Captions for the figures of :func:`experiment_figures` (for ``manifest.json``).
+
+    Counts of runs that fell or diverged are taken from ``metrics_df``.
+    """
+    title = getattr(spec, "title", "") or ""
+    setup = getattr(spec, "setup", "") or ""
+    reading = getattr(spec, "reading", "") or ""
+    n = len(metrics_df)
+    status = (
+        f"{n} runs; {_count(metrics_df, 'fell')} fell, {_count(metrics_df, 'diverged')} diverged."
+    )
+    context = f"{title} (setup: {setup}; reading: {reading}). {status}"
+    ref = " Dashed: continuous-time reference."
+    return {
+        "fig2": "Fig. 2 form: (a) x1, (b) x2, (c) u against samples k, one curve per q21 "
+        f"(legend in units of 1e6), Eq. (33); dotted: the input bound. {context}{ref}",
+        "fig3": f"Fig. 3 form: x1 of each controller against samples k. {context}{ref}",
+        "wheel_speed": f"Wheel speed against samples k. {context}{ref}",
+    }
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """A side-by-side figure across setups, its caption and the experiments it shows."""
+
+    key: str
+    figure: Figure
+    caption: str
+    experiments: tuple[str, ...]
+
+
+def _column_title(exp: Experiment, width: int) -> str:
+    head = textwrap.fill(f"{exp.title} [{exp.setup}]", width)
+    reading = textwrap.fill(exp.reading, width) if exp.reading else ""
+    return f"{head}\n{reading}" if reading else head
+
+
+def _comparison(kind: str, experiments: Sequence[Experiment]) -> Comparison | None:
+    columns = []
+    for exp in experiments:
+        metrics, traj = exp.metrics(), exp.trajectories()
+        if metrics is None or traj is None or traj.empty:
+            continue
+        curves = build_curves(metrics, traj, kind)
+        if curves:
+            columns.append((exp, curves, _bounds(metrics)))
+    if not columns:
+        return None
+    panels = FIG2_PANELS if kind == "fig2" else (FIG3_PANEL,)
+    n = len(columns)
+    fig = Figure(figsize=(4.2 * n, 2.9 * len(panels) + 1.4), layout="constrained")
+    axes = np.atleast_2d(fig.subplots(len(panels), n, squeeze=False))
+    for j, (exp, curves, bounds) in enumerate(columns):
+        any_ref = False
+        for i, (signal, title, ylabel) in enumerate(panels):
+            ax = axes[i, j]
+            any_ref |= draw_panel(
+                ax,
+                curves,
+                signal,
+                title=title,
+                ylabel=ylabel,
+                bounds=bounds if signal == "u" else (),
+            )
+        _legend(axes[0, j], curves, _legend_title(kind), any_ref)
+        axes[0, j].set_title(_column_title(exp, 44) + "\n" + panels[0][1], fontsize=8.5)
+    label = "Fig. 2" if kind == "fig2" else "Fig. 3"
+    fig.suptitle(f"{label} across setups", fontsize=12)
+    described = "; ".join(
+        f"{exp.title} [{exp.setup}]: {exp.reading}" if exp.reading else f"{exp.title} [{exp.setup}]"
+        for exp, _, _ in columns
+    )
+    what = (
+        "(a) x1, (b) x2, (c) u against samples, one curve per q21"
+        if kind == "fig2"
+        else "x1 of each controller against samples"
+    )
+    caption = (
+        f"{label} side by side, one column per setup (as printed first, then readings, then "
+        f"reconstructed): {what}. Columns: {described}."
+    )
+    names = tuple(exp.name for exp, _, _ in columns)
+    return Comparison(f"{kind}_comparison", fig, caption, names)
+
+
+def comparisons(results_root: Path) -> list[Comparison]:
+    """Side-by-side Fig. 2 and Fig. 3 across all experiments with that figure kind.
+
+    Experiments come in the report's order (as printed, readings, reconstructed; then by
+    name); experiments without trajectories are left out.
+    """
+    experiments = [e for e in load_experiments(Path(results_root)) if e.kind == "simulation"]
+    out = []
+    for kind in ("fig2", "fig3"):
+        chosen = [e for e in experiments if e.figure_kind() == kind]
+        comparison = _comparison(kind, chosen)
+        if comparison is not None:
+            out.append(comparison)
+    return out
+
+
+def comparison_figures(results_root: Path) -> dict[str, Figure]:
+    """``{"fig2_comparison": Figure, "fig3_comparison": Figure}`` (keys present if drawable).
+
+    Reads ``manifest.json``, ``metrics.csv`` and ``trajectories.csv`` of every experiment
+    under ``results_root``; see :func:`comparisons`.
+    """
+    return {c.key: c.figure for c in comparisons(results_root)}
+
+
+def figure_bytes(fig: Figure, fmt: str) -> bytes:
+    """Render ``fig`` as ``png`` or ``svg`` bytes, deterministically.
+
+    SVG ids use a fixed hash salt and no date is written; PNG carries no software stamp.
+    """
+    metadata = {"png": PNG_METADATA, "svg": SVG_METADATA}[fmt]
+    buffer = io.BytesIO()
+    with mpl.rc_context(DETERMINISTIC_RC):
+        fig.savefig(buffer, format=fmt, metadata=metadata)
+    return buffer.getvalue()
+
+
+def write_bytes_atomic(path: Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` through a temporary file in the same folder and a rename."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as handle:
+            handle.write(data)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def save_figure(fig: Figure, directory: Path, stem: str) -> tuple[Path, Path]:
+    """Write ``<directory>/<stem>.png`` and ``.svg`` atomically; returns both paths."""
+    paths = []
+    for fmt in ("png", "svg"):
+        path = Path(directory) / f"{stem}.{fmt}"
+        write_bytes_atomic(path, figure_bytes(fig, fmt))
+        paths.append(path)
+    return paths[0], paths[1]

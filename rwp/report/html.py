@@ -1,0 +1,101 @@
+"""Render report blocks as one self-contained HTML page.
+
+Figures are embedded as base64 PNG data URIs and the style sheet is inline, so the page
+loads no external resource and opens offline. The only links are to anchors in the page.
+"""
+
+from __future__ import annotations
+
+import base64
+from collections.abc import Mapping, Sequence
+from html import escape
+
+from rwp.report.document import Block, Fields, Heading, Image, Paragraph, Table
+
+CSS = """
+body { font-family: system-ui, -apple-system, "Segoe UI", sans-serif; margin: 2em auto;
+       max-width: 1200px; padding: 0 1em; color: #1b1b1b; line-height: 1.45; }
+h1 { font-size: 1.6em; } h2 { border-bottom: 1px solid #ccc; margin-top: 2em; }
+h3 { margin-top: 1.6em; }
+nav ul { columns: 2; }
+.note { color: #555; font-size: 0.92em; }
+.missing { background: #fff4e0; border-left: 4px solid #e0a030; padding: 0.4em 0.8em; }
+figure { margin: 1.2em 0; } figure img { max-width: 100%; height: auto; border: 1px solid #ddd; }
+figcaption { font-size: 0.9em; color: #333; margin-top: 0.3em; }
+.table-wrap { overflow-x: auto; margin: 0.8em 0 1.2em; }
+table { border-collapse: collapse; font-size: 0.86em; }
+th, td { border: 1px solid #ccc; padding: 0.25em 0.5em; text-align: left; vertical-align: top; }
+th { background: #f0f0f0; }
+caption { caption-side: top; text-align: left; font-style: italic; padding-bottom: 0.3em; }
+tr.verdict-reproduced td { background: #e3f5e1; }
+tr.verdict-not-reproduced td { background: #fbe3e1; }
+tr.verdict-not-applicable td { background: #eeeeee; }
+dl.fields { display: grid; grid-template-columns: max-content auto; gap: 0.1em 1em; }
+dl.fields dt { font-weight: 600; } dl.fields dd { margin: 0; }
+"""
+
+
+def _table(table: Table) -> str:
+    cls = f' class="{escape(table.css_class)}"' if table.css_class else ""
+    parts = [f'<div class="table-wrap"><table{cls}>']
+    if table.caption:
+        parts.append(f"<caption>{escape(table.caption)}</caption>")
+    parts.append("<thead><tr>" + "".join(f"<th>{escape(h)}</th>" for h in table.header))
+    parts.append("</tr></thead><tbody>")
+    for i, row in enumerate(table.rows):
+        rc = table.row_classes[i] if i < len(table.row_classes) else ""
+        attr = f' class="{escape(rc)}"' if rc else ""
+        parts.append(f"<tr{attr}>" + "".join(f"<td>{escape(c)}</td>" for c in row) + "</tr>")
+    parts.append("</tbody></table></div>")
+    return "\n".join(parts)
+
+
+def _block(block: Block, images: Mapping[str, bytes]) -> str:
+    if isinstance(block, Heading):
+        anchor = f' id="{escape(block.anchor)}"' if block.anchor else ""
+        return f"<h{block.level}{anchor}>{escape(block.text)}</h{block.level}>"
+    if isinstance(block, Paragraph):
+        cls = "" if block.style == "text" else f' class="{escape(block.style)}"'
+        return f"<p{cls}>{escape(block.text)}</p>"
+    if isinstance(block, Image):
+        data = base64.b64encode(images[block.path]).decode("ascii")
+        return (
+            f'<figure><img src="data:image/png;base64,{data}" alt="{escape(block.caption)}">'
+            f"<figcaption>{escape(block.caption)}</figcaption></figure>"
+        )
+    if isinstance(block, Table):
+        return _table(block)
+    if isinstance(block, Fields):
+        items = "".join(
+            f"<dt>{escape(name)}</dt><dd>{escape(value)}</dd>" for name, value in block.items
+        )
+        return f'<dl class="fields">{items}</dl>'
+    raise TypeError(f"unknown block {type(block).__name__}")
+
+
+def _contents(blocks: Sequence[Block]) -> str:
+    items = [
+        f'<li><a href="#{escape(b.anchor)}">{escape(b.text)}</a></li>'
+        for b in blocks
+        if isinstance(b, Heading) and b.level == 2 and b.anchor
+    ]
+    return f"<nav><h2>Contents</h2><ul>{''.join(items)}</ul></nav>" if items else ""
+
+
+def to_html(blocks: Sequence[Block], images: Mapping[str, bytes], title: str) -> str:
+    """The whole report as one HTML page; ``images`` maps each Image path to PNG bytes."""
+    body = [_block(block, images) for block in blocks]
+    heading, rest = (
+        (body[:1], body[1:]) if blocks and isinstance(blocks[0], Heading) else ([], body)
+    )
+    return (
+        '<!DOCTYPE html>\n<html lang="en">\n<head>\n<meta charset="utf-8">\n'
+        '<meta name="viewport" content="width=device-width, initial-scale=1">\n'
+        f"<title>{escape(title)}</title>\n<style>{CSS}</style>\n</head>\n<body>\n"
+        + "\n".join(heading)
+        + "\n"
+        + _contents(blocks)
+        + "\n"
+        + "\n".join(rest)
+        + "\n</body>\n</html>\n"
+    )
