@@ -227,3 +227,19 @@ def test_single_sample_run():
     traj = simulate("ioc", [0.1, 0.0], 1, u_bound=10.0)
     assert traj.x1.shape == (1, 1) and traj.u.shape == (1, 1)
     assert np.isfinite(traj.u[0, 0]) and abs(traj.u[0, 0]) <= 10.0
+
+
+def test_appendix_variant_unsaturated_diverges_as_its_linear_loop_predicts():
+    # Appendix 1's f (Ts a x2 + x1) puts a closed-loop eigenvalue of the linearised loop
+    # outside the unit circle (near -1.54); eq. (6)'s f gives two stable real eigenvalues.
+    plant = Plant()
+    a, b, Ts = plant.a, plant.b, plant.Ts
+    q21, q22 = 32e6, 12e5
+    c = Ts * b / (1 + 0.5 * q22 * (Ts * b) ** 2)
+    _, _, Ad, Bd = linearised(plant)
+    for variant, f1_gain, unstable in (("paper", Ts, False), ("appendix", Ts * a, True)):
+        K = -c * np.array([q21 + q22 * Ts * a, q21 * f1_gain + q22])
+        rho = np.max(np.abs(np.linalg.eigvals(Ad - Bd @ K[None, :])))
+        traj = simulate("ioc", [0.12, 0.0], 1000, options={"f_variant": variant})
+        assert (rho > 1) == unstable
+        assert bool(traj.diverged[0]) == unstable
