@@ -165,7 +165,7 @@ def simulate(
         sub_p = {key: val[alive] for key, val in p.items()}
         sub_m = {key: val[alive] for key, val in model.items()}
         with np.errstate(all="ignore"):
-            uk = np.clip(definition.law(s1, s2, sub_p, sub_m, **opts), -bound[alive], bound[alive])
+            uk = controllers.saturate(definition.law(s1, s2, sub_p, sub_m, **opts), bound[alive])
         u[alive, k] = uk
         if k == n_samples - 1:
             break
