@@ -73,6 +73,9 @@ class Selection(_Strict):
                 op, value = next(iter(cond.items()))
                 if op in ("in", "not_in") and not isinstance(value, list):
                     raise ValueError(f"where.{column}.{op}: expected a list")
+                numeric = isinstance(value, int | float) and not isinstance(value, bool)
+                if op in ("lt", "le", "gt", "ge") and not numeric:
+                    raise ValueError(f"where.{column}.{op}: expected a number, got {value!r}")
         return self
 
 

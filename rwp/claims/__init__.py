@@ -1,0 +1,24 @@
+"""Published claims as data (``experiments/claims.yaml``), their evaluation (``rwp check``)
+and the register of deviations between the paper's parts (``experiments/deviations.yaml``)."""
+
+from rwp.claims.evaluate import (
+    COLUMNS,
+    VERDICTS,
+    ClaimsError,
+    check,
+    golden_differences,
+    load_claims,
+    read_claims_csv,
+    write_golden,
+)
+
+__all__ = [
+    "COLUMNS",
+    "VERDICTS",
+    "ClaimsError",
+    "check",
+    "golden_differences",
+    "load_claims",
+    "read_claims_csv",
+    "write_golden",
+]

@@ -1,0 +1,234 @@
+"""Reduce result rows to a claim's measured value and compare it with the published value.
+
+Pure functions over ``pandas`` frames and ``numpy`` arrays, shared by ``rwp check``
+(:mod:`rwp.claims.evaluate`, one experiment at a time, no grouping) and by the
+reconstruction search (:mod:`rwp.analyses.search`, thousands of candidate setups at once,
+grouped by the setup columns), so that both score a claim with the same code.
+
+A reduction returns a frame with the group columns (none for ``rwp check``) and
+``value`` (the measured value), ``n`` (rows selected) and ``n_fell`` (selected runs whose
+bar fell or that diverged, where the rows carry a ``fell`` column).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from numpy.typing import ArrayLike, NDArray
+
+from rwp.claims.schema import Comparison, Measure, Selection
+
+
+class SelectionError(Exception):
+    """A selection cannot be evaluated on these rows (missing column, no rows, ambiguity)."""
+
+
+def _as_bool(series: pd.Series) -> pd.Series:
+    if series.dtype == bool:
+        return series
+    mapped = series.map({True: True, False: False, "True": True, "False": False})
+    return mapped.astype("boolean").fillna(False).astype(bool)
+
+
+def condition_mask(frame: pd.DataFrame, column: str, cond: Any) -> NDArray:
+    """Rows of ``frame`` meeting one ``where`` condition (see :class:`Selection`)."""
+    if column not in frame.columns:
+        raise SelectionError(f"no column {column!r} in the results")
+    series = frame[column]
+    op, value = next(iter(cond.items())) if isinstance(cond, Mapping) else ("eq", cond)
+    if isinstance(value, bool) or op == "finite":
+        if op == "finite":
+            finite = np.isfinite(pd.to_numeric(series, errors="coerce").to_numpy(float))
+            return finite if value else ~finite
+        series = _as_bool(series)
+    if op in ("in", "not_in"):
+        inside = series.isin(list(value)).to_numpy()
+        return inside if op == "in" else ~inside
+    if op in ("lt", "le", "gt", "ge"):
+        numbers = pd.to_numeric(series, errors="coerce").to_numpy(float)
+        with np.errstate(invalid="ignore"):
+            return {
+                "lt": numbers < value,
+                "le": numbers <= value,
+                "gt": numbers > value,
+                "ge": numbers >= value,
+            }[op]
+    equal = (series == value).to_numpy(bool)
+    return equal if op == "eq" else ~equal
+
+
+def describe_where(where: Mapping[str, Any]) -> str:
+    """A short text of a ``where`` mapping, for reasons."""
+    parts = []
+    for column, cond in where.items():
+        op, value = next(iter(cond.items())) if isinstance(cond, Mapping) else ("eq", cond)
+        symbol = {"eq": "=", "ne": "!=", "lt": "<", "le": "<=", "gt": ">", "ge": ">="}.get(op)
+        parts.append(
+            f"{column}{symbol}{value:g}"
+            if symbol and isinstance(value, float)
+            else f"{column}{symbol}{value}"
+            if symbol
+            else f"{column} {op} {value}"
+        )
+    return ", ".join(parts) or "all rows"
+
+
+def select_rows(frame: pd.DataFrame, where: Mapping[str, Any]) -> pd.DataFrame:
+    """The rows of ``frame`` meeting every condition of ``where``."""
+    mask = np.ones(len(frame), dtype=bool)
+    for column, cond in where.items():
+        mask &= condition_mask(frame, column, cond)
+    return frame.loc[mask]
+
+
+def selection_values(rows: pd.DataFrame, selection: Selection) -> pd.Series:
+    """The column (or ``pandas.eval`` expression) a selection reduces, on its rows."""
+    if selection.column is not None:
+        if selection.column not in rows.columns:
+            raise SelectionError(f"no column {selection.column!r} in the results")
+        return rows[selection.column]
+    try:
+        return pd.Series(rows.eval(selection.expr, engine="python"), index=rows.index)
+    except (NameError, KeyError, pd.errors.UndefinedVariableError) as exc:
+        raise SelectionError(f"expression {selection.expr!r}: {exc}") from None
+
+
+def _aggregate(values: pd.Series, how: str, by: Sequence[pd.Series] | None) -> pd.Series:
+    boolean = how in ("all", "any")
+    if boolean:
+        values = _as_bool(values)
+    else:
+        values = pd.to_numeric(values, errors="coerce")
+    if not by:
+        grouped = values.groupby(np.zeros(len(values), dtype=int))
+    else:
+        grouped = values.groupby(list(by), sort=True)
+    if how == "only":
+        counts = grouped.size()
+        if (counts != 1).any():
+            bad = int(counts[counts != 1].iloc[0])
+            raise SelectionError(f"expected exactly one run, found {bad}")
+        return grouped.first()
+    if how == "count":
+        return grouped.size().astype(float)
+    return getattr(grouped, how)()
+
+
+def reduce_selection(
+    frame: pd.DataFrame, selection: Selection, by: Sequence[str] = ()
+) -> pd.DataFrame:
+    """Filter, then aggregate one column per group of ``by``.
+
+    Only the ``by`` columns that are set (not NaN) on the selected rows group them; the
+    result does not depend on the others (the search broadcasts over those).
+
+    Returns
+    -------
+    DataFrame
+        Columns: the group columns used, ``value``, ``n``, ``n_fell``.
+    """
+    rows = select_rows(frame, selection.where)
+    if rows.empty:
+        raise SelectionError(f"no run matches {describe_where(selection.where)}")
+    keys = [k for k in by if k in rows.columns and rows[k].notna().all()]
+    values = selection_values(rows, selection)
+    groups = [rows[k] for k in keys]
+    value = _aggregate(values, selection.aggregate, groups)
+    fell = _as_bool(rows["fell"]) if "fell" in rows.columns else pd.Series(False, rows.index)
+    if keys:
+        n = values.groupby(groups, sort=True).size()
+        n_fell = fell.groupby(groups, sort=True).sum()
+        out = pd.DataFrame({"value": value, "n": n, "n_fell": n_fell}).reset_index()
+        out.columns = [*keys, "value", "n", "n_fell"]
+        return out
+    return pd.DataFrame({"value": [value.iloc[0]], "n": [len(rows)], "n_fell": [int(fell.sum())]})
+
+
+def reduce_measure(frame: pd.DataFrame, measure: Measure, by: Sequence[str] = ()) -> pd.DataFrame:
+    """The measured value of a ``select`` (optionally ``minus``) measure, per group.
+
+    ``minus`` is matched on the group columns both sides share and broadcast over the rest.
+    """
+    if measure.select is None:
+        raise SelectionError("a pair measure needs trajectories (see pair_difference)")
+    left = reduce_selection(frame, measure.select, by)
+    if measure.minus is None:
+        return left
+    right = reduce_selection(frame, measure.minus, by)
+    common = [k for k in left.columns if k in right.columns and k not in ("value", "n", "n_fell")]
+    merged = (
+        left.merge(right, on=common, suffixes=("_l", "_r"))
+        if common
+        else left.merge(right, how="cross", suffixes=("_l", "_r"))
+    )
+    keys = [
+        c
+        for c in merged.columns
+        if c not in {"value_l", "value_r", "n_l", "n_r", "n_fell_l", "n_fell_r"}
+    ]
+    with np.errstate(invalid="ignore"):
+        diff = merged["value_l"].to_numpy(float) - merged["value_r"].to_numpy(float)
+    out = merged[keys].copy()
+    out["value"] = diff
+    out["n"] = merged["n_l"] + merged["n_r"]
+    out["n_fell"] = merged["n_fell_l"] + merged["n_fell_r"]
+    return out.reset_index(drop=True)
+
+
+def pair_difference(left: ArrayLike, right: ArrayLike, relative: bool = True) -> NDArray:
+    """Largest sample-by-sample ``|left - right|`` per run, arrays of shape ``(runs, N)``.
+
+    ``relative``: divided by ``|left[:, 0]|`` (``|x1(0)|`` for x1 trajectories). A run with
+    NaN samples on either side (a divergence) gives ``inf``: the curves do not overlap.
+    """
+    a = np.atleast_2d(np.asarray(left, dtype=float))
+    b = np.atleast_2d(np.asarray(right, dtype=float))
+    with np.errstate(invalid="ignore"):
+        diff = np.abs(a - b)
+    worst = np.where(np.isnan(diff).any(axis=1), np.inf, np.nanmax(np.nan_to_num(diff), axis=1))
+    if relative:
+        scale = np.abs(a[:, 0])
+        with np.errstate(divide="ignore", invalid="ignore"):
+            worst = np.where(scale > 0, worst / scale, np.where(worst > 0, np.inf, 0.0))
+    return worst
+
+
+def _to_bool(x: Any) -> bool | None:
+    """A boolean from a bool, numpy bool, 0/1 number or "True"/"False"; else None."""
+    if isinstance(x, bool | np.bool_):
+        return bool(x)
+    if isinstance(x, str):
+        return {"True": True, "False": False}.get(x)
+    if isinstance(x, int | float | np.number) and x in (0, 1):
+        return bool(x)
+    return None
+
+
+def passes(values: ArrayLike, comparison: Comparison) -> NDArray:
+    """Whether each measured value meets the comparison (see :class:`Comparison`).
+
+    NaN never passes; ``inf`` fails where ``require_finite`` is set.
+    """
+    if isinstance(comparison.value, bool):
+        v = np.asarray(values, dtype=object)
+        flat = [_to_bool(x) for x in v.ravel()]
+        return np.array([f is comparison.value for f in flat], dtype=bool).reshape(v.shape)
+    v = np.asarray(values, dtype=float)
+    target = float(comparison.value)
+    tol = comparison.tolerance
+    with np.errstate(invalid="ignore"):
+        result = {
+            "approx": np.abs(v - target) <= tol,
+            "eq": np.abs(v - target) <= tol,
+            "le": v <= target + tol,
+            "lt": v < target + tol,
+            "ge": v >= target - tol,
+            "gt": v > target - tol,
+        }[comparison.op]
+    result &= ~np.isnan(v)
+    if comparison.require_finite:
+        result &= np.isfinite(v)
+    return result
