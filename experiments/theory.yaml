@@ -1,0 +1,28 @@
+kind: analysis
+analysis: theory_checks
+title: "Lemmas 1-3 checked numerically: Q, Delta V, inequality (12), cost eq. (24)"
+description: >
+  Section 3 asks Q = Q^T > 0 (eq. (8)) and proves Delta V < 0 (Lemma 2, eq. (23)) from
+  inequality (12) and F* = V(x0) (Lemma 3). These checks evaluate each statement for the Q
+  printed in Appendix 1 and for a symmetric positive definite Q with the same second row,
+  which gives the same law eq. (33): on a state grid (inequality (12)) and along the
+  closed-loop runs of the discrete model eq. (4) for the printed setup (76 deg, |u| <= 10),
+  the stabilised setup of ref. [8] (0.12 rad, |u| <= 10), and both unsaturated.
+depends_on: []
+config:
+  q: [[12.0e3, 2.0e4], [32.0e6, 12.0e5]]   # Appendix 1, line 9 (row-major)
+  q11_sym: null        # null: the q11 maximising the linearised decay rate of V (see module)
+  plant: {a: 78.4, b: 1.08, c: 198.0, Ts: 1.0e-3}
+  setups:
+    - {name: printed, x1_0: 76.0, unit: deg, u_bound: 10.0, n_samples: 1000}
+    - {name: printed_unsat, x1_0: 76.0, unit: deg, u_bound: null, n_samples: 1000}
+    - {name: stabilised, x1_0: 0.12, unit: rad, u_bound: 10.0, n_samples: 1000}
+    - {name: stabilised_unsat, x1_0: 0.12, unit: rad, u_bound: null, n_samples: 1000}
+  grid:
+    x1_max_rad: 1.5707963267948966
+    x2_max_rad_s: 10.0
+    n: 401
+    radius_min_exp: -8.0
+    radius_max_exp: 0.0
+    n_radii: 33
+    n_angles: 720
