@@ -1,0 +1,269 @@
+"""Compiled (numba) kernels of the fast simulator: the Euler model eq. (4) under
+``u = sat(G1 x1 + G2 x2 + G3 sin x1)`` (see ``rwp.fast_gains``).
+
+The arithmetic follows ``rwp.simulate.simulate`` operation by operation (same sample
+convention, same divergence rule, NaN after divergence), with ``fastmath=False`` so that
+every operation is IEEE-rounded as numpy rounds it. Importing this module requires numba;
+``rwp.fast`` guards the import and falls back to numpy.
+
+Two kernels:
+
+- :func:`trajectories_kernel` writes full ``(runs, N)`` arrays, one run per ``prange`` item.
+- :func:`metrics_kernel` keeps only per-run accumulators in local scalars (memory
+  independent of ``N`` apart from an optional scratch row of ``N`` samples per block of
+  runs for the x2 band, whose relative reference ``max |x2|`` is known only at the end).
+  ``prange`` runs over blocks of ``BLOCK`` runs, then runs, then samples.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+#: Below this many state-steps (runs x N) the single-thread kernels are used.
+SERIAL_BELOW = 200_000
+
+#: Runs per ``prange`` item in :func:`metrics_kernel` (one scratch row per block).
+BLOCK = 64
+
+# Rows of the per-run constants array ``P`` (see :func:`constants`).
+P_G1, P_G2, P_G3, P_TS, P_TA, P_TB, P_TC, P_U, P_W0, P_WIDTH1 = range(10)
+N_CONST = 10
+
+# Row indices of the float accumulators returned by metrics_kernel.
+F_PAST, F_PEAK_U, F_ISE, F_IAE, F_FINAL_X1, F_FINAL_W, F_PEAK_W, F_PEAK_X2 = range(8)
+N_FLOAT = 8
+# Row indices of the integer accumulators.
+I_LAST1, I_LAST2, I_NFIN_U, I_NAT_U, I_FELL, I_DIVERGED_AT = range(6)
+N_INT = 6
+
+
+def constants(g1, g2, g3, a, b, c, Ts, U, w0, width1):
+    """Stack the per-run constants into ``P`` ``(N_CONST, runs)``.
+
+    ``Ts a``, ``Ts b``, ``Ts c`` are formed here once; ``rwp.simulate`` forms the same
+    products first in each step (``ts * a * sin``), so the rounding is identical.
+    """
+    return np.ascontiguousarray(np.stack([g1, g2, g3, Ts, Ts * a, Ts * b, Ts * c, U, w0, width1]))
+
+
+@njit(fastmath=False, cache=True)
+def _run_trajectory(i, x0, P, thr, x1o, x2o, uo, wo, div_at):
+    """Simulate run ``i`` into row ``i`` of the output arrays."""
+    N = x1o.shape[1]
+    xa = x0[i, 0]
+    xb = x0[i, 1]
+    wv = P[P_W0, i]
+    x1o[i, 0] = xa
+    x2o[i, 0] = xb
+    wo[i, 0] = wv
+    div_at[i] = -1
+    first_nan = N  # first sample index of the NaN tail (N = none)
+    if not (math.isfinite(xa) and math.isfinite(xb)):
+        div_at[i] = 0
+        uo[i, 0] = np.nan
+        first_nan = 1
+    else:
+        ga, gb, gc = P[P_G1, i], P[P_G2, i], P[P_G3, i]
+        ts, ka, kb, kc = P[P_TS, i], P[P_TA, i], P[P_TB, i], P[P_TC, i]
+        ub = P[P_U, i]
+        for k in range(N):
+            s = math.sin(xa)
+            u = ga * xa + gb * xb + gc * s
+            if u > ub:
+                u = ub
+            elif u < -ub:
+                u = -ub
+            uo[i, k] = u
+            if k == N - 1:
+                break
+            n1 = ts * xb + xa
+            n2 = ka * s + xb - kb * u
+            nw = wv + kc * u
+            if (
+                not (math.isfinite(n1) and math.isfinite(n2) and math.isfinite(u))
+                or abs(n1) > thr
+                or abs(n2) > thr
+            ):
+                div_at[i] = k + 1
+                first_nan = k + 1
+                break
+            xa = n1
+            xb = n2
+            wv = nw
+            x1o[i, k + 1] = xa
+            x2o[i, k + 1] = xb
+            wo[i, k + 1] = wv
+    for j in range(first_nan, N):
+        x1o[i, j] = np.nan
+        x2o[i, j] = np.nan
+        wo[i, j] = np.nan
+        uo[i, j] = np.nan
+
+
+@njit(parallel=True, fastmath=False, cache=True)
+def trajectories_kernel(x0, P, thr, x1o, x2o, uo, wo, div_at):
+    """Fill ``x1o, x2o, uo, wo`` (each ``(runs, N)``) and ``div_at`` (``(runs,)``, -1 = no)."""
+    for i in prange(x1o.shape[0]):
+        _run_trajectory(i, x0, P, thr, x1o, x2o, uo, wo, div_at)
+
+
+@njit(fastmath=False, cache=True)
+def trajectories_kernel_serial(x0, P, thr, x1o, x2o, uo, wo, div_at):
+    """:func:`trajectories_kernel` on one thread (no thread start-up: small batches)."""
+    for i in range(x1o.shape[0]):
+        _run_trajectory(i, x0, P, thr, x1o, x2o, uo, wo, div_at)
+
+
+@njit(fastmath=False, cache=True)
+def _run_metrics(i, x0, P, thr, N, x2_mode, x2_value, limit, rtol, buf, fout, iout):
+    """Simulate run ``i`` and write its accumulators to ``fout[:, i]`` and ``iout[:, i]``.
+
+    Every accumulator is a local scalar (kept in registers); ``buf`` (length ``N``) holds
+    the x2 samples when an x2 band is asked for.
+    """
+    xa = x0[i, 0]
+    xb = x0[i, 1]
+    wv = P[P_W0, i]
+    ub = P[P_U, i]
+    ga, gb, gc = P[P_G1, i], P[P_G2, i], P[P_G3, i]
+    ts, ka, kb, kc = P[P_TS, i], P[P_TA, i], P[P_TB, i], P[P_TC, i]
+    wd = P[P_WIDTH1, i]
+    sgn = np.sign(xa)
+    ub_lo = ub * (1 - rtol)
+    ub_finite = math.isfinite(ub)
+    x2_on = x2_mode != 0
+    last1 = -1
+    past = 0.0
+    peak_u = 0.0
+    nfin_u = 0
+    nat_u = 0
+    s_ise = 0.0
+    s_iae = 0.0
+    fell = 0
+    peak_x2 = 0.0
+    peak_w = 0.0
+    diverged_at = -1
+    first_nan = N  # first sample of the NaN tail (N = none)
+    alive = math.isfinite(xa) and math.isfinite(xb)
+    if not alive:
+        diverged_at = 0
+        first_nan = 1
+    for k in range(N):
+        # the control of sample k (NaN for a run that is not alive at k = 0)
+        if alive:
+            sn = math.sin(xa)
+            u = ga * xa + gb * xb + gc * sn
+            if u > ub:
+                u = ub
+            elif u < -ub:
+                u = -ub
+        else:
+            sn = 0.0
+            u = np.nan
+        # fold sample k into the metrics (NaN semantics of rwp.metrics)
+        ax1 = abs(xa)
+        if not (ax1 <= wd):
+            last1 = k
+        v = -sgn * xa
+        if v > past:
+            past = v
+        if math.isfinite(u):
+            au = abs(u)
+            if au > peak_u:
+                peak_u = au
+            nfin_u += 1
+            if ub_finite and au >= ub_lo:
+                nat_u += 1
+        s_ise += xa * xa
+        s_iae += ax1
+        if not (ax1 <= limit):
+            fell = 1
+        ax2 = abs(xb)
+        if ax2 > peak_x2 and math.isfinite(ax2):
+            peak_x2 = ax2
+        aw = abs(wv)
+        if aw > peak_w and math.isfinite(aw):
+            peak_w = aw
+        if x2_on:
+            buf[k] = xb
+        if k == N - 1 or not alive:
+            break
+        # Euler step eq. (4), operation order as rwp.simulate
+        n1 = ts * xb + xa
+        n2 = ka * sn + xb - kb * u
+        nw = wv + kc * u
+        if (
+            not (math.isfinite(n1) and math.isfinite(n2) and math.isfinite(u))
+            or abs(n1) > thr
+            or abs(n2) > thr
+        ):
+            diverged_at = k + 1
+            first_nan = k + 1
+            break
+        xa = n1
+        xb = n2
+        wv = nw
+    last2 = -1
+    if first_nan < N:  # the NaN tail: outside every band, fell, NaN sums and final values
+        last1 = N - 1
+        last2 = N - 1
+        fell = 1
+        s_ise = np.nan
+        s_iae = np.nan
+        xa = np.nan
+        wv = np.nan
+    elif x2_on:
+        w2 = x2_value * peak_x2 if x2_mode == 1 else x2_value
+        for k in range(N - 1, -1, -1):
+            if not (abs(buf[k]) <= w2):
+                last2 = k
+                break
+    fout[F_PAST, i] = past
+    fout[F_PEAK_U, i] = peak_u
+    fout[F_ISE, i] = s_ise
+    fout[F_IAE, i] = s_iae
+    fout[F_FINAL_X1, i] = xa
+    fout[F_FINAL_W, i] = wv
+    fout[F_PEAK_W, i] = peak_w
+    fout[F_PEAK_X2, i] = peak_x2
+    iout[I_LAST1, i] = last1
+    iout[I_LAST2, i] = last2
+    iout[I_NFIN_U, i] = nfin_u
+    iout[I_NAT_U, i] = nat_u
+    iout[I_FELL, i] = fell
+    iout[I_DIVERGED_AT, i] = diverged_at
+
+
+@njit(parallel=True, fastmath=False, cache=True)
+def metrics_kernel(x0, P, thr, N, x2_mode, x2_value, limit, rtol):
+    """Per-run accumulators of an ``N``-sample simulation, without storing trajectories.
+
+    ``x2_mode``: 0 = no x2 band, 1 = relative to ``max |x2|``, 2 = absolute ``x2_value``.
+    Returns ``(floats (N_FLOAT, runs), ints (N_INT, runs))``; see the ``F_*``/``I_*`` rows.
+    Samples of the NaN tail after a divergence are accounted for as ``rwp.metrics`` accounts
+    for NaN samples: outside every band, fell, NaN sums, NaN final values.
+    """
+    n = x0.shape[0]
+    fout = np.zeros((N_FLOAT, n))
+    iout = np.zeros((N_INT, n), dtype=np.int64)
+    nblocks = (n + BLOCK - 1) // BLOCK
+    for blk in prange(nblocks):
+        buf = np.empty(N if x2_mode != 0 else 1)
+        for i in range(blk * BLOCK, min((blk + 1) * BLOCK, n)):
+            _run_metrics(i, x0, P, thr, N, x2_mode, x2_value, limit, rtol, buf, fout, iout)
+    return fout, iout
+
+
+@njit(fastmath=False, cache=True)
+def metrics_kernel_serial(x0, P, thr, N, x2_mode, x2_value, limit, rtol):
+    """:func:`metrics_kernel` on one thread (no thread start-up: small batches)."""
+    n = x0.shape[0]
+    fout = np.zeros((N_FLOAT, n))
+    iout = np.zeros((N_INT, n), dtype=np.int64)
+    buf = np.empty(N if x2_mode != 0 else 1)
+    for i in range(n):
+        _run_metrics(i, x0, P, thr, N, x2_mode, x2_value, limit, rtol, buf, fout, iout)
+    return fout, iout
