@@ -236,18 +236,25 @@ claims:
     where:
       section: "Section 3.2, Lemma 2, eq. (23)"
       quote: "Delta V = 1/2 (f~^T Q f~ - x^T Q x) - ||w||^2 < 0"
-    statement: "V = 1/2 x^T Q x decreases at every step of the closed-loop trajectory."
-    source: {kind: summary, analysis: theory_checks, key: "lemma2_frac_dV_nonneg_{setup}"}
+    statement: "V = 1/2 x^T Q x (printed Q) decreases at every step of the closed-loop trajectory."
+    source:
+      kind: summary
+      analysis: theory_checks
+      keys:
+        - {setup: as_printed, key: lemma2_frac_dV_nonneg_printed_printed, label: printed}
+        - {setup: reading, key: lemma2_frac_dV_nonneg_printed_unsat_printed, label: printed_unsat}
+        - {setup: reading, key: lemma2_frac_dV_nonneg_stabilised_printed, label: stabilised}
+        - {setup: reading, key: lemma2_frac_dV_nonneg_stabilised_unsat_printed, label: stabilised_unsat}
     compare: {op: eq, value: 0.0}
-    setups: [as_printed, reconstructed]
+    setups: [as_printed, reading]
     tolerance_note: "Exact: the fraction of steps with Delta V >= 0 must be zero."
 
   - id: ineq12_holds
     where:
       section: "Section 3, Definition 2, inequality (12)"
       quote: "(f + g beta)^T Q (f + g beta) <= x^T Q x"
-    statement: "Inequality (12) holds at every state of the checked grid."
-    source: {kind: summary, analysis: theory_checks, key: ineq12_violation_fraction}
+    statement: "Inequality (12) (printed Q) holds at every state of the checked grid."
+    source: {kind: summary, analysis: theory_checks, key: ineq12_violation_fraction_printed}
     compare: {op: eq, value: 0.0}
     setups: [as_printed]
     tolerance_note: "Exact: the fraction of grid states violating (12) must be zero."
@@ -256,8 +263,8 @@ claims:
     where:
       section: "Section 3, Definition 2, inequality (12)"
       quote: "The dynamical system (7) exhibits passivity properties if there is a matrix Q such that the following inequality is held"
-    statement: "No state violating inequality (12) lies arbitrarily close to the origin."
-    source: {kind: summary, analysis: theory_checks, key: ineq12_violation_reaches_origin}
+    statement: "No state violating inequality (12) (printed Q) lies arbitrarily close to the origin."
+    source: {kind: summary, analysis: theory_checks, key: ineq12_violation_reaches_origin_printed}
     compare: {op: eq, value: false}
     setups: [as_printed]
     tolerance_note: "Exact: whether the violating set reaches the origin."
@@ -266,10 +273,17 @@ claims:
     where:
       section: "Section 3.3, Lemma 3"
       quote: "the optimal solution for the functional cost is F* = V(x0)"
-    statement: "The cost eq. (24) accumulated along the closed loop equals V(x0)."
-    source: {kind: summary, analysis: theory_checks, key: "lemma3_cost_over_V0_{setup}"}
+    statement: "The cost eq. (24) (printed Q) accumulated along the closed loop equals V(x0)."
+    source:
+      kind: summary
+      analysis: theory_checks
+      keys:
+        - {setup: as_printed, key: lemma3_cost_over_V0_printed_printed, label: printed}
+        - {setup: reading, key: lemma3_cost_over_V0_printed_unsat_printed, label: printed_unsat}
+        - {setup: reading, key: lemma3_cost_over_V0_stabilised_printed, label: stabilised}
+        - {setup: reading, key: lemma3_cost_over_V0_stabilised_unsat_printed, label: stabilised_unsat}
     compare: {op: approx, value: 1.0, rel: 0.01}
-    setups: [as_printed, reconstructed]
+    setups: [as_printed, reading]
     tolerance_note: "Equality, with 1 % for truncating the infinite sum at N samples."
 
   - id: gas_ioc_runs
@@ -312,8 +326,10 @@ claims:
     where:
       section: "Section 3.2 (Lemma 2)"
       quote: "the system (7) is globally asymptotically stable in x_k = 0"
-    statement: "The IOC eq. (33) stabilises every initial state of the region-of-attraction grid."
-    source: {kind: summary, analysis: roa, key: fraction_stabilised_ioc}
+    statement: "The IOC eq. (33) stabilises every initial state of the region-of-attraction grid at |u| <= 10."
+    source: {kind: table, analysis: roa, table: basin_area}
+    measure:
+      select: {column: fraction, where: {controller: "IOC", u_bound: 10.0}, aggregate: only}
     compare: {op: eq, value: 1.0}
     setups: [as_printed]
     tolerance_note: "Exact: global means the whole grid (fraction 1)."
@@ -322,8 +338,10 @@ claims:
     where:
       section: "Section 4.2"
       quote: "all of them have global asymptotic stability properties for the closed-loop operation"
-    statement: "The Lyapunov law eq. (34) stabilises every initial state of the region-of-attraction grid."
-    source: {kind: summary, analysis: roa, key: fraction_stabilised_lyapunov}
+    statement: "The Lyapunov law eq. (34) stabilises every initial state of the region-of-attraction grid at |u| <= 10."
+    source: {kind: table, analysis: roa, table: basin_area}
+    measure:
+      select: {column: fraction, where: {controller: "Lyapunov (printed)", u_bound: 10.0}, aggregate: only}
     compare: {op: eq, value: 1.0}
     setups: [as_printed]
     tolerance_note: "Exact: global means the whole grid (fraction 1)."
@@ -332,8 +350,10 @@ claims:
     where:
       section: "Section 4.2"
       quote: "all of them have global asymptotic stability properties for the closed-loop operation"
-    statement: "The IDA-PBC law eq. (35) stabilises every initial state of the region-of-attraction grid."
-    source: {kind: summary, analysis: roa, key: fraction_stabilised_idapbc}
+    statement: "The IDA-PBC law eq. (35) stabilises every initial state of the region-of-attraction grid at |u| <= 10."
+    source: {kind: table, analysis: roa, table: basin_area}
+    measure:
+      select: {column: fraction, where: {controller: "IDA-PBC (printed)", u_bound: 10.0}, aggregate: only}
     compare: {op: eq, value: 1.0}
     setups: [as_printed]
     tolerance_note: "Exact: global means the whole grid (fraction 1)."

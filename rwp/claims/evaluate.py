@@ -288,7 +288,12 @@ def evaluate_claim(
 def _evaluate_analysis_claim(
     claim: Claim, matched: list[SpecInfo], results_root: Path
 ) -> Iterator[dict[str, Any]]:
-    for setup in claim.setups:
+    src = claim.source
+    if src.keys is not None:
+        entries = [(k.setup, k.key, k.label) for k in src.keys]
+    else:
+        entries = [(claim.setups[0], src.key, "")]
+    for setup, key, label in entries:
         if not matched:
             yield _row(
                 claim,
@@ -296,22 +301,21 @@ def _evaluate_analysis_claim(
                 "",
                 None,
                 "not applicable",
-                f"no experiment runs analysis {claim.source.analysis!r}",
+                f"no experiment runs analysis {src.analysis!r}",
             )
             continue
         for spec in matched:
             folder = results_root / spec.stem
+            experiment = f"{spec.stem}:{label}" if label else spec.stem
             try:
-                if claim.source.kind == "summary":
-                    value = summary_value(claim.source.key.format(setup=setup), folder)
-                    n = 1
-                    n_fell = 0
+                if src.kind == "summary":
+                    value, n, n_fell = summary_value(key, folder), 1, 0
                 else:
                     value, n, n_fell = measured_value(claim, folder)
             except SelectionError as exc:
-                yield _row(claim, setup, spec.stem, None, "not applicable", str(exc))
+                yield _row(claim, setup, experiment, None, "not applicable", str(exc))
                 continue
-            yield _row(claim, setup, spec.stem, value, *verdict(claim, value, n, n_fell))
+            yield _row(claim, setup, experiment, value, *verdict(claim, value, n, n_fell))
 
 
 def evaluate(claims: ClaimsFile, specs: list[SpecInfo], results_root: Path) -> pd.DataFrame:

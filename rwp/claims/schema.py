@@ -12,8 +12,9 @@ Sources
 ``trajectories``  ``results/<stem>/trajectories.csv`` (long format), joined with the run's
                   ``metrics.csv`` row on ``run_id`` so that rows can be filtered by law.
 ``table``         ``results/<stem>/<table>.csv`` of an analysis spec.
-``summary``       one key of ``results/<stem>/summary.json`` of an analysis spec; the key
-                  may contain ``{setup}``, expanded for every setup the claim lists.
+``summary``       one key of ``results/<stem>/summary.json`` of an analysis spec (``key``,
+                  for the claim's one setup), or several (``keys``: one per setup and
+                  label, each a row of the claims table).
 """
 
 from __future__ import annotations
@@ -111,6 +112,14 @@ class Measure(_Strict):
         return self
 
 
+class SummaryKey(_Strict):
+    """One summary key a claim reads, the setup it stands for, and a label for the row."""
+
+    setup: Setup
+    key: Text
+    label: str = ""
+
+
 class Source(_Strict):
     """Which result files the measured value comes from.
 
@@ -125,6 +134,7 @@ class Source(_Strict):
     analysis: str | None = None
     table: str | None = None
     key: str | None = None
+    keys: list[SummaryKey] | None = None
 
     @model_validator(mode="after")
     def _consistent(self) -> Source:
@@ -132,10 +142,10 @@ class Source(_Strict):
             raise ValueError(f"kind {self.kind} needs analysis")
         if self.kind == "table" and self.table is None:
             raise ValueError("kind table needs table")
-        if self.kind == "summary" and self.key is None:
-            raise ValueError("kind summary needs key")
-        if self.kind != "summary" and self.key is not None:
-            raise ValueError("key is only for kind summary")
+        if self.kind == "summary" and (self.key is None) == (self.keys is None):
+            raise ValueError("kind summary needs exactly one of key or keys")
+        if self.kind != "summary" and (self.key is not None or self.keys is not None):
+            raise ValueError("key and keys are only for kind summary")
         return self
 
 
@@ -188,6 +198,14 @@ class Claim(_Strict):
 
     @model_validator(mode="after")
     def _measure_matches_source(self) -> Claim:
+        src = self.source
+        single = src.kind == "table" or (src.kind == "summary" and src.keys is None)
+        if single and len(self.setups) != 1:
+            raise ValueError(f"a {src.kind} claim without keys lists exactly one setup")
+        if src.keys is not None:
+            labels = [(k.setup, k.label) for k in src.keys]
+            if len(set(labels)) != len(labels):
+                raise ValueError("source.keys: (setup, label) pairs must be unique")
         if self.source.kind == "summary" and self.measure is not None:
             raise ValueError("a summary claim takes no measure")
         if self.source.kind != "summary" and self.measure is None:
