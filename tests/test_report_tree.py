@@ -109,7 +109,7 @@ SETUP_TEXT = {
 }
 
 
-def _runs(controllers, q21s, x1_0_deg, u_bound):
+def expand_runs(controllers, q21s, x1_0_deg, u_bound):
     """Expand controllers x q21 into (label, law, params, options) runs."""
     out = []
     for label, law, params, options in controllers:
@@ -121,7 +121,7 @@ def _runs(controllers, q21s, x1_0_deg, u_bound):
     return out
 
 
-def _simulate_experiment(name, setup, x1_0_deg, u_bound, runs, with_ref, n=N_SAMPLES):
+def simulate_experiment(name, setup, x1_0_deg, u_bound, runs, with_ref, n=N_SAMPLES):
     """metrics rows and long-format trajectories for a list of runs."""
     rows, trajs = [], []
     U = np.inf if u_bound is None else u_bound
@@ -211,8 +211,8 @@ def build_tree(
     for name, setup, kind, x1_0, U, ctrls, q21s, with_ref, with_traj in SIMULATIONS:
         folder = results / name
         folder.mkdir()
-        runs = _runs(ctrls, q21s, x1_0, U)
-        metrics, traj = _simulate_experiment(name, setup, x1_0, U, runs, with_ref)
+        runs = expand_runs(ctrls, q21s, x1_0, U)
+        metrics, traj = simulate_experiment(name, setup, x1_0, U, runs, with_ref)
         _write_csv(metrics, folder / "metrics.csv")
         title = name.replace("_", " ").capitalize()
         spec = SimpleNamespace(

@@ -177,7 +177,7 @@ def comparison_section(inputs: Inputs) -> list[Block]:
 # --- claims -------------------------------------------------------------------------------
 
 
-def _claims_table(claims: pd.DataFrame, caption: str = "") -> Table:
+def _claims_table(claims: pd.DataFrame, caption: str = "", css_class: str = "claims") -> Table:
     shown = claims.copy()
     shown["verdict"] = [_verdict_text(v) for v in claims["verdict"]]
     return frame_table(
@@ -185,7 +185,7 @@ def _claims_table(claims: pd.DataFrame, caption: str = "") -> Table:
         CLAIM_COLUMNS,
         caption=caption,
         row_classes=[_verdict_class(v) for v in claims["verdict"]],
-        css_class="claims",
+        css_class=css_class,
     )
 
 
@@ -216,7 +216,8 @@ def _claims_for(inputs: Inputs, name: str) -> list[Block]:
     mine = inputs.claims[inputs.claims["experiment"].astype(str) == name]
     if not len(mine):
         return []
-    return [_claims_table(mine.reset_index(drop=True), f"Claims decided by {name}.")]
+    caption = f"Claims decided by {name} (rows of the claims table)."
+    return [_claims_table(mine.reset_index(drop=True), caption, css_class="claims-of-experiment")]
 
 
 # --- deviations ---------------------------------------------------------------------------

@@ -1,0 +1,54 @@
+"""One number format for the whole report."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from rwp.report.formatting import MISSING, format_number, format_value, frame_table
+
+
+@pytest.mark.parametrize(
+    ("value", "column", "text"),
+    [
+        (0.6220000001, "settling_time_s", "0.622"),
+        (math.inf, "settling_time_s", "did not settle"),
+        (math.inf, "ref_settling_time_s", "did not settle"),
+        (math.inf, "x2_settling_time_s", "did not settle"),
+        (math.inf, "ref_d_settling_time_s", "n/a"),
+        (math.inf, "u_bound", "none"),
+        (10.0, "u_bound", "10"),
+        (math.inf, "final_wheel_speed", "inf"),
+        (-math.inf, "x", "-inf"),
+        (32e6, "q21", "3.2e+07"),
+        (np.int64(5_000_000), "q21", "5e+06"),
+        (np.int64(622), "settling_samples", "622"),
+        (7, "run_id", "7"),
+        (75.99999, "x1_0_deg", "76"),
+        (np.True_, "fell", "yes"),
+        (False, "diverged", "no"),
+        (math.nan, "q21", MISSING),
+    ],
+)
+def test_format_number(value, column, text):
+    assert format_number(value, column) == text
+
+
+def test_format_value_text_lists_and_missing():
+    assert format_value("Appendix 1, line 12") == "Appendix 1, line 12"
+    assert format_value(None) == MISSING
+    assert format_value("") == MISSING
+    assert format_value([1.0, "a"]) == "1, a"
+    assert format_value({"k": 0.5}) == "k: 0.5"
+
+
+def test_frame_table_keeps_present_columns_in_order_and_caps_rows():
+    frame = pd.DataFrame(
+        {"settling_time_s": [0.4, math.inf, 0.5], "fell": [False, True, False], "b": [1, 2, 3]}
+    )
+    table = frame_table(frame, ["fell", "missing", "settling_time_s"], max_rows=2)
+    assert table.header == ("fell", "settling_time_s")
+    assert table.rows == (("no", "0.4"), ("yes", "did not settle"))
