@@ -1,0 +1,137 @@
+"""Provenance of an experiment's results: what produced them, recorded deterministically.
+
+``provenance.json`` holds the spec's SHA-256, a hash of the package's code, the hashes of
+the inputs read from other experiments, the git commit and dirty flag, package versions,
+platform and Python. It holds no wall-clock time (the run's wall times go to ``run.log``),
+so an unchanged rerun writes it byte for byte again.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.metadata
+import platform
+import subprocess
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import rwp
+
+#: Distributions whose versions are recorded (absent ones are recorded as null).
+PACKAGES = (
+    "numpy",
+    "scipy",
+    "control",
+    "pandas",
+    "matplotlib",
+    "pydantic",
+    "PyYAML",
+    "numba",
+    "dask",
+    "distributed",
+)
+
+#: Paths of the repository whose uncommitted changes make the results "dirty".
+TRACKED_PATHS = ("rwp", "experiments", "pyproject.toml", "requirements.lock")
+
+PACKAGE_DIR = Path(rwp.__file__).resolve().parent
+REPO_DIR = PACKAGE_DIR.parent
+
+
+def sha256_bytes(data: bytes) -> str:
+    return hashlib.sha256(data).hexdigest()
+
+
+def sha256_file(path: Path | str) -> str:
+    return sha256_bytes(Path(path).read_bytes())
+
+
+def code_hash(package_dir: Path = PACKAGE_DIR) -> str:
+    """SHA-256 over every ``*.py`` file of the package: relative path and content, sorted."""
+    digest = hashlib.sha256()
+    for path in sorted(package_dir.rglob("*.py")):
+        if "__pycache__" in path.parts:
+            continue
+        digest.update(path.relative_to(package_dir).as_posix().encode() + b"\0")
+        digest.update(path.read_bytes() + b"\0")
+    return digest.hexdigest()
+
+
+def package_versions(names: tuple[str, ...] = PACKAGES) -> dict[str, str | None]:
+    """Installed version of each distribution, None where not installed."""
+    out: dict[str, str | None] = {}
+    for name in names:
+        try:
+            out[name] = importlib.metadata.version(name)
+        except importlib.metadata.PackageNotFoundError:
+            out[name] = None
+    return out
+
+
+def _git(args: list[str], cwd: Path) -> str | None:
+    try:
+        done = subprocess.run(
+            ["git", *args], cwd=cwd, capture_output=True, text=True, timeout=10, check=False
+        )
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return done.stdout if done.returncode == 0 else None
+
+
+def git_state(repo: Path = REPO_DIR) -> dict[str, Any]:
+    """``{"commit": sha or None, "dirty": bool or None}``.
+
+    Dirty means uncommitted or untracked changes under :data:`TRACKED_PATHS` (the code and
+    the specs; the results folder itself does not count). None outside a git checkout.
+    """
+    commit = _git(["rev-parse", "HEAD"], repo)
+    if commit is None:
+        return {"commit": None, "dirty": None}
+    status = _git(["status", "--porcelain", "--", *TRACKED_PATHS], repo)
+    return {"commit": commit.strip(), "dirty": None if status is None else bool(status.strip())}
+
+
+def platform_info() -> dict[str, str]:
+    """Operating system, machine and Python implementation (no host name, no time)."""
+    return {
+        "system": platform.system(),
+        "release": platform.release(),
+        "machine": platform.machine(),
+        "python_implementation": platform.python_implementation(),
+    }
+
+
+def display_path(path: Path | str) -> str:
+    """A stable way to name a spec file: relative to the current folder when inside it."""
+    path = Path(path)
+    try:
+        return path.resolve().relative_to(Path.cwd().resolve()).as_posix()
+    except ValueError:
+        return path.resolve().as_posix()
+
+
+def build_provenance(
+    name: str,
+    spec_path: Path | str,
+    inputs: Mapping[str, str | None],
+    *,
+    code: str | None = None,
+) -> dict[str, Any]:
+    """The provenance record of experiment ``name`` run from ``spec_path``.
+
+    ``inputs`` maps files read from other experiments (``"search/ranked.csv"``) to their
+    SHA-256 (None where absent).
+    """
+    return {
+        "experiment": name,
+        "spec_file": display_path(spec_path),
+        "spec_sha256": sha256_file(spec_path),
+        "code_hash": code if code is not None else code_hash(),
+        "inputs": dict(sorted(inputs.items())),
+        "rwp_version": rwp.__version__,
+        "git": git_state(),
+        "python": platform.python_version(),
+        "platform": platform_info(),
+        "packages": package_versions(),
+    }

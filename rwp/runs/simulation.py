@@ -1,0 +1,244 @@
+"""Run the expanded runs of a simulation spec: batched ``simulate`` calls, metrics, reference.
+
+Runs of one law and option set go to :func:`rwp.simulate.simulate` together, in chunks
+(:func:`chunk_size` runs each) mapped by an executor (``rwp.runs.executors``); every chunk is
+a self-contained, picklable :class:`ChunkJob`, so the serial and the Dask executor give the
+same numbers. Each chunk is measured by :func:`rwp.metrics.summarise` and, where the
+reference is on, compared with ``rwp.reference.simulate_reference`` by
+``rwp.reference.compare``. Trajectories are kept only where the spec asks for them, so a
+metrics-only sweep holds one chunk of samples at a time.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from numpy.typing import NDArray
+
+from rwp import controllers
+from rwp.metrics import Band, summarise
+from rwp.runs.executors import Executor, chunks
+from rwp.runs.expand import groups
+from rwp.runs.tables import (
+    METRIC_COLUMNS,
+    REFERENCE_COLUMNS,
+    REFERENCE_TRAJECTORY_COLUMNS,
+    TRAJECTORY_COLUMNS,
+    metrics_columns,
+)
+from rwp.simulate import Trajectories, simulate
+from rwp.spec.schema import SimulationSpec
+
+#: Samples (runs x N) per chunk: bounds memory to a few tens of MB per chunk.
+SAMPLES_PER_CHUNK = 4_000_000
+SIGNALS = ("x1", "x2", "u", "wheel_speed")
+
+
+def chunk_size(n_samples: int) -> int:
+    """Runs per chunk for runs of ``n_samples`` samples."""
+    return max(1, SAMPLES_PER_CHUNK // int(n_samples))
+
+
+@dataclass(frozen=True)
+class ChunkJob:
+    """Everything one batched simulation needs; arrays are per run, shape ``(runs,)``."""
+
+    run_ids: NDArray
+    law: str
+    options: dict[str, str]
+    x0: NDArray
+    params: dict[str, NDArray]
+    plant: dict[str, NDArray]
+    u_bound: NDArray
+    n_samples: int
+    band_kind: str
+    band_value: NDArray
+    x2_band: tuple[str, float]
+    keep_trajectories: bool
+    reference: tuple[float, float] | None
+
+
+@dataclass(frozen=True)
+class ChunkResult:
+    """Metrics (and, if kept, signals) of the runs of one :class:`ChunkJob`."""
+
+    run_ids: NDArray
+    metrics: dict[str, NDArray]
+    signals: dict[str, NDArray] | None
+    seconds_simulate: float
+    seconds_reference: float
+
+
+def _take(traj: Trajectories, idx: NDArray) -> Trajectories:
+    return Trajectories(
+        x1=traj.x1[idx],
+        x2=traj.x2[idx],
+        u=traj.u[idx],
+        wheel_speed=traj.wheel_speed[idx],
+        Ts=traj.Ts[idx],
+        u_bound=traj.u_bound[idx],
+        diverged=traj.diverged[idx],
+        diverged_at=traj.diverged_at[idx],
+    )
+
+
+def _per_band(
+    job: ChunkJob, fn: Callable[[NDArray, Band], dict[str, NDArray]]
+) -> dict[str, NDArray]:
+    """Call ``fn(indices, band)`` once per distinct band value; scatter into full columns."""
+    out: dict[str, NDArray] = {}
+    n = len(job.run_ids)
+    for value in np.unique(job.band_value):
+        idx = np.flatnonzero(job.band_value == value)
+        for key, column in fn(idx, Band(job.band_kind, float(value))).items():
+            column = np.asarray(column)
+            if key not in out:
+                out[key] = np.empty(n, dtype=column.dtype)
+            out[key][idx] = column
+    return out
+
+
+def run_chunk(job: ChunkJob) -> ChunkResult:
+    """Simulate, measure and (optionally) compare with the reference one chunk of runs."""
+    x2_band = Band(*job.x2_band)
+    kwargs: dict[str, Any] = {
+        "params": job.params,
+        "options": job.options,
+        "plant": job.plant,
+        "u_bound": job.u_bound,
+    }
+    start = time.perf_counter()
+    traj = simulate(job.law, job.x0, job.n_samples, **kwargs)
+    metrics = _per_band(job, lambda idx, band: summarise(_take(traj, idx), band, x2_band))
+    seconds_sim = time.perf_counter() - start
+    signals = {s: getattr(traj, s) for s in SIGNALS} if job.keep_trajectories else None
+    seconds_ref = 0.0
+    if job.reference is not None:
+        from rwp import reference
+
+        start = time.perf_counter()
+        rtol, atol = job.reference
+        ref = reference.simulate_reference(
+            job.law, job.x0, job.n_samples, **kwargs, rtol=rtol, atol=atol
+        )
+        compared = _per_band(
+            job,
+            lambda idx, band: reference.compare(_take(traj, idx), _take(ref, idx), band, x2_band),
+        )
+        metrics.update({k: compared[k] for k in REFERENCE_COLUMNS})
+        if signals is not None:
+            signals.update({f"{s}_ref": getattr(ref, s) for s in SIGNALS})
+        seconds_ref = time.perf_counter() - start
+    return ChunkResult(job.run_ids, metrics, signals, seconds_sim, seconds_ref)
+
+
+def chunk_jobs(spec: SimulationSpec, runs: pd.DataFrame, with_reference: bool) -> list[ChunkJob]:
+    """The jobs of a run table: per (law, options) group, chunks of :func:`chunk_size`."""
+    jobs = []
+    size = chunk_size(spec.n_samples)
+    for law, options, idx in groups(runs):
+        names = list(controllers.get(law).defaults)
+        for part in chunks(len(idx), size):
+            sel = runs.iloc[idx[part]]
+            jobs.append(
+                ChunkJob(
+                    run_ids=sel["run_id"].to_numpy(),
+                    law=law,
+                    options=options,
+                    x0=sel[["x1_0_rad", "x2_0"]].to_numpy(dtype=float),
+                    params={p: sel[p].to_numpy(dtype=float) for p in names},
+                    plant={k: sel[k].to_numpy(dtype=float) for k in ("a", "b", "c", "Ts")},
+                    u_bound=sel["u_bound"].to_numpy(dtype=float),
+                    n_samples=spec.n_samples,
+                    band_kind=spec.metrics.band.kind,
+                    band_value=sel["band_value"].to_numpy(dtype=float),
+                    x2_band=(spec.metrics.x2_band.kind, spec.metrics.x2_band.value),
+                    keep_trajectories=spec.outputs.trajectories,
+                    reference=(spec.reference.rtol, spec.reference.atol)
+                    if with_reference
+                    else None,
+                )
+            )
+    return jobs
+
+
+@dataclass(frozen=True)
+class SimulationOutput:
+    """The tables of a simulation experiment and the time its parts took."""
+
+    metrics: pd.DataFrame
+    trajectories: pd.DataFrame | None
+    seconds_simulate: float
+    seconds_reference: float
+    n_chunks: int
+
+
+def _trajectory_frame(
+    runs: pd.DataFrame, results: list[ChunkResult], n_samples: int, with_reference: bool
+) -> pd.DataFrame:
+    n = len(runs)
+    names = list(SIGNALS) + ([f"{s}_ref" for s in SIGNALS] if with_reference else [])
+    full = {name: np.empty((n, n_samples)) for name in names}
+    for result in results:
+        assert result.signals is not None
+        for name in names:
+            full[name][result.run_ids] = result.signals[name]
+    k = np.arange(n_samples)
+    Ts = runs["Ts"].to_numpy(dtype=float)
+    columns: dict[str, NDArray] = {
+        "run_id": np.repeat(runs["run_id"].to_numpy(), n_samples),
+        "k": np.tile(k, n),
+        "t": (k[None, :] * Ts[:, None]).ravel(),
+    }
+    for name in names:
+        columns[name] = full[name].ravel()
+    order = [*TRAJECTORY_COLUMNS, *(REFERENCE_TRAJECTORY_COLUMNS if with_reference else ())]
+    return pd.DataFrame(columns)[order]
+
+
+def simulate_runs(
+    spec: SimulationSpec,
+    runs: pd.DataFrame,
+    executor: Executor,
+    *,
+    with_reference: bool,
+    progress: Callable[[str], None] | None = None,
+) -> SimulationOutput:
+    """Simulate every run of ``runs`` (from :func:`rwp.runs.expand.expand`).
+
+    Returns the ``metrics.csv`` frame (columns of :func:`rwp.runs.tables.metrics_columns`)
+    and, if the spec keeps them, the long-format trajectories frame.
+    """
+    jobs = chunk_jobs(spec, runs, with_reference)
+    results = executor.map(run_chunk, jobs)
+    if progress is not None and len(jobs) > 1:
+        progress(f"{len(jobs)} chunks done")
+    metric_cols = list(METRIC_COLUMNS) + (list(REFERENCE_COLUMNS) if with_reference else [])
+    measured: dict[str, NDArray] = {}
+    for result in results:
+        for col in metric_cols:
+            column = np.asarray(result.metrics[col])
+            if col not in measured:
+                measured[col] = np.empty(len(runs), dtype=column.dtype)
+            measured[col][result.run_ids] = column
+    metrics = runs.copy()
+    for col in metric_cols:
+        metrics[col] = measured[col]
+    metrics = metrics[metrics_columns(with_reference)]
+    trajectories = (
+        _trajectory_frame(runs, results, spec.n_samples, with_reference)
+        if spec.outputs.trajectories
+        else None
+    )
+    return SimulationOutput(
+        metrics=metrics,
+        trajectories=trajectories,
+        seconds_simulate=sum(r.seconds_simulate for r in results),
+        seconds_reference=sum(r.seconds_reference for r in results),
+        n_chunks=len(jobs),
+    )

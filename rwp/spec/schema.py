@@ -1,0 +1,478 @@
+"""Experiment specs: pydantic models of the YAML files in ``experiments/``.
+
+Two kinds of spec, told apart by ``kind`` (default ``simulation``):
+
+- :class:`SimulationSpec` — closed-loop runs of registered laws (``rwp.controllers``) on the
+  discrete model eq. (4), optionally swept over a grid, measured by ``rwp.metrics``;
+- :class:`AnalysisSpec` — a registered analysis (``rwp.analyses``) with its own ``config``.
+
+Every model refuses unknown keys, numbers must be finite (``.nan``/``.inf`` are refused,
+booleans and strings are not numbers), and every cross-field rule (controller laws and
+their parameters, the sweep vocabulary, the grid size limit) is checked on validation.
+A rule that fails after field validation raises :class:`SpecFieldError`, which carries the
+field path; :func:`rwp.spec.load.load_spec` turns both kinds of failure into one line.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Iterator, Mapping
+from typing import Annotated, Any, Literal
+
+import numpy as np
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Discriminator,
+    Field,
+    PlainValidator,
+    Strict,
+    Tag,
+    TypeAdapter,
+    ValidationError,
+    WithJsonSchema,
+    model_validator,
+)
+
+from rwp import controllers
+from rwp.model import PAPER_A, PAPER_B, PAPER_C, PAPER_TS
+
+#: Largest number of runs a simulation spec may expand to (all controllers, full grid).
+MAX_RUNS = 2_000_000
+#: Largest number of samples per run.
+MAX_SAMPLES = 1_000_000
+
+FiniteFloat = Annotated[float, Strict(), Field(allow_inf_nan=False)]
+PositiveFloat = Annotated[float, Strict(), Field(allow_inf_nan=False, gt=0)]
+Name = Annotated[str, Strict(), Field(min_length=1, pattern=r"^\S(.*\S)?$")]
+OneLine = Annotated[str, Strict(), Field(pattern=r"^[^\n\r]*$")]
+Stem = Annotated[str, Strict(), Field(pattern=r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")]
+
+
+class SpecFieldError(Exception):
+    """A spec rule failed after field validation; ``loc`` is the path to the field.
+
+    Deliberately not a ``ValueError``: pydantic lets it pass through unchanged, so the field
+    path survives.
+    """
+
+    def __init__(self, loc: tuple[str | int, ...], message: str) -> None:
+        super().__init__(message)
+        self.loc = loc
+        self.message = message
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+# ----------------------------------------------------------------------------- plant, state
+
+
+class PlantSpec(_Strict):
+    """Plant constants of eq. (2) and the sampling time of eq. (3); defaults are the paper's."""
+
+    a: PositiveFloat = PAPER_A
+    b: PositiveFloat = PAPER_B
+    c: PositiveFloat = PAPER_C
+    Ts: PositiveFloat = PAPER_TS
+
+
+class InitialState(_Strict):
+    """``x(0) = (x1, x2)``; ``unit`` (required) applies to x1 and to x2 per second."""
+
+    x1: FiniteFloat
+    x2: FiniteFloat = 0.0
+    unit: Literal["deg", "rad"]
+
+    def to_rad(self, value: float) -> float:
+        """A value in this spec's unit, in rad (or rad/s).
+
+        Degrees convert as Appendix 1, line 6 does, ``value * pi / 180`` (in that order, so
+        the result is bit-identical to the MATLAB script's).
+        """
+        return value * math.pi / 180 if self.unit == "deg" else float(value)
+
+
+class ControllerSpec(_Strict):
+    """One controller of the comparison: a registered law with parameters and options."""
+
+    label: Name
+    law: Name
+    params: dict[Name, FiniteFloat] = Field(default_factory=dict)
+    options: dict[Name, Annotated[str, Strict()]] = Field(default_factory=dict)
+
+
+# ----------------------------------------------------------------------------- sweeps
+
+
+def _sweep_scalar(value: Any) -> float | str | None:
+    """A list entry of a sweep: a finite number, a string (an option value) or null."""
+    if value is None or isinstance(value, str):
+        return value
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise ValueError("a sweep value must be a number, a string or null")
+    if not math.isfinite(value):
+        raise ValueError("a sweep value must be finite (use null for an unsaturated u_bound)")
+    return float(value)
+
+
+SweepScalar = Annotated[
+    float | str | None,
+    PlainValidator(_sweep_scalar),
+    WithJsonSchema({"anyOf": [{"type": "number"}, {"type": "string"}, {"type": "null"}]}),
+]
+
+
+class Linspace(_Strict):
+    """``num`` evenly spaced values from ``start`` to ``stop`` inclusive (``numpy.linspace``)."""
+
+    start: FiniteFloat
+    stop: FiniteFloat
+    num: Annotated[int, Strict(), Field(ge=1, le=MAX_RUNS)]
+
+    def size(self) -> int:
+        return self.num
+
+    def values(self) -> list[float]:
+        return [float(v) for v in np.linspace(self.start, self.stop, self.num)]
+
+
+class StepRange(_Strict):
+    """``start, start + step, ...`` up to ``stop`` inclusive (within 1e-9 of a step)."""
+
+    start: FiniteFloat
+    stop: FiniteFloat
+    step: PositiveFloat
+
+    @model_validator(mode="after")
+    def _ordered(self) -> StepRange:
+        if self.stop < self.start:
+            raise ValueError("stop must not be below start")
+        if (self.stop - self.start) / self.step >= MAX_RUNS:
+            raise ValueError(f"more than {MAX_RUNS} values")
+        return self
+
+    def size(self) -> int:
+        return int(math.floor((self.stop - self.start) / self.step + 1e-9)) + 1
+
+    def values(self) -> list[float]:
+        return [self.start + i * self.step for i in range(self.size())]
+
+
+def _sweep_tag(value: Any) -> str | None:
+    if isinstance(value, list):
+        return "list"
+    if isinstance(value, Mapping):
+        return "range" if "step" in value else "linspace"
+    return None
+
+
+SweepValues = Annotated[
+    Annotated[list[SweepScalar], Tag("list"), Field(min_length=1, max_length=MAX_RUNS)]
+    | Annotated[Linspace, Tag("linspace")]
+    | Annotated[StepRange, Tag("range")],
+    Discriminator(
+        _sweep_tag,
+        custom_error_type="sweep_values",
+        custom_error_message=(
+            "a sweep is a non-empty list, {start, stop, num} or {start, stop, step}"
+        ),
+    ),
+]
+
+
+def sweep_values(values: list[float | str | None] | Linspace | StepRange) -> list[Any]:
+    """The explicit list of values of one sweep entry."""
+    return list(values) if isinstance(values, list) else values.values()
+
+
+def sweep_size(values: list[float | str | None] | Linspace | StepRange) -> int:
+    """Number of values of one sweep entry, without expanding ranges."""
+    return len(values) if isinstance(values, list) else values.size()
+
+
+# ----------------------------------------------------------------------------- metrics etc.
+
+
+class BandSpec(_Strict):
+    """A settling band (``rwp.metrics.Band``): relative to a reference magnitude, or in rad."""
+
+    kind: Literal["relative", "absolute"] = "relative"
+    value: PositiveFloat = 0.02
+
+
+class MetricsSpec(_Strict):
+    """Band on x1 (relative to |x1(0)|) and on x2 (relative to max |x2|)."""
+
+    band: BandSpec = Field(default_factory=BandSpec)
+    x2_band: BandSpec = Field(default_factory=BandSpec)
+
+
+class ReferenceSpec(_Strict):
+    """Continuous-time reference (``rwp.reference``): on/off and solver tolerances."""
+
+    enabled: Annotated[bool, Strict()] = False
+    rtol: PositiveFloat = 1.0e-10
+    atol: PositiveFloat = 1.0e-12
+
+
+class FigureSpec(_Strict):
+    """Which figure of the paper's form to draw for this experiment."""
+
+    kind: Literal["fig2", "fig3", "none"] = "none"
+    title: OneLine = ""
+
+
+class OutputsSpec(_Strict):
+    """What to keep besides ``metrics.csv``."""
+
+    trajectories: Annotated[bool, Strict()] = True
+
+
+class ReconstructedFrom(_Strict):
+    """Take override values from row ``rank`` of ``results/<experiment>/ranked.csv``.
+
+    ``apply`` maps a sweep/override key (see :data:`GLOBAL_KEYS`) to a column of that table.
+    """
+
+    experiment: Stem
+    rank: Annotated[int, Strict(), Field(ge=1)] = 1
+    apply: Annotated[dict[Name, Name], Field(min_length=1)]
+
+
+# ----------------------------------------------------------------------------- vocabulary
+
+#: Sweep/override keys that act on the whole run rather than on a controller.
+GLOBAL_KEYS = ("x1_0", "x2_0", "u_bound", "a", "b", "c", "Ts", "band_value")
+#: Keys whose values must be positive.
+POSITIVE_KEYS = ("u_bound", "a", "b", "c", "Ts", "band_value")
+
+
+def param_names() -> list[str]:
+    """Every numeric parameter of every registered law."""
+    return sorted({p for name in controllers.names() for p in controllers.get(name).defaults})
+
+
+def option_names() -> list[str]:
+    """Every categorical option of every registered law."""
+    return sorted({o for name in controllers.names() for o in controllers.get(name).options})
+
+
+def vocabulary() -> list[str]:
+    """All sweep/override keys: global keys, law parameters and law options."""
+    return [*GLOBAL_KEYS, *param_names(), *option_names()]
+
+
+def key_applies(key: str, law: str) -> bool:
+    """Whether a sweep/override key acts on a run of this law."""
+    if key in GLOBAL_KEYS:
+        return True
+    definition = controllers.get(law)
+    return key in definition.defaults or key in definition.options
+
+
+def _check_key_values(key: str, values: list[Any], laws: list[str]) -> str | None:
+    """Message if ``values`` are not valid for ``key`` on the given laws, else None."""
+    if key not in vocabulary():
+        return f"unknown key {key!r}; allowed: {', '.join(vocabulary())}"
+    if key not in GLOBAL_KEYS and not any(key_applies(key, law) for law in laws):
+        return f"no controller of this spec has {key!r}"
+    if key in option_names():
+        for value in values:
+            if not isinstance(value, str):
+                return f"option values must be strings, got {value!r}"
+            for law in laws:
+                allowed = controllers.get(law).options.get(key)
+                if allowed is not None and value not in allowed:
+                    return f"{value!r} is not an option of law {law!r}; allowed: {list(allowed)}"
+        return None
+    for value in values:
+        if value is None and key == "u_bound":
+            continue
+        if not isinstance(value, float | int) or isinstance(value, bool):
+            return f"values must be numbers, got {value!r}"
+        if not math.isfinite(value):
+            return f"values must be finite, got {value!r}"
+        if key in POSITIVE_KEYS and value <= 0:
+            return f"values must be positive, got {value!r}"
+    return None
+
+
+# ----------------------------------------------------------------------------- the specs
+
+
+class SimulationSpec(_Strict):
+    """A simulation experiment: controllers x sweep grid, one row of metrics per run."""
+
+    kind: Literal["simulation"] = "simulation"
+    title: Annotated[OneLine, Field(min_length=1)]
+    setup: Literal["as_printed", "reading", "reconstructed"]
+    reading: OneLine = ""
+    description: Annotated[str, Strict()] = ""
+    depends_on: list[Stem] = Field(default_factory=list)
+    plant: PlantSpec = Field(default_factory=PlantSpec)
+    n_samples: Annotated[int, Strict(), Field(ge=2, le=MAX_SAMPLES)] = 1000
+    initial_state: InitialState
+    u_bound: PositiveFloat | None = 10.0
+    controllers: Annotated[list[ControllerSpec], Field(min_length=1)]
+    sweep: dict[Name, SweepValues] = Field(default_factory=dict)
+    metrics: MetricsSpec = Field(default_factory=MetricsSpec)
+    reference: ReferenceSpec = Field(default_factory=ReferenceSpec)
+    figure: FigureSpec = Field(default_factory=FigureSpec)
+    outputs: OutputsSpec = Field(default_factory=OutputsSpec)
+    reconstructed_from: ReconstructedFrom | None = None
+
+    @model_validator(mode="after")
+    def _cross_field_rules(self) -> SimulationSpec:
+        if self.setup == "reading" and not self.reading.strip():
+            raise SpecFieldError(("reading",), "a 'reading' setup needs a one-line reading")
+        self._check_controllers()
+        laws = [c.law for c in self.controllers]
+        for key, values in self.sweep.items():
+            message = _check_key_values(key, sweep_values_if_small(values), laws)
+            if message:
+                raise SpecFieldError(("sweep", key), message)
+        if self.reconstructed_from is not None:
+            for key in self.reconstructed_from.apply:
+                if key not in vocabulary():
+                    raise SpecFieldError(
+                        ("reconstructed_from", "apply", key),
+                        f"unknown key {key!r}; allowed: {', '.join(vocabulary())}",
+                    )
+                if key not in GLOBAL_KEYS and not any(key_applies(key, law) for law in laws):
+                    raise SpecFieldError(
+                        ("reconstructed_from", "apply", key), f"no controller has {key!r}"
+                    )
+        total = sum(self.grid_size(c) for c in self.controllers)
+        if total > MAX_RUNS:
+            raise SpecFieldError(
+                ("sweep",), f"the grid expands to {total} runs, above the limit of {MAX_RUNS}"
+            )
+        return self
+
+    def _check_controllers(self) -> None:
+        seen: set[str] = set()
+        for i, c in enumerate(self.controllers):
+            if c.label in seen:
+                raise SpecFieldError(("controllers", i, "label"), f"duplicate label {c.label!r}")
+            seen.add(c.label)
+            if c.law not in controllers.names():
+                raise SpecFieldError(
+                    ("controllers", i, "law"),
+                    f"unknown law {c.law!r}; known: {', '.join(controllers.names())}",
+                )
+            definition = controllers.get(c.law)
+            for key in c.params:
+                if key not in definition.defaults:
+                    raise SpecFieldError(
+                        ("controllers", i, "params", key),
+                        f"law {c.law!r} has no parameter {key!r}; "
+                        f"allowed: {', '.join(definition.defaults) or 'none'}",
+                    )
+            for key, value in c.options.items():
+                allowed = definition.options.get(key)
+                if allowed is None:
+                    raise SpecFieldError(
+                        ("controllers", i, "options", key),
+                        f"law {c.law!r} has no option {key!r}; "
+                        f"allowed: {', '.join(definition.options) or 'none'}",
+                    )
+                if value not in allowed:
+                    raise SpecFieldError(
+                        ("controllers", i, "options", key),
+                        f"{value!r} not allowed; allowed: {', '.join(allowed)}",
+                    )
+
+    def grid_keys(self, controller: ControllerSpec) -> list[str]:
+        """Sweep keys that act on this controller, in spec order."""
+        return [k for k in self.sweep if key_applies(k, controller.law)]
+
+    def grid_size(self, controller: ControllerSpec) -> int:
+        """Number of runs of this controller (product of its applicable sweep sizes)."""
+        return math.prod(sweep_size(self.sweep[k]) for k in self.grid_keys(controller))
+
+    def n_runs(self) -> int:
+        """Total number of runs of the spec."""
+        return sum(self.grid_size(c) for c in self.controllers)
+
+    def grid(self, controller: ControllerSpec) -> Iterator[dict[str, Any]]:
+        """The grid points of one controller: dicts ``key -> value`` (cartesian product).
+
+        The first sweep key varies slowest, as in :func:`itertools.product`.
+        """
+        keys = self.grid_keys(controller)
+        for combo in itertools.product(*(sweep_values(self.sweep[k]) for k in keys)):
+            yield dict(zip(keys, combo, strict=True))
+
+
+def sweep_values_if_small(values: list[Any] | Linspace | StepRange) -> list[Any]:
+    """Values to check: ranges are numeric by construction, so only their ends are checked."""
+    if isinstance(values, list):
+        return values
+    return [values.start, values.stop]
+
+
+class AnalysisSpec(_Strict):
+    """An analysis experiment: a registered analysis and its config (validated by it)."""
+
+    kind: Literal["analysis"]
+    analysis: Name
+    title: Annotated[OneLine, Field(min_length=1)]
+    description: Annotated[str, Strict()] = ""
+    depends_on: list[Stem] = Field(default_factory=list)
+    config: dict[Name, Any] = Field(default_factory=dict)
+
+    @model_validator(mode="after")
+    def _config_valid(self) -> AnalysisSpec:
+        self.parsed_config()
+        return self
+
+    def parsed_config(self) -> BaseModel:
+        """The config validated by the analysis's own model (``rwp.analyses``)."""
+        from rwp import analyses
+
+        if self.analysis not in analyses.names():
+            raise SpecFieldError(
+                ("analysis",),
+                f"unknown analysis {self.analysis!r}; known: {', '.join(analyses.names())}",
+            )
+        model = analyses.get(self.analysis).config_model
+        try:
+            return model.model_validate(self.config)
+        except ValidationError as exc:
+            first = exc.errors()[0]
+            raise SpecFieldError(("config", *first["loc"]), first["msg"]) from None
+
+
+def _kind(value: Any) -> str | None:
+    kind = (
+        value.get("kind", "simulation")
+        if isinstance(value, Mapping)
+        else getattr(value, "kind", None)
+    )
+    return kind if kind in ("simulation", "analysis") else None
+
+
+Spec = Annotated[
+    Annotated[SimulationSpec, Tag("simulation")] | Annotated[AnalysisSpec, Tag("analysis")],
+    Discriminator(
+        _kind,
+        custom_error_type="spec_kind",
+        custom_error_message="kind must be 'simulation' (the default) or 'analysis'",
+    ),
+]
+
+SPEC_ADAPTER: TypeAdapter[SimulationSpec | AnalysisSpec] = TypeAdapter(Spec)
+
+
+def json_schema() -> dict[str, Any]:
+    """The JSON Schema of a spec file (both kinds)."""
+    schema = SPEC_ADAPTER.json_schema()
+    schema["title"] = "rwp experiment spec"
+    schema["description"] = (
+        "A YAML file in experiments/: kind 'simulation' (default) or 'analysis'. "
+        f"Sweep/override keys: {', '.join(vocabulary())}. Grid limit: {MAX_RUNS} runs."
+    )
+    return schema
