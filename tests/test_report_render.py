@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import base64
+import hashlib
 import json
 import re
 import shutil
@@ -183,8 +184,16 @@ def test_analysis_tables_figures_and_summary(rendered):
 def test_provenance_per_experiment_and_package_versions(rendered):
     _, _, md, _ = rendered
     section = _section(md, "## Provenance")
-    assert section.count("| 0123456789ab |") == 6
-    assert "| numpy | 2.4.0 |" in section
+    table = next(ln for ln in section.splitlines() if ln.startswith("| experiment |"))
+    header = [c.strip() for c in table.strip("|").split("|")]
+    assert header[:4] == ["experiment", "spec_file", "spec_sha256", "code_hash"]
+    assert "inputs.fig2_as_printed/metrics.csv" in header  # differs between experiments
+    spec_digest = hashlib.sha256(b"fig3_as_printed").hexdigest()
+    assert f"| fig3_as_printed | experiments/fig3_as_printed.yaml | {spec_digest[:12]} |" in section
+    # records equal everywhere are shown once
+    assert "| commit | 0123456789ab |" in section
+    assert "| numpy | 2.4.0 |" in section and "| numba | — |" in section
+    assert "| system | Linux |" in section
 
 
 def test_rendering_is_deterministic(rendered, tmp_path):

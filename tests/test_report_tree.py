@@ -185,15 +185,19 @@ def _write_csv(df: pd.DataFrame, path: Path) -> None:
     df.to_csv(path, index=False, float_format="%.10g")
 
 
-def _provenance(name: str) -> dict:
+def _provenance(name: str, inputs: dict | None = None) -> dict:
+    """A record shaped like ``rwp.runs.provenance.build_provenance``'s."""
     return {
-        "git_commit": "0123456789abcdef0123456789abcdef01234567",
-        "git_dirty": False,
+        "experiment": name,
+        "spec_file": f"experiments/{name}.yaml",
         "spec_sha256": hashlib.sha256(name.encode()).hexdigest(),
         "code_hash": "feedfacecafe",
+        "inputs": inputs or {},
+        "rwp_version": "0.1.0",
+        "git": {"commit": "0123456789abcdef0123456789abcdef01234567", "dirty": False},
         "python": "3.11.9",
-        "platform": "Linux-x86_64",
-        "packages": {"numpy": "2.4.0", "matplotlib": "3.11.2"},
+        "platform": {"system": "Linux", "machine": "x86_64"},
+        "packages": {"numpy": "2.4.0", "matplotlib": "3.11.2", "numba": None},
     }
 
 
@@ -273,7 +277,8 @@ def _write_analysis(folder: Path) -> None:
     }
     (folder / "manifest.json").write_text(json.dumps(manifest, indent=2))
     (folder / "summary.json").write_text(json.dumps({"observed_order": 1.0, "n_ts": 3}))
-    (folder / "provenance.json").write_text(json.dumps(_provenance("ts_study")))
+    inputs = {"fig2_as_printed/metrics.csv": hashlib.sha256(b"m").hexdigest()}
+    (folder / "provenance.json").write_text(json.dumps(_provenance("ts_study", inputs)))
 
 
 def _claims() -> pd.DataFrame:

@@ -7,6 +7,7 @@ analysis's tables and ``summary.json``, ``provenance.json``) and printed by
 
 from __future__ import annotations
 
+import json
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -72,7 +73,7 @@ REFERENCE_COLUMNS = (
 CLAIM_COLUMNS = ("claim_id", "setup", "experiment", "published", "measured", "verdict", "reason")
 VERDICT_MARKS = {"reproduced": "✓", "not reproduced": "✗", "not applicable": "–"}
 DEVIATION_KEYS = ("id", "where", "paper_says", "other_says", "effect", "experiment")
-PROVENANCE_KEYS = ("git_commit", "git_dirty", "spec_sha256", "code_hash", "python", "platform")
+PROVENANCE_KEYS = ("spec_file", "spec_sha256", "code_hash", "rwp_version", "python")
 
 #: Tables longer than this show their first rows and name the file with all of them.
 MAX_ROWS = 60
@@ -387,39 +388,59 @@ def _short(value: Any) -> str:
     return text[:HASH_SHOWN] if is_hex else text
 
 
+def _canonical(value: Any) -> str:
+    return json.dumps(value, sort_keys=True, default=str)
+
+
 def provenance_section(inputs: Inputs) -> list[Block]:
-    """``provenance.json`` of every experiment: scalar fields per experiment, then nested
-    fields (package versions) once if equal everywhere, else per experiment."""
+    """``provenance.json`` of every experiment.
+
+    One row per experiment with the scalar fields (spec hash, code hash, ...) and the
+    fields of nested records that differ between experiments (dotted names, e.g.
+    ``inputs.search/ranked.csv``); nested records equal in every experiment (package
+    versions, platform, git commit) are shown once each.
+    """
     blocks: list[Block] = [Heading(2, "Provenance", "provenance")]
     records = [(exp.name, exp.provenance()) for exp in inputs.experiments]
     present = [(name, p) for name, p in records if p is not None]
     if not present:
         return blocks + [_missing("no provenance.json in any experiment folder")]
-    scalar = {k for _, p in present for k, v in p.items() if not isinstance(v, Mapping)}
     nested = sorted({k for _, p in present for k, v in p.items() if isinstance(v, Mapping)})
-    keys = [k for k in PROVENANCE_KEYS if k in scalar] + sorted(scalar - set(PROVENANCE_KEYS))
+    shared = [k for k in nested if len({_canonical(p.get(k)) for _, p in present}) == 1]
+    flattened = {
+        name: {
+            **{k: v for k, v in p.items() if not isinstance(v, Mapping) and k != "experiment"},
+            **{
+                key: value
+                for k in nested
+                if k not in shared and isinstance(p.get(k), Mapping)
+                for key, value in _flatten(p[k], f"{k}.")
+            },
+        }
+        for name, p in present
+    }
+    keys = {k for row in flattened.values() for k in row}
+    ordered = [k for k in PROVENANCE_KEYS if k in keys] + sorted(keys - set(PROVENANCE_KEYS))
     rows = tuple(
-        (name, *(_short(p.get(k)) for k in keys))
-        if p is not None
-        else (name, *(["not available"] * len(keys)))
-        for name, p in records
+        (name, *(_short(flattened[name].get(k)) for k in ordered))
+        if name in flattened
+        else (name, *(["not available"] * len(ordered)))
+        for name, _ in records
     )
     blocks.append(
-        Table(("experiment", *keys), rows, caption=f"Digests shortened to {HASH_SHOWN} characters.")
+        Table(
+            ("experiment", *ordered),
+            rows,
+            caption=f"Per experiment; digests shortened to {HASH_SHOWN} characters.",
+        )
     )
-    for key in nested:
-        values = [(name, p.get(key) or {}) for name, p in present]
-        distinct = {tuple(sorted((str(k), str(v)) for k, v in d.items())) for _, d in values}
-        if len(distinct) == 1:
-            only = values[0][1]
-            rows = tuple((str(k), format_value(only[k])) for k in sorted(only, key=str))
+    for key in shared:
+        record = present[0][1].get(key) or {}
+        items = tuple((k, _short(v)) for k, v in _flatten(record))
+        if items:
             blocks.append(
-                Table((key, "value"), rows, caption=f"{key}: the same in every experiment.")
+                Table((key, "value"), items, caption=f"{key}: the same in every experiment.")
             )
-        else:
-            names = sorted({str(k) for _, d in values for k in d})
-            rows = tuple((n, *(format_value(d.get(n)) for _, d in values)) for n in names)
-            blocks.append(Table((key, *(name for name, _ in values)), rows, caption=f"{key}."))
     return blocks
 
 
