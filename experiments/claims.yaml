@@ -290,10 +290,10 @@ claims:
     where:
       section: "Section 3.2 (Lemma 2) and Section 4.2"
       quote: "all of them have global asymptotic stability properties for the closed-loop operation"
-    statement: "Every simulated run of the IOC eq. (33), from any initial state, settles."
+    statement: "Every simulated run of the IOC (eq. (33) or eqs. (8)-(11)), from any initial state, settles."
     source: {kind: metrics}
     measure:
-      select: {column: settled, where: {law: ioc}, aggregate: all}
+      select: {column: settled, where: {law: {in: [ioc, ioc_general]}}, aggregate: all}
     compare: {op: eq, value: true}
     fallen_runs: ignore
     tolerance_note: "Exact: one run that does not settle contradicts global asymptotic stability."

@@ -1,0 +1,38 @@
+# Fig. 2 in the setup ranked first by the reconstruction search (experiments/search.yaml).
+title: "Fig. 2, reconstructed (found after the fact by the reconstruction search)"
+setup: reconstructed
+reading: "Rank 1 of results/search/ranked.csv: x1(0), |u| bound, f variant and band value found after the fact, not what the authors ran"
+description: >-
+  Found after the fact by the reconstruction search, not what the authors ran. The q21 sweep
+  of Fig. 2 (Eq. (33), q22 = 12e5) with the initial angle, the saturation bound, the first
+  row of f (Eq. (6) or Appendix 1) and the settling-band value of the grid point that
+  reproduces the most Fig. 2 and Fig. 3 claims (results/search/ranked.csv, rank 1). The band
+  kind is not an override key, so it is fixed here to the kind of that point (absolute, in
+  rad); the value comes from the table. See results/search/summary.json for how many claims
+  each setup reproduces.
+depends_on: [search]
+plant: {a: 78.4, b: 1.08, c: 198.0, Ts: 1.0e-3}
+n_samples: 1000
+initial_state: {x1: 76.0, x2: 0.0, unit: deg}
+u_bound: 10.0
+controllers:
+  - label: IOC
+    law: ioc
+    params: {q22: 12.0e5}
+    options: {f_variant: paper}
+sweep:
+  q21: [5.0e6, 10.0e6, 15.0e6, 20.0e6, 25.0e6, 30.0e6, 32.0e6, 35.0e6, 40.0e6]
+metrics:
+  band: {kind: absolute, value: 0.01}
+  x2_band: {kind: relative, value: 0.02}
+reference: {enabled: true}
+figure: {kind: fig2, title: "Fig. 2, reconstructed (search rank 1, found after the fact)"}
+outputs: {trajectories: true}
+reconstructed_from:
+  experiment: search
+  rank: 1
+  apply:
+    x1_0: setup_x1_0_deg
+    u_bound: setup_u_bound
+    f_variant: setup_f_variant
+    band_value: setup_band_value

@@ -1,0 +1,35 @@
+kind: analysis
+analysis: search
+title: "Reconstruction search over the readings the paper leaves open"
+description: >
+  The paper leaves open the initial angle against the saturation bound (x1(0) = 76 deg
+  cannot be held with |u| <= 10: the holding limit is asin(b U / a) = 7.9 deg), the first
+  row of f (eq. (6): Ts x2 + x1; Appendix 1: Ts a x2 + x1), the scaling of eqs. (34)-(35)
+  (printed 1/(Ts b); ref. [8] 1/b), which of the Fig. 2 values of q21 Fig. 3 used, and the
+  settling band. Every point of this grid is scored against the Fig. 2 and Fig. 3 claims of
+  claims.yaml with the code of rwp check, and the points are ranked. The best points become
+  the reconstructed setups fig2_reconstructed and fig3_reconstructed: found after the fact
+  by this search, not what the authors ran.
+  The default grid (1 deg steps in x1(0), steps of 5 in U) keeps make reproduce within its
+  time budget. A finer setting resolving 0.5 deg is
+  x1_0_deg: {start: 0.5, stop: 80.0, step: 0.5}, u_bound: {start: 5.0, stop: 100.0, step: 1.0}
+  (about 9 times the default cost).
+depends_on: []
+config:
+  x1_0_deg: {start: 1.0, stop: 80.0, step: 1.0}
+  x1_0_rad_extra: [0.12]                      # ref. [8]'s initial angle
+  u_bound: {start: 10.0, stop: 100.0, step: 5.0}
+  include_unbounded: true
+  f_variant: [paper, appendix]
+  scaling: [printed, ref8]
+  q21: [5.0e+6, 10.0e+6, 15.0e+6, 20.0e+6, 25.0e+6, 30.0e+6, 32.0e+6, 35.0e+6, 40.0e+6]
+  q22: 1.2e+6
+  bands:
+    - {kind: relative, value: 0.02}
+    - {kind: absolute, value: 0.01}
+    - {kind: absolute, value: 0.02}
+  x2_band: {kind: relative, value: 0.02}
+  n_samples: 1000
+  plant: {a: 78.4, b: 1.08, c: 198.0, Ts: 1.0e-3}
+  top: 200
+  chunk_size: 50000

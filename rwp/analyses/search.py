@@ -1,0 +1,467 @@
+"""Reconstruction search: which reading of the open choices reproduces the published claims.
+
+The paper leaves open (see ``experiments/deviations.yaml``): the initial angle against the
+saturation bound (76 deg cannot be held with |u| <= 10), the first row of f (eq. (6) or
+Appendix 1), the scaling of eqs. (34)-(35) (1/(Ts b) printed, 1/b in ref. [8]), which q21
+Fig. 3 used, and the settling band. This analysis runs the whole grid of those readings and
+scores every grid point against the Fig. 2 and Fig. 3 claims of ``experiments/claims.yaml``
+with the same reductions and comparisons as ``rwp check`` (:mod:`rwp.claims.reduce`):
+
+- Fig. 2 claims see the IOC eq. (33) sweep over the q21 values of Fig. 2 at one
+  ``(x1(0), U, f variant, band)``;
+- Fig. 3 claims see the IOC at one of those q21 values, and the Lyapunov eq. (34) and
+  IDA-PBC eq. (35) laws at one scaling, at the same ``(x1(0), U, band)``.
+
+Runs are simulated once per law and option by the compiled batch simulator
+(``rwp.fast.simulate_metrics``; ``rwp.fast.simulate_fast`` for the x1 curves that the
+"overlap" claim compares), in chunks mapped over the context's executor. Grid points are
+ranked by the number of claims reproduced, then by closeness to the published numbers
+(mean of ``|measured - published| / tolerance`` over the ``approx`` claims, capped at 10).
+The winners are found after the fact: they are not what the authors ran.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Annotated, Any, Literal
+
+import numpy as np
+import pandas as pd
+from matplotlib.figure import Figure
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from rwp.analyses.registry import AnalysisContext, AnalysisDef, AnalysisOutput, register
+from rwp.claims.evaluate import load_claims
+from rwp.claims.reduce import SelectionError, pair_difference, passes, reduce_measure
+from rwp.claims.schema import Claim
+from rwp.fast import simulate_fast, simulate_metrics
+from rwp.metrics import Band
+from rwp.model import Plant
+from rwp.runs.executors import chunks
+from rwp.spec.schema import BandSpec, PlantSpec, StepRange
+
+Positive = Annotated[float, Field(gt=0, allow_inf_nan=False)]
+
+#: Grid axes in array order; the ``setup_*`` columns of ``ranked.csv`` follow from them.
+AXES = ("x1_0", "u_bound", "f_variant", "scaling", "fig3_q21", "band")
+#: Group columns of the run frames, one integer code per axis.
+CODES = {"x1_0": "ix", "u_bound": "ib", "f_variant": "if", "scaling": "isc",
+         "fig3_q21": "iq", "band": "iband"}  # fmt: skip
+FIG2_KEYS = ("ix", "ib", "if", "iband")
+FIG3_KEYS = ("ix", "ib", "if", "isc", "iq", "iband")
+FIT_CAP = 10.0
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class SearchConfig(_Strict):
+    """The grid of readings (``experiments/search.yaml``)."""
+
+    x1_0_deg: StepRange
+    x1_0_rad_extra: list[Positive] = Field(default_factory=list)
+    u_bound: StepRange
+    include_unbounded: bool = True
+    f_variant: list[Literal["paper", "appendix"]] = Field(min_length=1)
+    scaling: list[Literal["printed", "ref8"]] = Field(min_length=1)
+    q21: list[Positive] = Field(min_length=1)
+    q22: Positive = 1.2e6
+    lyapunov: dict[str, float] = Field(default_factory=lambda: {"k1": 3500.0, "k2": 135.0})
+    idapbc: dict[str, float] = Field(
+        default_factory=lambda: {"j1": -1.0, "alpha": 3500.0, "r2": 135.0}
+    )
+    bands: list[BandSpec] = Field(min_length=1)
+    x2_band: BandSpec = Field(default_factory=BandSpec)
+    n_samples: Annotated[int, Field(ge=2, le=100_000)] = 1000
+    plant: PlantSpec = Field(default_factory=PlantSpec)
+    claims: list[str] | None = None
+    top: Annotated[int, Field(ge=1)] = 200
+    chunk_size: Annotated[int, Field(ge=1)] = 50_000
+
+    @model_validator(mode="after")
+    def _positive_bounds(self) -> SearchConfig:
+        if self.u_bound.start <= 0 or self.x1_0_deg.start <= 0:
+            raise ValueError("u_bound and x1_0_deg must start above zero")
+        return self
+
+
+@dataclass(frozen=True)
+class Grid:
+    """The values of every axis (``u_bound`` may end with ``inf`` = none)."""
+
+    x1_0_deg: np.ndarray
+    u_bound: np.ndarray
+    f_variant: tuple[str, ...]
+    scaling: tuple[str, ...]
+    q21: np.ndarray
+    bands: tuple[Band, ...]
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        return (len(self.x1_0_deg), len(self.u_bound), len(self.f_variant),
+                len(self.scaling), len(self.q21), len(self.bands))  # fmt: skip
+
+
+def build_grid(cfg: SearchConfig) -> Grid:
+    """The axes of the search grid from its config (x1(0) sorted, extra angles included)."""
+    angles = np.array(cfg.x1_0_deg.values() + [math.degrees(r) for r in cfg.x1_0_rad_extra])
+    bounds = cfg.u_bound.values() + ([math.inf] if cfg.include_unbounded else [])
+    return Grid(
+        x1_0_deg=np.unique(angles),
+        u_bound=np.array(bounds, dtype=float),
+        f_variant=tuple(cfg.f_variant),
+        scaling=tuple(cfg.scaling),
+        q21=np.array(cfg.q21, dtype=float),
+        bands=tuple(Band(b.kind, b.value) for b in cfg.bands),
+    )
+
+
+# ----------------------------------------------------------------------------- simulation
+
+
+def _metrics_task(task: dict[str, Any]) -> list[dict[str, np.ndarray]]:
+    """Metrics of one chunk of runs of one law, once per band (x2 settling on the first)."""
+    out = []
+    for i, band in enumerate(task["bands"]):
+        out.append(
+            simulate_metrics(
+                task["law"],
+                task["x0"],
+                task["n_samples"],
+                params=task["params"],
+                options=task["options"],
+                plant=task["plant"],
+                u_bound=task["u_bound"],
+                band=band,
+                x2_band=task["x2_band"] if i == 0 else None,
+            )  # fmt: skip
+        )
+    return out
+
+
+def _x1_task(task: dict[str, Any]) -> np.ndarray:
+    """The x1 trajectories of one chunk of runs (for the overlap of two laws)."""
+    traj = simulate_fast(
+        task["law"], task["x0"], task["n_samples"], params=task["params"],
+        options=task["options"], plant=task["plant"], u_bound=task["u_bound"],
+    )  # fmt: skip
+    return traj.x1
+
+
+def _runs(
+    ctx: AnalysisContext, cfg: SearchConfig, grid: Grid, law: str, params: dict[str, Any],
+    options: dict[str, str], codes: dict[str, np.ndarray], x1_curves: bool = False,
+) -> tuple[pd.DataFrame, np.ndarray | None]:  # fmt: skip
+    """Simulate runs of one law (chunked over the executor); one frame row per run x band."""
+    ix, ib = codes["ix"], codes["ib"]
+    n = len(ix)
+    x0 = np.stack([np.radians(grid.x1_0_deg[ix]), np.zeros(n)], axis=1)
+    bound = grid.u_bound[ib]
+    plant = cfg.plant.model_dump()
+    x2_band = Band(cfg.x2_band.kind, cfg.x2_band.value)
+    tasks = [
+        {"law": law, "x0": x0[s], "n_samples": cfg.n_samples, "options": options,
+         "params": {k: (v[s] if isinstance(v, np.ndarray) else v) for k, v in params.items()},
+         "plant": plant, "u_bound": bound[s], "bands": grid.bands, "x2_band": x2_band}
+        for s in chunks(n, cfg.chunk_size)
+    ]  # fmt: skip
+    results = ctx.executor.map(_metrics_task, tasks)
+    frames = []
+    for iband in range(len(grid.bands)):
+        cols = {k: np.concatenate([r[iband][k] for r in results]) for k in results[0][iband]}
+        if iband:
+            cols["x2_settling_time_s"] = frames[0]["x2_settling_time_s"].to_numpy()
+        frame = pd.DataFrame({**{k: v.astype(float) for k, v in codes.items()}, **cols})
+        frame["iband"] = float(iband)
+        frame["law"] = law
+        if "q21" in params:
+            frame["q21"] = np.broadcast_to(params["q21"], (n,)).astype(float)
+        frames.append(frame)
+    curves = np.concatenate(ctx.executor.map(_x1_task, tasks)) if x1_curves else None
+    return pd.concat(frames, ignore_index=True), curves
+
+
+def simulate_grid(
+    ctx: AnalysisContext, cfg: SearchConfig, grid: Grid
+) -> tuple[pd.DataFrame, pd.DataFrame, dict[str, np.ndarray]]:
+    """Run frames for Fig. 2 (IOC) and Fig. 3 (IOC + comparators), and the overlap data.
+
+    Returns
+    -------
+    ioc : DataFrame
+        IOC runs x bands, codes ``ix, ib, if, iq, iband``.
+    comparators : DataFrame
+        Lyapunov and IDA-PBC runs x bands, codes ``ix, ib, isc, iband``.
+    overlap : dict
+        ``ix, ib, isc`` codes, ``value`` (max |x1_Lyap - x1_IDA| / |x1(0)|) and ``n_fell``.
+    """
+    nx, nb = len(grid.x1_0_deg), len(grid.u_bound)
+    ix, ib, iq = (a.ravel() for a in np.meshgrid(
+        np.arange(nx), np.arange(nb), np.arange(len(grid.q21)), indexing="ij"))  # fmt: skip
+    ioc = []
+    for jf, variant in enumerate(grid.f_variant):
+        codes = {"ix": ix, "ib": ib, "iq": iq, "if": np.full(ix.shape, jf)}
+        params = {"q21": grid.q21[iq], "q22": cfg.q22}
+        frame, _ = _runs(ctx, cfg, grid, "ioc", params, {"f_variant": variant}, codes)
+        ioc.append(frame)
+    cx, cb = (a.ravel() for a in np.meshgrid(np.arange(nx), np.arange(nb), indexing="ij"))
+    comps, overlap = [], {"ix": [], "ib": [], "isc": [], "value": [], "n_fell": []}
+    for jsc, scaling in enumerate(grid.scaling):
+        codes = {"ix": cx, "ib": cb, "isc": np.full(cx.shape, jsc)}
+        curves = {}
+        for law, params in (("lyapunov", cfg.lyapunov), ("idapbc", cfg.idapbc)):
+            frame, curves[law] = _runs(
+                ctx, cfg, grid, law, dict(params), {"scaling": scaling}, codes, x1_curves=True
+            )
+            comps.append(frame)
+        fell = [comps[-2]["fell"].to_numpy()[: len(cx)], comps[-1]["fell"].to_numpy()[: len(cx)]]
+        overlap["ix"].append(cx)
+        overlap["ib"].append(cb)
+        overlap["isc"].append(codes["isc"])
+        overlap["value"].append(pair_difference(curves["lyapunov"], curves["idapbc"]))
+        overlap["n_fell"].append(fell[0].astype(int) + fell[1].astype(int))
+    overlap = {k: np.concatenate(v) for k, v in overlap.items()}
+    return pd.concat(ioc, ignore_index=True), pd.concat(comps, ignore_index=True), overlap
+
+
+# ----------------------------------------------------------------------------- scoring
+
+
+def _to_grid(result: pd.DataFrame, column: str, shape: tuple[int, ...], fill: Any) -> np.ndarray:
+    """Spread a per-group column over the full grid, broadcasting the axes it lacks."""
+    keys = [CODES[a] for a in AXES]
+    used = [i for i, k in enumerate(keys) if k in result.columns]
+    sub_shape = tuple(shape[i] if i in used else 1 for i in range(len(shape)))
+    arr = np.full(sub_shape, fill)
+    index = tuple(
+        result[keys[i]].to_numpy().astype(int) if i in used else np.zeros(len(result), int)
+        for i in range(len(shape))
+    )
+    arr[index] = result[column].to_numpy()
+    return np.broadcast_to(arr, shape)
+
+
+def score_claim(
+    claim: Claim, ioc: pd.DataFrame, fig3: pd.DataFrame, overlap: dict[str, np.ndarray],
+    shape: tuple[int, ...],
+) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """Pass flags and measured values of one claim at every grid point.
+
+    ``ioc`` holds the IOC runs (Fig. 2 claims), ``fig3`` the IOC and comparator runs
+    (Fig. 3 claims), ``overlap`` the pair measure of the comparators' x1 curves.
+    """
+    figure = claim.source.figure or []
+    if claim.measure.pair is not None:
+        result = pd.DataFrame({k: v for k, v in overlap.items()})
+        result["n"] = 2
+    elif "fig2" in figure:
+        result = reduce_measure(ioc, claim.measure, FIG2_KEYS)
+    else:
+        result = reduce_measure(fig3, claim.measure, FIG3_KEYS)
+    value = pd.to_numeric(result["value"], errors="coerce").astype(float)
+    ok = passes(result["value"].to_numpy(object) if isinstance(claim.compare.value, bool)
+                else value.to_numpy(), claim.compare)  # fmt: skip
+    if claim.fallen_runs == "fail":
+        ok &= result["n_fell"].to_numpy() == 0
+    result = result.assign(_ok=ok, _value=value.to_numpy())
+    return _to_grid(result, "_ok", shape, False), _to_grid(result, "_value", shape, np.nan)
+
+
+def search_claims(claims: list[Claim], wanted: list[str] | None) -> list[Claim]:
+    """The Fig. 2 and Fig. 3 claims scored (all, or those listed in the config)."""
+    pool = [c for c in claims if c.source.kind in ("metrics", "trajectories")
+            and c.source.figure and set(c.source.figure) & {"fig2", "fig3"}]  # fmt: skip
+    if wanted is None:
+        return pool
+    by_id = {c.id: c for c in pool}
+    missing = [w for w in wanted if w not in by_id]
+    if missing:
+        raise ValueError(f"config.claims: not Fig. 2/Fig. 3 claims: {missing}")
+    return [by_id[w] for w in wanted]
+
+
+def _fit(claim: Claim, values: np.ndarray) -> np.ndarray:
+    """``|measured - published| / tolerance`` capped at :data:`FIT_CAP` (inf/NaN -> cap)."""
+    c = claim.compare
+    with np.errstate(invalid="ignore"):
+        fit = np.abs(values - float(c.value)) / c.tolerance
+    return np.where(np.isfinite(fit), np.minimum(fit, FIT_CAP), FIT_CAP)
+
+
+def setup_columns(grid: Grid, flat: np.ndarray) -> dict[str, np.ndarray]:
+    """The ``setup_*`` columns of grid points given by flat indices."""
+    idx = np.unravel_index(flat, grid.shape)
+    bands = grid.bands
+    return {
+        "setup_x1_0_deg": grid.x1_0_deg[idx[0]],
+        "setup_u_bound": grid.u_bound[idx[1]],
+        "setup_f_variant": np.array(grid.f_variant)[idx[2]],
+        "setup_scaling": np.array(grid.scaling)[idx[3]],
+        "setup_fig3_q21": grid.q21[idx[4]],
+        "setup_band_kind": np.array([b.kind for b in bands])[idx[5]],
+        "setup_band_value": np.array([b.value for b in bands])[idx[5]],
+    }
+
+
+def _map_figure(grid: Grid, best: np.ndarray, n_claims: int, plant: Plant) -> Figure:
+    fig = Figure(figsize=(7.5, 4.8))
+    ax = fig.add_subplot()
+    finite = np.isfinite(grid.u_bound)
+    xs = np.arange(len(grid.u_bound))
+    mesh = ax.pcolormesh(xs, grid.x1_0_deg, best, shading="nearest", cmap="viridis",
+                         vmin=0, vmax=n_claims)  # fmt: skip
+    fig.colorbar(mesh, ax=ax, label=f"claims reproduced (best over the other axes, of {n_claims})")
+    limit = np.degrees([plant.holding_limit(u) for u in grid.u_bound[finite]])
+    ax.plot(xs[finite], limit, color="white", lw=1.5, label="holding limit asin(bU/a)")
+    labels = [f"{u:g}" if np.isfinite(u) else "none" for u in grid.u_bound]
+    step = max(1, len(labels) // 10)
+    ax.set_xticks(xs[::step], labels[::step])
+    ax.set_xlabel("saturation bound U")
+    ax.set_ylabel("initial angle x1(0) (deg)")
+    ax.set_ylim(grid.x1_0_deg.min(), grid.x1_0_deg.max())
+    ax.legend(loc="upper left", fontsize=8)
+    ax.set_title("Reconstruction search: claims reproduced per (x1(0), U)")
+    return fig
+
+
+def run(cfg: SearchConfig, ctx: AnalysisContext) -> AnalysisOutput:
+    """Simulate the grid, score every point against the claims, rank the points."""
+    claims = search_claims(load_claims(ctx.spec_path.parent / "claims.yaml").claims, cfg.claims)
+    grid = build_grid(cfg)
+    ioc, comps, overlap = simulate_grid(ctx, cfg, grid)
+    fig3 = pd.concat([ioc, comps], ignore_index=True)
+    shape = grid.shape
+    score = np.zeros(shape, dtype=int)
+    fit = np.zeros(shape)
+    n_fit = 0
+    flags, values, skipped = {}, {}, {}
+    for claim in claims:
+        try:
+            ok, val = score_claim(claim, ioc, fig3, overlap, shape)
+        except SelectionError as exc:
+            skipped[claim.id] = str(exc)
+            continue
+        flags[claim.id], values[claim.id] = ok, val
+        score = score + ok
+        if claim.compare.op == "approx":
+            fit = fit + _fit(claim, val)
+            n_fit += 1
+    fit = fit / max(n_fit, 1)
+    flat_score, flat_fit = score.ravel(), np.broadcast_to(fit, shape).ravel()
+    order = np.lexsort((np.arange(flat_score.size), flat_fit, -flat_score))
+    top = order[: cfg.top]
+    table = pd.DataFrame(setup_columns(grid, top))
+    table.insert(0, "rank", np.arange(1, len(top) + 1))
+    table["score"] = flat_score[top]
+    table["n_claims"] = len(flags)
+    table["fit"] = flat_fit[top]
+    for cid in flags:
+        table[f"pass_{cid}"] = flags[cid].ravel()[top]
+    for cid in flags:
+        table[f"value_{cid}"] = values[cid].ravel()[top]
+
+    best_map = score.max(axis=(2, 3, 4, 5))
+    map_table = pd.DataFrame({
+        "x1_0_deg": np.repeat(grid.x1_0_deg, len(grid.u_bound)),
+        "u_bound": np.tile(grid.u_bound, len(grid.x1_0_deg)),
+        "best_score": best_map.ravel(),
+        **{f"any_{cid}": flags[cid].any(axis=(2, 3, 4, 5)).ravel() for cid in flags},
+    })  # fmt: skip
+    summary = _summary(cfg, grid, claims, flags, values, score, flat_fit, top, skipped)
+    captions = {
+        "ranked": (
+            f"The {len(top)} best of {score.size} candidate setups, ranked by claims "
+            f"reproduced (of {len(flags)}), then by closeness to the published numbers "
+            "(fit). Found after the fact by this search; not what the authors ran."
+        ),
+        "map": "Per (x1(0), U): the best score over the other axes, and which claims any "
+               "setup there reproduces.",
+        "search_map": (
+            "Claims reproduced per initial angle and bound (best over f variant, scaling, "
+            "Fig. 3 q21 and band), with the holding limit; found after the fact."
+        ),
+    }  # fmt: skip
+    plant = Plant(**cfg.plant.model_dump())
+    figures = {"search_map": _map_figure(grid, best_map, len(flags), plant)}
+    return AnalysisOutput(
+        tables={"ranked": table, "map": map_table}, figures=figures, summary=summary,
+        captions=captions,
+    )  # fmt: skip
+
+
+def _nearest(values: np.ndarray, target: float) -> int:
+    return int(np.argmin(np.abs(values - target)))
+
+
+def _summary(cfg, grid, claims, flags, values, score, flat_fit, top, skipped) -> dict[str, Any]:
+    shape = grid.shape
+    best = top[0]
+    best_setup = {k: _plain(v[0]) for k, v in setup_columns(grid, np.array([best])).items()}
+    printed = np.ravel_multi_index((
+        _nearest(grid.x1_0_deg, 76.0), _nearest(grid.u_bound, 10.0),
+        grid.f_variant.index("paper") if "paper" in grid.f_variant else 0,
+        grid.scaling.index("printed") if "printed" in grid.scaling else 0,
+        _nearest(grid.q21, 32e6), 0), shape)  # fmt: skip
+    n_runs = (
+        len(grid.x1_0_deg)
+        * len(grid.u_bound)
+        * (len(grid.f_variant) * len(grid.q21) + 2 * len(grid.scaling))
+    )
+    per_claim = {}
+    for claim in claims:
+        if claim.id not in flags:
+            continue
+        ok = flags[claim.id]
+        per_claim[claim.id] = {
+            "points_reproducing": int(ok.sum()),
+            "fraction_reproducing": float(ok.mean()),
+            "reproduced_by_rank1": bool(ok.ravel()[best]),
+        }
+    never = [cid for cid, d in per_claim.items() if d["points_reproducing"] == 0]
+    return {
+        "grid_shape": dict(zip(AXES, map(int, shape), strict=True)),
+        "n_points": int(score.size),
+        "n_runs_simulated": int(n_runs),
+        "n_simulations_with_bands": int(n_runs * len(grid.bands)),
+        "n_samples": cfg.n_samples,
+        "n_claims": len(flags),
+        "claims": list(flags),
+        "claims_not_scored": skipped,
+        "best_score": int(score.ravel()[best]),
+        "best_fit": float(flat_fit[best]),
+        "n_points_with_best_score": int((score == score.ravel()[best]).sum()),
+        "rank1_setup": best_setup,
+        "as_printed_point": {
+            **{k: _plain(v[0]) for k, v in setup_columns(grid, np.array([printed])).items()},
+            "score": int(score.ravel()[printed]),
+        },
+        "per_claim": per_claim,
+        "claims_never_reproduced": never,
+        "statement": (
+            "No setup of the grid reproduces: " + ", ".join(never)
+            if never
+            else "Every scored claim is reproduced by at least one setup of the grid."
+        ),
+        "note": "Found after the fact by the reconstruction search; not what the authors ran.",
+    }
+
+
+def _plain(value: Any) -> Any:
+    """JSON-friendly scalars (``inf`` bound -> ``None`` = unsaturated)."""
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+register(
+    AnalysisDef(
+        name="search",
+        config_model=SearchConfig,
+        run=run,
+        description="Reconstruction search over the readings the paper leaves open",
+    )
+)
