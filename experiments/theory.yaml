@@ -10,7 +10,7 @@ description: >
   the stabilised setup of ref. [8] (0.12 rad, |u| <= 10), and both unsaturated.
 depends_on: []
 config:
-  q: [[12.0e3, 2.0e4], [32.0e6, 12.0e5]]   # Appendix 1, line 9 (row-major)
+  q: [[12.0e+3, 2.0e+4], [32.0e+6, 12.0e+5]]   # Appendix 1, line 9 (row-major)
   q11_sym: null        # null: the q11 maximising the linearised decay rate of V (see module)
   plant: {a: 78.4, b: 1.08, c: 198.0, Ts: 1.0e-3}
   setups:

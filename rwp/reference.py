@@ -79,10 +79,33 @@ def make_control(
         p = definition.prepare(p, model, **opts)
 
     def control(idx: NDArray, x1: NDArray, x2: NDArray) -> NDArray:
-        sub_p = {key: np.asarray(val)[idx] for key, val in p.items()}
-        sub_m = {key: np.asarray(val)[idx] for key, val in model.items()}
+        if idx.size == n:  # indices are distinct, so this is the whole batch
+            sub_p, sub_m = p, model
+        else:
+            sub_p = {key: np.asarray(val)[idx] for key, val in p.items()}
+            sub_m = {key: np.asarray(val)[idx] for key, val in model.items()}
         with np.errstate(all="ignore"):
             return np.asarray(definition.law(x1, x2, sub_p, sub_m, **opts), dtype=float)
+
+    return control
+
+
+def combine_controls(controls: list[Control], group: ArrayLike) -> Control:
+    """One ``control`` for a batch whose run ``i`` uses ``controls[group[i]]``.
+
+    Lets runs of several laws (or of one law at several settings) share one reference
+    integration, e.g. all controllers of a comparison.
+    """
+    gid = np.asarray(group, dtype=int)
+
+    def control(idx: NDArray, x1: NDArray, x2: NDArray) -> NDArray:
+        out = np.empty(idx.size)
+        g = gid[idx]
+        for i, fn in enumerate(controls):
+            sel = g == i
+            if sel.any():
+                out[sel] = fn(idx[sel], x1[sel], x2[sel])
+        return out
 
     return control
 
@@ -131,13 +154,10 @@ def zoh_interval(
     """
     m = x1.size
     scale = np.sqrt(2.0 * m)
-    bu = b * u
+    ts_a, ts_bu = Ts * a, Ts * b * u
 
     def rhs(_tau: float, y: NDArray) -> NDArray:
-        out = np.empty_like(y)
-        out[:m] = Ts * y[m:]
-        out[m:] = Ts * (a * np.sin(y[:m]) - bu)
-        return out
+        return np.concatenate((Ts * y[m:], ts_a * np.sin(y[:m]) - ts_bu))
 
     with np.errstate(all="ignore"):
         sol = solve_ivp(
@@ -201,21 +221,44 @@ def sampled_reference(
         s1, s2 = x1[alive, k], x2[alive, k]
         uk = np.clip(control(alive, s1, s2), -bound[alive], bound[alive])
         u[alive, k] = uk
-        step = alive[n_each[alive] > k + 1]
+        more = n_each[alive] > k + 1
+        if more.all():
+            step, us = alive, uk
+        else:
+            step, us = alive[more], uk[more]
         if step.size == 0:
             continue
-        sel = np.isin(alive, step)
-        us = uk[sel]
         finite_u = np.isfinite(us)
-        n1 = np.full(step.size, np.nan)
-        n2 = np.full(step.size, np.nan)
-        ok = np.zeros(step.size, dtype=bool)
-        go = np.flatnonzero(finite_u)
-        if go.size:
-            r = step[go]
-            n1[go], n2[go], ok[go] = zoh_interval(
-                x1[r, k], x2[r, k], us[go], a[r], b[r], Ts[r], rtol=rtol, atol=atol, method=method
+        if finite_u.all():
+            n1, n2, ok = zoh_interval(
+                x1[step, k],
+                x2[step, k],
+                us,
+                a[step],
+                b[step],
+                Ts[step],
+                rtol=rtol,
+                atol=atol,
+                method=method,
             )
+        else:
+            n1 = np.full(step.size, np.nan)
+            n2 = np.full(step.size, np.nan)
+            ok = np.zeros(step.size, dtype=bool)
+            go = np.flatnonzero(finite_u)
+            if go.size:
+                r = step[go]
+                n1[go], n2[go], ok[go] = zoh_interval(
+                    x1[r, k],
+                    x2[r, k],
+                    us[go],
+                    a[r],
+                    b[r],
+                    Ts[r],
+                    rtol=rtol,
+                    atol=atol,
+                    method=method,
+                )
         with np.errstate(all="ignore"):
             nw = w[step, k] + Ts[step] * c[step] * us
         bad = ~ok | (np.abs(n1) > divergence_threshold) | (np.abs(n2) > divergence_threshold)
