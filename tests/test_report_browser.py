@@ -100,7 +100,7 @@ def test_report_html_renders_every_figure_and_the_claims_table(tmp_path):
     )
     check = json.loads(html.unescape(match.group(1)))
 
-    links = re.findall(r"\]\(([^)]+)\)", md_path.read_text())
+    links = re.findall(r"(?<!\\)\]\(([^)]+)\)", md_path.read_text())
     expected_widths = [_png_width((results / link).read_bytes()) for link in links]
     assert check["images"] == len(links) > 0
     assert check["broken"] == 0

@@ -16,14 +16,21 @@ from test_report_tree import build_tree
 from rwp.report.render import render_report
 from rwp.report.results import ReportInputError
 
-LINK = re.compile(r"\]\(([^)]+)\)")
+LINK = re.compile(r"(?<!\\)\]\(([^)]+)\)")
+#: Markdown escapes of the report, undone for comparing text (pipes stay escaped, so
+#: table rows still split on unescaped pipes).
+ESCAPED = re.compile(r"\\([\\`*_\[\]<>#.)+-])")
+
+
+def unescape(md: str) -> str:
+    return ESCAPED.sub(r"\1", md)
 
 
 @pytest.fixture(scope="module")
 def rendered(tmp_path_factory):
     results, experiments = build_tree(tmp_path_factory.mktemp("render"))
     md_path, html_path = render_report(results, experiments)
-    return results, experiments, md_path.read_text(), html_path.read_text()
+    return results, experiments, unescape(md_path.read_text()), html_path.read_text()
 
 
 def _section(md: str, heading: str) -> str:
@@ -202,20 +209,20 @@ def test_rendering_is_deterministic(rendered, tmp_path):
     copy = tmp_path / "results"
     shutil.copytree(results, copy)
     md2, html2 = render_report(copy, experiments)
-    assert md2.read_text() == md
+    assert unescape(md2.read_text()) == md
     assert html2.read_text() == html
     assert (copy / "figures" / "fig2_comparison.svg").read_bytes() == figure
 
 
 def test_missing_optional_inputs_render_as_not_available(tmp_path):
     results, experiments = build_tree(tmp_path, claims=False, deviations=False)
-    md = render_report(results, experiments)[0].read_text()
+    md = unescape(render_report(results, experiments)[0].read_text())
     assert "Not available: results/claims.csv has not been written" in _section(md, "## Claims")
     assert "Not available: experiments/deviations.yaml does not exist" in md
 
 
 def test_empty_results_folder_renders(tmp_path):
-    md = render_report(tmp_path, tmp_path)[0].read_text()
+    md = unescape(render_report(tmp_path, tmp_path)[0].read_text())
     assert "Not available: no experiment folder with a manifest.json" in md
     assert "Not available: no experiment ran the continuous-time reference" in md
 
@@ -242,3 +249,19 @@ def test_a_listed_figure_that_is_missing_names_the_manifest(rendered, tmp_path):
     with pytest.raises(ReportInputError, match=r"fig3_as_printed/manifest.json: figures\[1\]"):
         render_report(copy, experiments)
     assert not list(Path(copy).rglob("*.tmp"))
+
+
+def test_markdown_parses_with_text_kept_literal_and_images_resolving(rendered):
+    markdown_it = pytest.importorskip("markdown_it")
+    results, _, _, _ = rendered
+    raw = (results / "REPORT.md").read_text()
+    page = markdown_it.MarkdownIt("commonmark").enable("table").render(raw)
+    srcs = re.findall(r'<img src="([^"]*)"', page)
+    assert len(srcs) == len(LINK.findall(raw)) > 0
+    assert all((results / src).is_file() for src in srcs)
+    # text with Markdown and HTML syntax in a manifest comes out as that text
+    assert "Uses Ts*a*x2 + x1, &lt;b&gt;not markup&lt;/b&gt;, _under_ and [8]." in page
+    assert "<b>not markup</b>" not in page
+    # tables parse as tables: one per Table block, including the claims table
+    assert page.count("<table>") == raw.count("\n|---")
+    assert "<th>claim_id</th>" in page

@@ -238,7 +238,8 @@ def build_tree(
             "kind": "simulation",
             "setup": setup,
             "reading": SETUP_TEXT[setup],
-            "description": f"Description of {name}.",
+            "description": f"Description of {name}.\n\nUses Ts*a*x2 + x1, <b>not markup</b>, "
+            "_under_ and [8].",
             "spec_file": f"experiments/{name}.yaml",
             "tables": [],
             "figures": figures,

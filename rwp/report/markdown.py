@@ -2,13 +2,32 @@
 
 from __future__ import annotations
 
+import re
 from collections.abc import Sequence
 
 from rwp.report.document import Block, Fields, Heading, Image, Paragraph, Table
 
+_SPECIAL = re.compile(r"([\\`*\[\]<>])")
+_EDGE_UNDERSCORE = re.compile(r"(?<![A-Za-z0-9])_|_(?![A-Za-z0-9])")
+_LINE_START = re.compile(r"^(#|[-+] )")
+_ORDERED_START = re.compile(r"^(\d+)([.)] )")
+
+
+def escape(text: str) -> str:
+    """Text from the result files as literal Markdown: one line, no markup.
+
+    Backslashes, backticks, asterisks, brackets and angle brackets are escaped, and
+    underscores where they could start or end emphasis (not inside words such as
+    ``fig2_as_printed``); a leading ``#``, list marker or number is escaped too.
+    """
+    text = " ".join(str(text).split())
+    text = _EDGE_UNDERSCORE.sub(r"\\_", _SPECIAL.sub(r"\\\1", text))
+    text = _LINE_START.sub(r"\\\1", text)
+    return _ORDERED_START.sub(r"\1\\\2", text)
+
 
 def _cell(text: str) -> str:
-    return " ".join(text.replace("|", "\\|").split())
+    return escape(text).replace("|", "\\|")
 
 
 def _table(table: Table) -> list[str]:
@@ -23,20 +42,21 @@ def _table(table: Table) -> list[str]:
 
 def _block(block: Block) -> list[str]:
     if isinstance(block, Heading):
-        return ["#" * block.level + " " + block.text]
+        return ["#" * block.level + " " + escape(block.text)]
     if isinstance(block, Paragraph):
+        text = escape(block.text)
         if block.style == "missing":
-            return [f"> **{block.text}**"]
+            return [f"> **{text}**"]
         if block.style == "note":
-            return [f"*{block.text}*"]
-        return [block.text]
+            return [f"*{text}*"]
+        return [text]
     if isinstance(block, Image):
-        alt = _cell(block.caption).replace("[", "(").replace("]", ")")
-        return [f"![{alt}]({block.path})", "", f"*{_cell(block.caption)}*"]
+        caption = escape(block.caption)
+        return [f"![{caption}]({block.path})", "", f"*{caption}*"]
     if isinstance(block, Table):
         return _table(block)
     if isinstance(block, Fields):
-        return [f"- **{name}**: {_cell(value)}" for name, value in block.items]
+        return [f"- **{escape(name)}**: {escape(value)}" for name, value in block.items]
     raise TypeError(f"unknown block {type(block).__name__}")
 
 

@@ -110,7 +110,7 @@ def _verdict_text(verdict: Any) -> str:
 def _capped(frame: pd.DataFrame, where: str) -> str:
     if len(frame) <= MAX_ROWS:
         return ""
-    return f" First {MAX_ROWS} of {len(frame)} rows; all rows in `{where}`."
+    return f" First {MAX_ROWS} of {len(frame)} rows; all rows in {where}."
 
 
 def _figure_image(exp: Experiment, entry: Mapping[str, str], root: Path, index: int) -> Image:
@@ -194,7 +194,9 @@ def claims_section(inputs: Inputs) -> list[Block]:
     """The claims table (``results/claims.csv``), rows coloured by verdict."""
     blocks: list[Block] = [Heading(2, "Claims", "claims")]
     if inputs.claims is None:
-        return blocks + [_missing("results/claims.csv has not been written (run `rwp check`)")]
+        return blocks + [
+            _missing("results/claims.csv has not been written (it is written by rwp check)")
+        ]
     if not len(inputs.claims):
         return blocks + [_missing("results/claims.csv holds no claims")]
     counts = (
@@ -323,9 +325,9 @@ def simulation_section(inputs: Inputs, exp: Experiment) -> list[Block]:
     if metrics is None:
         blocks.append(_missing(f"{exp.name}/metrics.csv"))
     else:
-        caption = (
-            f"Metrics of {exp.name} ({len(metrics)} runs); settling band "
-            "as in the spec." + _capped(metrics, f"{exp.name}/metrics.csv")
+        runs = f"{len(metrics)} run" + ("" if len(metrics) == 1 else "s")
+        caption = f"Metrics of {exp.name} ({runs}; settling band as in the spec)." + _capped(
+            metrics, f"{exp.name}/metrics.csv"
         )
         blocks.append(
             frame_table(metrics, _metrics_columns(metrics), caption=caption, max_rows=MAX_ROWS)
