@@ -1,0 +1,33 @@
+# Fig. 3, reading: |u| <= 85
+title: "Fig. 3, reading: |u| <= 85"
+setup: reading
+reading: "bound |u| <= 85, large enough to hold the bar at 76 deg (a/b = 72.6), everything else as printed"
+description: >-
+  Section 4.2 and Fig. 3: the IOC Eq. (33) with the appendix's Q (q21 = 32e6, q22 = 12e5)
+  against the Lyapunov law Eq. (34) (k1 = 3500, k2 = 135) and the IDA-PBC law Eq. (35) (j1
+  = -1, alpha = 3500, r2 = 135), on the Euler model Eq. (4), N = 1000 samples. Holding the
+  bar at 76 deg needs b U >= a sin(76 deg), U >= 70.4; with U = 85 >= a/b = 72.6 the bound
+  can hold it at any angle up to horizontal.
+plant: {a: 78.4, b: 1.08, c: 198.0, Ts: 1.0e-3}
+n_samples: 1000
+initial_state: {x1: 76.0, x2: 0.0, unit: deg}
+u_bound: 85.0
+controllers:
+  - label: IOC
+    law: ioc
+    params: {q21: 32.0e6, q22: 12.0e5}
+    options: {f_variant: paper}
+  - label: Lyapunov
+    law: lyapunov
+    params: {k1: 3500.0, k2: 135.0}
+    options: {scaling: printed}
+  - label: IDA-PBC
+    law: idapbc
+    params: {j1: -1.0, alpha: 3500.0, r2: 135.0}
+    options: {scaling: printed}
+metrics:
+  band: {kind: relative, value: 0.02}
+  x2_band: {kind: relative, value: 0.02}
+reference: {enabled: true}
+figure: {kind: fig3, title: "Fig. 3, |u| <= 85"}
+outputs: {trajectories: true}
