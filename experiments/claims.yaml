@@ -209,6 +209,7 @@ claims:
       select: {column: settled, aggregate: all}
     compare: {op: eq, value: true}
     fallen_runs: ignore
+    setups: [as_printed]
     tolerance_note: "Exact: the run settles in the experiment's band or it does not."
 
   # ------------------------------------------------------------------ Theory (Section 3)
@@ -303,7 +304,7 @@ claims:
       section: "Section 4.2"
       quote: "all of them have global asymptotic stability properties for the closed-loop operation"
     statement: "Every simulated run of the Lyapunov law eq. (34) settles."
-    source: {kind: metrics}
+    source: {kind: metrics, figure: [fig3]}
     measure:
       select: {column: settled, where: {law: lyapunov}, aggregate: all}
     compare: {op: eq, value: true}
@@ -315,7 +316,7 @@ claims:
       section: "Section 4.2"
       quote: "all of them have global asymptotic stability properties for the closed-loop operation"
     statement: "Every simulated run of the IDA-PBC law eq. (35) settles."
-    source: {kind: metrics}
+    source: {kind: metrics, figure: [fig3]}
     measure:
       select: {column: settled, where: {law: idapbc}, aggregate: all}
     compare: {op: eq, value: true}
