@@ -437,11 +437,25 @@ def write_bytes_atomic(path: Path, data: bytes) -> None:
         raise
 
 
+def figure_files(fig: Figure, formats: Sequence[str] = ("png", "svg")) -> dict[str, bytes]:
+    """``{format: bytes}`` of ``fig``; the layout is computed once, for the first format.
+
+    After the first rendering the layout engine is switched off, so the other formats
+    reuse the same axes positions (and are not laid out again).
+    """
+    out = {}
+    for i, fmt in enumerate(formats):
+        out[fmt] = figure_bytes(fig, fmt)
+        if i == 0:
+            fig.set_layout_engine("none")
+    return out
+
+
 def save_figure(fig: Figure, directory: Path, stem: str) -> tuple[Path, Path]:
     """Write ``<directory>/<stem>.png`` and ``.svg`` atomically; returns both paths."""
     paths = []
-    for fmt in ("png", "svg"):
+    for fmt, data in figure_files(fig).items():
         path = Path(directory) / f"{stem}.{fmt}"
-        write_bytes_atomic(path, figure_bytes(fig, fmt))
+        write_bytes_atomic(path, data)
         paths.append(path)
     return paths[0], paths[1]

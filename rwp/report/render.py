@@ -10,7 +10,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from rwp.report.document import Image
-from rwp.report.figures import comparisons, figure_bytes, write_bytes_atomic
+from rwp.report.figures import comparisons, figure_files, write_bytes_atomic
 from rwp.report.html import to_html
 from rwp.report.markdown import to_markdown
 from rwp.report.results import ReportInputError, load_claims, load_deviations, load_experiments
@@ -56,23 +56,25 @@ def render_report(results_root: Path, experiments_dir: Path) -> tuple[Path, Path
         comparison_dir=FIGURES_DIR,
     )
     blocks = build_document(inputs)
-    figure_files = {}
+    comparison_files = {}
     for comp in comps:
-        for fmt in ("png", "svg"):
-            figure_files[f"{FIGURES_DIR}/{comp.key}.{fmt}"] = figure_bytes(comp.figure, fmt)
+        for fmt, data in figure_files(comp.figure).items():
+            comparison_files[f"{FIGURES_DIR}/{comp.key}.{fmt}"] = data
     images = {}
     for block in blocks:
         if isinstance(block, Image):
-            images[block.path] = figure_files.get(block.path) or (root / block.path).read_bytes()
+            images[block.path] = (
+                comparison_files.get(block.path) or (root / block.path).read_bytes()
+            )
     markdown = to_markdown(blocks).encode("utf-8")
     html = to_html(blocks, images, TITLE).encode("utf-8")
 
     figures_dir = root / FIGURES_DIR
-    for rel, data in sorted(figure_files.items()):
+    for rel, data in sorted(comparison_files.items()):
         write_bytes_atomic(root / rel, data)
     if figures_dir.is_dir():
         for stale in sorted(figures_dir.glob("*_comparison.*")):
-            if f"{FIGURES_DIR}/{stale.name}" not in figure_files:
+            if f"{FIGURES_DIR}/{stale.name}" not in comparison_files:
                 stale.unlink()
     md_path, html_path = root / MARKDOWN_NAME, root / HTML_NAME
     write_bytes_atomic(md_path, markdown)
