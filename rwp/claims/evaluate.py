@@ -60,13 +60,13 @@ class SpecInfo:
     analysis: str | None
 
 
-def _one_line_validation(path: Path, exc: ValidationError) -> str:
+def one_line_validation(path: Path, exc: ValidationError) -> str:
     first = exc.errors()[0]
     loc = ".".join(str(p) for p in first["loc"]) or "(top level)"
     return f"{path}: {loc}: {first['msg']}"
 
 
-def _yaml(text: str) -> Any:
+def load_yaml(text: str) -> Any:
     """Parse with the specs' safe loader (YAML 1.2 floats such as ``3.0e6``)."""
     return yaml.load(text, Loader=SpecLoader)  # noqa: S506 - SpecLoader is a SafeLoader
 
@@ -75,7 +75,7 @@ def load_claims(path: Path) -> ClaimsFile:
     """Load and validate a claims file (safe loader); :class:`ClaimsError` on failure."""
     path = Path(path)
     try:
-        data = _yaml(path.read_text(encoding="utf-8"))
+        data = load_yaml(path.read_text(encoding="utf-8"))
     except OSError as exc:
         raise ClaimsError(f"{path}: cannot read: {exc.strerror}") from None
     except yaml.YAMLError as exc:
@@ -85,7 +85,7 @@ def load_claims(path: Path) -> ClaimsFile:
     try:
         return ClaimsFile.model_validate(data)
     except ValidationError as exc:
-        raise ClaimsError(_one_line_validation(path, exc)) from None
+        raise ClaimsError(one_line_validation(path, exc)) from None
 
 
 def discover_specs(experiments_dir: Path) -> list[SpecInfo]:
@@ -95,7 +95,7 @@ def discover_specs(experiments_dir: Path) -> list[SpecInfo]:
         if path.name in NOT_SPECS:
             continue
         try:
-            data = _yaml(path.read_text(encoding="utf-8"))
+            data = load_yaml(path.read_text(encoding="utf-8"))
         except (OSError, yaml.YAMLError):
             raise ClaimsError(f"{path}: cannot read the spec as YAML") from None
         if not isinstance(data, dict):
