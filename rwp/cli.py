@@ -105,7 +105,10 @@ def claims_summary(claims: Any) -> str:
     return "\n".join(lines)
 
 
-def _check(args: argparse.Namespace) -> bool:
+def _check(args: argparse.Namespace, *, optional: bool = False) -> bool:
+    if optional and not (Path(args.experiments) / "claims.yaml").is_file():
+        _progress(f"{args.experiments}/claims.yaml not found; claims check skipped")
+        return False
     try:
         from rwp import claims
     except ModuleNotFoundError as exc:
@@ -152,7 +155,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
     plan(specs)  # every spec valid before anything runs
     _run(specs, args)
-    checked = _check(args)  # before the report, which shows claims.csv
+    checked = _check(args, optional=True)  # before the report, which shows claims.csv
     _report(args)
     if not checked:
         _progress("no claims summary: the claims check did not run")
