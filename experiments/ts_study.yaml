@@ -14,8 +14,9 @@ description: >
 depends_on: []
 config:
   plant: {a: 78.4, b: 1.08, c: 198.0, Ts: 1.0e-3}
-  # 0.5 s: the errors peak in the transient (t < 0.2 s); a 1.0 s horizon gives the same
-  # maxima at twice the cost (the reference at Ts = 1e-4 integrates one interval per sample).
+  # 0.5 s: the errors peak by t = 0.28 s (ioc_sat, where the saturation ends; the others
+  # by 0.02 s); a 1.0 s horizon gives the same maxima
+  # at twice the cost (the reference at Ts = 1e-4 integrates one interval per sample).
   horizon_s: 0.5
   sample_times: [1.0e-3, 5.0e-4, 1.0e-4]
   controller_Ts: 1.0e-3

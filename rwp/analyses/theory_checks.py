@@ -319,7 +319,8 @@ def run_theory_checks(cfg: TheoryConfig, ctx: AnalysisContext) -> AnalysisOutput
         "violating set reaches the origin (largest eigenvalue of M > 0).",
         "ineq12_rings": "Fraction of each circle |x| = r around the origin violating ineq. (12).",
         "ineq12_map": "States violating inequality (12) (dark) for the printed Q and Q_sym.",
-        "lyapunov_along": "V(x_k) = 1/2 x^T Q x along the runs, for the printed Q and Q_sym.",
+        "lyapunov_along": "V(x_k) = 1/2 x^T Q x along the runs, for the printed Q and Q_sym "
+        "(log scale; dotted: -V where V is negative, possible only for an indefinite Q).",
     }
     return AnalysisOutput(
         tables={
@@ -362,9 +363,11 @@ def _v_figure(trajs, Qs, cfg: TheoryConfig) -> Figure:
         for s in cfg.setups:
             tr = trajs[s.name]
             v = theory.lyapunov_value(np.stack([tr.x1[0], tr.x2[0]], axis=-1), Q)
-            ax.plot(tr.time()[0], v, label=s.name, lw=1.2)
-        ax.set_yscale("symlog", linthresh=1e-9)
-        ax.set_title(f"V along runs, Q = {name}")
+            t = tr.time()[0]
+            (line,) = ax.semilogy(t, np.where(v > 0, v, np.nan), lw=1.2, label=s.name)
+            if np.any(v < 0):
+                ax.semilogy(t, np.where(v < 0, -v, np.nan), ":", lw=1.2, color=line.get_color())
+        ax.set_title(f"V along runs, Q = {name} (dotted: -V where V < 0)", fontsize=9)
         ax.set_xlabel("t [s]")
         ax.legend(fontsize=7)
     fig.tight_layout()
