@@ -320,7 +320,8 @@ def _map_figure(grid: Grid, best: np.ndarray, n_claims: int, plant: Plant) -> Fi
     ax.set_xticks(xs[::step], labels[::step])
     ax.set_xlabel("saturation bound U")
     ax.set_ylabel("initial angle x1(0) (deg)")
-    ax.set_ylim(grid.x1_0_deg.min(), grid.x1_0_deg.max())
+    if grid.x1_0_deg.max() > grid.x1_0_deg.min():
+        ax.set_ylim(grid.x1_0_deg.min(), grid.x1_0_deg.max())
     ax.legend(loc="upper left", fontsize=8)
     ax.set_title("Reconstruction search: claims reproduced per (x1(0), U)")
     return fig
