@@ -383,7 +383,16 @@ def landscape_figure(config: GainsConfig, landscape: pd.DataFrame, table: pd.Dat
     grey where infeasible; star: optimum; cross: the paper's gains."""
     l1, l2 = config.landscape.log10_q21.values(), config.landscape.log10_q22.values()
     nc, no = len(config.cases), len(config.objectives)
-    fig = Figure(figsize=(4.4 * no + 0.4, 3.4 * nc + 0.4), layout="constrained")
+    width, height = 4.6 * no + 0.4, 3.4 * nc + 0.4
+    fig = Figure(figsize=(width, height))
+    fig.subplots_adjust(
+        left=0.7 / width,
+        right=1 - 0.1 / width,
+        bottom=0.5 / height,
+        top=1 - 0.35 / height,
+        wspace=0.45,
+        hspace=0.4,
+    )
     axes = fig.subplots(nc, no, squeeze=False)
     for r, case in enumerate(config.cases):
         sel = landscape[landscape["case"] == case.label]

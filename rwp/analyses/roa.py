@@ -450,7 +450,17 @@ def map_figure(grid: pd.DataFrame, config: RoaConfig) -> Figure:
     extent = (v1[0] - d1 / 2, v1[-1] + d1 / 2, v2[0] - d2 / 2, v2[-1] + d2 / 2)
     bounds = config.bounds()
     nc, nb = len(config.controllers), len(bounds)
-    fig = Figure(figsize=(2.3 * nb + 0.6, 1.9 * nc + 0.8), layout="constrained")
+    width, height = 2.3 * nb + 0.8, 1.9 * nc + 0.9
+    fig = Figure(figsize=(width, height))
+    # A fixed layout: a constrained layout of this many panels costs seconds per save.
+    fig.subplots_adjust(
+        left=0.9 / width,
+        right=1 - 0.15 / width,
+        bottom=0.55 / height,
+        top=1 - 0.75 / height,
+        wspace=0.08,
+        hspace=0.12,
+    )
     axes = fig.subplots(nc, nb, sharex=True, sharey=True, squeeze=False)
     cmap = ListedColormap(["#f0f0f0", "#2b8cbe"])
     for r, c in enumerate(config.controllers):

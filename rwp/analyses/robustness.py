@@ -244,7 +244,16 @@ def map_figure(runs: pd.DataFrame, config: RobustnessConfig) -> Figure:
     nc = len(config.controllers)
     cols = min(nc, 3)
     rws = math.ceil(nc / cols)
-    fig = Figure(figsize=(3.6 * cols + 0.8, 3.1 * rws + 0.5), layout="constrained")
+    width, height = 3.6 * cols + 1.2, 3.1 * rws + 0.5
+    fig = Figure(figsize=(width, height))
+    fig.subplots_adjust(
+        left=0.7 / width,
+        right=1 - 0.1 / width,
+        bottom=0.5 / height,
+        top=1 - 0.35 / height,
+        wspace=0.35,
+        hspace=0.45,
+    )
     axes = np.atleast_1d(fig.subplots(rws, cols, squeeze=False)).ravel()
     grid = runs[runs["sample"] == "grid"]
     st_all = grid["settling_time_s"].to_numpy()
