@@ -184,3 +184,9 @@ def test_spec_file_validates():
 def test_bad_config_refused(over):
     with pytest.raises(ValidationError):
         config(**over)
+
+
+def test_near_optimal_fraction():
+    costs = np.array([1.0, 1.005, 1.02, np.inf])
+    assert gains.near_optimal_fraction(costs, 1.0, 0.01) == 0.5
+    assert gains.near_optimal_fraction(costs, np.inf, 0.01) is None

@@ -481,6 +481,9 @@ def run(
                 "paper_cost": _json(pap["cost"]),
                 "on_boundary": bool(opt["on_boundary"]),
                 "n_evaluations": int(opt["n_evaluations"]),
+                "landscape_within_1pct_of_optimum": near_optimal_fraction(
+                    sel[f"cost_{name}"].to_numpy(), opt["cost"], 0.01
+                ),
             }
         summary["cases"][case.label] = entry
     captions = {
@@ -504,6 +507,14 @@ def run(
         summary=summary,
         captions=captions,
     )
+
+
+def near_optimal_fraction(costs: NDArray, best: float, rel: float) -> float | None:
+    """Fraction of landscape points whose cost is within ``rel`` of ``best`` (a measure of
+    how flat the landscape is around its optimum); ``None`` if nothing is feasible."""
+    if not math.isfinite(best):
+        return None
+    return float(np.mean(costs <= best * (1.0 + rel)))
 
 
 def _json(value: float) -> float | None:
