@@ -1,0 +1,188 @@
+"""Atomic store: single files, staged experiment folders, recovery, and real interruptions
+(SIGKILL and SIGINT of a running ``rwp``) that must leave the previous results intact."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import pytest
+
+from rwp.runs import store
+
+SPEC = """\
+title: "store test"
+setup: as_printed
+n_samples: 40
+initial_state: {x1: 0.12, unit: rad}
+controllers:
+  - {label: IOC, law: ioc}
+sweep:
+  q21: [2.0e+7, 3.0e+7]
+outputs: {trajectories: false}
+"""
+
+
+def tree(folder: Path) -> dict[str, bytes]:
+    return {
+        p.relative_to(folder).as_posix(): p.read_bytes()
+        for p in sorted(folder.rglob("*"))
+        if p.is_file()
+    }
+
+
+def test_write_atomic_replaces_and_cleans_up(tmp_path, monkeypatch):
+    target = tmp_path / "sub" / "a.txt"
+    store.write_text_atomic(target, "one\n")
+    store.write_text_atomic(target, "two\n")
+    assert target.read_text() == "two\n"
+
+    def broken(src, dst):
+        raise OSError("no space")
+
+    monkeypatch.setattr(store.os, "replace", broken)
+    with pytest.raises(OSError, match="no space"):
+        store.write_text_atomic(target, "three\n")
+    assert target.read_text() == "two\n"
+    assert [p.name for p in target.parent.iterdir()] == ["a.txt"]
+
+
+def _stage(root: Path, name: str, content: str) -> Path:
+    with store.Staging(root, name) as staging:
+        staging.write_text("data.txt", content)
+        staging.write_text("nested/more.txt", content * 2)
+        return staging.commit()
+
+
+@pytest.mark.parametrize("exchange", [True, False], ids=["renameat2", "two-renames"])
+def test_staging_swaps_whole_folders(tmp_path, monkeypatch, exchange):
+    if not exchange:
+        monkeypatch.setattr(store, "_exchange", lambda a, b: False)
+    root = tmp_path / "results"
+    final = _stage(root, "exp", "old")
+    assert tree(final) == {"data.txt": b"old", "nested/more.txt": b"oldold"}
+    _stage(root, "exp", "new")
+    assert tree(final) == {"data.txt": b"new", "nested/more.txt": b"newnew"}
+    leftovers = [p for p in (root / store.CACHE_DIR).rglob("*") if p.is_file()]
+    assert leftovers == []
+
+
+def test_exchange_is_atomic_on_this_system(tmp_path):
+    a, b = tmp_path / "a", tmp_path / "b"
+    a.mkdir()
+    b.mkdir()
+    (a / "f").write_text("a")
+    (b / "f").write_text("b")
+    if not store._exchange(a, b):
+        pytest.skip("renameat2(RENAME_EXCHANGE) not supported here; two-rename fallback used")
+    assert (a / "f").read_text() == "b" and (b / "f").read_text() == "a"
+
+
+def test_exception_inside_staging_keeps_the_old_folder(tmp_path):
+    root = tmp_path / "results"
+    final = _stage(root, "exp", "old")
+    before = tree(final)
+    with pytest.raises(RuntimeError), store.Staging(root, "exp") as staging:
+        staging.write_text("data.txt", "half")
+        raise RuntimeError("interrupted")
+    assert tree(final) == before
+    assert list((root / store.CACHE_DIR / "staging").iterdir()) == []
+
+
+def _dead_pid() -> int:
+    child = subprocess.Popen([sys.executable, "-c", "pass"])
+    child.wait()
+    return child.pid
+
+
+def test_recover_restores_a_folder_moved_aside_by_a_killed_swap(tmp_path):
+    root = tmp_path / "results"
+    final = _stage(root, "exp", "old")
+    pid = _dead_pid()
+    aside = root / store.CACHE_DIR / "old" / f"exp-{pid}-abcd1234"
+    aside.parent.mkdir(parents=True)
+    os.rename(final, aside)  # the state between the two renames of the fallback swap
+    stale = root / store.CACHE_DIR / "staging" / f"exp-{pid}-00ff00ff"
+    stale.mkdir(parents=True)
+    (stale / "data.txt").write_text("partial")
+    store.recover(root)
+    assert tree(root / "exp") == {"data.txt": b"old", "nested/more.txt": b"oldold"}
+    assert not aside.exists() and not stale.exists()
+
+
+def test_staging_refuses_path_like_names(tmp_path):
+    for name in ("../x", "", ".hidden", "a/b"):
+        with pytest.raises(ValueError):
+            store.Staging(tmp_path, name)
+
+
+# ----------------------------------------------------------------------------- interruptions
+
+CHILD = """
+import sys, time
+from pathlib import Path
+from rwp.runs import store
+from rwp import cli
+
+real = store.Staging.write_text
+marker = Path(sys.argv[1])
+
+def slow(self, relative, text):
+    real(self, relative, text)
+    if relative == "metrics.csv":
+        marker.write_text("writing")
+        time.sleep(60)
+
+store.Staging.write_text = slow
+sys.exit(cli.main(["run", sys.argv[2], "--out", sys.argv[3], "--force"]))
+"""
+
+
+def _interrupt(tmp_path: Path, sig: int) -> tuple[Path, dict[str, bytes], int]:
+    from rwp.runs.runner import run_specs
+
+    spec = tmp_path / "exp" / "small.yaml"
+    spec.parent.mkdir()
+    spec.write_text(SPEC)
+    out = tmp_path / "results"
+    run_specs([spec], out)
+    before = tree(out / "small")
+    marker = tmp_path / "marker"
+    child = subprocess.Popen(
+        [sys.executable, "-c", textwrap.dedent(CHILD), str(marker), str(spec), str(out)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+    )
+    deadline = time.monotonic() + 60
+    while not marker.exists():
+        assert child.poll() is None, child.stderr.read().decode()
+        assert time.monotonic() < deadline, "the child never reached the write"
+        time.sleep(0.02)
+    os.kill(child.pid, sig)
+    _, err = child.communicate(timeout=60)
+    assert tree(out / "small") == before  # previous results intact and readable
+    assert b"Traceback" not in err
+    return spec, before, child.returncode
+
+
+def test_sigkill_mid_write_keeps_previous_results_and_a_rerun_completes(tmp_path):
+    from rwp.runs.runner import run_specs
+
+    spec, before, code = _interrupt(tmp_path, signal.SIGKILL)
+    assert code == -signal.SIGKILL
+    out = tmp_path / "results"
+    (outcome,) = run_specs([spec], out, force=True)
+    assert outcome.status == "ran"
+    assert tree(out / "small")["metrics.csv"] == before["metrics.csv"]
+    assert list((out / store.CACHE_DIR / "staging").iterdir()) == []
+
+
+def test_sigint_mid_write_exits_130_and_cleans_up(tmp_path):
+    _, _, code = _interrupt(tmp_path, signal.SIGINT)
+    assert code == 130
+    assert list((tmp_path / "results" / store.CACHE_DIR / "staging").iterdir()) == []
