@@ -13,7 +13,11 @@ description: >
   keeps make reproduce within its time budget; a finer setting for a detailed map is
   grid: {x1: {min: -3.141592653589793, max: 3.141592653589793, num: 121},
   x2: {min: -20.0, max: 20.0, num: 81}} with n_samples: 4000
-  (about 80 times the default cost; run it with --executor dask).
+  (about 60 times the default cost; run it with --executor dask).
+  With the printed scaling 1/(Ts b) and U = 85 the saturated loop switches between the
+  bounds and the classification of single states is sensitive to rounding in the law
+  (evaluating it in another algebraic form changes many of them); it does not depend on
+  the chunking, the executor or the symmetry shortcut, which are exact.
 depends_on: []
 config:
   controllers:
