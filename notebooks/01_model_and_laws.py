@@ -317,8 +317,9 @@ ax2.grid(True, lw=0.4)
 plt.show()
 
 # %% [markdown]
-# From 76° the bound $|u| \le 10$ cannot hold the bar (the holding limit is far below 76°):
-# the control saturates and the angle moves away from the upright instead of returning.
+# From 76° the bound $|u| \le 10$ cannot hold the bar: the starting angle lies far outside
+# the holding limit, the control sits at its bound, and the bar falls instead of returning
+# to the upright (the table above gives the measured angles).
 #
 # ## Inside the holding limit
 #

@@ -1,9 +1,12 @@
 """Every notebook in ``notebooks/`` executes headless, start to end, without an error.
 
 Each ``notebooks/*.py`` (jupytext ``py:percent``) is converted in memory with jupytext and
-run by nbclient on the ``python3`` kernel of this interpreter, with the working directory at
-the notebooks folder (as when opened there in Jupyter). The executed notebook is written to
-a temporary folder, never into the repository. A cell that raises fails the test.
+run by nbclient on a ``python3`` kernel, with the working directory at the notebooks folder
+(as when opened there in Jupyter). The kernel is pinned to this interpreter (the project's
+virtual environment): a ``python3`` kernelspec naming ``sys.executable`` is written to a
+temporary folder put first on ``JUPYTER_PATH``, so a user-level kernelspec of another
+Python cannot take its place. The executed notebook is written to a temporary folder, never
+into the repository. A cell that raises fails the test.
 """
 
 from __future__ import annotations
@@ -17,6 +20,7 @@ jupytext = pytest.importorskip("jupytext")
 nbformat = pytest.importorskip("nbformat")
 nbclient = pytest.importorskip("nbclient")
 kernelspec = pytest.importorskip("jupyter_client.kernelspec")
+ipykernel_spec = pytest.importorskip("ipykernel.kernelspec")
 
 ROOT = Path(__file__).resolve().parents[1]
 NOTEBOOKS = sorted((ROOT / "notebooks").glob("[0-9][0-9]_*.py"))
@@ -27,16 +31,25 @@ KERNEL = "python3"
 PROBE = "import sys; print(sys.executable)"
 
 
+@pytest.fixture(scope="module", autouse=True)
+def venv_kernel(tmp_path_factory: pytest.TempPathFactory):
+    """A ``python3`` kernelspec for ``sys.executable``, first on ``JUPYTER_PATH``."""
+    data_dir = tmp_path_factory.mktemp("jupyter")
+    ipykernel_spec.write_kernel_spec(data_dir / "kernels" / KERNEL)
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("JUPYTER_PATH", str(data_dir))
+        yield data_dir
+
+
 def test_the_three_notebooks_exist() -> None:
     stems = {p.stem for p in NOTEBOOKS}
     assert {"01_model_and_laws", "02_explore_fig2_fig3", "03_results"} <= stems
 
 
 def test_python3_kernel_is_this_interpreter() -> None:
-    """The ``python3`` kernel resolves to a kernel that nbclient can start from this venv."""
     spec = kernelspec.KernelSpecManager().get_kernel_spec(KERNEL)
     assert spec.language == "python"
-    assert spec.argv[0] in ("python", "python3", sys.executable)
+    assert spec.argv[0] == sys.executable
 
 
 def _outputs(nb, output_type: str | None = None, mime: str | None = None) -> list:
