@@ -177,6 +177,25 @@ def test_symmetry_mirroring_equals_full_grid():
     pd.testing.assert_frame_equal(sym, full)
 
 
+def test_symmetry_and_chunking_exact_for_a_switching_loop():
+    # The printed scaling 1/(Ts b) with U = 85 switches between the bounds and is sensitive
+    # to rounding; mirroring and chunking must still reproduce the full grid exactly.
+    printed = {"label": "Lyap printed", "law": "lyapunov", "options": {"scaling": "printed"}}
+    over = {
+        "controllers": [printed],
+        "u_bounds": [85.0],
+        "n_samples": 1500,
+        "grid": {
+            "x1": {"min": -3.0, "max": 3.0, "num": 7},
+            "x2": {"min": -15.0, "max": 15.0, "num": 5},
+        },
+    }
+    full = roa.basin_grid(small_config(symmetric=False, chunk_size=4096, **over), SerialExecutor())
+    sym = roa.basin_grid(small_config(symmetric=True, chunk_size=5, **over), SerialExecutor())
+    pd.testing.assert_frame_equal(sym, full)
+    assert 0 < full["stabilised"].sum() < len(full)  # a mixed map, not a trivial one
+
+
 def test_grid_axis_exactly_antisymmetric():
     v1, v2 = roa.state_grid(small_config())
     np.testing.assert_array_equal(v1[::-1], -v1)
