@@ -31,5 +31,20 @@ config:
   x2_band: {kind: relative, value: 0.02}
   n_samples: 1000
   plant: {a: 78.4, b: 1.08, c: 198.0, Ts: 1.0e-3}
+  claims:                                     # the Fig. 2 and Fig. 3 claims of claims.yaml
+    - fig2_fastest_settling
+    - fig2_first_order_below_30e6
+    - fig2_overshoot_above_30e6
+    - fig2_u_saturates
+    - fig2_x2_at_least_500ms
+    - fig3_ioc_370ms
+    - fig3_ioc_360ms_conclusion
+    - fig3_lyapunov_470ms
+    - fig3_idapbc_470ms
+    - fig3_comparators_overlap
+    - fig3_comparators_overshoot
+    - fig3_ioc_no_overshoot
+    - fig3_ioc_110_samples_faster
+    - fig3_ioc_faster
   top: 200
   chunk_size: 50000

@@ -32,6 +32,14 @@ CONFIG = {
     "scaling": ["ref8"],
     "q21": Q21,
     "bands": [{"kind": "relative", "value": 0.02}],
+    "claims": [
+        "fig2_fastest_settling",
+        "fig2_first_order_below_30e6",
+        "fig2_overshoot_above_30e6",
+        "fig3_ioc_370ms",
+        "fig3_comparators_overlap",
+        "fig3_ioc_faster",
+    ],
     "top": 50,
     "chunk_size": 5,
 }
