@@ -96,7 +96,9 @@ SIM_CASES = {
     # printed 1/(Ts b) scaling diverges unsaturated
     "lyapunov-printed": dict(controller="lyapunov", x0=[[0.12, 0.0], [-0.3, 1.0]]),
     "idapbc-ref8": dict(
-        controller="idapbc", x0=[[0.12, 0.0], [0.5, -1.0]], options={"scaling": "ref8"},
+        controller="idapbc",
+        x0=[[0.12, 0.0], [0.5, -1.0]],
+        options={"scaling": "ref8"},
         u_bound=10.0,
     ),  # fmt: skip
     "ioc_general": dict(controller="ioc_general", x0=[[0.12, 0.0], [0.2, 0.1]], u_bound=10.0),

@@ -1,0 +1,363 @@
+"""Benchmark of the batch simulators: state-steps per second, latency, memory, reproduce time.
+
+Workload (issue 7): the IOC law eq. (33) (paper f, appendix Q) with saturation |u| <= 10,
+1000 steps, initial angles uniform in [-0.13, 0.13] rad, x2(0) = 0. A "state-step" is one
+sample of one run. Prints Markdown sections; run with ``make bench`` or
+``.venv/bin/python benchmarks/bench_simulator.py [--skip-reproduce]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import platform
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+N_STEPS = 1000
+U_BOUND = 10.0
+TARGET_RATE = 3e8
+TARGET_LATENCY_S = 1e-3
+TARGET_REPRODUCE_S = 15.0
+
+
+def _x0(n: int, seed: int = 0) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    return np.column_stack([rng.uniform(-0.13, 0.13, n), np.zeros(n)])
+
+
+def _best(fn, repeats: int) -> float:
+    """Best wall time of ``repeats`` calls."""
+    return _best_with_cpu(fn, repeats)[0]
+
+
+def _best_with_cpu(fn, repeats: int) -> tuple[float, float]:
+    """Best wall time of ``repeats`` calls, and the process CPU time (all threads) of it."""
+    best = (math.inf, math.inf)
+    for _ in range(repeats):
+        t, c = time.perf_counter(), time.process_time()
+        fn()
+        wall, cpu = time.perf_counter() - t, time.process_time() - c
+        best = min(best, (wall, cpu))
+    return best
+
+
+def python_loop(x0: np.ndarray, n_steps: int) -> float:
+    """Plain per-step Python loop on floats (eq. (33), eq. (4), saturation); returns a sum."""
+    a, b, c, Ts, q21, q22 = 78.4, 1.08, 198.0, 1e-3, 32e6, 1.2e6
+    tb = Ts * b
+    total = 0.0
+    for x1, x2 in x0.tolist():
+        w = 0.0
+        for _ in range(n_steps):
+            s = math.sin(x1)
+            u = tb * (q21 * (Ts * x2 + x1) + q22 * (Ts * a * s + x2)) / (1 + 0.5 * q22 * tb * tb)
+            u = min(max(u, -U_BOUND), U_BOUND)
+            x1, x2, w = Ts * x2 + x1, Ts * a * s + x2 - tb * u, w + Ts * c * u
+        total += x1
+    return total
+
+
+def machine() -> dict:
+    import numba
+
+    lscpu = subprocess.run(["lscpu"], capture_output=True, text=True).stdout
+    info = dict(line.split(":", 1) for line in lscpu.splitlines() if ":" in line)
+    return {
+        "cpu": info.get("Model name", "?").strip(),
+        "cpus": os.cpu_count(),
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "numba": numba.__version__,
+        "numba_threads": numba.get_num_threads(),
+        "load_avg_1min_at_start": os.getloadavg()[0],
+    }
+
+
+def compile_times() -> dict:
+    """First-call times in fresh processes: empty numba cache (compile) and warm cache."""
+    code = (
+        "import time, numpy as np; t0 = time.perf_counter(); from rwp import fast; "
+        "t1 = time.perf_counter(); fast.simulate_fast('ioc', [[0.1, 0.0]], 1000, u_bound=10.0); "
+        "t2 = time.perf_counter(); fast.simulate_metrics('ioc', [[0.1, 0.0]], 1000, u_bound=10.0);"
+        " t3 = time.perf_counter(); print(t1 - t0, t2 - t1, t3 - t2)"
+    )
+    out = {}
+    with tempfile.TemporaryDirectory() as cache:
+        for label in ("empty_cache", "warm_cache"):
+            env = dict(os.environ, NUMBA_CACHE_DIR=cache)
+            res = subprocess.run(
+                [sys.executable, "-c", code],
+                capture_output=True,
+                text=True,
+                env=env,
+                cwd=ROOT,
+                check=True,
+            )
+            imp, traj, met = map(float, res.stdout.split())
+            out[label] = {"import_s": imp, "first_trajectories_s": traj, "first_metrics_s": met}
+    return out
+
+
+def rates() -> list[dict]:
+    from rwp import fast
+    from rwp.simulate import simulate
+
+    rows = []
+    for n in (1, 1_000, 100_000, 1_000_000):
+        x0 = _x0(n)
+        repeats = 20 if n == 1 else 5 if n <= 1_000 else 2 if n <= 100_000 else 1
+        if n <= 100_000:
+            t, cpu = _best_with_cpu(
+                lambda x0=x0: fast.simulate_fast("ioc", x0, N_STEPS, u_bound=U_BOUND), repeats
+            )
+            rows.append(
+                {"runs": n, "mode": "trajectories (numba)", "seconds": t, "cpu_seconds": cpu}
+            )
+        t, cpu = _best_with_cpu(
+            lambda x0=x0: fast.simulate_metrics("ioc", x0, N_STEPS, u_bound=U_BOUND), repeats
+        )
+        rows.append({"runs": n, "mode": "metrics-only (numba)", "seconds": t, "cpu_seconds": cpu})
+        t, cpu = _best_with_cpu(
+            lambda x0=x0: fast.simulate_metrics("ioc", x0, N_STEPS, x2_band=None, u_bound=U_BOUND),
+            repeats,
+        )
+        rows.append(
+            {
+                "runs": n,
+                "mode": "metrics-only, no x2 band (numba)",
+                "seconds": t,
+                "cpu_seconds": cpu,
+            }
+        )
+    # baselines: plain numpy loop (rwp.simulate) and plain Python, at sizes that take seconds
+    for n in (1, 1_000, 10_000):
+        x0 = _x0(n)
+        t, cpu = _best_with_cpu(
+            lambda x0=x0: simulate("ioc", x0, N_STEPS, u_bound=U_BOUND), 3 if n < 1e4 else 1
+        )
+        rows.append(
+            {"runs": n, "mode": "numpy loop (rwp.simulate)", "seconds": t, "cpu_seconds": cpu}
+        )
+    for n in (1_000, 10_000):
+        x0 = _x0(n)
+        t, cpu = _best_with_cpu(
+            lambda x0=x0: fast.simulate_fast("ioc", x0, N_STEPS, backend="numpy", u_bound=U_BOUND),
+            1,
+        )
+        rows.append(
+            {
+                "runs": n,
+                "mode": "numpy fallback (rwp.fast, numpy)",
+                "seconds": t,
+                "cpu_seconds": cpu,
+            }
+        )
+    x0 = _x0(20)
+    t, cpu = _best_with_cpu(lambda: python_loop(x0, N_STEPS), 3)
+    rows.append({"runs": 20, "mode": "plain Python loop", "seconds": t, "cpu_seconds": cpu})
+    for r in rows:
+        r["state_steps_per_s"] = r["runs"] * N_STEPS / r["seconds"]
+        r["state_steps_per_cpu_s"] = r["runs"] * N_STEPS / r["cpu_seconds"]
+    return rows
+
+
+def latency() -> dict:
+    from rwp import fast, fast_kernels
+
+    x0 = [[0.12, 0.0]]
+    fast.simulate_fast("ioc", x0, N_STEPS, u_bound=U_BOUND)  # warm-up
+    full = _best(lambda: fast.simulate_fast("ioc", x0, N_STEPS, u_bound=U_BOUND), 200)
+    met = _best(lambda: fast.simulate_metrics("ioc", x0, N_STEPS, u_bound=U_BOUND), 200)
+    batch = fast.prepare_batch("ioc", x0, N_STEPS, u_bound=U_BOUND)
+    P = fast._constants(batch, np.zeros(1))
+    out = [np.empty((1, N_STEPS)) for _ in range(4)]
+    div = np.empty(1, dtype=np.int64)
+    kern = _best(
+        lambda: fast_kernels.trajectories_kernel_serial(batch.x0, P, batch.threshold, *out, div),
+        200,
+    )
+    return {"simulate_fast_s": full, "simulate_metrics_s": met, "kernel_only_s": kern}
+
+
+MEMORY_PROBE = """
+import re, sys, numpy as np
+from pathlib import Path
+from rwp import fast
+
+def status(key):
+    return int(re.search(key + r":\\s+(\\d+) kB", Path("/proc/self/status").read_text())[1])
+
+fast.simulate_metrics("ioc", [[0.1, 0.0]] * 64, 1000, u_bound=10.0)
+n, steps = int(sys.argv[1]), int(sys.argv[2])
+rng = np.random.default_rng(0)
+x0 = np.column_stack([rng.uniform(-0.13, 0.13, n), np.zeros(n)])
+Path("/proc/self/clear_refs").write_text("5")  # reset the peak-RSS mark (Linux)
+base = status("VmRSS")
+m = fast.simulate_metrics("ioc", x0, steps, u_bound=10.0)
+print(base, status("VmHWM"))
+"""
+
+
+def memory() -> list[dict]:
+    """Peak RSS growth (Linux VmHWM after a reset) of one metrics-only sweep, beyond the
+    initial states, each size in a fresh process."""
+    rows = []
+    for n, steps in ((1_000, 1000), (100_000, 1000), (1_000_000, 1000), (100_000, 10_000)):
+        res = subprocess.run(
+            [sys.executable, "-c", MEMORY_PROBE, str(n), str(steps)],
+            capture_output=True,
+            text=True,
+            cwd=ROOT,
+        )
+        if res.returncode != 0:
+            return [{"error": res.stderr.strip().splitlines()[-1]}]
+        base, peak = map(int, res.stdout.split())
+        grow = (peak - base) * 1024
+        rows.append(
+            {
+                "runs": n,
+                "samples": steps,
+                "peak_rss_growth_MiB": grow / 2**20,
+                "bytes_per_run": grow / n,
+                "trajectories_would_need_MiB": n * steps * 4 * 8 / 2**20,
+            }
+        )
+    return rows
+
+
+def reproduce_time() -> dict:
+    help_ = subprocess.run(
+        [str(ROOT / ".venv/bin/rwp"), "reproduce", "--help"],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+    )
+    if help_.returncode != 0:
+        return {"status": "not available"}
+    env = dict(os.environ, MATPLOTLIBRC=str(ROOT / "matplotlibrc"), PYTHONHASHSEED="0")
+    with tempfile.TemporaryDirectory() as out:
+        t = time.perf_counter()
+        res = subprocess.run(
+            [str(ROOT / ".venv/bin/rwp"), "reproduce", "--out", out, "--force"],
+            capture_output=True,
+            text=True,
+            cwd=ROOT,
+            env=env,
+        )
+        wall = time.perf_counter() - t
+    status = "ok" if res.returncode == 0 else f"exit {res.returncode}: {res.stderr.strip()[-300:]}"
+    return {"status": status, "wall_s": wall}
+
+
+def report(results: dict) -> str:
+    m = results["machine"]
+    lines = ["## Machine", ""]
+    lines += [f"- {k}: {v}" for k, v in m.items()]
+    lines += ["", "## JIT compile (first call in a fresh process)", ""]
+    lines += [
+        "| numba cache | import rwp.fast (s) | first simulate_fast (s) "
+        "| first simulate_metrics (s) |",
+        "|---|---|---|---|",
+    ]
+    for label, c in results["compile"].items():
+        lines.append(
+            f"| {label} | {c['import_s']:.2f} | {c['first_trajectories_s']:.2f} | "
+            f"{c['first_metrics_s']:.2f} |"
+        )
+    lines += ["", f"## State-steps per second (IOC eq. (33), |u| <= 10, {N_STEPS} steps)", ""]
+    lines += [
+        "| runs | mode | best wall (s) | state-steps/s | vs Python loop | vs numpy loop "
+        "| CPU s (all threads) | state-steps per CPU-s |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    rows = results["rates"]
+    py = next(r for r in rows if r["mode"] == "plain Python loop")["state_steps_per_s"]
+    npy = {r["runs"]: r["state_steps_per_s"] for r in rows if r["mode"].startswith("numpy loop")}
+    for r in rows:
+        # the numpy loop is measured up to 1e4 runs; larger batches use its 1e4 rate
+        ref = npy.get(r["runs"], npy[max(k for k in npy if k <= r["runs"])])
+        lines.append(
+            f"| {r['runs']:,} | {r['mode']} | {r['seconds']:.4g} | "
+            f"{r['state_steps_per_s']:.3g} | {r['state_steps_per_s'] / py:.3g} | "
+            f"{r['state_steps_per_s'] / ref:.3g} | {r['cpu_seconds']:.4g} | "
+            f"{r['state_steps_per_cpu_s']:.3g} |"
+        )
+    lines += [
+        "",
+        "The plain Python loop is measured on 20 runs and is per-step constant; the "
+        "numpy loop (rwp.simulate) is measured at 1, 1e3 and 1e4 runs and its 1e4 rate is "
+        "used for the ratios at 1e5 and 1e6. At 1e6 runs only metrics-only mode is run.",
+    ]
+    best = max(r["state_steps_per_s"] for r in rows if "numba" in r["mode"])
+    verdict = "met" if best >= TARGET_RATE else "not met"
+    lines += [
+        "",
+        f"Target >= {TARGET_RATE:.0e} state-steps/s (wall): best {best:.3g} ({verdict}). "
+        "Wall rates fall when other processes share the cores: compare CPU s with "
+        "threads x wall s, and the load average in the Machine section.",
+    ]
+    lat = results["latency"]
+    lines += ["", f"## One {N_STEPS}-step run (best of 200 after warm-up)", ""]
+    for k, v in lat.items():
+        lines.append(f"- {k}: {v * 1e6:.1f} us")
+    verdict = "met" if lat["simulate_fast_s"] <= TARGET_LATENCY_S else "not met"
+    lines.append(f"- target <= 1 ms for simulate_fast: {verdict}")
+    lines += ["", "## Peak memory of one metrics-only sweep (fresh process per row)", ""]
+    lines += [
+        "| runs | samples | peak RSS growth (MiB) | bytes/run "
+        "| full trajectories would need (MiB) |",
+        "|---|---|---|---|---|",
+    ]
+    for r in results["memory"]:
+        if "error" in r:
+            lines.append(f"| measurement failed: {r['error']} |")
+            continue
+        lines.append(
+            f"| {r['runs']:,} | {r['samples']:,} | {r['peak_rss_growth_MiB']:.1f} | "
+            f"{r['bytes_per_run']:.0f} | {r['trajectories_would_need_MiB']:,.0f} |"
+        )
+    rep = results["reproduce"]
+    lines += ["", "## rwp reproduce (fresh output folder, --force)", ""]
+    if "wall_s" not in rep:
+        lines.append(f"- {rep['status']}")
+    else:
+        ok = rep["status"] == "ok" and rep["wall_s"] <= TARGET_REPRODUCE_S
+        verdict = "met" if ok else "not met"
+        lines.append(
+            f"- status: {rep['status']}; wall time {rep['wall_s']:.1f} s "
+            f"(target <= {TARGET_REPRODUCE_S:.0f} s: {verdict})"
+        )
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--skip-reproduce", action="store_true", help="do not time rwp reproduce")
+    parser.add_argument("--json", type=Path, help="also write the raw figures to this file")
+    args = parser.parse_args(argv)
+    results = {
+        "machine": machine(),
+        "compile": compile_times(),
+        "rates": rates(),
+        "latency": latency(),
+        "memory": memory(),
+    }
+    results["reproduce"] = {"status": "skipped"} if args.skip_reproduce else reproduce_time()
+    results["machine"]["load_avg_1min_at_end"] = os.getloadavg()[0]
+    print(report(results))
+    if args.json:
+        args.json.write_text(json.dumps(results, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
