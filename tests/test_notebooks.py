@@ -38,6 +38,7 @@ def venv_kernel(tmp_path_factory: pytest.TempPathFactory):
     ipykernel_spec.write_kernel_spec(data_dir / "kernels" / KERNEL)
     with pytest.MonkeyPatch.context() as mp:
         mp.setenv("JUPYTER_PATH", str(data_dir))
+        mp.delenv("RWP_RESULTS", raising=False)  # the notebooks read the committed results/
         yield data_dir
 
 
