@@ -9,7 +9,7 @@ import numpy as np
 import pandas as pd
 import pytest
 from matplotlib.figure import Figure
-from test_report_tree import build_tree, expand_runs, simulate_experiment
+from test_report_tree import copy_of_tree, expand_runs, simulate_experiment
 
 from rwp.report.figures import (
     comparison_figures,
@@ -174,7 +174,7 @@ def test_figure_files_are_deterministic(fig2_case):
 
 @pytest.fixture(scope="module")
 def tree(tmp_path_factory):
-    return build_tree(tmp_path_factory.mktemp("cmp"))
+    return copy_of_tree(tmp_path_factory, tmp_path_factory.mktemp("cmp"))
 
 
 def test_comparison_has_one_column_per_setup_in_setup_order(tree):

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import pandas as pd
 import pytest
-from test_report_tree import build_tree
+from test_report_tree import copy_of_tree
 
 from rwp.report.render import render_report
 
@@ -72,9 +72,9 @@ def _png_width(data: bytes) -> int:
     return struct.unpack(">I", data[16:20])[0]
 
 
-def test_report_html_renders_every_figure_and_the_claims_table(tmp_path):
+def test_report_html_renders_every_figure_and_the_claims_table(tmp_path_factory, tmp_path):
     chromium = _chromium()
-    results, experiments = build_tree(tmp_path / "tree")
+    results, experiments = copy_of_tree(tmp_path_factory, tmp_path)
     md_path, html_path = render_report(results, experiments)
     page = html_path.read_text()
     probe = tmp_path / "probe.html"

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pandas as pd
 import pytest
-from test_report_tree import build_tree
+from test_report_tree import copy_of_tree
 
 from rwp.report.render import render_report
 from rwp.report.results import ReportInputError
@@ -28,7 +28,7 @@ def unescape(md: str) -> str:
 
 @pytest.fixture(scope="module")
 def rendered(tmp_path_factory):
-    results, experiments = build_tree(tmp_path_factory.mktemp("render"))
+    results, experiments = copy_of_tree(tmp_path_factory, tmp_path_factory.mktemp("render"))
     md_path, html_path = render_report(results, experiments)
     return results, experiments, unescape(md_path.read_text()), html_path.read_text()
 
@@ -49,6 +49,7 @@ def test_paths_returned_and_comparison_figures_written(rendered):
         for ext in ("png", "svg"):
             assert (results / "figures" / f"{key}.{ext}").stat().st_size > 0
     assert "<dc:date>" not in (results / "figures" / "fig2_comparison.svg").read_text()
+    assert (results / "REPORT.md").stat().st_mode & 0o044 == 0o044  # readable by all
 
 
 def test_markdown_links_resolve_to_files_in_the_tree(rendered):
@@ -214,8 +215,9 @@ def test_rendering_is_deterministic(rendered, tmp_path):
     assert (copy / "figures" / "fig2_comparison.svg").read_bytes() == figure
 
 
-def test_missing_optional_inputs_render_as_not_available(tmp_path):
-    results, experiments = build_tree(tmp_path, claims=False, deviations=False)
+def test_missing_optional_inputs_render_as_not_available(tmp_path_factory, tmp_path):
+    results, experiments = copy_of_tree(tmp_path_factory, tmp_path, claims=False, deviations=False)
+    shutil.rmtree(results / "figures", ignore_errors=True)
     md = unescape(render_report(results, experiments)[0].read_text())
     assert "Not available: results/claims.csv has not been written" in _section(md, "## Claims")
     assert "Not available: experiments/deviations.yaml does not exist" in md

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import shutil
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -254,6 +255,29 @@ def build_tree(
     return results, experiments
 
 
+def copy_of_tree(
+    tmp_path_factory: pytest.TempPathFactory,
+    dest: Path,
+    *,
+    claims: bool = True,
+    deviations: bool = True,
+) -> tuple[Path, Path]:
+    """A copy of one tree built once per test session: ``dest/results``, ``dest/experiments``."""
+    master = tmp_path_factory.getbasetemp() / "report-tree-master"
+    if not (master / "complete").exists():
+        shutil.rmtree(master, ignore_errors=True)
+        build_tree(master)
+        (master / "complete").touch()
+    results, experiments = dest / "results", dest / "experiments"
+    shutil.copytree(master / "results", results)
+    shutil.copytree(master / "experiments", experiments)
+    if not claims:
+        (results / "claims.csv").unlink()
+    if not deviations:
+        (experiments / "deviations.yaml").unlink()
+    return results, experiments
+
+
 def _write_analysis(folder: Path) -> None:
     from matplotlib.figure import Figure
 
@@ -335,7 +359,7 @@ DEVIATIONS_YAML = """\
 
 @pytest.fixture(scope="module")
 def tree(tmp_path_factory) -> tuple[Path, Path]:
-    return build_tree(tmp_path_factory.mktemp("tree"))
+    return copy_of_tree(tmp_path_factory, tmp_path_factory.mktemp("tree"))
 
 
 def test_experiments_come_simulations_first_in_setup_order(tree):

@@ -64,8 +64,13 @@ VARYING_COLUMNS = (
 
 #: Legends with more entries than this are left off (the caption says how many runs).
 MAX_LEGEND_ENTRIES = 16
+#: Legend labels are wrapped at this many characters.
+LEGEND_WIDTH = 28
+#: Width in inches kept right of a single experiment's axes for its legend.
+LEGEND_MARGIN = 2.0
 
 PNG_METADATA: dict[str, Any] = {"Software": None}
+FILE_MODE = 0o644
 SVG_METADATA: dict[str, Any] = {"Date": None}
 DETERMINISTIC_RC = {"svg.hashsalt": "rwp", "svg.fonttype": "none"}
 
@@ -202,22 +207,66 @@ def draw_panel(
     for bound in bounds:
         for sign in (1.0, -1.0):
             ax.axhline(sign * bound, color="0.5", lw=0.8, ls=":", label="_nolegend_")
-    ax.set_title(title, fontsize=10)
+    ax.set_title(title, fontsize=10, y=1.0)  # fixed position: no per-draw title placement
     ax.set_xlabel("samples $k$")
     ax.set_ylabel(ylabel)
     ax.grid(True, lw=0.4, alpha=0.6)
     return any_ref
 
 
-def _legend(ax: Axes, curves: Sequence[Curve], title: str, any_ref: bool) -> None:
+def _legend(ax: Axes, curves: Sequence[Curve], title: str, any_ref: bool, *, outside: bool) -> None:
+    """Legend of the runs; ``outside`` puts it right of the axes, else in the upper right.
+
+    A fixed place, not ``loc="best"``, whose search over every data point is slow.
+    """
     if len(curves) > MAX_LEGEND_ENTRIES:
         return
     handles, labels = ax.get_legend_handles_labels()
+    labels = [textwrap.fill(label, LEGEND_WIDTH) for label in labels]
     if any_ref:
         handles.append(Line2D([], [], color="0.3", ls="--", lw=1.0))
         labels.append("continuous reference")
-    if handles:
-        ax.legend(handles, labels, title=title, fontsize=7, title_fontsize=8, loc="best")
+    if not handles:
+        return
+    where = (
+        {"loc": "upper left", "bbox_to_anchor": (1.01, 1.0)} if outside else {"loc": "upper right"}
+    )
+    ax.legend(handles, labels, title=title, fontsize=7, title_fontsize=8, framealpha=0.85, **where)
+
+
+def _grid(
+    fig: Figure,
+    rows: int,
+    cols: int,
+    *,
+    top: float,
+    right: float = 0.25,
+    left: float = 0.85,
+    bottom: float = 0.55,
+    hspace: float = 0.8,
+    wspace: float = 0.95,
+) -> np.ndarray:
+    """``rows x cols`` axes with margins and gaps in inches (a fixed layout, drawn once).
+
+    A fixed layout instead of matplotlib's constrained layout, which re-measures every text
+    on each draw and dominated the time to draw the side-by-side figures.
+    """
+    width, height = fig.get_size_inches()
+    cell_w = (width - left - right - wspace * (cols - 1)) / cols
+    cell_h = (height - top - bottom - hspace * (rows - 1)) / rows
+    return fig.subplots(
+        rows,
+        cols,
+        squeeze=False,
+        gridspec_kw={
+            "left": left / width,
+            "right": 1 - right / width,
+            "bottom": bottom / height,
+            "top": 1 - top / height,
+            "wspace": wspace / cell_w,
+            "hspace": hspace / cell_h,
+        },
+    )
 
 
 def _legend_title(kind: str) -> str:
@@ -232,14 +281,14 @@ def _heading(spec: Any) -> str:
 
 
 def _fig2(heading: str, curves: Sequence[Curve], bounds: Sequence[float]) -> Figure:
-    fig = Figure(figsize=(7.0, 8.0), layout="constrained")
-    axes = fig.subplots(3, 1, sharex=True)
+    fig = Figure(figsize=(8.5, 8.0))
+    axes = _grid(fig, 3, 1, top=0.75, right=LEGEND_MARGIN)[:, 0]
     any_ref = False
     for ax, (signal, title, ylabel) in zip(axes, FIG2_PANELS, strict=True):
         any_ref |= draw_panel(
             ax, curves, signal, title=title, ylabel=ylabel, bounds=bounds if signal == "u" else ()
         )
-    _legend(axes[0], curves, _legend_title("fig2"), any_ref)
+    _legend(axes[0], curves, _legend_title("fig2"), any_ref, outside=True)
     fig.suptitle(heading, fontsize=11)
     return fig
 
@@ -247,11 +296,11 @@ def _fig2(heading: str, curves: Sequence[Curve], bounds: Sequence[float]) -> Fig
 def _single(
     heading: str, curves: Sequence[Curve], panel: tuple[str, str, str], kind: str
 ) -> Figure:
-    fig = Figure(figsize=(7.0, 4.0), layout="constrained")
-    ax = fig.subplots()
+    fig = Figure(figsize=(8.5, 4.0))
+    ax = _grid(fig, 1, 1, top=0.75, right=LEGEND_MARGIN)[0, 0]
     signal, title, ylabel = panel
     any_ref = draw_panel(ax, curves, signal, title=title, ylabel=ylabel)
-    _legend(ax, curves, _legend_title(kind), any_ref)
+    _legend(ax, curves, _legend_title(kind), any_ref, outside=True)
     fig.suptitle(heading, fontsize=11)
     return fig
 
@@ -351,9 +400,12 @@ def _comparison(kind: str, experiments: Sequence[Experiment]) -> Comparison | No
         return None
     panels = FIG2_PANELS if kind == "fig2" else (FIG3_PANEL,)
     n = len(columns)
-    fig = Figure(figsize=(4.2 * n, 2.9 * len(panels) + 1.4), layout="constrained")
-    axes = np.atleast_2d(fig.subplots(len(panels), n, squeeze=False))
-    for j, (exp, curves, bounds) in enumerate(columns):
+    titles = [_column_title(exp, 44) + "\n" + panels[0][1] for exp, _, _ in columns]
+    lines = max(t.count("\n") + 1 for t in titles)
+    top = 0.55 + 0.16 * lines
+    fig = Figure(figsize=(4.2 * n, 2.9 * len(panels) + top))
+    axes = _grid(fig, len(panels), n, top=top)
+    for j, (_exp, curves, bounds) in enumerate(columns):
         any_ref = False
         for i, (signal, title, ylabel) in enumerate(panels):
             ax = axes[i, j]
@@ -365,10 +417,10 @@ def _comparison(kind: str, experiments: Sequence[Experiment]) -> Comparison | No
                 ylabel=ylabel,
                 bounds=bounds if signal == "u" else (),
             )
-        _legend(axes[0, j], curves, _legend_title(kind), any_ref)
-        axes[0, j].set_title(_column_title(exp, 44) + "\n" + panels[0][1], fontsize=8.5)
+        _legend(axes[0, j], curves, _legend_title(kind), any_ref, outside=False)
+        axes[0, j].set_title(titles[j], fontsize=8.5, y=1.0)
     label = "Fig. 2" if kind == "fig2" else "Fig. 3"
-    fig.suptitle(f"{label} across setups", fontsize=12)
+    fig.suptitle(f"{label} across setups", fontsize=12, y=1 - 0.12 / fig.get_size_inches()[1])
     described = "; ".join(
         f"{exp.title} [{exp.setup}]: {exp.reading}" if exp.reading else f"{exp.title} [{exp.setup}]"
         for exp, _, _ in columns
@@ -431,6 +483,7 @@ def write_bytes_atomic(path: Path, data: bytes) -> None:
     try:
         with os.fdopen(fd, "wb") as handle:
             handle.write(data)
+        os.chmod(tmp, FILE_MODE)  # mkstemp creates 0600; results are for everyone to read
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
@@ -438,17 +491,8 @@ def write_bytes_atomic(path: Path, data: bytes) -> None:
 
 
 def figure_files(fig: Figure, formats: Sequence[str] = ("png", "svg")) -> dict[str, bytes]:
-    """``{format: bytes}`` of ``fig``; the layout is computed once, for the first format.
-
-    After the first rendering the layout engine is switched off, so the other formats
-    reuse the same axes positions (and are not laid out again).
-    """
-    out = {}
-    for i, fmt in enumerate(formats):
-        out[fmt] = figure_bytes(fig, fmt)
-        if i == 0:
-            fig.set_layout_engine("none")
-    return out
+    """``{format: bytes}`` of ``fig`` for each of ``formats`` (see :func:`figure_bytes`)."""
+    return {fmt: figure_bytes(fig, fmt) for fmt in formats}
 
 
 def save_figure(fig: Figure, directory: Path, stem: str) -> tuple[Path, Path]:
