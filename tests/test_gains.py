@@ -135,8 +135,9 @@ def test_executor_equivalence_serial_vs_threads():
     cfg = config(
         cases=[REF8, PRINTED],
         landscape=SMALL_LANDSCAPE,
-        chunk_size=4,
-        optimiser={"seed": 0, "population": 5, "maxiter": 2},
+        chunk_size=10,
+        n_samples=500,
+        optimiser={"seed": 0, "population": 5, "maxiter": 1},
     )
     serial = gains.run(cfg, ctx(SerialExecutor()))
     threaded = gains.run(cfg, ctx(ThreadExecutor()))

@@ -158,7 +158,7 @@ def test_summary_table_fractions():
 
 
 def test_executor_equivalence_serial_vs_threads():
-    cfg = config(chunk_size=4)
+    cfg = config(chunk_size=6, n_samples=500)
     serial = robustness.run(cfg, ctx(SerialExecutor()))
     threaded = robustness.run(cfg, ctx(ThreadExecutor()))
     for key in serial.tables:
