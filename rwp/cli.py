@@ -16,6 +16,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import json
+import os
 import sys
 import time
 from collections.abc import Callable, Sequence
@@ -30,6 +31,15 @@ EXIT_INTERRUPTED = 130
 NOT_SPECS = frozenset({"claims.yaml", "deviations.yaml"})
 #: A YAML file whose top level has one of these keys is not an experiment spec.
 NOT_SPEC_KEYS = frozenset({"claims", "deviations"})
+
+
+def default_jobs() -> int:
+    """Worker processes for independent experiments: the usable cores, at most 2."""
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        cores = os.cpu_count() or 1
+    return max(1, min(2, cores))
 
 
 def _progress(message: str) -> None:
@@ -84,7 +94,12 @@ def _run(specs: Sequence[Path], args: argparse.Namespace) -> None:
 
     start = time.perf_counter()
     outcomes = run_specs(
-        specs, args.out, force=args.force, executor=_executor(args), progress=_progress
+        specs,
+        args.out,
+        force=args.force,
+        executor=_executor(args),
+        progress=_progress,
+        jobs=args.jobs,
     )
     ran = sum(o.status == "ran" for o in outcomes)
     _progress(
@@ -209,6 +224,14 @@ def build_parser() -> argparse.ArgumentParser:
             default=None,
             metavar="ADDR",
             help="Dask scheduler address (default: a local cluster)",
+        )
+        p.add_argument(
+            "--jobs",
+            type=int,
+            default=default_jobs(),
+            metavar="N",
+            help=f"experiments run at once in worker processes (default: {default_jobs()}, "
+            "the usable cores up to 2)",
         )
 
     commands: dict[str, tuple[Callable[[argparse.Namespace], int], str]] = {

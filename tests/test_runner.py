@@ -351,3 +351,19 @@ def test_analysis_outputs_are_written(tmp_path):
     assert manifest["tables"] == [{"file": "squares.csv", "caption": "i and i^2/3"}]
     assert manifest["figures"] == [{"file": "line.png", "svg": "line.svg", "caption": "a line"}]
     assert b"<dc:date>" not in (folder / "line.svg").read_bytes()
+
+
+def test_parallel_experiments_match_serial_ones(tmp_path):
+    folder = tmp_path / "exp"
+    specs = [
+        write_spec(folder, "one"),
+        write_spec(folder, "two", n=45),
+        write_spec(folder, "three", extra="depends_on: [one]\n"),
+    ]
+    serial = run_specs(specs, tmp_path / "serial", jobs=1)
+    parallel = run_specs(specs, tmp_path / "parallel", jobs=2)
+    assert [o.name for o in serial] == [o.name for o in parallel] == ["one", "two", "three"]
+    for name in ("one", "two", "three"):
+        a, b = files(tmp_path / "serial" / name), files(tmp_path / "parallel" / name)
+        for file in ("metrics.csv", "manifest.json"):
+            assert a[file] == b[file]

@@ -12,11 +12,13 @@ it builds the whole folder in a staging area and swaps it in (``rwp.runs.store``
 
 from __future__ import annotations
 
+import concurrent.futures
 import graphlib
 import importlib
 import importlib.util
 import io
 import math
+import multiprocessing
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -410,6 +412,70 @@ def run_experiment(
     return Outcome(item.name, "ran", folder, seconds, n_runs, notes)
 
 
+def _announce(progress: Progress | None, i: int, n: int, outcome: Outcome) -> None:
+    if progress is None:
+        return
+    detail = f"{outcome.n_runs} runs, " if outcome.n_runs else ""
+    progress(f"[{i}/{n}] {outcome.name}: {outcome.status} ({detail}{outcome.seconds:.2f} s)")
+    for note in outcome.notes:
+        progress(f"    note: {note}")
+
+
+def _run_in_worker(item: Planned, out: Path, force: bool, executor: Executor | None) -> Outcome:
+    """Worker-process entry point of :func:`_run_parallel` (module level, so picklable)."""
+    return run_experiment(item, out, force=force, executor=executor)
+
+
+def _run_parallel(
+    planned: list[Planned],
+    out: Path,
+    *,
+    force: bool,
+    executor: Executor | None,
+    progress: Progress | None,
+    jobs: int,
+) -> list[Outcome]:
+    """Run independent experiments in ``jobs`` processes, each after its dependencies.
+
+    Every experiment is computed exactly as in a serial run (same code, same chunks), in a
+    process of its own, so the results do not depend on ``jobs``.
+    """
+    names = {item.name for item in planned}
+    waiting = {item.name: {d for d in item.dependencies() if d in names} for item in planned}
+    by_name = {item.name: item for item in planned}
+    done: dict[str, Outcome] = {}
+    n = len(planned)
+    context = multiprocessing.get_context("spawn")
+    with concurrent.futures.ProcessPoolExecutor(max_workers=jobs, mp_context=context) as pool:
+        running: dict[concurrent.futures.Future[Outcome], str] = {}
+
+        def submit_ready() -> None:
+            for item in planned:
+                name = item.name
+                if name in done or name in running.values() or waiting[name] - set(done):
+                    continue
+                if progress is not None:
+                    progress(f"[{len(done) + len(running) + 1}/{n}] {name} ...")
+                running[pool.submit(_run_in_worker, by_name[name], out, force, executor)] = name
+
+        submit_ready()
+        try:
+            while running:
+                finished, _ = concurrent.futures.wait(
+                    running, return_when=concurrent.futures.FIRST_COMPLETED
+                )
+                for future in finished:
+                    name = running.pop(future)
+                    done[name] = future.result()
+                    _announce(progress, len(done), n, done[name])
+                submit_ready()
+        except BaseException:
+            for future in running:
+                future.cancel()
+            raise
+    return [done[item.name] for item in planned]
+
+
 def run_specs(
     paths: Sequence[Path | str],
     out: Path | str = "results",
@@ -417,21 +483,24 @@ def run_specs(
     force: bool = False,
     executor: Executor | None = None,
     progress: Progress | None = None,
+    jobs: int = 1,
 ) -> list[Outcome]:
-    """Plan and run specs in dependency order; see :func:`plan` and :func:`run_experiment`."""
+    """Plan and run specs in dependency order; see :func:`plan` and :func:`run_experiment`.
+
+    ``jobs > 1`` runs independent experiments in that many worker processes (with the
+    default serial executor only; a Dask executor parallelises within an experiment).
+    """
     planned = plan(paths)
+    out = Path(out)
+    if jobs > 1 and len(planned) > 1 and isinstance(executor or SerialExecutor(), SerialExecutor):
+        return _run_parallel(
+            planned, out, force=force, executor=executor, progress=progress, jobs=jobs
+        )
     outcomes = []
     for i, item in enumerate(planned, 1):
         if progress is not None:
             progress(f"[{i}/{len(planned)}] {item.name} ...")
         outcome = run_experiment(item, out, force=force, executor=executor, progress=progress)
-        if progress is not None:
-            detail = f"{outcome.n_runs} runs, " if outcome.n_runs else ""
-            progress(
-                f"[{i}/{len(planned)}] {item.name}: {outcome.status} "
-                f"({detail}{outcome.seconds:.2f} s)"
-            )
-            for note in outcome.notes:
-                progress(f"    note: {note}")
+        _announce(progress, i, len(planned), outcome)
         outcomes.append(outcome)
     return outcomes

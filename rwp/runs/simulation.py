@@ -215,9 +215,11 @@ def simulate_runs(
     and, if the spec keeps them, the long-format trajectories frame.
     """
     jobs = chunk_jobs(spec, runs, with_reference)
+    start = time.perf_counter()
     results = executor.map(run_chunk, jobs)
-    if progress is not None and len(jobs) > 1:
-        progress(f"{len(jobs)} chunks done")
+    seconds = time.perf_counter() - start
+    if progress is not None and seconds > 1.0:
+        progress(f"    {len(runs)} runs in {len(jobs)} chunk(s): {seconds:.1f} s")
     metric_cols = list(METRIC_COLUMNS) + (list(REFERENCE_COLUMNS) if with_reference else [])
     measured: dict[str, NDArray] = {}
     for result in results:

@@ -35,6 +35,9 @@ _SWEEP_TAGS = ("list", "linspace", "range")
 class SpecError(ValueError):
     """A spec that cannot be used; ``str()`` is one line naming the file and the field."""
 
+    def __reduce__(self):
+        return (type(self), (self.path, self.field, self.message, self.line))
+
     def __init__(self, path: Path | str, field: str, message: str, line: int | None = None):
         self.path = str(path)
         self.field = field
