@@ -120,25 +120,25 @@ def claims_summary(claims: Any) -> str:
     return "\n".join(lines)
 
 
-def _check(args: argparse.Namespace, *, optional: bool = False) -> bool:
+def _check(args: argparse.Namespace, *, optional: bool = False) -> Any | None:
+    """Run the claims check; the claims table, or None where it could not run."""
     if optional and not (Path(args.experiments) / "claims.yaml").is_file():
         _progress(f"{args.experiments}/claims.yaml not found; claims check skipped")
-        return False
+        return None
     try:
         from rwp import claims
     except ModuleNotFoundError as exc:
         if exc.name not in ("rwp.claims",):
             raise
         _progress("claims check not available (rwp.claims is not installed); skipped")
-        return False
+        return None
     start = time.perf_counter()
     table = claims.check(args.out, args.experiments)
     _progress(f"claims checked in {time.perf_counter() - start:.1f} s: {args.out}/claims.csv")
     if getattr(args, "write_golden", None):
         claims.write_golden(table, args.write_golden)
         _progress(f"golden file written: {args.write_golden}")
-    print(claims_summary(table))
-    return True
+    return table
 
 
 def _report(args: argparse.Namespace) -> bool:
@@ -166,19 +166,22 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     if not specs:
         print(f"rwp: {args.experiments}: no experiment specs found", file=sys.stderr)
         return EXIT_BAD_INPUT
-    from rwp.runs.runner import plan
-
-    plan(specs)  # every spec valid before anything runs
-    _run(specs, args)
-    checked = _check(args, optional=True)  # before the report, which shows claims.csv
+    _run(specs, args)  # every spec is validated before anything runs
+    table = _check(args, optional=True)  # before the report, which shows claims.csv
     _report(args)
-    if not checked:
+    if table is None:
         _progress("no claims summary: the claims check did not run")
+    else:
+        print(claims_summary(table))
     return 0
 
 
 def cmd_check(args: argparse.Namespace) -> int:
-    return 0 if _check(args) else EXIT_BAD_INPUT
+    table = _check(args)
+    if table is None:
+        return EXIT_BAD_INPUT
+    print(claims_summary(table))
+    return 0
 
 
 def cmd_report(args: argparse.Namespace) -> int:

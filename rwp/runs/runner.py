@@ -273,8 +273,13 @@ def _manifest(item: Planned, tables: list[dict[str, str]], figures: list[dict[st
     }
 
 
-def _figure_caption(spec: SimulationSpec) -> str:
-    caption = f"{spec.figure.title or spec.title} (setup: {spec.setup}"
+def _figure_caption(spec: SimulationSpec, key: str) -> str:
+    """Caption of figure ``key``: the figure's title, its setup and its reading."""
+    if key == spec.figure.kind:
+        head = spec.figure.title or spec.title
+    else:
+        head = f"{spec.title}: {key.replace('_', ' ')}"
+    caption = f"{head} (setup: {spec.setup}"
     return caption + (f"; reading: {spec.reading})" if spec.reading else ")")
 
 
@@ -283,7 +288,6 @@ def _figure_caption(spec: SimulationSpec) -> str:
 
 def _run_simulation(
     item: Planned,
-    out: Path,
     staging: store.Staging,
     executor: Executor,
     overrides: dict[str, Any],
@@ -328,8 +332,7 @@ def _run_simulation(
         start = time.perf_counter()
         traj_frame = traj if traj is not None else pd.DataFrame(columns=["run_id", "k", "t"])
         made = module.experiment_figures(spec, result.metrics, traj_frame)
-        caption = _figure_caption(spec)
-        figures = save_figures(staging, made, {k: caption for k in made})
+        figures = save_figures(staging, made, {k: _figure_caption(spec, k) for k in made})
         log.append(f"figures: {len(figures)} in {time.perf_counter() - start:.3f} s")
     staging.write_text("manifest.json", json_text(_manifest(item, tables, figures)))
     return len(runs)
@@ -400,7 +403,7 @@ def run_experiment(
     n_runs = 0
     with store.Staging(out, item.name) as staging:
         if isinstance(spec, SimulationSpec):
-            n_runs = _run_simulation(item, out, staging, executor, overrides, log, progress)
+            n_runs = _run_simulation(item, staging, executor, overrides, log, progress)
         else:
             _run_analysis(item, out, staging, executor, log)
         staging.write_text("provenance.json", json_text(provenance))
