@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import contextlib
 import copy
+import io
 import math
+import re
 from pathlib import Path
 
 import pytest
@@ -11,6 +14,7 @@ import yaml
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from rwp import cli
 from rwp.cli import experiment_specs
 from rwp.spec.load import SpecError, format_loc, load_spec, validate_spec
 from rwp.spec.schema import SimulationSpec
@@ -240,9 +244,15 @@ def _dump(data) -> str:
     return yaml.safe_dump(data, sort_keys=False, allow_unicode=True)
 
 
+FIELD_MESSAGE = re.compile(r"^[A-Za-z_][A-Za-z0-9_.\[\]]*( \(line \d+\))?: \S")
+YAML_MESSAGE = re.compile(r"^(line \d+: invalid YAML: |the spec is empty|top level must be)")
+
+
 @settings(max_examples=1000)
 @given(mutation, st.booleans(), st.sampled_from([None, *RAW_BAD]))
-def test_malformed_specs_give_one_line_errors(tmp_path_factory, change, second, raw):
+def test_malformed_specs_exit_2_with_one_line_and_write_nothing(
+    tmp_path_factory, change, second, raw
+):
     data = copy.deepcopy(BASE)
     op, path, value = change
     if op == "set":
@@ -257,14 +267,20 @@ def test_malformed_specs_give_one_line_errors(tmp_path_factory, change, second, 
     if second:
         data["n_samples"] = 0
     text = _dump(data) if raw is None else raw
-    spec_path = tmp_path_factory.mktemp("m") / "bad_spec.yaml"
+    folder = tmp_path_factory.mktemp("m")
+    spec_path = folder / "bad_spec.yaml"
     spec_path.write_text(text, encoding="utf-8")
-    with pytest.raises(SpecError) as info:
-        load_spec(spec_path)
-    message = str(info.value)
-    assert "\n" not in message and "Traceback" not in message
+    out = folder / "results"
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+        code = cli.main(["run", str(spec_path), "--out", str(out), "--jobs", "1"])
+    message = err.getvalue()
+    assert code == 2
+    assert message.count("\n") == 1 and "Traceback" not in message
     assert message.startswith(f"{spec_path}: ")
-    assert len(message) < 600
+    rest = message[len(f"{spec_path}: ") :]
+    assert (FIELD_MESSAGE if raw is None else YAML_MESSAGE).match(rest), rest
+    assert not out.exists()
 
 
 def test_validate_spec_accepts_parsed_data(tmp_path):
