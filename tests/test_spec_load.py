@@ -16,7 +16,7 @@ from hypothesis import strategies as st
 
 from rwp import cli
 from rwp.cli import experiment_specs
-from rwp.spec.load import SpecError, format_loc, load_spec, validate_spec
+from rwp.spec.load import SpecError, SpecLoader, format_loc, load_spec, validate_spec
 from rwp.spec.schema import SimulationSpec
 
 EXPERIMENTS = Path(__file__).resolve().parents[1] / "experiments"
@@ -286,3 +286,27 @@ def test_malformed_specs_exit_2_with_one_line_and_write_nothing(
 def test_validate_spec_accepts_parsed_data(tmp_path):
     spec = validate_spec(copy.deepcopy(BASE), tmp_path / "x.yaml")
     assert spec.n_samples == 50
+
+
+THEORY = EXPERIMENTS / "theory.yaml"
+
+
+@pytest.mark.skipif(not THEORY.is_file(), reason="no theory.yaml")
+@pytest.mark.parametrize(
+    "q",
+    [
+        [[1.0, 2.0], [3.0]],
+        [[1.0, 2.0, 3.0], [4.0, 5.0, 6.0]],
+        [1.0, 2.0],
+        [[math.nan, 1.0], [1.0, 1.0]],
+        "Q",
+    ],
+)
+def test_analysis_config_errors_name_the_config_field(tmp_path, q):
+    data = yaml.load(THEORY.read_text(encoding="utf-8"), Loader=SpecLoader)  # noqa: S506
+    data["config"]["q"] = q
+    path = tmp_path / "theory.yaml"
+    path.write_text(_dump(data), encoding="utf-8")
+    message = str(error_of(path))
+    assert message.startswith(f"{path}: config") and "\n" not in message
+    assert "Value error" not in message

@@ -13,6 +13,7 @@ it builds the whole folder in a staging area and swaps it in (``rwp.runs.store``
 from __future__ import annotations
 
 import concurrent.futures
+import datetime
 import graphlib
 import importlib
 import importlib.util
@@ -394,6 +395,7 @@ def run_experiment(
     out.mkdir(parents=True, exist_ok=True)
     store.recover(out)
     log = [
+        f"started: {datetime.datetime.now(datetime.UTC).isoformat(timespec='seconds')}",
         f"experiment: {item.name}",
         f"spec: {display_path(item.path)}",
         f"executor: {type(executor).__name__}",

@@ -443,7 +443,10 @@ class AnalysisSpec(_Strict):
             return model.model_validate(self.config)
         except ValidationError as exc:
             first = exc.errors()[0]
-            raise SpecFieldError(("config", *first["loc"]), first["msg"]) from None
+            message = str(first["msg"]).removeprefix("Value error, ")
+            if first.get("type") == "extra_forbidden":
+                message = "unknown field"
+            raise SpecFieldError(("config", *first["loc"]), message) from None
 
 
 def _kind(value: Any) -> str | None:
