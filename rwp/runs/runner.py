@@ -37,7 +37,7 @@ from rwp.runs.provenance import build_provenance, display_path, sha256_file
 from rwp.runs.simulation import simulate_runs
 from rwp.runs.tables import csv_text, json_text
 from rwp.spec.load import SpecError, load_spec
-from rwp.spec.schema import AnalysisSpec, SimulationSpec, _check_key_values, option_names
+from rwp.spec.schema import AnalysisSpec, SimulationSpec, check_key_values, option_names
 
 Spec = SimulationSpec | AnalysisSpec
 Progress = Callable[[str], None]
@@ -195,7 +195,7 @@ def reconstructed_overrides(item: Planned, out: Path) -> tuple[dict[str, Any], s
                 f"{display_path(table_path)} (columns: {', '.join(table.columns)})"
             )
         value = _column_value(key, column, row[column], spec.initial_state.unit)
-        message = _check_key_values(key, [value], laws)
+        message = check_key_values(key, [value], laws)
         if message:
             raise RunError(f"{where}.apply.{key}: column {column!r}: {message}")
         overrides[key] = value

@@ -273,7 +273,7 @@ def key_applies(key: str, law: str) -> bool:
     return key in definition.defaults or key in definition.options
 
 
-def _check_key_values(key: str, values: list[Any], laws: list[str]) -> str | None:
+def check_key_values(key: str, values: list[Any], laws: list[str]) -> str | None:
     """Message if ``values`` are not valid for ``key`` on the given laws, else None."""
     if key not in vocabulary():
         return f"unknown key {key!r}; allowed: {', '.join(vocabulary())}"
@@ -331,7 +331,7 @@ class SimulationSpec(_Strict):
         self._check_controllers()
         laws = [c.law for c in self.controllers]
         for key, values in self.sweep.items():
-            message = _check_key_values(key, sweep_values_if_small(values), laws)
+            message = check_key_values(key, _values_to_check(values), laws)
             if message:
                 raise SpecFieldError(("sweep", key), message)
         if self.reconstructed_from is not None:
@@ -407,7 +407,7 @@ class SimulationSpec(_Strict):
             yield dict(zip(keys, combo, strict=True))
 
 
-def sweep_values_if_small(values: list[Any] | Linspace | StepRange) -> list[Any]:
+def _values_to_check(values: list[Any] | Linspace | StepRange) -> list[Any]:
     """Values to check: ranges are numeric by construction, so only their ends are checked."""
     if isinstance(values, list):
         return values
