@@ -368,7 +368,11 @@ claims:
     measure:
       select:
         expr: "abs(final_wheel_speed) / peak_abs_wheel_speed"
-        where: {settled: true, peak_abs_wheel_speed: {gt: 0.0}}
+        # the paper's controllers only: the LQR baseline of the Fig. 3 specs is not in the paper
+        where:
+          settled: true
+          peak_abs_wheel_speed: {gt: 0.0}
+          law: {in: [ioc, ioc_general, lyapunov, idapbc]}
         aggregate: max
     compare: {op: le, value: 0.05}
     unit: "of peak"

@@ -4,9 +4,11 @@ setup: reading
 reading: "initial angle x1(0) = 7.6 deg (76 read as a misplaced decimal point), everything else as printed"
 description: >-
   Section 4.2 and Fig. 3: the IOC Eq. (33) with the appendix's Q (q21 = 32e6, q22 = 12e5)
-  against the Lyapunov law Eq. (34) (k1 = 3500, k2 = 135) and the IDA-PBC law Eq. (35) (j1
-  = -1, alpha = 3500, r2 = 135), on the Euler model Eq. (4), N = 1000 samples. 7.6 deg is
-  just inside the holding limit asin(b U / a) = 7.9 deg of |u| <= 10.
+  against the Lyapunov law Eq. (34) (k1 = 3500, k2 = 135) and the IDA-PBC law Eq. (35) (j1 =
+  -1, alpha = 3500, r2 = 135), on the Euler model Eq. (4), N = 1000 samples. 7.6 deg is just
+  inside the holding limit asin(b U / a) = 7.9 deg of |u| <= 10. The LQR (q1 = 1e4, q2 =
+  1e2, r = 1, its default weights) is a baseline not in the paper: u = -K x with K from dlqr
+  on the Euler model Eq. (4) linearised at the origin.
 plant: {a: 78.4, b: 1.08, c: 198.0, Ts: 1.0e-3}
 n_samples: 1000
 initial_state: {x1: 7.6, x2: 0.0, unit: deg}
@@ -24,6 +26,9 @@ controllers:
     law: idapbc
     params: {j1: -1.0, alpha: 3500.0, r2: 135.0}
     options: {scaling: printed}
+  - label: LQR
+    law: lqr
+    params: {q1: 1.0e+4, q2: 1.0e+2, r: 1.0}
 metrics:
   band: {kind: relative, value: 0.02}
   x2_band: {kind: relative, value: 0.02}

@@ -217,3 +217,25 @@ def test_golden_roundtrip_and_differences(tmp_path, fig3_results):
              and np.isfinite(df.loc[k, "measured"]) and df.loc[k, "measured"] != 0)  # fmt: skip
     shifted.loc[j, "measured"] = df.loc[j, "measured"] * 1.01
     assert any("measured" in d for d in golden_differences(shifted, golden))
+
+
+def test_lqr_baseline_leaves_every_claim_unchanged(tmp_path):
+    """An extra LQR run (the baseline of the Fig. 3 specs) changes no row of the claims table.
+
+    Every claim selects the paper's laws explicitly; the wheel-speed claim is the one whose
+    value the LQR run would move (its final wheel speed is a larger fraction of its peak).
+    """
+    lqr = ("LQR", "lqr", {}, {})
+    tables = []
+    for name, runs in (("paper", FIG3), ("with_lqr", [*FIG3, lqr])):
+        exp, res = tmp_path / name / "experiments", tmp_path / name / "results"
+        exp.mkdir(parents=True)
+        (exp / "claims.yaml").write_text((REPO / "experiments" / "claims.yaml").read_text())
+        write_spec(exp, "fig3_x0_ref8", setup="reading", figure={"kind": "fig3"})
+        write_sim(res, "fig3_x0_ref8", runs, np.degrees(0.12), 10.0)
+        tables.append(check(res, exp))
+    pd.testing.assert_frame_equal(tables[0], tables[1])
+    m = pd.read_csv(tmp_path / "with_lqr" / "results" / "fig3_x0_ref8" / "metrics.csv")
+    ratio = (m.final_wheel_speed.abs() / m.peak_abs_wheel_speed).set_axis(m.law)
+    assert m.set_index("law").loc["lqr", "settled"]
+    assert ratio["lqr"] > ratio.drop("lqr").max()
