@@ -295,6 +295,7 @@ def test_bad_config_refused(over):
 # ----------------------------------------------------------------------------- dask
 
 
+@pytest.mark.dask
 def test_dask_executor_agrees_with_serial():
     pytest.importorskip("distributed")
     from rwp.runs.executors import DaskExecutor
