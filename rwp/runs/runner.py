@@ -20,6 +20,9 @@ import importlib.util
 import io
 import math
 import multiprocessing
+import os
+import sys
+import threading
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -431,6 +434,59 @@ def _run_in_worker(item: Planned, out: Path, force: bool, executor: Executor | N
     return run_experiment(item, out, force=force, executor=executor)
 
 
+def start_method() -> str:
+    """How worker processes start: ``fork`` where it is safe, else ``spawn``.
+
+    A forked worker inherits the modules this process has imported (numpy, scipy,
+    matplotlib, the controllers), which a spawned one imports again (about 1.5 s each).
+    Forking is safe only while this process runs a single thread and has not started
+    numba's thread pool (GNU OpenMP, one of its threading layers, does not survive a fork).
+    """
+    if "fork" not in multiprocessing.get_all_start_methods() or threading.active_count() > 1:
+        return "spawn"
+    numba_parallel = sys.modules.get("numba.np.ufunc.parallel")
+    if numba_parallel is not None and getattr(numba_parallel, "_is_initialized", True):
+        return "spawn"
+    return "fork"
+
+
+def _init_worker(threads: int) -> None:
+    """Set up a worker process of :func:`_run_parallel` to use ``threads`` threads.
+
+    The workers already run side by side on the cores, so each one's compiled kernels get
+    ``threads`` threads (the cores divided among the workers), and idle OpenMP threads sleep
+    instead of spinning (a spinning thread takes the core the other worker needs).
+    """
+    os.environ["OMP_WAIT_POLICY"] = "PASSIVE"
+    os.environ["NUMBA_NUM_THREADS"] = str(threads)
+    numba = sys.modules.get("numba")
+    if numba is not None:  # imported before the fork: its thread count was read already
+        numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
+
+
+def _usable_cores() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        return os.cpu_count() or 1
+
+
+def _priority(planned: Sequence[Planned]) -> list[Planned]:
+    """The submission order of :func:`_run_parallel`: likely-longest experiments first.
+
+    Experiments that others depend on come first (their dependents wait for them), then
+    analyses (each one many simulations), then simulation specs, each group in plan order;
+    starting the long ones first keeps both workers busy to the end.
+    """
+    needed = {d for item in planned for d in item.dependencies()}
+
+    def key(indexed: tuple[int, Planned]) -> tuple[bool, bool, int]:
+        i, item = indexed
+        return (item.name not in needed, isinstance(item.spec, SimulationSpec), i)
+
+    return [item for _, item in sorted(enumerate(planned), key=key)]
+
+
 def _run_parallel(
     planned: list[Planned],
     out: Path,
@@ -443,19 +499,24 @@ def _run_parallel(
     """Run independent experiments in ``jobs`` processes, each after its dependencies.
 
     Every experiment is computed exactly as in a serial run (same code, same chunks), in a
-    process of its own, so the results do not depend on ``jobs``.
+    worker process (:func:`start_method`), so the results do not depend on ``jobs``.
+    Ready experiments are submitted in :func:`_priority` order.
     """
     names = {item.name for item in planned}
+    order = _priority(planned)
     waiting = {item.name: {d for d in item.dependencies() if d in names} for item in planned}
     by_name = {item.name: item for item in planned}
     done: dict[str, Outcome] = {}
     n = len(planned)
-    context = multiprocessing.get_context("spawn")
-    with concurrent.futures.ProcessPoolExecutor(max_workers=jobs, mp_context=context) as pool:
+    context = multiprocessing.get_context(start_method())
+    threads = max(1, _usable_cores() // jobs)
+    with concurrent.futures.ProcessPoolExecutor(
+        max_workers=jobs, mp_context=context, initializer=_init_worker, initargs=(threads,)
+    ) as pool:
         running: dict[concurrent.futures.Future[Outcome], str] = {}
 
         def submit_ready() -> None:
-            for item in planned:
+            for item in order:
                 name = item.name
                 if name in done or name in running.values() or waiting[name] - set(done):
                     continue

@@ -1,12 +1,16 @@
 """Run the expanded runs of a simulation spec: batched ``simulate`` calls, metrics, reference.
 
 Runs of one law and option set go to :func:`rwp.simulate.simulate` together, in chunks
-(:func:`chunk_size` runs each) mapped by an executor (``rwp.runs.executors``); every chunk is
-a self-contained, picklable :class:`ChunkJob`, so the serial and the Dask executor give the
-same numbers. Each chunk is measured by :func:`rwp.metrics.summarise` and, where the
-reference is on, compared with ``rwp.reference.simulate_reference`` by
-``rwp.reference.compare``. Trajectories are kept only where the spec asks for them, so a
-metrics-only sweep holds one chunk of samples at a time.
+(:func:`chunk_size` runs each); every chunk is a self-contained, picklable
+:class:`ChunkJob`. Consecutive chunks are grouped into batches of at most
+:data:`SAMPLES_PER_CHUNK` samples (:func:`batch_jobs`), the unit an executor
+(``rwp.runs.executors``) maps, so the serial and the Dask executor give the same numbers.
+Each chunk is measured by :func:`rwp.metrics.summarise` and, where the reference is on,
+compared with the continuous-time reference by ``rwp.reference.compare``: the reference of
+all the runs of a batch, whatever their laws, is one integration
+(``rwp.reference.sampled_reference`` with ``combine_controls``), since its cost is almost
+all per sample interval, not per run. Trajectories are kept only where the spec asks for
+them, so a metrics-only sweep holds one batch of samples at a time.
 """
 
 from __future__ import annotations
@@ -14,7 +18,6 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -103,38 +106,122 @@ def _per_band(
     return out
 
 
+def _simulate_chunk(job: ChunkJob) -> tuple[Trajectories, dict[str, NDArray], float]:
+    """The discrete runs of one chunk, their metrics and the seconds they took."""
+    start = time.perf_counter()
+    traj = simulate(
+        job.law,
+        job.x0,
+        job.n_samples,
+        params=job.params,
+        options=job.options,
+        plant=job.plant,
+        u_bound=job.u_bound,
+    )
+    x2_band = Band(*job.x2_band)
+    metrics = _per_band(job, lambda idx, band: summarise(_take(traj, idx), band, x2_band))
+    return traj, metrics, time.perf_counter() - start
+
+
+def batch_reference(jobs: list[ChunkJob]) -> list[Trajectories]:
+    """The continuous-time reference of every run of ``jobs``, as one integration.
+
+    Each chunk's law (parameters and options resolved as in ``rwp.simulate.simulate``)
+    drives its own runs through ``rwp.reference.combine_controls``; the tolerances are the
+    first chunk's (one spec: the same for all). Returns one ``Trajectories`` per chunk.
+    """
+    from rwp import reference
+    from rwp.simulate import plant_batch
+
+    sizes = [len(job.run_ids) for job in jobs]
+    controls = []
+    for job, m in zip(jobs, sizes, strict=True):
+        pl = plant_batch(job.plant, m)
+        model = {k: pl[k] for k in ("a", "b", "Ts")}
+        controls.append(
+            reference.make_control(job.law, m, params=job.params, options=job.options, model=model)
+        )
+    n = sum(sizes)
+    plant = plant_batch({k: np.concatenate([j.plant[k] for j in jobs]) for k in jobs[0].plant}, n)
+    bound = np.concatenate(
+        [
+            np.broadcast_to(np.asarray(j.u_bound, float), (m,))
+            for j, m in zip(jobs, sizes, strict=True)
+        ]
+    )
+    rtol, atol = jobs[0].reference
+    ref = reference.sampled_reference(
+        reference.combine_controls(controls, np.repeat(np.arange(len(jobs)), sizes)),
+        np.concatenate([job.x0 for job in jobs]),
+        jobs[0].n_samples,
+        plant,
+        bound,
+        np.zeros(n),
+        rtol=rtol,
+        atol=atol,
+    )
+    edges = np.cumsum([0, *sizes])
+    return [_take(ref, np.arange(edges[i], edges[i + 1])) for i in range(len(jobs))]
+
+
+def _compare(job: ChunkJob, traj: Trajectories, ref: Trajectories) -> dict[str, NDArray]:
+    """The ``ref_*`` columns of one chunk (``rwp.reference.compare`` per band value)."""
+    from rwp import reference
+
+    x2_band = Band(*job.x2_band)
+    compared = _per_band(
+        job,
+        lambda idx, band: reference.compare(_take(traj, idx), _take(ref, idx), band, x2_band),
+    )
+    return {k: compared[k] for k in REFERENCE_COLUMNS}
+
+
+def run_batch(jobs: list[ChunkJob]) -> list[ChunkResult]:
+    """Simulate and measure each chunk of ``jobs``; compare all with one reference run.
+
+    The reference time of the batch is shared among its chunks in proportion to their runs.
+    """
+    simulated = [_simulate_chunk(job) for job in jobs]
+    refs: list[Trajectories | None] = [None] * len(jobs)
+    wanted = [i for i, job in enumerate(jobs) if job.reference is not None]
+    seconds_per_run = 0.0
+    if wanted:
+        start = time.perf_counter()
+        for i, ref in zip(wanted, batch_reference([jobs[i] for i in wanted]), strict=True):
+            refs[i] = ref
+        seconds_per_run = (time.perf_counter() - start) / sum(len(jobs[i].run_ids) for i in wanted)
+    results = []
+    for job, (traj, metrics, seconds_sim), ref in zip(jobs, simulated, refs, strict=True):
+        signals = {s: getattr(traj, s) for s in SIGNALS} if job.keep_trajectories else None
+        seconds_ref = 0.0
+        if ref is not None:
+            metrics.update(_compare(job, traj, ref))
+            if signals is not None:
+                signals.update({f"{s}_ref": getattr(ref, s) for s in SIGNALS})
+            seconds_ref = seconds_per_run * len(job.run_ids)
+        results.append(ChunkResult(job.run_ids, metrics, signals, seconds_sim, seconds_ref))
+    return results
+
+
 def run_chunk(job: ChunkJob) -> ChunkResult:
     """Simulate, measure and (optionally) compare with the reference one chunk of runs."""
-    x2_band = Band(*job.x2_band)
-    kwargs: dict[str, Any] = {
-        "params": job.params,
-        "options": job.options,
-        "plant": job.plant,
-        "u_bound": job.u_bound,
-    }
-    start = time.perf_counter()
-    traj = simulate(job.law, job.x0, job.n_samples, **kwargs)
-    metrics = _per_band(job, lambda idx, band: summarise(_take(traj, idx), band, x2_band))
-    seconds_sim = time.perf_counter() - start
-    signals = {s: getattr(traj, s) for s in SIGNALS} if job.keep_trajectories else None
-    seconds_ref = 0.0
-    if job.reference is not None:
-        from rwp import reference
+    return run_batch([job])[0]
 
-        start = time.perf_counter()
-        rtol, atol = job.reference
-        ref = reference.simulate_reference(
-            job.law, job.x0, job.n_samples, **kwargs, rtol=rtol, atol=atol
-        )
-        compared = _per_band(
-            job,
-            lambda idx, band: reference.compare(_take(traj, idx), _take(ref, idx), band, x2_band),
-        )
-        metrics.update({k: compared[k] for k in REFERENCE_COLUMNS})
-        if signals is not None:
-            signals.update({f"{s}_ref": getattr(ref, s) for s in SIGNALS})
-        seconds_ref = time.perf_counter() - start
-    return ChunkResult(job.run_ids, metrics, signals, seconds_sim, seconds_ref)
+
+def batch_jobs(jobs: list[ChunkJob]) -> list[list[ChunkJob]]:
+    """Consecutive chunks grouped into batches of at most :data:`SAMPLES_PER_CHUNK` samples
+    (a chunk larger than that is a batch of its own)."""
+    batches: list[list[ChunkJob]] = []
+    total = 0
+    for job in jobs:
+        size = len(job.run_ids) * job.n_samples
+        if batches and total + size <= SAMPLES_PER_CHUNK:
+            batches[-1].append(job)
+            total += size
+        else:
+            batches.append([job])
+            total = size
+    return batches
 
 
 def chunk_jobs(spec: SimulationSpec, runs: pd.DataFrame, with_reference: bool) -> list[ChunkJob]:
@@ -216,7 +303,7 @@ def simulate_runs(
     """
     jobs = chunk_jobs(spec, runs, with_reference)
     start = time.perf_counter()
-    results = executor.map(run_chunk, jobs)
+    results = [r for batch in executor.map(run_batch, batch_jobs(jobs)) for r in batch]
     seconds = time.perf_counter() - start
     if progress is not None and seconds > 1.0:
         progress(f"    {len(runs)} runs in {len(jobs)} chunk(s): {seconds:.1f} s")
