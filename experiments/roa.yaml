@@ -14,10 +14,12 @@ description: >
   grid: {x1: {min: -3.141592653589793, max: 3.141592653589793, num: 121},
   x2: {min: -20.0, max: 20.0, num: 81}} with n_samples: 4000
   (about 60 times the default cost; run it with --executor dask).
-  With the printed scaling 1/(Ts b) and U = 85 the saturated loop switches between the
-  bounds and the classification of single states is sensitive to rounding in the law
-  (evaluating it in another algebraic form changes many of them); it does not depend on
-  the chunking, the executor or the symmetry shortcut, which are exact.
+  Runs use the compiled batch simulator (rwp.fast.simulate_fast, equal to rwp.simulate to
+  rounding). With the printed scaling 1/(Ts b) and U = 85 the saturated loop switches
+  between the bounds and the classification of single states is sensitive to rounding in
+  the law (the numpy simulator, which evaluates the law in its printed form, classifies
+  about 30 % of the states of those two maps differently); it does not depend on the
+  chunking, the executor or the symmetry shortcut, which are exact.
 depends_on: []
 config:
   controllers:
@@ -36,4 +38,4 @@ config:
   rule: {x1_tol_rad: 0.0175, x2_tol_rad_s: 0.1, hold_s: 0.1}
   symmetric: true
   horizon_checkpoints_s: [0.5, 1.0, 1.5]
-  chunk_size: 4096
+  chunk_size: 1024

@@ -13,6 +13,7 @@ import yaml
 from pydantic import ValidationError
 
 from rwp.analyses import registry, roa
+from rwp.fast import simulate_fast
 from rwp.runs.executors import SerialExecutor
 from rwp.simulate import Trajectories, simulate
 
@@ -216,7 +217,7 @@ def test_injected_simulator_is_used():
 
     def counting(*args, **kwargs):
         calls.append(args[0])
-        return simulate(*args, **kwargs)
+        return simulate_fast(*args, **kwargs)  # the default simulator, counted
 
     cfg = small_config()
     grid = roa.basin_grid(cfg, SerialExecutor(), simulate_fn=counting)

@@ -4,7 +4,7 @@ Section 4.2 of the paper states that the laws eqs. (33)-(35) have "global asympt
 stability properties"; with ``|u| <= U`` the bar can be held only where
 ``a |sin x1| <= b U`` (the holding limit). This analysis maps, for each controller and
 each bound U, a grid of initial states ``(x1(0), x2(0))`` of the discrete model eq. (4)
-(``rwp.simulate``) into *stabilised* or not, and tabulates the area of each basin.
+into *stabilised* or not, and tabulates the area of each basin.
 
 Classification rule (:func:`classify`, :class:`StabilityRule`): a run is *stabilised* when
 
@@ -22,7 +22,19 @@ The batched-simulation helpers (:class:`Batch`, :func:`run_batches`) split work 
 chunks with :func:`rwp.runs.executors.chunks` and map them over the executor of the
 :class:`~rwp.analyses.registry.AnalysisContext`; results are concatenated in chunk order,
 so any executor gives results identical to the serial one. The simulator is one injectable
-callable with the signature of :func:`rwp.simulate.simulate`.
+callable with the signature of :func:`rwp.simulate.simulate`; the default is the compiled
+batch simulator :func:`rwp.fast.simulate_fast` (same sample convention and divergence rule,
+the law evaluated in its gain form ``G1 x1 + G2 x2 + G3 sin x1``, so equal to
+``rwp.simulate`` to rounding), used for every run of an analysis.
+
+Rounding-sensitive loops: where the loop is held only by the saturation (the printed
+scaling ``1/(Ts b)`` of eqs. (34)-(35) at large bounds, e.g. U = 85, whose input switches
+between the bounds), single runs depend on last-bit rounding in the law, so the numpy and
+the compiled simulators classify some grid states differently (at the default resolution
+about 30 % of the states of the two printed-scaling maps at U = 85, none elsewhere). That
+is a property of those loops, not an error of either simulator; the basin fractions of
+those maps are known only to that extent. Chunking, executors and the symmetry shortcut
+are exact for either.
 """
 
 from __future__ import annotations
@@ -42,10 +54,11 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator, model_valida
 
 from rwp import controllers
 from rwp.analyses.registry import AnalysisContext, AnalysisDef, AnalysisOutput, register
+from rwp.fast import simulate_fast
 from rwp.metrics import settling_index
 from rwp.model import Plant
 from rwp.runs.executors import Executor, chunks
-from rwp.simulate import Trajectories, simulate
+from rwp.simulate import Trajectories
 from rwp.spec.schema import ControllerSpec, PlantSpec, PositiveFloat
 
 SimulateFn = Callable[..., Trajectories]
@@ -128,7 +141,7 @@ class SimChunk:
 
     batch: Batch
     reduce: Reducer
-    simulate_fn: SimulateFn = simulate
+    simulate_fn: SimulateFn = simulate_fast
 
 
 def run_chunk(chunk: SimChunk) -> dict[str, NDArray]:
@@ -152,7 +165,7 @@ def run_batches(
     reduce: Reducer,
     executor: Executor,
     chunk_size: int,
-    simulate_fn: SimulateFn = simulate,
+    simulate_fn: SimulateFn = simulate_fast,
 ) -> list[dict[str, NDArray]]:
     """Reduce every batch, its runs split into chunks of ``chunk_size``, in one ``map``.
 
@@ -319,7 +332,7 @@ def bound_label(u: float) -> str:
 
 
 def basin_grid(
-    config: RoaConfig, executor: Executor, simulate_fn: SimulateFn = simulate
+    config: RoaConfig, executor: Executor, simulate_fn: SimulateFn = simulate_fast
 ) -> pd.DataFrame:
     """Classify every grid state for every controller and bound.
 
@@ -518,7 +531,7 @@ def area_figure(table: pd.DataFrame, config: RoaConfig) -> Figure:
 
 
 def run(
-    config: RoaConfig, ctx: AnalysisContext, *, simulate_fn: SimulateFn = simulate
+    config: RoaConfig, ctx: AnalysisContext, *, simulate_fn: SimulateFn = simulate_fast
 ) -> AnalysisOutput:
     """The ``roa`` analysis: grid, basin table, horizon table, maps, summary."""
     grid = basin_grid(config, ctx.executor, simulate_fn)
@@ -573,7 +586,9 @@ def run(
         "grid": "Classification of every grid state, controller and bound.",
         "roa_maps": (
             f"Region of attraction maps ({resolution}); blue: {rule_text}. "
-            "Dashed red: the holding limit |x1| = asin(bU/a), absent where bU >= a."
+            "Dashed red: the holding limit |x1| = asin(bU/a), absent where bU >= a. "
+            "Where only the saturation holds the loop (printed scaling 1/(Ts b) at large U) "
+            "single states are sensitive to last-bit rounding in the law."
         ),
         "roa_area": "Fraction of the grid stabilised against the bound U.",
     }

@@ -6,7 +6,10 @@ has ``a (1 + da)`` and ``b (1 + db)`` with ``|da|, |db| <= max_rel``: on a grid 
 the nominal plant exactly) and on a seeded Monte Carlo sample (``numpy.random.Generator``,
 uniform). Each run is classified with the rule of :mod:`rwp.analyses.roa` and measured with
 :func:`rwp.metrics.summarise`; per controller the table gives the fraction stabilised and
-the distribution of settling time and overshoot.
+the distribution of settling time and overshoot. Runs use the compiled batch simulator
+:func:`rwp.fast.simulate_fast` (equal to ``rwp.simulate`` to rounding; see
+:mod:`rwp.analyses.roa` on loops held only by the saturation, whose single runs are
+sensitive to rounding).
 
 A perturbed plant can make the initial state impossible to hold: with ``|u| <= U`` the
 bar can be held only where ``a |sin x1| <= b U``; ``holdable`` records whether
@@ -35,9 +38,10 @@ from rwp.analyses.roa import (
     make_batch,
     run_batches,
 )
+from rwp.fast import simulate_fast
 from rwp.metrics import Band, summarise
 from rwp.runs.executors import Executor
-from rwp.simulate import Trajectories, simulate
+from rwp.simulate import Trajectories
 from rwp.spec.schema import BandSpec, ControllerSpec, InitialState, PlantSpec, PositiveFloat
 
 #: Metric columns kept from ``rwp.metrics.summarise``.
@@ -132,7 +136,7 @@ def reduce_runs(
 
 
 def robustness_runs(
-    config: RobustnessConfig, executor: Executor, simulate_fn: SimulateFn = simulate
+    config: RobustnessConfig, executor: Executor, simulate_fn: SimulateFn = simulate_fast
 ) -> pd.DataFrame:
     """One row per controller and perturbed plant, with its classification and metrics."""
     samples = perturbations(config.perturbation)
@@ -336,7 +340,7 @@ def distribution_figure(runs: pd.DataFrame, config: RobustnessConfig) -> Figure:
 
 
 def run(
-    config: RobustnessConfig, ctx: AnalysisContext, *, simulate_fn: SimulateFn = simulate
+    config: RobustnessConfig, ctx: AnalysisContext, *, simulate_fn: SimulateFn = simulate_fast
 ) -> AnalysisOutput:
     """The ``robustness`` analysis: per-run table, summary table, map and box plots."""
     runs = robustness_runs(config, ctx.executor, simulate_fn)
