@@ -141,16 +141,26 @@ def _check(args: argparse.Namespace, *, optional: bool = False) -> Any | None:
     return table
 
 
-def _report(args: argparse.Namespace) -> bool:
+def _render_module() -> Any | None:
+    """``rwp.report.render``, or None (with a note) where it is not installed."""
     try:
         from rwp.report import render
     except ModuleNotFoundError as exc:
         if exc.name not in ("rwp.report", "rwp.report.render"):
             raise
         _progress("report not available (rwp.report.render is not installed); skipped")
+        return None
+    return render
+
+
+def _report(args: argparse.Namespace, pending: Any | None = None) -> bool:
+    """Write the report; ``pending``: its side-by-side figures, started earlier."""
+    render = _render_module()
+    if render is None:
         return False
     start = time.perf_counter()
-    written = render.render_report(Path(args.out), Path(args.experiments))
+    rendered = pending.result() if pending is not None else None
+    written = render.render_report(Path(args.out), Path(args.experiments), rendered=rendered)
     names = ", ".join(str(p) for p in written)
     _progress(f"report written in {time.perf_counter() - start:.1f} s: {names}")
     return True
@@ -167,8 +177,16 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         print(f"rwp: {args.experiments}: no experiment specs found", file=sys.stderr)
         return EXIT_BAD_INPUT
     _run(specs, args)  # every spec is validated before anything runs
-    table = _check(args, optional=True)  # before the report, which shows claims.csv
-    _report(args)
+    render = _render_module()
+    # The report's side-by-side figures render in worker processes during the claims check.
+    pending = render.start_comparisons(Path(args.out), args.jobs) if render else None
+    try:
+        table = _check(args, optional=True)  # before the report, which shows claims.csv
+        if render is not None:
+            _report(args, pending)
+    finally:
+        if pending is not None:
+            pending.close()
     if table is None:
         _progress("no claims summary: the claims check did not run")
     else:

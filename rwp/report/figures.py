@@ -438,20 +438,47 @@ def _comparison(kind: str, experiments: Sequence[Experiment]) -> Comparison | No
     return Comparison(f"{kind}_comparison", fig, caption, names)
 
 
-def comparisons(results_root: Path) -> list[Comparison]:
-    """Side-by-side Fig. 2 and Fig. 3 across all experiments with that figure kind.
+#: The figure kinds drawn side by side across setups, in the report's order.
+COMPARISON_KINDS = ("fig2", "fig3")
+
+
+def comparison(results_root: Path, kind: str) -> Comparison | None:
+    """Side-by-side figure of ``kind`` across all experiments with that figure kind.
 
     Experiments come in the report's order (as printed, readings, reconstructed; then by
-    name); experiments without trajectories are left out.
+    name); experiments without trajectories are left out. None if none is left.
     """
     experiments = [e for e in load_experiments(Path(results_root)) if e.kind == "simulation"]
-    out = []
-    for kind in ("fig2", "fig3"):
-        chosen = [e for e in experiments if e.figure_kind() == kind]
-        comparison = _comparison(kind, chosen)
-        if comparison is not None:
-            out.append(comparison)
-    return out
+    return _comparison(kind, [e for e in experiments if e.figure_kind() == kind])
+
+
+def comparisons(results_root: Path) -> list[Comparison]:
+    """Side-by-side Fig. 2 and Fig. 3 across all experiments with that figure kind
+    (:func:`comparison` of each of :data:`COMPARISON_KINDS` that can be drawn)."""
+    out = [comparison(results_root, kind) for kind in COMPARISON_KINDS]
+    return [c for c in out if c is not None]
+
+
+@dataclass(frozen=True)
+class RenderedComparison:
+    """A side-by-side figure rendered to files: ``{"png": bytes, "svg": bytes}``."""
+
+    key: str
+    caption: str
+    experiments: tuple[str, ...]
+    files: dict[str, bytes] = field(repr=False)
+
+
+def rendered_comparison(results_root: Path, kind: str) -> RenderedComparison | None:
+    """:func:`comparison` of ``kind`` rendered by :func:`figure_files` (None if not drawable).
+
+    A module-level function of picklable arguments, so worker processes can render the
+    side-by-side figures at the same time.
+    """
+    comp = comparison(results_root, kind)
+    if comp is None:
+        return None
+    return RenderedComparison(comp.key, comp.caption, comp.experiments, figure_files(comp.figure))
 
 
 def comparison_figures(results_root: Path) -> dict[str, Figure]:

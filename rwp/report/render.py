@@ -3,14 +3,24 @@
 Everything is read and rendered in memory first; only then are the files written, each
 through a temporary file and a rename, so a malformed input (:class:`ReportInputError`)
 leaves the previous report untouched. Identical result files give identical report files.
+The side-by-side figures, most of the rendering time, can be rendered in worker processes
+while the caller does other work (:func:`start_comparisons`); the files are the same.
 """
 
 from __future__ import annotations
 
+import concurrent.futures
+import multiprocessing
+from collections.abc import Sequence
 from pathlib import Path
 
 from rwp.report.document import Image
-from rwp.report.figures import comparisons, figure_files, write_bytes_atomic
+from rwp.report.figures import (
+    COMPARISON_KINDS,
+    RenderedComparison,
+    rendered_comparison,
+    write_bytes_atomic,
+)
 from rwp.report.html import to_html
 from rwp.report.markdown import to_markdown
 from rwp.report.results import ReportInputError, load_claims, load_deviations, load_experiments
@@ -22,7 +32,64 @@ FIGURES_DIR = "figures"
 TITLE = "rwp replication report"
 
 
-def render_report(results_root: Path, experiments_dir: Path) -> tuple[Path, Path]:
+class PendingComparisons:
+    """The side-by-side figures of a results tree, being rendered (:func:`start_comparisons`).
+
+    With ``jobs > 1`` and forked worker processes available, each figure kind renders in a
+    worker of its own while this process goes on (e.g. with the claims check); otherwise
+    :meth:`result` renders them here. Use as a context manager, or call :meth:`close`.
+    """
+
+    def __init__(self, results_root: Path, jobs: int = 1) -> None:
+        self._root = Path(results_root)
+        self._pool: concurrent.futures.ProcessPoolExecutor | None = None
+        self._futures: list[concurrent.futures.Future[RenderedComparison | None]] = []
+        if jobs > 1:
+            from rwp.runs.runner import start_method
+
+            if start_method() == "fork":  # a spawned worker would import everything again
+                self._pool = concurrent.futures.ProcessPoolExecutor(
+                    max_workers=min(jobs, len(COMPARISON_KINDS)),
+                    mp_context=multiprocessing.get_context("fork"),
+                )
+                self._futures = [
+                    self._pool.submit(rendered_comparison, self._root, kind)
+                    for kind in COMPARISON_KINDS
+                ]
+
+    def result(self) -> list[RenderedComparison]:
+        """The rendered figures, in :data:`COMPARISON_KINDS` order (waits for the workers)."""
+        if self._pool is None:
+            done = [rendered_comparison(self._root, kind) for kind in COMPARISON_KINDS]
+        else:
+            done = [future.result() for future in self._futures]
+        return [c for c in done if c is not None]
+
+    def close(self) -> None:
+        """Stop the workers (cancelling figures not yet rendered)."""
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._pool = None
+
+    def __enter__(self) -> PendingComparisons:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def start_comparisons(results_root: Path, jobs: int = 1) -> PendingComparisons:
+    """Start rendering the side-by-side figures of ``results_root`` (see
+    :class:`PendingComparisons`)."""
+    return PendingComparisons(results_root, jobs)
+
+
+def render_report(
+    results_root: Path,
+    experiments_dir: Path,
+    *,
+    rendered: Sequence[RenderedComparison] | None = None,
+) -> tuple[Path, Path]:
     """Render the report of the results tree ``results_root``.
 
     Parameters
@@ -32,6 +99,9 @@ def render_report(results_root: Path, experiments_dir: Path) -> tuple[Path, Path
         optionally ``claims.csv``.
     experiments_dir : Path
         The specs folder (``experiments/``), read for ``deviations.yaml`` (optional).
+    rendered : sequence of RenderedComparison, optional
+        The side-by-side figures of this tree, already rendered
+        (:meth:`PendingComparisons.result`); rendered here when not given.
 
     Returns
     -------
@@ -46,7 +116,7 @@ def render_report(results_root: Path, experiments_dir: Path) -> tuple[Path, Path
     root = Path(results_root)
     if not root.is_dir():
         raise ReportInputError(f"{root}: results folder not found")
-    comps = tuple(comparisons(root))
+    comps = tuple(rendered if rendered is not None else start_comparisons(root).result())
     inputs = Inputs(
         results_root=root,
         experiments=tuple(load_experiments(root)),
@@ -58,7 +128,7 @@ def render_report(results_root: Path, experiments_dir: Path) -> tuple[Path, Path
     blocks = build_document(inputs)
     comparison_files = {}
     for comp in comps:
-        for fmt, data in figure_files(comp.figure).items():
+        for fmt, data in comp.files.items():
             comparison_files[f"{FIGURES_DIR}/{comp.key}.{fmt}"] = data
     images = {}
     for block in blocks:

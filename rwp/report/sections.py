@@ -16,7 +16,7 @@ from typing import Any
 import pandas as pd
 
 from rwp.report.document import Block, Fields, Heading, Image, Paragraph, Table, slug
-from rwp.report.figures import Comparison
+from rwp.report.figures import Comparison, RenderedComparison
 from rwp.report.formatting import MISSING, format_value, frame_table
 from rwp.report.results import Experiment, ReportInputError, read_csv, read_json
 
@@ -89,7 +89,7 @@ class Inputs:
     experiments: tuple[Experiment, ...]
     claims: pd.DataFrame | None
     deviations: list[dict[str, Any]] | None
-    comparisons: tuple[Comparison, ...]
+    comparisons: tuple[Comparison | RenderedComparison, ...]
     comparison_dir: str = "figures"
 
 
