@@ -13,7 +13,7 @@ import pandas as pd
 import pytest
 from test_report_tree import copy_of_tree
 
-from rwp.report.render import render_report
+from rwp.report.render import render_report, start_comparisons
 from rwp.report.results import ReportInputError
 
 LINK = re.compile(r"(?<!\\)\]\(([^)]+)\)")
@@ -213,6 +213,23 @@ def test_rendering_is_deterministic(rendered, tmp_path):
     assert unescape(md2.read_text()) == md
     assert html2.read_text() == html
     assert (copy / "figures" / "fig2_comparison.svg").read_bytes() == figure
+
+
+def test_comparisons_rendered_in_workers_give_the_same_report(rendered, tmp_path):
+    results, experiments, md, html = rendered
+    copy = tmp_path / "results"
+    shutil.copytree(results, copy)
+    with start_comparisons(copy, jobs=2) as pending:
+        parallel = pending.result()
+    serial = start_comparisons(copy).result()
+    assert [c.key for c in parallel] == [c.key for c in serial] == [
+        "fig2_comparison",
+        "fig3_comparison",
+    ]
+    assert [c.files for c in parallel] == [c.files for c in serial]
+    md2, html2 = render_report(copy, experiments, rendered=parallel)
+    assert unescape(md2.read_text()) == md
+    assert html2.read_text() == html
 
 
 def test_missing_optional_inputs_render_as_not_available(tmp_path_factory, tmp_path):
