@@ -33,13 +33,14 @@ from matplotlib.lines import Line2D
 
 from rwp.report.results import Experiment, load_experiments
 
-#: Panels of Fig. 2: trajectory column, panel title, axis label.
+#: Panels of Fig. 2: trajectory column, panel title, axis label. Labels are plain text with
+#: Unicode subscripts, not mathtext, whose layout took about a quarter of the drawing time.
 FIG2_PANELS = (
-    ("x1", "(a) angle of the pendulum $x_1$", "$x_1$ [rad]"),
-    ("x2", "(b) speed of the pendulum $x_2$", "$x_2$ [rad/s]"),
-    ("u", "(c) control input $u$", "$u$"),
+    ("x1", "(a) angle of the pendulum x₁", "x₁ [rad]"),
+    ("x2", "(b) speed of the pendulum x₂", "x₂ [rad/s]"),
+    ("u", "(c) control input u", "u"),
 )
-FIG3_PANEL = ("x1", "angle of the pendulum $x_1$", "$x_1$ [rad]")
+FIG3_PANEL = ("x1", "angle of the pendulum x₁", "x₁ [rad]")
 WHEEL_PANEL = ("wheel_speed", "wheel speed", "wheel speed [rad/s]")
 
 #: q21 is shown in units of 1e6 in Fig. 2's legend, as in the paper's text.
@@ -208,7 +209,7 @@ def draw_panel(
         for sign in (1.0, -1.0):
             ax.axhline(sign * bound, color="0.5", lw=0.8, ls=":", label="_nolegend_")
     ax.set_title(title, fontsize=10, y=1.0)  # fixed position: no per-draw title placement
-    ax.set_xlabel("samples $k$")
+    ax.set_xlabel("samples k")
     ax.set_ylabel(ylabel)
     ax.grid(True, lw=0.4, alpha=0.6)
     return any_ref
@@ -270,7 +271,7 @@ def _grid(
 
 
 def _legend_title(kind: str) -> str:
-    return r"$q_{21}$ [$\times 10^6$]" if kind == "fig2" else "controller"
+    return "q₂₁ [×10⁶]" if kind == "fig2" else "controller"
 
 
 def _heading(spec: Any) -> str:
