@@ -79,7 +79,7 @@ def test_fig2_legend_in_units_of_1e6_and_reference_entry(fig2_case):
     legend = experiment_figures(_spec("fig2"), metrics, traj)["fig2"].get_axes()[0].get_legend()
     labels = [t.get_text() for t in legend.get_texts()]
     assert labels == ["5", "20", "35", "continuous reference"]
-    assert "10^6" in legend.get_title().get_text()
+    assert "×10⁶" in legend.get_title().get_text()  # q21 in units of 10^6
 
 
 def test_curves_sorted_by_q21_whatever_the_run_order():
