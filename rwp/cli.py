@@ -5,6 +5,7 @@
 ``rwp check``           evaluate the published claims into ``<out>/claims.csv``
 ``rwp report``          write ``<out>/REPORT.md`` and ``<out>/report.html``
 ``rwp schema``          print the JSON Schema of a spec file
+``rwp warm``            compile the numba kernels into their on-disk cache (run at install)
 ``rwp version``         print the package version
 
 Bad input (a spec, claims or results file that cannot be used) prints one line on stderr
@@ -213,6 +214,17 @@ def cmd_schema(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_warm(args: argparse.Namespace) -> int:
+    from rwp import fast
+
+    start = time.perf_counter()
+    if fast.warm():
+        _progress(f"compiled kernels ready in {time.perf_counter() - start:.1f} s (cached)")
+    else:
+        _progress("numba is not installed: the numpy simulators are used; nothing to compile")
+    return 0
+
+
 def cmd_version(args: argparse.Namespace) -> int:
     from rwp import __version__
 
@@ -261,6 +273,7 @@ def build_parser() -> argparse.ArgumentParser:
         "check": (cmd_check, "evaluate the published claims"),
         "report": (cmd_report, "write the Markdown and HTML report"),
         "schema": (cmd_schema, "print the JSON Schema of a spec"),
+        "warm": (cmd_warm, "compile the numba kernels into their on-disk cache"),
         "version": (cmd_version, "print the version"),
     }
     parsers = {}

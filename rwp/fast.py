@@ -46,7 +46,15 @@ AT_BOUND_RTOL = float(inspect.signature(metrics.fraction_at_bound).parameters["r
 #: The default settling band of ``rwp.metrics.summarise`` (2 % relative).
 DEFAULT_BAND = Band()
 
-__all__ = ["GAINS", "HAVE_NUMBA", "Batch", "prepare_batch", "simulate_fast", "simulate_metrics"]
+__all__ = [
+    "GAINS",
+    "HAVE_NUMBA",
+    "Batch",
+    "prepare_batch",
+    "simulate_fast",
+    "simulate_metrics",
+    "warm",
+]
 
 
 @dataclass(frozen=True)
@@ -333,3 +341,22 @@ def simulate_metrics(
         divergence_threshold=divergence_threshold,
     )  # fmt: skip
     return _backend(backend).metrics(batch, band, x2_band)
+
+
+def warm() -> bool:
+    """Compile every numba kernel (or load it from numba's on-disk cache) with the argument
+    types the simulators pass, so that a later process only loads the cache.
+
+    Runs a tiny batch through each kernel: single-thread and ``prange`` variants of the
+    trajectory and the metrics kernels (with and without the x2 band). Returns False,
+    doing nothing, where numba is not installed.
+    """
+    if not HAVE_NUMBA:
+        return False
+    big = max(2, -(-fast_kernels.SERIAL_BELOW // 100))  # runs of 100 samples at the threshold
+    for runs in (1, big):
+        x0 = np.tile([0.1, 0.0], (runs, 1))
+        simulate_fast("ioc", x0, 100, u_bound=10.0, backend="numba")
+        for x2_band in (DEFAULT_BAND, None):
+            simulate_metrics("ioc", x0, 100, u_bound=10.0, x2_band=x2_band, backend="numba")
+    return True

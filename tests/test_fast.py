@@ -295,3 +295,24 @@ def test_bad_arguments_are_refused(kwargs, message):
             fn(args["controller"], args["x0"], args["n_samples"], **{
                 k: v for k, v in args.items() if k not in ("controller", "x0", "n_samples")
             })  # fmt: skip
+
+
+def test_warm_compiles_the_kernels_the_simulators_call(monkeypatch):
+    if not fast.HAVE_NUMBA:
+        assert fast.warm() is False
+        return
+    from rwp import fast_kernels
+
+    called = set()
+    for name in ("trajectories_kernel", "trajectories_kernel_serial", "metrics_kernel",
+                 "metrics_kernel_serial"):  # fmt: skip
+        kernel = getattr(fast_kernels, name)
+
+        def spy(*args, _kernel=kernel, _name=name):
+            called.add(_name)
+            return _kernel(*args)
+
+        monkeypatch.setattr(fast_kernels, name, spy)
+    assert fast.warm() is True
+    assert called == {"trajectories_kernel", "trajectories_kernel_serial", "metrics_kernel",
+                      "metrics_kernel_serial"}  # fmt: skip
