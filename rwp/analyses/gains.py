@@ -408,7 +408,18 @@ def landscape_figure(config: GainsConfig, landscape: pd.DataFrame, table: pd.Dat
             if np.isfinite(z).any():
                 lo, hi = np.nanmin(z), np.nanmax(z)
                 norm = LogNorm(vmin=max(lo, 1e-12), vmax=max(hi, lo * 1.0001, 1e-12))
-                mesh = ax.pcolormesh(l1, l2, z.T, shading="nearest", norm=norm, cmap="viridis")
+                # An image of the regular grid (cells centred on the grid points): as a
+                # nearest-shaded mesh, but one picture instead of a path per cell.
+                d1, d2 = (l1[-1] - l1[0]) / (l1.size - 1), (l2[-1] - l2[0]) / (l2.size - 1)
+                mesh = ax.imshow(
+                    z.T,
+                    origin="lower",
+                    extent=(l1[0] - d1 / 2, l1[-1] + d1 / 2, l2[0] - d2 / 2, l2[-1] + d2 / 2),
+                    aspect="auto",
+                    interpolation="nearest",
+                    norm=norm,
+                    cmap="viridis",
+                )
                 fig.colorbar(mesh, ax=ax, label=OBJECTIVES[name].description)
             else:
                 ax.text(
