@@ -77,17 +77,58 @@ def make_control(
     p = definition.resolve_params(params, n)
     if definition.prepare is not None:
         p = definition.prepare(p, model, **opts)
+    subset = _Subsets(
+        {**{f"p.{k}": v for k, v in p.items()}, **{f"m.{k}": v for k, v in model.items()}}, n
+    )
 
     def control(idx: NDArray, x1: NDArray, x2: NDArray) -> NDArray:
-        if idx.size == n:  # indices are distinct, so this is the whole batch
-            sub_p, sub_m = p, model
-        else:
-            sub_p = {key: np.asarray(val)[idx] for key, val in p.items()}
-            sub_m = {key: np.asarray(val)[idx] for key, val in model.items()}
+        sub = subset(idx)
+        sub_p = {key: sub[f"p.{key}"] for key in p}
+        sub_m = {key: sub[f"m.{key}"] for key in model}
         with np.errstate(all="ignore"):
             return np.asarray(definition.law(x1, x2, sub_p, sub_m, **opts), dtype=float)
 
     return control
+
+
+class _Split:
+    """The runs ``idx`` split by group: ``(mask into idx, runs)`` per group, the last split
+    kept (consecutive samples ask for the same runs; see :class:`_Subsets`)."""
+
+    def __init__(self, group: NDArray, n_groups: int) -> None:
+        self._group = group
+        self._n_groups = n_groups
+        self._idx: NDArray | None = None
+        self._parts: list[tuple[NDArray, NDArray]] = []
+
+    def __call__(self, idx: NDArray) -> list[tuple[NDArray, NDArray]]:
+        if self._idx is None or not np.array_equal(idx, self._idx):
+            g = self._group[idx]
+            self._parts = [(g == i, idx[g == i]) for i in range(self._n_groups)]
+            self._idx = idx.copy()
+        return self._parts
+
+
+class _Subsets:
+    """Per-run arrays restricted to the runs ``idx``, the last restriction kept.
+
+    The runs alive change only when one diverges or ends, so consecutive samples ask for the
+    same ``idx``; re-indexing every array on every call was most of a law's cost.
+    """
+
+    def __init__(self, arrays: Mapping[str, ArrayLike], n: int) -> None:
+        self._arrays = {key: np.asarray(val) for key, val in arrays.items()}
+        self._n = n
+        self._idx: NDArray | None = None
+        self._sub: dict[str, NDArray] = {}
+
+    def __call__(self, idx: NDArray) -> dict[str, NDArray]:
+        if idx.size == self._n:  # indices are distinct, so this is the whole batch
+            return self._arrays
+        if self._idx is None or not np.array_equal(idx, self._idx):
+            self._sub = {key: val[idx] for key, val in self._arrays.items()}
+            self._idx = idx.copy()
+        return self._sub
 
 
 def combine_controls(controls: list[Control], group: ArrayLike) -> Control:
@@ -96,15 +137,13 @@ def combine_controls(controls: list[Control], group: ArrayLike) -> Control:
     Lets runs of several laws (or of one law at several settings) share one reference
     integration, e.g. all controllers of a comparison.
     """
-    gid = np.asarray(group, dtype=int)
+    split = _Split(np.asarray(group, dtype=int), len(controls))
 
     def control(idx: NDArray, x1: NDArray, x2: NDArray) -> NDArray:
         out = np.empty(idx.size)
-        g = gid[idx]
-        for i, fn in enumerate(controls):
-            sel = g == i
-            if sel.any():
-                out[sel] = fn(idx[sel], x1[sel], x2[sel])
+        for fn, (sel, sub) in zip(controls, split(idx), strict=True):
+            if sub.size:
+                out[sel] = fn(sub, x1[sel], x2[sel])
         return out
 
     return control

@@ -415,7 +415,13 @@ def _error_row(
 
 
 def _figure(errors: pd.DataFrame, cfg: TsStudyConfig) -> Figure:
-    fig = Figure(figsize=(8.0, 3.4))
+    width, height = 8.0, 3.4
+    fig = Figure(figsize=(width, height))
+    # A fixed layout in inches (tight_layout measured every text and cost more than drawing).
+    fig.subplots_adjust(
+        left=0.85 / width, right=1 - 0.15 / width, bottom=0.55 / height, top=1 - 0.3 / height,
+        wspace=0.08,
+    )  # fmt: skip
     axes = fig.subplots(1, 2, sharey=True)
     titles = {
         "law_at_Ts": "(a) law and Euler step at Ts",
@@ -438,7 +444,6 @@ def _figure(errors: pd.DataFrame, cfg: TsStudyConfig) -> Figure:
         ax.set_xlabel("plant step [s]")
         ax.legend(fontsize=7)
     axes[0].set_ylabel("max |x1 - x1_ref| [rad]")
-    fig.tight_layout()
     return fig
 
 
