@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import control
 import numpy as np
 from numpy.typing import NDArray
 
@@ -13,8 +12,11 @@ def lqr_gain(a: float, b: float, Ts: float, q1: float, q2: float, r: float) -> N
     """Gain ``K`` of ``u = -K x`` from ``control.dlqr`` on ``Ad = I + Ts A``, ``Bd = Ts B``.
 
     ``A = [[0, 1], [a, 0]]`` and ``B = [0, -b]^T`` linearise eq. (2) at the origin; the cost
-    is ``sum x^T diag(q1, q2) x + r u^2``.
+    is ``sum x^T diag(q1, q2) x + r u^2``. python-control is imported here, not at module
+    import, because it costs about a second of start-up that most runs do not need.
     """
+    import control
+
     Ad = np.array([[1.0, Ts], [Ts * a, 1.0]])
     Bd = np.array([[0.0], [-Ts * b]])
     K, _, _ = control.dlqr(Ad, Bd, np.diag([q1, q2]), np.array([[r]]))
