@@ -20,7 +20,6 @@
 # typed in.
 
 # %%
-from pathlib import Path
 
 import matplotlib.pyplot as plt
 import numpy as np
@@ -39,19 +38,9 @@ from rwp.model import (
     discrete_step,
     linearised,
 )
+from rwp.paths import repo_root
 from rwp.simulate import simulate
 from rwp.theory import is_symmetric, lyapunov_value, symmetric_eigenvalues
-
-
-def repo_root(start: Path | None = None) -> Path:
-    """The first folder at or above ``start`` (default: the working directory) holding
-    ``pyproject.toml``."""
-    here = (start or Path.cwd()).resolve()
-    for folder in (here, *here.parents):
-        if (folder / "pyproject.toml").is_file():
-            return folder
-    raise FileNotFoundError(f"no pyproject.toml at or above {here}")
-
 
 ROOT = repo_root()
 print("repository root:", ROOT)
@@ -332,10 +321,10 @@ x0 = np.array([[0.12, 0.0]])
 runs = {
     "ioc, eq. (33)": simulate("ioc", x0, 1000, u_bound=U),
     "ioc, Appendix 1 f": simulate("ioc", x0, 1000, options={"f_variant": "appendix"}, u_bound=U),
-    "lyapunov, eq. (34), 1/b": simulate("lyapunov", x0, 1000, options={"scaling": "ref8"},
-                                        u_bound=U),
-    "idapbc, eq. (35), 1/b": simulate("idapbc", x0, 1000, options={"scaling": "ref8"},
-                                      u_bound=U),
+    "lyapunov, eq. (34), 1/b": simulate(
+        "lyapunov", x0, 1000, options={"scaling": "ref8"}, u_bound=U
+    ),
+    "idapbc, eq. (35), 1/b": simulate("idapbc", x0, 1000, options={"scaling": "ref8"}, u_bound=U),
 }
 table = pd.DataFrame(
     {

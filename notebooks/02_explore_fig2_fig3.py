@@ -37,6 +37,7 @@ import pandas as pd
 from IPython.display import display
 
 from rwp.model import Plant
+from rwp.paths import repo_root
 from rwp.report.figures import experiment_figures
 from rwp.runs.executors import SerialExecutor
 from rwp.runs.expand import expand
@@ -44,17 +45,6 @@ from rwp.runs.runner import reference_available
 from rwp.runs.simulation import simulate_runs
 from rwp.spec.load import load_spec
 from rwp.spec.schema import SimulationSpec
-
-
-def repo_root(start: Path | None = None) -> Path:
-    """The first folder at or above ``start`` (default: the working directory) holding
-    ``pyproject.toml``."""
-    here = (start or Path.cwd()).resolve()
-    for folder in (here, *here.parents):
-        if (folder / "pyproject.toml").is_file():
-            return folder
-    raise FileNotFoundError(f"no pyproject.toml at or above {here}")
-
 
 ROOT = repo_root()
 EXPERIMENTS = ROOT / "experiments"
@@ -139,8 +129,16 @@ def show(metrics: pd.DataFrame, figures: dict, keys: tuple[str, ...] = ("fig2", 
 # %%
 fig2 = load_spec(EXPERIMENTS / "fig2_as_printed.yaml")
 plant2 = Plant(a=fig2.plant.a, b=fig2.plant.b, c=fig2.plant.c, Ts=fig2.plant.Ts)
-print(fig2.title, "| x1(0) =", fig2.initial_state.x1, fig2.initial_state.unit,
-      "| u_bound =", fig2.u_bound, "| sweep:", dict(fig2.sweep))
+print(
+    fig2.title,
+    "| x1(0) =",
+    fig2.initial_state.x1,
+    fig2.initial_state.unit,
+    "| u_bound =",
+    fig2.u_bound,
+    "| sweep:",
+    dict(fig2.sweep),
+)
 metrics, figures = rerun("fig2_as_printed", fig2)
 show(metrics, figures)
 
@@ -156,8 +154,7 @@ def compare_with_results(name: str, metrics: pd.DataFrame) -> None:
     path = RESULTS / name / "metrics.csv"
     shown = path.relative_to(ROOT) if path.is_relative_to(ROOT) else path
     if not path.is_file():
-        print(f"note: {shown} is not there (run `make reproduce`); "
-              "nothing to compare with")
+        print(f"note: {shown} is not there (run `make reproduce`); nothing to compare with")
         return
     committed = pd.read_csv(path)
     for column in ("settling_time_s", "overshoot_pct", "final_abs_x1"):
@@ -165,8 +162,10 @@ def compare_with_results(name: str, metrics: pd.DataFrame) -> None:
         b = metrics[column].to_numpy(dtype=float)
         with np.errstate(invalid="ignore"):
             diff = np.where(a == b, 0.0, np.abs(a - b) / np.maximum(np.abs(a), 1e-300))
-        print(f"{column}: largest relative difference, in memory against {shown}: "
-              f"{np.max(diff):.2g} (the CSV keeps 10 significant digits)")
+        print(
+            f"{column}: largest relative difference, in memory against {shown}: "
+            f"{np.max(diff):.2g} (the CSV keeps 10 significant digits)"
+        )
 
 
 compare_with_results("fig2_as_printed", metrics)
@@ -181,8 +180,7 @@ compare_with_results("fig2_as_printed", metrics)
 bound2 = fig2.u_bound if fig2.u_bound is not None else np.inf
 limit_deg = np.degrees(plant2.holding_limit(bound2))
 x1_inside = 0.9 * limit_deg
-print(f"holding limit for |u| <= {bound2:g}: {limit_deg:.3f} deg; "
-      f"x1(0) = {x1_inside:.3f} deg")
+print(f"holding limit for |u| <= {bound2:g}: {limit_deg:.3f} deg; x1(0) = {x1_inside:.3f} deg")
 unit = fig2.initial_state.unit
 x1_0 = x1_inside if unit == "deg" else np.radians(x1_inside)
 metrics, figures = rerun("fig2_as_printed", fig2, x1_0=x1_0)
@@ -235,8 +233,7 @@ metrics, figures = rerun("fig3_as_printed", fig3, x1_0=x1_0)
 show(metrics, figures)
 metrics, figures = rerun("fig3_as_printed", fig3, x1_0=x1_0, scaling="ref8")
 show(metrics, figures)
-metrics, figures = rerun("fig3_as_printed", fig3, x1_0=x1_0, scaling="ref8",
-                         q21=min(q21_printed))
+metrics, figures = rerun("fig3_as_printed", fig3, x1_0=x1_0, scaling="ref8", q21=min(q21_printed))
 show(metrics, figures)
 
 # %% [markdown]
@@ -248,8 +245,9 @@ show(metrics, figures)
 
 # %%
 if reference_available():
-    metrics, figures = rerun("fig3_as_printed", fig3, with_reference=fig3.reference.enabled,
-                             x1_0=x1_0, scaling="ref8")
+    metrics, figures = rerun(
+        "fig3_as_printed", fig3, with_reference=fig3.reference.enabled, x1_0=x1_0, scaling="ref8"
+    )
     show(metrics, figures, keys=("fig3",))
     display(metrics[["controller", *[c for c in metrics.columns if c.startswith("ref_")]]])
 else:
@@ -273,10 +271,15 @@ if widgets is None:
 else:
     q21_lo, q21_hi = min(q21_printed), max(q21_printed)
 
-    def explore(figure: str, x1_0_deg: float, u_bound: float, unsaturated: bool,
-                q21_1e6: float, scaling: str) -> None:
-        name, spec = {"fig2": ("fig2_as_printed", fig2),
-                      "fig3": ("fig3_as_printed", fig3)}[figure]
+    def explore(
+        figure: str,
+        x1_0_deg: float,
+        u_bound: float,
+        unsaturated: bool,
+        q21_1e6: float,
+        scaling: str,
+    ) -> None:
+        name, spec = {"fig2": ("fig2_as_printed", fig2), "fig3": ("fig3_as_printed", fig3)}[figure]
         changes = {
             "x1_0": x1_0_deg if spec.initial_state.unit == "deg" else np.radians(x1_0_deg),
             "u_bound": None if unsaturated else u_bound,
@@ -291,13 +294,24 @@ else:
     widgets.interact(
         explore,
         figure=widgets.ToggleButtons(options=["fig2", "fig3"]),
-        x1_0_deg=widgets.FloatSlider(value=round(float(np.degrees(x1_printed)), 6), min=0.5,
-                                     max=90.0, step=0.5, continuous_update=False),
-        u_bound=widgets.FloatLogSlider(value=float(min(bound2, 1e3)), base=10, min=0,
-                                       max=3, step=0.05, continuous_update=False),
+        x1_0_deg=widgets.FloatSlider(
+            value=round(float(np.degrees(x1_printed)), 6),
+            min=0.5,
+            max=90.0,
+            step=0.5,
+            continuous_update=False,
+        ),
+        u_bound=widgets.FloatLogSlider(
+            value=float(min(bound2, 1e3)), base=10, min=0, max=3, step=0.05, continuous_update=False
+        ),
         unsaturated=widgets.Checkbox(value=fig2.u_bound is None),
-        q21_1e6=widgets.FloatSlider(value=q21_hi / 1e6, min=q21_lo / 1e6, max=2 * q21_hi / 1e6,
-                                    step=0.5, continuous_update=False,
-                                    description="q21 [1e6] (fig2: top of sweep)"),
+        q21_1e6=widgets.FloatSlider(
+            value=q21_hi / 1e6,
+            min=q21_lo / 1e6,
+            max=2 * q21_hi / 1e6,
+            step=0.5,
+            continuous_update=False,
+            description="q21 [1e6] (fig2: top of sweep)",
+        ),
         scaling=widgets.ToggleButtons(options=["printed", "ref8"]),
     )

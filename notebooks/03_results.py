@@ -33,18 +33,8 @@ import numpy as np
 import pandas as pd
 from IPython.display import Image, Markdown, display
 
+from rwp.paths import repo_root
 from rwp.report.results import load_claims, load_experiments, read_csv
-
-
-def repo_root(start: Path | None = None) -> Path:
-    """The first folder at or above ``start`` (default: the working directory) holding
-    ``pyproject.toml``."""
-    here = (start or Path.cwd()).resolve()
-    for folder in (here, *here.parents):
-        if (folder / "pyproject.toml").is_file():
-            return folder
-    raise FileNotFoundError(f"no pyproject.toml at or above {here}")
-
 
 ROOT = repo_root()
 RESULTS = Path(os.environ.get("RWP_RESULTS", ROOT / "results")).resolve()
@@ -73,8 +63,10 @@ by_name = {exp.name: exp for exp in experiments}
 if experiments:
     display(
         pd.DataFrame(
-            [{"experiment": e.name, "kind": e.kind, "setup": e.setup, "title": e.title}
-             for e in experiments]
+            [
+                {"experiment": e.name, "kind": e.kind, "setup": e.setup, "title": e.title}
+                for e in experiments
+            ]
         ).set_index("experiment")
     )
 else:
@@ -117,8 +109,9 @@ else:
     display(
         best.groupby("u_bound")["x1_0_deg"]
         .agg(["min", "max", "count"])
-        .rename(columns={"min": "x1(0) from [deg]", "max": "x1(0) to [deg]",
-                         "count": "grid points"})
+        .rename(
+            columns={"min": "x1(0) from [deg]", "max": "x1(0) to [deg]", "count": "grid points"}
+        )
         .rename_axis(f"u_bound (best score {top})")
     )
 
@@ -137,10 +130,15 @@ else:
     setup_cols = [c for c in ranked.columns if c.startswith("setup_")]
     display(ranked[["rank", *setup_cols, "score", "n_claims", "fit"]].head(15))
     first = ranked.iloc[0]
-    failing = [c.removeprefix("pass_") for c in ranked.columns
-               if c.startswith("pass_") and not bool(first[c])]
-    print(f"rank 1 reproduces {first['score']} of {first['n_claims']} claims; not: "
-          + (", ".join(failing) if failing else "none"))
+    failing = [
+        c.removeprefix("pass_")
+        for c in ranked.columns
+        if c.startswith("pass_") and not bool(first[c])
+    ]
+    print(
+        f"rank 1 reproduces {first['score']} of {first['n_claims']} claims; not: "
+        + (", ".join(failing) if failing else "none")
+    )
 
 # %% [markdown]
 # ## The claims
@@ -173,8 +171,12 @@ if claims is not None:
 if claims is not None:
     reproduced = claims.assign(reproduced=claims["verdict"] == "reproduced")
     display(
-        reproduced.pivot_table(index="claim_id", columns="setup", values="reproduced",
-                               aggfunc=lambda s: f"{int(s.sum())}/{len(s)}")
+        reproduced.pivot_table(
+            index="claim_id",
+            columns="setup",
+            values="reproduced",
+            aggfunc=lambda s: f"{int(s.sum())}/{len(s)}",
+        )
     )
 
 # %% [markdown]
@@ -190,8 +192,10 @@ for name in ("fig2_reconstructed", "fig3_reconstructed"):
         note(f"{RESULTS / name} is missing")
         continue
     display(Markdown(f"### {exp.title}\n\n{exp.reading}"))
-    show_figures(exp.path, {"figures": [f for f in exp.figures()
-                                        if Path(f["file"]).stem in ("fig2", "fig3")]})
+    show_figures(
+        exp.path,
+        {"figures": [f for f in exp.figures() if Path(f["file"]).stem in ("fig2", "fig3")]},
+    )
 
 for stem in ("fig2_comparison", "fig3_comparison"):
     path = RESULTS / "figures" / f"{stem}.png"
@@ -238,9 +242,20 @@ else:
 
 # %%
 if reference is not None:
-    cols = ["experiment", "controller", "q21", "x1_0_deg", "u_bound", "settling_time_s",
-            "ref_settling_time_s", "ref_d_settling_time_s", "overshoot_pct",
-            "ref_overshoot_pct", "ref_max_abs_dx1", "fell"]
+    cols = [
+        "experiment",
+        "controller",
+        "q21",
+        "x1_0_deg",
+        "u_bound",
+        "settling_time_s",
+        "ref_settling_time_s",
+        "ref_d_settling_time_s",
+        "overshoot_pct",
+        "ref_overshoot_pct",
+        "ref_max_abs_dx1",
+        "fell",
+    ]
     chosen = reference[reference["setup"].isin(["as_printed", "reconstructed"])]
     display(chosen[[c for c in cols if c in chosen.columns]].reset_index(drop=True))
 
