@@ -46,6 +46,9 @@ class AnalysisDef:
     config_model: type[BaseModel]
     run: Callable[[BaseModel, AnalysisContext], AnalysisOutput]
     description: str = ""
+    #: Files the analysis reads besides its spec, relative to the spec's folder (for
+    #: example ``claims.yaml``); their hashes enter the result cache key.
+    input_files: tuple[str, ...] = ()
 
 
 _REGISTRY: dict[str, AnalysisDef] = {}

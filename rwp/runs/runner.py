@@ -206,11 +206,19 @@ def reconstructed_overrides(item: Planned, out: Path) -> tuple[dict[str, Any], s
 
 
 def dependency_inputs(item: Planned, out: Path) -> dict[str, str | None]:
-    """SHA-256 of each dependency's ``provenance.json`` (None where it has no results)."""
+    """SHA-256 of each dependency's ``provenance.json`` (None where it has no results), and
+    of every file an analysis declares it reads (``AnalysisDef.input_files``, relative to
+    the spec's folder), so that changing one of them re-runs the experiment."""
     inputs: dict[str, str | None] = {}
     for dep in item.spec.depends_on:
         path = out / dep / "provenance.json"
         inputs[f"{dep}/provenance.json"] = sha256_file(path) if path.is_file() else None
+    if isinstance(item.spec, AnalysisSpec):
+        from rwp.analyses import get as get_analysis
+
+        for name in get_analysis(item.spec.analysis).input_files:
+            path = Path(item.path).parent / name
+            inputs[name] = sha256_file(path) if path.is_file() else None
     return inputs
 
 
