@@ -367,3 +367,26 @@ def test_parallel_experiments_match_serial_ones(tmp_path):
         a, b = files(tmp_path / "serial" / name), files(tmp_path / "parallel" / name)
         for file in ("metrics.csv", "manifest.json"):
             assert a[file] == b[file]
+
+
+if "runner_test_reads_file" not in analyses.names():
+    analyses.register(
+        AnalysisDef(
+            "runner_test_reads_file", _TableConfig, _table_analysis, input_files=("side.yaml",)
+        )
+    )
+
+
+def test_a_declared_input_file_enters_the_cache_key(tmp_path):
+    spec = tmp_path / "exp" / "reads.yaml"
+    spec.parent.mkdir()
+    spec.write_text("kind: analysis\nanalysis: runner_test_reads_file\ntitle: r\nconfig: {n: 2}\n")
+    side = spec.parent / "side.yaml"
+    side.write_text("a: 1\n")
+    out = tmp_path / "results"
+    assert [o.status for o in run_specs([spec], out)] == ["ran"]
+    assert [o.status for o in run_specs([spec], out)] == ["cached"]
+    side.write_text("a: 2\n")
+    assert [o.status for o in run_specs([spec], out)] == ["ran"]
+    stored = json.loads((out / "reads" / "provenance.json").read_text())
+    assert set(stored["inputs"]) == {"side.yaml"}
