@@ -1,8 +1,11 @@
 """Figures in the paper's form: panels, one curve per run, reference dashed, fell marked,
-side-by-side columns in setup order, deterministic files."""
+y-limits that a diverged run does not set, side-by-side columns in setup order wrapped at
+four setups per row, deterministic files."""
 
 from __future__ import annotations
 
+import json
+import shutil
 from types import SimpleNamespace
 
 import numpy as np
@@ -12,11 +15,18 @@ from matplotlib.figure import Figure
 from test_report_tree import copy_of_tree, expand_runs, simulate_experiment
 
 from rwp.report.figures import (
+    MAX_COLUMNS,
+    OFF_AXES_NOTE,
+    Y_PAD,
+    Curve,
     comparison_figures,
+    comparison_layout,
     comparisons,
     experiment_captions,
     experiment_figures,
     figure_bytes,
+    off_axes_note,
+    y_range,
 )
 
 IOC = [("IOC", "ioc", {"q22": 1.2e6}, {"f_variant": "paper"})]
@@ -206,3 +216,97 @@ def test_comparison_curves_come_from_each_experiments_trajectories(tree):
     ioc = int(metrics.loc[metrics.controller == "IOC", "run_id"].iloc[0])
     np.testing.assert_array_equal(solid[0].get_ydata(), traj.loc[traj.run_id == ioc, "x1"])
     assert "[reconstructed]" in fig3.caption
+
+
+def _curve(values, *, diverged=False, ref=None, label="r"):
+    values = np.asarray(values, dtype=float)
+    signals = {"x1": values}
+    if ref is not None:
+        signals["x1_ref"] = np.asarray(ref, dtype=float)
+    return Curve(0, label, np.arange(values.size), signals, diverged)
+
+
+def test_y_range_ignores_a_diverged_run_and_its_reference():
+    calm = _curve([1.0, 0.5, 0.0])
+    exploded = _curve([1.0, 3.0, np.nan], diverged=True, ref=[1.0, 40.0, 300.0])
+    limits = y_range([calm, exploded], "x1")
+    span = 1.0  # of the run that did not diverge
+    assert limits.lo == pytest.approx(0.0 - Y_PAD * span)
+    assert limits.hi == pytest.approx(1.0 + Y_PAD * span)
+    assert limits.off_axes == (1,)
+    assert off_axes_note([calm, exploded], limits.off_axes) == OFF_AXES_NOTE
+
+
+def test_y_range_keeps_the_bounds_and_caps_x1_at_a_full_turn():
+    u = Curve(0, "r", np.arange(3), {"u": np.array([2.0, -3.0, 0.0])})
+    limits = y_range([u], "u", bounds=[10.0])
+    assert (limits.lo, limits.hi) == pytest.approx((-10.0 - 2 * Y_PAD * 10, 10.0 + 2 * Y_PAD * 10))
+    assert limits.off_axes == ()
+    # every run diverged: their finite samples, with x1 capped at 2 pi
+    spinning = _curve([0.5, 20.0, np.nan], diverged=True)
+    capped = y_range([spinning], "x1")
+    assert capped.hi == pytest.approx(2 * np.pi + Y_PAD * (2 * np.pi - 0.5))
+    assert capped.off_axes == (0,)
+    assert y_range([_curve([np.nan, np.nan])], "x1") is None
+
+
+def test_a_diverged_run_does_not_squash_the_others_in_the_figure():
+    runs = [
+        ("IOC", "ioc", {"q21": 32e6, "q22": 1.2e6}, {"f_variant": "paper"}),
+        ("Lyapunov", "lyapunov", {"k1": 3500.0, "k2": 135.0}, {"scaling": "printed"}),
+    ]
+    metrics, traj = simulate_experiment("e", "reading", 6.0, None, runs, False, n=400)
+    assert metrics["diverged"].tolist() == [False, True]
+    (ax,) = experiment_figures(_spec("fig3"), metrics, traj)["fig3"].get_axes()
+    ioc = traj.loc[traj.run_id == 0, "x1"].to_numpy()
+    lyap = traj.loc[traj.run_id == 1, "x1"].to_numpy()
+    lo, hi = ax.get_ylim()
+    assert lo <= ioc.min() and hi >= ioc.max()
+    assert hi - lo == pytest.approx((ioc.max() - ioc.min()) * (1 + 2 * Y_PAD))
+    assert np.nanmax(np.abs(lyap)) > hi  # the diverged run leaves the axes ...
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert labels[-1].replace("\n", " ") == f"↕ {OFF_AXES_NOTE}"  # ... and the legend says so
+
+
+def test_comparison_layout_wraps_at_four_setups_per_row():
+    one_row = comparison_layout([3, 5], 3)
+    assert (one_row.rows, one_row.columns) == (1, 2)
+    layout = comparison_layout([3, 4, 3, 3, 6, 2, 3], 3)
+    assert (layout.rows, layout.columns) == (2, MAX_COLUMNS) == (2, 4)
+    assert len(layout.rects) == 7 and all(len(r) == 3 for r in layout.rects)
+    lefts = [round(r[0][0], 9) for r in layout.rects]
+    assert lefts[:4] == sorted(set(lefts)) and lefts[4:] == lefts[:3]
+    for setup in layout.rects:  # three panels stacked top to bottom, inside the figure
+        bottoms = [rect[1] for rect in setup]
+        assert bottoms == sorted(bottoms, reverse=True)
+        assert all(0 < rect[0] and rect[0] + rect[2] < 1 for rect in setup)
+        assert all(0 < rect[1] and rect[1] + rect[3] < 1 for rect in setup)
+    # the second row of setups lies wholly below the first
+    assert max(r[0][1] + r[0][3] for r in layout.rects[4:]) < min(
+        r[-1][1] for r in layout.rects[:4]
+    )
+    # a longer column title gives its row more room, not the other row
+    taller = comparison_layout([3, 4, 3, 3, 9, 2, 3], 3)
+    assert taller.size[1] > layout.size[1]
+    assert taller.size[0] == layout.size[0]
+
+
+def test_comparison_of_six_setups_has_two_rows(tree, tmp_path):
+    results, _ = tree
+    copy = tmp_path / "results"
+    (copy).mkdir()
+    for i in range(6):
+        folder = copy / f"fig3_copy{i}"
+        shutil.copytree(results / "fig3_reconstructed", folder)
+        manifest = json.loads((folder / "manifest.json").read_text())
+        manifest.update(name=folder.name, title=f"Copy {i}")
+        (folder / "manifest.json").write_text(json.dumps(manifest))
+    (fig3,) = [c for c in comparisons(copy) if c.key == "fig3_comparison"]
+    axes = fig3.figure.get_axes()
+    assert len(axes) == 6
+    rows = sorted({round(ax.get_position().y0, 6) for ax in axes}, reverse=True)
+    columns = sorted({round(ax.get_position().x0, 6) for ax in axes})
+    assert len(rows) == 2 and len(columns) == 4
+    assert [ax.get_title().split(" [")[0] for ax in axes] == [f"Copy {i}" for i in range(6)]
+    assert fig3.title == "Fig. 3 across setups"
+    assert "at most 4 setups per row" in fig3.caption

@@ -8,8 +8,12 @@
 
 The continuous-time reference (``x1_ref`` etc. in ``trajectories.csv``) is drawn dashed in
 the colour of its run. Runs that fell (|x1| left the holding region) or diverged are marked in
-the legend. Figures use the object-oriented API only (``Figure()``, no pyplot state), and
-identical inputs give identical files (:func:`figure_bytes`).
+the legend. The y-range of a panel is set by the runs that did not diverge (:func:`y_range`):
+a diverged run, or its reference, leaves the axes and the legend says so, so that an exploding
+comparator does not squash the other curves. Side-by-side figures put at most
+:data:`MAX_COLUMNS` setups in a row and wrap to further rows (:func:`comparison_layout`).
+Figures use the object-oriented API only (``Figure()``, no pyplot state), and identical inputs
+give identical files (:func:`figure_bytes`).
 """
 
 from __future__ import annotations
@@ -70,6 +74,19 @@ LEGEND_WIDTH = 28
 #: Width in inches kept right of a single experiment's axes for its legend.
 LEGEND_MARGIN = 2.0
 
+#: Largest |y| shown per signal, with its label: beyond it a curve leaves the axes even if it
+#: did not diverge (x1: a full turn of the bar; the falls of Fig. 2 stay within it).
+Y_CAPS: dict[str, tuple[float, str]] = {"x1": (2 * np.pi, "|x₁| = 2π")}
+#: Space kept above and below the data, as a fraction of its range (matplotlib's default).
+Y_PAD = 0.05
+#: Legend note for a panel that diverged runs leave.
+OFF_AXES_NOTE = "diverged runs leave the axes"
+
+#: Setups per row of a side-by-side figure; more setups wrap to further rows.
+MAX_COLUMNS = 4
+#: Column titles of side-by-side figures are wrapped at this many characters.
+TITLE_WIDTH = 46
+
 PNG_METADATA: dict[str, Any] = {"Software": None}
 FILE_MODE = 0o644
 SVG_METADATA: dict[str, Any] = {"Date": None}
@@ -84,6 +101,7 @@ class Curve:
     label: str
     k: np.ndarray
     signals: dict[str, np.ndarray] = field(repr=False)
+    diverged: bool = False
 
     def ref(self, name: str) -> np.ndarray | None:
         """The continuous reference of ``name`` if it holds any finite sample."""
@@ -172,7 +190,8 @@ def build_curves(metrics: pd.DataFrame, traj: pd.DataFrame, kind: str) -> list[C
             label += " (" + ", ".join(f"{c}={_fmt(row[c])}" for c in extra) + ")"
         label += _status(row)
         signals = {n: group[n].to_numpy(dtype=float) for n in names}
-        curves.append(Curve(row["run_id"], label, group["k"].to_numpy(), signals))
+        diverged = bool(row["diverged"]) if "diverged" in row else False
+        curves.append(Curve(row["run_id"], label, group["k"].to_numpy(), signals, diverged))
     return curves
 
 
@@ -183,6 +202,88 @@ def _bounds(metrics: pd.DataFrame) -> list[float]:
     return sorted({float(v) for v in values if np.isfinite(v)})
 
 
+@dataclass(frozen=True)
+class YRange:
+    """The y-limits of a panel and the runs (indices into the curves) that leave them."""
+
+    lo: float
+    hi: float
+    off_axes: tuple[int, ...] = ()
+
+
+def _finite(arrays: Sequence[np.ndarray]) -> np.ndarray:
+    if not arrays:
+        return np.empty(0)
+    values = np.concatenate([np.asarray(a, dtype=float).ravel() for a in arrays])
+    return values[np.isfinite(values)]
+
+
+def _drawn(curve: Curve, signal: str) -> list[np.ndarray]:
+    ref = curve.ref(signal)
+    return [curve.signals[signal]] + ([ref] if ref is not None else [])
+
+
+def y_range(curves: Sequence[Curve], signal: str, bounds: Sequence[float] = ()) -> YRange | None:
+    """Robust y-limits of ``signal``: a diverged run must not squash the others.
+
+    The range spans the finite samples (and continuous references) of the runs that did
+    not diverge, and the input bounds drawn (``±bounds``); if every run diverged, the finite
+    samples of all of them. It is then capped at ``±`` :data:`Y_CAPS` of the signal and
+    padded by :data:`Y_PAD` of its span on each side.
+
+    Parameters
+    ----------
+    curves : sequence of Curve
+        The runs drawn on the panel (``Curve.diverged`` from ``metrics.csv``).
+    signal : str
+        Trajectory column: ``x1``, ``x2``, ``u`` or ``wheel_speed``.
+    bounds : sequence of float
+        Input bounds drawn as ``±bound`` lines (kept in view).
+
+    Returns
+    -------
+    YRange or None
+        ``lo``, ``hi`` and the indices of the curves with a finite sample outside them;
+        None if there is no finite sample at all.
+    """
+    kept = [c for c in curves if not c.diverged] or list(curves)
+    limits = [np.array([b, -b]) for b in bounds if np.isfinite(b)]
+    values = _finite([a for c in kept for a in _drawn(c, signal)] + limits)
+    if not values.size:
+        return None
+    lo, hi = float(values.min()), float(values.max())
+    if signal in Y_CAPS:
+        cap = Y_CAPS[signal][0]
+        lo, hi = min(max(lo, -cap), cap), max(min(hi, cap), -cap)
+    span = hi - lo if hi > lo else max(abs(hi), 1.0)  # a flat line: a band around it
+    lo, hi = lo - Y_PAD * span, hi + Y_PAD * span
+    off = []
+    for i, curve in enumerate(curves):
+        drawn = _finite(_drawn(curve, signal))
+        if drawn.size and (drawn.min() < lo or drawn.max() > hi):
+            off.append(i)
+    return YRange(lo, hi, tuple(off))
+
+
+def off_axes_note(curves: Sequence[Curve], off_axes: Sequence[int], signal: str = "x1") -> str:
+    """Legend text for runs that leave a panel's y-range ("" if none does)."""
+    if not off_axes:
+        return ""
+    if all(curves[i].diverged for i in off_axes):
+        return OFF_AXES_NOTE
+    label = Y_CAPS[signal][1] if signal in Y_CAPS else "the y-range"
+    return f"runs beyond {label} leave the axes"
+
+
+@dataclass(frozen=True)
+class Drawn:
+    """What :func:`draw_panel` drew: a continuous reference, runs leaving the y-range."""
+
+    any_ref: bool
+    note: str = ""
+    off_axes: tuple[int, ...] = ()
+
+
 def draw_panel(
     ax: Axes,
     curves: Sequence[Curve],
@@ -191,10 +292,11 @@ def draw_panel(
     title: str,
     ylabel: str,
     bounds: Sequence[float] = (),
-) -> bool:
+) -> Drawn:
     """Draw ``signal`` of every curve against samples on ``ax``; reference dashed.
 
-    Returns whether any continuous reference was drawn.
+    The y-limits are :func:`y_range`'s; runs that leave them are named by
+    :attr:`Drawn.note` (for the legend).
     """
     colours = mpl.rcParams["axes.prop_cycle"].by_key()["color"]
     any_ref = False
@@ -208,17 +310,37 @@ def draw_panel(
     for bound in bounds:
         for sign in (1.0, -1.0):
             ax.axhline(sign * bound, color="0.5", lw=0.8, ls=":", label="_nolegend_")
+    limits = y_range(curves, signal, bounds)
+    note, off = "", ()
+    if limits is not None:
+        ax.set_ylim(limits.lo, limits.hi)
+        note, off = off_axes_note(curves, limits.off_axes, signal), limits.off_axes
     ax.set_title(title, fontsize=10, y=1.0)  # fixed position: no per-draw title placement
     ax.set_xlabel("samples k")
     ax.set_ylabel(ylabel)
     ax.grid(True, lw=0.4, alpha=0.6)
-    return any_ref
+    return Drawn(any_ref, note, off)
 
 
-def _legend(ax: Axes, curves: Sequence[Curve], title: str, any_ref: bool, *, outside: bool) -> None:
+def _notes(drawn: Sequence[Drawn]) -> tuple[bool, tuple[str, ...]]:
+    """Whether any panel drew a reference, and the distinct off-axes notes, in order."""
+    notes = tuple(dict.fromkeys(d.note for d in drawn if d.note))
+    return any(d.any_ref for d in drawn), notes
+
+
+def _legend(
+    ax: Axes,
+    curves: Sequence[Curve],
+    title: str,
+    any_ref: bool,
+    *,
+    outside: bool,
+    notes: Sequence[str] = (),
+) -> None:
     """Legend of the runs; ``outside`` puts it right of the axes, else in the upper right.
 
-    A fixed place, not ``loc="best"``, whose search over every data point is slow.
+    ``notes`` (runs leaving the axes) are added as entries without a line. A fixed place,
+    not ``loc="best"``, whose search over every data point is slow.
     """
     if len(curves) > MAX_LEGEND_ENTRIES:
         return
@@ -227,6 +349,9 @@ def _legend(ax: Axes, curves: Sequence[Curve], title: str, any_ref: bool, *, out
     if any_ref:
         handles.append(Line2D([], [], color="0.3", ls="--", lw=1.0))
         labels.append("continuous reference")
+    for note in notes:
+        handles.append(Line2D([], [], ls="none"))
+        labels.append(textwrap.fill(f"↕ {note}", LEGEND_WIDTH))
     if not handles:
         return
     where = (
@@ -284,12 +409,14 @@ def _heading(spec: Any) -> str:
 def _fig2(heading: str, curves: Sequence[Curve], bounds: Sequence[float]) -> Figure:
     fig = Figure(figsize=(8.5, 8.0))
     axes = _grid(fig, 3, 1, top=0.75, right=LEGEND_MARGIN)[:, 0]
-    any_ref = False
-    for ax, (signal, title, ylabel) in zip(axes, FIG2_PANELS, strict=True):
-        any_ref |= draw_panel(
+    drawn = [
+        draw_panel(
             ax, curves, signal, title=title, ylabel=ylabel, bounds=bounds if signal == "u" else ()
         )
-    _legend(axes[0], curves, _legend_title("fig2"), any_ref, outside=True)
+        for ax, (signal, title, ylabel) in zip(axes, FIG2_PANELS, strict=True)
+    ]
+    any_ref, notes = _notes(drawn)
+    _legend(axes[0], curves, _legend_title("fig2"), any_ref, outside=True, notes=notes)
     fig.suptitle(heading, fontsize=11)
     return fig
 
@@ -300,8 +427,8 @@ def _single(
     fig = Figure(figsize=(8.5, 4.0))
     ax = _grid(fig, 1, 1, top=0.75, right=LEGEND_MARGIN)[0, 0]
     signal, title, ylabel = panel
-    any_ref = draw_panel(ax, curves, signal, title=title, ylabel=ylabel)
-    _legend(ax, curves, _legend_title(kind), any_ref, outside=True)
+    any_ref, notes = _notes([draw_panel(ax, curves, signal, title=title, ylabel=ylabel)])
+    _legend(ax, curves, _legend_title(kind), any_ref, outside=True, notes=notes)
     fig.suptitle(heading, fontsize=11)
     return fig
 
@@ -374,18 +501,129 @@ def experiment_captions(spec: Any, metrics_df: pd.DataFrame) -> dict[str, str]:
 
 @dataclass(frozen=True)
 class Comparison:
-    """A side-by-side figure across setups, its caption and the experiments it shows."""
+    """A side-by-side figure across setups, its caption and the experiments it shows;
+    ``title`` is the figure's short title (the report's alt text)."""
 
     key: str
     figure: Figure
     caption: str
     experiments: tuple[str, ...]
+    title: str = ""
+
+
+#: Fixed layout of the side-by-side figures, in inches: margins, the gap between columns,
+#: the suptitle, a line of a column title and the space under it, the gap between stacked
+#: panels (x label and the next panel's title), the space under a row's last panel and
+#: the extra gap between rows of setups.
+LAYOUT_INCHES = {
+    "left": 0.85,
+    "right": 0.25,
+    "wspace": 0.95,
+    "suptitle": 0.45,
+    "title_line": 0.15,
+    "title_pad": 0.12,
+    "hspace": 0.8,
+    "bottom": 0.55,
+    "row_gap": 0.3,
+}
+#: Width and height in inches of one panel of a side-by-side figure, per figure kind.
+PANEL_INCHES = {"fig2": (3.2, 2.2), "fig3": (3.2, 2.7)}
+
+
+@dataclass(frozen=True)
+class Layout:
+    """Where the axes of a side-by-side figure go.
+
+    Attributes
+    ----------
+    size : (float, float)
+        Figure width and height in inches.
+    rects : tuple
+        Per setup, per panel (top to bottom): ``(left, bottom, width, height)`` in figure
+        fractions, for ``Figure.add_axes``.
+    rows, columns : int
+        Rows of setups and setups per row.
+    """
+
+    size: tuple[float, float]
+    rects: tuple[tuple[tuple[float, float, float, float], ...], ...]
+    rows: int
+    columns: int
+
+
+def comparison_layout(
+    title_lines: Sequence[int],
+    n_panels: int,
+    panel: tuple[float, float] = PANEL_INCHES["fig2"],
+    *,
+    max_columns: int = MAX_COLUMNS,
+) -> Layout:
+    """A fixed layout of one block of ``n_panels`` stacked panels per setup, at most
+    ``max_columns`` setups per row, further setups wrapped to new rows.
+
+    ``title_lines[j]`` is the number of lines of setup ``j``'s column title; each row of
+    setups gets the height of its longest title. A fixed layout instead of matplotlib's
+    constrained layout, which re-measures every text on each draw.
+    """
+    n = len(title_lines)
+    if n == 0 or n_panels < 1 or max_columns < 1:
+        raise ValueError("a layout needs at least one setup, one panel and one column")
+    inch = LAYOUT_INCHES
+    pw, ph = panel
+    columns = min(max_columns, n)
+    rows = -(-n // columns)
+    width = inch["left"] + inch["right"] + columns * pw + (columns - 1) * inch["wspace"]
+    tops = [
+        max(title_lines[r * columns : (r + 1) * columns]) * inch["title_line"] + inch["title_pad"]
+        for r in range(rows)
+    ]
+    stack = n_panels * ph + (n_panels - 1) * inch["hspace"] + inch["bottom"]
+    height = inch["suptitle"] + sum(tops) + rows * stack + (rows - 1) * inch["row_gap"]
+    rects = []
+    row_top = height - inch["suptitle"]
+    for r in range(rows):
+        y = row_top - tops[r]
+        for c in range(min(columns, n - r * columns)):
+            left = inch["left"] + c * (pw + inch["wspace"])
+            rects.append(
+                tuple(
+                    (
+                        left / width,
+                        (y - (i + 1) * ph - i * inch["hspace"]) / height,
+                        pw / width,
+                        ph / height,
+                    )
+                    for i in range(n_panels)
+                )
+            )
+        row_top = y - stack - inch["row_gap"]
+    return Layout((width, height), tuple(rects), rows, columns)
 
 
 def _column_title(exp: Experiment, width: int) -> str:
     head = textwrap.fill(f"{exp.title} [{exp.setup}]", width)
     reading = textwrap.fill(exp.reading, width) if exp.reading else ""
     return f"{head}\n{reading}" if reading else head
+
+
+def _off_axes_caption(left: Sequence[Sequence[Curve]]) -> str:
+    """Caption sentence on the runs that leave the axes (``left``: per setup, those runs)."""
+    diverged = [sum(c.diverged for c in curves) for curves in left]
+    others = sum(len(curves) for curves in left) - sum(diverged)
+    if not sum(diverged) and not others:
+        return ""
+    parts = []
+    if sum(diverged):
+        setups = sum(1 for d in diverged if d)
+        parts.append(
+            f"{sum(diverged)} diverged run{'s' if sum(diverged) > 1 else ''} "
+            f"(in {setups} setup{'s' if setups > 1 else ''}) leave the axes: each panel's "
+            "y-range is set by the runs that did not diverge"
+        )
+    if others:
+        cap = Y_CAPS["x1"][1]
+        parts.append(f"{others} run{'s' if others > 1 else ''} beyond {cap} leave the axes")
+    return " " + "; ".join(parts) + "."
 
 
 def _comparison(kind: str, experiments: Sequence[Experiment]) -> Comparison | None:
@@ -400,17 +638,16 @@ def _comparison(kind: str, experiments: Sequence[Experiment]) -> Comparison | No
     if not columns:
         return None
     panels = FIG2_PANELS if kind == "fig2" else (FIG3_PANEL,)
-    n = len(columns)
-    titles = [_column_title(exp, 44) + "\n" + panels[0][1] for exp, _, _ in columns]
-    lines = max(t.count("\n") + 1 for t in titles)
-    top = 0.55 + 0.16 * lines
-    fig = Figure(figsize=(4.2 * n, 2.9 * len(panels) + top))
-    axes = _grid(fig, len(panels), n, top=top)
+    titles = [_column_title(exp, TITLE_WIDTH) + "\n" + panels[0][1] for exp, _, _ in columns]
+    layout = comparison_layout(
+        [t.count("\n") + 1 for t in titles], len(panels), PANEL_INCHES.get(kind, (3.2, 2.7))
+    )
+    fig = Figure(figsize=layout.size)
+    left = []
     for j, (_exp, curves, bounds) in enumerate(columns):
-        any_ref = False
-        for i, (signal, title, ylabel) in enumerate(panels):
-            ax = axes[i, j]
-            any_ref |= draw_panel(
+        axes = [fig.add_axes(rect) for rect in layout.rects[j]]
+        drawn = [
+            draw_panel(
                 ax,
                 curves,
                 signal,
@@ -418,25 +655,31 @@ def _comparison(kind: str, experiments: Sequence[Experiment]) -> Comparison | No
                 ylabel=ylabel,
                 bounds=bounds if signal == "u" else (),
             )
-        _legend(axes[0, j], curves, _legend_title(kind), any_ref, outside=False)
-        axes[0, j].set_title(titles[j], fontsize=8.5, y=1.0)
+            for ax, (signal, title, ylabel) in zip(axes, panels, strict=True)
+        ]
+        any_ref, notes = _notes(drawn)
+        _legend(axes[0], curves, _legend_title(kind), any_ref, outside=False, notes=notes)
+        axes[0].set_title(titles[j], fontsize=8.5, y=1.0)
+        off = sorted({i for d in drawn for i in d.off_axes})
+        left.append([curves[i] for i in off])
     label = "Fig. 2" if kind == "fig2" else "Fig. 3"
-    fig.suptitle(f"{label} across setups", fontsize=12, y=1 - 0.12 / fig.get_size_inches()[1])
-    described = "; ".join(
-        f"{exp.title} [{exp.setup}]: {exp.reading}" if exp.reading else f"{exp.title} [{exp.setup}]"
-        for exp, _, _ in columns
-    )
+    title = f"{label} across setups"
+    fig.suptitle(title, fontsize=12, y=1 - 0.12 / layout.size[1])
+    described = "; ".join(f"{exp.title} [{exp.setup}]" for exp, _, _ in columns)
     what = (
         "(a) x1, (b) x2, (c) u against samples, one curve per q21"
         if kind == "fig2"
         else "x1 of each controller against samples"
     )
+    block = "a block of three panels" if kind == "fig2" else "a panel"
     caption = (
-        f"{label} side by side, one column per setup (as printed first, then readings, then "
-        f"reconstructed): {what}. Columns: {described}."
+        f"{label} side by side: {what}; {block} per setup, at most {layout.columns} setups "
+        "per row, read left to right and top to bottom (as printed first, then readings, "
+        f"then reconstructed; each titled with its reading). Setups: {described}."
+        + _off_axes_caption(left)
     )
     names = tuple(exp.name for exp, _, _ in columns)
-    return Comparison(f"{kind}_comparison", fig, caption, names)
+    return Comparison(f"{kind}_comparison", fig, caption, names, title)
 
 
 #: The figure kinds drawn side by side across setups, in the report's order.
@@ -468,6 +711,7 @@ class RenderedComparison:
     caption: str
     experiments: tuple[str, ...]
     files: dict[str, bytes] = field(repr=False)
+    title: str = ""
 
 
 def rendered_comparison(results_root: Path, kind: str) -> RenderedComparison | None:
@@ -479,7 +723,9 @@ def rendered_comparison(results_root: Path, kind: str) -> RenderedComparison | N
     comp = comparison(results_root, kind)
     if comp is None:
         return None
-    return RenderedComparison(comp.key, comp.caption, comp.experiments, figure_files(comp.figure))
+    return RenderedComparison(
+        comp.key, comp.caption, comp.experiments, figure_files(comp.figure), comp.title
+    )
 
 
 def comparison_figures(results_root: Path) -> dict[str, Figure]:
