@@ -8,7 +8,8 @@ Two entry points:
   its printed form).
 - :func:`simulate_metrics` returns the columns of ``rwp.metrics.summarise`` without storing
   trajectories (memory independent of the number of samples, a few hundred bytes per run),
-  for sweeps of hundreds of thousands of runs.
+  for sweeps of hundreds of thousands of runs; :func:`simulate_metrics_bands` returns them
+  for several settling bands from one simulation.
 
 Backends: ``"numba"`` (``rwp.fast_kernels``; compiled on first use and cached on disk next to
 the module), ``"numpy"`` (``rwp.fast_numpy``), ``"auto"`` = numba when importable.
@@ -18,7 +19,7 @@ Sample convention, divergence rule and NaN after divergence are those of ``rwp.s
 from __future__ import annotations
 
 import inspect
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, fields
 
 import numpy as np
@@ -53,6 +54,7 @@ __all__ = [
     "prepare_batch",
     "simulate_fast",
     "simulate_metrics",
+    "simulate_metrics_bands",
     "warm",
 ]
 
@@ -181,23 +183,29 @@ def _band_code(band: Band | None) -> tuple[int, float]:
     return (1 if band.kind == "relative" else 2), float(band.value)
 
 
-def _metrics_numba(batch: Batch, band: Band, x2_band: Band | None) -> dict[str, NDArray]:
-    """On-the-fly accumulators from the kernel, finished with the formulas of rwp.metrics."""
+def _metrics_numba(
+    batch: Batch, bands: Sequence[Band], x2_band: Band | None
+) -> list[dict[str, NDArray]]:
+    """On-the-fly accumulators from the kernel, finished with the formulas of rwp.metrics;
+    one simulation, one dict per x1 band."""
     k = fast_kernels
     N, Ts = batch.n_samples, batch.Ts
-    width1 = np.ascontiguousarray(band.width(np.abs(batch.x0[:, 0])), dtype=float)
+    scale = np.abs(batch.x0[:, 0])
+    widths = np.array([b.width(scale) for b in bands], dtype=float).reshape(len(bands), -1)
     mode2, value2 = _band_code(x2_band)
     serial = batch.x0.shape[0] * N < k.SERIAL_BELOW
     kernel = k.metrics_kernel_serial if serial else k.metrics_kernel
-    P = _constants(batch, width1)
-    f, i = kernel(batch.x0, P, batch.threshold, N, mode2, value2, FELL_LIMIT, AT_BOUND_RTOL)
+    P = _constants(batch, np.ascontiguousarray(widths[0]))
+    W = np.ascontiguousarray(widths[1:])
+    f, i, lasts = kernel(
+        batch.x0, P, W, batch.threshold, N, mode2, value2, FELL_LIMIT, AT_BOUND_RTOL
+    )
 
     def settling(last: NDArray) -> NDArray:
         idx = last + 1
         return np.where(idx >= N, np.inf, idx * Ts)
 
     st = settling(i[k.I_LAST1])
-    scale = np.abs(batch.x0[:, 0])
     past = np.maximum(f[k.F_PAST], 0.0)
     with np.errstate(invalid="ignore"):
         ise = f[k.F_ISE] * Ts
@@ -222,7 +230,22 @@ def _metrics_numba(batch: Batch, band: Band, x2_band: Band | None) -> dict[str, 
     }
     if x2_band is None:
         del cols["x2_settling_time_s"]
-    return cols
+    out = [cols]
+    for last in lasts:
+        st = settling(last)
+        out.append(
+            {**{key: val.copy() for key, val in cols.items()}, **_settling_columns(st, Ts)}
+        )
+    return out
+
+
+def _settling_columns(st: NDArray, Ts: NDArray) -> dict[str, NDArray]:
+    """The band-dependent columns of ``summarise`` from a settling time."""
+    return {
+        "settling_time_s": st,
+        "settling_samples": np.where(np.isfinite(st), np.rint(st / Ts), -1).astype(int),
+        "settled": np.isfinite(st),
+    }
 
 
 # ----------------------------------------------------------------------------- backends
@@ -233,7 +256,7 @@ class Backend:
     """A simulation backend: full trajectories and metrics-only."""
 
     trajectories: Callable[[Batch], dict[str, NDArray]]
-    metrics: Callable[[Batch, Band, Band | None], dict[str, NDArray]]
+    metrics: Callable[[Batch, Sequence[Band], Band | None], list[dict[str, NDArray]]]
 
 
 BACKENDS: dict[str, Backend] = {"numpy": Backend(trajectories_numpy, metrics_numpy)}
@@ -335,12 +358,58 @@ def simulate_metrics(
         x2_band)`` on ``simulate(...)`` (without ``x2_settling_time_s`` if ``x2_band`` is
         None).
     """
+    return simulate_metrics_bands(
+        controller, x0, n_samples, params=params, options=options, plant=plant,
+        design=design, u_bound=u_bound, wheel_speed0=wheel_speed0,
+        divergence_threshold=divergence_threshold, bands=[band], x2_band=x2_band,
+        backend=backend,
+    )[0]  # fmt: skip
+
+
+def simulate_metrics_bands(
+    controller: str,
+    x0: ArrayLike,
+    n_samples: int,
+    *,
+    params: Mapping[str, ArrayLike] | None = None,
+    options: Mapping[str, str] | None = None,
+    plant: Plant | Mapping[str, ArrayLike] | None = None,
+    design: Mapping[str, ArrayLike] | None = None,
+    u_bound: ArrayLike = np.inf,
+    wheel_speed0: ArrayLike = 0.0,
+    divergence_threshold: float = DIVERGENCE_THRESHOLD,
+    bands: Sequence[Band] = (DEFAULT_BAND,),
+    x2_band: Band | None = DEFAULT_BAND,
+    backend: str = "auto",
+) -> list[dict[str, NDArray]]:
+    """:func:`simulate_metrics` for several x1 settling bands from one simulation.
+
+    The last sample outside each band is tracked on the fly, so the cost of a band is a
+    compare per sample, not a simulation.
+
+    Parameters
+    ----------
+    bands : sequence of Band
+        At least one settling band on x1.
+    Other parameters
+        As in :func:`simulate_metrics`.
+
+    Returns
+    -------
+    list of dict
+        One dict per band, in the order of ``bands``; each equal to
+        ``simulate_metrics(..., band=bands[j], x2_band=x2_band)`` (the columns that do not
+        depend on the band are equal in every dict; each dict has its own arrays).
+    """
+    bands = list(bands)
+    if not bands:
+        raise ValueError("bands: at least one settling band is needed")
     batch = prepare_batch(
         controller, x0, n_samples, params=params, options=options, plant=plant,
         design=design, u_bound=u_bound, wheel_speed0=wheel_speed0,
         divergence_threshold=divergence_threshold,
     )  # fmt: skip
-    return _backend(backend).metrics(batch, band, x2_band)
+    return _backend(backend).metrics(batch, bands, x2_band)
 
 
 def warm() -> bool:

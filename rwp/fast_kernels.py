@@ -12,7 +12,9 @@ Two kernels:
 - :func:`metrics_kernel` keeps only per-run accumulators in local scalars (memory
   independent of ``N`` apart from an optional scratch row of ``N`` samples per block of
   runs for the x2 band, whose relative reference ``max |x2|`` is known only at the end).
-  ``prange`` runs over blocks of ``BLOCK`` runs, then runs, then samples.
+  ``prange`` runs over blocks of ``BLOCK`` runs, then runs, then samples. Besides the
+  band of ``P`` it tracks the last out-of-band sample of any number of further x1 bands
+  (``W``), so that one simulation gives the settling time in several bands.
 """
 
 from __future__ import annotations
@@ -118,11 +120,12 @@ def trajectories_kernel_serial(x0, P, thr, x1o, x2o, uo, wo, div_at):
 
 
 @njit(fastmath=False, cache=True)
-def _run_metrics(i, x0, P, thr, N, x2_mode, x2_value, limit, rtol, buf, fout, iout):
-    """Simulate run ``i`` and write its accumulators to ``fout[:, i]`` and ``iout[:, i]``.
+def _run_metrics(i, x0, P, W, thr, N, x2_mode, x2_value, limit, rtol, buf, lx, fout, iout, lout):
+    """Simulate run ``i`` and write its accumulators to ``fout[:, i]``, ``iout[:, i]`` and
+    ``lout[:, i]`` (the last sample outside each further band ``W[:, i]``).
 
     Every accumulator is a local scalar (kept in registers); ``buf`` (length ``N``) holds
-    the x2 samples when an x2 band is asked for.
+    the x2 samples when an x2 band is asked for; ``lx`` is scratch of ``W.shape[0]`` items.
     """
     xa = x0[i, 0]
     xb = x0[i, 1]
@@ -135,6 +138,9 @@ def _run_metrics(i, x0, P, thr, N, x2_mode, x2_value, limit, rtol, buf, fout, io
     ub_lo = ub * (1 - rtol)
     ub_finite = math.isfinite(ub)
     x2_on = x2_mode != 0
+    nbx = W.shape[0]
+    for j in range(nbx):
+        lx[j] = -1
     last1 = -1
     past = 0.0
     peak_u = 0.0
@@ -167,6 +173,9 @@ def _run_metrics(i, x0, P, thr, N, x2_mode, x2_value, limit, rtol, buf, fout, io
         ax1 = abs(xa)
         if not (ax1 <= wd):
             last1 = k
+        for j in range(nbx):
+            if not (ax1 <= W[j, i]):
+                lx[j] = k
         v = -sgn * xa
         if v > past:
             past = v
@@ -210,6 +219,8 @@ def _run_metrics(i, x0, P, thr, N, x2_mode, x2_value, limit, rtol, buf, fout, io
     if first_nan < N:  # the NaN tail: outside every band, fell, NaN sums and final values
         last1 = N - 1
         last2 = N - 1
+        for j in range(nbx):
+            lx[j] = N - 1
         fell = 1
         s_ise = np.nan
         s_iae = np.nan
@@ -235,35 +246,45 @@ def _run_metrics(i, x0, P, thr, N, x2_mode, x2_value, limit, rtol, buf, fout, io
     iout[I_NAT_U, i] = nat_u
     iout[I_FELL, i] = fell
     iout[I_DIVERGED_AT, i] = diverged_at
+    for j in range(nbx):
+        lout[j, i] = lx[j]
 
 
 @njit(parallel=True, fastmath=False, cache=True)
-def metrics_kernel(x0, P, thr, N, x2_mode, x2_value, limit, rtol):
+def metrics_kernel(x0, P, W, thr, N, x2_mode, x2_value, limit, rtol):
     """Per-run accumulators of an ``N``-sample simulation, without storing trajectories.
 
-    ``x2_mode``: 0 = no x2 band, 1 = relative to ``max |x2|``, 2 = absolute ``x2_value``.
-    Returns ``(floats (N_FLOAT, runs), ints (N_INT, runs))``; see the ``F_*``/``I_*`` rows.
+    ``W`` ``(bands, runs)``: widths of further x1 bands (besides ``P[P_WIDTH1]``; may have
+    no rows). ``x2_mode``: 0 = no x2 band, 1 = relative to ``max |x2|``, 2 = absolute
+    ``x2_value``. Returns ``(floats (N_FLOAT, runs), ints (N_INT, runs), lasts (bands,
+    runs))``; see the ``F_*``/``I_*`` rows; ``lasts`` is ``I_LAST1`` for each band of ``W``.
     Samples of the NaN tail after a divergence are accounted for as ``rwp.metrics`` accounts
     for NaN samples: outside every band, fell, NaN sums, NaN final values.
     """
     n = x0.shape[0]
     fout = np.zeros((N_FLOAT, n))
     iout = np.zeros((N_INT, n), dtype=np.int64)
+    lout = np.zeros((W.shape[0], n), dtype=np.int64)
     nblocks = (n + BLOCK - 1) // BLOCK
     for blk in prange(nblocks):
         buf = np.empty(N if x2_mode != 0 else 1)
+        lx = np.empty(max(W.shape[0], 1), dtype=np.int64)
         for i in range(blk * BLOCK, min((blk + 1) * BLOCK, n)):
-            _run_metrics(i, x0, P, thr, N, x2_mode, x2_value, limit, rtol, buf, fout, iout)
-    return fout, iout
+            _run_metrics(
+                i, x0, P, W, thr, N, x2_mode, x2_value, limit, rtol, buf, lx, fout, iout, lout
+            )
+    return fout, iout, lout
 
 
 @njit(fastmath=False, cache=True)
-def metrics_kernel_serial(x0, P, thr, N, x2_mode, x2_value, limit, rtol):
+def metrics_kernel_serial(x0, P, W, thr, N, x2_mode, x2_value, limit, rtol):
     """:func:`metrics_kernel` on one thread (no thread start-up: small batches)."""
     n = x0.shape[0]
     fout = np.zeros((N_FLOAT, n))
     iout = np.zeros((N_INT, n), dtype=np.int64)
+    lout = np.zeros((W.shape[0], n), dtype=np.int64)
     buf = np.empty(N if x2_mode != 0 else 1)
+    lx = np.empty(max(W.shape[0], 1), dtype=np.int64)
     for i in range(n):
-        _run_metrics(i, x0, P, thr, N, x2_mode, x2_value, limit, rtol, buf, fout, iout)
-    return fout, iout
+        _run_metrics(i, x0, P, W, thr, N, x2_mode, x2_value, limit, rtol, buf, lx, fout, iout, lout)
+    return fout, iout, lout

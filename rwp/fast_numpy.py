@@ -8,6 +8,8 @@ Metrics-only runs are processed in chunks of runs and summarised with
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -60,8 +62,9 @@ def trajectories_numpy(batch) -> dict[str, NDArray]:
     return {"x1": x1, "x2": x2, "u": u, "wheel_speed": w, "diverged_at": diverged_at}
 
 
-def metrics_numpy(batch, band: Band, x2_band: Band | None) -> dict[str, NDArray]:
-    """``rwp.metrics.summarise`` columns of a prepared batch, chunk by chunk of runs."""
+def metrics_numpy(batch, bands: Sequence[Band], x2_band: Band | None) -> list[dict[str, NDArray]]:
+    """``rwp.metrics.summarise`` columns of a prepared batch, chunk by chunk of runs; one
+    simulation, one dict per x1 band of ``bands``."""
     from rwp.simulate import Trajectories
 
     n, N = batch.x0.shape[0], batch.n_samples
@@ -80,8 +83,14 @@ def metrics_numpy(batch, band: Band, x2_band: Band | None) -> dict[str, NDArray]
             diverged=t["diverged_at"] >= 0,
             diverged_at=t["diverged_at"],
         )
-        cols = summarise(traj, band, x2_band if x2_band is not None else Band())
-        if x2_band is None:
-            del cols["x2_settling_time_s"]
-        parts.append(cols)
-    return {key: np.concatenate([p[key] for p in parts]) for key in parts[0]}
+        per_band = []
+        for band in bands:
+            cols = summarise(traj, band, x2_band if x2_band is not None else Band())
+            if x2_band is None:
+                del cols["x2_settling_time_s"]
+            per_band.append(cols)
+        parts.append(per_band)
+    return [
+        {key: np.concatenate([p[j][key] for p in parts]) for key in parts[0][j]}
+        for j in range(len(bands))
+    ]

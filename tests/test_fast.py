@@ -252,6 +252,51 @@ def test_metrics_without_x2_band_drop_that_column_only(backend):
         np.testing.assert_array_equal(value, full[key])
 
 
+ALL_BANDS = [Band(), Band("absolute", 0.01), Band("relative", 0.1), Band("absolute", 0.005)]
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("case", sorted(SIM_CASES))
+@pytest.mark.parametrize("x2_band", [Band(), None])
+def test_several_bands_from_one_simulation_equal_one_band_each(case, backend, x2_band):
+    """One simulation with several x1 bands gives, band by band, the single-band columns
+    (and so ``summarise`` on the trajectories, by the test above)."""
+    controller, x0, kw = _sim_kwargs(case)
+    many = fast.simulate_metrics_bands(
+        controller, x0, 700, bands=ALL_BANDS, x2_band=x2_band, backend=backend, **kw
+    )
+    assert len(many) == len(ALL_BANDS)
+    for band, got in zip(ALL_BANDS, many, strict=True):
+        one = fast.simulate_metrics(
+            controller, x0, 700, band=band, x2_band=x2_band, backend=backend, **kw
+        )
+        assert list(got) == list(one)
+        for key, value in one.items():
+            np.testing.assert_array_equal(got[key], value, err_msg=f"{band}: {key}")
+
+
+@pytest.mark.skipif(not fast.HAVE_NUMBA, reason="numba not installed")
+@pytest.mark.parametrize("serial_below", [0, 10**12])
+def test_several_bands_agree_across_backends(monkeypatch, serial_below):
+    controller, x0, kw = _sim_kwargs("ioc-saturated")
+    x0 = np.repeat(x0, 40, axis=0)
+    kw["u_bound"] = np.repeat(kw["u_bound"], 40)
+    monkeypatch.setattr(fast.fast_kernels, "SERIAL_BELOW", serial_below)
+    a = fast.simulate_metrics_bands(controller, x0, 400, bands=ALL_BANDS, backend="numba", **kw)
+    b = fast.simulate_metrics_bands(controller, x0, 400, bands=ALL_BANDS, backend="numpy", **kw)
+    for ma, mb in zip(a, b, strict=True):
+        for key in INT_OR_BOOL:
+            np.testing.assert_array_equal(ma[key], mb[key], err_msg=key)
+        _close(ma["settling_time_s"], mb["settling_time_s"])
+    settled = [m["settling_samples"][0] for m in a]  # the run from 0.12 rad, bound 10
+    assert len(set(settled)) == len(ALL_BANDS)  # the bands differ, so must their results
+
+
+def test_no_band_is_refused():
+    with pytest.raises(ValueError, match="bands"):
+        fast.simulate_metrics_bands("ioc", [[0.1, 0.0]], 10, bands=[])
+
+
 def test_numpy_metrics_chunking_does_not_change_results(monkeypatch):
     controller, x0, kw = _sim_kwargs("nonfinite-and-threshold")
     whole = fast.simulate_metrics(controller, x0, 400, backend="numpy", **kw)

@@ -12,8 +12,9 @@ with the same reductions and comparisons as ``rwp check`` (:mod:`rwp.claims.redu
 - Fig. 3 claims see the IOC at one of those q21 values, and the Lyapunov eq. (34) and
   IDA-PBC eq. (35) laws at one scaling, at the same ``(x1(0), U, band)``.
 
-Runs are simulated once per law and option by the compiled batch simulator
-(``rwp.fast.simulate_metrics``; ``rwp.fast.simulate_fast`` for the x1 curves that the
+Runs are simulated once per law and option by the compiled batch simulator, which gives
+the settling time in every band of the grid from one simulation
+(``rwp.fast.simulate_metrics_bands``; ``rwp.fast.simulate_fast`` for the x1 curves that the
 "overlap" claim compares), in chunks mapped over the context's executor. Grid points are
 ranked by the number of claims reproduced, then by closeness to the published numbers
 (mean of ``|measured - published| / tolerance`` over the ``approx`` claims, capped at 10).
@@ -35,7 +36,7 @@ from rwp.analyses.registry import AnalysisContext, AnalysisDef, AnalysisOutput, 
 from rwp.claims.evaluate import load_claims
 from rwp.claims.reduce import SelectionError, pair_difference, passes, reduce_measure
 from rwp.claims.schema import Claim
-from rwp.fast import simulate_fast, simulate_metrics
+from rwp.fast import simulate_fast, simulate_metrics_bands
 from rwp.metrics import Band
 from rwp.model import Plant
 from rwp.runs.executors import chunks
@@ -122,23 +123,12 @@ def build_grid(cfg: SearchConfig) -> Grid:
 
 
 def _metrics_task(task: dict[str, Any]) -> list[dict[str, np.ndarray]]:
-    """Metrics of one chunk of runs of one law, once per band (x2 settling on the first)."""
-    out = []
-    for i, band in enumerate(task["bands"]):
-        out.append(
-            simulate_metrics(
-                task["law"],
-                task["x0"],
-                task["n_samples"],
-                params=task["params"],
-                options=task["options"],
-                plant=task["plant"],
-                u_bound=task["u_bound"],
-                band=band,
-                x2_band=task["x2_band"] if i == 0 else None,
-            )  # fmt: skip
-        )
-    return out
+    """Metrics of one chunk of runs of one law, one dict per band (one simulation)."""
+    return simulate_metrics_bands(
+        task["law"], task["x0"], task["n_samples"], params=task["params"],
+        options=task["options"], plant=task["plant"], u_bound=task["u_bound"],
+        bands=task["bands"], x2_band=task["x2_band"],
+    )  # fmt: skip
 
 
 def _x1_task(task: dict[str, Any]) -> np.ndarray:
@@ -171,8 +161,6 @@ def _runs(
     frames = []
     for iband in range(len(grid.bands)):
         cols = {k: np.concatenate([r[iband][k] for r in results]) for k in results[0][iband]}
-        if iband:
-            cols["x2_settling_time_s"] = frames[0]["x2_settling_time_s"].to_numpy()
         frame = pd.DataFrame({**{k: v.astype(float) for k, v in codes.items()}, **cols})
         frame["iband"] = float(iband)
         frame["law"] = law
