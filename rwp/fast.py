@@ -233,9 +233,7 @@ def _metrics_numba(
     out = [cols]
     for last in lasts:
         st = settling(last)
-        out.append(
-            {**{key: val.copy() for key, val in cols.items()}, **_settling_columns(st, Ts)}
-        )
+        out.append({**{key: val.copy() for key, val in cols.items()}, **_settling_columns(st, Ts)})
     return out
 
 
