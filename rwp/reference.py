@@ -42,7 +42,7 @@ from collections.abc import Callable, Mapping
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.integrate import solve_ivp
+from scipy.integrate import BDF, DOP853, LSODA, RK23, RK45, Radau, solve_ivp
 
 from rwp import controllers
 from rwp.metrics import Band, overshoot_pct, settling_time
@@ -52,6 +52,9 @@ from rwp.simulate import DIVERGENCE_THRESHOLD, Trajectories, _batch, plant_batch
 DEFAULT_RTOL = 1e-10
 DEFAULT_ATOL = 1e-12
 DEFAULT_METHOD = "DOP853"
+#: The ``solve_ivp`` methods by name (the solver classes that :func:`zoh_interval` steps).
+SOLVERS = {"RK23": RK23, "RK45": RK45, "DOP853": DOP853, "Radau": Radau, "BDF": BDF,
+           "LSODA": LSODA}  # fmt: skip
 #: The default settling band (2 % of |x1(0)|), as in :func:`rwp.metrics.summarise`.
 DEFAULT_BAND = Band()
 
@@ -199,17 +202,16 @@ def zoh_interval(
         return np.concatenate((Ts * y[m:], ts_a * np.sin(y[:m]) - ts_bu))
 
     with np.errstate(all="ignore"):
-        sol = solve_ivp(
-            rhs,
-            (0.0, 1.0),
-            np.concatenate([x1, x2]),
-            method=method,
-            rtol=rtol / scale,
-            atol=atol / scale,
+        # the stepping loop of solve_ivp without its per-call set-up and output assembly
+        # (same solver, same steps, same end state): one call per sample interval
+        solver = SOLVERS[method](
+            rhs, 0.0, np.concatenate([x1, x2]), 1.0, rtol=rtol / scale, atol=atol / scale,
             first_step=1.0,
-        )
-    if sol.success:
-        y = sol.y[:, -1]
+        )  # fmt: skip
+        while solver.status == "running":
+            solver.step()
+    if solver.status == "finished":
+        y = solver.y
         return y[:m], y[m:], np.isfinite(y[:m]) & np.isfinite(y[m:])
     if m == 1:
         return np.full(1, np.nan), np.full(1, np.nan), np.zeros(1, dtype=bool)
