@@ -95,3 +95,13 @@ def test_spec_file_validates():
     assert spec["kind"] == "analysis" and spec["analysis"] == "ts_study"
     cfg = get("ts_study").config_model.model_validate(spec["config"])
     assert sorted(cfg.sample_times) == [1e-4, 5e-4, 1e-3]
+
+
+def test_log_tick_labels_are_powers_of_ten_in_plain_text():
+    from rwp.analyses.ts_study import _power_of_ten
+
+    assert _power_of_ten(1e-3) == "10\u207b\u00b3"
+    assert _power_of_ten(1e10) == "10\u00b9\u2070"
+    assert _power_of_ten(1.0) == "10\u2070"
+    assert _power_of_ten(2e-3) == ""  # minor ticks stay unlabelled
+    assert _power_of_ten(0.0) == "" and _power_of_ten(float("nan")) == ""

@@ -60,6 +60,7 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from rwp import theory
 from rwp.analyses.registry import AnalysisContext, AnalysisDef, AnalysisOutput, register
+from rwp.analyses.ts_study import power_of_ten_ticks
 from rwp.controllers.ioc import APPENDIX_Q
 from rwp.metrics import fell, fraction_at_bound
 from rwp.simulate import simulate
@@ -335,8 +336,17 @@ def run_theory_checks(cfg: TheoryConfig, ctx: AnalysisContext) -> AnalysisOutput
     )
 
 
+def _fixed_layout(fig: Figure, width: float, height: float, wspace: float) -> None:
+    """Margins in inches (``tight_layout`` measured every text and cost more than drawing)."""
+    fig.subplots_adjust(
+        left=0.85 / width, right=1 - 0.15 / width, bottom=0.55 / height, top=1 - 0.3 / height,
+        wspace=wspace,
+    )  # fmt: skip
+
+
 def _map_figure(maps: dict[str, np.ndarray], g: GridConfig) -> Figure:
     fig = Figure(figsize=(8.0, 3.4))
+    _fixed_layout(fig, 8.0, 3.4, wspace=0.08)
     axes = fig.subplots(1, len(maps), sharey=True)
     for ax, (name, viol) in zip(np.atleast_1d(axes), maps.items(), strict=True):
         ax.imshow(
@@ -352,12 +362,12 @@ def _map_figure(maps: dict[str, np.ndarray], g: GridConfig) -> Figure:
         ax.set_title(f"{name}: {100 * viol.mean():.1f} % violate (12)")
         ax.set_xlabel("x1 [rad]")
     np.atleast_1d(axes)[0].set_ylabel("x2 [rad/s]")
-    fig.tight_layout()
     return fig
 
 
 def _v_figure(trajs, Qs, cfg: TheoryConfig) -> Figure:
     fig = Figure(figsize=(8.0, 3.4))
+    _fixed_layout(fig, 8.0, 3.4, wspace=0.3)
     axes = fig.subplots(1, len(Qs))
     for ax, (name, Q) in zip(np.atleast_1d(axes), Qs.items(), strict=True):
         for s in cfg.setups:
@@ -367,10 +377,10 @@ def _v_figure(trajs, Qs, cfg: TheoryConfig) -> Figure:
             (line,) = ax.semilogy(t, np.where(v > 0, v, np.nan), lw=1.2, label=s.name)
             if np.any(v < 0):
                 ax.semilogy(t, np.where(v < 0, -v, np.nan), ":", lw=1.2, color=line.get_color())
+        power_of_ten_ticks(ax.yaxis)
         ax.set_title(f"V along runs, Q = {name} (dotted: -V where V < 0)", fontsize=9)
         ax.set_xlabel("t [s]")
         ax.legend(fontsize=7)
-    fig.tight_layout()
     return fig
 
 

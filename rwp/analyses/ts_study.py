@@ -38,6 +38,7 @@ from typing import Annotated, Any, Literal
 import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
+from matplotlib.ticker import FuncFormatter
 from numpy.typing import ArrayLike, NDArray
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
@@ -414,6 +415,26 @@ def _error_row(
     }
 
 
+_SUPERSCRIPTS = str.maketrans("-0123456789", "⁻⁰¹²³⁴⁵⁶⁷⁸⁹")
+
+
+def _power_of_ten(value: float, _pos: int | None = None) -> str:
+    if not (value > 0 and math.isfinite(value)):
+        return ""
+    exponent = math.log10(value)
+    if abs(exponent - round(exponent)) > 1e-9:
+        return ""
+    return "10" + str(int(round(exponent))).translate(_SUPERSCRIPTS)
+
+
+def power_of_ten_ticks(*axes: Any) -> None:
+    """Label the major ticks of log-scale ``axes`` (``ax.xaxis``, ``ax.yaxis``) as plain
+    text with Unicode superscripts (``10⁻³``) instead of mathtext, which matplotlib parses
+    for every label and which cost more than drawing the figure."""
+    for axis in axes:
+        axis.set_major_formatter(FuncFormatter(_power_of_ten))
+
+
 def _figure(errors: pd.DataFrame, cfg: TsStudyConfig) -> Figure:
     width, height = 8.0, 3.4
     fig = Figure(figsize=(width, height))
@@ -440,6 +461,7 @@ def _figure(errors: pd.DataFrame, cfg: TsStudyConfig) -> Figure:
             h = np.array([finite["plant_step"].min(), finite["plant_step"].max()])
             anchor = finite.loc[finite["plant_step"].idxmax(), "max_abs_dx1"]
             ax.loglog(h, anchor * h / h.max(), "k--", lw=0.8, label="slope 1")
+        power_of_ten_ticks(ax.xaxis, ax.yaxis)
         ax.set_title(titles[mode], fontsize=9)
         ax.set_xlabel("plant step [s]")
         ax.legend(fontsize=7)
