@@ -183,7 +183,8 @@ def test_analysis_tables_figures_and_summary(rendered):
     results, _, md, _ = rendered
     section = _section(md, "### Discretisation study")
     assert "*Observed order of the Euler error.*" in section
-    assert "![Error against Ts.](ts_study/order.png)" in section
+    # alt text: the short title; the caption follows the image
+    assert "![Discretisation study: order](ts_study/order.png)\n\n*Error against Ts.*" in section
     table = pd.read_csv(results / "ts_study" / "order.csv")
     assert f"| {table.Ts[1]:.4g} | {table.max_abs_dx1[1]:.4g} | 1 |" in section
     assert "| observed_order | 1 |" in section

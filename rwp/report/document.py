@@ -30,21 +30,33 @@ class Paragraph:
 
 @dataclass(frozen=True)
 class Image:
-    """A PNG figure; ``path`` is relative to the results root."""
+    """A PNG figure; ``path`` is relative to the results root; ``alt`` is its short title
+    (the alternative text; the caption when empty)."""
 
     path: str
     caption: str
+    alt: str = ""
 
 
 @dataclass(frozen=True)
 class Table:
-    """A table of formatted cells; ``row_classes`` (optional) colour rows in HTML."""
+    """A table of formatted cells.
+
+    Optional, for HTML unless said otherwise: ``row_classes`` colour rows, ``cell_classes``
+    (one tuple per row) colour cells, ``cell_titles`` and ``header_titles`` are hover texts;
+    ``groups`` are ``(label, span)`` pairs over the columns, a header row above ``header``
+    in HTML and a first row in Markdown.
+    """
 
     header: tuple[str, ...]
     rows: tuple[tuple[str, ...], ...]
     caption: str = ""
     row_classes: tuple[str, ...] = ()
     css_class: str = ""
+    groups: tuple[tuple[str, int], ...] = ()
+    cell_classes: tuple[tuple[str, ...], ...] = ()
+    cell_titles: tuple[tuple[str, ...], ...] = ()
+    header_titles: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)

@@ -9,6 +9,7 @@ from __future__ import annotations
 import base64
 from collections.abc import Mapping, Sequence
 from html import escape
+from typing import Any
 
 from rwp.report.document import Block, Fields, Heading, Image, Paragraph, Table
 
@@ -30,9 +31,28 @@ caption { caption-side: top; text-align: left; font-style: italic; padding-botto
 tr.verdict-reproduced td { background: #e3f5e1; }
 tr.verdict-not-reproduced td { background: #fbe3e1; }
 tr.verdict-not-applicable td { background: #eeeeee; }
+td.verdict-reproduced { background: #bfe6b9; color: #14501a; }
+td.verdict-not-reproduced { background: #f6c4bf; color: #7a1710; }
+td.verdict-not-applicable { background: #e2e2e2; color: #555; }
+table.claims-matrix td + td + td { text-align: center; font-weight: 600; min-width: 1.4em; }
+table.claims-matrix tr.columns th + th + th { writing-mode: vertical-rl;
+  transform: rotate(180deg); white-space: nowrap; font-weight: 500; }
+table.claims-matrix tr.groups th { text-align: center; }
+table.claims-matrix { font-size: 0.8em; }
+table.claims-matrix td:nth-child(2) { min-width: 16em; max-width: 24em; }
 dl.fields { display: grid; grid-template-columns: max-content auto; gap: 0.1em 1em; }
 dl.fields dt { font-weight: 600; } dl.fields dd { margin: 0; }
 """
+
+
+def _attrs(cls: str = "", title: str = "", span: int = 1) -> str:
+    out = f' class="{escape(cls)}"' if cls else ""
+    out += f' title="{escape(title)}"' if title else ""
+    return out + (f' colspan="{span}"' if span > 1 else "")
+
+
+def _at(values: Sequence, i: int, default: Any = "") -> Any:
+    return values[i] if i < len(values) else default
 
 
 def _table(table: Table) -> str:
@@ -40,12 +60,30 @@ def _table(table: Table) -> str:
     parts = [f'<div class="table-wrap"><table{cls}>']
     if table.caption:
         parts.append(f"<caption>{escape(table.caption)}</caption>")
-    parts.append("<thead><tr>" + "".join(f"<th>{escape(h)}</th>" for h in table.header))
+    parts.append("<thead>")
+    if table.groups:
+        parts.append(
+            '<tr class="groups">'
+            + "".join(f"<th{_attrs(span=n)}>{escape(g)}</th>" for g, n in table.groups)
+            + "</tr>"
+        )
+    header_class = ' class="columns"' if table.groups else ""
+    parts.append(
+        f"<tr{header_class}>"
+        + "".join(
+            f"<th{_attrs(title=_at(table.header_titles, j))}>{escape(h)}</th>"
+            for j, h in enumerate(table.header)
+        )
+    )
     parts.append("</tr></thead><tbody>")
     for i, row in enumerate(table.rows):
-        rc = table.row_classes[i] if i < len(table.row_classes) else ""
-        attr = f' class="{escape(rc)}"' if rc else ""
-        parts.append(f"<tr{attr}>" + "".join(f"<td>{escape(c)}</td>" for c in row) + "</tr>")
+        attr = _attrs(_at(table.row_classes, i))
+        classes, titles = _at(table.cell_classes, i, ()), _at(table.cell_titles, i, ())
+        cells = "".join(
+            f"<td{_attrs(_at(classes, j), _at(titles, j))}>{escape(c)}</td>"
+            for j, c in enumerate(row)
+        )
+        parts.append(f"<tr{attr}>{cells}</tr>")
     parts.append("</tbody></table></div>")
     return "\n".join(parts)
 
@@ -59,8 +97,9 @@ def _block(block: Block, images: Mapping[str, bytes]) -> str:
         return f"<p{cls}>{escape(block.text)}</p>"
     if isinstance(block, Image):
         data = base64.b64encode(images[block.path]).decode("ascii")
+        alt = block.alt or block.caption
         return (
-            f'<figure><img src="data:image/png;base64,{data}" alt="{escape(block.caption)}">'
+            f'<figure><img src="data:image/png;base64,{data}" alt="{escape(alt)}">'
             f"<figcaption>{escape(block.caption)}</figcaption></figure>"
         )
     if isinstance(block, Table):

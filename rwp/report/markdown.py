@@ -36,6 +36,9 @@ def _table(table: Table) -> list[str]:
         lines += [f"*{_cell(table.caption)}*", ""]
     lines.append("| " + " | ".join(_cell(h) for h in table.header) + " |")
     lines.append("|" + "|".join("---" for _ in table.header) + "|")
+    if table.groups:
+        cells = [cell for label, span in table.groups for cell in [label] + [""] * (span - 1)]
+        lines.append("| " + " | ".join(_cell(c) for c in cells) + " |")
     lines += ["| " + " | ".join(_cell(c) for c in row) + " |" for row in table.rows]
     return lines
 
@@ -52,7 +55,8 @@ def _block(block: Block) -> list[str]:
         return [text]
     if isinstance(block, Image):
         caption = escape(block.caption)
-        return [f"![{caption}]({block.path})", "", f"*{caption}*"]
+        alt = escape(block.alt) if block.alt else caption
+        return [f"![{alt}]({block.path})", "", f"*{caption}*"]
     if isinstance(block, Table):
         return _table(block)
     if isinstance(block, Fields):

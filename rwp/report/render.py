@@ -23,7 +23,13 @@ from rwp.report.figures import (
 )
 from rwp.report.html import to_html
 from rwp.report.markdown import to_markdown
-from rwp.report.results import ReportInputError, load_claims, load_deviations, load_experiments
+from rwp.report.results import (
+    ReportInputError,
+    load_claim_statements,
+    load_claims,
+    load_deviations,
+    load_experiments,
+)
 from rwp.report.sections import Inputs, build_document
 
 MARKDOWN_NAME = "REPORT.md"
@@ -98,7 +104,8 @@ def render_report(
         The results folder (``results/``): experiment folders with ``manifest.json``, and
         optionally ``claims.csv``.
     experiments_dir : Path
-        The specs folder (``experiments/``), read for ``deviations.yaml`` (optional).
+        The specs folder (``experiments/``), read for ``deviations.yaml`` and for the claims'
+        statements in ``claims.yaml`` (both optional).
     rendered : sequence of RenderedComparison, optional
         The side-by-side figures of this tree, already rendered
         (:meth:`PendingComparisons.result`); rendered here when not given.
@@ -124,6 +131,7 @@ def render_report(
         deviations=load_deviations(Path(experiments_dir)),
         comparisons=comps,
         comparison_dir=FIGURES_DIR,
+        statements=load_claim_statements(Path(experiments_dir)),
     )
     blocks = build_document(inputs)
     comparison_files = {}

@@ -209,3 +209,21 @@ def load_deviations(experiments_dir: Path) -> list[dict[str, Any]] | None:
         if not isinstance(entry, Mapping):
             raise ReportInputError(f"{path}: entry {i} must be a mapping")
     return [dict(entry) for entry in data]
+
+
+def load_claim_statements(experiments_dir: Path) -> dict[str, str] | None:
+    """``{claim id: statement}`` of ``experiments/claims.yaml`` in file order (None if absent).
+
+    Read with the claims loader :func:`rwp.claims.load_claims` (safe YAML, validated); a
+    malformed file raises :class:`ReportInputError` with its one-line message.
+    """
+    path = Path(experiments_dir) / "claims.yaml"
+    if not path.is_file():
+        return None
+    from rwp.claims import ClaimsError, load_claims  # only where the report shows claims
+
+    try:
+        claims = load_claims(path)
+    except ClaimsError as exc:
+        raise ReportInputError(str(exc)) from None
+    return {claim.id: claim.statement for claim in claims.claims}
