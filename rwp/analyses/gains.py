@@ -30,6 +30,7 @@ import numpy as np
 import pandas as pd
 from matplotlib.colors import LogNorm
 from matplotlib.figure import Figure
+from matplotlib.ticker import LogFormatter
 from numpy.typing import NDArray
 from pydantic import Field, model_validator
 from scipy.optimize import differential_evolution
@@ -381,26 +382,68 @@ def optimum_table(
     return pd.DataFrame(rows)
 
 
+#: Fixed layout of the landscape figure, in inches: per panel, the margin left of it (y
+#: label), its width, the gap to its colour bar, the bar's width and the room right of the
+#: bar (tick labels and the objective's label); the title room above, the height and the
+#: room below (x label).
+LANDSCAPE_INCHES = {
+    "left": 0.75,
+    "panel_w": 3.3,
+    "gap": 0.12,
+    "bar_w": 0.15,
+    "right": 1.05,
+    "top": 0.35,
+    "panel_h": 2.7,
+    "bottom": 0.55,
+}
+
+
+class _PlainLogFormatter(LogFormatter):
+    """Colour-bar tick labels on a log scale as plain numbers (``0.006``, ``0.9``): the
+    ticks :class:`~matplotlib.ticker.LogFormatter` labels, without mathtext."""
+
+    def __call__(self, x: float, pos: int | None = None) -> str:
+        return f"{x:.3g}" if super().__call__(x, pos) else ""
+
+
+def _landscape_axes(fig: Figure, rows: int, cols: int) -> list[list[tuple]]:
+    """Per cell ``(panel rect, colour-bar rect)`` in figure fractions (a fixed layout:
+    no constrained layout, and every colour bar's label inside the figure)."""
+    g = LANDSCAPE_INCHES
+    width, height = fig.get_size_inches()
+    cell_w = g["left"] + g["panel_w"] + g["gap"] + g["bar_w"] + g["right"]
+    cell_h = g["top"] + g["panel_h"] + g["bottom"]
+    out = []
+    for r in range(rows):
+        bottom = height - (r + 1) * cell_h + g["bottom"]
+        row = []
+        for c in range(cols):
+            left = c * cell_w + g["left"]
+            bar = left + g["panel_w"] + g["gap"]
+            row.append(
+                (
+                    (left / width, bottom / height, g["panel_w"] / width, g["panel_h"] / height),
+                    (bar / width, bottom / height, g["bar_w"] / width, g["panel_h"] / height),
+                )
+            )
+        out.append(row)
+    return out
+
+
 def landscape_figure(config: GainsConfig, landscape: pd.DataFrame, table: pd.DataFrame) -> Figure:
     """Cost over ``(q21, q22)`` per case (rows) and objective (columns), log colour scale;
     grey where infeasible; star: optimum; cross: the paper's gains."""
     l1, l2 = config.landscape.log10_q21.values(), config.landscape.log10_q22.values()
     nc, no = len(config.cases), len(config.objectives)
-    width, height = 4.6 * no + 0.4, 3.4 * nc + 0.4
-    fig = Figure(figsize=(width, height))
-    fig.subplots_adjust(
-        left=0.7 / width,
-        right=1 - 0.1 / width,
-        bottom=0.5 / height,
-        top=1 - 0.35 / height,
-        wspace=0.45,
-        hspace=0.4,
-    )
-    axes = fig.subplots(nc, no, squeeze=False)
+    g = LANDSCAPE_INCHES
+    width = no * (g["left"] + g["panel_w"] + g["gap"] + g["bar_w"] + g["right"])
+    fig = Figure(figsize=(width, nc * (g["top"] + g["panel_h"] + g["bottom"])))
+    rects = _landscape_axes(fig, nc, no)
     for r, case in enumerate(config.cases):
         sel = landscape[landscape["case"] == case.label]
         for c, name in enumerate(config.objectives):
-            ax = axes[r][c]
+            panel, bar = rects[r][c]
+            ax = fig.add_axes(panel)
             z = np.full((l1.size, l2.size), np.nan)
             z[sel["i_q21"], sel["i_q22"]] = sel[f"cost_{name}"].to_numpy()
             z = np.where(np.isfinite(z), z, np.nan)
@@ -420,7 +463,17 @@ def landscape_figure(config: GainsConfig, landscape: pd.DataFrame, table: pd.Dat
                     norm=norm,
                     cmap="viridis",
                 )
-                fig.colorbar(mesh, ax=ax, label=OBJECTIVES[name].description)
+                cbar = fig.colorbar(mesh, cax=fig.add_axes(bar))
+                cbar.set_label(OBJECTIVES[name].description)
+                # plain-text tick labels (no mathtext layout), a subset of the minor ticks
+                for axis_formatter in (
+                    cbar.ax.yaxis.set_major_formatter,
+                    cbar.ax.yaxis.set_minor_formatter,
+                ):
+                    axis_formatter(
+                        _PlainLogFormatter(labelOnlyBase=False, minor_thresholds=(2, 0.5))
+                    )
+                cbar.ax.tick_params(which="both", labelsize=8)
             else:
                 ax.text(
                     0.5,
