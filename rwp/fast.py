@@ -415,11 +415,16 @@ def warm() -> bool:
     types the simulators pass, so that a later process only loads the cache.
 
     Runs a tiny batch through each kernel: single-thread and ``prange`` variants of the
-    trajectory and the metrics kernels (with and without the x2 band). Returns False,
-    doing nothing, where numba is not installed.
+    trajectory and the metrics kernels (with and without the x2 band), and one interval
+    of the continuous reference (``rwp.reference.zoh_interval``'s compiled DOP853).
+    Returns False, doing nothing, where numba is not installed.
     """
     if not HAVE_NUMBA:
         return False
+    from rwp.reference import zoh_interval  # imports this module
+
+    one = np.ones(1)
+    zoh_interval(0.1 * one, 0.0 * one, one, 78.4 * one, 1.08 * one, 1e-3 * one)
     big = max(2, -(-fast_kernels.SERIAL_BELOW // 100))  # runs of 100 samples at the threshold
     for runs in (1, big):
         x0 = np.tile([0.1, 0.0], (runs, 1))

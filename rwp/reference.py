@@ -31,6 +31,12 @@ components, which would let one run's local error exceed the stated tolerance by
 ``atol`` on each step. Time is normalised per run, ``tau = t / Ts``, so runs with different
 ``Ts`` share one integration over ``tau`` in ``[k, k+1]``.
 
+Over one sample interval under the hold, the flow is computed by ``scipy.integrate.DOP853``
+stepped directly (``integrator="scipy"``) or, where numba is installed (``"auto"``, the
+default), by the same algorithm compiled (``rwp.fast_kernels.zoh_dop853``: scipy's tableau,
+error estimate and step-size control; equal to scipy's to rounding). The per-call overhead of
+the scipy solver object, about 0.1 ms per interval, was most of the reference's cost.
+
 Under the hold the wheel equation ``theta'' = c u`` has the exact solution
 ``w(t) = w(k Ts) + c u_k (t - k Ts)``, which is used directly (with the continuous law it is
 integrated with the other states).
@@ -45,6 +51,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.integrate import BDF, DOP853, LSODA, RK23, RK45, Radau, solve_ivp
 
 from rwp import controllers
+from rwp.fast import fast_kernels
 from rwp.metrics import Band, overshoot_pct, settling_time
 from rwp.model import Plant
 from rwp.simulate import DIVERGENCE_THRESHOLD, Trajectories, _batch, plant_batch
@@ -55,6 +62,8 @@ DEFAULT_METHOD = "DOP853"
 #: The ``solve_ivp`` methods by name (the solver classes that :func:`zoh_interval` steps).
 SOLVERS = {"RK23": RK23, "RK45": RK45, "DOP853": DOP853, "Radau": Radau, "BDF": BDF,
            "LSODA": LSODA}  # fmt: skip
+#: ``zoh_interval`` integrators: the compiled DOP853 where available, or scipy's.
+INTEGRATORS = ("auto", "compiled", "scipy")
 #: The default settling band (2 % of |x1(0)|), as in :func:`rwp.metrics.summarise`.
 DEFAULT_BAND = Band()
 
@@ -187,16 +196,33 @@ def zoh_interval(
     rtol: float = DEFAULT_RTOL,
     atol: float = DEFAULT_ATOL,
     method: str = DEFAULT_METHOD,
+    integrator: str = "auto",
 ) -> tuple[NDArray, NDArray, NDArray]:
     """Flow of eq. (2) over one sample interval with ``u`` held, for a batch of runs.
 
     Integrates ``dx/dtau = Ts (x2, a sin x1 - b u)`` over ``tau`` in ``[0, 1]`` as one ODE
     system. Returns ``(x1, x2, ok)``; ``ok`` is False for runs whose integration failed
     (each run is retried alone when the batch fails, so one bad run does not spoil others).
+    ``integrator``: ``"scipy"`` steps ``scipy.integrate``'s solver ``method``; ``"compiled"``
+    runs :func:`rwp.fast_kernels.zoh_dop853` (``method`` DOP853 only; needs numba);
+    ``"auto"`` = compiled where it applies, else scipy.
     """
+    if integrator not in INTEGRATORS:
+        raise ValueError(f"integrator must be one of {INTEGRATORS}, got {integrator!r}")
     m = x1.size
     scale = np.sqrt(2.0 * m)
-    ts_a, ts_bu = Ts * a, Ts * b * u
+    with np.errstate(all="ignore"):
+        ts_a, ts_bu = Ts * a, Ts * b * u
+    compiled = _use_compiled(integrator, method, rtol / scale)
+    if compiled:
+        y, ok = fast_kernels.zoh_dop853(
+            np.concatenate([x1, x2]), np.ascontiguousarray(Ts, dtype=float),
+            np.ascontiguousarray(ts_a, dtype=float), np.ascontiguousarray(ts_bu, dtype=float),
+            rtol / scale, atol / scale, *_DOP853_TABLEAU,
+        )  # fmt: skip
+        if ok:
+            return y[:m], y[m:], np.isfinite(y[:m]) & np.isfinite(y[m:])
+        return _one_by_one(x1, x2, u, a, b, Ts, rtol, atol, method, integrator)
 
     def rhs(_tau: float, y: NDArray) -> NDArray:
         return np.concatenate((Ts * y[m:], ts_a * np.sin(y[:m]) - ts_bu))
@@ -213,14 +239,43 @@ def zoh_interval(
     if solver.status == "finished":
         y = solver.y
         return y[:m], y[m:], np.isfinite(y[:m]) & np.isfinite(y[m:])
+    return _one_by_one(x1, x2, u, a, b, Ts, rtol, atol, method, integrator)
+
+
+#: DOP853's tableau and error-estimator exponent as ``zoh_dop853`` takes them.
+_DOP853_TABLEAU = (
+    np.ascontiguousarray(DOP853.A, dtype=float),
+    np.ascontiguousarray(DOP853.B, dtype=float),
+    np.ascontiguousarray(DOP853.C, dtype=float),
+    np.ascontiguousarray(DOP853.E3, dtype=float),
+    np.ascontiguousarray(DOP853.E5, dtype=float),
+    -1.0 / (DOP853.error_estimator_order + 1),
+)
+
+
+def _use_compiled(integrator: str, method: str, rtol: float) -> bool:
+    """Whether ``zoh_interval`` runs the compiled DOP853 (scipy raises a ``rtol`` below
+    100 machine epsilons to that floor with a warning; such calls are left to scipy)."""
+    if integrator == "scipy":
+        return False
+    usable = fast_kernels is not None and method == "DOP853"
+    if integrator == "compiled" and not usable:
+        raise ValueError("integrator 'compiled' needs numba and method 'DOP853'")
+    return usable and rtol >= 100 * np.finfo(float).eps
+
+
+def _one_by_one(x1, x2, u, a, b, Ts, rtol, atol, method, integrator):
+    """``zoh_interval`` run by run, after the batch failed (one bad run fails only itself)."""
+    m = x1.size
     if m == 1:
         return np.full(1, np.nan), np.full(1, np.nan), np.zeros(1, dtype=bool)
     n1, n2, ok = np.empty(m), np.empty(m), np.empty(m, dtype=bool)
     for i in range(m):
         s = slice(i, i + 1)
         n1[s], n2[s], ok[s] = zoh_interval(
-            x1[s], x2[s], u[s], a[s], b[s], Ts[s], rtol=rtol, atol=atol, method=method
-        )
+            x1[s], x2[s], u[s], a[s], b[s], Ts[s], rtol=rtol, atol=atol, method=method,
+            integrator=integrator,
+        )  # fmt: skip
     return n1, n2, ok
 
 
@@ -236,6 +291,7 @@ def sampled_reference(
     atol: float = DEFAULT_ATOL,
     method: str = DEFAULT_METHOD,
     divergence_threshold: float = DIVERGENCE_THRESHOLD,
+    integrator: str = "auto",
 ) -> Trajectories:
     """Core of :func:`simulate_reference` for an arbitrary ``control`` and per-run ``N``.
 
@@ -281,6 +337,7 @@ def sampled_reference(
                 rtol=rtol,
                 atol=atol,
                 method=method,
+                integrator=integrator,
             )
         else:
             n1 = np.full(step.size, np.nan)
@@ -299,6 +356,7 @@ def sampled_reference(
                     rtol=rtol,
                     atol=atol,
                     method=method,
+                    integrator=integrator,
                 )
         with np.errstate(all="ignore"):
             nw = w[step, k] + Ts[step] * c[step] * us
@@ -337,6 +395,7 @@ def simulate_reference(
     atol: float = DEFAULT_ATOL,
     method: str = DEFAULT_METHOD,
     divergence_threshold: float = DIVERGENCE_THRESHOLD,
+    integrator: str = "auto",
 ) -> Trajectories:
     """The sampled controller on the continuous plant eq. (2), input held over each sample.
 
@@ -356,6 +415,9 @@ def simulate_reference(
         ``solve_ivp`` method (default ``DOP853``).
     divergence_threshold : float
         A state beyond this magnitude counts as diverged.
+    integrator : {"auto", "compiled", "scipy"}
+        How each interval is integrated (see :func:`zoh_interval`); the same method and
+        tolerances either way.
 
     Returns
     -------
@@ -381,6 +443,7 @@ def simulate_reference(
         atol=atol,
         method=method,
         divergence_threshold=divergence_threshold,
+        integrator=integrator,
     )
 
 

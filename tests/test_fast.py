@@ -350,7 +350,7 @@ def test_warm_compiles_the_kernels_the_simulators_call(monkeypatch):
 
     called = set()
     for name in ("trajectories_kernel", "trajectories_kernel_serial", "metrics_kernel",
-                 "metrics_kernel_serial"):  # fmt: skip
+                 "metrics_kernel_serial", "zoh_dop853"):  # fmt: skip
         kernel = getattr(fast_kernels, name)
 
         def spy(*args, _kernel=kernel, _name=name):
@@ -360,4 +360,4 @@ def test_warm_compiles_the_kernels_the_simulators_call(monkeypatch):
         monkeypatch.setattr(fast_kernels, name, spy)
     assert fast.warm() is True
     assert called == {"trajectories_kernel", "trajectories_kernel_serial", "metrics_kernel",
-                      "metrics_kernel_serial"}  # fmt: skip
+                      "metrics_kernel_serial", "zoh_dop853"}  # fmt: skip

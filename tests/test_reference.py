@@ -6,11 +6,13 @@ import numpy as np
 import pytest
 from scipy.linalg import expm
 
+from rwp.fast import HAVE_NUMBA
 from rwp.metrics import Band, overshoot_pct, settling_time
-from rwp.reference import compare, simulate_continuous_law, simulate_reference
+from rwp.reference import compare, simulate_continuous_law, simulate_reference, zoh_interval
 from rwp.simulate import simulate
 
 K1, K2 = 3500.0, 135.0
+INTEGRATORS = ["scipy", *(["compiled"] if HAVE_NUMBA else [])]
 
 
 def _zoh_matrices(A: np.ndarray, B: np.ndarray, Ts: float) -> tuple[np.ndarray, np.ndarray]:
@@ -22,7 +24,8 @@ def _zoh_matrices(A: np.ndarray, B: np.ndarray, Ts: float) -> tuple[np.ndarray, 
     return E[:n, :n], E[:n, n:]
 
 
-def test_double_integrator_zoh_is_exact_with_saturation():
+@pytest.mark.parametrize("integrator", INTEGRATORS)
+def test_double_integrator_zoh_is_exact_with_saturation(integrator):
     # a = 0: x1' = x2, x2' = -b u; with u held, x2 and x1 are polynomials in t (exact).
     b, c, Ts, U = 1.08, 198.0, 1e-3, 10.0
     x0 = np.array([[0.3, -0.5], [0.01, 0.2]])
@@ -34,6 +37,7 @@ def test_double_integrator_zoh_is_exact_with_saturation():
         options={"scaling": "ref8"},
         plant={"a": 0.0, "b": b, "c": c, "Ts": Ts},
         u_bound=U,
+        integrator=integrator,
     )
     x = x0.copy()
     w = np.zeros(2)
@@ -48,12 +52,13 @@ def test_double_integrator_zoh_is_exact_with_saturation():
     assert np.any(np.abs(ref.u) >= U)  # saturation was active
 
 
-def test_small_angle_matches_exact_linear_zoh():
+@pytest.mark.parametrize("integrator", INTEGRATORS)
+def test_small_angle_matches_exact_linear_zoh(integrator):
     # |x1| ~ 1e-6: sin x1 = x1 to relative 1e-13, so the plant is linear and the ZOH exact.
     a, b, Ts = 78.4, 1.08, 1e-3
     x0 = np.array([[1e-6, 0.0], [-2e-6, 1e-5]])
     n = 400
-    ref = simulate_reference("lyapunov", x0, n, options={"scaling": "ref8"})
+    ref = simulate_reference("lyapunov", x0, n, options={"scaling": "ref8"}, integrator=integrator)
     A = np.array([[0.0, 1.0], [a, 0.0]])
     B = np.array([[0.0], [-b]])
     Phi, Gam = _zoh_matrices(A, B, Ts)
@@ -146,7 +151,43 @@ def test_compare_with_one_diverged_run_is_inf():
     assert np.isnan(compare(bad, bad)["ref_d_settling_time_s"][0])
 
 
+@pytest.mark.skipif(not HAVE_NUMBA, reason="numba not installed")
+@pytest.mark.parametrize("Ts", [1e-3, 5e-2, 0.3])
+def test_compiled_interval_equals_scipy_to_rounding(Ts):
+    """Large angles and rates (nonlinear), and long intervals that take several steps
+    with rejections: the compiled DOP853 follows scipy's steps, so the two agree to
+    rounding, far inside the tolerance."""
+    rng = np.random.default_rng(7)
+    m = 6
+    x1, x2 = rng.uniform(-1.5, 1.5, m), rng.uniform(-5.0, 5.0, m)
+    u, a, b = rng.uniform(-10, 10, m), np.full(m, 78.4), np.full(m, 1.08)
+    T = np.full(m, Ts)
+    s1, s2, ok_s = zoh_interval(x1, x2, u, a, b, T, integrator="scipy")
+    c1, c2, ok_c = zoh_interval(x1, x2, u, a, b, T, integrator="compiled")
+    assert ok_s.all() and ok_c.all()
+    np.testing.assert_allclose(c1, s1, rtol=1e-13, atol=1e-15)
+    np.testing.assert_allclose(c2, s2, rtol=1e-13, atol=1e-15)
+    # and both are the flow to the stated tolerance: a much tighter scipy run agrees
+    t1, t2, _ = zoh_interval(x1, x2, u, a, b, T, rtol=1e-13, atol=1e-15, integrator="scipy")
+    np.testing.assert_allclose(c1, t1, rtol=1e-10, atol=1e-12)
+    np.testing.assert_allclose(c2, t2, rtol=1e-10, atol=1e-12)
+
+
+@pytest.mark.parametrize("integrator", INTEGRATORS)
+def test_a_failing_run_fails_alone(integrator):
+    # run 1: Ts b u overflows to inf, so no step size passes the error test
+    ones = np.ones(3)
+    u, b, Ts = np.array([1.0, 1e308, 1.0]), np.array([1.08, 10.0, 1.08]), np.array([1e-3, 1, 1e-3])
+    n1, n2, ok = zoh_interval(
+        np.array([0.1, 0.1, -0.2]), np.zeros(3), u, 78.4 * ones, b, Ts, integrator=integrator
+    )
+    np.testing.assert_array_equal(ok, [True, False, True])
+    assert np.isfinite(n1[[0, 2]]).all() and np.isfinite(n2[[0, 2]]).all()
+
+
 def test_bad_arguments():
+    with pytest.raises(ValueError, match="integrator"):
+        simulate_reference("ioc", [[0.1, 0.0]], 5, integrator="euler")
     with pytest.raises(ValueError, match="n_samples"):
         simulate_reference("ioc", [[0.1, 0.0]], 0)
     with pytest.raises(ValueError, match="u_bound"):
