@@ -223,10 +223,14 @@ def test_comparisons_rendered_in_workers_give_the_same_report(rendered, tmp_path
     with start_comparisons(copy, jobs=2) as pending:
         parallel = pending.result()
     serial = start_comparisons(copy).result()
-    assert [c.key for c in parallel] == [c.key for c in serial] == [
-        "fig2_comparison",
-        "fig3_comparison",
-    ]
+    assert (
+        [c.key for c in parallel]
+        == [c.key for c in serial]
+        == [
+            "fig2_comparison",
+            "fig3_comparison",
+        ]
+    )
     assert [c.files for c in parallel] == [c.files for c in serial]
     md2, html2 = render_report(copy, experiments, rendered=parallel)
     assert unescape(md2.read_text()) == md
