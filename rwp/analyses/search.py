@@ -30,6 +30,7 @@ from typing import Annotated, Any, Literal
 import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
+from matplotlib.image import NonUniformImage
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from rwp.analyses.registry import AnalysisContext, AnalysisDef, AnalysisOutput, register
@@ -293,14 +294,30 @@ def setup_columns(grid: Grid, flat: np.ndarray) -> dict[str, np.ndarray]:
     }
 
 
+def _outer_edges(centres: np.ndarray) -> tuple[float, float]:
+    """The outer cell edges of sorted cell centres (half a neighbour gap beyond each end)."""
+    if len(centres) < 2:
+        return float(centres[0]) - 0.5, float(centres[0]) + 0.5
+    return (float(centres[0] - (centres[1] - centres[0]) / 2),
+            float(centres[-1] + (centres[-1] - centres[-2]) / 2))  # fmt: skip
+
+
 def _map_figure(grid: Grid, best: np.ndarray, n_claims: int, plant: Plant) -> Figure:
     fig = Figure(figsize=(7.5, 4.8))
     ax = fig.add_subplot()
     finite = np.isfinite(grid.u_bound)
     xs = np.arange(len(grid.u_bound))
-    mesh = ax.pcolormesh(xs, grid.x1_0_deg, best, shading="nearest", cmap="viridis",
-                         vmin=0, vmax=n_claims)  # fmt: skip
-    fig.colorbar(mesh, ax=ax, label=f"claims reproduced (best over the other axes, of {n_claims})")
+    ys = grid.x1_0_deg
+    # one image with a cell per grid point (the x1(0) axis is not evenly spaced), drawn
+    # and written as one raster instead of a mesh of cells
+    extent = (-0.5, len(xs) - 0.5, *_outer_edges(ys))
+    image = NonUniformImage(ax, interpolation="nearest", cmap="viridis", extent=extent)
+    image.set_data(xs, ys, best)
+    image.set_clim(0, n_claims)
+    ax.add_image(image)
+    ax.set_xlim(extent[0], extent[1])
+    ax.set_ylim(extent[2], extent[3])
+    fig.colorbar(image, ax=ax, label=f"claims reproduced (best over the other axes, of {n_claims})")
     limit = np.degrees([plant.holding_limit(u) for u in grid.u_bound[finite]])
     ax.plot(xs[finite], limit, color="white", lw=1.5, label="holding limit asin(bU/a)")
     labels = [f"{u:g}" if np.isfinite(u) else "none" for u in grid.u_bound]
