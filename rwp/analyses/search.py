@@ -469,5 +469,6 @@ register(
         config_model=SearchConfig,
         run=run,
         description="Reconstruction search over the readings the paper leaves open",
+        input_files=("claims.yaml",),
     )
 )
