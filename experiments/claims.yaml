@@ -287,6 +287,65 @@ claims:
     setups: [as_printed, reading]
     tolerance_note: "Equality, with 1 % for truncating the infinite sum at N samples."
 
+  # The same theory statements under one more reading: Q replaced by the symmetric positive
+  # definite matrix with the printed second row (eq. (33) uses only q21 and q22, so the control
+  # law is the same; results/theory/ builds it). Added after the printed-Q claims, with the
+  # same pre-set rules (exact; Lemma 3: 1 %), to separate what fails because the printed Q is
+  # not symmetric from what fails for any Q.
+  - id: q_sym_equivalent_exists
+    where:
+      section: "Section 3, Definition 1, after eq. (8b)"
+      quote: "being Q a symmetry positive definite matrix, i.e., Q = Q^T > 0"
+    statement: "A symmetric positive definite Q gives the same control law eq. (33) as the printed Q."
+    source: {kind: summary, analysis: theory_checks, key: q_sym_positive_definite}
+    compare: {op: eq, value: true}
+    setups: [reading]
+    tolerance_note: "Exact: the smallest eigenvalue of the constructed Q is positive or not."
+
+  - id: lemma2_v_decreases_qsym
+    where:
+      section: "Section 3.2, Lemma 2, eq. (23)"
+      quote: "Delta V = 1/2 (f~^T Q f~ - x^T Q x) - ||w||^2 < 0"
+    statement: "V = 1/2 x^T Q x with the symmetric equivalent Q decreases at every step of the closed loop."
+    source:
+      kind: summary
+      analysis: theory_checks
+      keys:
+        - {setup: reading, key: lemma2_frac_dV_nonneg_printed_qsym, label: printed}
+        - {setup: reading, key: lemma2_frac_dV_nonneg_printed_unsat_qsym, label: printed_unsat}
+        - {setup: reading, key: lemma2_frac_dV_nonneg_stabilised_qsym, label: stabilised}
+        - {setup: reading, key: lemma2_frac_dV_nonneg_stabilised_unsat_qsym, label: stabilised_unsat}
+    compare: {op: eq, value: 0.0}
+    setups: [reading]
+    tolerance_note: "Exact: the fraction of steps with Delta V >= 0 must be zero."
+
+  - id: ineq12_holds_qsym
+    where:
+      section: "Section 3, Definition 2, inequality (12)"
+      quote: "(f + g beta)^T Q (f + g beta) <= x^T Q x"
+    statement: "Inequality (12) with the symmetric equivalent Q holds at every state of the checked grid."
+    source: {kind: summary, analysis: theory_checks, key: ineq12_violation_fraction_qsym}
+    compare: {op: eq, value: 0.0}
+    setups: [reading]
+    tolerance_note: "Exact: the fraction of grid states violating (12) must be zero."
+
+  - id: lemma3_cost_equals_v0_qsym
+    where:
+      section: "Section 3.3, Lemma 3"
+      quote: "the optimal solution for the functional cost is F* = V(x0)"
+    statement: "The cost eq. (24) with the symmetric equivalent Q accumulated along the closed loop equals V(x0)."
+    source:
+      kind: summary
+      analysis: theory_checks
+      keys:
+        - {setup: reading, key: lemma3_cost_over_V0_printed_qsym, label: printed}
+        - {setup: reading, key: lemma3_cost_over_V0_printed_unsat_qsym, label: printed_unsat}
+        - {setup: reading, key: lemma3_cost_over_V0_stabilised_qsym, label: stabilised}
+        - {setup: reading, key: lemma3_cost_over_V0_stabilised_unsat_qsym, label: stabilised_unsat}
+    compare: {op: approx, value: 1.0, rel: 0.01}
+    setups: [reading]
+    tolerance_note: "Equality, with 1 % for truncating the infinite sum at N samples."
+
   - id: gas_ioc_runs
     where:
       section: "Section 3.2 (Lemma 2) and Section 4.2"
