@@ -19,6 +19,24 @@ from numpy.typing import ArrayLike, NDArray
 BAND_KINDS = ("relative", "absolute")
 DID_NOT_SETTLE = np.inf
 
+#: The columns :func:`summarise` returns, in its order (the metric columns of metrics.csv).
+SUMMARY_COLUMNS = (
+    "settling_time_s",
+    "settling_samples",
+    "settled",
+    "overshoot_pct",
+    "x2_settling_time_s",
+    "peak_abs_u",
+    "frac_at_bound",
+    "ise_x1",
+    "iae_x1",
+    "final_abs_x1",
+    "final_wheel_speed",
+    "peak_abs_wheel_speed",
+    "fell",
+    "diverged",
+)
+
 
 @dataclass(frozen=True)
 class Band:

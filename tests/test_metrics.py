@@ -6,6 +6,7 @@ import control
 import numpy as np
 import pytest
 
+from rwp import metrics
 from rwp.metrics import (
     Band,
     fell,
@@ -241,6 +242,7 @@ def test_summarise_columns_and_consistency():
     traj = simulate("ioc", [[0.12, 0.0], [0.05, 0.0], [1.0, 0.0]], 1000, u_bound=10.0)
     m = summarise(traj)
     assert list(m) == SUMMARY_COLUMNS
+    assert list(metrics.SUMMARY_COLUMNS) == SUMMARY_COLUMNS
     for col in m.values():
         assert np.shape(col) == (3,)
     settled = m["settled"]

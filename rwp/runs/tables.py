@@ -16,6 +16,7 @@ import numpy as np
 import pandas as pd
 
 from rwp import controllers
+from rwp.metrics import SUMMARY_COLUMNS
 
 FLOAT_FORMAT = "%.10g"
 
@@ -40,22 +41,7 @@ SETUP_COLUMNS = (
     "holding_limit_deg",
 )
 #: Columns of ``rwp.metrics.summarise``, in its order.
-METRIC_COLUMNS = (
-    "settling_time_s",
-    "settling_samples",
-    "settled",
-    "overshoot_pct",
-    "x2_settling_time_s",
-    "peak_abs_u",
-    "frac_at_bound",
-    "ise_x1",
-    "iae_x1",
-    "final_abs_x1",
-    "final_wheel_speed",
-    "peak_abs_wheel_speed",
-    "fell",
-    "diverged",
-)
+METRIC_COLUMNS = SUMMARY_COLUMNS
 #: Columns of ``rwp.reference.compare``, present where the reference is on.
 REFERENCE_COLUMNS = (
     "ref_settling_time_s",
