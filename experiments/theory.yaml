@@ -26,3 +26,15 @@ config:
     radius_max_exp: 0.0
     n_radii: 33
     n_angles: 720
+  lemma3:
+    n_samples: 3000          # 3 s: V(x_N)/V(x0) < 1e-12 is required to count a run converged
+    converged_tol: 1.0e-12
+    kappa: {start: 0.0, stop: 1.5, step: 0.01}
+    kappa_setups: [printed_unsat, stabilised_unsat]
+    q11: {lo_factor: 1.0001, hi: 1.0e+13, n: 81}
+    lemma2_setups:
+      - {name: printed, x1_0: 76.0, unit: deg, u_bound: 10.0, n_samples: 1000}
+      - {name: printed_unsat, x1_0: 76.0, unit: deg, u_bound: null, n_samples: 1000}
+      - {name: stabilised, x1_0: 0.12, unit: rad, u_bound: 10.0, n_samples: 1000}
+      - {name: reconstructed, x1_0: 75.0, unit: deg, u_bound: 85.0, q21: 32.0e+6, n_samples: 1000}
+      - {name: reconstructed_q30e6, x1_0: 75.0, unit: deg, u_bound: 85.0, q21: 30.0e+6, n_samples: 1000}

@@ -25,6 +25,11 @@ def out():
                 {"name": "unsat", "x1_0": 0.12, "unit": "rad", "u_bound": None, "n_samples": 400},
             ],
             "grid": {"n": 61, "n_radii": 5, "n_angles": 180},
+            "lemma3": {
+                "n_samples": 800,
+                "kappa": {"start": 0.5, "stop": 1.0, "step": 0.25},
+                "q11": {"n": 5},
+            },
         }
     )
     return get("theory_checks").run(cfg, AnalysisContext(ROOT / "results", Path("t.yaml")))
@@ -44,7 +49,10 @@ def test_summary_is_strict_json_with_documented_keys(out):
         "final_wheel_speed_sat",
     ]:
         assert key in s, key
-    assert set(out.tables) == {"q_matrices", "lemma_checks", "ineq12_grid", "ineq12_rings"}
+    assert set(out.tables) == {
+        "q_matrices", "lemma_checks", "ineq12_grid", "ineq12_rings", "cost_decomposition",
+        "kappa_curve", "kappa_minimum", "q11_dependence", "lemma2_law",
+    }  # fmt: skip
 
 
 def test_printed_q_fails_and_symmetric_equivalent_holds(out):

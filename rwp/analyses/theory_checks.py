@@ -59,6 +59,7 @@ from matplotlib.figure import Figure
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from rwp import theory
+from rwp.analyses.lemma3 import Lemma3Config, run_lemma3
 from rwp.analyses.registry import AnalysisContext, AnalysisDef, AnalysisOutput, register
 from rwp.analyses.ts_study import power_of_ten_ticks
 from rwp.controllers.ioc import APPENDIX_Q
@@ -120,6 +121,7 @@ class TheoryConfig(_Strict):
     plant: PlantSpec = PlantSpec()
     setups: Annotated[list[SetupConfig], Field(min_length=1)]
     grid: GridConfig = GridConfig()
+    lemma3: Lemma3Config = Lemma3Config()
 
     @model_validator(mode="after")
     def _check(self) -> TheoryConfig:
@@ -145,6 +147,12 @@ def _q_matrices(cfg: TheoryConfig, model: dict[str, float]) -> tuple[dict[str, n
     if not np.isfinite(q11):  # no q11 gives a linearised decrease: take 2x the PD bound
         q11 = 2.0 * interval["pd_bound"]
     return {"printed": Qp, "qsym": theory.symmetric_equivalent(q11, q21, q22)}, interval
+
+
+def _q11_for(q21: float, q22: float, model: dict[str, float]) -> float:
+    """The ``q11`` of the symmetric equivalent for ``q21`` (as :func:`_q_matrices` picks it)."""
+    interval = theory.q11_decrease_interval(q21, q22, model)
+    return interval["best"] if np.isfinite(interval["best"]) else 2.0 * interval["pd_bound"]
 
 
 def run_theory_checks(cfg: TheoryConfig, ctx: AnalysisContext) -> AnalysisOutput:
@@ -323,12 +331,20 @@ def run_theory_checks(cfg: TheoryConfig, ctx: AnalysisContext) -> AnalysisOutput
         "lyapunov_along": "V(x_k) = 1/2 x^T Q x along the runs, for the printed Q and Q_sym "
         "(log scale; dotted: -V where V is negative, possible only for an indefinite Q).",
     }
+    # Lemma 3 decomposition, kappa curve, q11 dependence, Lemma 2's law (rwp.analyses.lemma3)
+    l3_tables, l3_figures, l3_summary, l3_captions = run_lemma3(
+        cfg.lemma3, list(cfg.setups), Qs, model, lambda q: _q11_for(q, q22, model)
+    )
+    summary.update(l3_summary)
+    figures.update(l3_figures)
+    captions.update(l3_captions)
     return AnalysisOutput(
         tables={
             "q_matrices": pd.DataFrame(q_rows),
             "lemma_checks": pd.DataFrame(lemma_rows),
             "ineq12_grid": pd.DataFrame(grid_rows),
             "ineq12_rings": pd.DataFrame(ring_rows),
+            **l3_tables,
         },
         figures=figures,
         summary=summary,
