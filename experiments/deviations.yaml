@@ -170,3 +170,17 @@ deviations:
     other_says: "In eq. (2), a multiplies sin x1 in an angular acceleration, so a is in 1/s^2 (rad/s^2), and b is in rad/s^2 per unit of u."
     effect: "Units only; the values are those of ref. [8]."
     experiment: appendix
+
+  - id: lemma3_derivation_gap
+    where: "Section 3.3, eqs. (26), (28) and (32)"
+    paper_says: "l(x) = (x^T Q x - f~^T Q f~)/2 (eq. (26)) and the Hamiltonian l + beta^T beta + V(x+) - V(x) is zero at u = beta (eq. (28)), so F* = V(x0)."
+    other_says: "With eq. (26), l(x) = V(x) - V(f~(x)), so at u = beta the Hamiltonian equals beta^T beta, not zero; eq. (28) needs l = V(x) - V(f~(x)) - beta^T beta. The sum of eq. (24) telescopes to F = V(x0) - V(x_inf) + sum beta^2 for every Q."
+    effect: "F* = V(x0) fails for every Q by sum beta^2 (results/theory/cost_decomposition.csv), not by truncation: the gap is the same over half the samples. For a symmetric Q the ratio F/V(x0) also depends on the q11 that the law eq. (33) ignores (q11_dependence.csv)."
+    experiment: theory
+
+  - id: lemma3_beta_not_minimiser
+    where: "Section 3.3, Lemma 3, eqs. (28)-(31)"
+    paper_says: "beta(x) = -(I + j)^-1 h minimises the cost eq. (24)."
+    other_says: "Minimising l + u^T u + V(f + g u) - V(x) over u gives u = -(1/2)(I + j)^-1 h = beta/2 for a symmetric Q: the weight on u^T u that makes beta optimal is not 1. Over whole runs the cost of u = kappa beta is smallest at a kappa other than 1 (results/theory/kappa_minimum.csv, kappa_curve_plot)."
+    effect: "The optimality claim of Lemma 3 does not hold for the stated cost; claim lemma3_beta_minimises_cost checks it on the kappa curve."
+    experiment: theory
