@@ -10,6 +10,14 @@ description: >
   claims.yaml with the code of rwp check, and the points are ranked. The best points become
   the reconstructed setups fig2_reconstructed and fig3_reconstructed: found after the fact
   by this search, not what the authors ran.
+  Scoring: a grid point scores the number of observables it reproduces. The claims
+  fig3_ioc_370ms ("about 370 ms") and fig3_ioc_360ms_conclusion ("about 360 ms", the
+  conclusions) read the same IOC settling time of Fig. 3 off one curve: they are one
+  observable (config.observables) and count once, as reproduced when both are. Ties are
+  broken by the fit (mean |measured - published| / tolerance over the approx claims, capped
+  at 10; smaller first), then by grid order. ranked.csv also keeps score_claims (every claim
+  counted). The tie set (all points at the best score) is reported as a region, with the
+  best setup for Fig. 2 alone, Fig. 3 alone and both, in summary.json under "region".
   The default grid (1 deg steps in x1(0), steps of 5 in U) keeps make reproduce within its
   time budget. A finer setting resolving 0.5 deg is
   x1_0_deg: {start: 0.5, stop: 80.0, step: 0.5}, u_bound: {start: 5.0, stop: 100.0, step: 1.0}
@@ -46,5 +54,7 @@ config:
     - fig3_ioc_no_overshoot
     - fig3_ioc_110_samples_faster
     - fig3_ioc_faster
+  observables:                                # claims on one observable count once
+    - [fig3_ioc_370ms, fig3_ioc_360ms_conclusion]
   top: 200
   chunk_size: 50000

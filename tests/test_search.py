@@ -136,7 +136,7 @@ def test_search_says_when_nothing_reproduces(tmp_path):
     out = run_search(tmp_path, config)  # the printed 76 deg with |u| <= 10: the bar falls
     assert out.summary["best_score"] == 0
     assert set(out.summary["claims_never_reproduced"]) == set(out.summary["claims"])
-    assert out.summary["statement"].startswith("No setup of the grid reproduces")
+    assert out.summary["statement"].startswith("No grid point of the search reproduces")
 
 
 def test_config_refuses_unknown_keys():

@@ -16,9 +16,13 @@ Runs are simulated once per law and option by the compiled batch simulator, whic
 the settling time in every band of the grid from one simulation
 (``rwp.fast.simulate_metrics_bands``; ``rwp.fast.simulate_fast`` for the x1 curves that the
 "overlap" claim compares), in chunks mapped over the context's executor. Grid points are
-ranked by the number of claims reproduced, then by closeness to the published numbers
-(mean of ``|measured - published| / tolerance`` over the ``approx`` claims, capped at 10).
-The winners are found after the fact: they are not what the authors ran.
+ranked by the number of observables reproduced (claims grouped under ``observables`` in
+the config measure one quantity and count once, as reproduced when all of them are), then
+by closeness to the published numbers (mean of ``|measured - published| / tolerance`` over
+the ``approx`` claims, capped at 10), then by grid order. The best set as a region, the
+per-figure bests and the plausibility of the best setup are in ``summary.json`` under
+``region`` (keys: :mod:`rwp.analyses.search_region`). The winners are found after the
+fact: they are not what the authors ran.
 """
 
 from __future__ import annotations
@@ -34,6 +38,7 @@ from matplotlib.image import NonUniformImage
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from rwp.analyses.registry import AnalysisContext, AnalysisDef, AnalysisOutput, register
+from rwp.analyses.search_region import region_summary
 from rwp.claims.evaluate import load_claims
 from rwp.claims.reduce import SelectionError, pair_difference, passes, reduce_measure
 from rwp.claims.schema import Claim
@@ -79,6 +84,9 @@ class SearchConfig(_Strict):
     n_samples: Annotated[int, Field(ge=2, le=100_000)] = 1000
     plant: PlantSpec = Field(default_factory=PlantSpec)
     claims: list[str] | None = None
+    #: Groups of claims that measure one observable; each group counts once in the score
+    #: (reproduced when all its claims are). See :mod:`rwp.analyses.search_region`.
+    observables: list[list[str]] = Field(default_factory=list)
     top: Annotated[int, Field(ge=1)] = 200
     chunk_size: Annotated[int, Field(ge=1)] = 50_000
 
@@ -317,7 +325,9 @@ def _map_figure(grid: Grid, best: np.ndarray, n_claims: int, plant: Plant) -> Fi
     ax.add_image(image)
     ax.set_xlim(extent[0], extent[1])
     ax.set_ylim(extent[2], extent[3])
-    fig.colorbar(image, ax=ax, label=f"claims reproduced (best over the other axes, of {n_claims})")
+    fig.colorbar(
+        image, ax=ax, label=f"observables reproduced (best over the other axes, of {n_claims})"
+    )
     limit = np.degrees([plant.holding_limit(u) for u in grid.u_bound[finite]])
     ax.plot(xs[finite], limit, color="white", lw=1.5, label="holding limit asin(bU/a)")
     labels = [f"{u:g}" if np.isfinite(u) else "none" for u in grid.u_bound]
@@ -328,7 +338,7 @@ def _map_figure(grid: Grid, best: np.ndarray, n_claims: int, plant: Plant) -> Fi
     if grid.x1_0_deg.max() > grid.x1_0_deg.min():
         ax.set_ylim(grid.x1_0_deg.min(), grid.x1_0_deg.max())
     ax.legend(loc="upper left", fontsize=8)
-    ax.set_title("Reconstruction search: claims reproduced per (x1(0), U)")
+    ax.set_title("Reconstruction search: observables reproduced per (x1(0), U)")
     return fig
 
 
@@ -339,10 +349,9 @@ def run(cfg: SearchConfig, ctx: AnalysisContext) -> AnalysisOutput:
     ioc, comps, overlap = simulate_grid(ctx, cfg, grid)
     fig3 = pd.concat([ioc, comps], ignore_index=True)
     shape = grid.shape
-    score = np.zeros(shape, dtype=int)
+    score_claims = np.zeros(shape, dtype=int)
     fit = np.zeros(shape)
-    n_fit = 0
-    flags, values, skipped = {}, {}, {}
+    flags, values, skipped, fits = {}, {}, {}, {}
     for claim in claims:
         try:
             ok, val = score_claim(claim, ioc, fig3, overlap, shape)
@@ -350,17 +359,22 @@ def run(cfg: SearchConfig, ctx: AnalysisContext) -> AnalysisOutput:
             skipped[claim.id] = str(exc)
             continue
         flags[claim.id], values[claim.id] = ok, val
-        score = score + ok
+        score_claims = score_claims + ok
         if claim.compare.op == "approx":
-            fit = fit + _fit(claim, val)
-            n_fit += 1
-    fit = fit / max(n_fit, 1)
+            fits[claim.id] = _fit(claim, val)
+            fit = fit + fits[claim.id]
+    fit = fit / max(len(fits), 1)
+    printed = _printed_point(grid)
+    region, ties, tie_fig, score, order = region_summary(
+        cfg, grid, setup_columns, claims, flags, fits, printed
+    )
     flat_score, flat_fit = score.ravel(), np.broadcast_to(fit, shape).ravel()
-    order = np.lexsort((np.arange(flat_score.size), flat_fit, -flat_score))
     top = order[: cfg.top]
     table = pd.DataFrame(setup_columns(grid, top))
     table.insert(0, "rank", np.arange(1, len(top) + 1))
     table["score"] = flat_score[top]
+    table["n_observables"] = region["scoring"]["n_observables"]
+    table["score_claims"] = score_claims.ravel()[top]
     table["n_claims"] = len(flags)
     table["fit"] = flat_fit[top]
     for cid in flags:
@@ -375,12 +389,14 @@ def run(cfg: SearchConfig, ctx: AnalysisContext) -> AnalysisOutput:
         "best_score": best_map.ravel(),
         **{f"any_{cid}": flags[cid].any(axis=(2, 3, 4, 5)).ravel() for cid in flags},
     })  # fmt: skip
-    summary = _summary(cfg, grid, claims, flags, values, score, flat_fit, top, skipped)
+    summary = _summary(cfg, grid, claims, flags, score, flat_fit, top, skipped, printed)
+    summary["region"] = region
     captions = {
         "ranked": (
-            f"The {len(top)} best of {score.size} candidate setups, ranked by claims "
-            f"reproduced (of {len(flags)}), then by closeness to the published numbers "
-            "(fit). Found after the fact by this search; not what the authors ran."
+            f"The {len(top)} best of {score.size} candidate setups, ranked by observables "
+            f"reproduced (of {region['scoring']['n_observables']}; claims on one observable "
+            "count once), then by closeness to the published numbers (fit), then grid "
+            "order. Found after the fact by this search; not what the authors ran."
         ),
         "map": "Per (x1(0), U): the best score over the other axes, and which claims any "
                "setup there reproduces.",
@@ -388,12 +404,18 @@ def run(cfg: SearchConfig, ctx: AnalysisContext) -> AnalysisOutput:
             "Claims reproduced per initial angle and bound (best over f variant, scaling, "
             "Fig. 3 q21 and band), with the holding limit; found after the fact."
         ),
+        "ties": "Every grid point tied at the best score, with its rank after the tie-break.",
+        "tie_map": "The tie set on the (x1(0), U) map: tied grid points per cell (over the "
+                   "f variant, scaling, Fig. 3 q21 and band); star: rank 1; cross: as printed.",
     }  # fmt: skip
     plant = Plant(**cfg.plant.model_dump())
-    figures = {"search_map": _map_figure(grid, best_map, len(flags), plant)}
+    figures = {
+        "search_map": _map_figure(grid, best_map, region["scoring"]["n_observables"], plant),
+        "tie_map": tie_fig,
+    }
     return AnalysisOutput(
-        tables={"ranked": table, "map": map_table}, figures=figures, summary=summary,
-        captions=captions,
+        tables={"ranked": table, "map": map_table, "ties": ties}, figures=figures,
+        summary=summary, captions=captions,
     )  # fmt: skip
 
 
@@ -401,15 +423,20 @@ def _nearest(values: np.ndarray, target: float) -> int:
     return int(np.argmin(np.abs(values - target)))
 
 
-def _summary(cfg, grid, claims, flags, values, score, flat_fit, top, skipped) -> dict[str, Any]:
-    shape = grid.shape
-    best = top[0]
-    best_setup = {k: _plain(v[0]) for k, v in setup_columns(grid, np.array([best])).items()}
-    printed = np.ravel_multi_index((
+def _printed_point(grid: Grid) -> int:
+    """Flat index of the as-printed point (76 deg, |u| <= 10, eq. (6), printed scaling,
+    q21 = 32e6, first band), or the nearest grid values."""
+    return int(np.ravel_multi_index((
         _nearest(grid.x1_0_deg, 76.0), _nearest(grid.u_bound, 10.0),
         grid.f_variant.index("paper") if "paper" in grid.f_variant else 0,
         grid.scaling.index("printed") if "printed" in grid.scaling else 0,
-        _nearest(grid.q21, 32e6), 0), shape)  # fmt: skip
+        _nearest(grid.q21, 32e6), 0), grid.shape))  # fmt: skip
+
+
+def _summary(cfg, grid, claims, flags, score, flat_fit, top, skipped, printed) -> dict[str, Any]:
+    shape = grid.shape
+    best = top[0]
+    best_setup = {k: _plain(v[0]) for k, v in setup_columns(grid, np.array([best])).items()}
     n_runs = (
         len(grid.x1_0_deg)
         * len(grid.u_bound)
@@ -446,9 +473,10 @@ def _summary(cfg, grid, claims, flags, values, score, flat_fit, top, skipped) ->
         "per_claim": per_claim,
         "claims_never_reproduced": never,
         "statement": (
-            "No setup of the grid reproduces: " + ", ".join(never)
+            "No grid point of the search reproduces: " + ", ".join(never)
             if never
-            else "Every scored claim is reproduced by at least one setup of the grid."
+            else "Every scored claim is reproduced by at least one grid point of the search "
+            "(a candidate setup, not necessarily a committed experiment)."
         ),
         "note": "Found after the fact by the reconstruction search; not what the authors ran.",
     }
