@@ -15,11 +15,11 @@ description: >
   x2: {min: -20.0, max: 20.0, num: 81}} with n_samples: 4000
   (about 60 times the default cost; run it with --executor dask).
   Runs use the compiled batch simulator (rwp.fast.simulate_fast, equal to rwp.simulate to
-  rounding). With the printed scaling 1/(Ts b) and U = 85 the saturated loop switches
-  between the bounds and the classification of single states is sensitive to rounding in
-  the law (the numpy simulator, which evaluates the law in its printed form, classifies
-  about 30 % of the states of those two maps differently); it does not depend on the
-  chunking, the executor or the symmetry shortcut, which are exact.
+  rounding). x1 is tested wrapped to [-pi, pi) (rule.wrap_x1): a bar that goes over the top
+  and ends upright at 2 pi n is upright. Every state is also run from four initial states
+  perturbed by 1e-12 relative (sensitivity_rel); a state whose runs disagree is reported
+  as "sensitive" (its class hangs on rounding: chattering or saturation-held loops, e.g.
+  the printed scaling 1/(Ts b) at U = 85), so no class depends on the simulator backend.
 depends_on: []
 config:
   controllers:
@@ -35,7 +35,8 @@ config:
     x2: {min: -20.0, max: 20.0, num: 15}
   n_samples: 2000
   plant: {a: 78.4, b: 1.08, c: 198.0, Ts: 1.0e-3}
-  rule: {x1_tol_rad: 0.0175, x2_tol_rad_s: 0.1, hold_s: 0.1}
+  rule: {x1_tol_rad: 0.0175, x2_tol_rad_s: 0.1, hold_s: 0.1, wrap_x1: true}
+  sensitivity_rel: 1.0e-12    # four perturbed runs per state find the sensitive ones
   symmetric: true
   horizon_checkpoints_s: [0.5, 1.0, 1.5]
   chunk_size: 1024

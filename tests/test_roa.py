@@ -221,8 +221,9 @@ def test_injected_simulator_is_used():
 
     cfg = small_config()
     grid = roa.basin_grid(cfg, SerialExecutor(), simulate_fn=counting)
-    n_runs = 2 * 2 * 8  # controllers x bounds x half of the 15 grid states (rounded up)
-    assert len(calls) == 2 * math.ceil(n_runs / 2 / 7)
+    # per controller: bounds x half of the 15 grid states (rounded up) x (1 + 4 perturbed)
+    per_controller = 2 * 8 * (1 + len(roa.SENSITIVITY_PATTERNS))
+    assert len(calls) == 2 * math.ceil(per_controller / 7)
     pd.testing.assert_frame_equal(grid, roa.basin_grid(cfg, SerialExecutor()))
 
 
@@ -305,3 +306,48 @@ def test_dask_executor_agrees_with_serial():
     serial = roa.basin_grid(cfg, SerialExecutor())
     dask = roa.basin_grid(cfg, DaskExecutor(n_workers=2))
     pd.testing.assert_frame_equal(serial, dask)
+
+
+def test_wrapped_rule_counts_upright_at_two_pi_n():
+    N = 400
+    x1 = np.vstack([np.full(N, 2 * np.pi), np.full(N, -4 * np.pi + 0.005), np.full(N, np.pi)])
+    tr = traj_from(x1, np.zeros_like(x1))
+    plain = roa.classify(tr, roa.StabilityRule())
+    wrapped = roa.classify(tr, roa.StabilityRule(wrap_x1=True))
+    np.testing.assert_array_equal(plain["stabilised"], [False, False, False])
+    np.testing.assert_array_equal(wrapped["stabilised"], [True, True, False])
+    np.testing.assert_allclose(roa.wrap_angle(np.array([2 * np.pi, 3 * np.pi, -0.1])),
+                               [0.0, -np.pi, -0.1], atol=1e-12)  # fmt: skip
+
+
+def test_perturbations_are_closed_under_negation():
+    x0 = np.array([[0.3, -2.0], [0.0, 0.0]])
+    plus = roa.perturbed_states(x0, 1e-12)
+    minus = roa.perturbed_states(-x0, 1e-12)
+    assert {tuple(map(tuple, -p)) for p in plus} == {tuple(map(tuple, m)) for m in minus}
+    for p in plus:
+        np.testing.assert_allclose(np.abs(p - x0), 1e-12 * np.maximum(np.abs(x0), 1.0), rtol=1e-3)
+
+
+def test_backends_agree_outside_the_sensitive_class():
+    """numpy (rwp.simulate) and compiled (rwp.fast) simulators: equal classes wherever
+    neither finds the state sensitive; saturation-held switching loops have sensitive
+    states, smooth loops none."""
+    printed = {"label": "Lyap printed", "law": "lyapunov", "options": {"scaling": "printed"}}
+    cfg = small_config(
+        controllers=[printed, IOC, LYAP], u_bounds=[85.0, 10.0], n_samples=1500,
+        grid={"x1": {"min": -3.0, "max": 3.0, "num": 9}, "x2": {"min": -15.0, "max": 15.0,
+              "num": 7}}, chunk_size=4096,
+    )  # fmt: skip
+    fast = roa.basin_grid(cfg, SerialExecutor())
+    slow = roa.basin_grid(cfg, SerialExecutor(), simulate_fn=simulate)
+    outside = (fast["class"] != "sensitive") & (slow["class"] != "sensitive")
+    assert (fast["class"][outside] == slow["class"][outside]).all()
+    switching = fast["controller"] == "Lyap printed"
+    assert fast.loc[switching & (fast["u_bound"] == 85.0), "sensitive"].any()
+    smooth = fast["controller"] != "Lyap printed"
+    assert not fast.loc[smooth, "sensitive"].any() and not slow.loc[smooth, "sensitive"].any()
+    assert (fast.loc[smooth, "stabilised"] == slow.loc[smooth, "stabilised"]).all()
+    # classes and flags are consistent
+    assert not (fast["stabilised"] & fast["sensitive"]).any()
+    assert set(fast["class"]) <= {"stabilised", "not_stabilised", "sensitive"}

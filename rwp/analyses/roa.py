@@ -13,10 +13,22 @@ Classification rule (:func:`classify`, :class:`StabilityRule`): a run is *stabil
    ``|x2[k]| <= x2_tol_rad_s`` hold for every ``k >= k*`` up to the last sample, and
 3. the run stays in that box for at least ``hold_s`` seconds: ``(N - k*) Ts >= hold_s``.
 
-``x1`` is not wrapped: a run that goes over the top and comes to rest at ``x1 = 2 pi`` is
-not stabilised, since the laws regulate ``x1`` itself to zero. The basin is therefore a
-finite-horizon basin (stabilised *within the run*); ``horizon.csv`` gives the fraction
-captured by earlier times from the same runs, which shows how it grows with the horizon.
+With ``rule.wrap_x1`` (the committed spec sets it) the test on ``x1`` uses ``x1`` wrapped
+to ``[-pi, pi)``: a run that goes over the top and ends upright at ``x1 = 2 pi n`` is
+upright (the bar is), counted as stabilised; without it only ``x1 -> 0`` counts. The
+basin is a finite-horizon basin (stabilised *within the run*); ``horizon.csv`` gives the
+fraction captured by earlier times from the same runs, which shows how it grows with the
+horizon.
+
+Sensitive states (``sensitivity_rel``, default 1e-12): every state is also run from four
+perturbed initial states ``x0 + rel s max(|x0|, 1)`` (per component, sign patterns
+``s`` in ``(+,+), (-,-), (+,-), (-,+)``, closed under negation so the symmetry shortcut
+stays exact). A state whose class differs among these five runs is *sensitive*: its
+class hangs on rounding (chattering or saturation-held loops). Each grid state is
+``stabilised`` (all five runs), ``not_stabilised`` (none) or ``sensitive``; ``fraction``
+in ``basin_area.csv`` counts the robustly stabilised states, ``fraction_sensitive`` the
+sensitive ones. Outside the sensitive class the numpy and the compiled simulators agree
+(tested).
 
 The batched-simulation helpers (:class:`Batch`, :func:`run_batches`) split work into
 chunks with :func:`rwp.runs.executors.chunks` and map them over the executor of the
@@ -194,6 +206,23 @@ class StabilityRule(_Strict):
     x1_tol_rad: PositiveFloat = 0.0175
     x2_tol_rad_s: PositiveFloat = 0.1
     hold_s: PositiveFloat = 0.1
+    #: Test ``x1`` wrapped to ``[-pi, pi)``: upright at ``2 pi n`` counts as upright.
+    wrap_x1: bool = False
+
+
+def wrap_angle(x: NDArray) -> NDArray:
+    """``x`` wrapped to ``[-pi, pi)`` (NaN stays NaN)."""
+    return np.mod(np.asarray(x, dtype=float) + math.pi, 2.0 * math.pi) - math.pi
+
+
+#: Sign patterns of the perturbed initial states (closed under negation).
+SENSITIVITY_PATTERNS = ((1.0, 1.0), (-1.0, -1.0), (1.0, -1.0), (-1.0, 1.0))
+
+
+def perturbed_states(x0: NDArray, rel: float) -> list[NDArray]:
+    """``x0 + rel s max(|x0|, 1)`` for every sign pattern ``s`` of the module docstring."""
+    scale = rel * np.maximum(np.abs(x0), 1.0)
+    return [x0 + scale * np.asarray(s) for s in SENSITIVITY_PATTERNS]
 
 
 def capture_index(traj: Trajectories, rule: StabilityRule) -> NDArray:
@@ -203,7 +232,8 @@ def capture_index(traj: Trajectories, rule: StabilityRule) -> NDArray:
     outside). Uses :func:`rwp.metrics.settling_index` with absolute widths on each state.
     """
     n = traj.n_runs
-    k1 = settling_index(traj.x1, np.full(n, rule.x1_tol_rad))
+    x1 = wrap_angle(traj.x1) if rule.wrap_x1 else traj.x1
+    k1 = settling_index(x1, np.full(n, rule.x1_tol_rad))
     k2 = settling_index(traj.x2, np.full(n, rule.x2_tol_rad_s))
     return np.where((k1 >= 0) & (k2 >= 0), np.maximum(k1, k2), -1)
 
@@ -288,6 +318,8 @@ class RoaConfig(_Strict):
     plant: PlantSpec = PlantSpec()
     rule: StabilityRule = StabilityRule()
     symmetric: bool = True
+    #: Relative size of the perturbations that find sensitive states (None: not searched).
+    sensitivity_rel: Annotated[float, Field(gt=0, lt=1e-3)] | None = 1e-12
     horizon_checkpoints_s: list[PositiveFloat] = Field(default_factory=lambda: [0.5, 1.0, 1.5])
     chunk_size: Annotated[int, Field(ge=1)] = 4096
 
@@ -337,7 +369,9 @@ def basin_grid(
     """Classify every grid state for every controller and bound.
 
     Returns a long table, one row per (controller, bound, grid state): ``controller, law,
-    scaling, u_bound, i_x1, i_x2, x1, x2, stabilised, capture_time_s, diverged``.
+    scaling, u_bound, i_x1, i_x2, x1, x2, stabilised`` (in every run of the state),
+    ``capture_time_s, diverged`` (nominal run), ``stabilised_nominal``, ``sensitive``,
+    ``class`` (``stabilised``, ``not_stabilised`` or ``sensitive``).
     """
     v1, v2 = state_grid(config)
     n1, n2 = v1.size, v2.size
@@ -353,20 +387,36 @@ def basin_grid(
     x0 = np.tile(flat[chosen], (nb, 1))
     u = np.repeat(bounds, chosen.size)
     plant = config.plant.model_dump()
+    starts = [x0]
+    if config.sensitivity_rel is not None:
+        starts += perturbed_states(x0, config.sensitivity_rel)
+    ns = len(starts)
     batches = [
         make_batch(
             c.law,
-            x0,
+            np.concatenate(starts),
             config.n_samples,
             params=c.params,
             options=c.options,
             plant=plant,
-            u_bound=u,
+            u_bound=np.tile(u, ns),
         )
         for c in config.controllers
     ]
     reduce = partial(classify, rule=config.rule)
-    results = run_batches(batches, reduce, executor, config.chunk_size, simulate_fn)
+    raw = run_batches(batches, reduce, executor, config.chunk_size, simulate_fn)
+    m = x0.shape[0]
+    results = []
+    for res in raw:
+        stab = res["stabilised"].reshape(ns, m)
+        robust, sensitive = stab.all(axis=0), stab.any(axis=0) & ~stab.all(axis=0)
+        results.append({
+            "stabilised": robust,
+            "capture_time_s": np.where(robust, res["capture_time_s"][:m], np.inf),
+            "diverged": res["diverged"][:m],
+            "stabilised_nominal": stab[0],
+            "sensitive": sensitive,
+        })  # fmt: skip
 
     frames = []
     for c, res in zip(config.controllers, results, strict=True):
@@ -379,6 +429,11 @@ def basin_grid(
                 if config.symmetric:
                     arr[n_full - 1 - chosen] = val
                 full[key] = arr
+            full["class"] = np.where(
+                full["sensitive"],
+                "sensitive",
+                np.where(full["stabilised"], "stabilised", "not_stabilised"),
+            )
             frames.append(
                 pd.DataFrame(
                     {
@@ -414,6 +469,7 @@ def basin_table(grid: pd.DataFrame, config: RoaConfig) -> pd.DataFrame:
             limit, all_angles = holding_limit(config.plant, ub)
             times = sel["capture_time_s"].to_numpy()[stab]
             fraction = float(stab.mean())
+            sens = sel["sensitive"].to_numpy()
             rows.append(
                 {
                     "controller": c.label,
@@ -425,6 +481,9 @@ def basin_table(grid: pd.DataFrame, config: RoaConfig) -> pd.DataFrame:
                     "n_states": int(stab.size),
                     "n_stabilised": int(stab.sum()),
                     "fraction": fraction,
+                    "n_sensitive": int(sens.sum()),
+                    "fraction_sensitive": float(sens.mean()),
+                    "fraction_nominal": float(sel["stabilised_nominal"].to_numpy().mean()),
                     "area_rad2_s": fraction * window,
                     "window_area_rad2_s": window,
                     "cell_area_rad2_s": cell,
@@ -475,13 +534,14 @@ def map_figure(grid: pd.DataFrame, config: RoaConfig) -> Figure:
         hspace=0.12,
     )
     axes = fig.subplots(nc, nb, sharex=True, sharey=True, squeeze=False)
-    cmap = ListedColormap(["#f0f0f0", "#2b8cbe"])
+    cmap = ListedColormap(["#f0f0f0", "#2b8cbe", "#fdae61"])
     for r, c in enumerate(config.controllers):
         for col, ub in enumerate(bounds):
             ax = axes[r][col]
             sel = grid[(grid["controller"] == c.label) & (grid["u_bound"] == ub)]
             img = np.zeros((v1.size, v2.size))
-            img[sel["i_x1"].to_numpy(), sel["i_x2"].to_numpy()] = sel["stabilised"].to_numpy()
+            code = sel["stabilised"].to_numpy() + 2 * sel["sensitive"].to_numpy()
+            img[sel["i_x1"].to_numpy(), sel["i_x2"].to_numpy()] = code
             ax.imshow(
                 img.T,
                 origin="lower",
@@ -489,7 +549,7 @@ def map_figure(grid: pd.DataFrame, config: RoaConfig) -> Figure:
                 aspect="auto",
                 cmap=cmap,
                 vmin=0,
-                vmax=1,
+                vmax=2,
                 interpolation="nearest",
             )
             limit, all_angles = holding_limit(config.plant, ub)
@@ -504,8 +564,8 @@ def map_figure(grid: pd.DataFrame, config: RoaConfig) -> Figure:
                 ax.set_xlabel("x1(0) [rad]", fontsize=8)
             ax.tick_params(labelsize=7)
     fig.suptitle(
-        f"Stabilised within {config.n_samples * config.plant.Ts:g} s (blue); "
-        "dashed: holding limit |x1| = asin(bU/a)",
+        f"Stabilised within {config.n_samples * config.plant.Ts:g} s (blue), sensitive to "
+        "1e-12 perturbations (orange); dashed: holding limit |x1| = asin(bU/a)",
         fontsize=9,
     )
     return fig
@@ -539,11 +599,17 @@ def run(
     horizon = horizon_table(grid, config)
     T = config.n_samples * config.plant.Ts
     r = config.rule
+    x1_text = "|x1 wrapped to [-pi, pi)|" if r.wrap_x1 else "|x1|"
     rule_text = (
         f"stabilised = never diverged and, from some sample to the end of the {T:g} s run "
-        f"(for at least {r.hold_s:g} s), |x1| <= {r.x1_tol_rad:g} rad and "
+        f"(for at least {r.hold_s:g} s), {x1_text} <= {r.x1_tol_rad:g} rad and "
         f"|x2| <= {r.x2_tol_rad_s:g} rad/s"
     )
+    if config.sensitivity_rel is not None:
+        rule_text += (
+            f", in the nominal run and in four runs from initial states perturbed by "
+            f"{config.sensitivity_rel:g} relative; a state whose runs disagree is sensitive"
+        )
     g = config.grid
     resolution = (
         f"{g.x1.num} x {g.x2.num} grid over x1 in [{g.x1.min:.4g}, {g.x1.max:.4g}] rad, "
@@ -554,7 +620,8 @@ def run(
         "grid": resolution,
         "n_samples": config.n_samples,
         "n_runs_simulated": int(
-            len(config.controllers)
+            (1 if config.sensitivity_rel is None else 1 + len(SENSITIVITY_PATTERNS))
+            * len(config.controllers)
             * len(config.u_bounds)
             * ((g.x1.num * g.x2.num + 1) // 2 if config.symmetric else g.x1.num * g.x2.num)
         ),
@@ -565,6 +632,15 @@ def run(
             }
             for c in config.controllers
         },
+        "sensitive_fraction": {
+            c.label: {
+                bound_label(row.u_bound): float(row.fraction_sensitive)
+                for row in table[table["controller"] == c.label].itertuples()
+            }
+            for c in config.controllers
+        },
+        "wrap_x1": r.wrap_x1,
+        "sensitivity_rel": config.sensitivity_rel,
         "basin_area_rad2_s": {
             c.label: {
                 bound_label(row.u_bound): float(row.area_rad2_s)
@@ -577,7 +653,9 @@ def run(
         "basin_area": (
             f"Basin of attraction per controller and bound U: fraction of the {resolution} "
             f"and area (fraction times window area, rad^2/s); {rule_text}. "
-            "Each grid state stands for cell_area_rad2_s."
+            "Each grid state stands for cell_area_rad2_s. fraction counts the states "
+            "stabilised in every perturbed run; fraction_sensitive those whose runs "
+            "disagree; fraction_nominal the nominal runs alone."
         ),
         "horizon": (
             "Fraction of the grid captured (in the tolerance box for at least hold_s) by "
@@ -586,9 +664,9 @@ def run(
         "grid": "Classification of every grid state, controller and bound.",
         "roa_maps": (
             f"Region of attraction maps ({resolution}); blue: {rule_text}. "
-            "Dashed red: the holding limit |x1| = asin(bU/a), absent where bU >= a. "
-            "Where only the saturation holds the loop (printed scaling 1/(Ts b) at large U) "
-            "single states are sensitive to last-bit rounding in the law."
+            "Orange: sensitive states, whose class changes under 1e-12 relative "
+            "perturbations of the initial state (chattering or saturation-held loops). "
+            "Dashed red: the holding limit |x1| = asin(bU/a), absent where bU >= a."
         ),
         "roa_area": "Fraction of the grid stabilised against the bound U.",
     }
