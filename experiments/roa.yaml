@@ -4,7 +4,7 @@ title: "Region of attraction under input saturation"
 description: >
   For each controller (IOC eq. (33) with the paper's gains q21 = 32e6, q22 = 12e5;
   Lyapunov eq. (34) and IDA-PBC eq. (35), each with the ref. [8] scaling 1/b and the
-  printed scaling 1/(Ts b); the LQR baseline) and each bound U on |u|, a grid of initial
+  printed scaling 1/(Ts b); the LQR baseline, its weights by Bryson's rule) and each bound U on |u|, a grid of initial
   states (x1(0), x2(0)) is simulated on the discrete model eq. (4) and classified as
   stabilised (never diverged; from some sample to the end of the run, for at least hold_s,
   |x1| <= x1_tol_rad and |x2| <= x2_tol_rad_s) or not. This tests the "global asymptotic
@@ -29,6 +29,7 @@ config:
     - {label: IDA-PBC (ref8), law: idapbc, params: {j1: -1.0, alpha: 3500.0, r2: 135.0}, options: {scaling: ref8}}
     - {label: IDA-PBC (printed), law: idapbc, params: {j1: -1.0, alpha: 3500.0, r2: 135.0}, options: {scaling: printed}}
     - {label: LQR, law: lqr, params: {q1: 1.0e+4, q2: 1.0e+2, r: 1.0}}
+  lqr_weights: {x1_max_rad: 0.1, x2_max_rad_s: 1.0, u_max: 10.0}   # Bryson's rule for the LQR
   u_bounds: [10.0, 20.0, 50.0, 85.0, null]
   grid:
     x1: {min: -3.141592653589793, max: 3.141592653589793, num: 21}

@@ -189,3 +189,24 @@ def test_spec_file_validates():
 def test_bad_config_refused(over):
     with pytest.raises(ValidationError):
         config(**over)
+
+
+def test_holding_fraction_start_is_inside_each_plants_limit():
+    cfg = config(start={"mode": "holding_fraction", "fraction": 0.5})
+    runs = robustness.robustness_runs(cfg, SerialExecutor())
+    # independent: a' sin(x1(0) / 0.5) = b' U, the perturbed plant's holding limit
+    np.testing.assert_allclose(runs["a"] * np.sin(runs["x1_0_rad"] / 0.5), runs["b"] * 10.0,
+                               rtol=1e-12)  # fmt: skip
+    assert runs["holdable"].all()
+    assert runs["x1_0_rad"].nunique() > 1
+    fixed = robustness.robustness_runs(config(), SerialExecutor())
+    assert (fixed["x1_0_rad"] == 0.12).all() and not fixed["holdable"].all()
+    out = robustness.run(cfg, ctx())
+    assert out.summary["start_mode"] == "holding_fraction"
+    assert "holding limit" in out.summary["start"]
+    assert out.summary["lqr_weights"]["q1"] == 1e4
+
+
+def test_holding_fraction_needs_a_bound():
+    with pytest.raises(ValidationError, match="finite u_bound"):
+        config(start={"mode": "holding_fraction"}, u_bound=None)

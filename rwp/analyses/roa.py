@@ -65,6 +65,7 @@ from numpy.typing import NDArray
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from rwp import controllers
+from rwp.analyses.lqr_weights import BrysonWeights, check_lqr_weights, lqr_summary
 from rwp.analyses.registry import AnalysisContext, AnalysisDef, AnalysisOutput, register
 from rwp.fast import simulate_fast
 from rwp.metrics import settling_index
@@ -322,6 +323,8 @@ class RoaConfig(_Strict):
     sensitivity_rel: Annotated[float, Field(gt=0, lt=1e-3)] | None = 1e-12
     horizon_checkpoints_s: list[PositiveFloat] = Field(default_factory=lambda: [0.5, 1.0, 1.5])
     chunk_size: Annotated[int, Field(ge=1)] = 4096
+    #: Bryson's-rule inputs the LQR weights must follow (:mod:`rwp.analyses.lqr_weights`).
+    lqr_weights: BrysonWeights = BrysonWeights()
 
     @field_validator("controllers")
     @classmethod
@@ -331,6 +334,7 @@ class RoaConfig(_Strict):
 
     @model_validator(mode="after")
     def _consistent(self) -> RoaConfig:
+        check_lqr_weights(self.controllers, self.lqr_weights)
         bounds = [math.inf if u is None else u for u in self.u_bounds]
         if len(set(bounds)) != len(bounds):
             raise ValueError("u_bounds must be distinct")
@@ -640,6 +644,7 @@ def run(
             for c in config.controllers
         },
         "wrap_x1": r.wrap_x1,
+        "lqr_weights": lqr_summary(config.controllers, config.lqr_weights),
         "sensitivity_rel": config.sensitivity_rel,
         "basin_area_rad2_s": {
             c.label: {

@@ -13,21 +13,27 @@ sensitive to rounding).
 
 A perturbed plant can make the initial state impossible to hold: with ``|u| <= U`` the
 bar can be held only where ``a |sin x1| <= b U``; ``holdable`` records whether
-``|x1(0)|`` is within that limit for the true plant.
+``|x1(0)|`` is within that limit for the true plant. With a fixed start (``start.mode:
+fixed``) the fraction stabilised then mostly measures that holding limit. With
+``start.mode: holding_fraction`` (the committed spec) every perturbed plant starts at
+``x1(0) = fraction * asin(b' U / a')``, the same fraction of its own holding limit (sign of
+``initial_state.x1``, ``x2(0)`` from ``initial_state``): every start is holdable, and the
+study measures the effect of the a, b mismatch between design and plant on each law.
 """
 
 from __future__ import annotations
 
 import math
 from functools import partial
-from typing import Annotated
+from typing import Annotated, Literal
 
 import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 from numpy.typing import NDArray
-from pydantic import Field, field_validator
+from pydantic import Field, field_validator, model_validator
 
+from rwp.analyses.lqr_weights import BrysonWeights, check_lqr_weights, lqr_summary
 from rwp.analyses.registry import AnalysisContext, AnalysisDef, AnalysisOutput, register
 from rwp.analyses.roa import (
     SimulateFn,
@@ -75,11 +81,20 @@ class Perturbation(_Strict):
         return value
 
 
+class Start(_Strict):
+    """Initial angle: ``fixed`` (``initial_state``) or ``holding_fraction`` of each perturbed
+    plant's holding limit ``asin(b' U / a')`` (needs a finite bound)."""
+
+    mode: Literal["fixed", "holding_fraction"] = "fixed"
+    fraction: Annotated[float, Field(gt=0, le=1)] = 0.5
+
+
 class RobustnessConfig(_Strict):
     """Config of the ``robustness`` analysis; ``plant`` holds the nominal (design) values."""
 
     controllers: Annotated[list[ControllerSpec], Field(min_length=1)]
     initial_state: InitialState
+    start: Start = Start()
     u_bound: PositiveFloat | None = 10.0
     n_samples: Annotated[int, Field(ge=2, le=1_000_000)] = 2000
     plant: PlantSpec = PlantSpec()
@@ -88,12 +103,21 @@ class RobustnessConfig(_Strict):
     band: BandSpec = BandSpec()
     x2_band: BandSpec = BandSpec()
     chunk_size: Annotated[int, Field(ge=1)] = 4096
+    #: Bryson's-rule inputs the LQR weights must follow (:mod:`rwp.analyses.lqr_weights`).
+    lqr_weights: BrysonWeights = BrysonWeights()
 
     @field_validator("controllers")
     @classmethod
     def _controllers_known(cls, value: list[ControllerSpec]) -> list[ControllerSpec]:
         check_controllers(value)
         return value
+
+    @model_validator(mode="after")
+    def _start_and_lqr(self) -> RobustnessConfig:
+        if self.start.mode == "holding_fraction" and self.u_bound is None:
+            raise ValueError("start.mode holding_fraction needs a finite u_bound")
+        check_lqr_weights(self.controllers, self.lqr_weights)
+        return self
 
     def x0(self) -> tuple[float, float]:
         s = self.initial_state
@@ -135,6 +159,15 @@ def reduce_runs(
     return {**classify(traj, rule), **{k: m[k] for k in METRIC_COLUMNS}}
 
 
+def start_angles(config: RobustnessConfig, a: NDArray, b: NDArray) -> NDArray:
+    """``x1(0)`` per perturbed plant: fixed, or ``fraction * asin(min(b U / a, 1))``."""
+    x1_0 = config.x0()[0]
+    if config.start.mode == "fixed":
+        return np.full(np.shape(a), x1_0)
+    limit = np.arcsin(np.minimum(b * config.bound() / a, 1.0))
+    return math.copysign(1.0, x1_0) * config.start.fraction * limit
+
+
 def robustness_runs(
     config: RobustnessConfig, executor: Executor, simulate_fn: SimulateFn = simulate_fast
 ) -> pd.DataFrame:
@@ -143,11 +176,12 @@ def robustness_runs(
     nominal = config.plant
     a = nominal.a * (1.0 + samples["da"].to_numpy())
     b = nominal.b * (1.0 + samples["db"].to_numpy())
-    x1_0, x2_0 = config.x0()
     U = config.bound()
+    x1_start = start_angles(config, a, b)
+    x2_0 = config.x0()[1]
     plant = {"a": a, "b": b, "c": nominal.c, "Ts": nominal.Ts}
     design = {"a": nominal.a, "b": nominal.b, "Ts": nominal.Ts}
-    x0 = np.tile([x1_0, x2_0], (len(samples), 1))
+    x0 = np.column_stack([x1_start, np.full(len(samples), x2_0)])
     batches = [
         make_batch(
             c.law,
@@ -166,7 +200,7 @@ def robustness_runs(
     reduce = partial(reduce_runs, rule=config.rule, band=band, x2_band=x2_band)
     results = run_batches(batches, reduce, executor, config.chunk_size, simulate_fn)
     with np.errstate(invalid="ignore"):
-        holdable = (b * U >= a) | (a * abs(math.sin(x1_0)) <= b * U)
+        holdable = (b * U >= a) | (a * np.abs(np.sin(x1_start)) <= b * U)
     frames = []
     for c, res in zip(config.controllers, results, strict=True):
         frames.append(
@@ -181,6 +215,7 @@ def robustness_runs(
                     "db_pct": 100.0 * samples["db"],
                     "a": a,
                     "b": b,
+                    "x1_0_rad": x1_start,
                     "holdable": holdable,
                     **res,
                 }
@@ -283,7 +318,7 @@ def map_figure(runs: pd.DataFrame, config: RobustnessConfig) -> Figure:
             cmap="viridis",
             interpolation="nearest",
         )
-        if math.isfinite(U):
+        if math.isfinite(U) and config.start.mode == "fixed":
             da = np.linspace(-edge, edge, 50)
             k = config.plant.a * abs(math.sin(x1_0)) / (config.plant.b * U)
             ax.plot(da, 100.0 * ((1 + da / 100.0) * k - 1), "r--", lw=1.0)
@@ -351,9 +386,19 @@ def run(
     def clean(v: float) -> float | None:
         return float(v) if math.isfinite(v) else None
 
+    start = (
+        f"x1(0) = {config.start.fraction:g} of each perturbed plant's holding limit asin(b U / a)"
+        if config.start.mode == "holding_fraction"
+        else f"x1(0) = {x1_0:.4g} rad for every plant"
+    )
     summary: dict = {
         "x1_0_rad": x1_0,
         "x2_0": x2_0,
+        "start_mode": config.start.mode,
+        "start_fraction": config.start.fraction if config.start.mode != "fixed" else None,
+        "start": start,
+        "x1_0_rad_range": [float(runs["x1_0_rad"].min()), float(runs["x1_0_rad"].max())],
+        "lqr_weights": lqr_summary(config.controllers, config.lqr_weights),
         "u_bound": None if config.u_bound is None else float(config.u_bound),
         "max_rel": p.max_rel,
         "grid": f"{p.grid_num} x {p.grid_num}",
@@ -375,7 +420,7 @@ def run(
     setting = (
         f"designed on a = {config.plant.a:g}, b = {config.plant.b:g}; plants with a and b off "
         f"by up to +-{pct:g} % ({p.grid_num} x {p.grid_num} grid and {p.mc_samples} Monte "
-        f"Carlo draws, seed {p.seed}); x(0) = ({x1_0:.4g} rad, {x2_0:g}), "
+        f"Carlo draws, seed {p.seed}); {start}, x2(0) = {x2_0:g}, "
         f"|u| <= {'inf' if config.u_bound is None else f'{config.u_bound:g}'}, "
         f"{config.n_samples * config.plant.Ts:g} s runs"
     )
