@@ -200,3 +200,11 @@ def test_decomposition_table_and_summary(lemma3_out):
     l2 = tables["lemma2_law"]
     assert set(l2["law"]) == {"beta", "beta_plus_w"} and set(l2["q21"]) == {30e6}
     assert {"kappa_curve_plot", "q11_dependence_plot"} <= set(figures)
+
+
+def test_q11_interval_table_matches_the_summary(lemma3_out):
+    tables, _, summary, _ = lemma3_out
+    row = tables["q11_interval"].iloc[0]
+    assert row["pd_bound"] == pytest.approx(32e6**2 / 12e5)
+    assert row["lo"] == summary["q11_interval_lo"] and row["hi"] == summary["q11_interval_hi"]
+    assert row["lo"] < row["best"] < row["hi"]

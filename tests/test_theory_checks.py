@@ -51,7 +51,7 @@ def test_summary_is_strict_json_with_documented_keys(out):
         assert key in s, key
     assert set(out.tables) == {
         "q_matrices", "lemma_checks", "ineq12_grid", "ineq12_rings", "cost_decomposition",
-        "kappa_curve", "kappa_minimum", "q11_dependence", "lemma2_law",
+        "kappa_curve", "kappa_minimum", "q11_dependence", "q11_interval", "lemma2_law",
     }  # fmt: skip
 
 

@@ -57,6 +57,10 @@ Tables (``results/theory/``)
 ``q11_dependence.csv``
     setup, q11, positive_definite, ineq12_near_origin (largest eigenvalue of the
     linearised ``M`` < 0), V0, F_over_V0.
+``q11_interval.csv``
+    One row: q21, q22, pd_bound (``q21^2 / q22``), lo, hi (the ``q11`` interval with
+    ``Q > 0`` and the linearised inequality (12) strict near the origin), best (fastest
+    linearised decay of V inside it).
 ``lemma2_law.csv``
     setup, law (``beta`` | ``beta_plus_w``), Q, x1_0_rad, u_bound, q21, n_samples, diverged,
     fell, final_abs_x1, frac_at_bound, frac_dV_nonneg, max_dV_over_V0.
@@ -439,6 +443,9 @@ def run_lemma3(
         "Lemma 3's kappa = 1, and the kappa range where the linearised loop is stable.",
         "q11_dependence": "F/V(x0) of u = beta for Q = [[q11, q21], [q21, q22]]: the law and "
         "the trajectory do not depend on q11, the ratio does.",
+        "q11_interval": "The q11 of Q = [[q11, q21], [q21, q22]] for which Q > 0 (above "
+        "pd_bound = q21^2/q22) and inequality (12) holds near the origin (linearised decrease "
+        "matrix negative definite): lo < q11 < hi.",
         "lemma2_law": "Lemma 2's law u = beta + w (eq. (19)) and u = beta, saturated as "
         "configured: fraction of steps with Delta V >= 0 for the printed Q and Q_sym.",
         "kappa_curve_plot": "F/V(x0) of u = kappa beta (unsaturated); Lemma 3 puts the minimum "
@@ -451,6 +458,9 @@ def run_lemma3(
         "kappa_curve": pd.DataFrame(k_rows),
         "kappa_minimum": pd.DataFrame(m_rows),
         "q11_dependence": q11_table,
+        "q11_interval": pd.DataFrame(
+            [{"q21": q21, "q22": q22, **{k: interval[k] for k in ("pd_bound", "lo", "hi", "best")}}]
+        ),  # fmt: skip
         "lemma2_law": lemma2,
     }
     return tables, figures, summary, captions
