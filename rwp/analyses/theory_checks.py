@@ -46,6 +46,12 @@ ineq12_min_violating_norm_<q>, ineq12_lin_M_eig_max_<q>,
 lemma2_frac_dV_nonneg_<s>_<q>, lemma2_max_dV_<s>_<q>, lemma3_cost_over_V0_<s>_<q>,
 lemma3_cost_<s>_<q>, lemma3_V0_<s>_<q>, final_wheel_speed_<s>, diverged_<s>, fell_<s>,
 final_abs_x1_<s>, setups (names in order).
+
+Lemma 3 and Lemma 2 examined (config section ``lemma3``): the tables
+``cost_decomposition``, ``kappa_curve``, ``kappa_minimum``, ``q11_dependence``,
+``q11_interval``, ``lemma2_law``, the figures ``kappa_curve_plot`` and
+``q11_dependence_plot`` and their summary keys are documented in
+:mod:`rwp.analyses.lemma3`.
 """
 
 from __future__ import annotations
