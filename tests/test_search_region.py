@@ -104,3 +104,10 @@ def test_plausibility_against_the_simulated_input(grouped):
     )
     assert RPM_PER_RAD_S == pytest.approx(9.5493, rel=1e-4)
     assert p["max_peak_abs_u"] >= row["peak_abs_u"]
+
+
+def test_summary_counts_observables(grouped):
+    s = grouped.summary
+    assert s["n_observables"] == s["region"]["scoring"]["n_observables"] == s["n_claims"] - 1
+    assert s["best_score"] == s["region"]["joint"]["best_score"]
+    assert s["n_points_with_best_score"] == s["region"]["joint"]["n_ties"]

@@ -27,8 +27,9 @@ stays exact). A state whose class differs among these five runs is *sensitive*: 
 class hangs on rounding (chattering or saturation-held loops). Each grid state is
 ``stabilised`` (all five runs), ``not_stabilised`` (none) or ``sensitive``; ``fraction``
 in ``basin_area.csv`` counts the robustly stabilised states, ``fraction_sensitive`` the
-sensitive ones. Outside the sensitive class the numpy and the compiled simulators agree
-(tested).
+sensitive ones. On every state that neither the numpy nor the compiled simulator finds
+sensitive, the two give the same class (tested); four perturbations find most but not all
+of the rounding-sensitive states of a loop that switches between the bounds.
 
 The batched-simulation helpers (:class:`Batch`, :func:`run_batches`) split work into
 chunks with :func:`rwp.runs.executors.chunks` and map them over the executor of the

@@ -38,7 +38,7 @@ from matplotlib.image import NonUniformImage
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from rwp.analyses.registry import AnalysisContext, AnalysisDef, AnalysisOutput, register
-from rwp.analyses.search_region import region_summary
+from rwp.analyses.search_region import observable_groups, region_summary
 from rwp.claims.evaluate import load_claims
 from rwp.claims.reduce import SelectionError, pair_difference, passes, reduce_measure
 from rwp.claims.schema import Claim
@@ -460,6 +460,7 @@ def _summary(cfg, grid, claims, flags, score, flat_fit, top, skipped, printed) -
         "n_simulations_with_bands": int(n_runs * len(grid.bands)),
         "n_samples": cfg.n_samples,
         "n_claims": len(flags),
+        "n_observables": table_n_observables(flags, cfg),
         "claims": list(flags),
         "claims_not_scored": skipped,
         "best_score": int(score.ravel()[best]),
@@ -480,6 +481,11 @@ def _summary(cfg, grid, claims, flags, score, flat_fit, top, skipped, printed) -
         ),
         "note": "Found after the fact by the reconstruction search; not what the authors ran.",
     }
+
+
+def table_n_observables(flags, cfg) -> int:
+    """How many observables the score counts (``best_score`` is out of this number)."""
+    return len(observable_groups(list(flags), cfg.observables))
 
 
 def _plain(value: Any) -> Any:
