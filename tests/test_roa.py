@@ -351,3 +351,25 @@ def test_backends_agree_outside_the_sensitive_class():
     # classes and flags are consistent
     assert not (fast["stabilised"] & fast["sensitive"]).any()
     assert set(fast["class"]) <= {"stabilised", "not_stabilised", "sensitive"}
+
+
+def test_upright_by_wrap_counts_runs_that_end_at_two_pi_n():
+    """A run that ends upright at 2 pi n counts with the wrapped rule and is flagged; the
+    unwrapped rule does not count it (an injected simulator that ends runs at x1(0) rounded
+    to a multiple of 2 pi)."""
+
+    def fake(law, x0, n, **kwargs):
+        end = 2 * np.pi * np.round(x0[:, 0])  # x1(0) in {-3..3} rad -> 2 pi n
+        x1 = np.repeat(end[:, None], n, axis=1)
+        return traj_from(x1, np.zeros_like(x1))
+
+    over = {"controllers": [LQR], "u_bounds": [None], "n_samples": 300,
+            "grid": {"x1": {"min": -3.0, "max": 3.0, "num": 7},
+                     "x2": {"min": -1.0, "max": 1.0, "num": 3}}}  # fmt: skip
+    wrapped = roa.basin_grid(small_config(rule={"wrap_x1": True}, **over), SerialExecutor(), fake)
+    plain = roa.basin_grid(small_config(**over), SerialExecutor(), fake)
+    n = np.round(wrapped["x1"].to_numpy())
+    np.testing.assert_array_equal(wrapped["stabilised"], np.ones(len(n), bool))
+    np.testing.assert_array_equal(wrapped["upright_by_wrap"], n != 0)
+    np.testing.assert_array_equal(plain["stabilised"], n == 0)
+    assert not plain["upright_by_wrap"].any()

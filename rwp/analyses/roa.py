@@ -252,6 +252,16 @@ def classify(traj: Trajectories, rule: StabilityRule) -> dict[str, NDArray]:
     }
 
 
+def _classify_both(traj: Trajectories, rule: StabilityRule) -> dict[str, NDArray]:
+    """:func:`classify` with ``rule``, plus ``stabilised_unwrapped`` (x1 not wrapped)."""
+    out = classify(traj, rule)
+    plain = rule.model_copy(update={"wrap_x1": False})
+    out["stabilised_unwrapped"] = (
+        classify(traj, plain)["stabilised"] if rule.wrap_x1 else out["stabilised"].copy()
+    )
+    return out
+
+
 def holding_limit(plant: PlantSpec, u_bound: float) -> tuple[float, bool]:
     """``(asin(b U / a), all_angles)``: the largest |x1| at which ``|u| <= U`` holds the bar
     (``Plant.holding_limit``), and whether ``b U >= a`` so that every angle can be held."""
@@ -376,7 +386,8 @@ def basin_grid(
     Returns a long table, one row per (controller, bound, grid state): ``controller, law,
     scaling, u_bound, i_x1, i_x2, x1, x2, stabilised`` (in every run of the state),
     ``capture_time_s, diverged`` (nominal run), ``stabilised_nominal``, ``sensitive``,
-    ``class`` (``stabilised``, ``not_stabilised`` or ``sensitive``).
+    ``class`` (``stabilised``, ``not_stabilised`` or ``sensitive``), ``upright_by_wrap``
+    (the nominal run is upright only with ``x1`` wrapped: it ends at ``2 pi n``, ``n != 0``).
     """
     v1, v2 = state_grid(config)
     n1, n2 = v1.size, v2.size
@@ -408,7 +419,7 @@ def basin_grid(
         )
         for c in config.controllers
     ]
-    reduce = partial(classify, rule=config.rule)
+    reduce = partial(_classify_both, rule=config.rule)
     raw = run_batches(batches, reduce, executor, config.chunk_size, simulate_fn)
     m = x0.shape[0]
     results = []
@@ -421,6 +432,8 @@ def basin_grid(
             "diverged": res["diverged"][:m],
             "stabilised_nominal": stab[0],
             "sensitive": sensitive,
+            # upright only because x1 is wrapped (ends at 2 pi n, n != 0), nominal run
+            "upright_by_wrap": stab[0] & ~res["stabilised_unwrapped"][:m],
         })  # fmt: skip
 
     frames = []
@@ -487,6 +500,7 @@ def basin_table(grid: pd.DataFrame, config: RoaConfig) -> pd.DataFrame:
                     "n_stabilised": int(stab.sum()),
                     "fraction": fraction,
                     "n_sensitive": int(sens.sum()),
+                    "n_upright_by_wrap": int(sel["upright_by_wrap"].to_numpy().sum()),
                     "fraction_sensitive": float(sens.mean()),
                     "fraction_nominal": float(sel["stabilised_nominal"].to_numpy().mean()),
                     "area_rad2_s": fraction * window,
@@ -645,6 +659,7 @@ def run(
             for c in config.controllers
         },
         "wrap_x1": r.wrap_x1,
+        "n_upright_by_wrap": int(table["n_upright_by_wrap"].sum()),
         "lqr_weights": lqr_summary(config.controllers, config.lqr_weights),
         "sensitivity_rel": config.sensitivity_rel,
         "basin_area_rad2_s": {
