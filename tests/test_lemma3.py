@@ -208,3 +208,18 @@ def test_q11_interval_table_matches_the_summary(lemma3_out):
     assert row["pd_bound"] == pytest.approx(32e6**2 / 12e5)
     assert row["lo"] == summary["q11_interval_lo"] and row["hi"] == summary["q11_interval_hi"]
     assert row["lo"] < row["best"] < row["hi"]
+
+
+def test_hamiltonian_is_beta_squared_at_beta_and_minimised_at_half_beta():
+    """The derivation gap and the optimality result of deviations.yaml, pointwise."""
+    from rwp.analyses.lemma3 import hamiltonian
+
+    rng = np.random.default_rng(3)
+    Q = _qsym()
+    for x in rng.normal(scale=[0.5, 2.0], size=(20, 2)):
+        f, g = theory.rwp_fg(x, MODEL)
+        b = float(theory.beta(f, g, Q))
+        assert float(hamiltonian(x, b, Q, MODEL)) == pytest.approx(b * b, rel=1e-6)
+        best = minimize_scalar(lambda u, x=x: float(hamiltonian(x, u, Q, MODEL)),
+                               bracket=(b - 1.0, b + 1.0), tol=1e-12)  # fmt: skip
+        assert best.x == pytest.approx(b / 2, abs=1e-6 * max(1.0, abs(b)))

@@ -226,6 +226,22 @@ def cost_terms(
     }
 
 
+def hamiltonian(
+    x: ArrayLike, u: ArrayLike, Q: ArrayLike, model: Mapping[str, float], f_variant: str = "paper"
+) -> NDArray:
+    """``H(x, u) = l(x) + u^2 + V(f + g u) - V(x)`` (eqs. (26)-(28), with ``u`` for ``beta``).
+
+    At ``u = beta`` it equals ``beta^2`` (not 0 as eq. (28) needs); for a symmetric ``Q`` its
+    minimiser over ``u`` is ``beta / 2``.
+    """
+    x = np.asarray(x, dtype=float)
+    u = np.asarray(u, dtype=float)
+    f, g = theory.rwp_fg(x, model, f_variant)
+    l_ = -0.5 * theory.ineq12_margin(x, f, g, Q)
+    nxt = f + g * u[..., None]
+    return l_ + u * u + theory.lyapunov_value(nxt, Q) - theory.lyapunov_value(x, Q)
+
+
 def linear_gain(Q: ArrayLike, model: Mapping[str, float], f_variant: str = "paper") -> NDArray:
     """``K`` with ``beta(x) = K x + O(|x|^3)`` (eq. (11) on eq. (6) with ``sin x1 -> x1``)."""
     a, b, Ts = (float(model[k]) for k in ("a", "b", "Ts"))
