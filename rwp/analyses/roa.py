@@ -31,6 +31,12 @@ sensitive ones. On every state that neither the numpy nor the compiled simulator
 sensitive, the two give the same class (tested); four perturbations find most but not all
 of the rounding-sensitive states of a loop that switches between the bounds.
 
+Summary keys (``summary.json``): ``rule`` (sentence), ``grid`` (sentence), ``n_samples``,
+``n_runs_simulated``, ``basin_fraction`` and ``sensitive_fraction`` (controller -> bound
+label -> fraction), ``wrap_x1``, ``n_upright_by_wrap`` (runs counted upright only because
+``x1`` is wrapped), ``sensitivity_rel``, ``lqr_weights`` (Bryson's rule inputs, weights and
+a sentence: :mod:`rwp.analyses.lqr_weights`), ``basin_area_rad2_s``.
+
 The batched-simulation helpers (:class:`Batch`, :func:`run_batches`) split work into
 chunks with :func:`rwp.runs.executors.chunks` and map them over the executor of the
 :class:`~rwp.analyses.registry.AnalysisContext`; results are concatenated in chunk order,

@@ -19,6 +19,12 @@ fixed``) the fraction stabilised then mostly measures that holding limit. With
 ``x1(0) = fraction * asin(b' U / a')``, the same fraction of its own holding limit (sign of
 ``initial_state.x1``, ``x2(0)`` from ``initial_state``): every start is holdable, and the
 study measures the effect of the a, b mismatch between design and plant on each law.
+
+Summary keys (``summary.json``): ``x1_0_rad``, ``x2_0`` (the configured initial state),
+``start_mode``, ``start_fraction`` (null for a fixed start), ``start`` (sentence),
+``x1_0_rad_range`` ([min, max] of the starts actually run), ``lqr_weights`` (Bryson's rule:
+:mod:`rwp.analyses.lqr_weights`), ``u_bound``, ``max_rel``, ``grid``, ``mc_samples``,
+``seed``, ``controllers`` (label -> sample kind -> fractions and statistics).
 """
 
 from __future__ import annotations
