@@ -8,6 +8,13 @@ description: >
   which gives the same law eq. (33): on a state grid (inequality (12)) and along the
   closed-loop runs of the discrete model eq. (4) for the printed setup (76 deg, |u| <= 10),
   the stabilised setup of ref. [8] (0.12 rad, |u| <= 10), and both unsaturated.
+  Section lemma3 (rwp/analyses/lemma3.py): the cost eq. (24) telescoped per run into
+  V(x0) - V(x_N) + sum beta^2 (F* = V(x0) fails for every Q by sum beta^2, not by
+  truncation); the cost of u = kappa beta over a kappa grid, unsaturated (is the minimum at
+  kappa = 1?); F/V(x0) against the q11 that eq. (33) ignores, with the q11 interval where
+  Q > 0 and inequality (12) holds near the origin; and Lemma 2's own law u = beta + w
+  (eq. (19)) with Delta V checked in the setups that reproduce the figures (75 deg,
+  |u| <= 85, q21 = 32e6 and 30e6).
 depends_on: []
 config:
   q: [[12.0e+3, 2.0e+4], [32.0e+6, 12.0e+5]]   # Appendix 1, line 9 (row-major)
