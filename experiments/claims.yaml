@@ -285,7 +285,7 @@ claims:
         - {setup: reading, key: lemma3_cost_over_V0_stabilised_unsat_printed, label: stabilised_unsat}
     compare: {op: approx, value: 1.0, rel: 0.01}
     setups: [as_printed, reading]
-    tolerance_note: "Equality, with 1 % for truncating the infinite sum at N samples."
+    tolerance_note: "Equality, compared at 1 % of V(x0) as first set; the gap is not truncation (F = V(x0) + sum beta^2 on a converged run): see lemma3_cost_equals_v0_converged."
 
   # The same theory statements under one more reading: Q replaced by the symmetric positive
   # definite matrix with the printed second row (eq. (33) uses only q21 and q22, so the control
@@ -344,7 +344,87 @@ claims:
         - {setup: reading, key: lemma3_cost_over_V0_stabilised_unsat_qsym, label: stabilised_unsat}
     compare: {op: approx, value: 1.0, rel: 0.01}
     setups: [reading]
-    tolerance_note: "Equality, with 1 % for truncating the infinite sum at N samples."
+    tolerance_note: "Equality, compared at 1 % of V(x0) as first set; the gap is not truncation (F = V(x0) + sum beta^2 on a converged run): see lemma3_cost_equals_v0_converged."
+
+  # ------------------------------------------------------------------ Lemmas 2-3, examined
+  # Computed by rwp/analyses/lemma3.py (results/theory/: cost_decomposition, kappa_curve,
+  # kappa_minimum, lemma2_law). Tolerances set before these results were computed:
+  # - an identity that holds up to rounding (Lemma 3's F* = V(x0) on a run that has
+  #   converged, V(x_N) <= 1e-12 V(x0)): |F - V(x0)| / V(x0) <= 1e-9, far above the rounding
+  #   of a 3000-term double sum and the 1e-12 truncation, so no truncation excuse remains;
+  # - "beta minimises the cost": the minimiser of the cost of u = kappa beta on a kappa grid
+  #   of step 0.01 within 0.05 (five grid steps) of kappa = 1;
+  # - Delta V < 0 along a run: exact, as for lemma2_v_decreases.
+  - id: lemma3_cost_equals_v0_converged
+    where:
+      section: "Section 3.3, Lemma 3"
+      quote: "the optimal solution for the functional cost is F* = V(x0)"
+    statement: "Along a run of u = beta that has converged (V(x_N) <= 1e-12 V(x0)), the cost eq. (24) equals V(x0)."
+    source:
+      kind: summary
+      analysis: theory_checks
+      keys:
+        - {setup: reading, key: lemma3_gap_over_V0_printed_unsat_printed, label: printed_unsat}
+        - {setup: reading, key: lemma3_gap_over_V0_stabilised_unsat_printed, label: stabilised_unsat}
+        - {setup: reading, key: lemma3_gap_over_V0_printed_unsat_qsym, label: printed_unsat_qsym}
+        - {setup: reading, key: lemma3_gap_over_V0_stabilised_unsat_qsym, label: stabilised_unsat_qsym}
+    compare: {op: approx, value: 0.0, abs: 1.0e-9}
+    unit: "of V(x0)"
+    setups: [reading]
+    tolerance_note: "Identity up to rounding on a converged run: |F - V(x0)|/V(x0) <= 1e-9 (no truncation left)."
+
+  - id: lemma3_beta_minimises_cost
+    where:
+      section: "Section 3.3, Lemma 3, eqs. (28)-(31)"
+      quote: "which confirms control function initially defined in (11) as an optimal control law since it minimizes the functional cost (24)"
+    statement: "Among the scaled laws u = kappa beta (0 <= kappa <= 1.5, unsaturated), kappa = 1 gives the smallest cost eq. (24)."
+    source:
+      kind: summary
+      analysis: theory_checks
+      keys:
+        - {setup: reading, key: kappa_min_abs_dev_printed_unsat_printed, label: printed_unsat}
+        - {setup: reading, key: kappa_min_abs_dev_stabilised_unsat_printed, label: stabilised_unsat}
+        - {setup: reading, key: kappa_min_abs_dev_printed_unsat_qsym, label: printed_unsat_qsym}
+        - {setup: reading, key: kappa_min_abs_dev_stabilised_unsat_qsym, label: stabilised_unsat_qsym}
+    compare: {op: le, value: 0.05}
+    setups: [reading]
+    tolerance_note: "|kappa_min - 1| <= 0.05: five steps of the 0.01 kappa grid."
+
+  - id: lemma2_own_law_v_decreases
+    where:
+      section: "Section 3.2, Lemma 2, eqs. (19) and (23)"
+      quote: "The system (7) is asymptotically stable in the sense of Lyapunov with the control input (10) if w_k is defined as w_k = -y~_k"
+    statement: "With Lemma 2's own law u = beta + w (eq. (19)), V = 1/2 x^T Q x decreases at every step, also in the setups that reproduce the figures."
+    source:
+      kind: summary
+      analysis: theory_checks
+      keys:
+        - {setup: as_printed, key: lemma2_law_frac_dV_nonneg_printed_beta_plus_w_printed, label: printed}
+        - {setup: reading, key: lemma2_law_frac_dV_nonneg_printed_unsat_beta_plus_w_printed, label: printed_unsat}
+        - {setup: reading, key: lemma2_law_frac_dV_nonneg_printed_unsat_beta_plus_w_qsym, label: printed_unsat_qsym}
+        - {setup: reading, key: lemma2_law_frac_dV_nonneg_stabilised_beta_plus_w_qsym, label: stabilised_qsym}
+        - {setup: reconstructed, key: lemma2_law_frac_dV_nonneg_reconstructed_beta_plus_w_printed, label: reconstructed}
+        - {setup: reconstructed, key: lemma2_law_frac_dV_nonneg_reconstructed_beta_plus_w_qsym, label: reconstructed_qsym}
+        - {setup: reconstructed, key: lemma2_law_frac_dV_nonneg_reconstructed_q30e6_beta_plus_w_qsym, label: reconstructed_q30e6_qsym}
+    compare: {op: eq, value: 0.0}
+    setups: [as_printed, reading, reconstructed]
+    tolerance_note: "Exact: the fraction of steps with Delta V >= 0 must be zero."
+
+  - id: lemma2_v_decreases_reconstructed
+    where:
+      section: "Section 3.2, Lemma 2, eq. (23)"
+      quote: "Delta V = 1/2 (f~^T Q f~ - x^T Q x) - ||w||^2 < 0"
+    statement: "With the implemented law u = beta (eq. (33)), V decreases at every step in the setups that reproduce the figures (75 deg, |u| <= 85)."
+    source:
+      kind: summary
+      analysis: theory_checks
+      keys:
+        - {setup: reconstructed, key: lemma2_law_frac_dV_nonneg_reconstructed_beta_printed, label: reconstructed}
+        - {setup: reconstructed, key: lemma2_law_frac_dV_nonneg_reconstructed_beta_qsym, label: reconstructed_qsym}
+        - {setup: reconstructed, key: lemma2_law_frac_dV_nonneg_reconstructed_q30e6_beta_qsym, label: reconstructed_q30e6_qsym}
+    compare: {op: eq, value: 0.0}
+    setups: [reconstructed]
+    tolerance_note: "Exact: the fraction of steps with Delta V >= 0 must be zero."
 
   - id: gas_ioc_runs
     where:
@@ -437,83 +517,3 @@ claims:
     unit: "of peak"
     fallen_runs: ignore
     tolerance_note: "'tends to zero' within one run: the final speed at most 5 % of its peak."
-
-  # ------------------------------------------------------------------ Lemmas 2-3, examined
-  # Computed by rwp/analyses/lemma3.py (results/theory/: cost_decomposition, kappa_curve,
-  # kappa_minimum, lemma2_law). Tolerances set before these results were computed:
-  # - an identity that holds up to rounding (Lemma 3's F* = V(x0) on a run that has
-  #   converged, V(x_N) <= 1e-12 V(x0)): |F - V(x0)| / V(x0) <= 1e-9, far above the rounding
-  #   of a 3000-term double sum and the 1e-12 truncation, so no truncation excuse remains;
-  # - "beta minimises the cost": the minimiser of the cost of u = kappa beta on a kappa grid
-  #   of step 0.01 within 0.05 (five grid steps) of kappa = 1;
-  # - Delta V < 0 along a run: exact, as for lemma2_v_decreases.
-  - id: lemma3_cost_equals_v0_converged
-    where:
-      section: "Section 3.3, Lemma 3"
-      quote: "the optimal solution for the functional cost is F* = V(x0)"
-    statement: "Along a run of u = beta that has converged (V(x_N) <= 1e-12 V(x0)), the cost eq. (24) equals V(x0)."
-    source:
-      kind: summary
-      analysis: theory_checks
-      keys:
-        - {setup: reading, key: lemma3_gap_over_V0_printed_unsat_printed, label: printed_unsat}
-        - {setup: reading, key: lemma3_gap_over_V0_stabilised_unsat_printed, label: stabilised_unsat}
-        - {setup: reading, key: lemma3_gap_over_V0_printed_unsat_qsym, label: printed_unsat_qsym}
-        - {setup: reading, key: lemma3_gap_over_V0_stabilised_unsat_qsym, label: stabilised_unsat_qsym}
-    compare: {op: approx, value: 0.0, abs: 1.0e-9}
-    unit: "of V(x0)"
-    setups: [reading]
-    tolerance_note: "Identity up to rounding on a converged run: |F - V(x0)|/V(x0) <= 1e-9 (no truncation left)."
-
-  - id: lemma3_beta_minimises_cost
-    where:
-      section: "Section 3.3, Lemma 3, eqs. (28)-(31)"
-      quote: "which confirms control function initially defined in (11) as an optimal control law since it minimizes the functional cost (24)"
-    statement: "Among the scaled laws u = kappa beta (0 <= kappa <= 1.5, unsaturated), kappa = 1 gives the smallest cost eq. (24)."
-    source:
-      kind: summary
-      analysis: theory_checks
-      keys:
-        - {setup: reading, key: kappa_min_abs_dev_printed_unsat_printed, label: printed_unsat}
-        - {setup: reading, key: kappa_min_abs_dev_stabilised_unsat_printed, label: stabilised_unsat}
-        - {setup: reading, key: kappa_min_abs_dev_printed_unsat_qsym, label: printed_unsat_qsym}
-        - {setup: reading, key: kappa_min_abs_dev_stabilised_unsat_qsym, label: stabilised_unsat_qsym}
-    compare: {op: le, value: 0.05}
-    setups: [reading]
-    tolerance_note: "|kappa_min - 1| <= 0.05: five steps of the 0.01 kappa grid."
-
-  - id: lemma2_own_law_v_decreases
-    where:
-      section: "Section 3.2, Lemma 2, eqs. (19) and (23)"
-      quote: "The system (7) is asymptotically stable in the sense of Lyapunov with the control input (10) if w_k is defined as w_k = -y~_k"
-    statement: "With Lemma 2's own law u = beta + w (eq. (19)), V = 1/2 x^T Q x decreases at every step, also in the setups that reproduce the figures."
-    source:
-      kind: summary
-      analysis: theory_checks
-      keys:
-        - {setup: as_printed, key: lemma2_law_frac_dV_nonneg_printed_beta_plus_w_printed, label: printed}
-        - {setup: reading, key: lemma2_law_frac_dV_nonneg_printed_unsat_beta_plus_w_printed, label: printed_unsat}
-        - {setup: reading, key: lemma2_law_frac_dV_nonneg_printed_unsat_beta_plus_w_qsym, label: printed_unsat_qsym}
-        - {setup: reading, key: lemma2_law_frac_dV_nonneg_stabilised_beta_plus_w_qsym, label: stabilised_qsym}
-        - {setup: reconstructed, key: lemma2_law_frac_dV_nonneg_reconstructed_beta_plus_w_printed, label: reconstructed}
-        - {setup: reconstructed, key: lemma2_law_frac_dV_nonneg_reconstructed_beta_plus_w_qsym, label: reconstructed_qsym}
-        - {setup: reconstructed, key: lemma2_law_frac_dV_nonneg_reconstructed_q30e6_beta_plus_w_qsym, label: reconstructed_q30e6_qsym}
-    compare: {op: eq, value: 0.0}
-    setups: [as_printed, reading, reconstructed]
-    tolerance_note: "Exact: the fraction of steps with Delta V >= 0 must be zero."
-
-  - id: lemma2_v_decreases_reconstructed
-    where:
-      section: "Section 3.2, Lemma 2, eq. (23)"
-      quote: "Delta V = 1/2 (f~^T Q f~ - x^T Q x) - ||w||^2 < 0"
-    statement: "With the implemented law u = beta (eq. (33)), V decreases at every step in the setups that reproduce the figures (75 deg, |u| <= 85)."
-    source:
-      kind: summary
-      analysis: theory_checks
-      keys:
-        - {setup: reconstructed, key: lemma2_law_frac_dV_nonneg_reconstructed_beta_printed, label: reconstructed}
-        - {setup: reconstructed, key: lemma2_law_frac_dV_nonneg_reconstructed_beta_qsym, label: reconstructed_qsym}
-        - {setup: reconstructed, key: lemma2_law_frac_dV_nonneg_reconstructed_q30e6_beta_qsym, label: reconstructed_q30e6_qsym}
-    compare: {op: eq, value: 0.0}
-    setups: [reconstructed]
-    tolerance_note: "Exact: the fraction of steps with Delta V >= 0 must be zero."
