@@ -8,7 +8,7 @@ export MPLCONFIGDIR := $(CURDIR)/.venv/mplconfig
 export MATPLOTLIBRC := $(CURDIR)/matplotlibrc
 export PYTHONHASHSEED := 0
 
-.PHONY: reproduce test notebooks lint bench clean golden
+.PHONY: reproduce test notebooks lint bench clean golden check lab
 
 $(STAMP): requirements.lock pyproject.toml
 	@$(PYTHON) -c 'import sys; sys.exit(sys.version_info < (3, 11))' || \
@@ -33,10 +33,19 @@ bench: $(STAMP)
 
 notebooks: $(STAMP)
 	$(BIN)/jupytext --to ipynb notebooks/*.py
-	@echo "Notebooks built in notebooks/. Open them with: $(BIN)/jupyter lab notebooks/ (pip install jupyterlab into $(VENV) first)"
+	@echo "Notebooks built in notebooks/. Open them with: make lab"
 
 golden: $(STAMP)
-	$(BIN)/rwp check --out results --write-golden tests/golden/claims_golden.csv
+	$(BIN)/rwp check --out results --update-expected
+
+# The claims gate run by CI: exit 1 names each flipped claim or stale experiment.
+CHECK_JUNIT ?= build/claims-junit.xml
+check: $(STAMP)
+	@mkdir -p $(dir $(CHECK_JUNIT))
+	$(BIN)/rwp check --out results --junit-xml $(CHECK_JUNIT)
+
+lab: notebooks
+	$(BIN)/jupyter lab notebooks/
 
 clean:
 	rm -rf $(VENV) .pytest_cache .ruff_cache

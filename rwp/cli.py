@@ -1,12 +1,15 @@
 """Command-line interface: ``rwp`` / ``python -m rwp``.
 
-``rwp run SPEC...``     run experiment specs into ``<out>/<spec stem>/``
-``rwp reproduce``       run every committed spec, check the claims, write the report
-``rwp check``           evaluate the published claims into ``<out>/claims.csv``
-``rwp report``          write ``<out>/REPORT.md`` and ``<out>/report.html``
+``rwp run SPEC...``     run experiment specs into ``<out>/<spec stem>/`` (``results/`` for
+                        the replication's specs, ``runs/`` for a spec of your own)
+``rwp reproduce``       run the replication (``experiments/replication.yaml``), check the
+                        claims, write the report
+``rwp check``           the claims gate: verdicts against the expected file (exit 0/1/2)
+``rwp report [SPEC]``   write the replication report, or a small one for one experiment
+``rwp laws``            list the control laws, their parameters with units and equations
 ``rwp schema``          print the JSON Schema of a spec file
 ``rwp warm``            compile the numba kernels into their on-disk cache (run at install)
-``rwp version``         print the package version
+``rwp version``         print the package version (also ``rwp --version``)
 
 Bad input (a spec, claims or results file that cannot be used) prints one line on stderr
 and exits with status 2, writing nothing for the experiment concerned.
@@ -24,14 +27,19 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
-import yaml
+from rwp.replication import NOT_SPEC_KEYS, NOT_SPECS, experiment_specs  # noqa: F401
 
+EXIT_OK = 0
+EXIT_FAILED = 1
 EXIT_BAD_INPUT = 2
 EXIT_INTERRUPTED = 130
-#: Files of the experiments folder that are data for the claims check, not experiment specs.
-NOT_SPECS = frozenset({"claims.yaml", "deviations.yaml"})
-#: A YAML file whose top level has one of these keys is not an experiment spec.
-NOT_SPEC_KEYS = frozenset({"claims", "deviations"})
+CHECK_EXIT_CODES = """exit status:
+  0  every claim x setup as expected, every replication experiment current
+  1  a verdict flipped, a measured value left its tolerance, a published value changed,
+     a row appeared or went, or an experiment is stale (spec, code, inputs or packages
+     changed since it was computed) or missing; one line per row says which
+  2  the check could not run: --out not found (nothing is created), no expected file,
+     a malformed spec, claims, manifest or expected file"""
 
 
 def default_jobs() -> int:
@@ -55,6 +63,8 @@ def _bad_input_errors() -> tuple[type[BaseException], ...]:
     found: list[type[BaseException]] = [SpecError, RunError]
     for module, name in (
         ("rwp.claims", "ClaimsError"),
+        ("rwp.claims.gate", "GateError"),
+        ("rwp.replication", "ReplicationError"),
         ("rwp.report.results", "ReportInputError"),
     ):
         try:
@@ -64,33 +74,13 @@ def _bad_input_errors() -> tuple[type[BaseException], ...]:
     return tuple(found)
 
 
-def experiment_specs(experiments_dir: Path) -> list[Path]:
-    """The experiment specs of a folder: ``*.yaml`` except the claims and deviations data.
-
-    A file is left out by name (:data:`NOT_SPECS`) or by content (a top-level ``claims``
-    or ``deviations`` key); a file that does not parse stays in, so its error is reported.
-    """
-    specs = []
-    for path in sorted(Path(experiments_dir).glob("*.yaml")):
-        if path.name in NOT_SPECS:
-            continue
-        try:
-            data = yaml.safe_load(path.read_text(encoding="utf-8"))
-        except (OSError, UnicodeDecodeError, yaml.YAMLError):
-            data = None
-        if isinstance(data, dict) and NOT_SPEC_KEYS & set(data):
-            continue
-        specs.append(path)
-    return specs
-
-
 def _executor(args: argparse.Namespace):
     from rwp.runs.executors import make_executor
 
     return make_executor(args.executor, args.scheduler)
 
 
-def _run(specs: Sequence[Path], args: argparse.Namespace) -> None:
+def _run(specs: Sequence[Path], args: argparse.Namespace) -> list[Any]:
     from rwp.runs.runner import run_specs
 
     start = time.perf_counter()
@@ -107,6 +97,22 @@ def _run(specs: Sequence[Path], args: argparse.Namespace) -> None:
         f"{ran} experiment(s) run, {len(outcomes) - ran} current and kept, "
         f"in {time.perf_counter() - start:.1f} s; results in {args.out}/"
     )
+    return outcomes
+
+
+def print_metrics_tables(outcomes: Sequence[Any], max_rows: int = 20) -> None:
+    """The compact metrics table (settling, overshoot, fell) of each simulation run."""
+    from rwp.explore import format_table, metrics_table
+
+    for outcome in outcomes:
+        path = Path(outcome.folder) / "metrics.csv"
+        if not path.is_file():
+            continue
+        import pandas as pd
+
+        table = metrics_table(pd.read_csv(path))
+        print(f"{outcome.name} ({path}):")
+        print(format_table(table, max_rows=max_rows))
 
 
 def claims_summary(claims: Any) -> str:
@@ -126,19 +132,12 @@ def _check(args: argparse.Namespace, *, optional: bool = False) -> Any | None:
     if optional and not (Path(args.experiments) / "claims.yaml").is_file():
         _progress(f"{args.experiments}/claims.yaml not found; claims check skipped")
         return None
-    try:
-        from rwp import claims
-    except ModuleNotFoundError as exc:
-        if exc.name not in ("rwp.claims",):
-            raise
-        _progress("claims check not available (rwp.claims is not installed); skipped")
-        return None
+    from rwp.claims.gate import evaluate_replication, write_claims
+
     start = time.perf_counter()
-    table = claims.check(args.out, args.experiments)
+    table = evaluate_replication(args.out, args.experiments)
+    write_claims(table, Path(args.out) / "claims.csv")
     _progress(f"claims checked in {time.perf_counter() - start:.1f} s: {args.out}/claims.csv")
-    if getattr(args, "write_golden", None):
-        claims.write_golden(table, args.write_golden)
-        _progress(f"golden file written: {args.write_golden}")
     return table
 
 
@@ -156,6 +155,8 @@ def _render_module() -> Any | None:
 
 def _report(args: argparse.Namespace, pending: Any | None = None) -> bool:
     """Write the report; ``pending``: its side-by-side figures, started earlier."""
+    if args.out is None:
+        args.out = "results"
     render = _render_module()
     if render is None:
         return False
@@ -168,19 +169,38 @@ def _report(args: argparse.Namespace, pending: Any | None = None) -> bool:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    _run([Path(p) for p in args.specs], args)
+    from rwp.replication import default_out
+
+    specs = [Path(p) for p in args.specs]
+    if args.out is None:
+        args.out = str(default_out(specs))
+        if args.out != "results":
+            _progress(
+                f"not a replication spec (experiments/replication.yaml): writing to "
+                f"{args.out}/ (git-ignored; --out to choose)"
+            )
+    print_metrics_tables(_run(specs, args))
     return 0
 
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
-    specs = experiment_specs(Path(args.experiments))
+    from rwp.replication import MANIFEST, replication_specs
+
+    specs = replication_specs(Path(args.experiments))
     if not specs:
         print(f"rwp: {args.experiments}: no experiment specs found", file=sys.stderr)
         return EXIT_BAD_INPUT
+    listed = {p.name for p in specs}
+    for path in experiment_specs(Path(args.experiments)):
+        if path.name not in listed:
+            _progress(f"{path}: not listed in {MANIFEST}, not part of the replication; not run")
     _run(specs, args)  # every spec is validated before anything runs
     render = _render_module()
     # The report's side-by-side figures render in worker processes during the claims check.
-    pending = render.start_comparisons(Path(args.out), args.jobs) if render else None
+    from rwp.replication import listed_names
+
+    names = listed_names(Path(args.experiments))
+    pending = render.start_comparisons(Path(args.out), args.jobs, names) if render else None
     try:
         table = _check(args, optional=True)  # before the report, which shows claims.csv
         if render is not None:
@@ -196,15 +216,54 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
 
 def cmd_check(args: argparse.Namespace) -> int:
-    table = _check(args)
-    if table is None:
-        return EXIT_BAD_INPUT
-    print(claims_summary(table))
-    return 0
+    """The claims gate (:mod:`rwp.claims.gate`): reasons, then the summary, printed last."""
+    from rwp.claims.gate import default_expected, run_gate, write_junit
+
+    expected = Path(args.expected) if args.expected else default_expected(args.experiments)
+    start = time.perf_counter()
+    outcome = run_gate(args.out, args.experiments, expected, update_expected=args.update_expected)
+    _progress(f"claims checked in {time.perf_counter() - start:.1f} s: {args.out}/claims.csv")
+    if args.update_expected:
+        if outcome.updated:
+            _progress(f"expected file written: {expected}")
+        else:
+            _progress(f"expected file NOT written ({expected}): results are stale or missing")
+    for line in outcome.lines():
+        print(line)
+    if args.junit_xml:
+        write_junit(outcome, args.junit_xml)
+        _progress(f"JUnit report written: {args.junit_xml}")
+    print(claims_summary(outcome.table))
+    print(outcome.summary())
+    if args.update_expected and not outcome.updated:
+        return EXIT_FAILED
+    return outcome.exit_code
 
 
 def cmd_report(args: argparse.Namespace) -> int:
-    return 0 if _report(args) else EXIT_BAD_INPUT
+    if args.target is None:
+        return 0 if _report(args) else EXIT_BAD_INPUT
+    from rwp.report.single import render_single
+
+    written = render_single(Path(args.target), Path(args.out) if args.out else None)
+    _progress("report written: " + ", ".join(str(p) for p in written))
+    return 0
+
+
+def cmd_laws(args: argparse.Namespace) -> int:
+    """Each registered law: name, equation, description, parameters (default, unit), options."""
+    from rwp import controllers
+
+    for name in controllers.names():
+        law = controllers.get(name)
+        units = getattr(law, "units", {}) or {}
+        print(f"{name}: {law.equation or '(not in the paper)'}  {law.description}".rstrip())
+        for param, default in law.defaults.items():
+            unit = units.get(param, "")
+            print(f"    {param} = {default:g}" + (f"  [{unit}]" if unit else ""))
+        for option, allowed in law.options.items():
+            print(f"    {option}: {' | '.join(allowed)} (default {allowed[0]})")
+    return 0
 
 
 def cmd_schema(args: argparse.Namespace) -> int:
@@ -238,6 +297,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="Replication of discrete-time inverse optimal control for a reaction "
         "wheel pendulum (Montoya, Gil-Gonzalez, Serra 2020).",
     )
+    parser.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     def common(p: argparse.ArgumentParser, *, experiments: bool = True) -> None:
@@ -270,27 +330,76 @@ def build_parser() -> argparse.ArgumentParser:
     commands: dict[str, tuple[Callable[[argparse.Namespace], int], str]] = {
         "run": (cmd_run, "run experiment specs"),
         "reproduce": (cmd_reproduce, "run every spec, check the claims, write the report"),
-        "check": (cmd_check, "evaluate the published claims"),
+        "check": (cmd_check, "the claims gate: verdicts against the expected file"),
         "report": (cmd_report, "write the Markdown and HTML report"),
+        "laws": (cmd_laws, "list the control laws, their parameters and equations"),
         "schema": (cmd_schema, "print the JSON Schema of a spec"),
         "warm": (cmd_warm, "compile the numba kernels into their on-disk cache"),
         "version": (cmd_version, "print the version"),
     }
     parsers = {}
     for name, (func, help_text) in commands.items():
-        parsers[name] = sub.add_parser(name, help=help_text, description=help_text)
+        extra: dict[str, Any] = {}
+        if name == "check":
+            extra = {"epilog": CHECK_EXIT_CODES, "formatter_class": argparse.RawTextHelpFormatter}
+        parsers[name] = sub.add_parser(name, help=help_text, description=help_text, **extra)
         parsers[name].set_defaults(func=func)
-    parsers["run"].add_argument("specs", nargs="+", metavar="SPEC", help="spec files (YAML)")
-    common(parsers["run"], experiments=False)
-    running(parsers["run"])
+    run = parsers["run"]
+    run.add_argument("specs", nargs="+", metavar="SPEC", help="spec files (YAML)")
+    run.add_argument(
+        "--out",
+        default=None,
+        help="results folder (default: results for the replication's specs, "
+        "runs for any other spec)",
+    )
+    running(run)
     common(parsers["reproduce"])
     running(parsers["reproduce"])
-    common(parsers["check"])
-    parsers["check"].add_argument(
-        "--write-golden", default=None, metavar="FILE", help="also write the claims table to FILE"
+    check = parsers["check"]
+    common(check)
+    check.add_argument(
+        "--expected",
+        default=None,
+        metavar="FILE",
+        help="the expected claims file (default: tests/golden/claims_golden.csv beside "
+        "the experiments folder)",
     )
-    common(parsers["report"])
+    check.add_argument(
+        "--update-expected",
+        action="store_true",
+        help="rewrite the expected file from these results (only if every one is current)",
+    )
+    check.add_argument(
+        "--junit-xml",
+        default=None,
+        metavar="PATH",
+        help="also write a JUnit XML report (one test case per claim x setup)",
+    )
+    report = parsers["report"]
+    report.add_argument(
+        "target",
+        nargs="?",
+        default=None,
+        metavar="SPEC_OR_DIR",
+        help="one experiment: its spec or its results folder (default: the replication)",
+    )
+    report.add_argument(
+        "--out",
+        default=None,
+        help="results folder (default: results); with SPEC_OR_DIR, where its report goes",
+    )
+    report.add_argument(
+        "--experiments",
+        default="experiments",
+        help="folder of the specs and claims (default: experiments)",
+    )
     return parser
+
+
+def _version() -> str:
+    from rwp import __version__
+
+    return __version__
 
 
 def main(argv: list[str] | None = None) -> int:

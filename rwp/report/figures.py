@@ -23,7 +23,7 @@ import numbers
 import os
 import tempfile
 import textwrap
-from collections.abc import Sequence
+from collections.abc import Collection, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -686,13 +686,17 @@ def _comparison(kind: str, experiments: Sequence[Experiment]) -> Comparison | No
 COMPARISON_KINDS = ("fig2", "fig3")
 
 
-def comparison(results_root: Path, kind: str) -> Comparison | None:
+def comparison(
+    results_root: Path, kind: str, names: Collection[str] | None = None
+) -> Comparison | None:
     """Side-by-side figure of ``kind`` across all experiments with that figure kind.
 
     Experiments come in the report's order (as printed, readings, reconstructed; then by
     name); experiments without trajectories are left out. None if none is left.
     """
-    experiments = [e for e in load_experiments(Path(results_root)) if e.kind == "simulation"]
+    experiments = [
+        e for e in load_experiments(Path(results_root), names) if e.kind == "simulation"
+    ]
     return _comparison(kind, [e for e in experiments if e.figure_kind() == kind])
 
 
@@ -714,13 +718,15 @@ class RenderedComparison:
     title: str = ""
 
 
-def rendered_comparison(results_root: Path, kind: str) -> RenderedComparison | None:
+def rendered_comparison(
+    results_root: Path, kind: str, names: Collection[str] | None = None
+) -> RenderedComparison | None:
     """:func:`comparison` of ``kind`` rendered by :func:`figure_files` (None if not drawable).
 
     A module-level function of picklable arguments, so worker processes can render the
     side-by-side figures at the same time.
     """
-    comp = comparison(results_root, kind)
+    comp = comparison(results_root, kind, names)
     if comp is None:
         return None
     return RenderedComparison(

@@ -11,9 +11,10 @@ from __future__ import annotations
 
 import concurrent.futures
 import multiprocessing
-from collections.abc import Sequence
+from collections.abc import Collection, Sequence
 from pathlib import Path
 
+from rwp.replication import listed_names
 from rwp.report.document import Image
 from rwp.report.figures import (
     COMPARISON_KINDS,
@@ -46,8 +47,11 @@ class PendingComparisons:
     :meth:`result` renders them here. Use as a context manager, or call :meth:`close`.
     """
 
-    def __init__(self, results_root: Path, jobs: int = 1) -> None:
+    def __init__(
+        self, results_root: Path, jobs: int = 1, names: Collection[str] | None = None
+    ) -> None:
         self._root = Path(results_root)
+        self._names = None if names is None else tuple(names)
         self._pool: concurrent.futures.ProcessPoolExecutor | None = None
         self._futures: list[concurrent.futures.Future[RenderedComparison | None]] = []
         if jobs > 1:
@@ -59,14 +63,16 @@ class PendingComparisons:
                     mp_context=multiprocessing.get_context("fork"),
                 )
                 self._futures = [
-                    self._pool.submit(rendered_comparison, self._root, kind)
+                    self._pool.submit(rendered_comparison, self._root, kind, self._names)
                     for kind in COMPARISON_KINDS
                 ]
 
     def result(self) -> list[RenderedComparison]:
         """The rendered figures, in :data:`COMPARISON_KINDS` order (waits for the workers)."""
         if self._pool is None:
-            done = [rendered_comparison(self._root, kind) for kind in COMPARISON_KINDS]
+            done = [
+                rendered_comparison(self._root, kind, self._names) for kind in COMPARISON_KINDS
+            ]
         else:
             done = [future.result() for future in self._futures]
         return [c for c in done if c is not None]
@@ -84,10 +90,12 @@ class PendingComparisons:
         self.close()
 
 
-def start_comparisons(results_root: Path, jobs: int = 1) -> PendingComparisons:
+def start_comparisons(
+    results_root: Path, jobs: int = 1, names: Collection[str] | None = None
+) -> PendingComparisons:
     """Start rendering the side-by-side figures of ``results_root`` (see
-    :class:`PendingComparisons`)."""
-    return PendingComparisons(results_root, jobs)
+    :class:`PendingComparisons`), of the experiments ``names`` only where given."""
+    return PendingComparisons(results_root, jobs, names)
 
 
 def render_report(
@@ -104,8 +112,9 @@ def render_report(
         The results folder (``results/``): experiment folders with ``manifest.json``, and
         optionally ``claims.csv``.
     experiments_dir : Path
-        The specs folder (``experiments/``), read for ``deviations.yaml`` and for the claims'
-        statements in ``claims.yaml`` (both optional).
+        The specs folder (``experiments/``), read for ``deviations.yaml``, for the claims'
+        statements in ``claims.yaml`` (both optional) and for ``replication.yaml``: where
+        it is present, only the experiments it lists are reported (:mod:`rwp.replication`).
     rendered : sequence of RenderedComparison, optional
         The side-by-side figures of this tree, already rendered
         (:meth:`PendingComparisons.result`); rendered here when not given.
@@ -123,10 +132,11 @@ def render_report(
     root = Path(results_root)
     if not root.is_dir():
         raise ReportInputError(f"{root}: results folder not found")
-    comps = tuple(rendered if rendered is not None else start_comparisons(root).result())
+    names = listed_names(Path(experiments_dir))  # the replication's experiments only
+    comps = tuple(rendered if rendered is not None else start_comparisons(root, 1, names).result())
     inputs = Inputs(
         results_root=root,
-        experiments=tuple(load_experiments(root)),
+        experiments=tuple(load_experiments(root, names)),
         claims=load_claims(root),
         deviations=load_deviations(Path(experiments_dir)),
         comparisons=comps,

@@ -1,0 +1,157 @@
+"""Which experiments are the replication: ``experiments/replication.yaml``.
+
+The replication is an explicit list of experiment stems. ``rwp reproduce`` runs exactly
+those, ``rwp check`` (the claims gate) and the report cover exactly those, whatever else lies
+in ``results/`` (a folder left by a deleted spec, a run of a user's own spec). A folder of
+specs without the manifest (a user's own experiments folder) counts every spec in it.
+
+A spec that is not part of the replication (a file outside the experiments folder, or one
+not listed) is a user's own experiment: ``rwp run`` writes it to :data:`SCRATCH` unless
+``--out`` says otherwise, so it never enters the committed ``results/``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import yaml
+from pydantic import BaseModel, ConfigDict, ValidationError, field_validator
+
+#: The manifest's file name in the experiments folder.
+MANIFEST = "replication.yaml"
+#: Files of the experiments folder that are data, not experiment specs.
+NOT_SPECS = frozenset({"claims.yaml", "deviations.yaml", MANIFEST})
+#: A YAML file whose top level has one of these keys is not an experiment spec.
+NOT_SPEC_KEYS = frozenset({"claims", "deviations", "replication"})
+#: Where ``rwp run`` writes a spec that is not part of the replication (git-ignored).
+SCRATCH = Path("runs")
+#: The default folders, relative to the working directory.
+EXPERIMENTS = Path("experiments")
+RESULTS = Path("results")
+
+
+class ReplicationError(ValueError):
+    """The manifest cannot be used (the message is one line naming the file and field)."""
+
+
+class Manifest(BaseModel):
+    """``experiments/replication.yaml``: the stems of the replication's experiments."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    replication: tuple[str, ...]
+
+    @field_validator("replication")
+    @classmethod
+    def _unique(cls, names: tuple[str, ...]) -> tuple[str, ...]:
+        if not names:
+            raise ValueError("lists no experiment")
+        seen: set[str] = set()
+        for name in names:
+            if name in seen:
+                raise ValueError(f"{name!r} listed twice")
+            seen.add(name)
+        return names
+
+
+def experiment_specs(experiments_dir: Path | str) -> list[Path]:
+    """Every experiment spec of a folder: ``*.yaml`` except the data files.
+
+    A file is left out by name (:data:`NOT_SPECS`) or by content (a top-level key of
+    :data:`NOT_SPEC_KEYS`); a file that does not parse stays in, so its error is reported.
+    """
+    specs = []
+    for path in sorted(Path(experiments_dir).glob("*.yaml")):
+        if path.name in NOT_SPECS:
+            continue
+        try:
+            data = yaml.safe_load(path.read_text(encoding="utf-8"))
+        except (OSError, UnicodeDecodeError, yaml.YAMLError):
+            data = None
+        if isinstance(data, dict) and NOT_SPEC_KEYS & set(data):
+            continue
+        specs.append(path)
+    return specs
+
+
+def load_manifest(experiments_dir: Path | str) -> Manifest | None:
+    """The folder's manifest, or None where the folder has none.
+
+    Raises
+    ------
+    ReplicationError
+        The manifest is not valid YAML, has unknown keys, or lists a stem twice.
+    """
+    path = Path(experiments_dir) / MANIFEST
+    if not path.is_file():
+        return None
+    try:
+        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError):
+        raise ReplicationError(f"{path}: cannot read the file") from None
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" line {mark.line + 1}:" if mark is not None else ""
+        raise ReplicationError(f"{path}:{where} invalid YAML") from None
+    try:
+        return Manifest.model_validate(data)
+    except ValidationError as exc:
+        first = exc.errors()[0]
+        loc = ".".join(str(p) for p in first["loc"]) or "(top level)"
+        raise ReplicationError(f"{path}: {loc}: {first['msg']}") from None
+
+
+def replication_specs(experiments_dir: Path | str) -> list[Path]:
+    """The spec files of the replication, in manifest order (every spec without one).
+
+    Raises
+    ------
+    ReplicationError
+        The manifest is malformed, or names an experiment with no spec in the folder.
+    """
+    folder = Path(experiments_dir)
+    manifest = load_manifest(folder)
+    if manifest is None:
+        return experiment_specs(folder)
+    specs = []
+    for i, name in enumerate(manifest.replication):
+        path = folder / f"{name}.yaml"
+        if not path.is_file() or path.name in NOT_SPECS:
+            raise ReplicationError(
+                f"{folder / MANIFEST}: replication.{i}: no spec {path.name} in {folder}"
+            )
+        specs.append(path)
+    return specs
+
+
+def replication_names(experiments_dir: Path | str) -> tuple[str, ...]:
+    """The stems of :func:`replication_specs`."""
+    return tuple(p.stem for p in replication_specs(experiments_dir))
+
+
+def is_replication(spec: Path | str, experiments_dir: Path | str = EXPERIMENTS) -> bool:
+    """Whether ``spec`` is one of the replication's spec files (same file, not same name)."""
+    spec = Path(spec).resolve()
+    folder = Path(experiments_dir)
+    if spec.parent != folder.resolve():
+        return False
+    try:
+        return spec.stem in replication_names(folder)
+    except ReplicationError:
+        return False
+
+
+def default_out(specs: Sequence[Path | str], experiments_dir: Path | str = EXPERIMENTS) -> Path:
+    """Where ``rwp run`` writes without ``--out``: ``results/`` for replication specs only,
+    :data:`SCRATCH` as soon as one spec is a user's own."""
+    if specs and all(is_replication(s, experiments_dir) for s in specs):
+        return RESULTS
+    return SCRATCH
+
+
+def listed_names(experiments_dir: Path | str) -> tuple[str, ...] | None:
+    """The manifest's stems, or None where the folder has no manifest (then a report
+    shows every experiment folder of its results tree, as before manifests existed)."""
+    manifest = load_manifest(experiments_dir)
+    return None if manifest is None else manifest.replication

@@ -1,0 +1,71 @@
+"""A small report for one experiment (``rwp report SPEC_OR_DIR``): its figures and tables.
+
+For a user's own experiment (``runs/<stem>/``) as much as for one of the replication: the
+same sections as in the replication report (:func:`rwp.report.sections.simulation_section`,
+:func:`~rwp.report.sections.analysis_section`), without claims, deviations or comparisons.
+It is written beside the experiment's folder, as ``<stem>-REPORT.md`` and
+``<stem>-report.html``, so the folder rwp wrote stays as it was.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from rwp.report.document import Block, Heading, Image, Paragraph
+from rwp.report.figures import write_bytes_atomic
+from rwp.report.html import to_html
+from rwp.report.markdown import to_markdown
+from rwp.report.results import Experiment, ReportInputError, read_json
+from rwp.report.sections import Inputs, analysis_section, simulation_section
+
+
+def experiment_folder(target: Path, out: Path | None = None) -> Path:
+    """The results folder of ``target``: the folder itself, or for a spec file
+    ``<out>/<stem>/`` (``out`` by default where ``rwp run`` writes that spec)."""
+    target = Path(target)
+    if target.is_dir():
+        return target
+    if not target.is_file():
+        raise ReportInputError(f"{target}: no such spec file or results folder")
+    if out is None:
+        from rwp.replication import default_out
+
+        out = default_out([target])
+    return Path(out) / target.stem
+
+
+def render_single(target: Path, out: Path | None = None) -> tuple[Path, Path]:
+    """Write the report of one experiment; returns the Markdown and HTML paths.
+
+    Raises
+    ------
+    ReportInputError
+        No results for the experiment (run it first), or a malformed result file.
+    """
+    folder = experiment_folder(Path(target), out)
+    manifest_path = folder / "manifest.json"
+    if not manifest_path.is_file():
+        raise ReportInputError(f"{folder}: no results (manifest.json) there; run the spec first")
+    manifest = read_json(manifest_path)
+    assert manifest is not None
+    exp = Experiment(folder.name, folder, manifest)
+    root = folder.parent
+    inputs = Inputs(
+        results_root=root, experiments=(exp,), claims=None, deviations=None, comparisons=()
+    )
+    section = simulation_section if exp.kind == "simulation" else analysis_section
+    blocks: list[Block] = [
+        Heading(1, f"rwp experiment report: {exp.title}", "top"),
+        Paragraph(
+            f"One experiment, {exp.name}, from {folder}: its figures and tables. It is not "
+            "judged against the paper's claims here (see the replication report).",
+            style="note",
+        ),
+        *section(inputs, exp),
+    ]
+    images = {b.path: (root / b.path).read_bytes() for b in blocks if isinstance(b, Image)}
+    md_path = root / f"{exp.name}-REPORT.md"
+    html_path = root / f"{exp.name}-report.html"
+    write_bytes_atomic(md_path, to_markdown(blocks).encode("utf-8"))
+    write_bytes_atomic(html_path, to_html(blocks, images, f"rwp: {exp.name}").encode("utf-8"))
+    return md_path, html_path
