@@ -121,8 +121,23 @@ def replication_specs(experiments_dir: Path | str) -> list[Path]:
             raise ReplicationError(
                 f"{folder / MANIFEST}: replication.{i}: no spec {path.name} in {folder}"
             )
+        if _setup(path) == "exploration":
+            raise ReplicationError(
+                f"{folder / MANIFEST}: replication.{i}: {path.name} has setup: exploration, "
+                "a user's own experiment, not part of the replication"
+            )
         specs.append(path)
     return specs
+
+
+def _setup(path: Path) -> object:
+    """The ``setup`` field of a spec file, or None where it cannot be read (the spec loader
+    reports that file's errors)."""
+    try:
+        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, yaml.YAMLError):
+        return None
+    return data.get("setup") if isinstance(data, dict) else None
 
 
 def replication_names(experiments_dir: Path | str) -> tuple[str, ...]:

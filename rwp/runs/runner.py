@@ -515,6 +515,7 @@ def _run_parallel(
     waiting = {item.name: {d for d in item.dependencies() if d in names} for item in planned}
     by_name = {item.name: item for item in planned}
     done: dict[str, Outcome] = {}
+    number: dict[str, int] = {}
     n = len(planned)
     context = multiprocessing.get_context(start_method())
     threads = max(1, _usable_cores() // jobs)
@@ -528,8 +529,9 @@ def _run_parallel(
                 name = item.name
                 if name in done or name in running.values() or waiting[name] - set(done):
                     continue
+                number[name] = len(done) + len(running) + 1  # the same at start and finish
                 if progress is not None:
-                    progress(f"[{len(done) + len(running) + 1}/{n}] {name} ...")
+                    progress(f"[{number[name]}/{n}] {name} ...")
                 running[pool.submit(_run_in_worker, by_name[name], out, force, executor)] = name
 
         submit_ready()
@@ -541,7 +543,7 @@ def _run_parallel(
                 for future in finished:
                     name = running.pop(future)
                     done[name] = future.result()
-                    _announce(progress, len(done), n, done[name])
+                    _announce(progress, number[name], n, done[name])
                 submit_ready()
         except BaseException:
             for future in running:

@@ -308,7 +308,7 @@ class SimulationSpec(_Strict):
 
     kind: Literal["simulation"] = "simulation"
     title: Annotated[OneLine, Field(min_length=1)]
-    setup: Literal["as_printed", "reading", "reconstructed"]
+    setup: Literal["as_printed", "reading", "reconstructed", "exploration"]
     reading: OneLine = ""
     description: Annotated[str, Strict()] = ""
     depends_on: list[Stem] = Field(default_factory=list)
