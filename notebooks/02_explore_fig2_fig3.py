@@ -29,87 +29,39 @@
 # %%
 # %matplotlib inline
 import os
-import time
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 from IPython.display import display
 
+from rwp.explore import SHOWN, largest_differences
+from rwp.explore import rerun as rerun_spec
 from rwp.model import Plant
 from rwp.paths import repo_root
-from rwp.report.figures import experiment_figures
-from rwp.runs.executors import SerialExecutor
-from rwp.runs.expand import expand
 from rwp.runs.runner import reference_available
-from rwp.runs.simulation import simulate_runs
 from rwp.spec.load import load_spec
-from rwp.spec.schema import SimulationSpec
 
 ROOT = repo_root()
 EXPERIMENTS = ROOT / "experiments"
 RESULTS = Path(os.environ.get("RWP_RESULTS", ROOT / "results")).resolve()
 
-#: Columns of metrics.csv shown after each re-run.
-SHOWN = [
-    "controller",
-    "q21",
-    "scaling",
-    "x1_0_deg",
-    "u_bound",
-    "holding_limit_deg",
-    "settling_time_s",
-    "overshoot_pct",
-    "frac_at_bound",
-    "final_abs_x1",
-    "fell",
-    "diverged",
-]
-
 # %% [markdown]
 # ## One re-run
 #
-# `rerun(name, spec, **changes)`: a change to a key the spec sweeps (Fig. 2's `q21`)
-# replaces that sweep's values in a copy of the spec (`model_copy(update=...)`, then
+# `rwp.explore.rerun(name, spec, **changes)`: a change to a key the spec sweeps (Fig. 2's
+# `q21`) replaces that sweep's values in a copy of the spec (`model_copy(update=...)`, then
 # validated again); any other change is an override handed to `expand`, which applies it
 # before the sweep to every run it concerns, exactly as the runner applies the values of a
-# reconstructed setup.
+# reconstructed setup. The helpers live in the package (`rwp/explore.py`, tested there).
 
 
 # %%
-def describe(changes: dict) -> str:
-    """The changes of a re-run in one short line."""
-    if not changes:
-        return "(as in the spec)"
-    parts = []
-    for key, value in changes.items():
-        if np.ndim(value) == 1:
-            parts.append(f"{key}=[{len(value)} values, {min(value):g}..{max(value):g}]")
-        elif isinstance(value, int | float):
-            parts.append(f"{key}={value:g}")
-        else:
-            parts.append(f"{key}={value}")
-    return "{" + ", ".join(parts) + "}"
-
-
-def rerun(name: str, spec: SimulationSpec, *, with_reference: bool = False, **changes):
-    """Re-run a simulation spec in memory with ``changes``; returns (metrics, figures)."""
-    start = time.perf_counter()
-    swept = {k: list(np.atleast_1d(v)) for k, v in changes.items() if k in spec.sweep}
-    overrides = {k: v for k, v in changes.items() if k not in spec.sweep}
-    if swept:
-        copy = spec.model_copy(update={"sweep": {**spec.sweep, **swept}})
-        spec = SimulationSpec.model_validate(copy.model_dump())
-    runs = expand(spec, name, overrides)
-    output = simulate_runs(spec, runs, SerialExecutor(), with_reference=with_reference)
-    simulated = time.perf_counter()
-    figures = experiment_figures(spec, output.metrics, output.trajectories)
-    done = time.perf_counter()
-    print(
-        f"{name} {describe(changes)}: {len(runs)} runs; simulate + metrics "
-        f"{simulated - start:.3f} s, figures {done - simulated:.3f} s, total {done - start:.3f} s"
-    )
-    return output.metrics, figures
+def rerun(name: str, spec, *, with_reference: bool = False, **changes):
+    """Re-run in memory, print the timing line; returns (metrics, figures)."""
+    result = rerun_spec(name, spec, with_reference=with_reference, **changes)
+    print(result.timing())
+    return result.metrics, result.figures
 
 
 def show(metrics: pd.DataFrame, figures: dict, keys: tuple[str, ...] = ("fig2", "fig3")):
@@ -150,21 +102,17 @@ show(metrics, figures)
 # %%
 def compare_with_results(name: str, metrics: pd.DataFrame) -> None:
     """Largest relative difference between an in-memory run and the committed
-    ``metrics.csv`` (equal infinities count as equal)."""
+    ``metrics.csv`` (:func:`rwp.explore.largest_differences`)."""
     path = RESULTS / name / "metrics.csv"
     shown = path.relative_to(ROOT) if path.is_relative_to(ROOT) else path
-    if not path.is_file():
+    found = largest_differences(metrics, path)
+    if found is None:
         print(f"note: {shown} is not there (run `make reproduce`); nothing to compare with")
         return
-    committed = pd.read_csv(path)
-    for column in ("settling_time_s", "overshoot_pct", "final_abs_x1"):
-        a = committed[column].to_numpy(dtype=float)
-        b = metrics[column].to_numpy(dtype=float)
-        with np.errstate(invalid="ignore"):
-            diff = np.where(a == b, 0.0, np.abs(a - b) / np.maximum(np.abs(a), 1e-300))
+    for column, diff in found.items():
         print(
             f"{column}: largest relative difference, in memory against {shown}: "
-            f"{np.max(diff):.2g} (the CSV keeps 10 significant digits)"
+            f"{diff:.2g} (the CSV keeps 10 significant digits)"
         )
 
 
@@ -256,8 +204,8 @@ else:
 # %% [markdown]
 # ## Sliders
 #
-# With `ipywidgets` installed (`.venv/bin/pip install ipywidgets`) and a front end such as
-# JupyterLab, the cell below offers sliders for the initial angle, the bound and $q_{21}$ of
+# With a front end such as JupyterLab (`make lab`; `ipywidgets` is in the pinned
+# environment), the cell below offers sliders for the initial angle, the bound and $q_{21}$ of
 # both figures. Without it, change the arguments of `rerun` in the cells above.
 
 # %%

@@ -195,6 +195,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         if path.name not in listed:
             _progress(f"{path}: not listed in {MANIFEST}, not part of the replication; not run")
     _run(specs, args)  # every spec is validated before anything runs
+    _note_other_folders(Path(args.out), [p.stem for p in specs])
     render = _render_module()
     # The report's side-by-side figures render in worker processes during the claims check.
     from rwp.replication import listed_names
@@ -215,6 +216,13 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
+def _note_other_folders(out: Path, names: Sequence[str]) -> None:
+    from rwp.replication import MANIFEST, other_folders
+
+    for folder in other_folders(out, names):
+        _progress(f"{folder}/: not in {MANIFEST}; left out of the report and the claims check")
+
+
 def cmd_check(args: argparse.Namespace) -> int:
     """The claims gate (:mod:`rwp.claims.gate`): reasons, then the summary, printed last."""
     from rwp.claims.gate import default_expected, run_gate, write_junit
@@ -222,6 +230,7 @@ def cmd_check(args: argparse.Namespace) -> int:
     expected = Path(args.expected) if args.expected else default_expected(args.experiments)
     start = time.perf_counter()
     outcome = run_gate(args.out, args.experiments, expected, update_expected=args.update_expected)
+    _note_other_folders(Path(args.out), [e.name for e in outcome.experiments])
     _progress(f"claims checked in {time.perf_counter() - start:.1f} s: {args.out}/claims.csv")
     if args.update_expected:
         if outcome.updated:

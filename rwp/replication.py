@@ -170,3 +170,10 @@ def listed_names(experiments_dir: Path | str) -> tuple[str, ...] | None:
     shows every experiment folder of its results tree, as before manifests existed)."""
     manifest = load_manifest(experiments_dir)
     return None if manifest is None else manifest.replication
+
+
+def other_folders(results_root: Path | str, names: Sequence[str]) -> list[Path]:
+    """Experiment folders of ``results_root`` (with a ``manifest.json``) that are not among
+    ``names``: left by a deleted spec or by a run of another spec; never reported."""
+    root = Path(results_root)
+    return [p.parent for p in sorted(root.glob("*/manifest.json")) if p.parent.name not in names]

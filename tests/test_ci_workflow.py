@@ -45,3 +45,28 @@ def test_artifacts_are_the_report_and_the_junit_file():
     paths = uploads[0]["with"]["path"].split()
     assert "results/report.html" in paths and junit in paths
     assert uploads[0].get("if") == "always()"
+
+
+def test_make_lab_opens_jupyterlab_on_the_built_notebooks():
+    makefile = (REPO / "Makefile").read_text(encoding="utf-8")
+    rule = re.search(r"^lab: (.*)\n((?:\t.*\n)+)", makefile, flags=re.MULTILINE)
+    assert rule and "notebooks" in rule.group(1).split()
+    assert "jupyter lab notebooks/" in rule.group(2)
+    pyproject = (REPO / "pyproject.toml").read_text(encoding="utf-8")
+    for package in ("jupyterlab", "ipywidgets", "nbconvert"):
+        assert f'"{package}' in pyproject
+
+
+def test_gitignore_keeps_the_scratch_folder_out_and_the_package_in(tmp_path):
+    import subprocess
+
+    def ignored(path: str) -> bool:
+        done = subprocess.run(["git", "check-ignore", "-q", path], cwd=REPO, check=False)
+        return done.returncode == 0
+
+    if subprocess.run(["git", "rev-parse"], cwd=REPO, capture_output=True).returncode != 0:
+        import pytest
+
+        pytest.skip("not a git checkout")
+    assert ignored("runs/mine/metrics.csv") and ignored("build/claims-junit.xml")
+    assert not ignored("rwp/runs/new_module.py") and not ignored("rwp/build.py")

@@ -173,3 +173,21 @@ def test_single_experiment_report(tmp_path, capsys, monkeypatch):
     capsys.readouterr()
     assert cli.main(["report", "nothing.yaml"]) == 2
     assert "no such spec file" in capsys.readouterr().err
+
+
+def test_reproduce_runs_the_listed_specs_and_notes_the_rest(tmp_path, capsys):
+    exp = tmp_path / "experiments"
+    exp.mkdir()
+    (exp / "fig2_a.yaml").write_text(spec("A"))
+    (exp / "fig2_b.yaml").write_text(spec("B"))
+    (exp / MANIFEST).write_text("replication: [fig2_a]\n")
+    out = tmp_path / "results"
+    (out / "old").mkdir(parents=True)
+    (out / "old" / "manifest.json").write_text('{"name": "old", "title": "old", "kind": "x"}')
+    assert cli.main(["reproduce", "--experiments", str(exp), "--out", str(out)]) == 0
+    err = capsys.readouterr().err
+    assert (out / "fig2_a" / "manifest.json").is_file() and not (out / "fig2_b").exists()
+    assert f"{exp / 'fig2_b.yaml'}: not listed in {MANIFEST}" in err
+    assert f"{out / 'old'}/: not in {MANIFEST}; left out of the report" in err
+    report = (out / "REPORT.md").read_text()
+    assert "fig2_a" in report and "fig2_b" not in report and "exp-old" not in report
