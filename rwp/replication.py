@@ -26,8 +26,7 @@ NOT_SPECS = frozenset({"claims.yaml", "deviations.yaml", MANIFEST})
 NOT_SPEC_KEYS = frozenset({"claims", "deviations", "replication"})
 #: Where ``rwp run`` writes a spec that is not part of the replication (git-ignored).
 SCRATCH = Path("runs")
-#: The default folders, relative to the working directory.
-EXPERIMENTS = Path("experiments")
+#: The default results folder, relative to the working directory.
 RESULTS = Path("results")
 
 
@@ -145,22 +144,23 @@ def replication_names(experiments_dir: Path | str) -> tuple[str, ...]:
     return tuple(p.stem for p in replication_specs(experiments_dir))
 
 
-def is_replication(spec: Path | str, experiments_dir: Path | str = EXPERIMENTS) -> bool:
-    """Whether ``spec`` is one of the replication's spec files (same file, not same name)."""
-    spec = Path(spec).resolve()
-    folder = Path(experiments_dir)
-    if spec.parent != folder.resolve():
+def is_replication(spec: Path | str) -> bool:
+    """Whether ``spec`` is one of the replication's spec files: the folder it is in has a
+    manifest (:data:`MANIFEST`) that lists it. A spec elsewhere, even of the same name, is
+    a user's own."""
+    folder = Path(spec).resolve().parent
+    if not (folder / MANIFEST).is_file():
         return False
     try:
-        return spec.stem in replication_names(folder)
+        return Path(spec).stem in replication_names(folder)
     except ReplicationError:
         return False
 
 
-def default_out(specs: Sequence[Path | str], experiments_dir: Path | str = EXPERIMENTS) -> Path:
+def default_out(specs: Sequence[Path | str]) -> Path:
     """Where ``rwp run`` writes without ``--out``: ``results/`` for replication specs only,
-    :data:`SCRATCH` as soon as one spec is a user's own."""
-    if specs and all(is_replication(s, experiments_dir) for s in specs):
+    :data:`SCRATCH` as soon as one spec is a user's own (both in the working directory)."""
+    if specs and all(is_replication(s) for s in specs):
         return RESULTS
     return SCRATCH
 

@@ -264,3 +264,13 @@ def test_readme_documents_the_exit_codes():
     assert "rwp check" in text and "--junit-xml" in text
     for code in ("`0`", "`1`", "`2`"):
         assert code in text
+
+
+def test_committed_results_pass_the_gate(capsys):
+    """``rwp check`` exits 0 on the committed results: every replication experiment current
+    (regenerate with ``make reproduce`` after a change of code or spec) and every claim as
+    in the expected file."""
+    if not (REPO / "results" / "claims.csv").is_file():
+        pytest.skip("no committed results/: run `make reproduce`, then `make golden`")
+    outcome = run_gate(REPO / "results", REPO / "experiments", write=False)
+    assert outcome.passed, "\n".join(outcome.lines()[:20])

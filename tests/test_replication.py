@@ -89,8 +89,7 @@ def test_without_a_manifest_every_spec_is_the_replication(tmp_path):
     assert replication_names(tmp_path) == ("a", "b")
 
 
-def test_default_out(tmp_path, monkeypatch):
-    monkeypatch.chdir(REPO)
+def test_default_out(tmp_path):
     ours = EXPERIMENTS / "fig2_as_printed.yaml"
     mine = tmp_path / "fig2_as_printed.yaml"  # same name, another file
     mine.write_text(ours.read_text())
@@ -98,6 +97,13 @@ def test_default_out(tmp_path, monkeypatch):
     assert default_out([ours]) == Path("results")
     assert default_out([mine]) == Path("runs")
     assert default_out([ours, mine]) == Path("runs")
+    unlisted = tmp_path / "listed" / "other.yaml"
+    unlisted.parent.mkdir()
+    unlisted.write_text(ours.read_text())
+    (unlisted.parent / "fig2_as_printed.yaml").write_text(ours.read_text())
+    (unlisted.parent / MANIFEST).write_text("replication: [fig2_as_printed]\n")
+    assert not is_replication(unlisted)  # in a replication folder, but not listed
+    assert is_replication(unlisted.parent / "fig2_as_printed.yaml")
 
 
 def test_run_outside_experiments_leaves_git_status_clean(tmp_path):

@@ -275,6 +275,7 @@ def run_gate(
     expected_path: Path | str | None = None,
     *,
     update_expected: bool = False,
+    write: bool = True,
 ) -> GateOutcome:
     """Check the replication's results against the expected claims file.
 
@@ -289,11 +290,13 @@ def run_gate(
     update_expected : bool
         Write the claims table as the new expected file, then compare with it; only where
         every experiment is current (:attr:`GateOutcome.updated` says whether it was).
+    write : bool
+        Write ``<results_root>/claims.csv`` (``False``: only compare).
 
     Returns
     -------
     GateOutcome
-        Writes ``<results_root>/claims.csv`` (the replication's claims table).
+        The outcome; ``<results_root>/claims.csv`` holds the replication's claims table.
 
     Raises
     ------
@@ -308,7 +311,8 @@ def run_gate(
     specs = replication_specs(experiments_dir)
     states = experiment_states(specs, results_root)
     table = evaluate_replication(results_root, experiments_dir)
-    write_claims(table, results_root / "claims.csv")
+    if write:
+        write_claims(table, results_root / "claims.csv")
     updated = update_expected and all(s.state == "current" for s in states)
     if updated:
         write_claims(table, expected_path)
