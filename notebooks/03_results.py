@@ -34,6 +34,7 @@ import pandas as pd
 from IPython.display import Image, Markdown, display
 
 from rwp.paths import repo_root
+from rwp.replication import listed_names
 from rwp.report.results import load_claims, load_experiments, read_csv
 
 ROOT = repo_root()
@@ -58,7 +59,9 @@ def show_figures(folder: Path, manifest: dict) -> None:
             note(f"{path} is listed in the manifest but missing")
 
 
-experiments = load_experiments(RESULTS) if RESULTS.is_dir() else []
+# The replication's experiments only (experiments/replication.yaml), as in the report.
+REPLICATION = listed_names(ROOT / "experiments")
+experiments = load_experiments(RESULTS, REPLICATION) if RESULTS.is_dir() else []
 by_name = {exp.name: exp for exp in experiments}
 if experiments:
     display(

@@ -102,14 +102,14 @@ def _run(specs: Sequence[Path], args: argparse.Namespace) -> list[Any]:
 
 def print_metrics_tables(outcomes: Sequence[Any], max_rows: int = 20) -> None:
     """The compact metrics table (settling, overshoot, fell) of each simulation run."""
+    import pandas as pd
+
     from rwp.explore import format_table, metrics_table
 
     for outcome in outcomes:
         path = Path(outcome.folder) / "metrics.csv"
         if not path.is_file():
             continue
-        import pandas as pd
-
         table = metrics_table(pd.read_csv(path))
         print(f"{outcome.name} ({path}):")
         print(format_table(table, max_rows=max_rows))
@@ -184,7 +184,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
-    from rwp.replication import MANIFEST, replication_specs
+    from rwp.replication import MANIFEST, listed_names, replication_specs
 
     specs = replication_specs(Path(args.experiments))
     if not specs:
@@ -198,8 +198,6 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     _note_other_folders(Path(args.out), [p.stem for p in specs])
     render = _render_module()
     # The report's side-by-side figures render in worker processes during the claims check.
-    from rwp.replication import listed_names
-
     names = listed_names(Path(args.experiments))
     pending = render.start_comparisons(Path(args.out), args.jobs, names) if render else None
     try:
