@@ -103,11 +103,11 @@ show(metrics, figures)
 def compare_with_results(name: str, metrics: pd.DataFrame) -> None:
     """Largest relative difference between an in-memory run and the committed
     ``metrics.csv`` (:func:`rwp.explore.largest_differences`)."""
-    path = RESULTS / name / "metrics.csv"
+    path = RESULTS / name
     shown = path.relative_to(ROOT) if path.is_relative_to(ROOT) else path
     found = largest_differences(metrics, path)
     if found is None:
-        print(f"note: {shown} is not there (run `make reproduce`); nothing to compare with")
+        print(f"note: no {shown}/metrics.csv (run `make reproduce`); nothing to compare with")
         return
     for column, diff in found.items():
         print(

@@ -102,17 +102,14 @@ def _run(specs: Sequence[Path], args: argparse.Namespace) -> list[Any]:
 
 def print_metrics_tables(outcomes: Sequence[Any], max_rows: int = 20) -> None:
     """The compact metrics table (settling, overshoot, fell) of each simulation run."""
-    import pandas as pd
-
-    from rwp.explore import format_table, metrics_table
+    from rwp.explore import format_table, metrics_table, read_metrics
 
     for outcome in outcomes:
-        path = Path(outcome.folder) / "metrics.csv"
-        if not path.is_file():
+        metrics = read_metrics(outcome.folder)
+        if metrics is None:
             continue
-        table = metrics_table(pd.read_csv(path))
-        print(f"{outcome.name} ({path}):")
-        print(format_table(table, max_rows=max_rows))
+        print(f"{outcome.name} ({outcome.folder}/):")
+        print(format_table(metrics_table(metrics), max_rows=max_rows))
 
 
 def claims_summary(claims: Any) -> str:

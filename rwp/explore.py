@@ -168,17 +168,22 @@ def rerun(name: str, spec: Any, *, with_reference: bool = False, **changes: Any)
     )
 
 
+def read_metrics(folder: Path | str) -> pd.DataFrame | None:
+    """The metrics table an experiment folder holds (``metrics.csv``), or None."""
+    path = Path(folder) / "metrics.csv"
+    return pd.read_csv(path) if path.is_file() else None
+
+
 def largest_differences(
     metrics: pd.DataFrame,
-    results_metrics: Path | str,
+    folder: Path | str,
     columns: Sequence[str] = ("settling_time_s", "overshoot_pct", "final_abs_x1"),
 ) -> dict[str, float] | None:
-    """Largest relative difference, per column, between an in-memory run and a written
-    ``metrics.csv`` (equal infinities count as equal); None where the file is absent."""
-    path = Path(results_metrics)
-    if not path.is_file():
+    """Largest relative difference, per column, between an in-memory run and the metrics
+    an experiment folder holds (equal infinities count as equal); None where it has none."""
+    written = read_metrics(folder)
+    if written is None:
         return None
-    written = pd.read_csv(path)
     out = {}
     for column in columns:
         a = written[column].to_numpy(dtype=float)

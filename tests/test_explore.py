@@ -49,7 +49,7 @@ def test_rerun_equals_the_runners_metrics(written):
     result = rerun("mine", load_spec(spec_path))
     assert result.n_runs == 3  # IOC twice (q21 swept), Lyapunov once
     assert "fig3" in result.figures
-    diffs = largest_differences(result.metrics, metrics_csv)
+    diffs = largest_differences(result.metrics, metrics_csv.parent)
     assert diffs is not None and max(diffs.values()) < 1e-9  # the CSV keeps 10 digits
     written_frame = pd.read_csv(metrics_csv)
     assert list(result.metrics["controller"]) == list(written_frame["controller"])
@@ -59,7 +59,7 @@ def test_a_change_moves_the_result(written):
     spec_path, metrics_csv = written
     result = rerun("mine", load_spec(spec_path), x1_0=0.05)
     assert set(result.metrics["x1_0_deg"].round(9)) == {round(math.degrees(0.05), 9)}
-    diffs = largest_differences(result.metrics, metrics_csv)
+    diffs = largest_differences(result.metrics, metrics_csv.parent)
     assert diffs["settling_time_s"] > 1e-3 or diffs["final_abs_x1"] > 1e-3
 
 
@@ -75,13 +75,13 @@ def test_sweep_key_replaces_the_sweep_other_keys_override(written):
 def test_largest_differences_missing_file_and_shape(tmp_path):
     frame = pd.DataFrame({"settling_time_s": [0.4, math.inf], "overshoot_pct": [0.0, 1.0],
                           "final_abs_x1": [1e-3, 2e-3]})  # fmt: skip
-    assert largest_differences(frame, tmp_path / "absent.csv") is None
-    frame.to_csv(tmp_path / "m.csv", index=False)
-    assert largest_differences(frame, tmp_path / "m.csv") == {
+    assert largest_differences(frame, tmp_path / "absent") is None
+    frame.to_csv(tmp_path / "metrics.csv", index=False)
+    assert largest_differences(frame, tmp_path) == {
         "settling_time_s": 0.0, "overshoot_pct": 0.0, "final_abs_x1": 0.0}  # fmt: skip
     moved = frame.assign(final_abs_x1=[1.1e-3, 2e-3])
-    assert largest_differences(moved, tmp_path / "m.csv")["final_abs_x1"] == pytest.approx(0.1)
-    assert largest_differences(frame.head(1), tmp_path / "m.csv")["overshoot_pct"] == math.inf
+    assert largest_differences(moved, tmp_path)["final_abs_x1"] == pytest.approx(0.1)
+    assert largest_differences(frame.head(1), tmp_path)["overshoot_pct"] == math.inf
 
 
 def test_metrics_table_shows_what_varies_and_the_three_measures():
