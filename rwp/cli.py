@@ -129,11 +129,10 @@ def _check(args: argparse.Namespace, *, optional: bool = False) -> Any | None:
     if optional and not (Path(args.experiments) / "claims.yaml").is_file():
         _progress(f"{args.experiments}/claims.yaml not found; claims check skipped")
         return None
-    from rwp.claims.gate import evaluate_replication, write_claims
+    from rwp.claims.gate import evaluate_replication
 
     start = time.perf_counter()
-    table = evaluate_replication(args.out, args.experiments)
-    write_claims(table, Path(args.out) / "claims.csv")
+    table = evaluate_replication(args.out, args.experiments, write=True)
     _progress(f"claims checked in {time.perf_counter() - start:.1f} s: {args.out}/claims.csv")
     return table
 

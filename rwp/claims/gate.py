@@ -28,6 +28,7 @@ import pandas as pd
 from rwp.claims.evaluate import (
     CLAIMS_FILE,
     ClaimsError,
+    check,
     discover_specs,
     evaluate,
     golden_differences,
@@ -37,7 +38,7 @@ from rwp.claims.evaluate import (
     write_atomic,
 )
 from rwp.claims.tolerances import FRESH_ATOL, rtol_for
-from rwp.replication import replication_specs
+from rwp.replication import MANIFEST, replication_specs
 
 EXIT_OK = 0
 EXIT_FAILED = 1
@@ -190,13 +191,26 @@ def _stale_reason(folder: Path, expected: dict[str, Any]) -> str:
     return f"{what} changed since its results were computed; re-run it (rwp reproduce)"
 
 
-def evaluate_replication(results_root: Path | str, experiments_dir: Path | str) -> pd.DataFrame:
-    """The claims table of the replication's experiments only (no file written)."""
+def evaluate_replication(
+    results_root: Path | str, experiments_dir: Path | str, *, write: bool = False
+) -> pd.DataFrame:
+    """The claims table of the replication's experiments only.
+
+    With ``write``, the check's files are written too (``<results_root>/claims.csv``):
+    where every spec of the folder is in the replication, by :func:`rwp.claims.check`
+    itself (with whatever else it writes); otherwise the table of the listed specs alone.
+    """
     experiments_dir = Path(experiments_dir)
     names = {p.stem for p in replication_specs(experiments_dir)}
-    claims = load_claims(experiments_dir / CLAIMS_FILE)
-    specs = [s for s in discover_specs(experiments_dir) if s.stem in names]
-    return evaluate(claims, specs, Path(results_root))
+    found = discover_specs(experiments_dir)
+    specs = [s for s in found if s.stem in names]
+    others = {s.stem for s in found} - names - {Path(MANIFEST).stem}
+    if write and not others:
+        return check(results_root, experiments_dir)
+    table = evaluate(load_claims(experiments_dir / CLAIMS_FILE), specs, Path(results_root))
+    if write:
+        write_claims(table, Path(results_root) / "claims.csv")
+    return table
 
 
 def write_claims(table: pd.DataFrame, path: Path | str) -> None:
@@ -310,9 +324,7 @@ def run_gate(
     expected_path = Path(expected_path) if expected_path else default_expected(experiments_dir)
     specs = replication_specs(experiments_dir)
     states = experiment_states(specs, results_root)
-    table = evaluate_replication(results_root, experiments_dir)
-    if write:
-        write_claims(table, results_root / "claims.csv")
+    table = evaluate_replication(results_root, experiments_dir, write=write)
     updated = update_expected and all(s.state == "current" for s in states)
     if updated:
         write_claims(table, expected_path)
