@@ -70,3 +70,9 @@ def test_gitignore_keeps_the_scratch_folder_out_and_the_package_in(tmp_path):
         pytest.skip("not a git checkout")
     assert ignored("runs/mine/metrics.csv") and ignored("build/claims-junit.xml")
     assert not ignored("rwp/runs/new_module.py") and not ignored("rwp/build.py")
+
+
+def test_make_golden_rewrites_the_expected_file_through_the_gate():
+    makefile = (REPO / "Makefile").read_text(encoding="utf-8")
+    rule = re.search(r"^golden: .*\n((?:\t.*\n)+)", makefile, flags=re.MULTILINE)
+    assert rule and "rwp check --out results --update-expected" in rule.group(1)
