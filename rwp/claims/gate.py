@@ -133,19 +133,13 @@ def experiment_states(
 ) -> list[ExperimentState]:
     """Each spec's results state under ``results_root``, by the runner's cache key.
 
-    The expected provenance is built as :func:`rwp.runs.runner.run_experiment` builds it
-    (the spec's hash, the code hash, the hashes of its inputs, the package versions) and
-    compared with :func:`rwp.runs.cache.is_current`.
+    The expected provenance is the one a run would record now
+    (:func:`rwp.runs.runner.expected_provenance`: the spec's hash, the code hash, the hashes
+    of its inputs, the package versions), compared with :func:`rwp.runs.cache.is_current`.
     """
     from rwp.runs.cache import is_current
-    from rwp.runs.provenance import build_provenance, code_hash
-    from rwp.runs.runner import (
-        RunError,
-        dependency_inputs,
-        plan,
-        reconstructed_overrides,
-    )
-    from rwp.spec.schema import SimulationSpec
+    from rwp.runs.provenance import code_hash
+    from rwp.runs.runner import RunError, expected_provenance, plan
 
     code = code if code is not None else code_hash()
     wanted = {Path(p).stem for p in specs}
@@ -157,16 +151,11 @@ def experiment_states(
         if not (folder / "manifest.json").is_file():
             states.append(ExperimentState(item.name, "missing", f"no results in {folder}/"))
             continue
-        inputs = dependency_inputs(item, Path(results_root))
-        spec = item.spec
-        if isinstance(spec, SimulationSpec) and spec.reconstructed_from is not None:
-            try:
-                _, relative, digest = reconstructed_overrides(item, Path(results_root))
-            except RunError as exc:
-                states.append(ExperimentState(item.name, "stale", str(exc)))
-                continue
-            inputs[relative] = digest
-        expected = build_provenance(item.name, item.path, inputs, code=code)
+        try:
+            expected, _ = expected_provenance(item, Path(results_root), code=code)
+        except RunError as exc:
+            states.append(ExperimentState(item.name, "stale", str(exc)))
+            continue
         if is_current(folder, expected):
             states.append(ExperimentState(item.name, "current"))
             continue

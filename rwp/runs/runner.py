@@ -381,6 +381,27 @@ def _run_analysis(
     staging.write_text("manifest.json", json_text(_manifest(item, tables, figures)))
 
 
+def expected_provenance(
+    item: Planned, out: Path, *, code: str | None = None
+) -> tuple[dict[str, Any], dict[str, Any]]:
+    """The provenance a run of ``item`` into ``out`` records now, and the overrides it
+    reads from another experiment (``reconstructed_from``). The cache (and the claims gate,
+    ``rwp check``) compare it with the stored one.
+
+    Raises
+    ------
+    RunError
+        A ``reconstructed_from`` table, row or column is missing.
+    """
+    overrides: dict[str, Any] = {}
+    inputs = dependency_inputs(item, out)
+    spec = item.spec
+    if isinstance(spec, SimulationSpec) and spec.reconstructed_from is not None:
+        overrides, relative, digest = reconstructed_overrides(item, out)
+        inputs[relative] = digest
+    return build_provenance(item.name, item.path, inputs, code=code), overrides
+
+
 def run_experiment(
     item: Planned,
     out: Path | str,
@@ -393,13 +414,8 @@ def run_experiment(
     out = Path(out)
     executor = executor or SerialExecutor()
     start = time.perf_counter()
-    overrides: dict[str, Any] = {}
-    inputs = dependency_inputs(item, out)
+    provenance, overrides = expected_provenance(item, out)
     spec = item.spec
-    if isinstance(spec, SimulationSpec) and spec.reconstructed_from is not None:
-        overrides, relative, digest = reconstructed_overrides(item, out)
-        inputs[relative] = digest
-    provenance = build_provenance(item.name, item.path, inputs)
     folder = out / item.name
     if not force and is_current(folder, provenance):
         return Outcome(item.name, "cached", folder, time.perf_counter() - start)
