@@ -381,6 +381,27 @@ def _run_analysis(
     staging.write_text("manifest.json", json_text(_manifest(item, tables, figures)))
 
 
+def expected_provenance(
+    item: Planned, out: Path, *, code: str | None = None
+) -> tuple[dict[str, Any], dict[str, Any]]:
+    """The provenance a run of ``item`` into ``out`` records now, and the overrides it
+    reads from another experiment (``reconstructed_from``). The cache (and the claims gate,
+    ``rwp check``) compare it with the stored one.
+
+    Raises
+    ------
+    RunError
+        A ``reconstructed_from`` table, row or column is missing.
+    """
+    overrides: dict[str, Any] = {}
+    inputs = dependency_inputs(item, out)
+    spec = item.spec
+    if isinstance(spec, SimulationSpec) and spec.reconstructed_from is not None:
+        overrides, relative, digest = reconstructed_overrides(item, out)
+        inputs[relative] = digest
+    return build_provenance(item.name, item.path, inputs, code=code), overrides
+
+
 def run_experiment(
     item: Planned,
     out: Path | str,
@@ -393,13 +414,8 @@ def run_experiment(
     out = Path(out)
     executor = executor or SerialExecutor()
     start = time.perf_counter()
-    overrides: dict[str, Any] = {}
-    inputs = dependency_inputs(item, out)
+    provenance, overrides = expected_provenance(item, out)
     spec = item.spec
-    if isinstance(spec, SimulationSpec) and spec.reconstructed_from is not None:
-        overrides, relative, digest = reconstructed_overrides(item, out)
-        inputs[relative] = digest
-    provenance = build_provenance(item.name, item.path, inputs)
     folder = out / item.name
     if not force and is_current(folder, provenance):
         return Outcome(item.name, "cached", folder, time.perf_counter() - start)
@@ -515,6 +531,7 @@ def _run_parallel(
     waiting = {item.name: {d for d in item.dependencies() if d in names} for item in planned}
     by_name = {item.name: item for item in planned}
     done: dict[str, Outcome] = {}
+    number: dict[str, int] = {}
     n = len(planned)
     context = multiprocessing.get_context(start_method())
     threads = max(1, _usable_cores() // jobs)
@@ -528,8 +545,9 @@ def _run_parallel(
                 name = item.name
                 if name in done or name in running.values() or waiting[name] - set(done):
                     continue
+                number[name] = len(done) + len(running) + 1  # the same at start and finish
                 if progress is not None:
-                    progress(f"[{len(done) + len(running) + 1}/{n}] {name} ...")
+                    progress(f"[{number[name]}/{n}] {name} ...")
                 running[pool.submit(_run_in_worker, by_name[name], out, force, executor)] = name
 
         submit_ready()
@@ -541,7 +559,7 @@ def _run_parallel(
                 for future in finished:
                     name = running.pop(future)
                     done[name] = future.result()
-                    _announce(progress, len(done), n, done[name])
+                    _announce(progress, number[name], n, done[name])
                 submit_ready()
         except BaseException:
             for future in running:
