@@ -258,7 +258,9 @@ def test_lqr_prepare_groups_per_run_parameters():
 
 
 def test_registry_names():
-    assert controllers.names() == sorted(["idapbc", "ioc", "ioc_general", "lqr", "lyapunov"])
+    assert controllers.names() == sorted(
+        ["idapbc", "ioc", "ioc_general", "lqr", "lyapunov", "swing_ioc"]
+    )
     for name in controllers.names():
         d = controllers.get(name)
         assert d.name == name

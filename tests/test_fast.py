@@ -38,8 +38,12 @@ def _close(x, y, rtol=RTOL):
 # ----------------------------------------------------------------------------- gains
 
 
+#: Registered laws that are not of the gain form (switching laws, run by rwp.simulate only).
+NOT_GAIN_FORM = {"swing_ioc"}
+
+
 def test_gains_registry_covers_every_registered_law():
-    missing = set(controllers.names()) - set(GAINS)
+    missing = set(controllers.names()) - set(GAINS) - NOT_GAIN_FORM
     assert not missing, f"laws without a gain form in rwp.fast_gains.GAINS: {sorted(missing)}"
 
 
@@ -56,7 +60,12 @@ def _option_sets(name):
     return [{key: v} for v in values]
 
 
-LAW_CASES = [(name, opts) for name in controllers.names() for opts in _option_sets(name)]
+LAW_CASES = [
+    (name, opts)
+    for name in controllers.names()
+    if name not in NOT_GAIN_FORM
+    for opts in _option_sets(name)
+]
 
 
 @pytest.mark.parametrize(("name", "opts"), LAW_CASES, ids=[f"{n}-{o}" for n, o in LAW_CASES])
