@@ -109,5 +109,5 @@ def test_rollout_check_rejects_a_solution_of_a_different_model():
     nonlin = _case(1e-3, 7.0, 0.0, 10.0)
     best = TimeOptimal(lin, 600, "origin").minimum().best
     assert best is not None
-    assert TimeOptimal(lin, 600, "origin").check(best.n, best.u) <= 1e-6
-    assert TimeOptimal(nonlin, 600, "origin").check(best.n, best.u) > 1e-3
+    assert TimeOptimal(lin, 600, "origin").check(best.n, best.x, best.u) <= 1e-6
+    assert TimeOptimal(nonlin, 600, "origin").check(best.n, best.x, best.u) > 1e-6

@@ -6,7 +6,7 @@ from rwp.analyses.registry import AnalysisContext, AnalysisDef, AnalysisOutput, 
 
 #: Modules that register analyses; missing ones are skipped so the package imports while
 #: analyses are added one by one.
-_MODULES = ("ts_study", "theory_checks", "search", "roa", "gains", "robustness")
+_MODULES = ("ts_study", "theory_checks", "search", "roa", "gains", "robustness", "limits")
 
 for _name in _MODULES:
     try:

@@ -37,11 +37,11 @@ starting point before it reports ``N*``.
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
@@ -119,9 +119,11 @@ class Solve:
 class Minimum:
     """The outcome of a bisection: ``n_star`` is None when no feasible ``n`` was found.
 
-    ``status``: ``"found"`` (``n_star`` feasible, ``n_star - 1`` not, from two starts),
-    ``"none_up_to_horizon"`` (the largest ``n`` tried failed), ``"trivial"`` (the initial
-    state already satisfies the target at ``n = 0``).
+    ``status``: ``"found"`` (``n_star`` feasible; every solve at ``n_star - 1``, from two
+    starts, ended with IPOPT's local infeasibility certificate), ``"upper_bound"``
+    (``n_star`` feasible, but some solve at ``n_star - 1`` failed otherwise, e.g. at the
+    iteration limit: the true minimum may be lower), ``"none_up_to_horizon"`` (the largest
+    ``n`` tried failed), ``"trivial"`` (the initial state already satisfies the target).
     """
 
     problem: str
@@ -155,14 +157,39 @@ def rollout(case: Case, u: NDArray, n_steps: int | None = None) -> NDArray:
     return x
 
 
-def _residual(case: Case, problem: str, n: int, horizon: int, u: NDArray) -> float:
-    """Largest violation of the problem's constraints by the roll-out of ``u``."""
+def step(case: Case, x: NDArray, u: NDArray) -> NDArray:
+    """Eq. (4) applied to every row of ``x`` (shape ``(m, 2)``) with inputs ``u`` (numpy)."""
+    s1 = np.sin(x[:, 0]) if case.model == "euler" else x[:, 0]
+    return np.stack(
+        [x[:, 0] + case.Ts * x[:, 1], x[:, 1] + case.Ts * (case.a * s1 - case.b * u)], axis=1
+    )
+
+
+def _residual(case: Case, problem: str, n: int, horizon: int, x: NDArray, u: NDArray) -> float:
+    """Largest violation of the problem's constraints by a candidate ``(x, u)``, in numpy.
+
+    Checked: the initial state, ``|u| <= U``, every step of eq. (4) (the defect
+    ``|x_{j+1} - F(x_j, u_j)|``), and the problem's own constraints on the states. For
+    ``origin`` the open-loop roll-out of ``u`` to ``x_N`` is checked too. The band problem's
+    long held tail is not rolled out open-loop: on the unstable upright equilibrium a
+    roll-out amplifies the solver's 1e-12 defects by ``(1 + Ts sqrt(a))^H``, which says
+    nothing about the existence of the trajectory.
+    """
+    x = np.asarray(x, dtype=float)
+    u = np.asarray(u, dtype=float)
+    parts = [
+        float(np.max(np.abs(x[0] - np.asarray(case.x0)))),
+        float(np.max(np.abs(u) - case.u_bound, initial=0.0)),
+        float(np.max(np.abs(x[1:] - step(case, x[:-1], u)))),
+    ]
     if problem == "origin":
-        x = rollout(case, u, n)
-        return float(max(abs(x[n, 0] - case.target), abs(x[n, 1])))
-    x = rollout(case, u, horizon)
-    over = np.abs(x[n:, 0] - case.target) - case.band
-    return float(max(np.max(over, initial=0.0), abs(x[horizon, 1])))
+        parts.append(float(max(abs(x[n, 0] - case.target), abs(x[n, 1]))))
+        xr = rollout(case, u, n)
+        parts.append(float(max(abs(xr[n, 0] - case.target), abs(xr[n, 1]))))
+    else:
+        over = np.abs(x[n:, 0] - case.target) - case.band
+        parts.append(float(max(np.max(over, initial=0.0), abs(x[horizon, 1]))))
+    return max(parts)
 
 
 class TimeOptimal:
@@ -195,6 +222,8 @@ class TimeOptimal:
             raise ValueError(f"horizon must be at least 2, got {horizon!r}")
         self.case, self.horizon, self.problem = case, int(horizon), problem
         self.check_tol = check_tol
+        import casadi as ca  # here, not at module import: it costs ~0.2 s of start-up
+
         H = self.horizon
         X = ca.SX.sym("X", 2, H + 1)
         U = ca.SX.sym("U", 1, H)
@@ -281,7 +310,7 @@ class TimeOptimal:
         x = w[: 2 * (H + 1)].reshape(H + 1, 2)
         u = w[2 * (H + 1) :]
         ok = status in SUCCESS_STATUSES and bool(np.all(np.isfinite(w)))
-        residual = self.check(n, u) if ok else float("nan")
+        residual = self.check(n, x, u) if ok else float("nan")
         feasible = ok and residual <= self.check_tol
         return Solve(
             problem=self.problem,
@@ -303,13 +332,16 @@ class TimeOptimal:
         *,
         hi: int | None = None,
         lo: int = 0,
+        max_shrink: float = 0.8,
     ) -> Minimum:
         """Fewest samples ``n`` in ``(lo, hi]`` with a feasible solve, by bisection.
 
         ``hi`` (default ``H``) is solved first from ``first_guess`` (default the linear
-        guess), then from the linear guess if that fails. Each later ``n`` starts from the
-        nearest feasible solve stretched to ``n``; ``n* - 1`` is re-tried from the linear
-        guess before ``n*`` is reported.
+        guess), then from the linear guess if that fails; if both fail, ``H`` is tried the
+        same way. Each later ``n`` starts from the nearest feasible solve stretched to
+        ``n``, and is never below ``max_shrink`` times it (a guess squeezed much more in
+        time makes IPOPT fail for want of a start, not for want of a solution). ``n* - 1``
+        is re-tried from the linear guess before ``n*`` is reported.
         """
         hi = self.horizon if hi is None else int(hi)
         solves: list[Solve] = []
@@ -324,14 +356,20 @@ class TimeOptimal:
                     return s
             return None
 
-        linear = ("linear", lambda n=hi: self.linear_guess(n))
-        starts = [linear] if first_guess is None else [("given", lambda: first_guess), linear]
-        best = attempt(hi, starts)
+        tops = [hi] if hi == self.horizon else [hi, self.horizon]
+        best = None
+        for top in tops:
+            linear = ("linear", lambda n=top: self.linear_guess(n))
+            starts = [linear] if first_guess is None else [("given", lambda: first_guess), linear]
+            best = attempt(top, starts)
+            if best is not None:
+                break
         if best is None:
             return Minimum(self.problem, None, "none_up_to_horizon", tuple(solves))
         while True:
             while best.n - lo > 1:
-                mid = (lo + best.n) // 2
+                mid = max((lo + best.n) // 2, int(math.ceil(max_shrink * best.n)))
+                mid = min(mid, best.n - 1)
                 ref = best
                 s = attempt(mid, [("stretched", lambda m=mid, r=ref: self.resampled_guess(r, m))])
                 if s is None:
@@ -342,15 +380,23 @@ class TimeOptimal:
             below = best.n - 1
             if below <= 0:
                 break
-            again = attempt(below, [("linear", lambda m=below: self.linear_guess(m))])
+            tried = {s.start for s in solves if s.n == below}
+            retry = [("linear", lambda m=below: self.linear_guess(m))]
+            if "stretched" not in tried:
+                retry.insert(0, ("stretched", lambda m=below, r=best: self.resampled_guess(r, m)))
+            again = attempt(below, retry)
             if again is None:
                 break
             best, lo = again, 0
-        return Minimum(self.problem, best.n, "found", tuple(solves))
+        below_ok = all(
+            s.status == "Infeasible_Problem_Detected" for s in solves if s.n == best.n - 1
+        )
+        status = "found" if below_ok else "upper_bound"
+        return Minimum(self.problem, best.n, status, tuple(solves))
 
-    def check(self, n: int, u: NDArray) -> float:
-        """Largest violation of this problem's constraints at ``n`` by the roll-out of ``u``."""
-        return _residual(self.case, self.problem, n, self.horizon, np.asarray(u, dtype=float))
+    def check(self, n: int, x: NDArray, u: NDArray) -> float:
+        """Largest violation of this problem's constraints at ``n`` by ``(x, u)``."""
+        return _residual(self.case, self.problem, n, self.horizon, x, u)
 
     def _trivial(self) -> bool:
         c = self.case

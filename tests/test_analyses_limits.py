@@ -1,0 +1,131 @@
+"""The ``limits`` analysis end to end on a small setup, through the runner."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import pandas as pd
+import pytest
+import yaml
+
+from rwp.analyses.limits import LimitsConfig
+from rwp.limits.timeopt import Case, TimeOptimal
+from rwp.runs.runner import RunError, run_specs
+
+SIM = {
+    "title": "small holdable setup",
+    "setup": "reading",
+    "reading": "a test setup",
+    "plant": {"a": 78.4, "b": 1.08, "c": 198.0, "Ts": 1.0e-3},
+    "n_samples": 700,
+    "initial_state": {"x1": 6.0, "x2": 0.0, "unit": "deg"},
+    "u_bound": 10.0,
+    "controllers": [
+        {"label": "IOC", "law": "ioc", "params": {"q21": 32.0e6, "q22": 12.0e5}},
+        {"label": "LQR", "law": "lqr"},
+    ],
+}
+
+CONFIG = {
+    "setups": ["small"],
+    "headline": {"experiment": "small", "controller": "IOC"},
+    "printed": {
+        "x1_0_deg": 5.0,
+        "u_bound": 10.0,
+        "n_samples": 800,
+        "nlp_horizon": 700,
+        "controller": {"label": "Swing + IOC", "law": "swing_ioc"},
+    },
+}
+
+#: The summary keys the module docstring promises (the report reads them).
+CONTRACT = [
+    "solver", "n_solves", "n_failed_solves", "band_definition",
+    "small_origin_limit_s", "small_band_limit_s", "small_best_ratio_to_band_limit",
+    "headline_experiment", "headline_controller", "headline_settling_s",
+    "headline_band_limit_s", "headline_origin_limit_s", "headline_ratio_to_band_limit",
+    "printed_x1_0_deg", "printed_u_bound", "printed_holding_limit_deg", "printed_can_hold",
+    "printed_origin_limit_s", "printed_origin_status", "printed_band_limit_s",
+    "printed_band_status", "printed_optimal_max_abs_x1_deg",
+    "printed_optimal_peak_wheel_speed_rad_s", "printed_optimal_peak_wheel_speed_rpm",
+    "printed_swing_settled", "printed_swing_settling_s", "printed_swing_ratio_to_band_limit",
+    "printed_swing_peak_wheel_speed_rad_s", "printed_swing_peak_wheel_speed_rpm",
+    "printed_upright_by_admissible_controller", "verdict_line",
+]  # fmt: skip
+
+
+def _write(folder: Path, config: dict) -> Path:
+    (folder / "small.yaml").write_text(yaml.safe_dump(SIM), encoding="utf-8")
+    spec = {
+        "kind": "analysis",
+        "analysis": "limits",
+        "title": "limits test",
+        "depends_on": ["small"],
+        "config": config,
+    }
+    path = folder / "limits.yaml"
+    path.write_text(yaml.safe_dump(spec), encoding="utf-8")
+    return path
+
+
+@pytest.fixture(scope="module")
+def ran(tmp_path_factory):
+    root = tmp_path_factory.mktemp("limits")
+    specs, out = root / "experiments", root / "results"
+    specs.mkdir()
+    path = _write(specs, CONFIG)
+    run_specs([specs / "small.yaml", path], out)
+    return out
+
+
+def test_summary_keeps_its_key_contract(ran):
+    summary = json.loads((ran / "limits" / "summary.json").read_text())
+    missing = [k for k in CONTRACT if k not in summary]
+    assert not missing
+    assert isinstance(summary["verdict_line"], str) and summary["verdict_line"]
+    assert summary["printed_can_hold"] is True  # 5 deg is inside the 7.9 deg limit
+
+
+def test_limits_match_an_independent_solve_and_no_law_beats_them(ran):
+    limits = pd.read_csv(ran / "limits" / "limits.csv")
+    row = limits.iloc[0]
+    case = Case(78.4, 1.08, 1e-3, 10.0, (6.0 * math.pi / 180, 0.0))
+    want = TimeOptimal(case, 699, "origin").minimum()
+    assert row["origin_limit_samples"] == want.n_star
+    assert row["band_limit_samples"] <= row["origin_limit_samples"]
+    ratios = pd.read_csv(ran / "limits" / "ratios.csv")
+    metrics = pd.read_csv(ran / "small" / "metrics.csv")
+    assert list(ratios["settling_samples"]) == list(metrics["settling_samples"])
+    assert list(ratios["resimulated_settling_samples"]) == list(metrics["settling_samples"])
+    assert (ratios["settling_samples"] >= ratios["band_limit_samples"]).all()
+    expected = ratios["settling_samples"] / ratios["band_limit_samples"]
+    pd.testing.assert_series_equal(
+        ratios["ratio_to_band_limit"], expected, check_names=False, rtol=1e-12
+    )
+
+
+def test_every_solve_is_recorded_with_its_status(ran):
+    solves = pd.read_csv(ran / "limits" / "solves.csv")
+    summary = json.loads((ran / "limits" / "summary.json").read_text())
+    assert len(solves) == summary["n_solves"]
+    assert int((~solves["feasible"]).sum()) == summary["n_failed_solves"]
+    assert solves["status"].notna().all()
+    # a failed solve carries no number
+    assert solves.loc[~solves["feasible"], "residual"].isna().all()
+
+
+def test_unbounded_setup_is_refused_with_a_clear_message(tmp_path):
+    specs, out = tmp_path / "experiments", tmp_path / "results"
+    specs.mkdir()
+    path = _write(specs, CONFIG)
+    sim = dict(SIM, u_bound=None)
+    (specs / "small.yaml").write_text(yaml.safe_dump(sim), encoding="utf-8")
+    with pytest.raises((RunError, ValueError), match="no bound on u"):
+        run_specs([specs / "small.yaml", path], out)
+
+
+def test_config_refuses_unknown_keys():
+    with pytest.raises(ValueError, match="extra"):
+        LimitsConfig.model_validate(CONFIG | {"horizon": 5})
