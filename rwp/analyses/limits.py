@@ -41,6 +41,12 @@ residual, feasible, start``.
 peak_abs_wheel_speed_rad_s, peak_abs_wheel_speed_rpm, final_wheel_speed_rad_s,
 max_abs_x1_deg``.
 ``printed_trajectories.csv``: ``what, k, t, x1, x2, u, wheel_speed`` of those three.
+``mpc.csv`` (with ``mpc.setups``): one row per setup: ``experiment, blocks, block,
+horizon_samples, settled, settling_samples, settling_s, band_limit_samples,
+ratio_to_band_limit, ratio_to_origin_limit, peak_abs_u, peak_abs_wheel_speed_rad_s, solves,
+failed_solves, solve_ms_mean, solve_ms_max, ms_per_sample_mean`` (IPOPT wall time per
+solve, one solve per block of samples); the NMPC also gets a row ``controller: NMPC`` in
+``ratios.csv`` and a curve in the setup's figure.
 
 Summary keys (``summary.json``; numbers in SI units, ``None`` where unknown)
 ---------------------------------------------------------------------------
@@ -61,6 +67,8 @@ the hanging position), ``printed_optimal_peak_wheel_speed_rad_s`` / ``_rpm``,
 ``printed_swing_ratio_to_band_limit``, ``printed_swing_peak_wheel_speed_rad_s`` / ``_rpm``,
 ``printed_upright_by_admissible_controller`` (bool: the swing law, a feedback law with
 ``|u| <= U``, settles in the run), and ``verdict_line`` (one sentence built from these).
+Per MPC setup ``<e>``: ``mpc_<e>_settling_s``, ``mpc_<e>_solve_ms_mean``,
+``mpc_<e>_solve_ms_max``, ``mpc_<e>_ratio_to_band_limit``.
 
 Cost: each distinct case is solved once per run (the Fig. 2 and Fig. 3 readings share
 cases); with ``max_iter`` bounding failed solves, about 2-4 s per case on a quiet machine.
@@ -129,6 +137,23 @@ class PrintedConfig(_Strict):
     band_limit: bool = True
 
 
+class MpcWeightsConfig(_Strict):
+    q1: PositiveFinite = 1.0
+    q2: PositiveFinite = 1.0e-3
+    r: PositiveFinite = 1.0e-7
+    qf: PositiveFinite = 100.0
+
+
+class MpcConfig(_Strict):
+    """The nonlinear MPC baseline (:mod:`rwp.limits.mpc`) and the setups it runs on."""
+
+    setups: list[str] = Field(default_factory=list)
+    blocks: Annotated[int, Field(ge=1, le=1000)] = 50
+    block: Annotated[int, Field(ge=1, le=1000)] = 10
+    weights: MpcWeightsConfig = Field(default_factory=MpcWeightsConfig)
+    max_iter: Annotated[int, Field(ge=5, le=10000)] = 100
+
+
 class LimitsConfig(_Strict):
     """Config of the ``limits`` analysis (see the module docstring)."""
 
@@ -136,6 +161,7 @@ class LimitsConfig(_Strict):
     headline: HeadlineConfig
     solver: SolverConfig = Field(default_factory=SolverConfig)
     printed: PrintedConfig
+    mpc: MpcConfig = Field(default_factory=MpcConfig)
 
 
 # ----------------------------------------------------------------------------- solving
@@ -280,6 +306,47 @@ def _fig_setup(
     axes[0].set_title(f"{experiment}: laws against the time-optimal input, |u| <= U")
     axes[0].legend(fontsize=6, ncol=2)
     return fig
+
+
+def _run_mpc(
+    mc: MpcConfig, row: pd.Series, case: Case, n_samples: int, origin: Minimum, bandm: Minimum
+) -> tuple[dict[str, Any], Trajectories]:
+    """One closed-loop NMPC run of a setup, measured with the setup's band."""
+    from rwp.limits.mpc import Mpc, MpcWeights
+
+    plant = Plant(a=float(row["a"]), b=float(row["b"]), c=float(row["c"]), Ts=float(row["Ts"]))
+    w = mc.weights
+    ctrl = Mpc(
+        plant,
+        case.u_bound,
+        mc.blocks,
+        mc.block,
+        MpcWeights(q1=w.q1, q2=w.q2, r=w.r, qf=w.qf),
+        max_iter=mc.max_iter,
+    )
+    run = ctrl.run(case.x0, n_samples)
+    met = summarise(run.traj, band=Band(row["band_kind"], float(row["band_value"])))
+    settled = bool(met["settled"][0])
+    k = int(met["settling_samples"][0]) if settled else None
+    ms = 1e3 * run.solve_seconds
+    return {
+        "blocks": mc.blocks,
+        "block": mc.block,
+        "horizon_samples": mc.blocks * mc.block,
+        "settled": settled,
+        "settling_samples": k,
+        "settling_s": None if k is None else k * case.Ts,
+        "band_limit_samples": bandm.n_star,
+        "ratio_to_band_limit": _ratio(k, bandm.n_star),
+        "ratio_to_origin_limit": _ratio(k, origin.n_star),
+        "peak_abs_u": float(met["peak_abs_u"][0]),
+        "peak_abs_wheel_speed_rad_s": float(met["peak_abs_wheel_speed"][0]),
+        "solves": int(ms.size),
+        "failed_solves": run.n_failed,
+        "solve_ms_mean": float(ms.mean()),
+        "solve_ms_max": float(ms.max()),
+        "ms_per_sample_mean": float(ms.mean()) / mc.block,
+    }, run.traj
 
 
 # ----------------------------------------------------------------------------- printed
@@ -435,7 +502,10 @@ def run_limits(cfg: LimitsConfig, ctx: AnalysisContext) -> AnalysisOutput:
         ),
     }
     solves: list[dict[str, Any]] = []
-    limit_rows, ratio_rows = [], []
+    limit_rows, ratio_rows, mpc_rows = [], [], []
+    unknown = sorted(set(cfg.mpc.setups) - set(cfg.setups))
+    if unknown:
+        raise ValueError(f"limits: mpc.setups: {unknown} are not in setups")
     cache: dict[tuple, tuple[Minimum, Minimum | None]] = {}
     for experiment in cfg.setups:
         metrics = _read_metrics(ctx, experiment)
@@ -473,6 +543,13 @@ def run_limits(cfg: LimitsConfig, ctx: AnalysisContext) -> AnalysisOutput:
             }
         )
         laws, best_ratio = [], None
+        if experiment in cfg.mpc.setups:
+            mrow, mtraj = _run_mpc(cfg.mpc, first, case, n_samples, origin, bandm)
+            mpc_rows.append({"experiment": experiment} | mrow)
+            summary[f"mpc_{experiment}_settling_s"] = mrow["settling_s"]
+            summary[f"mpc_{experiment}_solve_ms_mean"] = mrow["solve_ms_mean"]
+            summary[f"mpc_{experiment}_solve_ms_max"] = mrow["solve_ms_max"]
+            summary[f"mpc_{experiment}_ratio_to_band_limit"] = mrow["ratio_to_band_limit"]
         for _, row in metrics.iterrows():
             settled = bool(row["settled"])
             k = int(row["settling_samples"]) if settled else None
@@ -501,6 +578,23 @@ def run_limits(cfg: LimitsConfig, ctx: AnalysisContext) -> AnalysisOutput:
             if "q21" in row and pd.notna(row["q21"]) and metrics["controller"].nunique() == 1:
                 label = f"{label} q21={float(row['q21']):.3g}"
             laws.append((label, {"x1": traj.x1[0], "x2": traj.x2[0], "u": traj.u[0]}))
+        if experiment in cfg.mpc.setups:
+            ratio_rows.append(
+                {
+                    "experiment": experiment,
+                    "controller": "NMPC",
+                    "law": "mpc",
+                    "q21": None,
+                    "settled": mrow["settled"],
+                    "settling_samples": mrow["settling_samples"],
+                    "resimulated_settling_samples": None,
+                    "band_limit_samples": bandm.n_star,
+                    "origin_limit_samples": origin.n_star,
+                    "ratio_to_band_limit": mrow["ratio_to_band_limit"],
+                    "ratio_to_origin_limit": _ratio(mrow["settling_samples"], origin.n_star),
+                }
+            )
+            laws.append(("NMPC", {k: getattr(mtraj, k)[0] for k in ("x1", "x2", "u")}))
         summary[f"{experiment}_origin_limit_s"] = limit_rows[-1]["origin_limit_s"]
         summary[f"{experiment}_band_limit_s"] = limit_rows[-1]["band_limit_s"]
         summary[f"{experiment}_best_ratio_to_band_limit"] = best_ratio
@@ -526,6 +620,8 @@ def run_limits(cfg: LimitsConfig, ctx: AnalysisContext) -> AnalysisOutput:
     tables["limits"] = limits
     tables["ratios"] = ratios
     tables["solves"] = pd.DataFrame(solves)
+    if mpc_rows:
+        tables["mpc"] = pd.DataFrame(mpc_rows)
     summary["n_solves"] = len(solves)
     summary["n_failed_solves"] = int(sum(not s["feasible"] for s in solves))
 
@@ -563,6 +659,7 @@ def run_limits(cfg: LimitsConfig, ctx: AnalysisContext) -> AnalysisOutput:
         solves="Every NLP solve of the bisections, with IPOPT's status and the roll-out check",
         printed="Printed setup (76 deg, |u| <= 10): time-optimal manoeuvre and swing law",
         printed_trajectories="Signals of the printed-setup manoeuvres",
+        mpc="Nonlinear MPC baseline: settling, ratio to the limit, IPOPT time per solve",
     )
     return AnalysisOutput(tables=tables, figures=figures, summary=summary, captions=captions)
 
