@@ -437,3 +437,14 @@ claims:
     unit: "of peak"
     fallen_runs: ignore
     tolerance_note: "'tends to zero' within one run: the final speed at most 5 % of its peak."
+
+  # ------------------------------------------------------------------ Limits (beyond the paper)
+  - id: printed_setup_upright_possible
+    where:
+      section: "Appendix 1, line 6 and Section 4 (a question the paper does not ask)"
+      quote: "x1(1) = 76 * pi/180; x2(1) = 0; ... the magnitude of the control function, i.e., |u_k| can be at most 10"
+    statement: "Some admissible controller (|u| <= 10) brings the bar upright from x1(0) = 76 deg: a swing law (energy pumping, then eq. (33)) settles in the run."
+    source: {kind: summary, analysis: limits, key: printed_upright_by_admissible_controller}
+    compare: {op: eq, value: true}
+    setups: [as_printed]
+    tolerance_note: "Exact: the swing law's run settles in its band (2 % of 76 deg) or it does not; the bar cannot be held at 76 deg (holding limit 7.9 deg), only swung up."
