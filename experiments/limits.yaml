@@ -19,7 +19,15 @@ description: >
   (1000 samples); for the printed setup the swing law runs 2500 samples (it settles in
   about 1.35 s) and the time-optimal NLPs use 1500 steps (the band problem keeps the bar in
   the band to that sample), with max_iter bounding failed solves, to stay within the
-  reproduce budget (a solve costs about linearly in the horizon).
+  reproduce budget (a solve costs about linearly in the horizon). The nonlinear MPC
+  baseline (not in the paper) runs on the Fig. 3 setups that hold the bar: a 500-sample
+  horizon (0.5 s, long enough to span the whole manoeuvre, whose time-optimal length is
+  0.33-0.49 s) in 50 blocks of 10 samples with the input held over each block, re-solved
+  every block (10 ms) and warm-started; a solve per sample would be 1000 solves per run.
+  The weights (q1 = 1 on x1^2, q2 = 1e-3 on x2^2, r = 1e-7 on u^2, terminal 100) were
+  chosen by hand for a fast approach (a look at q2 = 1e-2, r = 1e-6, terminal 10 settled
+  about 40 % slower). The printed setup is not given to the MPC: a 0.5 s horizon cannot
+  see a swing-up.
 depends_on: [fig2_bound85, fig2_reconstructed, fig2_x0_7p6deg, fig2_x0_ref8,
              fig3_bound85, fig3_reconstructed, fig3_x0_7p6deg, fig3_x0_ref8]
 config:
@@ -40,3 +48,9 @@ config:
       label: "Swing + IOC"
       law: swing_ioc
       params: {k_energy: 2.0, theta_catch: 0.1, omega_catch: 2.0, q21: 32.0e+6, q22: 12.0e+5}
+  mpc:
+    setups: [fig3_bound85, fig3_reconstructed, fig3_x0_7p6deg, fig3_x0_ref8]
+    blocks: 50
+    block: 10
+    weights: {q1: 1.0, q2: 1.0e-3, r: 1.0e-7, qf: 100.0}
+    max_iter: 100

@@ -60,9 +60,10 @@ Headline (config ``headline``: one experiment and one controller label):
 ``headline_band_limit_s``, ``headline_origin_limit_s``, ``headline_ratio_to_band_limit``.
 Printed setup: ``printed_x1_0_deg``, ``printed_u_bound``, ``printed_holding_limit_deg``,
 ``printed_can_hold`` (bool: ``|x1(0)|`` inside the holding limit),
-``printed_origin_limit_s``, ``printed_origin_status``, ``printed_band_limit_s``,
-``printed_band_status``, ``printed_optimal_max_abs_x1_deg`` (above 180: it swings through
-the hanging position), ``printed_optimal_peak_wheel_speed_rad_s`` / ``_rpm``,
+``printed_origin_limit_samples``, ``printed_origin_limit_s``, ``printed_origin_status``,
+``printed_band_limit_s``, ``printed_band_status``, ``printed_optimal_max_abs_x1_deg``
+(above 180: it swings through the hanging position),
+``printed_optimal_peak_wheel_speed_rad_s`` / ``_rpm``,
 ``printed_swing_settled`` (bool), ``printed_swing_settling_s``,
 ``printed_swing_ratio_to_band_limit``, ``printed_swing_peak_wheel_speed_rad_s`` / ``_rpm``,
 ``printed_upright_by_admissible_controller`` (bool: the swing law, a feedback law with
@@ -275,6 +276,11 @@ def _resimulate(row: pd.Series, n: int) -> Trajectories:
     )
 
 
+def _seconds(samples: int | None, Ts: float) -> float | None:
+    """``samples * Ts`` rounded to 12 digits (1130 * 1e-3 is 1.13, not 1.1300000000000001)."""
+    return None if samples is None else round(samples * Ts, 12)
+
+
 def _ratio(num: float | None, den: int | None) -> float | None:
     if num is None or den is None or den <= 0 or not math.isfinite(num):
         return None
@@ -335,7 +341,7 @@ def _run_mpc(
         "horizon_samples": mc.blocks * mc.block,
         "settled": settled,
         "settling_samples": k,
-        "settling_s": None if k is None else k * case.Ts,
+        "settling_s": _seconds(k, case.Ts),
         "band_limit_samples": bandm.n_star,
         "ratio_to_band_limit": _ratio(k, bandm.n_star),
         "ratio_to_origin_limit": _ratio(k, origin.n_star),
@@ -390,7 +396,7 @@ def _printed(cfg: LimitsConfig, rows_solves: list, summary: dict, tables: dict, 
 
     def add(what: str, status: str, k: int | None, sig: dict[str, NDArray] | None) -> None:
         row: dict[str, Any] = {"what": what, "status": status, "settling_samples": k}
-        row["settling_s"] = None if k is None else k * pl.Ts
+        row["settling_s"] = _seconds(k, pl.Ts)
         if sig is None:
             row.update(
                 peak_abs_u=None,
@@ -444,6 +450,7 @@ def _printed(cfg: LimitsConfig, rows_solves: list, summary: dict, tables: dict, 
         printed_u_bound=pc.u_bound,
         printed_holding_limit_deg=math.degrees(hold),
         printed_can_hold=bool(abs(x0[0]) <= hold),
+        printed_origin_limit_samples=origin.n_star,
         printed_origin_limit_s=opt["settling_s"],
         printed_origin_status=origin.status,
         printed_band_limit_s=bnd.get("settling_s"),
@@ -533,11 +540,11 @@ def run_limits(cfg: LimitsConfig, ctx: AnalysisContext) -> AnalysisOutput:
                 "band_half_width_rad": case.band,
                 "n_samples": n_samples,
                 "origin_limit_samples": origin.n_star,
-                "origin_limit_s": None if origin.n_star is None else origin.n_star * Ts,
+                "origin_limit_s": _seconds(origin.n_star, Ts),
                 "origin_status": origin.status,
                 "origin_below_status": _below_status(origin),
                 "band_limit_samples": bandm.n_star,
-                "band_limit_s": None if bandm.n_star is None else bandm.n_star * Ts,
+                "band_limit_s": _seconds(bandm.n_star, Ts),
                 "band_status": bandm.status,
                 "band_below_status": _below_status(bandm),
             }
@@ -645,7 +652,7 @@ def run_limits(cfg: LimitsConfig, ctx: AnalysisContext) -> AnalysisOutput:
         headline_controller=h.controller,
         headline_settling_s=None
         if pd.isna(hr["settling_samples"]) or ts is None
-        else float(hr["settling_samples"]) * ts,
+        else round(float(hr["settling_samples"]) * ts, 12),
         headline_band_limit_s=_none(lr["band_limit_s"]),
         headline_origin_limit_s=_none(lr["origin_limit_s"]),
         headline_ratio_to_band_limit=_none(hr["ratio_to_band_limit"]),
