@@ -27,9 +27,17 @@ description: >
   The weights (q1 = 1 on x1^2, q2 = 1e-3 on x2^2, r = 1e-7 on u^2, terminal 100) were
   chosen by hand for a fast approach (a look at q2 = 1e-2, r = 1e-6, terminal 10 settled
   about 40 % slower). The printed setup is not given to the MPC: a 0.5 s horizon cannot
-  see a swing-up.
+  see a swing-up. Region of attraction against the possible: on the grid of the roa
+  analysis (its states, its 2 s runs and its capture box, rule copied here) at |u| <= 10,
+  a state is possible when some admissible input brings the bar upright (x1 wrapped: after
+  whole turns) by 1.9 s and holds it; certified by the swing law where it captures the
+  state, else by a feasible time-optimal solve (started from the swing law's trajectory,
+  then from a linear guess; one of each mirror pair). States whose solves fail at IPOPT's
+  iteration limit (80 here, which keeps this part near 20 s) stay unknown: the possible fraction is given as a lower and an upper
+  bound. The laws' fractions are the roa analysis's, under its rule (x1 regulated to 0,
+  not wrapped), so the comparison favours the possible.
 depends_on: [fig2_bound85, fig2_reconstructed, fig2_x0_7p6deg, fig2_x0_ref8,
-             fig3_bound85, fig3_reconstructed, fig3_x0_7p6deg, fig3_x0_ref8]
+             fig3_bound85, fig3_reconstructed, fig3_x0_7p6deg, fig3_x0_ref8, roa]
 config:
   setups: [fig2_bound85, fig2_reconstructed, fig2_x0_7p6deg, fig2_x0_ref8,
            fig3_bound85, fig3_reconstructed, fig3_x0_7p6deg, fig3_x0_ref8]
@@ -54,3 +62,13 @@ config:
     block: 10
     weights: {q1: 1.0, q2: 1.0e-3, r: 1.0e-7, qf: 100.0}
     max_iter: 100
+  roa:
+    experiment: roa
+    u_bound: 10.0
+    rule: {x1_tol_rad: 0.0175, x2_tol_rad_s: 0.1, hold_s: 0.1}
+    nlp: true
+    max_iter: 80
+    controller:
+      label: "Swing + IOC"
+      law: swing_ioc
+      params: {k_energy: 2.0, theta_catch: 0.1, omega_catch: 2.0, q21: 32.0e+6, q22: 12.0e+5}

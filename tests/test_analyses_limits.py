@@ -129,3 +129,38 @@ def test_unbounded_setup_is_refused_with_a_clear_message(tmp_path):
 def test_config_refuses_unknown_keys():
     with pytest.raises(ValueError, match="extra"):
         LimitsConfig.model_validate(CONFIG | {"horizon": 5})
+
+
+def test_roa_possible_on_a_small_grid(tmp_path):
+    """Near-upright states are certified by the swing law; a mirror pair gets one answer;
+    a state the law cannot bring up in time goes to the solver and is recorded."""
+    from rwp.analyses import AnalysisContext
+    from rwp.analyses.limits import _roa_possible
+
+    roa = tmp_path / "roa"
+    roa.mkdir()
+    states = [(0, 0, -3.0, 0.0), (1, 0, -0.05, 0.0), (2, 0, 0.05, 0.0), (3, 0, 3.0, 0.0)]
+    grid = pd.DataFrame(
+        [
+            {"controller": "IOC", "i_x1": a, "i_x2": b, "x1": x1, "x2": x2, "u_bound": 10.0}
+            for a, b, x1, x2 in states
+        ]
+    )
+    grid.to_csv(roa / "grid.csv", index=False)
+    pd.DataFrame(
+        [{"controller": "IOC", "u_bound": 10.0, "fraction": 0.5, "n_samples": 600}]
+    ).to_csv(roa / "basin_area.csv", index=False)
+    cfg = LimitsConfig.model_validate(
+        CONFIG | {"roa": {"controller": {"label": "Swing", "law": "swing_ioc"}}}
+    )
+    solves, summary, tables = [], {}, {}
+    _roa_possible(cfg, AnalysisContext(tmp_path, tmp_path / "x.yaml"), solves, summary, tables)
+    table = tables["roa_possible"]
+    near = table[table["x1"].abs() < 0.1]
+    assert near["swing_captured_wrapped"].all() and (near["how"] == "swing_law").all()
+    far = table[table["x1"].abs() > 1.0]
+    assert not far["swing_captured_wrapped"].any()
+    assert far["how"].nunique() == 1  # the mirror state reuses the answer
+    assert len({s["case"] for s in solves}) == 1  # one of the pair was solved
+    assert summary["roa_possible_fraction_lower"] <= summary["roa_possible_fraction_upper"]
+    assert summary["roa_paper_law_fraction"] == 0.5
