@@ -27,3 +27,4 @@ replication:
   - roa
   - gain_optimisation
   - robustness
+  - limits
