@@ -234,7 +234,7 @@ def _metrics_numba(
     for last in lasts:
         st = settling(last)
         out.append({**{key: val.copy() for key, val in cols.items()}, **_settling_columns(st, Ts)})
-    return out
+    return [metrics.apply_outcome(c) for c in out]
 
 
 def _settling_columns(st: NDArray, Ts: NDArray) -> dict[str, NDArray]:

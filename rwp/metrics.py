@@ -4,8 +4,21 @@ All functions take arrays of shape ``(runs, N)`` (sample ``k`` at time ``k Ts``,
 ``t = 0``) and return arrays of shape ``(runs,)``. NaN samples (after a divergence, see
 ``rwp.simulate``) are treated explicitly: a run with NaN samples never counts as settled.
 
-"Did not settle" is the explicit value ``inf`` (with ``settled = False`` in the table); no
-metric returns NaN for a finite run.
+Outcome of a run (column ``outcome`` of :func:`summarise`, :data:`OUTCOMES`), in this
+order of precedence:
+
+- ``diverged``: the state left the divergence threshold (NaN samples after it);
+- ``fell``: ``|x1|`` passed :func:`fell`'s limit (the bar passed horizontal) at some sample;
+- ``settled``: x1 entered the settling band and stayed in it to the last sample;
+- ``not settled within N``: none of the above within the run's ``N`` samples. This is not
+  "unstable": a longer run may settle.
+
+``settled`` and ``fell`` are exclusive: a run that fell never counts as settled (its
+settling times are ``inf``, like every run that did not settle). "Did not settle" is the
+explicit value ``inf``. Metrics that are not defined for a run are NaN, never a number
+that looks measured: ``overshoot_pct`` of a run that fell or diverged is NaN (an excursion
+past zero of a falling bar is not an overshoot). NaN is written as an empty field in
+``metrics.csv``.
 """
 
 from __future__ import annotations
@@ -18,6 +31,10 @@ from numpy.typing import ArrayLike, NDArray
 #: Settling band kinds: ``relative`` to |x1(0)| (default 2 %) or ``absolute`` in rad.
 BAND_KINDS = ("relative", "absolute")
 DID_NOT_SETTLE = np.inf
+#: A metric that is not defined for a run (e.g. the overshoot of a run that fell).
+NOT_DEFINED = np.nan
+#: Run outcomes of the ``outcome`` column, in order of precedence (see the module docs).
+OUTCOMES = ("diverged", "fell", "settled", "not settled within N")
 
 #: The columns :func:`summarise` returns, in its order (the metric columns of metrics.csv).
 SUMMARY_COLUMNS = (
@@ -35,6 +52,7 @@ SUMMARY_COLUMNS = (
     "peak_abs_wheel_speed",
     "fell",
     "diverged",
+    "outcome",
 )
 
 
@@ -156,16 +174,44 @@ def fell(x1: ArrayLike, limit: float = np.pi / 2) -> NDArray:
     return np.any(~(np.abs(x) <= limit), axis=1)
 
 
+def run_outcome(settled: ArrayLike, fell_: ArrayLike, diverged: ArrayLike) -> NDArray:
+    """The ``outcome`` column: one of :data:`OUTCOMES` per run, by precedence."""
+    d = np.asarray(diverged, dtype=bool)
+    f = np.asarray(fell_, dtype=bool)
+    s = np.asarray(settled, dtype=bool)
+    return np.select([d, f, s], list(OUTCOMES[:3]), default=OUTCOMES[3]).astype(object)
+
+
+def apply_outcome(columns: dict[str, NDArray]) -> dict[str, NDArray]:
+    """Outcome semantics on a dict of :func:`summarise` columns, in place and returned.
+
+    Where a run fell or diverged: ``settled`` False, settling times ``inf`` and
+    ``settling_samples`` -1 (it did not settle), ``overshoot_pct`` :data:`NOT_DEFINED`;
+    then the ``outcome`` column (:func:`run_outcome`). Shared by :func:`summarise` and the
+    streaming metrics of ``rwp.fast`` so that both mean the same.
+    """
+    gone = np.asarray(columns["fell"], dtype=bool) | np.asarray(columns["diverged"], dtype=bool)
+    for key in ("settling_time_s", "x2_settling_time_s"):
+        if key in columns:
+            columns[key] = np.where(gone, DID_NOT_SETTLE, columns[key])
+    columns["settling_samples"] = np.where(gone, -1, columns["settling_samples"]).astype(int)
+    columns["settled"] = np.asarray(columns["settled"], dtype=bool) & ~gone
+    columns["overshoot_pct"] = np.where(gone, NOT_DEFINED, columns["overshoot_pct"])
+    columns["outcome"] = run_outcome(columns["settled"], columns["fell"], columns["diverged"])
+    return columns
+
+
 def summarise(traj, band: Band = Band(), x2_band: Band = Band()) -> dict[str, NDArray]:
     """All per-run metrics of a :class:`rwp.simulate.Trajectories`, as columns.
 
     ``settling_time_s`` uses ``band`` on x1 relative to ``|x1(0)|``; ``x2_settling_time_s``
-    uses ``x2_band`` on x2 relative to ``max_k |x2[k]|``.
+    uses ``x2_band`` on x2 relative to ``max_k |x2[k]|``. Runs that fell or diverged get
+    the outcome semantics of :func:`apply_outcome` (module docs).
     """
     Ts = traj.Ts
     st = settling_time(traj.x1, Ts, band)
     st2 = settling_time(traj.x2, Ts, x2_band, reference=peak_abs(traj.x2))
-    return {
+    columns = {
         "settling_time_s": st,
         "settling_samples": np.where(np.isfinite(st), np.rint(st / Ts), -1).astype(int),
         "settled": np.isfinite(st),
@@ -183,3 +229,4 @@ def summarise(traj, band: Band = Band(), x2_band: Band = Band()) -> dict[str, ND
         "fell": fell(traj.x1),
         "diverged": traj.diverged.copy(),
     }
+    return apply_outcome(columns)

@@ -52,7 +52,7 @@ from scipy.integrate import BDF, DOP853, LSODA, RK23, RK45, Radau, solve_ivp
 
 from rwp import controllers
 from rwp.fast import fast_kernels
-from rwp.metrics import Band, overshoot_pct, settling_time
+from rwp.metrics import DID_NOT_SETTLE, NOT_DEFINED, Band, fell, overshoot_pct, settling_time
 from rwp.model import Plant
 from rwp.simulate import DIVERGENCE_THRESHOLD, Trajectories, _batch, plant_batch
 
@@ -620,10 +620,13 @@ def compare(
     del x2_band
     if traj.x1.shape != ref.x1.shape:
         raise ValueError(f"shapes differ: run {traj.x1.shape}, reference {ref.x1.shape}")
-    st = settling_time(traj.x1, traj.Ts, band)
-    st_ref = settling_time(ref.x1, ref.Ts, band)
-    os_ = overshoot_pct(traj.x1)
-    os_ref = overshoot_pct(ref.x1)
+    # outcome semantics of rwp.metrics.apply_outcome: a run that fell has not settled and
+    # has no overshoot (NaN), on either side
+    gone, gone_ref = fell(traj.x1), fell(ref.x1)
+    st = np.where(gone, DID_NOT_SETTLE, settling_time(traj.x1, traj.Ts, band))
+    st_ref = np.where(gone_ref, DID_NOT_SETTLE, settling_time(ref.x1, ref.Ts, band))
+    os_ = np.where(gone, NOT_DEFINED, overshoot_pct(traj.x1))
+    os_ref = np.where(gone_ref, NOT_DEFINED, overshoot_pct(ref.x1))
     return {
         "ref_settling_time_s": st_ref,
         "ref_overshoot_pct": os_ref,

@@ -214,7 +214,7 @@ def test_serial_and_parallel_kernels_agree(monkeypatch, serial_below):
 
 # ----------------------------------------------------------------------------- metrics
 
-INT_OR_BOOL = ("settling_samples", "settled", "fell", "diverged")
+INT_OR_BOOL = ("settling_samples", "settled", "fell", "diverged", "outcome")
 BANDS = [
     (Band(), Band()),
     (Band("absolute", 0.005), Band("absolute", 0.05)),

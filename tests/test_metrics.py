@@ -235,6 +235,7 @@ SUMMARY_COLUMNS = [
     "peak_abs_wheel_speed",
     "fell",
     "diverged",
+    "outcome",
 ]
 
 
@@ -247,6 +248,7 @@ def test_summarise_columns_and_consistency():
         assert np.shape(col) == (3,)
     settled = m["settled"]
     np.testing.assert_array_equal(settled, np.isfinite(m["settling_time_s"]))
+    assert m["outcome"].tolist() == ["settled", "settled", "fell"]
     np.testing.assert_array_equal(
         m["settling_samples"][settled], np.rint(m["settling_time_s"][settled] / TS)
     )
@@ -260,3 +262,87 @@ def test_summarise_columns_and_consistency():
         assert m["x2_settling_time_s"][i] == st2
     # 1 rad is far beyond the 7.9 deg holding limit: the bar falls, the others do not.
     assert m["fell"].tolist() == [False, False, True]
+
+
+# ---------------------------------------------------------------- outcome semantics
+
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+from hypothesis.extra.numpy import arrays  # noqa: E402
+
+from rwp import fast  # noqa: E402
+from rwp.simulate import Trajectories  # noqa: E402
+
+
+def _traj(x1: np.ndarray, diverged: np.ndarray) -> Trajectories:
+    runs, n = x1.shape
+    return Trajectories(
+        x1=x1,
+        x2=np.zeros_like(x1),
+        u=np.zeros_like(x1),
+        wheel_speed=np.zeros_like(x1),
+        Ts=np.full(runs, TS),
+        u_bound=np.full(runs, 10.0),
+        diverged=diverged,
+        diverged_at=np.where(diverged, n - 1, -1),
+    )
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    x1=arrays(
+        float,
+        st.tuples(st.integers(1, 4), st.integers(1, 40)),
+        elements=st.floats(-3.0, 3.0, allow_nan=False).map(lambda v: round(v, 6)),
+    ),
+    tail=st.integers(0, 3),
+)
+def test_outcome_semantics_property(x1, tail):
+    """Whatever the signal: ``settled`` and ``fell`` are exclusive, the overshoot is NaN
+    exactly where the run fell or diverged, and ``outcome`` names one of the four cases."""
+    x1 = x1.copy()
+    diverged = np.zeros(x1.shape[0], dtype=bool)
+    if tail and x1.shape[1] > 1:  # a NaN tail on the first run: it diverged
+        x1[0, -min(tail, x1.shape[1] - 1) :] = np.nan
+        diverged[0] = True
+    m = summarise(_traj(x1, diverged))
+    assert not np.any(m["settled"] & m["fell"])
+    gone = m["fell"] | m["diverged"]
+    np.testing.assert_array_equal(np.isnan(m["overshoot_pct"]), gone)
+    assert np.all(np.isinf(m["settling_time_s"][gone]))
+    assert np.all(m["settling_samples"][gone] == -1)
+    for i, outcome in enumerate(m["outcome"]):
+        assert outcome in metrics.OUTCOMES
+        expected = (
+            "diverged" if m["diverged"][i] else "fell" if m["fell"][i]
+            else "settled" if m["settled"][i] else "not settled within N"
+        )  # fmt: skip
+        assert outcome == expected
+
+
+def test_fallen_run_reports_no_overshoot():
+    """A bar that passes horizontal and swings back has neither an overshoot nor a settling
+    time: 0.0 % or a finite time would read as a measured first-order response."""
+    x = np.array([[0.5, 1.0, 2.0, 1.0, 0.0, 0.0], [0.5, 0.2, 0.0, 0.0, 0.0, 0.0]])
+    m = summarise(_traj(x, np.array([False, False])))
+    assert m["fell"].tolist() == [True, False]
+    assert np.isnan(m["overshoot_pct"][0]) and m["overshoot_pct"][1] == 0.0
+    assert m["settled"].tolist() == [False, True]
+    assert m["outcome"].tolist() == ["fell", "settled"]
+
+
+@pytest.mark.parametrize("backend", ["numpy", "numba"] if fast.HAVE_NUMBA else ["numpy"])
+def test_streaming_metrics_fallen_run_reports_no_overshoot(backend):
+    """The metrics-only path gives the same semantics: the printed setup (76 deg, |u| <= 10)
+    falls; its overshoot is NaN, it is not settled, its outcome is ``fell``."""
+    x0 = [[np.deg2rad(76.0), 0.0], [0.05, 0.0]]
+    m = fast.simulate_metrics("ioc", x0, 1000, u_bound=10.0, backend=backend)
+    assert m["fell"].tolist() == [True, False]
+    assert np.isnan(m["overshoot_pct"][0]) and np.isfinite(m["overshoot_pct"][1])
+    assert m["outcome"].tolist() == ["fell", "settled"]
+
+
+def test_short_run_is_not_settled_within_n_not_fallen():
+    m = summarise(simulate("ioc", [[0.12, 0.0]], 50, u_bound=10.0))
+    assert m["outcome"].tolist() == ["not settled within N"]
+    assert not m["fell"][0] and np.isfinite(m["overshoot_pct"][0])

@@ -194,3 +194,15 @@ def test_bad_arguments():
         simulate_reference("ioc", [[0.1, 0.0]], 5, u_bound=-1.0)
     with pytest.raises(ValueError, match="x0"):
         simulate_reference("ioc", [[0.1, 0.0, 0.0]], 5)
+
+
+def test_compare_fallen_run_has_no_overshoot_on_either_side():
+    """A run that falls (76 deg, |u| <= 10) has no overshoot and no settling time, in the
+    discrete run and in its reference alike; the difference is therefore not defined."""
+    x0 = [[np.deg2rad(76.0), 0.0], [0.05, 0.0]]
+    disc = simulate("ioc", x0, 600, u_bound=10.0)
+    ref = simulate_reference("ioc", x0, 600, u_bound=10.0)
+    out = compare(disc, ref)
+    assert np.isnan(out["ref_overshoot_pct"][0]) and np.isnan(out["ref_d_overshoot_pct"][0])
+    assert np.isinf(out["ref_settling_time_s"][0])
+    assert np.isfinite(out["ref_overshoot_pct"][1])
