@@ -220,6 +220,9 @@ def _metrics_numba(
         "x2_settling_time_s": settling(i[k.I_LAST2]),
         "peak_abs_u": f[k.F_PEAK_U],
         "frac_at_bound": i[k.I_NAT_U] / np.maximum(i[k.I_NFIN_U], 1),
+        "u_sign_changes_per_s": np.where(
+            i[k.I_NFIN_U] > 0, i[k.I_NSIGN_U] / (np.maximum(i[k.I_NFIN_U], 1) * Ts), 0.0
+        ),
         "ise_x1": np.where(np.isnan(ise), np.inf, ise),
         "iae_x1": np.where(np.isnan(iae), np.inf, iae),
         "final_abs_x1": np.where(np.isfinite(final_x1), final_x1, np.inf),

@@ -38,8 +38,8 @@ N_CONST = 10
 F_PAST, F_PEAK_U, F_ISE, F_IAE, F_FINAL_X1, F_FINAL_W, F_PEAK_W, F_PEAK_X2 = range(8)
 N_FLOAT = 8
 # Row indices of the integer accumulators.
-I_LAST1, I_LAST2, I_NFIN_U, I_NAT_U, I_FELL, I_DIVERGED_AT = range(6)
-N_INT = 6
+I_LAST1, I_LAST2, I_NFIN_U, I_NAT_U, I_FELL, I_DIVERGED_AT, I_NSIGN_U = range(7)
+N_INT = 7
 
 
 def constants(g1, g2, g3, a, b, c, Ts, U, w0, width1):
@@ -146,6 +146,8 @@ def _run_metrics(i, x0, P, W, thr, N, x2_mode, x2_value, limit, rtol, buf, lx, f
     peak_u = 0.0
     nfin_u = 0
     nat_u = 0
+    nsign_u = 0  # sign changes of u (zeros skipped), as rwp.metrics.sign_changes_per_s
+    prev_sign = 0
     s_ise = 0.0
     s_iae = 0.0
     fell = 0
@@ -186,6 +188,11 @@ def _run_metrics(i, x0, P, W, thr, N, x2_mode, x2_value, limit, rtol, buf, lx, f
             nfin_u += 1
             if ub_finite and au >= ub_lo:
                 nat_u += 1
+            su = 1 if u > 0 else (-1 if u < 0 else 0)
+            if su != 0:
+                if prev_sign != 0 and su != prev_sign:
+                    nsign_u += 1
+                prev_sign = su
         s_ise += xa * xa
         s_iae += ax1
         if not (ax1 <= limit):
@@ -246,6 +253,7 @@ def _run_metrics(i, x0, P, W, thr, N, x2_mode, x2_value, limit, rtol, buf, lx, f
     iout[I_NAT_U, i] = nat_u
     iout[I_FELL, i] = fell
     iout[I_DIVERGED_AT, i] = diverged_at
+    iout[I_NSIGN_U, i] = nsign_u
     for j in range(nbx):
         lout[j, i] = lx[j]
 

@@ -45,6 +45,7 @@ SUMMARY_COLUMNS = (
     "x2_settling_time_s",
     "peak_abs_u",
     "frac_at_bound",
+    "u_sign_changes_per_s",
     "ise_x1",
     "iae_x1",
     "final_abs_x1",
@@ -147,6 +148,24 @@ def fraction_at_bound(u: ArrayLike, bound: ArrayLike, rtol: float = 1e-9) -> NDA
     return at.sum(axis=1) / count
 
 
+def sign_changes_per_s(u: ArrayLike, Ts: ArrayLike) -> NDArray:
+    """Sign changes of ``u`` per second: how often the input switches between ``u > 0`` and
+    ``u < 0`` (samples with ``u = 0`` or NaN are skipped, so ``+, 0, -`` is one change),
+    divided by the duration ``Ts`` times the number of finite samples (0 for a run with
+    none). A relay that switches sign every sample gives about ``1/Ts``; a smooth
+    approach, a few.
+    """
+    a = np.asarray(u, dtype=float)
+    sgn = np.where(np.isfinite(a), np.sign(a), 0.0)
+    runs, n = sgn.shape
+    # forward-fill the last nonzero sign along each run
+    last = np.maximum.accumulate(np.where(sgn != 0, np.arange(n), 0), axis=1)
+    held = sgn[np.arange(runs)[:, None], last]
+    changes = np.sum((held[:, 1:] != held[:, :-1]) & (held[:, :-1] != 0), axis=1)
+    duration = np.isfinite(a).sum(axis=1) * np.broadcast_to(np.asarray(Ts, float), (runs,))
+    return np.where(duration > 0, changes / np.where(duration > 0, duration, 1.0), 0.0)
+
+
 def ise(signal: ArrayLike, Ts: ArrayLike) -> NDArray:
     """Integral of squared signal, rectangle rule ``Ts sum_k s[k]^2`` (``inf`` on NaN)."""
     s = np.asarray(signal, dtype=float)
@@ -219,6 +238,7 @@ def summarise(traj, band: Band = Band(), x2_band: Band = Band()) -> dict[str, ND
         "x2_settling_time_s": st2,
         "peak_abs_u": peak_abs(traj.u),
         "frac_at_bound": fraction_at_bound(traj.u, traj.u_bound),
+        "u_sign_changes_per_s": sign_changes_per_s(traj.u, Ts),
         "ise_x1": ise(traj.x1, Ts),
         "iae_x1": iae(traj.x1, Ts),
         "final_abs_x1": final_abs(traj.x1),

@@ -228,6 +228,7 @@ SUMMARY_COLUMNS = [
     "x2_settling_time_s",
     "peak_abs_u",
     "frac_at_bound",
+    "u_sign_changes_per_s",
     "ise_x1",
     "iae_x1",
     "final_abs_x1",
@@ -346,3 +347,43 @@ def test_short_run_is_not_settled_within_n_not_fallen():
     m = summarise(simulate("ioc", [[0.12, 0.0]], 50, u_bound=10.0))
     assert m["outcome"].tolist() == ["not settled within N"]
     assert not m["fell"][0] and np.isfinite(m["overshoot_pct"][0])
+
+
+# ---------------------------------------------------------------- chattering
+
+
+def _sign_changes_loop(row: np.ndarray) -> int:
+    """Plain loop: switches between u > 0 and u < 0, zeros and NaN skipped."""
+    prev, count = 0, 0
+    for v in row:
+        if not np.isfinite(v) or v == 0:
+            continue
+        s = 1 if v > 0 else -1
+        if prev and s != prev:
+            count += 1
+        prev = s
+    return count
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    u=arrays(
+        float,
+        st.tuples(st.integers(1, 4), st.integers(1, 30)),
+        elements=st.sampled_from([-10.0, -0.5, 0.0, 0.5, 10.0, np.nan]),
+    )
+)
+def test_sign_changes_per_s_match_a_plain_loop(u):
+    got = metrics.sign_changes_per_s(u, TS)
+    for i, row in enumerate(u):
+        n_finite = int(np.isfinite(row).sum())
+        want = _sign_changes_loop(row) / (n_finite * TS) if n_finite else 0.0
+        assert got[i] == pytest.approx(want, rel=1e-12)
+
+
+def test_relay_switching_every_sample():
+    n = 1000
+    u = np.where(np.arange(n) % 2 == 0, 10.0, -10.0)[None, :]
+    assert metrics.sign_changes_per_s(u, TS)[0] == pytest.approx((n - 1) / (n * TS))
+    smooth = np.linspace(5.0, -5.0, n)[None, :]
+    assert metrics.sign_changes_per_s(smooth, TS)[0] == pytest.approx(1 / (n * TS))
