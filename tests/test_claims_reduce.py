@@ -104,14 +104,18 @@ def test_schema_refuses_bad_claims():
     base = {
         "id": "x", "where": {"section": "s", "quote": "q"}, "statement": "s",
         "source": {"kind": "metrics"}, "tolerance_note": "n",
-        "measure": {"select": {"column": "t"}}, "compare": {"op": "le", "value": 1.0},
+        "measure": {"select": {"column": "settling_time_s"}},
+        "compare": {"op": "le", "value": 1.0},
     }  # fmt: skip
     Claim.model_validate(base)
     for bad in (
         {"extra": 1},
         {"compare": {"op": "approx", "value": 1.0}},  # approx without tolerance
-        {"measure": {"select": {"column": "t", "where": {"q21": {"lt": "30.0e6"}}}}},
-        {"measure": {"select": {"column": "t", "expr": "t"}}},
+        {"measure": {"select": {"column": "settling_time_s", "where": {"q21": {"lt": "3e6"}}}}},
+        {"measure": {"select": {"column": "settling_time_s", "expr": "settling_time_s"}}},
+        {"measure": {"select": {"column": "settling_tme_s"}}},  # unknown column
+        {"measure": {"select": {"column": "settled", "where": {"lw": "ioc"}}}},
+        {"measure": {"select": {"expr": "settled.sum()"}}},  # outside the safe grammar
         {"source": {"kind": "summary", "analysis": "a", "key": "k"}},  # summary + measure
     ):
         with pytest.raises(ValidationError):

@@ -28,6 +28,7 @@ import yaml
 from pydantic import ValidationError
 
 from rwp.claims.reduce import (
+    MissingColumn,
     SelectionError,
     pair_difference,
     passes,
@@ -35,7 +36,7 @@ from rwp.claims.reduce import (
     select_rows,
     selection_values,
 )
-from rwp.claims.schema import Claim, ClaimsFile
+from rwp.claims.schema import Claim, ClaimsFile, unknown_column
 from rwp.spec.load import SpecLoader
 
 COLUMNS = ["claim_id", "setup", "experiment", "published", "measured", "verdict", "reason"]
@@ -158,6 +159,14 @@ def _load_rows(claim: Claim, folder: Path) -> pd.DataFrame:
     traj = _read_csv(path)
     extra = [c for c in frame.columns if c not in traj.columns or c == "run_id"]
     return traj.merge(frame[extra], on="run_id", how="left")
+
+
+def _header(path: Path) -> list[str]:
+    """The column names of a CSV file (empty if unreadable)."""
+    try:
+        return list(pd.read_csv(path, nrows=0).columns)
+    except (OSError, ValueError):
+        return []
 
 
 def _pair_value(claim: Claim, rows: pd.DataFrame) -> tuple[float, int, int]:
@@ -312,6 +321,13 @@ def _evaluate_analysis_claim(
                     value, n, n_fell = summary_value(key, folder), 1, 0
                 else:
                     value, n, n_fell = measured_value(claim, folder)
+            except MissingColumn as exc:
+                # the table exists and lacks the column: a misspelling in the claims file,
+                # never a silent "not applicable"
+                table = folder / f"{src.table}.csv"
+                raise ClaimsError(
+                    f"claim {claim.id!r}: {unknown_column(exc.column, _header(table))} in {table}"
+                ) from None
             except SelectionError as exc:
                 yield _row(claim, setup, experiment, None, "not applicable", str(exc))
                 continue

@@ -19,11 +19,20 @@ import numpy as np
 import pandas as pd
 from numpy.typing import ArrayLike, NDArray
 
+from rwp.claims.expr import parse
 from rwp.claims.schema import Comparison, Measure, Selection
 
 
 class SelectionError(Exception):
     """A selection cannot be evaluated on these rows (missing column, no rows, ambiguity)."""
+
+
+class MissingColumn(SelectionError):
+    """A column a selection names is not in the rows (``column`` holds its name)."""
+
+    def __init__(self, column: str) -> None:
+        super().__init__(f"no column {column!r} in the results")
+        self.column = column
 
 
 def _as_bool(series: pd.Series) -> pd.Series:
@@ -36,7 +45,7 @@ def _as_bool(series: pd.Series) -> pd.Series:
 def condition_mask(frame: pd.DataFrame, column: str, cond: Any) -> NDArray:
     """Rows of ``frame`` meeting one ``where`` condition (see :class:`Selection`)."""
     if column not in frame.columns:
-        raise SelectionError(f"no column {column!r} in the results")
+        raise MissingColumn(column)
     series = frame[column]
     op, value = next(iter(cond.items())) if isinstance(cond, Mapping) else ("eq", cond)
     if isinstance(value, bool) or op == "finite":
@@ -85,15 +94,20 @@ def select_rows(frame: pd.DataFrame, where: Mapping[str, Any]) -> pd.DataFrame:
 
 
 def selection_values(rows: pd.DataFrame, selection: Selection) -> pd.Series:
-    """The column (or ``pandas.eval`` expression) a selection reduces, on its rows."""
+    """The column (or safe expression, :mod:`rwp.claims.expr`) a selection reduces, on its
+    rows. The expression was checked when the claims file was loaded; it is parsed again
+    here (cheap), never run as code."""
     if selection.column is not None:
         if selection.column not in rows.columns:
-            raise SelectionError(f"no column {selection.column!r} in the results")
+            raise MissingColumn(selection.column)
         return rows[selection.column]
-    try:
-        return pd.Series(rows.eval(selection.expr, engine="python"), index=rows.index)
-    except (NameError, KeyError, pd.errors.UndefinedVariableError) as exc:
-        raise SelectionError(f"expression {selection.expr!r}: {exc}") from None
+    parsed = parse(selection.expr)
+    missing = [c for c in parsed.columns if c not in rows.columns]
+    if missing:
+        raise MissingColumn(missing[0])
+    columns = {c: pd.to_numeric(rows[c], errors="coerce").to_numpy(float) for c in parsed.columns}
+    values = np.broadcast_to(parsed.evaluate(columns), (len(rows),))
+    return pd.Series(values, index=rows.index)
 
 
 def _aggregate(values: pd.Series, how: str, by: Sequence[pd.Series] | None) -> pd.Series:

@@ -24,6 +24,8 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, StrictBool, model_validator
 
+from rwp.claims.expr import ExprError, parse
+
 SETUPS = ("as_printed", "reading", "reconstructed")
 Setup = Literal["as_printed", "reading", "reconstructed"]
 
@@ -50,7 +52,9 @@ class Where(_Strict):
 
 
 class Selection(_Strict):
-    """Rows picked by ``where`` and one column (or a ``pandas.eval`` expression) reduced.
+    """Rows picked by ``where`` and one column (or a safe arithmetic expression,
+    :mod:`rwp.claims.expr`: columns, numbers, ``+ - * /``, comparisons, ``abs``, ``min``,
+    ``max``; nothing is run as code) reduced.
 
     ``where`` maps a column to a value (equality) or to ``{op: value}`` with ``op`` in
     :data:`FILTER_OPS` (``finite`` takes ``true``/``false``).
@@ -213,7 +217,45 @@ class Claim(_Strict):
         if self.measure is not None and self.measure.pair is not None:
             if self.source.kind != "trajectories":
                 raise ValueError("measure.pair needs source kind trajectories")
+        self._check_columns()
         return self
+
+    def selections(self) -> list[tuple[str, Selection]]:
+        """Every selection of the measure, with its place (``measure.select``...)."""
+        m = self.measure
+        if m is None:
+            return []
+        found = [("measure.select", m.select), ("measure.minus", m.minus)]
+        if m.pair is not None:
+            found += [("measure.pair.left", m.pair.left), ("measure.pair.right", m.pair.right)]
+        return [(place, sel) for place, sel in found if sel is not None]
+
+    def _check_columns(self) -> None:
+        """Refuse an expression outside the safe grammar, and (for ``metrics`` and
+        ``trajectories`` sources, whose columns are fixed by ``rwp.runs.tables``) a column
+        that no result file has: a misspelling would otherwise make the claim silently
+        ``not applicable``. Table columns are checked against the table when it is read."""
+        known = known_columns(self.source.kind)
+        for place, sel in self.selections():
+            names: list[tuple[str, str]] = []
+            if sel.expr is not None:
+                try:
+                    parsed = parse(sel.expr)
+                except ExprError as exc:
+                    raise ValueError(
+                        f"claim {self.id!r}: {place}.expr {sel.expr!r}: {exc}"
+                    ) from None
+                names += [(f"{place}.expr", c) for c in parsed.columns]
+            if sel.column is not None:
+                names.append((f"{place}.column", sel.column))
+            names += [(f"{place}.where", c) for c in sel.where]
+            if known is None:
+                continue
+            if place.startswith("measure.pair") and self.measure and self.measure.pair:
+                names.append(("measure.pair.align_on", self.measure.pair.align_on))
+            for where, name in names:
+                if name not in known:
+                    raise ValueError(f"claim {self.id!r}: {where}: {unknown_column(name, known)}")
 
     @property
     def published(self) -> str:
@@ -228,6 +270,27 @@ class Claim(_Strict):
         symbol = {"le": "≤", "lt": "<", "ge": "≥", "gt": ">"}[c.op]
         tol = f" (tol. {c.tolerance:g})" if c.tolerance else ""
         return f"{symbol} {c.value:g}{unit}{tol}"
+
+
+def known_columns(kind: str) -> frozenset[str] | None:
+    """The columns rows of a source kind can have (None: not known before reading)."""
+    if kind not in ("metrics", "trajectories"):
+        return None
+    from rwp.runs import tables  # the result file layout; imported here: claims -> runs
+
+    columns = set(tables.metrics_columns(with_reference=True))
+    if kind == "trajectories":
+        columns |= set(tables.TRAJECTORY_COLUMNS) | set(tables.REFERENCE_TRAJECTORY_COLUMNS)
+    return frozenset(columns)
+
+
+def unknown_column(name: str, known: frozenset[str] | set[str] | list[str]) -> str:
+    """One line: the unknown column and the closest known names."""
+    import difflib
+
+    close = difflib.get_close_matches(name, sorted(known), n=3)
+    hint = f"; did you mean {', '.join(repr(c) for c in close)}?" if close else ""
+    return f"unknown column {name!r}{hint}"
 
 
 class ClaimsFile(_Strict):
