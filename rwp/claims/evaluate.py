@@ -7,7 +7,35 @@ claim lists), the measured value is reduced from ``results/<stem>/`` with
 ``results/claims.csv`` (columns :data:`COLUMNS`), written atomically.
 
 A missing result file, column or key gives ``not applicable`` with the reason, never an
-exception; a run whose bar fell is a recorded outcome (``not reproduced: the bar fell ...``).
+exception; a claim whose premise (``applies_when``) fails is ``not applicable`` with the
+premise's sentence; a run whose bar fell is a recorded outcome (``not reproduced: the bar
+fell ...``).
+
+Columns of ``claims.csv`` (:data:`COLUMNS`; the contract, also in
+``experiments/README.md``):
+
+``claim_id, setup, experiment, published, measured``
+    The claim, where it was evaluated, the published value, the measured value
+    (``inf`` = did not settle; empty = none).
+``verdict``
+    ``reproduced`` | ``not reproduced`` | ``not applicable``.
+``reason``
+    Plain sentences: the measured value against the range the claim allows, or why the
+    claim does not apply; notes a chattering law where a comparator claim is judged.
+``margin``
+    Signed distance of ``measured`` to the threshold the verdict turns on, divided by the
+    tolerance ``max(abs, rel |value|)`` (by ``|value|`` where the comparison has no
+    tolerance). Positive: inside (the claim holds), negative: outside. For ``approx``:
+    ``(tol - |measured - value|) / tol``. Empty where not defined (boolean or exact
+    comparisons, infinite values, rows decided by a fallen bar, not applicable rows).
+``robustness``
+    ``robust`` (no declared perturbation flips the verdict) | ``fragile`` | empty (not
+    assessed: analysis claims, not applicable rows).
+``flipped_by``
+    The perturbations that flip it, ``;``-joined (empty when robust).
+``discriminating``
+    ``True`` where the claim's verdicts differ between the experiments it applies to,
+    ``False`` where they are all the same (or it applies to one experiment only).
 """
 
 from __future__ import annotations
