@@ -60,6 +60,12 @@ claims:
     measure:
       select: {column: frac_at_bound, where: {law: ioc}, aggregate: min}
     compare: {op: gt, value: 0.0}
+    # The statement is about u, not the bar: a run whose bar fell still shows whether u
+    # reached its bound (it does), so fallen runs do not decide this claim.
+    fallen_runs: ignore
+    applies_when:
+      - where: {u_bound: {finite: true}}
+        otherwise: "u has no bound in this experiment, so there is no bound for it to reach."
     tolerance_note: "Qualitative: at least one sample at the bound in every run (none: fails)."
 
   - id: fig2_x2_at_least_500ms
@@ -109,6 +115,7 @@ claims:
       select: {column: settling_time_s, where: {law: lyapunov}, aggregate: only}
     compare: {op: approx, value: 0.47, rel: 0.10}
     unit: s
+    note_chattering: true
     tolerance_note: "'about 470 ms' read off Fig. 3: +-10 %."
 
   - id: fig3_idapbc_470ms
@@ -121,6 +128,7 @@ claims:
       select: {column: settling_time_s, where: {law: idapbc}, aggregate: only}
     compare: {op: approx, value: 0.47, rel: 0.10}
     unit: s
+    note_chattering: true
     tolerance_note: "'about 470 ms' read off Fig. 3: +-10 %."
 
   - id: fig3_comparators_overlap
@@ -137,6 +145,7 @@ claims:
         relative: true
     compare: {op: le, value: 0.01}
     unit: "of |x1(0)|"
+    note_chattering: true
     tolerance_note: "Overlapping in a plot: max |x1_Lyap - x1_IDA| <= 1 % of |x1(0)|."
 
   - id: fig3_comparators_overshoot
@@ -152,6 +161,7 @@ claims:
         aggregate: min
     compare: {op: gt, value: 1.0}
     unit: "%"
+    note_chattering: true
     tolerance_note: "A visible overshoot: more than 1 % of |x1(0)|."
 
   - id: fig3_ioc_no_overshoot
@@ -180,6 +190,7 @@ claims:
       minus: {column: settling_time_s, where: {law: ioc}, aggregate: only}
     compare: {op: approx, value: 0.110, abs: 0.010}
     unit: s
+    note_chattering: true
     tolerance_note: "A count without 'about': +-10 samples, the printing precision of 470 and 360 ms."
 
   - id: fig3_ioc_faster
@@ -196,6 +207,7 @@ claims:
       minus: {column: settling_time_s, where: {law: ioc}, aggregate: only}
     compare: {op: gt, value: 0.0}
     unit: s
+    note_chattering: true
     tolerance_note: "Qualitative: any positive margin; an IOC that does not settle fails."
 
   # ------------------------------------------------------------------ Appendix 1
@@ -436,4 +448,10 @@ claims:
     compare: {op: le, value: 0.05}
     unit: "of peak"
     fallen_runs: ignore
+    applies_when:
+      - where:
+          settled: true
+          law: {in: [ioc, ioc_general, lyapunov, idapbc]}
+        rows: any
+        otherwise: "No run of the paper's laws settles in this experiment, so there is no settled run whose final wheel speed could be judged."
     tolerance_note: "'tends to zero' within one run: the final speed at most 5 % of its peak."

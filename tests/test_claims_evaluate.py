@@ -13,9 +13,13 @@ import numpy as np
 import pandas as pd
 import pytest
 import yaml
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from rwp.claims import COLUMNS, ClaimsError, check, golden_differences, read_claims_csv
-from rwp.claims.evaluate import load_claims, write_golden
+from rwp.claims.evaluate import load_claims, margin, write_golden
+from rwp.claims.reduce import passes
+from rwp.claims.schema import Claim
 from rwp.metrics import Band, summarise
 from rwp.simulate import simulate
 
@@ -97,7 +101,8 @@ def test_fallen_bar_is_a_recorded_outcome(fig3_results):
     _, _, df = fig3_results
     r = row(df, "fig3_ioc_370ms", "fig3_as_printed")
     assert r.verdict == "not reproduced"
-    assert "the bar fell" in r.reason
+    assert "the bar fell" in r.reason.lower()
+    assert r.margin != r.margin  # NaN: the verdict did not turn on the threshold
     assert r.measured == np.inf
 
 
@@ -119,7 +124,7 @@ def test_missing_results_not_applicable(fig3_results):
     _, _, df = fig3_results
     r = row(df, "fig3_ioc_370ms", "fig3_missing")
     assert r.verdict == "not applicable"
-    assert "metrics.csv missing" in r.reason
+    assert "metrics.csv is missing" in r.reason
     theory = df[df.claim_id == "q_printed_symmetric"].iloc[0]
     assert theory.verdict == "not applicable" and "theory_checks" in theory.reason
     fig2 = df[df.claim_id == "fig2_fastest_settling"]
@@ -239,3 +244,71 @@ def test_lqr_baseline_leaves_every_claim_unchanged(tmp_path):
     ratio = (m.final_wheel_speed.abs() / m.peak_abs_wheel_speed).set_axis(m.law)
     assert m.set_index("law").loc["lqr", "settled"]
     assert ratio["lqr"] > ratio.drop("lqr").max()
+
+
+# ----------------------------------------------------------------------------- semantics
+
+
+def _fig2_case(tmp_path: Path, u_bound: float, claim_id: str) -> pd.DataFrame:
+    exp, res = tmp_path / "experiments", tmp_path / "results"
+    exp.mkdir(parents=True)
+    whole = yaml.safe_load((REPO / "experiments" / "claims.yaml").read_text())
+    whole["claims"] = [c for c in whole["claims"] if c["id"] == claim_id]
+    (exp / "claims.yaml").write_text(yaml.safe_dump(whole))
+    write_spec(exp, "fig2_x", setup="reading", figure={"kind": "fig2"})
+    runs = [("IOC", "ioc", {"q21": q, "q22": 1.2e6}, {}) for q in (10e6, 32e6)]
+    write_sim(res, "fig2_x", runs, np.degrees(0.12), u_bound)
+    return check(res, exp)
+
+
+def test_premise_that_fails_gives_not_applicable_with_its_sentence(tmp_path):
+    """'u reaches its bound' where u has no bound is not applicable, not 'not reproduced'."""
+    df = _fig2_case(tmp_path / "none", np.inf, "fig2_u_saturates")
+    r = df[df.experiment == "fig2_x"].iloc[0]
+    assert r.verdict == "not applicable"
+    assert "no bound" in r.reason and r.reason.endswith(".")
+    bounded = _fig2_case(tmp_path / "ten", 10.0, "fig2_u_saturates")
+    assert bounded[bounded.experiment == "fig2_x"].verdict.tolist() == ["reproduced"]
+
+
+def test_reasons_are_sentences(fig3_results):
+    _, _, df = fig3_results
+    for reason in df.reason:
+        assert reason[:1].isupper() and reason.endswith("."), reason
+        assert " = True" not in reason and " = False" not in reason, reason
+
+
+def test_discriminating_marks_claims_with_one_verdict(fig3_results):
+    _, _, df = fig3_results
+    for claim_id, group in df.groupby("claim_id"):
+        verdicts = set(group.verdict) - {"not applicable"}
+        assert set(group.discriminating) == {len(verdicts) > 1}, claim_id
+
+
+@settings(max_examples=400, deadline=None)
+@given(
+    op=st.sampled_from(["approx", "le", "lt", "ge", "gt"]),
+    value=st.floats(-5, 5, allow_nan=False),
+    tol_abs=st.floats(0, 2, allow_nan=False),
+    tol_rel=st.floats(0, 0.5, allow_nan=False),
+    measured=st.floats(-20, 20, allow_nan=False),
+)
+def test_margin_sign_agrees_with_the_verdict(op, value, tol_abs, tol_rel, measured):
+    """Positive margin: the comparison passes; negative: it fails (the documented sign)."""
+    if op == "approx" and tol_abs == 0 and tol_rel == 0:
+        tol_abs = 0.1
+    claim = Claim.model_validate({
+        "id": "c", "where": {"section": "s", "quote": "q"}, "statement": "s",
+        "source": {"kind": "metrics"}, "tolerance_note": "n",
+        "measure": {"select": {"column": "settling_time_s"}},
+        "compare": {"op": op, "value": value, "abs": tol_abs, "rel": tol_rel},
+    })  # fmt: skip
+    m = margin(claim, measured)
+    ok = bool(passes(np.array([measured]), claim.compare)[0])
+    if m != m:  # not defined: no tolerance and a zero threshold
+        assert claim.compare.tolerance == 0 and value == 0
+        return
+    if m > 1e-12:
+        assert ok
+    elif m < -1e-12:
+        assert not ok

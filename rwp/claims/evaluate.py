@@ -58,6 +58,7 @@ from pydantic import ValidationError
 from rwp.claims.reduce import (
     MissingColumn,
     SelectionError,
+    condition_mask,
     pair_difference,
     passes,
     reduce_measure,
@@ -67,7 +68,10 @@ from rwp.claims.reduce import (
 from rwp.claims.schema import Claim, ClaimsFile, unknown_column
 from rwp.spec.load import SpecLoader
 
-COLUMNS = ["claim_id", "setup", "experiment", "published", "measured", "verdict", "reason"]
+#: The columns every claims table has had (the golden file compares these).
+BASE_COLUMNS = ["claim_id", "setup", "experiment", "published", "measured", "verdict", "reason"]
+#: The columns of ``claims.csv`` (see the module docs).
+COLUMNS = [*BASE_COLUMNS, "margin", "robustness", "flipped_by", "discriminating"]
 VERDICTS = ("reproduced", "not reproduced", "not applicable")
 CLAIMS_FILE = "claims.yaml"
 #: Files of the experiments folder that are not experiment specs.
@@ -174,16 +178,16 @@ def _load_rows(claim: Claim, folder: Path) -> pd.DataFrame:
     if kind == "table":
         path = folder / f"{claim.source.table}.csv"
         if not path.is_file():
-            raise SelectionError(f"{path} missing")
+            raise SelectionError(f"the result file {path} is missing (not run yet?)")
         return _read_csv(path)
     if not metrics.is_file():
-        raise SelectionError(f"{metrics} missing")
+        raise SelectionError(f"the result file {metrics} is missing (not run yet?)")
     frame = _read_csv(metrics)
     if kind == "metrics":
         return frame
     path = folder / "trajectories.csv"
     if not path.is_file():
-        raise SelectionError(f"{path} missing")
+        raise SelectionError(f"the result file {path} is missing (not run yet?)")
     traj = _read_csv(path)
     extra = [c for c in frame.columns if c not in traj.columns or c == "run_id"]
     return traj.merge(frame[extra], on="run_id", how="left")
@@ -237,7 +241,7 @@ def summary_value(key: str, folder: Path) -> Any:
     """One key of ``summary.json`` (SelectionError if the file or key is missing)."""
     path = folder / "summary.json"
     if not path.is_file():
-        raise SelectionError(f"{path} missing")
+        raise SelectionError(f"the result file {path} is missing (not run yet?)")
     try:
         data = json.loads(path.read_text(encoding="utf-8"))
     except (OSError, json.JSONDecodeError):
@@ -267,25 +271,133 @@ def format_value(value: Any) -> str:
     return f"{number:.10g}"
 
 
-def verdict(claim: Claim, value: Any, n: int = 1, n_fell: int = 0) -> tuple[str, str]:
-    """The verdict and its reason for one measured value."""
+def allowed_range(claim: Claim) -> str:
+    """What the claim's comparison allows, in words: ``0.333 to 0.407 s``, ``at most 1 %``."""
+    c = claim.compare
+    unit = f" {claim.unit}" if claim.unit else ""
+    if isinstance(c.value, bool):
+        return str(c.value)
+    v, tol = float(c.value), c.tolerance
+    if c.op == "approx":
+        return f"{v - tol:.4g} to {v + tol:.4g}{unit}"
+    if c.op == "eq":
+        return f"exactly {v:g}{unit}" if tol == 0 else f"{v - tol:.4g} to {v + tol:.4g}{unit}"
+    words = {"le": "at most", "lt": "below", "ge": "at least", "gt": "above"}[c.op]
+    edge = v + tol if c.op in ("le", "lt") else v - tol
+    return f"{words} {edge:.4g}{unit}"
+
+
+def margin(claim: Claim, value: Any) -> float:
+    """Signed distance of ``value`` to the threshold the verdict turns on, over the
+    tolerance (over ``|value|`` without tolerance); positive inside, negative outside;
+    NaN where not defined (see the module docs)."""
+    c = claim.compare
+    if isinstance(c.value, bool) or c.op == "eq" or isinstance(value, bool | np.bool_):
+        return math.nan
+    try:
+        m = float(value)
+    except (TypeError, ValueError):
+        return math.nan
+    v, tol = float(c.value), c.tolerance
+    scale = tol if tol > 0 else abs(v)
+    if not math.isfinite(m) or scale == 0:
+        return math.nan
+    if c.op == "approx":
+        return (tol - abs(m - v)) / scale
+    if c.op in ("le", "lt"):
+        return (v + tol - m) / scale
+    return (m - (v - tol)) / scale
+
+
+def verdict(
+    claim: Claim, value: Any, n: int = 1, n_fell: int = 0, n_samples: int | None = None
+) -> tuple[str, str]:
+    """The verdict and its reason (plain sentences) for one measured value."""
     unit = f" {claim.unit}" if claim.unit else ""
     shown = format_value(value)
     if shown and not isinstance(value, bool | np.bool_) and math.isfinite(float(value)):
         shown = f"{float(value):.4g}"
     if claim.fallen_runs == "fail" and n_fell > 0:
-        return "not reproduced", f"the bar fell in {n_fell} of {n} selected runs"
+        runs = "the selected run" if n == 1 else f"{n_fell} of the {n} selected runs"
+        return "not reproduced", (
+            f"The bar fell (passed horizontal) in {runs}, so there is no regulated response "
+            "to compare with the claim."
+        )
     if not shown:
-        return "not applicable", "no measured value (every selected value is missing)"
+        return "not applicable", "There is no measured value: every selected value is missing."
     ok = bool(passes(np.array([value], dtype=object), claim.compare)[0])
+    allowed = allowed_range(claim)
+    if isinstance(value, bool | np.bool_):
+        statement = claim.statement.rstrip(".")
+        if ok:
+            return "reproduced", f"Holds here: {statement}."
+        return "not reproduced", (
+            f"Does not hold here: {statement} (measured {shown}; the claim needs {allowed})."
+        )
     if ok:
-        return "reproduced", f"measured {shown}{unit}, within {claim.published}"
+        return "reproduced", f"Measured {shown}{unit}, inside what the claim allows ({allowed})."
     if isinstance(value, float) and math.isinf(value):
-        return "not reproduced", f"measured {shown}: did not settle within the run"
-    return "not reproduced", f"measured {shown}{unit}, outside {claim.published}"
+        within = f"its {n_samples} samples" if n_samples else "the run"
+        return "not reproduced", (
+            f"Did not settle within {within}: x1 was still outside the settling band at the "
+            "last sample (this is a measured time of 'more than the run', not instability)."
+        )
+    return "not reproduced", f"Measured {shown}{unit}, outside what the claim allows ({allowed})."
 
 
-def _row(claim: Claim, setup: str, experiment: str, value: Any, verdict_: str, reason: str):
+#: A law chatters where u switches sign at least this often per sample (one switch every
+#: ten samples: 100 per second at Ts = 1 ms); the reason of a ``note_chattering`` claim says so.
+CHATTER_SWITCHES_PER_SAMPLE = 0.1
+
+
+def premise_failure(claim: Claim, metrics: pd.DataFrame) -> str | None:
+    """The sentence of the first premise (``applies_when``) that does not hold, or None."""
+    for premise in claim.applies_when:
+        mask = np.ones(len(metrics), dtype=bool)
+        for column, cond in premise.where.items():
+            mask &= condition_mask(metrics, column, cond)
+        holds = bool(mask.all() if premise.rows == "all" else mask.any()) and len(metrics) > 0
+        if not holds:
+            return premise.otherwise
+    return None
+
+
+def chattering_note(claim: Claim, metrics: pd.DataFrame) -> str:
+    """A sentence naming each selected law that chatters (empty if none or not asked)."""
+    needed = {"u_sign_changes_per_s", "frac_at_bound", "Ts", "controller"}
+    if not claim.note_chattering or not needed <= set(metrics.columns):
+        return ""
+    rows = []
+    for _, sel in claim.selections():
+        try:
+            rows.append(select_rows(metrics, {k: v for k, v in sel.where.items() if k != "k"}))
+        except SelectionError:
+            continue
+    if not rows:
+        return ""
+    picked = pd.concat(rows).drop_duplicates(subset=["run_id"] if "run_id" in metrics else None)
+    limit = CHATTER_SWITCHES_PER_SAMPLE / pd.to_numeric(picked["Ts"], errors="coerce")
+    rate = pd.to_numeric(picked["u_sign_changes_per_s"], errors="coerce")
+    loud = picked[rate >= limit]
+    parts = [
+        f"{r.controller} chatters ({r.u_sign_changes_per_s:.0f} sign changes of u per second, "
+        f"{100 * r.frac_at_bound:.0f} % of samples at the bound)"
+        for r in loud.itertuples()
+    ]
+    if not parts:
+        return ""
+    return " " + "; ".join(parts) + ": a relay, not a smooth response, is judged here."
+
+
+def _row(
+    claim: Claim,
+    setup: str,
+    experiment: str,
+    value: Any,
+    verdict_: str,
+    reason: str,
+    margin_: float = math.nan,
+) -> dict[str, Any]:
     return {
         "claim_id": claim.id,
         "setup": setup,
@@ -294,7 +406,34 @@ def _row(claim: Claim, setup: str, experiment: str, value: Any, verdict_: str, r
         "measured": value,
         "verdict": verdict_,
         "reason": reason,
+        "margin": margin_,
+        "robustness": "",
+        "flipped_by": "",
+        "discriminating": "",
     }
+
+
+def judge(claim: Claim, folder: Path) -> tuple[Any, str, str, float]:
+    """``(measured, verdict, reason, margin)`` of a metrics or trajectories claim on one
+    experiment folder; premises first (``not applicable`` with their sentence)."""
+    try:
+        metrics = _read_csv(folder / "metrics.csv") if (folder / "metrics.csv").is_file() else None
+        if metrics is not None:
+            failed = premise_failure(claim, metrics)
+            if failed is not None:
+                return None, "not applicable", failed, math.nan
+        value, n, n_fell = measured_value(claim, folder)
+    except SelectionError as exc:
+        return None, "not applicable", f"{str(exc)[:1].upper()}{str(exc)[1:]}.", math.nan
+    n_samples = None
+    if metrics is not None and "n_samples" in metrics.columns and len(metrics):
+        n_samples = int(pd.to_numeric(metrics["n_samples"], errors="coerce").max())
+    verdict_, reason = verdict(claim, value, n, n_fell, n_samples)
+    fell_decided = claim.fallen_runs == "fail" and n_fell > 0
+    m = math.nan if fell_decided or verdict_ == "not applicable" else margin(claim, value)
+    if metrics is not None and verdict_ != "not applicable":
+        reason += chattering_note(claim, metrics)
+    return value, verdict_, reason, m
 
 
 def evaluate_claim(
@@ -311,15 +450,15 @@ def evaluate_claim(
         if not chosen:
             what = f"figure {'/'.join(claim.source.figure)}" if claim.source.figure else "it"
             yield _row(
-                claim, setup, "", None, "not applicable", f"no {setup} experiment matches {what}"
+                claim,
+                setup,
+                "",
+                None,
+                "not applicable",
+                f"No {setup} experiment matches {what}.",
             )
         for spec in chosen:
-            try:
-                value, n, n_fell = measured_value(claim, results_root / spec.stem)
-            except SelectionError as exc:
-                yield _row(claim, setup, spec.stem, None, "not applicable", str(exc))
-                continue
-            yield _row(claim, setup, spec.stem, value, *verdict(claim, value, n, n_fell))
+            yield _row(claim, setup, spec.stem, *judge(claim, results_root / spec.stem))
 
 
 def _evaluate_analysis_claim(
@@ -338,7 +477,7 @@ def _evaluate_analysis_claim(
                 "",
                 None,
                 "not applicable",
-                f"no experiment runs analysis {src.analysis!r}",
+                f"No experiment runs the analysis {src.analysis!r}.",
             )
             continue
         for spec in matched:
@@ -357,15 +496,28 @@ def _evaluate_analysis_claim(
                     f"claim {claim.id!r}: {unknown_column(exc.column, _header(table))} in {table}"
                 ) from None
             except SelectionError as exc:
-                yield _row(claim, setup, experiment, None, "not applicable", str(exc))
+                text = f"{str(exc)[:1].upper()}{str(exc)[1:]}."
+                yield _row(claim, setup, experiment, None, "not applicable", text)
                 continue
-            yield _row(claim, setup, experiment, value, *verdict(claim, value, n, n_fell))
+            verdict_, reason = verdict(claim, value, n, n_fell)
+            m = math.nan if verdict_ == "not applicable" else margin(claim, value)
+            yield _row(claim, setup, experiment, value, verdict_, reason, m)
+
+
+def discriminating(df: pd.DataFrame) -> pd.Series:
+    """Per row: whether its claim's verdict differs between the experiments where it
+    applies (False for one verdict everywhere, or a claim applying once)."""
+    applicable = df[df["verdict"] != "not applicable"]
+    kinds = applicable.groupby("claim_id")["verdict"].nunique()
+    return df["claim_id"].map(lambda c: bool(kinds.get(c, 0) > 1))
 
 
 def evaluate(claims: ClaimsFile, specs: list[SpecInfo], results_root: Path) -> pd.DataFrame:
     """The claims table (columns :data:`COLUMNS`), in claims-file order."""
     rows = [row for claim in claims.claims for row in evaluate_claim(claim, specs, results_root)]
-    return pd.DataFrame(rows, columns=COLUMNS)
+    df = pd.DataFrame(rows, columns=COLUMNS)
+    df["discriminating"] = discriminating(df) if len(df) else pd.Series(dtype=bool)
+    return df
 
 
 # ----------------------------------------------------------------------------- writing
@@ -373,8 +525,10 @@ def evaluate(claims: ClaimsFile, specs: list[SpecInfo], results_root: Path) -> p
 
 def to_csv_text(df: pd.DataFrame) -> str:
     """The claims table as CSV text, values formatted by :func:`format_value`."""
-    out = df[COLUMNS].copy()
+    out = df.reindex(columns=COLUMNS).copy()
     out["measured"] = [format_value(v) for v in df["measured"]]
+    out["margin"] = [format_value(v) for v in out["margin"]]
+    out = out.fillna({c: "" for c in ("robustness", "flipped_by", "discriminating")})
     return out.to_csv(index=False, lineterminator="\n")
 
 
@@ -426,9 +580,13 @@ def write_golden(df: pd.DataFrame, path: Path | str) -> None:
 def read_claims_csv(path: Path | str) -> pd.DataFrame:
     """Read a claims table (or golden file); ``measured`` back to float, bool or None."""
     df = pd.read_csv(path, dtype=str, keep_default_na=False)
-    missing = [c for c in COLUMNS if c not in df.columns]
+    missing = [c for c in BASE_COLUMNS if c not in df.columns]
     if missing:
         raise ClaimsError(f"{path}: missing column(s) {missing}")
+    for column in COLUMNS:
+        if column not in df.columns:
+            df[column] = ""
+    df["margin"] = [float(t) if t else math.nan for t in df["margin"]]
 
     def parse(text: str) -> Any:
         if text in ("True", "False"):

@@ -84,6 +84,22 @@ class Selection(_Strict):
         return self
 
 
+class Premise(_Strict):
+    """A premise of a claim: ``where`` (as in :class:`Selection`) must hold on ``all`` (or
+    ``any``) of an experiment's rows, else the claim is ``not applicable`` there with the
+    sentence ``otherwise`` as the reason.
+    """
+
+    where: dict[str, Any] = Field(min_length=1)
+    rows: Literal["all", "any"] = "all"
+    otherwise: Text
+
+    @model_validator(mode="after")
+    def _where_format(self) -> Premise:
+        Selection(column="run_id", where=self.where)  # the same checks as a selection's
+        return self
+
+
 class Pair(_Strict):
     """Largest sample-by-sample difference between two selected signals (aligned on ``k``).
 
@@ -199,6 +215,11 @@ class Claim(_Strict):
     tolerance_note: Text
     setups: list[Setup] = Field(default_factory=lambda: list(SETUPS), min_length=1)
     fallen_runs: Literal["fail", "ignore"] = "fail"
+    applies_when: list[Premise] = Field(default_factory=list)
+    #: True: the reason says when a selected law chatters (``u_sign_changes_per_s`` at
+    #: least ``rwp.claims.evaluate.CHATTER_SWITCHES_PER_SAMPLE / Ts``): a relay's settling
+    #: time or overlap is judged there, not a smooth response.
+    note_chattering: StrictBool = False
 
     @model_validator(mode="after")
     def _measure_matches_source(self) -> Claim:
@@ -217,6 +238,8 @@ class Claim(_Strict):
         if self.measure is not None and self.measure.pair is not None:
             if self.source.kind != "trajectories":
                 raise ValueError("measure.pair needs source kind trajectories")
+        if self.applies_when and self.source.kind not in ("metrics", "trajectories"):
+            raise ValueError("applies_when needs source kind metrics or trajectories")
         self._check_columns()
         return self
 
@@ -253,6 +276,8 @@ class Claim(_Strict):
                 continue
             if place.startswith("measure.pair") and self.measure and self.measure.pair:
                 names.append(("measure.pair.align_on", self.measure.pair.align_on))
+            for i, premise in enumerate(self.applies_when):
+                names += [(f"applies_when.{i}.where", c) for c in premise.where]
             for where, name in names:
                 if name not in known:
                     raise ValueError(f"claim {self.id!r}: {where}: {unknown_column(name, known)}")
