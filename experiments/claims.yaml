@@ -365,10 +365,12 @@ claims:
     statement: "Every simulated run of the IOC (eq. (33) or eqs. (8)-(11)), from any initial state, settles."
     source: {kind: metrics}
     measure:
-      select: {column: settled, where: {law: {in: [ioc, ioc_general]}}, aggregate: all}
+      select: {column: decided_settled, where: {law: {in: [ioc, ioc_general]}}, aggregate: all}
     compare: {op: eq, value: true}
     fallen_runs: ignore
     tolerance_note: "Exact: one run that does not settle contradicts global asymptotic stability."
+    # Judged on the decision horizon (decided_settled): a run not settled within N is run
+    # on to 20 s (rwp.runs.horizon), since "did not settle within N" is not "unstable".
 
   - id: gas_lyapunov_runs
     where:
@@ -377,10 +379,12 @@ claims:
     statement: "Every simulated run of the Lyapunov law eq. (34) settles."
     source: {kind: metrics, figure: [fig3]}
     measure:
-      select: {column: settled, where: {law: lyapunov}, aggregate: all}
+      select: {column: decided_settled, where: {law: lyapunov}, aggregate: all}
     compare: {op: eq, value: true}
     fallen_runs: ignore
     tolerance_note: "Exact: one run that does not settle contradicts global asymptotic stability."
+    # Judged on the decision horizon (decided_settled): a run not settled within N is run
+    # on to 20 s (rwp.runs.horizon), since "did not settle within N" is not "unstable".
 
   - id: gas_idapbc_runs
     where:
@@ -389,10 +393,12 @@ claims:
     statement: "Every simulated run of the IDA-PBC law eq. (35) settles."
     source: {kind: metrics, figure: [fig3]}
     measure:
-      select: {column: settled, where: {law: idapbc}, aggregate: all}
+      select: {column: decided_settled, where: {law: idapbc}, aggregate: all}
     compare: {op: eq, value: true}
     fallen_runs: ignore
     tolerance_note: "Exact: one run that does not settle contradicts global asymptotic stability."
+    # Judged on the decision horizon (decided_settled): a run not settled within N is run
+    # on to 20 s (rwp.runs.horizon), since "did not settle within N" is not "unstable".
 
   - id: gas_ioc_region
     where:

@@ -367,15 +367,9 @@ def chattering_note(claim: Claim, metrics: pd.DataFrame) -> str:
     needed = {"u_sign_changes_per_s", "frac_at_bound", "Ts", "controller"}
     if not claim.note_chattering or not needed <= set(metrics.columns):
         return ""
-    rows = []
-    for _, sel in claim.selections():
-        try:
-            rows.append(select_rows(metrics, {k: v for k, v in sel.where.items() if k != "k"}))
-        except SelectionError:
-            continue
-    if not rows:
+    picked = _selected(claim, metrics)
+    if picked.empty:
         return ""
-    picked = pd.concat(rows).drop_duplicates(subset=["run_id"] if "run_id" in metrics else None)
     limit = CHATTER_SWITCHES_PER_SAMPLE / pd.to_numeric(picked["Ts"], errors="coerce")
     rate = pd.to_numeric(picked["u_sign_changes_per_s"], errors="coerce")
     loud = picked[rate >= limit]
@@ -387,6 +381,43 @@ def chattering_note(claim: Claim, metrics: pd.DataFrame) -> str:
     if not parts:
         return ""
     return " " + "; ".join(parts) + ": a relay, not a smooth response, is judged here."
+
+
+def _selected(claim: Claim, metrics: pd.DataFrame) -> pd.DataFrame:
+    """The metrics rows any of the claim's selections picks (run-level conditions only)."""
+    rows = []
+    for _, sel in claim.selections():
+        try:
+            rows.append(select_rows(metrics, {k: v for k, v in sel.where.items() if k != "k"}))
+        except SelectionError:
+            continue
+    if not rows:
+        return metrics.iloc[0:0]
+    picked = pd.concat(rows)
+    return picked.drop_duplicates(subset=["run_id"]) if "run_id" in picked.columns else picked
+
+
+def horizon_note(claim: Claim, metrics: pd.DataFrame) -> str:
+    """A sentence naming the selected runs judged on the longer decision horizon (claims
+    reading a ``decided_*`` column), or empty."""
+    reads = {sel.column for _, sel in claim.selections()}
+    if not any(str(c).startswith("decided_") for c in reads):
+        return ""
+    if "horizon_extended" not in metrics.columns:
+        return ""
+    picked = _selected(claim, metrics)
+    longer = picked[picked["horizon_extended"].astype(str) == "True"]
+    if longer.empty:
+        return " Every selected run decided within its N samples."
+    names = ", ".join(
+        f"{r.controller}" + (f" q21 = {r.q21:g}" if "q21" in longer and r.q21 == r.q21 else "")
+        + f" ({r.decided_outcome} on {r.decided_horizon_s:g} s)"
+        for r in longer.itertuples()
+    )  # fmt: skip
+    return (
+        f" {len(longer)} of the {len(picked)} selected runs did not decide within their N "
+        f"samples and were judged on a longer horizon: {names}."
+    )
 
 
 def _row(
@@ -432,7 +463,7 @@ def judge(claim: Claim, folder: Path) -> tuple[Any, str, str, float]:
     fell_decided = claim.fallen_runs == "fail" and n_fell > 0
     m = math.nan if fell_decided or verdict_ == "not applicable" else margin(claim, value)
     if metrics is not None and verdict_ != "not applicable":
-        reason += chattering_note(claim, metrics)
+        reason += chattering_note(claim, metrics) + horizon_note(claim, metrics)
     return value, verdict_, reason, m
 
 

@@ -27,6 +27,7 @@ from rwp import controllers
 from rwp.metrics import Band, summarise
 from rwp.runs.executors import Executor, chunks
 from rwp.runs.expand import groups
+from rwp.runs.horizon import HORIZON_COLUMNS, decide
 from rwp.runs.tables import (
     METRIC_COLUMNS,
     REFERENCE_COLUMNS,
@@ -120,6 +121,11 @@ def _simulate_chunk(job: ChunkJob) -> tuple[Trajectories, dict[str, NDArray], fl
     )
     x2_band = Band(*job.x2_band)
     metrics = _per_band(job, lambda idx, band: summarise(_take(traj, idx), band, x2_band))
+    # runs not decided within N: run again to the cap (rwp.runs.horizon), metrics only
+    metrics.update(
+        decide(job.law, job.x0, job.n_samples, job.params, job.options, job.plant, job.u_bound,
+               job.band_kind, job.band_value, metrics)
+    )  # fmt: skip
     return traj, metrics, time.perf_counter() - start
 
 
@@ -307,7 +313,8 @@ def simulate_runs(
     seconds = time.perf_counter() - start
     if progress is not None and seconds > 1.0:
         progress(f"    {len(runs)} runs in {len(jobs)} chunk(s): {seconds:.1f} s")
-    metric_cols = list(METRIC_COLUMNS) + (list(REFERENCE_COLUMNS) if with_reference else [])
+    metric_cols = [*METRIC_COLUMNS, *HORIZON_COLUMNS]
+    metric_cols += list(REFERENCE_COLUMNS) if with_reference else []
     measured: dict[str, NDArray] = {}
     for result in results:
         for col in metric_cols:

@@ -17,6 +17,7 @@ import pandas as pd
 
 from rwp import controllers
 from rwp.metrics import SUMMARY_COLUMNS
+from rwp.runs.horizon import HORIZON_COLUMNS
 
 FLOAT_FORMAT = "%.10g"
 
@@ -73,7 +74,10 @@ def option_columns() -> list[str]:
 
 def metrics_columns(with_reference: bool) -> list[str]:
     """The columns of a simulation's ``metrics.csv``, in order."""
-    columns = [*ID_COLUMNS, *option_columns(), *param_columns(), *SETUP_COLUMNS, *METRIC_COLUMNS]
+    columns = [
+        *ID_COLUMNS, *option_columns(), *param_columns(), *SETUP_COLUMNS, *METRIC_COLUMNS,
+        *HORIZON_COLUMNS,
+    ]  # fmt: skip
     return columns + list(REFERENCE_COLUMNS) if with_reference else columns
 
 
