@@ -6,7 +6,9 @@ from rwp.analyses.registry import AnalysisContext, AnalysisDef, AnalysisOutput, 
 
 #: Modules that register analyses; missing ones are skipped so the package imports while
 #: analyses are added one by one.
-_MODULES = ("ts_study", "theory_checks", "search", "roa", "gains", "robustness")
+_MODULES = (
+    "ts_study", "theory_checks", "search", "roa", "gains", "robustness", "verdict_robustness",
+)  # fmt: skip
 
 for _name in _MODULES:
     try:

@@ -45,7 +45,7 @@ import json
 import math
 import os
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -171,26 +171,56 @@ def _read_csv(path: Path) -> pd.DataFrame:
     return pd.read_csv(path, keep_default_na=True, na_values=[""])
 
 
-def _load_rows(claim: Claim, folder: Path) -> pd.DataFrame:
+class ResultFiles:
+    """The result tables one evaluation reads: each file read once, or served from frames
+    held in memory (``frames``: path -> DataFrame, e.g. perturbed runs never written).
+    Frames handed out are shared: callers do not modify them."""
+
+    def __init__(self, frames: Mapping[Path, pd.DataFrame] | None = None) -> None:
+        self._frames = {Path(k): v for k, v in (frames or {}).items()}
+        self._cache: dict[tuple[str, Path], pd.DataFrame] = {}
+
+    def has(self, path: Path) -> bool:
+        return Path(path) in self._frames or Path(path).is_file()
+
+    def read(self, path: Path) -> pd.DataFrame:
+        path = Path(path)
+        if path in self._frames:
+            return self._frames[path]
+        key = ("csv", path)
+        if key not in self._cache:
+            self._cache[key] = _read_csv(path)
+        return self._cache[key]
+
+    def trajectory_rows(self, folder: Path) -> pd.DataFrame:
+        """``trajectories.csv`` joined with the run's ``metrics.csv`` row on ``run_id``."""
+        key = ("traj", Path(folder))
+        if key not in self._cache:
+            frame = self.read(Path(folder) / "metrics.csv")
+            traj = self.read(Path(folder) / "trajectories.csv")
+            extra = [c for c in frame.columns if c not in traj.columns or c == "run_id"]
+            self._cache[key] = traj.merge(frame[extra], on="run_id", how="left")
+        return self._cache[key]
+
+
+def _load_rows(claim: Claim, folder: Path, files: ResultFiles | None = None) -> pd.DataFrame:
     """The rows a claim reduces, from one experiment folder (SelectionError if missing)."""
+    files = files or ResultFiles()
     kind = claim.source.kind
     metrics = folder / "metrics.csv"
     if kind == "table":
         path = folder / f"{claim.source.table}.csv"
-        if not path.is_file():
+        if not files.has(path):
             raise SelectionError(f"the result file {path} is missing (not run yet?)")
-        return _read_csv(path)
-    if not metrics.is_file():
+        return files.read(path)
+    if not files.has(metrics):
         raise SelectionError(f"the result file {metrics} is missing (not run yet?)")
-    frame = _read_csv(metrics)
     if kind == "metrics":
-        return frame
+        return files.read(metrics)
     path = folder / "trajectories.csv"
-    if not path.is_file():
+    if not files.has(path):
         raise SelectionError(f"the result file {path} is missing (not run yet?)")
-    traj = _read_csv(path)
-    extra = [c for c in frame.columns if c not in traj.columns or c == "run_id"]
-    return traj.merge(frame[extra], on="run_id", how="left")
+    return files.trajectory_rows(folder)
 
 
 def _header(path: Path) -> list[str]:
@@ -223,9 +253,11 @@ def _pair_value(claim: Claim, rows: pd.DataFrame) -> tuple[float, int, int]:
     return float(value[0]), 2, n_fell
 
 
-def measured_value(claim: Claim, folder: Path) -> tuple[Any, int, int]:
+def measured_value(
+    claim: Claim, folder: Path, files: ResultFiles | None = None
+) -> tuple[Any, int, int]:
     """``(value, n, n_fell)`` of a non-summary claim on one experiment folder."""
-    rows = _load_rows(claim, folder)
+    rows = _load_rows(claim, folder, files)
     if claim.measure.pair is not None:
         return _pair_value(claim, rows)
     out = reduce_measure(rows, claim.measure)
@@ -385,16 +417,17 @@ def chattering_note(claim: Claim, metrics: pd.DataFrame) -> str:
 
 def _selected(claim: Claim, metrics: pd.DataFrame) -> pd.DataFrame:
     """The metrics rows any of the claim's selections picks (run-level conditions only)."""
-    rows = []
+    picked = np.zeros(len(metrics), dtype=bool)
     for _, sel in claim.selections():
+        mask = np.ones(len(metrics), dtype=bool)
         try:
-            rows.append(select_rows(metrics, {k: v for k, v in sel.where.items() if k != "k"}))
+            for column, cond in sel.where.items():
+                if column != "k":
+                    mask &= condition_mask(metrics, column, cond)
         except SelectionError:
             continue
-    if not rows:
-        return metrics.iloc[0:0]
-    picked = pd.concat(rows)
-    return picked.drop_duplicates(subset=["run_id"]) if "run_id" in picked.columns else picked
+        picked |= mask
+    return metrics.loc[picked]
 
 
 def horizon_note(claim: Claim, metrics: pd.DataFrame) -> str:
@@ -444,16 +477,20 @@ def _row(
     }
 
 
-def judge(claim: Claim, folder: Path) -> tuple[Any, str, str, float]:
+def judge(
+    claim: Claim, folder: Path, files: ResultFiles | None = None
+) -> tuple[Any, str, str, float]:
     """``(measured, verdict, reason, margin)`` of a metrics or trajectories claim on one
     experiment folder; premises first (``not applicable`` with their sentence)."""
+    files = files or ResultFiles()
+    path = folder / "metrics.csv"
     try:
-        metrics = _read_csv(folder / "metrics.csv") if (folder / "metrics.csv").is_file() else None
+        metrics = files.read(path) if files.has(path) else None
         if metrics is not None:
             failed = premise_failure(claim, metrics)
             if failed is not None:
                 return None, "not applicable", failed, math.nan
-        value, n, n_fell = measured_value(claim, folder)
+        value, n, n_fell = measured_value(claim, folder, files)
     except SelectionError as exc:
         return None, "not applicable", f"{str(exc)[:1].upper()}{str(exc)[1:]}.", math.nan
     n_samples = None
@@ -468,13 +505,14 @@ def judge(claim: Claim, folder: Path) -> tuple[Any, str, str, float]:
 
 
 def evaluate_claim(
-    claim: Claim, specs: list[SpecInfo], results_root: Path
+    claim: Claim, specs: list[SpecInfo], results_root: Path, files: ResultFiles | None = None
 ) -> Iterator[dict[str, Any]]:
     """Rows of the claims table for one claim: one per (experiment, setup) it applies to."""
     results_root = Path(results_root)
+    files = files or ResultFiles()
     matched = matching_specs(claim, specs)
     if claim.source.kind in ("summary", "table"):
-        yield from _evaluate_analysis_claim(claim, matched, results_root)
+        yield from _evaluate_analysis_claim(claim, matched, results_root, files)
         return
     for setup in claim.setups:
         chosen = [s for s in matched if s.setup == setup]
@@ -489,11 +527,11 @@ def evaluate_claim(
                 f"No {setup} experiment matches {what}.",
             )
         for spec in chosen:
-            yield _row(claim, setup, spec.stem, *judge(claim, results_root / spec.stem))
+            yield _row(claim, setup, spec.stem, *judge(claim, results_root / spec.stem, files))
 
 
 def _evaluate_analysis_claim(
-    claim: Claim, matched: list[SpecInfo], results_root: Path
+    claim: Claim, matched: list[SpecInfo], results_root: Path, files: ResultFiles
 ) -> Iterator[dict[str, Any]]:
     src = claim.source
     if src.keys is not None:
@@ -518,7 +556,7 @@ def _evaluate_analysis_claim(
                 if src.kind == "summary":
                     value, n, n_fell = summary_value(key, folder), 1, 0
                 else:
-                    value, n, n_fell = measured_value(claim, folder)
+                    value, n, n_fell = measured_value(claim, folder, files)
             except MissingColumn as exc:
                 # the table exists and lacks the column: a misspelling in the claims file,
                 # never a silent "not applicable"
@@ -543,12 +581,42 @@ def discriminating(df: pd.DataFrame) -> pd.Series:
     return df["claim_id"].map(lambda c: bool(kinds.get(c, 0) > 1))
 
 
-def evaluate(claims: ClaimsFile, specs: list[SpecInfo], results_root: Path) -> pd.DataFrame:
-    """The claims table (columns :data:`COLUMNS`), in claims-file order."""
-    rows = [row for claim in claims.claims for row in evaluate_claim(claim, specs, results_root)]
+def evaluate(
+    claims: ClaimsFile,
+    specs: list[SpecInfo],
+    results_root: Path,
+    files: ResultFiles | None = None,
+) -> pd.DataFrame:
+    """The claims table (columns :data:`COLUMNS`), in claims-file order.
+
+    ``files`` serves the result tables (default: read from ``results_root``, once each).
+    """
+    files = files or ResultFiles()
+    rows = [
+        row for claim in claims.claims for row in evaluate_claim(claim, specs, results_root, files)
+    ]
     df = pd.DataFrame(rows, columns=COLUMNS)
     df["discriminating"] = discriminating(df) if len(df) else pd.Series(dtype=bool)
+    perturbed = _perturbed_table(specs, Path(results_root))
+    if perturbed is not None and len(df):
+        from rwp.claims.robustness import robustness_columns
+
+        order = list(dict.fromkeys(perturbed["perturbation"]))
+        marks = robustness_columns(df.fillna({"experiment": ""}), perturbed, order)
+        df["robustness"] = marks["robustness"]
+        df["flipped_by"] = marks["flipped_by"]
     return df
+
+
+def _perturbed_table(specs: list[SpecInfo], results_root: Path) -> pd.DataFrame | None:
+    """The verdicts under perturbation (``rwp.claims.robustness``), where that analysis ran."""
+    from rwp.claims.robustness import ANALYSIS, TABLE
+
+    for spec in specs:
+        path = results_root / spec.stem / f"{TABLE}.csv"
+        if spec.kind == "analysis" and spec.analysis == ANALYSIS and path.is_file():
+            return pd.read_csv(path, dtype=str, keep_default_na=False)
+    return None
 
 
 # ----------------------------------------------------------------------------- writing

@@ -1,0 +1,55 @@
+kind: analysis
+analysis: verdict_robustness
+title: "Robustness of each verdict under perturbations of arbitrary choices"
+description: >-
+  Every claim x simulation experiment of the Fig. 2, Fig. 3 and Appendix specs is evaluated
+  again with one arbitrary choice changed at a time: the continuous-time reference instead
+  of the Euler model Eq. (4); the settling band halved and doubled; the other band kind
+  (2 % of |x1(0)| <-> 0.01 rad); Ts halved, plant and controller re-discretised (Eq. (33)
+  depends on Ts) with N doubled so the horizon in seconds is the same; N doubled. A verdict
+  that changes under one of them is fragile (results/claims.csv: robustness, flipped_by).
+  The perturbations were chosen from the choices the paper leaves open or that this
+  replication made, before looking at which verdicts they flip.
+depends_on:
+  - appendix
+  - fig2_as_printed
+  - fig2_appendix_f
+  - fig2_bound85
+  - fig2_unsaturated
+  - fig2_x0_7p6deg
+  - fig2_x0_ref8
+  - fig2_reconstructed
+  - fig3_as_printed
+  - fig3_appendix_f
+  - fig3_bound85
+  - fig3_scaling_ref8
+  - fig3_unsaturated
+  - fig3_x0_7p6deg
+  - fig3_x0_ref8
+  - fig3_reconstructed
+config:
+  experiments: ["fig2_*", "fig3_*", "appendix"]
+  perturbations:
+    - name: continuous_reference
+      kind: reference
+      description: "the continuous-time reference (zero-order hold on the nonlinear plant) instead of the Euler model"
+    - name: band_halved
+      kind: band_scale
+      factor: 0.5
+      description: "the settling band halved"
+    - name: band_doubled
+      kind: band_scale
+      factor: 2.0
+      description: "the settling band doubled"
+    - name: band_other_kind
+      kind: band_kind
+      values: {relative: 0.02, absolute: 0.01}
+      description: "the other band kind: 0.01 rad instead of 2 % of |x1(0)|, or 2 % instead of 0.01 rad"
+    - name: ts_halved
+      kind: ts_scale
+      factor: 0.5
+      description: "Ts halved (0.5 ms), plant and controller re-discretised, N doubled (same horizon in seconds)"
+    - name: n_doubled
+      kind: n_scale
+      factor: 2.0
+      description: "N doubled (2000 samples)"

@@ -1,0 +1,76 @@
+"""The ``verdict_robustness`` analysis: each claim x simulation experiment re-evaluated under
+the perturbations its spec declares (``rwp.claims.robustness``).
+
+Tables: ``verdicts.csv`` (one row per claim x experiment x perturbation: measured value,
+verdict, margin, reason). Summary: how many base verdicts were assessed, how many are robust
+and fragile, and each fragile one with the perturbations that flip it. ``rwp check`` reads the
+table into the ``robustness`` and ``flipped_by`` columns of ``claims.csv``.
+"""
+
+from __future__ import annotations
+
+from rwp.analyses.registry import AnalysisContext, AnalysisDef, AnalysisOutput, register
+from rwp.claims.robustness import (
+    ANALYSIS,
+    TABLE,
+    RobustnessConfig,
+    perturbed_verdicts,
+    robustness_columns,
+)
+
+
+def run(cfg: RobustnessConfig, ctx: AnalysisContext) -> AnalysisOutput:
+    """Evaluate the claims on every perturbed experiment; summarise robust and fragile rows."""
+    from rwp.claims.evaluate import discover_specs, evaluate, format_value, load_claims
+
+    experiments_dir = ctx.spec_path.parent
+    table = perturbed_verdicts(cfg, experiments_dir, ctx.results_root)
+    stems = sorted(set(table["experiment"]))
+    claims = load_claims(experiments_dir / "claims.yaml")
+    infos = [s for s in discover_specs(experiments_dir) if s.stem in stems]
+    base = evaluate(claims, infos, ctx.results_root)
+    base = base[base["experiment"].isin(stems)].reset_index(drop=True)
+    order = [p.name for p in cfg.perturbations]
+    marks = robustness_columns(base, table, order)
+    assessed = marks["robustness"] != ""
+    fragile = base[marks["robustness"] == "fragile"].assign(flipped_by=marks["flipped_by"])
+    summary = {
+        "perturbations": [p.model_dump() for p in cfg.perturbations],
+        "n_assessed": int(assessed.sum()),
+        "n_robust": int((marks["robustness"] == "robust").sum()),
+        "n_fragile": int(len(fragile)),
+        "fragile": [
+            {
+                "claim_id": r.claim_id,
+                "experiment": r.experiment,
+                "verdict": r.verdict,
+                "flipped_by": r.flipped_by.split(";"),
+            }
+            for r in fragile.itertuples()
+        ],  # fmt: skip
+        "flips_per_perturbation": {
+            name: int(sum(name in f.split(";") for f in marks["flipped_by"])) for name in order
+        },
+    }
+    out = table.copy()
+    out["measured"] = [format_value(v) for v in out["measured"]]
+    out["margin"] = [format_value(v) for v in out["margin"]]
+    return AnalysisOutput(
+        tables={TABLE: out},
+        summary=summary,
+        captions={
+            TABLE: "Every claim x simulation experiment under each declared perturbation: "
+            "measured value, verdict, margin to the threshold and reason"
+        },
+    )
+
+
+register(
+    AnalysisDef(
+        name=ANALYSIS,
+        config_model=RobustnessConfig,
+        run=run,
+        description="Robustness of each verdict under declared perturbations of arbitrary choices",
+        input_files=("claims.yaml",),
+    )
+)
