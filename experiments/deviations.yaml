@@ -170,3 +170,19 @@ deviations:
     other_says: "In eq. (2), a multiplies sin x1 in an angular acceleration, so a is in 1/s^2 (rad/s^2), and b is in rad/s^2 per unit of u."
     effect: "Units only; the values are those of ref. [8]."
     experiment: appendix
+
+  - id: fig2_overshoot_vs_fig3_ioc
+    where: "Section 4.1 (Fig. 2) vs Section 4.2 (Fig. 3) and Appendix 1, line 9"
+    paper_says: "Fig. 2: every q21 greater than 30e6 gives a second-order-like response that overshoots zero."
+    other_says: "Fig. 3 runs the IOC with the appendix's q21 = 32e6 (greater than 30e6) and states that it does not overshoot, unlike the comparators."
+    effect: "With the same plant, initial angle, bound and Q, the q21 = 32e6 run of Fig. 2 and the IOC run of Fig. 3 are one run, which cannot both overshoot and not: in every setup at most one of the two claims holds. The measured overshoots of that run in the Fig. 2 and Fig. 3 specs of one setup are listed with this entry (results/deviations_measured.csv); the reconstructed Fig. 3 escapes the conflict only by running a q21 other than the appendix's, also listed."
+    experiment: fig2_bound85
+    measured:
+      - {label: "Fig. 2 sweep, q21 = 32e6, |u| <= 85 at 76 deg: overshoot (%)", experiment: fig2_bound85, column: overshoot_pct, where: {law: ioc, q21: 32.0e6}}
+      - {label: "Fig. 3 IOC, |u| <= 85 at 76 deg: overshoot (%)", experiment: fig3_bound85, column: overshoot_pct, where: {law: ioc}}
+      - {label: "Fig. 3 IOC, |u| <= 85 at 76 deg: q21", experiment: fig3_bound85, column: q21, where: {law: ioc}}
+      - {label: "Fig. 2 sweep, q21 = 32e6, x1(0) = 7.6 deg: overshoot (%)", experiment: fig2_x0_7p6deg, column: overshoot_pct, where: {law: ioc, q21: 32.0e6}}
+      - {label: "Fig. 3 IOC, x1(0) = 7.6 deg: overshoot (%)", experiment: fig3_x0_7p6deg, column: overshoot_pct, where: {law: ioc}}
+      - {label: "Fig. 2 reconstructed, q21 = 32e6: overshoot (%)", experiment: fig2_reconstructed, column: overshoot_pct, where: {law: ioc, q21: 32.0e6}}
+      - {label: "Fig. 3 reconstructed IOC: overshoot (%)", experiment: fig3_reconstructed, column: overshoot_pct, where: {law: ioc}}
+      - {label: "Fig. 3 reconstructed IOC: q21", experiment: fig3_reconstructed, column: q21, where: {law: ioc}}

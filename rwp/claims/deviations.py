@@ -3,13 +3,20 @@
 Each entry records one place where the appendix, the equations, the text and the figures
 of the paper disagree, or where two of its claims are inconsistent, and names the
 experiment whose results show the effect. The report renders the register as a table.
+
+An entry may list ``measured`` values: each names an experiment, a ``metrics.csv`` column
+and the rows (``where``, as in a claim's selection), never a number. ``rwp check`` reads
+them from the results into ``<results>/deviations_measured.csv``
+(:func:`measured_table`: ``deviation_id, label, experiment, column, where, value``), so a
+number the register shows is measured, not typed.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any, Literal
 
+import pandas as pd
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
@@ -17,6 +24,36 @@ from rwp.claims.evaluate import NOT_SPECS, ClaimsError, load_yaml, one_line_vali
 
 DEVIATIONS_FILE = "deviations.yaml"
 Text = Annotated[str, Field(min_length=1)]
+
+
+Stem = Annotated[str, Field(pattern=r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")]
+#: The file ``rwp check`` writes next to ``claims.csv``.
+MEASURED_FILE = "deviations_measured.csv"
+MEASURED_COLUMNS = ["deviation_id", "label", "experiment", "column", "where", "value"]
+
+
+class MeasuredRef(BaseModel):
+    """A measured value an entry refers to: one column of an experiment's ``metrics.csv``
+    on the rows ``where`` selects, reduced by ``aggregate`` (``only``: exactly one row)."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    label: Text
+    experiment: Stem
+    column: str
+    where: dict[str, Any] = Field(default_factory=dict)
+    aggregate: Literal["only", "min", "max"] = "only"
+
+    @model_validator(mode="after")
+    def _known(self) -> MeasuredRef:
+        from rwp.claims.schema import Selection, known_columns, unknown_column
+
+        Selection(column=self.column, where=self.where)  # the where format of the claims
+        known = known_columns("metrics") or frozenset()
+        for name in [self.column, *self.where]:
+            if name not in known:
+                raise ValueError(unknown_column(name, known))
+        return self
 
 
 class Deviation(BaseModel):
@@ -29,7 +66,8 @@ class Deviation(BaseModel):
     paper_says: Text
     other_says: Text
     effect: Text
-    experiment: Annotated[str, Field(pattern=r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")]
+    experiment: Stem
+    measured: list[MeasuredRef] = Field(default_factory=list)
 
 
 class DeviationsFile(BaseModel):
@@ -74,9 +112,37 @@ def load_deviations(path: Path | str, experiments_dir: Path | str | None = None)
     if experiments_dir is not None:
         stems = {p.stem for p in Path(experiments_dir).glob("*.yaml") if p.name not in NOT_SPECS}
         for i, dev in enumerate(register.deviations):
-            if dev.experiment not in stems:
-                raise ClaimsError(
-                    f"{path}: deviations.{i}.experiment: no spec {dev.experiment!r} "
-                    f"in {experiments_dir}"
-                )
+            named = [("experiment", dev.experiment)] + [
+                (f"measured.{j}.experiment", m.experiment) for j, m in enumerate(dev.measured)
+            ]
+            for field, stem in named:
+                if stem not in stems:
+                    raise ClaimsError(
+                        f"{path}: deviations.{i}.{field}: no spec {stem!r} in {experiments_dir}"
+                    )
     return register
+
+
+def measured_table(register: DeviationsFile, results_root: Path | str) -> pd.DataFrame:
+    """Every ``measured`` value of the register, read from ``results_root`` (columns
+    :data:`MEASURED_COLUMNS`; ``value`` empty, NaN, where the result is missing)."""
+    from rwp.claims.reduce import SelectionError, describe_where, reduce_selection
+    from rwp.claims.schema import Selection
+
+    rows = []
+    for dev in register.deviations:
+        for ref in dev.measured:
+            path = Path(results_root) / ref.experiment / "metrics.csv"
+            value: Any = float("nan")
+            if path.is_file():
+                frame = pd.read_csv(path, keep_default_na=True, na_values=[""])
+                sel = Selection(column=ref.column, where=ref.where, aggregate=ref.aggregate)
+                try:
+                    value = reduce_selection(frame, sel)["value"].iloc[0]
+                except SelectionError:
+                    pass
+            rows.append({
+                "deviation_id": dev.id, "label": ref.label, "experiment": ref.experiment,
+                "column": ref.column, "where": describe_where(ref.where), "value": value,
+            })  # fmt: skip
+    return pd.DataFrame(rows, columns=MEASURED_COLUMNS)

@@ -668,6 +668,15 @@ def check(
     claims = load_claims(Path(claims_path) if claims_path else experiments_dir / CLAIMS_FILE)
     df = evaluate(claims, discover_specs(experiments_dir), Path(results_root))
     write_atomic(to_csv_text(df), Path(results_root) / "claims.csv")
+    register_path = experiments_dir / "deviations.yaml"
+    if register_path.is_file():  # the register's measured values, read from the results
+        from rwp.claims.deviations import MEASURED_FILE, load_deviations, measured_table
+
+        table = measured_table(load_deviations(register_path), results_root)
+        table["value"] = [format_value(v) for v in table["value"]]
+        write_atomic(
+            table.to_csv(index=False, lineterminator="\n"), Path(results_root) / MEASURED_FILE
+        )
     return df
 
 
