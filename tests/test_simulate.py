@@ -136,8 +136,12 @@ def test_divergence_flagged_per_run_without_exception():
     m = summarise(traj)
     assert m["diverged"].tolist() == [True, False, False]
     assert not m["settled"][0] and m["fell"][0]
+    assert m["outcome"].tolist()[0] == "diverged"
+    # a diverged run has no overshoot (NaN, "not defined"); every other value is a number
+    assert np.isnan(m["overshoot_pct"][0]) and not np.isnan(m["overshoot_pct"][1:]).any()
     for key, col in m.items():
-        assert not np.any(np.isnan(np.asarray(col, dtype=float))), key
+        if key not in ("outcome", "overshoot_pct"):
+            assert not np.any(np.isnan(np.asarray(col, dtype=float))), key
 
 
 def test_ref8_scaling_unsaturated_is_stable_printed_is_not():
