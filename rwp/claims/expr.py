@@ -164,6 +164,7 @@ def _eval(node: ast.expr, columns: Mapping[str, NDArray]) -> NDArray:
             raise KeyError(node.id)
         return np.asarray(columns[node.id], dtype=float)
     if isinstance(node, ast.Constant):
+        assert isinstance(node.value, int | float)  # parse admits numbers only
         return np.asarray(float(node.value))
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         if isinstance(node, ast.BinOp):

@@ -130,10 +130,11 @@ def _resimulate(spec, runs: pd.DataFrame, p: Perturbation, keep_trajectories: bo
     if p.kind == "band_scale":
         runs["band_value"] = runs["band_value"].astype(float) * p.factor
     elif p.kind == "band_kind":
+        values: dict[str, float] = {str(k): v for k, v in (p.values or {}).items()}
         other = "absolute" if band.kind == "relative" else "relative"
-        band = band.model_copy(update={"kind": other, "value": p.values[other]})
+        band = band.model_copy(update={"kind": other, "value": values[other]})
         runs["band_kind"] = other
-        runs["band_value"] = p.values[other]
+        runs["band_value"] = values[other]
     elif p.kind == "ts_scale":
         runs["Ts"] = runs["Ts"].astype(float) * p.factor
         n = max(2, round(n / p.factor))
@@ -209,6 +210,7 @@ def perturbed_verdicts(
         matching_specs,
     )
     from rwp.spec.load import load_spec
+    from rwp.spec.schema import SimulationSpec
 
     experiments_dir, results_root = Path(experiments_dir), Path(results_root)
     claims = load_claims(experiments_dir / "claims.yaml")
@@ -228,6 +230,8 @@ def perturbed_verdicts(
             done = []
             for info in infos:
                 spec = load_spec(experiments_dir / f"{info.stem}.yaml")
+                if not isinstance(spec, SimulationSpec):  # pragma: no cover - kind checked
+                    continue
                 base = pd.read_csv(results_root / info.stem / "metrics.csv")
                 traj_path = results_root / info.stem / "trajectories.csv"
                 if p.kind == "reference":

@@ -58,12 +58,16 @@ def _long_metrics(
     from rwp import fast
     from rwp.fast_gains import GAINS
 
-    kw = {"params": params, "options": options, "plant": plant, "u_bound": u_bound}
     if law in GAINS:
-        return fast.simulate_metrics(law, x0, n_samples, band=band, x2_band=None, **kw)
+        return fast.simulate_metrics(
+            law, x0, n_samples, params=params, options=options, plant=plant, u_bound=u_bound,
+            band=band, x2_band=None,
+        )  # fmt: skip
     from rwp.simulate import simulate
 
-    return summarise(simulate(law, x0, n_samples, **kw), band)
+    traj = simulate(law, x0, n_samples, params=params, options=options, plant=plant,
+                    u_bound=u_bound)  # fmt: skip
+    return summarise(traj, band)
 
 
 def decide(
