@@ -8,8 +8,10 @@ description: >-
   (2 % of |x1(0)| <-> 0.01 rad); Ts halved, plant and controller re-discretised (Eq. (33)
   depends on Ts) with N doubled so the horizon in seconds is the same; N doubled. A verdict
   that changes under one of them is fragile (results/claims.csv: robustness, flipped_by).
-  The perturbations were chosen from the choices the paper leaves open or that this
-  replication made, before looking at which verdicts they flip.
+  These six were chosen from the choices the paper leaves open or that this replication
+  made, before looking at which verdicts they flip. The last two, the initial angle of the
+  reconstructed setups 1 deg up and down (the search's grid step), were added after a
+  first look, to show how far the reconstruction's angle can be trusted.
 depends_on:
   - appendix
   - fig2_as_printed
@@ -53,3 +55,13 @@ config:
       kind: n_scale
       factor: 2.0
       description: "N doubled (2000 samples)"
+    - name: x1_0_plus_1deg
+      kind: x1_0_shift
+      shift_deg: 1.0
+      experiments: ["*_reconstructed"]
+      description: "reconstructed setups only: the initial angle 1 deg larger (the search's grid step)"
+    - name: x1_0_minus_1deg
+      kind: x1_0_shift
+      shift_deg: -1.0
+      experiments: ["*_reconstructed"]
+      description: "reconstructed setups only: the initial angle 1 deg smaller (the search's grid step)"

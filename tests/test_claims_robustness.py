@@ -108,6 +108,9 @@ def test_perturbed_values_match_independent_simulations(fig3_ref8):
         {"name": "abs_band", "kind": "band_kind", "values": {"relative": 0.02, "absolute": 0.01},
          "description": "d"},
         {"name": "continuous_reference", "kind": "reference", "description": "d"},
+        {"name": "angle_up", "kind": "x1_0_shift", "shift_deg": 0.5, "description": "d"},
+        {"name": "only_elsewhere", "kind": "n_scale", "factor": 2.0, "description": "d",
+         "experiments": ["fig2_*"]},
     )  # fmt: skip
     table = perturbed_verdicts(cfg, exp, out)
     x0 = [[0.12, 0.0]]
@@ -120,6 +123,11 @@ def test_perturbed_values_match_independent_simulations(fig3_ref8):
     want = summarise(fine)["settling_time_s"][0]
     assert _value(table, "fig3_ioc_370ms", "ts_halved") == pytest.approx(want)
     assert want != pytest.approx(summarise(euler)["settling_time_s"][0])  # it did change
+    shifted = simulate("ioc", [[np.radians(np.degrees(0.12) + 0.5), 0.0]], 1000, params=IOC,
+                       u_bound=10.0)  # fmt: skip
+    want = summarise(shifted)["settling_time_s"][0]
+    assert _value(table, "fig3_ioc_370ms", "angle_up") == pytest.approx(want)
+    assert "only_elsewhere" not in set(table.perturbation)  # limited to other experiments
     metrics = pd.read_csv(out / "fig3_x0_ref8" / "metrics.csv").set_index("law")
     want = metrics.loc["ioc", "ref_settling_time_s"]
     assert _value(table, "fig3_ioc_370ms", "continuous_reference") == pytest.approx(want)

@@ -23,6 +23,11 @@ each one of these kinds:
     horizon in seconds stays the same.
 ``n_scale``
     N times ``factor``, everything else as run.
+``x1_0_shift``
+    The initial angle plus ``shift_deg`` degrees (for a reconstructed setup, whose angle
+    was picked on a grid of that step).
+
+A perturbation may be limited to some experiments (``experiments``: stem globs).
 
 The runs are those of each experiment's ``metrics.csv`` (so a reconstructed setup keeps its
 overrides); they are simulated again with the runner's own code (``rwp.runs.simulation``,
@@ -68,18 +73,22 @@ class Perturbation(_Strict):
     """One declared change of an arbitrary choice (see the module docs)."""
 
     name: Annotated[str, Field(pattern=r"^[a-z][a-z0-9_]*$")]
-    kind: Literal["reference", "band_scale", "band_kind", "ts_scale", "n_scale"]
+    kind: Literal["reference", "band_scale", "band_kind", "ts_scale", "n_scale", "x1_0_shift"]
     description: Annotated[str, Field(min_length=1, max_length=300)]
     factor: PositiveFloat | None = None
     values: dict[Literal["relative", "absolute"], PositiveFloat] | None = None
+    shift_deg: Annotated[float, Field(ge=-10.0, le=10.0)] | None = None
+    experiments: list[str] | None = None
 
     @model_validator(mode="after")
     def _arguments(self) -> Perturbation:
-        scaled = self.kind in ("band_scale", "ts_scale", "n_scale")
+        scaled = self.kind in ("band_scale", "ts_scale", "n_scale")  # factor-driven
         if scaled != (self.factor is not None):
             raise ValueError(f"{self.kind}: factor is {'needed' if scaled else 'not used'}")
         if (self.kind == "band_kind") != (self.values is not None):
             raise ValueError(f"{self.kind}: values (relative, absolute) only for band_kind")
+        if (self.kind == "x1_0_shift") != (self.shift_deg is not None):
+            raise ValueError(f"{self.kind}: shift_deg only (and always) for x1_0_shift")
         if self.kind == "band_kind" and set(self.values or {}) != {"relative", "absolute"}:
             raise ValueError("band_kind: values needs both relative and absolute")
         if self.kind in ("ts_scale", "n_scale") and self.factor is not None:
@@ -140,6 +149,9 @@ def _resimulate(spec, runs: pd.DataFrame, p: Perturbation, keep_trajectories: bo
         n = max(2, round(n / p.factor))
     elif p.kind == "n_scale":
         n = max(2, round(n * p.factor))
+    elif p.kind == "x1_0_shift":
+        runs["x1_0_deg"] = runs["x1_0_deg"].astype(float) + float(p.shift_deg or 0.0)
+        runs["x1_0_rad"] = np.radians(runs["x1_0_deg"].to_numpy(float))
     runs["n_samples"] = n
     metrics_spec = spec.metrics.model_copy(update={"band": band})
     outputs = spec.outputs.model_copy(update={"trajectories": keep_trajectories})
@@ -229,6 +241,10 @@ def perturbed_verdicts(
             held: dict[Path, pd.DataFrame] = {}
             done = []
             for info in infos:
+                if p.experiments is not None and not any(
+                    fnmatch.fnmatchcase(info.stem, g) for g in p.experiments
+                ):
+                    continue
                 spec = load_spec(experiments_dir / f"{info.stem}.yaml")
                 if not isinstance(spec, SimulationSpec):  # pragma: no cover - kind checked
                     continue
