@@ -171,6 +171,15 @@ def _read_csv(path: Path) -> pd.DataFrame:
     return pd.read_csv(path, keep_default_na=True, na_values=[""])
 
 
+#: The trajectories file of a simulation's result folder (the one place that names it).
+TRAJECTORIES_FILE = "trajectories.csv"
+
+
+def trajectories_file(folder: Path) -> Path:
+    """Where a result folder keeps its trajectories (it may not exist)."""
+    return Path(folder) / TRAJECTORIES_FILE
+
+
 class ResultFiles:
     """The result tables one evaluation reads: each file read once, or served from frames
     held in memory (``frames``: path -> DataFrame, e.g. perturbed runs never written).
@@ -197,7 +206,7 @@ class ResultFiles:
         key = ("traj", Path(folder))
         if key not in self._cache:
             frame = self.read(Path(folder) / "metrics.csv")
-            traj = self.read(Path(folder) / "trajectories.csv")
+            traj = self.read(trajectories_file(folder))
             extra = [c for c in frame.columns if c not in traj.columns or c == "run_id"]
             self._cache[key] = traj.merge(frame[extra], on="run_id", how="left")
         return self._cache[key]
@@ -217,7 +226,7 @@ def _load_rows(claim: Claim, folder: Path, files: ResultFiles | None = None) -> 
         raise SelectionError(f"the result file {metrics} is missing (not run yet?)")
     if kind == "metrics":
         return files.read(metrics)
-    path = folder / "trajectories.csv"
+    path = trajectories_file(folder)
     if not files.has(path):
         raise SelectionError(f"the result file {path} is missing (not run yet?)")
     return files.trajectory_rows(folder)

@@ -220,6 +220,7 @@ def perturbed_verdicts(
         evaluate,
         load_claims,
         matching_specs,
+        trajectories_file,
     )
     from rwp.spec.load import load_spec
     from rwp.spec.schema import SimulationSpec
@@ -234,6 +235,7 @@ def perturbed_verdicts(
         and (results_root / s.stem / "metrics.csv").is_file()
     ]  # fmt: skip
     trajectory_claims = [c for c in claims.claims if c.source.kind == "trajectories"]
+    reader = ResultFiles()  # the base results, each file read once
     frames = []
     with tempfile.TemporaryDirectory(prefix="rwp-perturbed-") as tmp:
         for p in cfg.perturbations:
@@ -248,12 +250,12 @@ def perturbed_verdicts(
                 spec = load_spec(experiments_dir / f"{info.stem}.yaml")
                 if not isinstance(spec, SimulationSpec):  # pragma: no cover - kind checked
                     continue
-                base = pd.read_csv(results_root / info.stem / "metrics.csv")
-                traj_path = results_root / info.stem / "trajectories.csv"
+                base = reader.read(results_root / info.stem / "metrics.csv")
+                traj_path = trajectories_file(results_root / info.stem)
                 if p.kind == "reference":
-                    if not traj_path.is_file():
+                    if not reader.has(traj_path):
                         continue
-                    made = _on_reference(spec, base, pd.read_csv(traj_path))
+                    made = _on_reference(spec, base, reader.read(traj_path))
                     if made is None:
                         continue
                     metrics, traj = made
@@ -265,7 +267,7 @@ def perturbed_verdicts(
                 folder = root / info.stem
                 held[folder / "metrics.csv"] = _as_read(metrics)
                 if traj is not None:
-                    held[folder / "trajectories.csv"] = traj
+                    held[trajectories_file(folder)] = traj
                 done.append(info)
             if not done:
                 continue
