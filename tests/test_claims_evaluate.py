@@ -38,7 +38,7 @@ def write_sim(res: Path, stem: str, runs: list[tuple], x1_0_deg: float, u_bound:
         tr = simulate(law, [[np.radians(x1_0_deg), 0.0]], 1000, params=params, options=options,
                       u_bound=u_bound)  # fmt: skip
         row = {"run_id": run_id, "controller": label, "law": law,
-               "q21": params.get("q21", np.nan), "u_bound": u_bound}  # fmt: skip
+               "q21": params.get("q21", np.nan), "u_bound": u_bound, "Ts": 1e-3}  # fmt: skip
         row.update({k: v[0] for k, v in summarise(tr, Band(), Band()).items()})
         rows.append(row)
         trajs.append(pd.DataFrame({"run_id": run_id, "k": np.arange(1000), "x1": tr.x1[0]}))
@@ -312,3 +312,25 @@ def test_margin_sign_agrees_with_the_verdict(op, value, tol_abs, tol_rel, measur
         assert ok
     elif m < -1e-12:
         assert not ok
+
+
+def test_chattering_comparators_are_named_in_the_reason(tmp_path):
+    """With the printed 1/(Ts b) scaling at 0.12 rad the comparators are relays: the reason of
+    the 470 ms and overlap claims says so, with the measured switching rate."""
+    exp, res = tmp_path / "experiments", tmp_path / "results"
+    exp.mkdir()
+    (exp / "claims.yaml").write_text((REPO / "experiments" / "claims.yaml").read_text())
+    write_spec(exp, "fig3_p", setup="reading", figure={"kind": "fig3"})
+    printed = [
+        ("IOC", "ioc", {"q21": 32e6, "q22": 1.2e6}, {}),
+        ("Lyapunov", "lyapunov", {}, {"scaling": "printed"}),
+        ("IDA-PBC", "idapbc", {}, {"scaling": "printed"}),
+    ]
+    write_sim(res, "fig3_p", printed, np.degrees(0.12), 10.0)
+    df = check(res, exp)
+    rate = pd.read_csv(res / "fig3_p" / "metrics.csv").set_index("law").u_sign_changes_per_s
+    assert rate["lyapunov"] >= 100 and rate["ioc"] < 100  # relay vs smooth (0.1 per sample)
+    for claim in ("fig3_lyapunov_470ms", "fig3_comparators_overlap"):
+        reason = row(df, claim, "fig3_p").reason
+        assert "Lyapunov chatters" in reason and f"{rate['lyapunov']:.0f} sign changes" in reason
+    assert "chatters" not in row(df, "fig3_ioc_370ms", "fig3_p").reason  # not asked there
