@@ -28,3 +28,4 @@ replication:
   - gain_optimisation
   - robustness
   - limits
+  - verdict_robustness

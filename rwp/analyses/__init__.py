@@ -6,7 +6,10 @@ from rwp.analyses.registry import AnalysisContext, AnalysisDef, AnalysisOutput, 
 
 #: Modules that register analyses; missing ones are skipped so the package imports while
 #: analyses are added one by one.
-_MODULES = ("ts_study", "theory_checks", "search", "roa", "gains", "robustness", "limits")
+_MODULES = (
+    "ts_study", "theory_checks", "search", "roa", "gains", "robustness", "verdict_robustness",
+    "limits",
+)  # fmt: skip
 
 for _name in _MODULES:
     try:

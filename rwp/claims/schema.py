@@ -24,6 +24,8 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, StrictBool, model_validator
 
+from rwp.claims.expr import ExprError, parse
+
 SETUPS = ("as_printed", "reading", "reconstructed")
 Setup = Literal["as_printed", "reading", "reconstructed"]
 
@@ -50,7 +52,9 @@ class Where(_Strict):
 
 
 class Selection(_Strict):
-    """Rows picked by ``where`` and one column (or a ``pandas.eval`` expression) reduced.
+    """Rows picked by ``where`` and one column (or a safe arithmetic expression,
+    :mod:`rwp.claims.expr`: columns, numbers, ``+ - * /``, comparisons, ``abs``, ``min``,
+    ``max``; nothing is run as code) reduced.
 
     ``where`` maps a column to a value (equality) or to ``{op: value}`` with ``op`` in
     :data:`FILTER_OPS` (``finite`` takes ``true``/``false``).
@@ -77,6 +81,22 @@ class Selection(_Strict):
                 numeric = isinstance(value, int | float) and not isinstance(value, bool)
                 if op in ("lt", "le", "gt", "ge") and not numeric:
                     raise ValueError(f"where.{column}.{op}: expected a number, got {value!r}")
+        return self
+
+
+class Premise(_Strict):
+    """A premise of a claim: ``where`` (as in :class:`Selection`) must hold on ``all`` (or
+    ``any``) of an experiment's rows, else the claim is ``not applicable`` there with the
+    sentence ``otherwise`` as the reason.
+    """
+
+    where: dict[str, Any] = Field(min_length=1)
+    rows: Literal["all", "any"] = "all"
+    otherwise: Text
+
+    @model_validator(mode="after")
+    def _where_format(self) -> Premise:
+        Selection(column="run_id", where=self.where)  # the same checks as a selection's
         return self
 
 
@@ -195,6 +215,11 @@ class Claim(_Strict):
     tolerance_note: Text
     setups: list[Setup] = Field(default_factory=lambda: list(SETUPS), min_length=1)
     fallen_runs: Literal["fail", "ignore"] = "fail"
+    applies_when: list[Premise] = Field(default_factory=list)
+    #: True: the reason says when a selected law chatters (``u_sign_changes_per_s`` at
+    #: least ``rwp.claims.evaluate.CHATTER_SWITCHES_PER_SAMPLE / Ts``): a relay's settling
+    #: time or overlap is judged there, not a smooth response.
+    note_chattering: StrictBool = False
 
     @model_validator(mode="after")
     def _measure_matches_source(self) -> Claim:
@@ -213,7 +238,49 @@ class Claim(_Strict):
         if self.measure is not None and self.measure.pair is not None:
             if self.source.kind != "trajectories":
                 raise ValueError("measure.pair needs source kind trajectories")
+        if self.applies_when and self.source.kind not in ("metrics", "trajectories"):
+            raise ValueError("applies_when needs source kind metrics or trajectories")
+        self._check_columns()
         return self
+
+    def selections(self) -> list[tuple[str, Selection]]:
+        """Every selection of the measure, with its place (``measure.select``...)."""
+        m = self.measure
+        if m is None:
+            return []
+        found = [("measure.select", m.select), ("measure.minus", m.minus)]
+        if m.pair is not None:
+            found += [("measure.pair.left", m.pair.left), ("measure.pair.right", m.pair.right)]
+        return [(place, sel) for place, sel in found if sel is not None]
+
+    def _check_columns(self) -> None:
+        """Refuse an expression outside the safe grammar, and (for ``metrics`` and
+        ``trajectories`` sources, whose columns are fixed by ``rwp.runs.tables``) a column
+        that no result file has: a misspelling would otherwise make the claim silently
+        ``not applicable``. Table columns are checked against the table when it is read."""
+        known = known_columns(self.source.kind)
+        for place, sel in self.selections():
+            names: list[tuple[str, str]] = []
+            if sel.expr is not None:
+                try:
+                    parsed = parse(sel.expr)
+                except ExprError as exc:
+                    raise ValueError(
+                        f"claim {self.id!r}: {place}.expr {sel.expr!r}: {exc}"
+                    ) from None
+                names += [(f"{place}.expr", c) for c in parsed.columns]
+            if sel.column is not None:
+                names.append((f"{place}.column", sel.column))
+            names += [(f"{place}.where", c) for c in sel.where]
+            if known is None:
+                continue
+            if place.startswith("measure.pair") and self.measure and self.measure.pair:
+                names.append(("measure.pair.align_on", self.measure.pair.align_on))
+            for i, premise in enumerate(self.applies_when):
+                names += [(f"applies_when.{i}.where", c) for c in premise.where]
+            for where, name in names:
+                if name not in known:
+                    raise ValueError(f"claim {self.id!r}: {where}: {unknown_column(name, known)}")
 
     @property
     def published(self) -> str:
@@ -228,6 +295,27 @@ class Claim(_Strict):
         symbol = {"le": "≤", "lt": "<", "ge": "≥", "gt": ">"}[c.op]
         tol = f" (tol. {c.tolerance:g})" if c.tolerance else ""
         return f"{symbol} {c.value:g}{unit}{tol}"
+
+
+def known_columns(kind: str) -> frozenset[str] | None:
+    """The columns rows of a source kind can have (None: not known before reading)."""
+    if kind not in ("metrics", "trajectories"):
+        return None
+    from rwp.runs import tables  # the result file layout; imported here: claims -> runs
+
+    columns = set(tables.metrics_columns(with_reference=True))
+    if kind == "trajectories":
+        columns |= set(tables.TRAJECTORY_COLUMNS) | set(tables.REFERENCE_TRAJECTORY_COLUMNS)
+    return frozenset(columns)
+
+
+def unknown_column(name: str, known: frozenset[str] | set[str] | list[str]) -> str:
+    """One line: the unknown column and the closest known names."""
+    import difflib
+
+    close = difflib.get_close_matches(name, sorted(known), n=3)
+    hint = f"; did you mean {', '.join(repr(c) for c in close)}?" if close else ""
+    return f"unknown column {name!r}{hint}"
 
 
 class ClaimsFile(_Strict):
