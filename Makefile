@@ -8,13 +8,13 @@ export MPLCONFIGDIR := $(CURDIR)/.venv/mplconfig
 export MATPLOTLIBRC := $(CURDIR)/matplotlibrc
 export PYTHONHASHSEED := 0
 
-.PHONY: reproduce test notebooks lint bench clean golden
+.PHONY: reproduce test notebooks lint bench clean golden lock
 
 $(STAMP): requirements.lock pyproject.toml
 	@$(PYTHON) -c 'import sys; sys.exit(sys.version_info < (3, 11))' || \
 	  { echo "rwp needs Python 3.11 or newer; run: make PYTHON=python3.11 ..." >&2; exit 1; }
 	$(PYTHON) -m venv $(VENV)
-	$(BIN)/python -m pip install --quiet --disable-pip-version-check -r requirements.lock
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check --require-hashes -r requirements.lock
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation -e .
 	$(BIN)/rwp warm
 	@touch $(STAMP)
@@ -37,6 +37,16 @@ notebooks: $(STAMP)
 
 golden: $(STAMP)
 	$(BIN)/rwp check --out results --write-golden tests/golden/claims_golden.csv
+
+# Recompile requirements.lock (exact versions and hashes) from requirements.in, keeping the
+# versions of the current lock where requirements.in allows; uv runs from a throwaway venv.
+lock:
+	$(PYTHON) -m venv /tmp/rwp-lock-venv
+	/tmp/rwp-lock-venv/bin/python -m pip install --quiet uv
+	grep -E '^[A-Za-z0-9_.-]+==' requirements.lock | sed 's/ .*//' > /tmp/rwp-lock-pins.txt
+	/tmp/rwp-lock-venv/bin/uv pip compile requirements.in -c /tmp/rwp-lock-pins.txt \
+	  --generate-hashes --python-version 3.11.7 --index-strategy unsafe-best-match \
+	  --no-header -o requirements.lock
 
 clean:
 	rm -rf $(VENV) .pytest_cache .ruff_cache
