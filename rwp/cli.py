@@ -24,7 +24,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
-import yaml
+from rwp.spec.safe_yaml import SpecError, load_yaml_file
 
 EXIT_BAD_INPUT = 2
 EXIT_INTERRUPTED = 130
@@ -75,8 +75,8 @@ def experiment_specs(experiments_dir: Path) -> list[Path]:
         if path.name in NOT_SPECS:
             continue
         try:
-            data = yaml.safe_load(path.read_text(encoding="utf-8"))
-        except (OSError, UnicodeDecodeError, yaml.YAMLError):
+            data = load_yaml_file(path)
+        except SpecError:
             data = None
         if isinstance(data, dict) and NOT_SPEC_KEYS & set(data):
             continue

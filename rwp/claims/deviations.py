@@ -13,7 +13,8 @@ from typing import Annotated
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-from rwp.claims.evaluate import NOT_SPECS, ClaimsError, load_yaml, one_line_validation
+from rwp.claims.evaluate import NOT_SPECS, ClaimsError, one_line_validation
+from rwp.spec.safe_yaml import load_yaml_file
 
 DEVIATIONS_FILE = "deviations.yaml"
 Text = Annotated[str, Field(min_length=1)]
@@ -60,7 +61,7 @@ def load_deviations(path: Path | str, experiments_dir: Path | str | None = None)
     """
     path = Path(path)
     try:
-        data = load_yaml(path.read_text(encoding="utf-8"))
+        data = load_yaml_file(path, ClaimsError)
     except OSError as exc:
         raise ClaimsError(f"{path}: cannot read: {exc.strerror}") from None
     except yaml.YAMLError as exc:

@@ -37,6 +37,7 @@ from rwp.claims.reduce import (
 )
 from rwp.claims.schema import Claim, ClaimsFile
 from rwp.spec.load import SpecLoader
+from rwp.spec.safe_yaml import load_yaml_file
 
 COLUMNS = ["claim_id", "setup", "experiment", "published", "measured", "verdict", "reason"]
 VERDICTS = ("reproduced", "not reproduced", "not applicable")
@@ -75,7 +76,7 @@ def load_claims(path: Path) -> ClaimsFile:
     """Load and validate a claims file (safe loader); :class:`ClaimsError` on failure."""
     path = Path(path)
     try:
-        data = load_yaml(path.read_text(encoding="utf-8"))
+        data = load_yaml_file(path, ClaimsError)
     except OSError as exc:
         raise ClaimsError(f"{path}: cannot read: {exc.strerror}") from None
     except yaml.YAMLError as exc:
@@ -95,7 +96,7 @@ def discover_specs(experiments_dir: Path) -> list[SpecInfo]:
         if path.name in NOT_SPECS:
             continue
         try:
-            data = load_yaml(path.read_text(encoding="utf-8"))
+            data = load_yaml_file(path, ClaimsError)
         except (OSError, yaml.YAMLError):
             raise ClaimsError(f"{path}: cannot read the spec as YAML") from None
         if not isinstance(data, dict):

@@ -17,6 +17,8 @@ from typing import Any
 import pandas as pd
 import yaml
 
+from rwp.spec.safe_yaml import load_yaml_file
+
 #: Order of setups everywhere in the report: as printed first, then readings, then
 #: reconstructed setups; anything else last.
 SETUP_ORDER = ("as_printed", "reading", "reconstructed")
@@ -192,7 +194,7 @@ def load_deviations(experiments_dir: Path) -> list[dict[str, Any]] | None:
     if not path.is_file():
         return None
     try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+        data = load_yaml_file(path, ReportInputError)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" at line {mark.line + 1}" if mark is not None else ""

@@ -8,73 +8,22 @@ that fails validation — raises :class:`SpecError`, whose message is one line:
 
 from __future__ import annotations
 
-import re
 from pathlib import Path
 from typing import Any
 
 import yaml
 from pydantic import ValidationError
 
+from rwp.spec.safe_yaml import SafeLoader12, SpecError, parse_yaml_text, preview, read_text_file
 from rwp.spec.schema import SPEC_ADAPTER, AnalysisSpec, SimulationSpec, SpecFieldError
 
-#: YAML 1.2 floats (``1e6``, ``5.0e6`` without a sign in the exponent), which PyYAML's
-#: YAML 1.1 resolver would read as strings.
-_FLOAT_12 = re.compile(
-    r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
-    |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
-    |\.[0-9_]+(?:[eE][-+]?[0-9]+)?
-    |[-+]?\.(?:inf|Inf|INF)
-    |\.(?:nan|NaN|NAN))$""",
-    re.VERBOSE,
-)
+__all__ = ["SpecError", "SpecLoader", "load_spec", "parse_yaml", "validate_spec"]
 
 _UNION_TAGS = ("simulation", "analysis")
 _SWEEP_TAGS = ("list", "linspace", "range")
 
-
-class SpecError(ValueError):
-    """A spec that cannot be used; ``str()`` is one line naming the file and the field."""
-
-    def __reduce__(self):
-        return (type(self), (self.path, self.field, self.message, self.line))
-
-    def __init__(self, path: Path | str, field: str, message: str, line: int | None = None):
-        self.path = str(path)
-        self.field = field
-        self.line = line
-        self.message = " ".join(str(message).split())
-        where = field or ""
-        if line is not None:
-            where = f"{where} (line {line})" if where else f"line {line}"
-        super().__init__(
-            f"{self.path}: {where}: {self.message}" if where else f"{self.path}: {self.message}"
-        )
-
-
-class SpecLoader(yaml.SafeLoader):
-    """The safe loader, with YAML 1.2 floats and duplicate mapping keys refused."""
-
-    def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict[Any, Any]:
-        seen: set[Any] = set()
-        for key_node, _ in node.value:
-            if key_node.tag == "tag:yaml.org,2002:merge":
-                continue
-            key = self.construct_object(key_node, deep=True)
-            try:
-                duplicate = key in seen
-            except TypeError:
-                raise yaml.constructor.ConstructorError(
-                    None, None, f"unhashable mapping key {key!r}", key_node.start_mark
-                ) from None
-            if duplicate:
-                raise yaml.constructor.ConstructorError(
-                    None, None, f"duplicate key {key!r}", key_node.start_mark
-                )
-            seen.add(key)
-        return super().construct_mapping(node, deep=deep)
-
-
-SpecLoader.add_implicit_resolver("tag:yaml.org,2002:float", _FLOAT_12, list("-+0123456789."))
+#: The loader of every spec (kept under this name for the modules that import it).
+SpecLoader = SafeLoader12
 
 
 def format_loc(loc: tuple[Any, ...]) -> str:
@@ -120,8 +69,7 @@ def _node_line(root: yaml.Node | None, loc: tuple[Any, ...]) -> int | None:
 
 
 def _short(value: Any, limit: int = 60) -> str:
-    text = repr(value)
-    return text if len(text) <= limit else text[: limit - 3] + "..."
+    return preview(value, limit)
 
 
 def _message(error: dict[str, Any]) -> str:
@@ -138,21 +86,8 @@ def _message(error: dict[str, Any]) -> str:
 
 
 def parse_yaml(text: str, path: Path | str) -> tuple[Any, yaml.Node | None]:
-    """Parse with :class:`SpecLoader`; returns the data and the composed node tree."""
-    try:
-        data = yaml.load(text, Loader=SpecLoader)  # noqa: S506 - SpecLoader is a SafeLoader
-        root = yaml.compose(text, Loader=SpecLoader)
-    except yaml.MarkedYAMLError as exc:
-        mark = exc.problem_mark or exc.context_mark
-        line = None if mark is None else mark.line + 1
-        problem = exc.problem or exc.context or "invalid YAML"
-        if "could not determine a constructor" in problem:
-            tag = problem.split("tag", 1)[-1].strip(" '")
-            problem = f"YAML tag {tag!r} is not allowed (only plain data is loaded)"
-        raise SpecError(path, "", f"invalid YAML: {problem}", line) from None
-    except yaml.YAMLError as exc:
-        raise SpecError(path, "", f"invalid YAML: {exc}") from None
-    return data, root
+    """Parse with :class:`~rwp.spec.safe_yaml.SafeLoader12`: the data and its node tree."""
+    return parse_yaml_text(text, path)
 
 
 def validate_spec(data: Any, path: Path | str, root: yaml.Node | None = None):
@@ -210,15 +145,5 @@ def load_spec(path: Path | str) -> SimulationSpec | AnalysisSpec:
         On any failure, with a one-line message ``<file>: <field> (line N): <message>``.
     """
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise SpecError(path, "", "file not found") from None
-    except IsADirectoryError:
-        raise SpecError(path, "", "is a directory, not a spec file") from None
-    except UnicodeDecodeError as exc:
-        raise SpecError(path, "", f"not UTF-8 text (byte {exc.start})") from None
-    except OSError as exc:
-        raise SpecError(path, "", f"cannot read: {exc.strerror or exc}") from None
-    data, root = parse_yaml(text, path)
+    data, root = parse_yaml(read_text_file(path), path)
     return validate_spec(data, path, root)

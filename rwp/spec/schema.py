@@ -45,8 +45,16 @@ MAX_SAMPLES = 1_000_000
 
 FiniteFloat = Annotated[float, Strict(), Field(allow_inf_nan=False)]
 PositiveFloat = Annotated[float, Strict(), Field(allow_inf_nan=False, gt=0)]
-Name = Annotated[str, Strict(), Field(min_length=1, pattern=r"^\S(.*\S)?$")]
-OneLine = Annotated[str, Strict(), Field(pattern=r"^[^\n\r]*$")]
+#: Longest title, reading and label (characters): text is shown in figures and tables.
+MAX_LINE = 300
+#: Longest description (characters).
+MAX_TEXT = 10_000
+#: Largest initial angle magnitude: one turn (the pendulum's state is an angle).
+MAX_ANGLE = {"deg": 360.0, "rad": 2 * math.pi}
+
+Name = Annotated[str, Strict(), Field(min_length=1, max_length=MAX_LINE, pattern=r"^\S(.*\S)?$")]
+OneLine = Annotated[str, Strict(), Field(max_length=MAX_LINE, pattern=r"^[^\n\r]*$")]
+Text = Annotated[str, Strict(), Field(max_length=MAX_TEXT)]
 Stem = Annotated[str, Strict(), Field(pattern=r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")]
 
 
@@ -95,6 +103,20 @@ class InitialState(_Strict):
         return value * math.pi / 180 if self.unit == "deg" else float(value)
 
 
+def initial_value_problem(name: str, value: float, unit: str) -> str | None:
+    """Why ``value`` (in ``unit``) cannot be the initial ``x1`` or ``x2``, or None.
+
+    The value must stay finite once converted to rad (``1e308`` degrees overflows), and an
+    angle ``x1`` must lie within one turn, :data:`MAX_ANGLE`.
+    """
+    converted = value * math.pi / 180 if unit == "deg" else float(value)
+    if not math.isfinite(converted):
+        return f"{value!r} {unit} is not finite in rad"
+    if name == "x1" and abs(value) > MAX_ANGLE[unit]:
+        return f"{value!r} {unit} is beyond one turn (|x1| <= {MAX_ANGLE[unit]:g} {unit})"
+    return None
+
+
 class ControllerSpec(_Strict):
     """One controller of the comparison: a registered law with parameters and options."""
 
@@ -131,6 +153,14 @@ class Linspace(_Strict):
     start: FiniteFloat
     stop: FiniteFloat
     num: Annotated[int, Strict(), Field(ge=1, le=MAX_RUNS)]
+
+    @model_validator(mode="after")
+    def _finite(self) -> Linspace:
+        with np.errstate(all="ignore"):
+            finite = np.isfinite(np.linspace(self.start, self.stop, self.num)).all()
+        if not finite:
+            raise ValueError("the values overflow to infinity (stop - start is too large)")
+        return self
 
     def size(self) -> int:
         return self.num
@@ -310,7 +340,7 @@ class SimulationSpec(_Strict):
     title: Annotated[OneLine, Field(min_length=1)]
     setup: Literal["as_printed", "reading", "reconstructed"]
     reading: OneLine = ""
-    description: Annotated[str, Strict()] = ""
+    description: Text = ""
     depends_on: list[Stem] = Field(default_factory=list)
     plant: PlantSpec = Field(default_factory=PlantSpec)
     n_samples: Annotated[int, Strict(), Field(ge=2, le=MAX_SAMPLES)] = 1000
@@ -329,9 +359,25 @@ class SimulationSpec(_Strict):
         if self.setup == "reading" and not self.reading.strip():
             raise SpecFieldError(("reading",), "a 'reading' setup needs a one-line reading")
         self._check_controllers()
+        state = self.initial_state
+        for name in ("x1", "x2"):
+            message = initial_value_problem(name, getattr(state, name), state.unit)
+            if message:
+                raise SpecFieldError(("initial_state", name), message)
         laws = [c.law for c in self.controllers]
         for key, values in self.sweep.items():
             message = check_key_values(key, _values_to_check(values), laws)
+            if message is None and key in ("x1_0", "x2_0"):
+                message = next(
+                    filter(
+                        None,
+                        (
+                            initial_value_problem(key[:2], v, self.initial_state.unit)
+                            for v in sweep_values(values)
+                        ),
+                    ),
+                    None,
+                )
             if message:
                 raise SpecFieldError(("sweep", key), message)
         if self.reconstructed_from is not None:
@@ -420,7 +466,7 @@ class AnalysisSpec(_Strict):
     kind: Literal["analysis"]
     analysis: Name
     title: Annotated[OneLine, Field(min_length=1)]
-    description: Annotated[str, Strict()] = ""
+    description: Text = ""
     depends_on: list[Stem] = Field(default_factory=list)
     config: dict[Name, Any] = Field(default_factory=dict)
 
