@@ -94,6 +94,7 @@ def _run(specs: Sequence[Path], args: argparse.Namespace) -> None:
     from rwp.runs.runner import run_specs
 
     start = time.perf_counter()
+    budget = args.memory_budget
     outcomes = run_specs(
         specs,
         args.out,
@@ -101,6 +102,7 @@ def _run(specs: Sequence[Path], args: argparse.Namespace) -> None:
         executor=_executor(args),
         progress=_progress,
         jobs=args.jobs,
+        memory_budget=None if budget is None else int(budget * 2**30),
     )
     ran = sum(o.status == "ran" for o in outcomes)
     _progress(
@@ -172,11 +174,26 @@ def cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _validate_claims_inputs(experiments: Path) -> None:
+    """Load ``claims.yaml`` and ``deviations.yaml`` (where present) before anything runs, so a
+    bad one stops ``reproduce`` before the first result is written."""
+    try:
+        from rwp.claims import load_claims
+        from rwp.claims.deviations import load_deviations
+    except ModuleNotFoundError:  # pragma: no cover - without the claims package
+        return
+    if (experiments / "claims.yaml").is_file():
+        load_claims(experiments / "claims.yaml")
+    if (experiments / "deviations.yaml").is_file():
+        load_deviations(experiments / "deviations.yaml")
+
+
 def cmd_reproduce(args: argparse.Namespace) -> int:
     specs = experiment_specs(Path(args.experiments))
     if not specs:
         print(f"rwp: {args.experiments}: no experiment specs found", file=sys.stderr)
         return EXIT_BAD_INPUT
+    _validate_claims_inputs(Path(args.experiments))
     _run(specs, args)  # every spec is validated before anything runs
     render = _render_module()
     # The report's side-by-side figures render in worker processes during the claims check.
@@ -265,6 +282,14 @@ def build_parser() -> argparse.ArgumentParser:
             metavar="N",
             help=f"experiments run at once in worker processes (default: {default_jobs()}, "
             "the usable cores up to 2)",
+        )
+        p.add_argument(
+            "--memory-budget",
+            type=float,
+            default=None,
+            metavar="GIB",
+            help="refuse an experiment estimated to need more memory (GiB; default: half "
+            "the machine's memory, at most 8)",
         )
 
     commands: dict[str, tuple[Callable[[argparse.Namespace], int], str]] = {

@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import subprocess
@@ -56,7 +57,13 @@ def _stage(root: Path, name: str, content: str) -> Path:
     with store.Staging(root, name) as staging:
         staging.write_text("data.txt", content)
         staging.write_text("nested/more.txt", content * 2)
+        manifest = {"name": name, "files": staging.digests()}
+        staging.write_text("manifest.json", json.dumps(manifest))
         return staging.commit()
+
+
+def data_tree(folder: Path) -> dict[str, bytes]:
+    return {k: v for k, v in tree(folder).items() if k != "manifest.json"}
 
 
 @pytest.mark.parametrize("exchange", [True, False], ids=["renameat2", "two-renames"])
@@ -65,9 +72,9 @@ def test_staging_swaps_whole_folders(tmp_path, monkeypatch, exchange):
         monkeypatch.setattr(store, "_exchange", lambda a, b: False)
     root = tmp_path / "results"
     final = _stage(root, "exp", "old")
-    assert tree(final) == {"data.txt": b"old", "nested/more.txt": b"oldold"}
+    assert data_tree(final) == {"data.txt": b"old", "nested/more.txt": b"oldold"}
     _stage(root, "exp", "new")
-    assert tree(final) == {"data.txt": b"new", "nested/more.txt": b"newnew"}
+    assert data_tree(final) == {"data.txt": b"new", "nested/more.txt": b"newnew"}
     leftovers = [p for p in (root / store.CACHE_DIR).rglob("*") if p.is_file()]
     assert leftovers == []
 
@@ -111,7 +118,7 @@ def test_recover_restores_a_folder_moved_aside_by_a_killed_swap(tmp_path):
     stale.mkdir(parents=True)
     (stale / "data.txt").write_text("partial")
     store.recover(root)
-    assert tree(root / "exp") == {"data.txt": b"old", "nested/more.txt": b"oldold"}
+    assert data_tree(root / "exp") == {"data.txt": b"old", "nested/more.txt": b"oldold"}
     assert not aside.exists() and not stale.exists()
 
 

@@ -15,8 +15,6 @@ from __future__ import annotations
 import fnmatch
 import json
 import math
-import os
-import tempfile
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -336,17 +334,11 @@ def to_csv_text(df: pd.DataFrame) -> str:
 
 
 def write_atomic(text: str, path: Path) -> None:
-    """Write ``text`` to ``path`` through a temporary file in the same folder and a rename."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="") as handle:
-            handle.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    """Write ``text`` to ``path`` through a temporary file in the same folder and a rename
+    (``rwp.runs.store``: the permissions of every result file)."""
+    from rwp.runs.store import write_text_atomic
+
+    write_text_atomic(path, text)
 
 
 def check(

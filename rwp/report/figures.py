@@ -36,6 +36,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
 from rwp.report.results import Experiment, load_experiments
+from rwp.style import styled
 
 #: Panels of Fig. 2: trajectory column, panel title, axis label. Labels are plain text with
 #: Unicode subscripts, not mathtext, whose layout took about a quarter of the drawing time.
@@ -714,6 +715,7 @@ class RenderedComparison:
     title: str = ""
 
 
+@styled
 def rendered_comparison(results_root: Path, kind: str) -> RenderedComparison | None:
     """:func:`comparison` of ``kind`` rendered by :func:`figure_files` (None if not drawable).
 

@@ -31,6 +31,7 @@ from rwp.report.results import (
     load_experiments,
 )
 from rwp.report.sections import Inputs, build_document
+from rwp.style import styled
 
 MARKDOWN_NAME = "REPORT.md"
 HTML_NAME = "report.html"
@@ -90,6 +91,7 @@ def start_comparisons(results_root: Path, jobs: int = 1) -> PendingComparisons:
     return PendingComparisons(results_root, jobs)
 
 
+@styled
 def render_report(
     results_root: Path,
     experiments_dir: Path,

@@ -1,8 +1,13 @@
-"""Result cache: an experiment is not re-run while what produced it is unchanged.
+"""Result cache: an experiment is not re-run while what produced it is unchanged, and what
+is served from it is verified first.
 
 The key is the spec's SHA-256, the code hash, the hashes of the inputs read from other
 experiments and the package versions, all taken from ``provenance.json``. The git commit is
 not part of the key: a commit that changes neither the code nor the spec keeps the results.
+Before a folder is served from the cache, every file listed in its ``manifest.json``
+(``files``: relative name -> SHA-256, written by the runner) must be present with that
+digest; a deleted, truncated or edited result file makes the experiment run again, and
+:func:`cache_status` says which file it was.
 """
 
 from __future__ import annotations
@@ -11,6 +16,8 @@ import json
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
+
+from rwp.runs.store import read_manifest, sha256_of
 
 #: Fields of ``provenance.json`` that must match for a cached result to be reused.
 KEY_FIELDS = ("spec_sha256", "code_hash", "inputs", "packages")
@@ -21,17 +28,42 @@ def cache_key(provenance: Mapping[str, Any]) -> dict[str, Any]:
     return {field: provenance.get(field) for field in KEY_FIELDS}
 
 
-def is_current(folder: Path, provenance: Mapping[str, Any]) -> bool:
-    """True if ``folder`` holds complete results whose cache key matches ``provenance``.
+def cache_status(folder: Path, provenance: Mapping[str, Any]) -> tuple[bool, str | None]:
+    """Whether ``folder`` may be served as the results for ``provenance``, and if not and it
+    held results, why (None when there was nothing to serve or the inputs changed).
 
-    A folder without ``manifest.json`` or with an unreadable ``provenance.json`` is not
-    current (it is re-run).
+    Current means: ``manifest.json`` and ``provenance.json`` readable, the cache key
+    unchanged, and every file of the manifest's ``files`` present with its SHA-256.
     """
     folder = Path(folder)
-    if not (folder / "manifest.json").is_file():
-        return False
+    manifest = read_manifest(folder)
+    if manifest is None:
+        return False, None
     try:
         stored = json.loads((folder / "provenance.json").read_text(encoding="utf-8"))
     except (OSError, ValueError):
-        return False
-    return isinstance(stored, dict) and cache_key(stored) == cache_key(provenance)
+        return False, "provenance.json unreadable"
+    if not isinstance(stored, dict) or cache_key(stored) != cache_key(provenance):
+        return False, None
+    files = manifest.get("files")
+    if not isinstance(files, dict) or not files:
+        return False, "manifest.json lists no file digests (written by an older rwp)"
+    for relative, digest in sorted(files.items()):
+        path = folder / str(relative)
+        if ".." in Path(str(relative)).parts:
+            return False, f"manifest.json lists {relative!r} outside the folder"
+        try:
+            actual = sha256_of(path)
+        except FileNotFoundError:
+            return False, f"{relative} is missing"
+        except OSError as exc:
+            return False, f"{relative} unreadable ({exc.strerror or exc})"
+        if actual != digest:
+            return False, f"{relative} changed since it was written"
+    return True, None
+
+
+def is_current(folder: Path, provenance: Mapping[str, Any]) -> bool:
+    """True if ``folder`` holds complete, verified results for ``provenance``
+    (:func:`cache_status`)."""
+    return cache_status(folder, provenance)[0]

@@ -13,6 +13,7 @@ it builds the whole folder in a staging area and swaps it in (``rwp.runs.store``
 from __future__ import annotations
 
 import concurrent.futures
+import contextlib
 import datetime
 import graphlib
 import importlib
@@ -21,6 +22,7 @@ import io
 import math
 import multiprocessing
 import os
+import signal
 import sys
 import threading
 import time
@@ -32,9 +34,10 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from rwp import style
 from rwp.runs import store
-from rwp.runs.cache import is_current
-from rwp.runs.executors import Executor, SerialExecutor
+from rwp.runs.cache import cache_status
+from rwp.runs.executors import Executor, SerialExecutor, die_with_parent
 from rwp.runs.expand import expand
 from rwp.runs.provenance import build_provenance, display_path, sha256_file
 from rwp.runs.simulation import simulate_runs
@@ -49,8 +52,15 @@ Progress = Callable[[str], None]
 RESERVED = frozenset({"manifest", "provenance", "summary", "run", "metrics", "trajectories"})
 
 
-class RunError(Exception):
-    """An experiment cannot run with the inputs it was given (one-line message)."""
+RunError = store.RunError  # an experiment cannot run with the inputs it was given
+
+#: Bytes of memory per kept trajectory sample (the frame, the simulated arrays and the CSV
+#: text held at once), measured: see :func:`memory_estimate`.
+BYTES_PER_TRAJECTORY_SAMPLE = 260
+#: Bytes per run for its metrics row, its expanded parameters and its CSV text.
+BYTES_PER_RUN = 4_000
+#: Bytes an experiment needs besides (the interpreter, numpy, scipy, matplotlib, a chunk).
+BASE_BYTES = 400 * 2**20
 
 
 @dataclass(frozen=True)
@@ -101,6 +111,13 @@ def plan(paths: Sequence[Path | str]) -> list[Planned]:
                     f"experiment name {name!r} also given by {display_path(loaded[name].path)}",
                 )
             continue
+        if store.reserved_name(name):
+            raise SpecError(
+                path,
+                "",
+                f"the experiment name {name!r} is reserved for the report, the claims or "
+                "the cache in a results folder; rename the spec",
+            )
         item = Planned(name, path, load_spec(path))
         loaded[name] = item
         for dep in item.dependencies():
@@ -305,6 +322,7 @@ def _run_simulation(
     overrides: dict[str, Any],
     log: list[str],
     progress: Progress | None,
+    manifest: dict[str, Any],
 ) -> int:
     spec = item.spec
     assert isinstance(spec, SimulationSpec)
@@ -346,12 +364,17 @@ def _run_simulation(
         made = module.experiment_figures(spec, result.metrics, traj_frame)
         figures = save_figures(staging, made, {k: _figure_caption(spec, k) for k in made})
         log.append(f"figures: {len(figures)} in {time.perf_counter() - start:.3f} s")
-    staging.write_text("manifest.json", json_text(_manifest(item, tables, figures)))
+    manifest.update(_manifest(item, tables, figures))
     return len(runs)
 
 
 def _run_analysis(
-    item: Planned, out: Path, staging: store.Staging, executor: Executor, log: list[str]
+    item: Planned,
+    out: Path,
+    staging: store.Staging,
+    executor: Executor,
+    log: list[str],
+    manifest: dict[str, Any],
 ) -> None:
     from rwp.analyses import AnalysisContext, AnalysisOutput, get
 
@@ -378,7 +401,7 @@ def _run_analysis(
     staging.write_text("summary.json", summary)
     captions = {k: output.captions.get(k, k) for k in output.figures}
     figures = save_figures(staging, output.figures, captions)
-    staging.write_text("manifest.json", json_text(_manifest(item, tables, figures)))
+    manifest.update(_manifest(item, tables, figures))
 
 
 def run_experiment(
@@ -401,8 +424,34 @@ def run_experiment(
         inputs[relative] = digest
     provenance = build_provenance(item.name, item.path, inputs)
     folder = out / item.name
-    if not force and is_current(folder, provenance):
+    current, stale = cache_status(folder, provenance)
+    if not force and current:
         return Outcome(item.name, "cached", folder, time.perf_counter() - start)
+    problem = store.replace_problem(out, item.name)
+    if problem:
+        raise RunError(problem)
+    try:
+        return _write_experiment(item, out, executor, progress, overrides, provenance, stale)
+    except OSError as exc:
+        raise RunError(
+            f"{folder}: cannot write the results: {exc.strerror or exc}"
+            + (f" ({exc.filename})" if exc.filename else "")
+        ) from None
+
+
+def _write_experiment(
+    item: Planned,
+    out: Path,
+    executor: Executor,
+    progress: Progress | None,
+    overrides: dict[str, Any],
+    provenance: dict[str, Any],
+    stale: str | None,
+) -> Outcome:
+    """Build ``<out>/<name>/`` in a staging folder and swap it in (see :func:`run_experiment`)."""
+    start = time.perf_counter()
+    spec = item.spec
+    folder = out / item.name
     out.mkdir(parents=True, exist_ok=True)
     store.recover(out)
     log = [
@@ -411,15 +460,20 @@ def run_experiment(
         f"spec: {display_path(item.path)}",
         f"executor: {type(executor).__name__}",
     ]
+    if stale:
+        log.append(f"note: cached results not used: {stale}; run again")
     if overrides:
         log.append("overrides: " + ", ".join(f"{k}={v}" for k, v in overrides.items()))
     n_runs = 0
-    with store.Staging(out, item.name) as staging:
+    manifest: dict[str, Any] = {}
+    with store.Staging(out, item.name) as staging, style.context():
         if isinstance(spec, SimulationSpec):
-            n_runs = _run_simulation(item, staging, executor, overrides, log, progress)
+            n_runs = _run_simulation(item, staging, executor, overrides, log, progress, manifest)
         else:
-            _run_analysis(item, out, staging, executor, log)
+            _run_analysis(item, out, staging, executor, log, manifest)
         staging.write_text("provenance.json", json_text(provenance))
+        manifest["files"] = staging.digests()
+        staging.write_text("manifest.json", json_text(manifest))
         seconds = time.perf_counter() - start
         log.append(f"total: {seconds:.3f} s")
         staging.write_text("run.log", "\n".join(log) + "\n")
@@ -438,8 +492,15 @@ def _announce(progress: Progress | None, i: int, n: int, outcome: Outcome) -> No
 
 
 def _run_in_worker(item: Planned, out: Path, force: bool, executor: Executor | None) -> Outcome:
-    """Worker-process entry point of :func:`_run_parallel` (module level, so picklable)."""
-    return run_experiment(item, out, force=force, executor=executor)
+    """Worker-process entry point of :func:`_run_parallel` (module level, so picklable).
+
+    An interruption (SIGINT, or SIGTERM from the parent or from the parent's death) unwinds
+    the staging folder and then ends the process, rather than taking the next experiment.
+    """
+    try:
+        return run_experiment(item, out, force=force, executor=executor)
+    except KeyboardInterrupt:
+        os._exit(130)
 
 
 def start_method() -> str:
@@ -465,6 +526,8 @@ def _init_worker(threads: int) -> None:
     ``threads`` threads (the cores divided among the workers), and idle OpenMP threads sleep
     instead of spinning (a spinning thread takes the core the other worker needs).
     """
+    signal.signal(signal.SIGTERM, _interrupt)
+    die_with_parent(signal.SIGTERM)
     os.environ["OMP_WAIT_POLICY"] = "PASSIVE"
     os.environ["NUMBA_NUM_THREADS"] = str(threads)
     numba = sys.modules.get("numba")
@@ -546,8 +609,107 @@ def _run_parallel(
         except BaseException:
             for future in running:
                 future.cancel()
+            _stop_workers(pool)
             raise
     return [done[item.name] for item in planned]
+
+
+def _stop_workers(pool: concurrent.futures.ProcessPoolExecutor) -> None:
+    """Send SIGTERM to the pool's workers (each cleans its staging folder and exits)."""
+    for process in list(getattr(pool, "_processes", {}).values()):
+        if process.is_alive():
+            process.terminate()
+    pool.shutdown(wait=False, cancel_futures=True)
+
+
+def _interrupt(signum: int, frame: Any) -> None:
+    """SIGTERM handler: act as SIGINT does (unwind, clean the staging folder, exit 130)."""
+    raise KeyboardInterrupt(f"signal {signum}")
+
+
+@contextlib.contextmanager
+def _sigterm_as_interrupt():
+    """Within: SIGTERM raises KeyboardInterrupt (main thread only; elsewhere unchanged)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGTERM, _interrupt)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def default_memory_budget() -> int:
+    """Bytes an experiment may plan to hold: half the machine's memory, at most 8 GiB."""
+    try:
+        total = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (ValueError, OSError, AttributeError):  # pragma: no cover - not POSIX
+        total = 8 * 2**30
+    return int(min(8 * 2**30, total // 2))
+
+
+def memory_estimate(spec: Spec) -> int:
+    """Bytes a simulation experiment needs at its peak, estimated before running it.
+
+    :data:`BASE_BYTES`, plus :data:`BYTES_PER_RUN` per run, plus, where trajectories are kept,
+    :data:`BYTES_PER_TRAJECTORY_SAMPLE` per sample of every run (the long-format frame, the
+    simulated arrays and the CSV text are held at once; measured on this code with 10 runs
+    of 10^5 samples: see ``tests/test_runner_guard.py``). Metrics-only runs hold one chunk
+    of samples at a time (``rwp.runs.simulation.SAMPLES_PER_CHUNK``), within the base.
+    Analyses are bounded by their own configs and count as the base.
+    """
+    if not isinstance(spec, SimulationSpec):
+        return BASE_BYTES
+    runs = spec.n_runs()
+    total = BASE_BYTES + BYTES_PER_RUN * runs
+    if spec.outputs.trajectories:
+        total += BYTES_PER_TRAJECTORY_SAMPLE * runs * spec.n_samples
+    return total
+
+
+def _gib(n: int) -> str:
+    return f"{n / 2**30:.1f} GiB"
+
+
+def preflight(planned: Sequence[Planned], out: Path, memory_budget: int | None = None) -> None:
+    """Check, before anything is written, that every experiment can be written.
+
+    ``out`` must be a folder (or not exist yet) on a writable file system; no experiment may
+    replace a folder rwp did not write (:func:`rwp.runs.store.replace_problem`) and none may
+    plan to need more than ``memory_budget`` bytes (:func:`memory_estimate`; default
+    :func:`default_memory_budget`).
+
+    Raises
+    ------
+    RunError
+        One line naming the folder or the spec.
+    """
+    if os.path.lexists(out) and not out.is_dir():
+        raise RunError(f"{out}: the results folder (--out) is a file, not a folder")
+    existing = out
+    while not os.path.lexists(existing) and existing != existing.parent:
+        existing = existing.parent
+    if existing.is_dir() and not os.access(existing, os.W_OK | os.X_OK):
+        raise RunError(
+            f"{existing}: cannot write the results there (read-only file system or no "
+            "permission); choose another --out"
+        )
+    budget = default_memory_budget() if memory_budget is None else memory_budget
+    for item in planned:
+        problem = store.replace_problem(out, item.name)
+        if problem:
+            raise RunError(problem)
+        need = memory_estimate(item.spec)
+        if need > budget:
+            spec = item.spec
+            assert isinstance(spec, SimulationSpec)
+            raise RunError(
+                f"{display_path(item.path)}: {spec.n_runs()} runs x {spec.n_samples} samples "
+                f"with trajectories need about {_gib(need)}, above the memory budget of "
+                f"{_gib(budget)}; set outputs.trajectories: false, use fewer runs or samples, "
+                "or raise the budget with --memory-budget GIB"
+            )
 
 
 def run_specs(
@@ -558,14 +720,37 @@ def run_specs(
     executor: Executor | None = None,
     progress: Progress | None = None,
     jobs: int = 1,
+    memory_budget: int | None = None,
 ) -> list[Outcome]:
     """Plan and run specs in dependency order; see :func:`plan` and :func:`run_experiment`.
 
-    ``jobs > 1`` runs independent experiments in that many worker processes (with the
-    default serial executor only; a Dask executor parallelises within an experiment).
+    Every spec is loaded and every output checked (:func:`preflight`) before anything is
+    written; the results folder is then locked (:class:`rwp.runs.store.OutputLock`) while
+    experiments are written, and SIGTERM acts as SIGINT. ``jobs > 1`` runs independent
+    experiments in that many worker processes (with the default serial executor only; a
+    Dask executor parallelises within an experiment); they end when this process does.
     """
     planned = plan(paths)
     out = Path(out)
+    preflight(planned, out, memory_budget)
+    try:
+        with _sigterm_as_interrupt(), store.OutputLock(out):
+            return _run_planned(planned, out, force, executor, progress, jobs)
+    except OSError as exc:
+        raise RunError(
+            f"{out}: cannot write the results: {exc.strerror or exc}"
+            + (f" ({exc.filename})" if exc.filename else "")
+        ) from None
+
+
+def _run_planned(
+    planned: list[Planned],
+    out: Path,
+    force: bool,
+    executor: Executor | None,
+    progress: Progress | None,
+    jobs: int,
+) -> list[Outcome]:
     if jobs > 1 and len(planned) > 1 and isinstance(executor or SerialExecutor(), SerialExecutor):
         return _run_parallel(
             planned, out, force=force, executor=executor, progress=progress, jobs=jobs

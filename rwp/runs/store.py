@@ -11,16 +11,27 @@ between them leaves the old folder under ``.cache/`` and :func:`recover` (run at
 every run) moves it back. A staging folder left by a killed process is removed by
 :func:`recover` once its process is gone. Nothing here fsyncs: the guarantee is against
 interrupted processes (SIGINT, SIGKILL), not against power loss.
+
+rwp replaces only what it wrote itself: :func:`replace_problem` says why ``<root>/<name>``
+may not be replaced — a reserved name (the report's files and figures, the claims table,
+the cache), a symbolic link, a file, or a folder that is not an experiment folder written by
+rwp (its ``manifest.json`` names it and lists every file in it). Every file is written with
+one permission policy, :data:`FILE_MODE` (folders :data:`DIR_MODE`), whatever the umask.
+:class:`OutputLock` keeps two runs from writing to the same results folder at once.
 """
 
 from __future__ import annotations
 
 import ctypes
 import errno
+import fcntl
+import hashlib
+import json
 import os
 import re
 import secrets
 import shutil
+import stat
 from pathlib import Path
 from types import TracebackType
 
@@ -32,6 +43,118 @@ _RENAME_EXCHANGE = 2
 _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
 _ENTRY = re.compile(r"^(?P<name>.+)-(?P<pid>\d+)-[0-9a-f]+$")
 
+#: Permissions of every file rwp writes (and of its folders), independent of the umask.
+FILE_MODE = 0o644
+DIR_MODE = 0o755
+#: Names at the top of a results folder that belong to the report, the claims check or the
+#: cache: never an experiment folder (compared case-insensitively).
+RESERVED_NAMES = frozenset(
+    {
+        CACHE_DIR,
+        "figures",
+        "REPORT.md",
+        "report.html",
+        "claims.csv",
+        "claims.yaml",
+        "deviations.yaml",
+        "claims",
+        "deviations",
+    }
+)
+#: Files of an experiment folder whose manifest predates the ``files`` digests.
+_LEGACY_FILES = frozenset(
+    {"manifest.json", "provenance.json", "run.log", "summary.json", "metrics.csv",
+     "trajectories.csv"}  # fmt: skip
+)
+#: Files written into an experiment folder but not listed in the manifest's digests.
+UNLISTED = frozenset({"manifest.json", "run.log"})
+
+
+class RunError(Exception):
+    """An experiment cannot run with the inputs it was given (one-line message)."""
+
+
+def reserved_name(name: str) -> bool:
+    """Whether ``name`` is reserved at the top of a results folder (:data:`RESERVED_NAMES`)."""
+    return name.casefold() in {n.casefold() for n in RESERVED_NAMES}
+
+
+def sha256_of(path: Path) -> str:
+    digest = hashlib.sha256()
+    with open(path, "rb") as handle:
+        for block in iter(lambda: handle.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def read_manifest(folder: Path) -> dict | None:
+    """The folder's ``manifest.json`` as a dict, or None if missing or unreadable."""
+    path = Path(folder) / "manifest.json"
+    try:
+        if not stat.S_ISREG(os.lstat(path).st_mode):
+            return None
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    return data if isinstance(data, dict) else None
+
+
+def manifest_files(manifest: dict) -> set[str]:
+    """Every file a manifest accounts for: its digests, or (older manifests) its tables,
+    figures and the fixed file names."""
+    files = manifest.get("files")
+    if isinstance(files, dict):
+        return set(files) | UNLISTED
+    known = set(_LEGACY_FILES)
+    for key in ("tables", "figures"):
+        for entry in manifest.get(key) or []:
+            if isinstance(entry, dict):
+                known.update(str(entry[k]) for k in ("file", "svg") if entry.get(k))
+    return known
+
+
+def replace_problem(root: Path | str, name: str) -> str | None:
+    """Why ``<root>/<name>`` may not be replaced by an experiment folder, or None if it may.
+
+    It may if it does not exist, or if it is a real folder whose ``manifest.json`` was
+    written by rwp for ``name`` and accounts for every entry of the folder.
+    """
+    final = Path(root) / name
+    if reserved_name(name):
+        return f"{final}: {name!r} is a reserved name in a results folder; rename the spec"
+    try:
+        info = os.lstat(final)
+    except FileNotFoundError:
+        return None
+    except OSError as exc:
+        return f"{final}: cannot inspect: {exc.strerror or exc}"
+    if stat.S_ISLNK(info.st_mode):
+        return f"{final}: is a symbolic link; rwp replaces only folders it wrote itself"
+    if not stat.S_ISDIR(info.st_mode):
+        return f"{final}: is a file, not an experiment folder; rwp leaves it alone"
+    manifest = read_manifest(final)
+    if manifest is None or manifest.get("name") != name:
+        return (
+            f"{final}: not an experiment folder written by rwp (no manifest.json naming "
+            f"{name!r}); move it away or choose another --out"
+        )
+    known = manifest_files(manifest)
+    foreign = []
+    for folder, dirs, files in os.walk(final):
+        base = Path(folder).relative_to(final)
+        for entry in [*dirs, *files]:
+            path = Path(folder) / entry
+            relative = (base / entry).as_posix()
+            if path.is_symlink() or (entry in files and relative not in known):
+                foreign.append(relative)
+    if foreign:
+        shown = ", ".join(sorted(foreign)[:3]) + (" ..." if len(foreign) > 3 else "")
+        return (
+            f"{final}: holds files rwp did not write ({shown}); move them away or choose "
+            "another --out"
+        )
+    return None
+
 
 def write_bytes_atomic(path: Path | str, data: bytes) -> None:
     """Write ``data`` to ``path`` through a temporary file in the same folder and a rename."""
@@ -39,7 +162,9 @@ def write_bytes_atomic(path: Path | str, data: bytes) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp")
     try:
-        with open(tmp, "wb") as handle:
+        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, FILE_MODE)
+        with os.fdopen(fd, "wb") as handle:
+            os.fchmod(handle.fileno(), FILE_MODE)
             handle.write(data)
         os.replace(tmp, path)
     except BaseException:
@@ -81,8 +206,18 @@ def _token(name: str) -> str:
 
 
 def swap_in(staged: Path, final: Path) -> None:
-    """Replace the folder ``final`` by the complete folder ``staged`` (see module docs)."""
-    if not final.exists():
+    """Replace the folder ``final`` by the complete folder ``staged`` (see module docs).
+
+    Raises
+    ------
+    RunError
+        If ``final`` may not be replaced (:func:`replace_problem`); nothing is touched.
+    """
+    problem = replace_problem(final.parent, final.name)
+    if problem:
+        raise RunError(problem)
+    os.chmod(staged, DIR_MODE)
+    if not os.path.lexists(final):
         os.rename(staged, final)
         return
     if _exchange(staged, final):
@@ -156,6 +291,16 @@ class Staging:
         if not self.committed:
             shutil.rmtree(self.dir, ignore_errors=True)
 
+    def digests(self) -> dict[str, str]:
+        """SHA-256 of every file staged so far (relative POSIX path -> hex), except
+        :data:`UNLISTED`; what ``manifest.json`` records and the cache verifies."""
+        found = {}
+        for path in sorted(p for p in self.dir.rglob("*") if p.is_file()):
+            relative = path.relative_to(self.dir).as_posix()
+            if relative not in UNLISTED:
+                found[relative] = sha256_of(path)
+        return found
+
     def path(self, relative: str) -> Path:
         """Path of a file inside the staging folder (its parents created)."""
         target = self.dir / relative
@@ -173,3 +318,38 @@ class Staging:
         swap_in(self.dir, self.final)
         self.committed = True
         return self.final
+
+
+class OutputLock:
+    """An exclusive lock on a results folder (``<root>/.cache/lock``, ``flock``).
+
+    Held while experiments are written, so that two runs into one folder do not race; a
+    second run fails at once with :class:`RunError` naming the process that holds it.
+    The lock goes with the process (also when it is killed).
+    """
+
+    def __init__(self, root: Path | str) -> None:
+        self.path = Path(root) / CACHE_DIR / "lock"
+        self._fd: int | None = None
+
+    def __enter__(self) -> OutputLock:
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        fd = os.open(self.path, os.O_RDWR | os.O_CREAT, FILE_MODE)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            holder = os.read(fd, 32).decode("ascii", "replace").strip() or "another process"
+            os.close(fd)
+            raise RunError(
+                f"{self.path.parent.parent}: another rwp run (pid {holder}) is writing "
+                "there; wait for it to finish or choose another --out"
+            ) from None
+        os.ftruncate(fd, 0)
+        os.write(fd, str(os.getpid()).encode("ascii"))
+        self._fd = fd
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self._fd is not None:
+            os.close(self._fd)
+            self._fd = None
