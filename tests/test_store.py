@@ -150,7 +150,28 @@ sys.exit(cli.main(["run", sys.argv[2], "--out", sys.argv[3], "--force"]))
 """
 
 
-def _interrupt(tmp_path: Path, sig: int) -> tuple[Path, dict[str, bytes], int]:
+OLD_MARK = b"\n# old results\n"
+
+
+def _mark_old(folder: Path) -> None:
+    """Make the previous results differ from what a rerun writes: append a mark to every
+    data file (the manifest stays valid JSON, so the folder is still rwp's)."""
+    for path in folder.iterdir():
+        if path.name != "manifest.json":
+            path.write_bytes(path.read_bytes() + OLD_MARK)
+
+
+def wholly_old_or_new(folder: Path) -> str:
+    """``"old"`` if every data file carries the mark, ``"new"`` if none does; else fails."""
+    marked = {
+        name: data.endswith(OLD_MARK) for name, data in tree(folder).items()
+        if name != "manifest.json"
+    }  # fmt: skip
+    assert len(set(marked.values())) == 1, f"a mix of old and new files: {marked}"
+    return "old" if next(iter(marked.values())) else "new"
+
+
+def _interrupt(tmp_path: Path, sig: int) -> tuple[Path, dict[str, bytes], int, bytes]:
     from rwp.runs.runner import run_specs
 
     spec = tmp_path / "exp" / "small.yaml"
@@ -158,6 +179,7 @@ def _interrupt(tmp_path: Path, sig: int) -> tuple[Path, dict[str, bytes], int]:
     spec.write_text(SPEC)
     out = tmp_path / "results"
     run_specs([spec], out)
+    _mark_old(out / "small")
     before = tree(out / "small")
     marker = tmp_path / "marker"
     child = subprocess.Popen(
@@ -172,24 +194,83 @@ def _interrupt(tmp_path: Path, sig: int) -> tuple[Path, dict[str, bytes], int]:
         time.sleep(0.02)
     os.kill(child.pid, sig)
     _, err = child.communicate(timeout=60)
+    assert wholly_old_or_new(out / "small") == "old"
     assert tree(out / "small") == before  # previous results intact and readable
     assert b"Traceback" not in err
-    return spec, before, child.returncode
+    return spec, before, child.returncode, err
 
 
 def test_sigkill_mid_write_keeps_previous_results_and_a_rerun_completes(tmp_path):
     from rwp.runs.runner import run_specs
 
-    spec, before, code = _interrupt(tmp_path, signal.SIGKILL)
+    spec, before, code, _ = _interrupt(tmp_path, signal.SIGKILL)
     assert code == -signal.SIGKILL
     out = tmp_path / "results"
     (outcome,) = run_specs([spec], out, force=True)
     assert outcome.status == "ran"
-    assert tree(out / "small")["metrics.csv"] == before["metrics.csv"]
+    assert wholly_old_or_new(out / "small") == "new"
+    assert tree(out / "small")["metrics.csv"] + OLD_MARK == before["metrics.csv"]
     assert list((out / store.CACHE_DIR / "staging").iterdir()) == []
 
 
-def test_sigint_mid_write_exits_130_and_cleans_up(tmp_path):
-    _, _, code = _interrupt(tmp_path, signal.SIGINT)
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_sigint_and_sigterm_mid_write_exit_130_and_clean_up(tmp_path, sig):
+    _, _, code, err = _interrupt(tmp_path, sig)
     assert code == 130
+    assert b"interrupted" in err
     assert list((tmp_path / "results" / store.CACHE_DIR / "staging").iterdir()) == []
+
+
+PARENT = """
+import sys, time
+from pathlib import Path
+from rwp.runs import store
+from rwp import cli
+
+real = store.Staging.write_text
+
+def slow(self, relative, text):
+    real(self, relative, text)
+    if relative == "metrics.csv":
+        Path(sys.argv[1], f"{self.name}.started").write_text("writing")
+        time.sleep(60)
+        Path(sys.argv[1], f"{self.name}.went-on").write_text("after the parent died")
+
+store.Staging.write_text = slow
+sys.exit(cli.main(["run", *sys.argv[2:4], "--out", sys.argv[4], "--jobs", "2", "--force"]))
+"""
+
+
+def test_workers_end_when_the_parent_is_killed(tmp_path):
+    """``kill -9`` of ``rwp run --jobs 2``: both workers end within seconds, write nothing
+    more, and the next run cleans their staging folders."""
+    import psutil
+
+    folder = tmp_path / "exp"
+    folder.mkdir()
+    specs = [folder / "one.yaml", folder / "two.yaml"]
+    for path in specs:
+        path.write_text(SPEC)
+    out = tmp_path / "results"
+    marks = tmp_path / "marks"
+    marks.mkdir()
+    parent = subprocess.Popen(
+        [sys.executable, "-c", textwrap.dedent(PARENT), str(marks), *map(str, specs), str(out)],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+    )
+    deadline = time.monotonic() + 90
+    while len(list(marks.glob("*.started"))) < 2:
+        assert parent.poll() is None, parent.stderr.read().decode()
+        assert time.monotonic() < deadline, "the workers never reached the write"
+        time.sleep(0.05)
+    workers = psutil.Process(parent.pid).children()
+    assert len(workers) >= 2
+    parent.kill()
+    parent.wait()
+    gone, alive = psutil.wait_procs(workers, timeout=15)
+    assert alive == [], f"workers still running after the parent died: {alive}"
+    assert not list(marks.glob("*.went-on"))
+    assert not (out / "one").exists() and not (out / "two").exists()
+    store.recover(out)
+    assert list((out / store.CACHE_DIR / "staging").iterdir()) == []
