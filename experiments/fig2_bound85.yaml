@@ -1,4 +1,5 @@
 # Fig. 2, reading: |u| <= 85
+extends: fig2_as_printed.yaml
 title: "Fig. 2, reading: |u| <= 85"
 setup: reading
 reading: "bound |u| <= 85, large enough to hold the bar at 76 deg (a/b = 72.6), everything else as printed"
@@ -8,20 +9,5 @@ description: >-
   = 78.4, b = 1.08, Ts = 1 ms, N = 1000 samples (Appendix 1). Holding the bar at 76 deg
   needs b U >= a sin(76 deg), U >= 70.4; with U = 85 >= a/b = 72.6 the bound can hold it at
   any angle up to horizontal.
-plant: {a: 78.4, b: 1.08, c: 198.0, Ts: 1.0e-3}
-n_samples: 1000
-initial_state: {x1: 76.0, x2: 0.0, unit: deg}
 u_bound: 85.0
-controllers:
-  - label: IOC
-    law: ioc
-    params: {q22: 12.0e5}
-    options: {f_variant: paper}
-sweep:
-  q21: [5.0e6, 10.0e6, 15.0e6, 20.0e6, 25.0e6, 30.0e6, 32.0e6, 35.0e6, 40.0e6]
-metrics:
-  band: {kind: relative, value: 0.02}
-  x2_band: {kind: relative, value: 0.02}
-reference: {enabled: true}
 figure: {kind: fig2, title: "Fig. 2, |u| <= 85"}
-outputs: {trajectories: true}

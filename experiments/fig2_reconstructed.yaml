@@ -1,4 +1,5 @@
 # Fig. 2 in the setup ranked first by the reconstruction search (experiments/search.yaml).
+extends: fig2_as_printed.yaml
 title: "Fig. 2, reconstructed (found after the fact by the reconstruction search)"
 setup: reconstructed
 reading: "Rank 1 of results/search/ranked.csv: x1(0), |u| bound, f variant and band value found after the fact, not what the authors ran"
@@ -11,23 +12,10 @@ description: >-
   rad); the value comes from the table. See results/search/summary.json for how many claims
   each setup reproduces.
 depends_on: [search]
-plant: {a: 78.4, b: 1.08, c: 198.0, Ts: 1.0e-3}
-n_samples: 1000
-initial_state: {x1: 76.0, x2: 0.0, unit: deg}
-u_bound: 10.0
-controllers:
-  - label: IOC
-    law: ioc
-    params: {q22: 12.0e5}
-    options: {f_variant: paper}
-sweep:
-  q21: [5.0e6, 10.0e6, 15.0e6, 20.0e6, 25.0e6, 30.0e6, 32.0e6, 35.0e6, 40.0e6]
 metrics:
   band: {kind: absolute, value: 0.01}
   x2_band: {kind: relative, value: 0.02}
-reference: {enabled: true}
 figure: {kind: fig2, title: "Fig. 2, reconstructed (search rank 1, found after the fact)"}
-outputs: {trajectories: true}
 reconstructed_from:
   experiment: search
   rank: 1

@@ -1,4 +1,5 @@
 # Fig. 2, reading: x1(0) = 7.6 deg
+extends: fig2_as_printed.yaml
 title: "Fig. 2, reading: x1(0) = 7.6 deg"
 setup: reading
 reading: "initial angle x1(0) = 7.6 deg (76 read as a misplaced decimal point), everything else as printed"
@@ -7,20 +8,5 @@ description: >-
   ... 40e6 (the nine values include the appendix's 32e6), on the Euler model Eq. (4) with a
   = 78.4, b = 1.08, Ts = 1 ms, N = 1000 samples (Appendix 1). 7.6 deg is just inside the
   holding limit asin(b U / a) = 7.9 deg of |u| <= 10.
-plant: {a: 78.4, b: 1.08, c: 198.0, Ts: 1.0e-3}
-n_samples: 1000
 initial_state: {x1: 7.6, x2: 0.0, unit: deg}
-u_bound: 10.0
-controllers:
-  - label: IOC
-    law: ioc
-    params: {q22: 12.0e5}
-    options: {f_variant: paper}
-sweep:
-  q21: [5.0e6, 10.0e6, 15.0e6, 20.0e6, 25.0e6, 30.0e6, 32.0e6, 35.0e6, 40.0e6]
-metrics:
-  band: {kind: relative, value: 0.02}
-  x2_band: {kind: relative, value: 0.02}
-reference: {enabled: true}
 figure: {kind: fig2, title: "Fig. 2, x1(0) = 7.6 deg"}
-outputs: {trajectories: true}

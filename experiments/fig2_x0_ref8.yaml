@@ -1,4 +1,5 @@
 # Fig. 2, reading: x1(0) = 0.12 rad (ref. [8])
+extends: fig2_as_printed.yaml
 title: "Fig. 2, reading: x1(0) = 0.12 rad (ref. [8])"
 setup: reading
 reading: "initial angle x1(0) = 0.12 rad as in ref. [8], everything else as printed"
@@ -8,20 +9,5 @@ description: >-
   = 78.4, b = 1.08, Ts = 1 ms, N = 1000 samples (Appendix 1). Ref. [8] starts from x1(0) =
   0.12 rad (6.9 deg), inside the holding limit asin(b U / a) = 7.9 deg of |u| <= 10; 76 deg
   is outside it.
-plant: {a: 78.4, b: 1.08, c: 198.0, Ts: 1.0e-3}
-n_samples: 1000
 initial_state: {x1: 0.12, x2: 0.0, unit: rad}
-u_bound: 10.0
-controllers:
-  - label: IOC
-    law: ioc
-    params: {q22: 12.0e5}
-    options: {f_variant: paper}
-sweep:
-  q21: [5.0e6, 10.0e6, 15.0e6, 20.0e6, 25.0e6, 30.0e6, 32.0e6, 35.0e6, 40.0e6]
-metrics:
-  band: {kind: relative, value: 0.02}
-  x2_band: {kind: relative, value: 0.02}
-reference: {enabled: true}
 figure: {kind: fig2, title: "Fig. 2, x1(0) = 0.12 rad (ref. [8])"}
-outputs: {trajectories: true}

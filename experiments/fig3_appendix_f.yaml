@@ -1,4 +1,5 @@
 # Fig. 3, reading: the appendix's f (line 12)
+extends: fig3_as_printed.yaml
 title: "Fig. 3, reading: the appendix's f (line 12)"
 setup: reading
 reading: "the controller's f with Ts*a*x2 + x1 in its first row (Appendix 1, line 12), everything else as printed"
@@ -10,10 +11,6 @@ description: >-
   IOC law uses f, the comparators are as printed. The LQR (q1 = 1e4, q2 = 1e2, r = 1, its
   default weights) is a baseline not in the paper: u = -K x with K from dlqr on the Euler
   model Eq. (4) linearised at the origin.
-plant: {a: 78.4, b: 1.08, c: 198.0, Ts: 1.0e-3}
-n_samples: 1000
-initial_state: {x1: 76.0, x2: 0.0, unit: deg}
-u_bound: 10.0
 controllers:
   - label: IOC
     law: ioc
@@ -30,9 +27,4 @@ controllers:
   - label: LQR
     law: lqr
     params: {q1: 1.0e+4, q2: 1.0e+2, r: 1.0}
-metrics:
-  band: {kind: relative, value: 0.02}
-  x2_band: {kind: relative, value: 0.02}
-reference: {enabled: true}
 figure: {kind: fig3, title: "Fig. 3, the appendix's f (line 12)"}
-outputs: {trajectories: true}

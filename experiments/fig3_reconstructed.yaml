@@ -1,4 +1,5 @@
 # Fig. 3 in the setup ranked first by the reconstruction search (experiments/search.yaml).
+extends: fig3_as_printed.yaml
 title: "Fig. 3, reconstructed (found after the fact by the reconstruction search)"
 setup: reconstructed
 reading: "Rank 1 of results/search/ranked.csv: x1(0), |u| bound, f variant, comparator scaling, Fig. 3 q21 and band value found after the fact, not what the authors ran"
@@ -13,32 +14,10 @@ description: >-
   = 1e4, q2 = 1e2, r = 1, its default weights) is a baseline not in the paper: u = -K x with
   K from dlqr on the Euler model Eq. (4) linearised at the origin.
 depends_on: [search]
-plant: {a: 78.4, b: 1.08, c: 198.0, Ts: 1.0e-3}
-n_samples: 1000
-initial_state: {x1: 76.0, x2: 0.0, unit: deg}
-u_bound: 10.0
-controllers:
-  - label: IOC
-    law: ioc
-    params: {q21: 32.0e6, q22: 12.0e5}
-    options: {f_variant: paper}
-  - label: Lyapunov
-    law: lyapunov
-    params: {k1: 3500.0, k2: 135.0}
-    options: {scaling: printed}
-  - label: IDA-PBC
-    law: idapbc
-    params: {j1: -1.0, alpha: 3500.0, r2: 135.0}
-    options: {scaling: printed}
-  - label: LQR
-    law: lqr
-    params: {q1: 1.0e+4, q2: 1.0e+2, r: 1.0}
 metrics:
   band: {kind: absolute, value: 0.01}
   x2_band: {kind: relative, value: 0.02}
-reference: {enabled: true}
 figure: {kind: fig3, title: "Fig. 3, reconstructed (search rank 1, found after the fact)"}
-outputs: {trajectories: true}
 reconstructed_from:
   experiment: search
   rank: 1

@@ -1,4 +1,5 @@
 # Fig. 3, reading: comparators scaled by 1/b (ref. [8])
+extends: fig3_as_printed.yaml
 title: "Fig. 3, reading: comparators scaled by 1/b (ref. [8])"
 setup: reading
 reading: "comparators Eqs. (34)-(35) scaled by 1/b as in ref. [8] instead of the printed 1/(Ts b), everything else as printed"
@@ -9,10 +10,6 @@ description: >-
   designs the Lyapunov law in continuous time, u = (1/b)(k1 x1 + k2 x2 + 2 a sin x1), with
   no Ts. The LQR (q1 = 1e4, q2 = 1e2, r = 1, its default weights) is a baseline not in the
   paper: u = -K x with K from dlqr on the Euler model Eq. (4) linearised at the origin.
-plant: {a: 78.4, b: 1.08, c: 198.0, Ts: 1.0e-3}
-n_samples: 1000
-initial_state: {x1: 76.0, x2: 0.0, unit: deg}
-u_bound: 10.0
 controllers:
   - label: IOC
     law: ioc
@@ -29,9 +26,4 @@ controllers:
   - label: LQR
     law: lqr
     params: {q1: 1.0e+4, q2: 1.0e+2, r: 1.0}
-metrics:
-  band: {kind: relative, value: 0.02}
-  x2_band: {kind: relative, value: 0.02}
-reference: {enabled: true}
 figure: {kind: fig3, title: "Fig. 3, comparators scaled by 1/b (ref. [8])"}
-outputs: {trajectories: true}

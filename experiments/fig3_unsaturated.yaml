@@ -1,4 +1,5 @@
 # Fig. 3, reading: unsaturated
+extends: fig3_as_printed.yaml
 title: "Fig. 3, reading: unsaturated"
 setup: reading
 reading: "no bound on u (unsaturated), everything else as printed"
@@ -10,29 +11,5 @@ description: >-
   scaling then acts at full gain. The LQR (q1 = 1e4, q2 = 1e2, r = 1, its default weights)
   is a baseline not in the paper: u = -K x with K from dlqr on the Euler model Eq. (4)
   linearised at the origin.
-plant: {a: 78.4, b: 1.08, c: 198.0, Ts: 1.0e-3}
-n_samples: 1000
-initial_state: {x1: 76.0, x2: 0.0, unit: deg}
 u_bound: null
-controllers:
-  - label: IOC
-    law: ioc
-    params: {q21: 32.0e6, q22: 12.0e5}
-    options: {f_variant: paper}
-  - label: Lyapunov
-    law: lyapunov
-    params: {k1: 3500.0, k2: 135.0}
-    options: {scaling: printed}
-  - label: IDA-PBC
-    law: idapbc
-    params: {j1: -1.0, alpha: 3500.0, r2: 135.0}
-    options: {scaling: printed}
-  - label: LQR
-    law: lqr
-    params: {q1: 1.0e+4, q2: 1.0e+2, r: 1.0}
-metrics:
-  band: {kind: relative, value: 0.02}
-  x2_band: {kind: relative, value: 0.02}
-reference: {enabled: true}
 figure: {kind: fig3, title: "Fig. 3, unsaturated"}
-outputs: {trajectories: true}

@@ -34,7 +34,7 @@ from rwp.claims.reduce import (
     selection_values,
 )
 from rwp.claims.schema import Claim, ClaimsFile
-from rwp.spec.load import SpecLoader
+from rwp.spec.load import SpecLoader, load_merged_data
 from rwp.spec.safe_yaml import load_yaml_file
 
 COLUMNS = ["claim_id", "setup", "experiment", "published", "measured", "verdict", "reason"]
@@ -94,7 +94,7 @@ def discover_specs(experiments_dir: Path) -> list[SpecInfo]:
         if path.name in NOT_SPECS:
             continue
         try:
-            data = load_yaml_file(path, ClaimsError)
+            data = load_merged_data(path, ClaimsError)
         except (OSError, yaml.YAMLError):
             raise ClaimsError(f"{path}: cannot read the spec as YAML") from None
         if not isinstance(data, dict):

@@ -641,7 +641,10 @@ def provenance_section(inputs: Inputs) -> list[Block]:
     """
     blocks: list[Block] = [Heading(2, "Provenance", "provenance")]
     records = [(exp.name, exp.provenance()) for exp in inputs.experiments]
-    present = [(name, p) for name, p in records if p is not None]
+    # The validated spec (``spec``) is recorded in full in provenance.json, not tabulated.
+    present = [
+        (name, {k: v for k, v in p.items() if k != "spec"}) for name, p in records if p is not None
+    ]
     if not present:
         return blocks + [_missing("no provenance.json in any experiment folder")]
     nested = sorted({k for _, p in present for k, v in p.items() if isinstance(v, Mapping)})

@@ -1,7 +1,8 @@
 """Result cache: an experiment is not re-run while what produced it is unchanged, and what
 is served from it is verified first.
 
-The key is the spec's SHA-256, the code hash, the hashes of the inputs read from other
+The key is the spec's SHA-256 and the spec as validated (so a change in a spec it
+``extends`` counts), the code hash, the hashes of the inputs read from other
 experiments and the package versions, all taken from ``provenance.json``. The git commit is
 not part of the key: a commit that changes neither the code nor the spec keeps the results.
 Before a folder is served from the cache, every file listed in its ``manifest.json``
@@ -20,7 +21,7 @@ from typing import Any
 from rwp.runs.store import read_manifest, sha256_of
 
 #: Fields of ``provenance.json`` that must match for a cached result to be reused.
-KEY_FIELDS = ("spec_sha256", "code_hash", "inputs", "packages")
+KEY_FIELDS = ("spec_sha256", "spec", "code_hash", "inputs", "packages")
 
 
 def cache_key(provenance: Mapping[str, Any]) -> dict[str, Any]:

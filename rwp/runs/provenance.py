@@ -1,9 +1,10 @@
 """Provenance of an experiment's results: what produced them, recorded deterministically.
 
-``provenance.json`` holds the spec's SHA-256, a hash of the package's code, the hashes of
-the inputs read from other experiments, the git commit and dirty flag, package versions,
-platform and Python. It holds no wall-clock time (the run's wall times go to ``run.log``),
-so an unchanged rerun writes it byte for byte again.
+``provenance.json`` holds the spec's SHA-256, the spec as validated (after ``extends``
+merging, with every default filled in) and the files it extends with their SHA-256, a hash
+of the package's code, the hashes of the inputs read from other experiments, the git commit
+and dirty flag, package versions, platform and Python. It holds no wall-clock time (the
+run's wall times go to ``run.log``), so an unchanged rerun writes it byte for byte again.
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ import hashlib
 import importlib.metadata
 import platform
 import subprocess
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -117,16 +118,21 @@ def build_provenance(
     inputs: Mapping[str, str | None],
     *,
     code: str | None = None,
+    spec: Mapping[str, Any] | None = None,
+    extends: Sequence[Path | str] = (),
 ) -> dict[str, Any]:
     """The provenance record of experiment ``name`` run from ``spec_path``.
 
     ``inputs`` maps files read from other experiments (``"search/ranked.csv"``) to their
-    SHA-256 (None where absent).
+    SHA-256 (None where absent); ``spec`` is the validated spec (``model_dump(mode="json")``)
+    and ``extends`` the spec files it extends (nearest first) with their SHA-256.
     """
     return {
         "experiment": name,
         "spec_file": display_path(spec_path),
         "spec_sha256": sha256_file(spec_path),
+        "spec": dict(spec) if spec is not None else None,
+        "extends": {display_path(p): sha256_file(p) for p in extends},
         "code_hash": code if code is not None else code_hash(),
         "inputs": dict(sorted(inputs.items())),
         "rwp_version": rwp.__version__,

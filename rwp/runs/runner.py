@@ -42,7 +42,7 @@ from rwp.runs.expand import expand
 from rwp.runs.provenance import build_provenance, display_path, sha256_file
 from rwp.runs.simulation import simulate_runs
 from rwp.runs.tables import csv_text, json_text
-from rwp.spec.load import SpecError, load_spec
+from rwp.spec.load import SpecError, load_merged, validate_spec
 from rwp.spec.schema import AnalysisSpec, SimulationSpec, check_key_values, option_names
 
 Spec = SimulationSpec | AnalysisSpec
@@ -70,6 +70,8 @@ class Planned:
     name: str
     path: Path
     spec: Spec
+    #: The spec files this one ``extends``, nearest first.
+    bases: tuple[Path, ...] = ()
 
     def dependencies(self) -> list[str]:
         deps = list(self.spec.depends_on)
@@ -118,7 +120,8 @@ def plan(paths: Sequence[Path | str]) -> list[Planned]:
                 f"the experiment name {name!r} is reserved for the report, the claims or "
                 "the cache in a results folder; rename the spec",
             )
-        item = Planned(name, path, load_spec(path))
+        data, root, bases = load_merged(path)
+        item = Planned(name, path, validate_spec(data, path, root), tuple(bases))
         loaded[name] = item
         for dep in item.dependencies():
             beside = path.parent / f"{dep}.yaml"
@@ -422,7 +425,13 @@ def run_experiment(
     if isinstance(spec, SimulationSpec) and spec.reconstructed_from is not None:
         overrides, relative, digest = reconstructed_overrides(item, out)
         inputs[relative] = digest
-    provenance = build_provenance(item.name, item.path, inputs)
+    provenance = build_provenance(
+        item.name,
+        item.path,
+        inputs,
+        spec=item.spec.model_dump(mode="json"),
+        extends=item.bases,
+    )
     folder = out / item.name
     current, stale = cache_status(folder, provenance)
     if not force and current:

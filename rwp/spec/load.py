@@ -4,10 +4,17 @@ Every failure — unreadable file, YAML syntax, a YAML tag that would construct 
 (``!!python/object`` and friends are refused by the safe loader), a duplicate key, a field
 that fails validation — raises :class:`SpecError`, whose message is one line:
 ``<file>: <field path> (line N): <message>``, the line given wherever the YAML has one.
+
+A spec may state only how it differs from another: ``extends: fig3_as_printed.yaml`` (a
+spec file in the same folder) plus the changed fields. The two are deep-merged
+(:func:`deep_merge`: mappings field by field, anything else — lists, numbers, text —
+replaced whole), a chain of at most :data:`MAX_EXTENDS` files is followed, and only the
+merged spec is validated (:func:`load_merged`).
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -17,13 +24,91 @@ from pydantic import ValidationError
 from rwp.spec.safe_yaml import SafeLoader12, SpecError, parse_yaml_text, preview, read_text_file
 from rwp.spec.schema import SPEC_ADAPTER, AnalysisSpec, SimulationSpec, SpecFieldError
 
-__all__ = ["SpecError", "SpecLoader", "load_spec", "parse_yaml", "validate_spec"]
+__all__ = [
+    "SpecError",
+    "SpecLoader",
+    "deep_merge",
+    "load_merged",
+    "load_merged_data",
+    "load_spec",
+    "parse_yaml",
+    "validate_spec",
+]
 
 _UNION_TAGS = ("simulation", "analysis")
 _SWEEP_TAGS = ("list", "linspace", "range")
 
 #: The loader of every spec (kept under this name for the modules that import it).
 SpecLoader = SafeLoader12
+#: Longest chain of ``extends`` (a spec extending one that extends another ...).
+MAX_EXTENDS = 8
+EXTENDS = "extends"
+
+
+def deep_merge(base: Any, override: Any) -> Any:
+    """``override`` on top of ``base``: mappings merged key by key (recursively); any other
+    value (a list, a number, text, null) of ``override`` replaces the base's whole."""
+    if isinstance(base, dict) and isinstance(override, dict):
+        merged = dict(base)
+        for key, value in override.items():
+            merged[key] = deep_merge(base[key], value) if key in base else value
+        return merged
+    return override
+
+
+def load_merged(path: Path | str) -> tuple[Any, yaml.Node | None, list[Path]]:
+    """Read a spec file and, where it ``extends`` another, merge it onto that one.
+
+    Returns the merged data (without ``extends``), the node tree of ``path`` itself (for
+    line numbers) and the files it extends, nearest first.
+
+    Raises
+    ------
+    SpecError
+        For an unreadable or invalid file, an ``extends`` that is not a spec file name of
+        the same folder, a missing file, a cycle or a chain longer than :data:`MAX_EXTENDS`.
+    """
+    path = Path(path)
+    data, root = parse_yaml(read_text_file(path), path)
+    chain: list[Path] = []
+    layers = [data]
+    current, current_root, current_data = path, root, data
+    while isinstance(current_data, dict) and EXTENDS in current_data:
+        target = current_data[EXTENDS]
+        line = _node_line(current_root, (EXTENDS,))
+        if (
+            not isinstance(target, str)
+            or Path(target).name != target
+            or not target.endswith(".yaml")
+            or target.startswith(".")
+        ):
+            raise SpecError(
+                current,
+                EXTENDS,
+                f"must name a spec file in the same folder, like fig3_as_printed.yaml; got "
+                f"{preview(target)}",
+                line,
+            )
+        base = current.parent / target
+        if base.resolve() in {p.resolve() for p in [path, *chain]}:
+            names = " -> ".join(p.name for p in [path, *chain, base])
+            raise SpecError(current, EXTENDS, f"extends itself: {names}", line)
+        if len(chain) >= MAX_EXTENDS:
+            raise SpecError(path, EXTENDS, f"a chain of more than {MAX_EXTENDS} extends", line)
+        if not base.is_file():
+            raise SpecError(current, EXTENDS, f"{target} not found beside this spec", line)
+        chain.append(base)
+        current = base
+        current_data, current_root = parse_yaml(read_text_file(base), base)
+        if not isinstance(current_data, dict):
+            raise SpecError(base, "", "an extended spec must be a mapping of fields")
+        layers.append(current_data)
+    merged = layers[-1]
+    for layer in reversed(layers[:-1]):
+        merged = deep_merge(merged, layer)
+    if isinstance(merged, dict):
+        merged = {k: v for k, v in merged.items() if k != EXTENDS}
+    return merged, root, chain
 
 
 def format_loc(loc: tuple[Any, ...]) -> str:
@@ -136,6 +221,17 @@ def validate_spec(data: Any, path: Path | str, root: yaml.Node | None = None):
     return spec
 
 
+def load_merged_data(path: Path | str, error: Callable[[str], Exception] | None = None) -> Any:
+    """The merged data of a spec file (:func:`load_merged`), not validated; for readers that
+    need a few fields. ``error(message)`` is raised instead of :class:`SpecError` if given."""
+    try:
+        return load_merged(path)[0]
+    except SpecError as exc:
+        if error is None:
+            raise
+        raise error(str(exc)) from None
+
+
 def load_spec(path: Path | str) -> SimulationSpec | AnalysisSpec:
     """Read, parse and validate one spec file.
 
@@ -145,5 +241,5 @@ def load_spec(path: Path | str) -> SimulationSpec | AnalysisSpec:
         On any failure, with a one-line message ``<file>: <field> (line N): <message>``.
     """
     path = Path(path)
-    data, root = parse_yaml(read_text_file(path), path)
+    data, root, _ = load_merged(path)
     return validate_spec(data, path, root)
