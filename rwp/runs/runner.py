@@ -663,8 +663,9 @@ def memory_estimate(spec: Spec) -> int:
 
     :data:`BASE_BYTES`, plus :data:`BYTES_PER_RUN` per run, plus, where trajectories are kept,
     :data:`BYTES_PER_TRAJECTORY_SAMPLE` per sample of every run (the long-format frame, the
-    simulated arrays and the CSV text are held at once; measured on this code with 10 runs
-    of 10^5 samples: see ``tests/test_runner_guard.py``). Metrics-only runs hold one chunk
+    simulated arrays and the CSV text are held at once; measured on this code: 10 runs of
+    10^5 samples with trajectories peaked 222 MB above the same spec with 100 samples, about
+    222 bytes per sample, so the estimate errs on the high side). Metrics-only runs hold one chunk
     of samples at a time (``rwp.runs.simulation.SAMPLES_PER_CHUNK``), within the base.
     Analyses are bounded by their own configs and count as the base.
     """
