@@ -85,6 +85,15 @@ def test_reserved_names_are_refused_and_nothing_is_touched(tmp_path, name):
     assert not (out / store.CACHE_DIR).exists()
 
 
+@pytest.mark.parametrize("name", ["with space", "àccént", "-dash"])
+def test_file_names_that_cannot_name_a_folder_are_one_line_errors(tmp_path, name):
+    out = tmp_path / "results"
+    code, err = run_cli("run", "--out", str(out), "--", str(write_spec(tmp_path / "exp", name)))
+    assert code == 2
+    assert_one_line(err, f"the experiment name {name!r}")
+    assert not out.exists()
+
+
 def test_a_folder_rwp_did_not_write_is_never_replaced(tmp_path):
     out = tmp_path / "O"
     (out / "base").mkdir(parents=True)

@@ -113,6 +113,13 @@ def plan(paths: Sequence[Path | str]) -> list[Planned]:
                     f"experiment name {name!r} also given by {display_path(loaded[name].path)}",
                 )
             continue
+        if not store.valid_name(name):
+            raise SpecError(
+                path,
+                "",
+                f"the experiment name {name!r} (the file name) names its results folder: use "
+                "ASCII letters, digits, '_', '.' and '-', starting with a letter or digit",
+            )
         if store.reserved_name(name):
             raise SpecError(
                 path,

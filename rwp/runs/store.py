@@ -74,6 +74,12 @@ class RunError(Exception):
     """An experiment cannot run with the inputs it was given (one-line message)."""
 
 
+def valid_name(name: str) -> bool:
+    """Whether ``name`` can name an experiment folder: ASCII letters, digits, ``_.-``,
+    starting with a letter or digit (no spaces, no path separators, no leading dash)."""
+    return bool(_NAME.fullmatch(name))
+
+
 def reserved_name(name: str) -> bool:
     """Whether ``name`` is reserved at the top of a results folder (:data:`RESERVED_NAMES`)."""
     return name.casefold() in {n.casefold() for n in RESERVED_NAMES}
@@ -270,7 +276,7 @@ class Staging:
     """
 
     def __init__(self, root: Path | str, name: str) -> None:
-        if not _NAME.match(name):
+        if not valid_name(name):
             raise ValueError(f"not a valid experiment folder name: {name!r}")
         self.root = Path(root)
         self.name = name
