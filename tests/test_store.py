@@ -274,3 +274,26 @@ def test_workers_end_when_the_parent_is_killed(tmp_path):
     assert not (out / "one").exists() and not (out / "two").exists()
     store.recover(out)
     assert list((out / store.CACHE_DIR / "staging").iterdir()) == []
+
+
+def test_a_worker_told_to_stop_or_orphaned_takes_no_further_experiment(tmp_path):
+    """A SIGTERM that lands between two experiments (inside the pool's own code) must not
+    let the worker start the next one it was handed."""
+    from rwp.runs import runner
+
+    spec = tmp_path / "exp" / "small.yaml"
+    spec.parent.mkdir()
+    spec.write_text(SPEC)
+    (item,) = runner.plan([spec])
+    out = tmp_path / "results"
+    for state in ({"stop": True}, {"parent": 1}):
+        pid = os.fork()
+        if pid == 0:
+            runner._WORKER_STATE.update(state)
+            try:
+                runner._run_in_worker(item, out, True, None)
+            finally:
+                os._exit(0)
+        _, status = os.waitpid(pid, 0)
+        assert os.waitstatus_to_exitcode(status) == 130, state
+        assert not (out / "small").exists()

@@ -512,11 +512,27 @@ def _run_in_worker(item: Planned, out: Path, force: bool, executor: Executor | N
 
     An interruption (SIGINT, or SIGTERM from the parent or from the parent's death) unwinds
     the staging folder and then ends the process, rather than taking the next experiment.
+    The signal may also arrive between two experiments, where the pool's own code catches
+    it; so a worker whose parent is gone, or that was told to stop, ends here instead of
+    starting the experiment it was handed.
     """
+    if _WORKER_STATE.get("stop") or os.getppid() != _WORKER_STATE.get("parent", os.getppid()):
+        os._exit(130)
     try:
         return run_experiment(item, out, force=force, executor=executor)
     except KeyboardInterrupt:
         os._exit(130)
+
+
+#: Per worker process (set by :func:`_init_worker`): its parent's pid and whether a SIGTERM
+#: or SIGINT came; read by :func:`_run_in_worker`. Empty in the main process.
+_WORKER_STATE: dict[str, int | bool] = {}
+
+
+def _worker_interrupt(signum: int, frame: Any) -> None:
+    """A worker's SIGTERM/SIGINT handler: remember it, then unwind as SIGINT does."""
+    _WORKER_STATE["stop"] = True
+    raise KeyboardInterrupt(f"signal {signum}")
 
 
 def start_method() -> str:
@@ -542,7 +558,9 @@ def _init_worker(threads: int) -> None:
     ``threads`` threads (the cores divided among the workers), and idle OpenMP threads sleep
     instead of spinning (a spinning thread takes the core the other worker needs).
     """
-    signal.signal(signal.SIGTERM, _interrupt)
+    _WORKER_STATE["parent"] = os.getppid()
+    signal.signal(signal.SIGTERM, _worker_interrupt)
+    signal.signal(signal.SIGINT, _worker_interrupt)
     die_with_parent(signal.SIGTERM)
     os.environ["OMP_WAIT_POLICY"] = "PASSIVE"
     os.environ["NUMBA_NUM_THREADS"] = str(threads)
