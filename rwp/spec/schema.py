@@ -522,6 +522,8 @@ def json_schema() -> dict[str, Any]:
     schema["title"] = "rwp experiment spec"
     schema["description"] = (
         "A YAML file in experiments/: kind 'simulation' (default) or 'analysis'. "
-        f"Sweep/override keys: {', '.join(vocabulary())}. Grid limit: {MAX_RUNS} runs."
+        f"Sweep/override keys: {', '.join(vocabulary())}. Grid limit: {MAX_RUNS} runs. "
+        "A spec may instead give 'extends: <spec file of the same folder>' and only the "
+        "fields it changes; the deep-merged spec must then match this schema."
     )
     return schema
