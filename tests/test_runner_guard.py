@@ -356,3 +356,32 @@ def test_two_processes_with_different_hash_seeds_and_folders_write_the_same_byte
     assert differing == []
     pa, pb = (json.loads((tmp_path / x / "small" / "provenance.json").read_text()) for x in "ab")
     assert pa == pb
+
+
+def _compile_in_worker(value: float) -> float:
+    import numba
+
+    @numba.njit(cache=False)
+    def twice(x):
+        return 2.0 * x
+
+    return twice(value)
+
+
+def test_a_forked_worker_can_compile_a_kernel():
+    """A worker sized to fewer numba threads than the parent read at import must still be
+    able to compile (a cold kernel cache compiles in the workers)."""
+    import concurrent.futures
+    import multiprocessing
+
+    numba = pytest.importorskip("numba")
+    assert numba.config.NUMBA_NUM_THREADS >= 1
+    if runner.start_method() != "fork":
+        pytest.skip("workers are spawned here")
+    with concurrent.futures.ProcessPoolExecutor(
+        1,
+        mp_context=multiprocessing.get_context("fork"),
+        initializer=runner._init_worker,
+        initargs=(max(1, numba.config.NUMBA_NUM_THREADS - 1),),
+    ) as pool:
+        assert pool.submit(_compile_in_worker, 1.5).result(timeout=120) == 3.0

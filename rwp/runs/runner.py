@@ -566,7 +566,11 @@ def _init_worker(threads: int) -> None:
     os.environ["NUMBA_NUM_THREADS"] = str(threads)
     numba = sys.modules.get("numba")
     if numba is not None:  # imported before the fork: its thread count was read already
-        numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
+        # The pool is not launched yet (see start_method); size it as the environment now
+        # says, or numba's next configuration reload (at a compilation) refuses the change.
+        numba.config.NUMBA_NUM_THREADS = min(threads, numba.config.NUMBA_NUM_THREADS)
+        os.environ["NUMBA_NUM_THREADS"] = str(numba.config.NUMBA_NUM_THREADS)
+        numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
 
 
 def _usable_cores() -> int:
