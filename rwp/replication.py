@@ -15,8 +15,9 @@ from __future__ import annotations
 from collections.abc import Sequence
 from pathlib import Path
 
-import yaml
 from pydantic import BaseModel, ConfigDict, ValidationError, field_validator
+
+from rwp.spec.safe_yaml import SpecError, load_yaml_file
 
 #: The manifest's file name in the experiments folder.
 MANIFEST = "replication.yaml"
@@ -65,8 +66,8 @@ def experiment_specs(experiments_dir: Path | str) -> list[Path]:
         if path.name in NOT_SPECS:
             continue
         try:
-            data = yaml.safe_load(path.read_text(encoding="utf-8"))
-        except (OSError, UnicodeDecodeError, yaml.YAMLError):
+            data = load_yaml_file(path)
+        except SpecError:
             data = None
         if isinstance(data, dict) and NOT_SPEC_KEYS & set(data):
             continue
@@ -85,14 +86,7 @@ def load_manifest(experiments_dir: Path | str) -> Manifest | None:
     path = Path(experiments_dir) / MANIFEST
     if not path.is_file():
         return None
-    try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError):
-        raise ReplicationError(f"{path}: cannot read the file") from None
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" line {mark.line + 1}:" if mark is not None else ""
-        raise ReplicationError(f"{path}:{where} invalid YAML") from None
+    data = load_yaml_file(path, error=ReplicationError)
     try:
         return Manifest.model_validate(data)
     except ValidationError as exc:
@@ -133,8 +127,8 @@ def _setup(path: Path) -> object:
     """The ``setup`` field of a spec file, or None where it cannot be read (the spec loader
     reports that file's errors)."""
     try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, yaml.YAMLError):
+        data = load_yaml_file(path)
+    except SpecError:
         return None
     return data.get("setup") if isinstance(data, dict) else None
 

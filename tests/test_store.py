@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import subprocess
@@ -56,7 +57,13 @@ def _stage(root: Path, name: str, content: str) -> Path:
     with store.Staging(root, name) as staging:
         staging.write_text("data.txt", content)
         staging.write_text("nested/more.txt", content * 2)
+        manifest = {"name": name, "files": staging.digests()}
+        staging.write_text("manifest.json", json.dumps(manifest))
         return staging.commit()
+
+
+def data_tree(folder: Path) -> dict[str, bytes]:
+    return {k: v for k, v in tree(folder).items() if k != "manifest.json"}
 
 
 @pytest.mark.parametrize("exchange", [True, False], ids=["renameat2", "two-renames"])
@@ -65,9 +72,9 @@ def test_staging_swaps_whole_folders(tmp_path, monkeypatch, exchange):
         monkeypatch.setattr(store, "_exchange", lambda a, b: False)
     root = tmp_path / "results"
     final = _stage(root, "exp", "old")
-    assert tree(final) == {"data.txt": b"old", "nested/more.txt": b"oldold"}
+    assert data_tree(final) == {"data.txt": b"old", "nested/more.txt": b"oldold"}
     _stage(root, "exp", "new")
-    assert tree(final) == {"data.txt": b"new", "nested/more.txt": b"newnew"}
+    assert data_tree(final) == {"data.txt": b"new", "nested/more.txt": b"newnew"}
     leftovers = [p for p in (root / store.CACHE_DIR).rglob("*") if p.is_file()]
     assert leftovers == []
 
@@ -111,7 +118,7 @@ def test_recover_restores_a_folder_moved_aside_by_a_killed_swap(tmp_path):
     stale.mkdir(parents=True)
     (stale / "data.txt").write_text("partial")
     store.recover(root)
-    assert tree(root / "exp") == {"data.txt": b"old", "nested/more.txt": b"oldold"}
+    assert data_tree(root / "exp") == {"data.txt": b"old", "nested/more.txt": b"oldold"}
     assert not aside.exists() and not stale.exists()
 
 
@@ -143,7 +150,28 @@ sys.exit(cli.main(["run", sys.argv[2], "--out", sys.argv[3], "--force"]))
 """
 
 
-def _interrupt(tmp_path: Path, sig: int) -> tuple[Path, dict[str, bytes], int]:
+OLD_MARK = b"\n# old results\n"
+
+
+def _mark_old(folder: Path) -> None:
+    """Make the previous results differ from what a rerun writes: append a mark to every
+    data file (the manifest stays valid JSON, so the folder is still rwp's)."""
+    for path in folder.iterdir():
+        if path.name != "manifest.json":
+            path.write_bytes(path.read_bytes() + OLD_MARK)
+
+
+def wholly_old_or_new(folder: Path) -> str:
+    """``"old"`` if every data file carries the mark, ``"new"`` if none does; else fails."""
+    marked = {
+        name: data.endswith(OLD_MARK) for name, data in tree(folder).items()
+        if name != "manifest.json"
+    }  # fmt: skip
+    assert len(set(marked.values())) == 1, f"a mix of old and new files: {marked}"
+    return "old" if next(iter(marked.values())) else "new"
+
+
+def _interrupt(tmp_path: Path, sig: int) -> tuple[Path, dict[str, bytes], int, bytes]:
     from rwp.runs.runner import run_specs
 
     spec = tmp_path / "exp" / "small.yaml"
@@ -151,6 +179,7 @@ def _interrupt(tmp_path: Path, sig: int) -> tuple[Path, dict[str, bytes], int]:
     spec.write_text(SPEC)
     out = tmp_path / "results"
     run_specs([spec], out)
+    _mark_old(out / "small")
     before = tree(out / "small")
     marker = tmp_path / "marker"
     child = subprocess.Popen(
@@ -165,24 +194,106 @@ def _interrupt(tmp_path: Path, sig: int) -> tuple[Path, dict[str, bytes], int]:
         time.sleep(0.02)
     os.kill(child.pid, sig)
     _, err = child.communicate(timeout=60)
+    assert wholly_old_or_new(out / "small") == "old"
     assert tree(out / "small") == before  # previous results intact and readable
     assert b"Traceback" not in err
-    return spec, before, child.returncode
+    return spec, before, child.returncode, err
 
 
 def test_sigkill_mid_write_keeps_previous_results_and_a_rerun_completes(tmp_path):
     from rwp.runs.runner import run_specs
 
-    spec, before, code = _interrupt(tmp_path, signal.SIGKILL)
+    spec, before, code, _ = _interrupt(tmp_path, signal.SIGKILL)
     assert code == -signal.SIGKILL
     out = tmp_path / "results"
     (outcome,) = run_specs([spec], out, force=True)
     assert outcome.status == "ran"
-    assert tree(out / "small")["metrics.csv"] == before["metrics.csv"]
+    assert wholly_old_or_new(out / "small") == "new"
+    assert tree(out / "small")["metrics.csv"] + OLD_MARK == before["metrics.csv"]
     assert list((out / store.CACHE_DIR / "staging").iterdir()) == []
 
 
-def test_sigint_mid_write_exits_130_and_cleans_up(tmp_path):
-    _, _, code = _interrupt(tmp_path, signal.SIGINT)
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_sigint_and_sigterm_mid_write_exit_130_and_clean_up(tmp_path, sig):
+    _, _, code, err = _interrupt(tmp_path, sig)
     assert code == 130
+    assert b"interrupted" in err
     assert list((tmp_path / "results" / store.CACHE_DIR / "staging").iterdir()) == []
+
+
+PARENT = """
+import sys, time
+from pathlib import Path
+from rwp.runs import store
+from rwp import cli
+
+real = store.Staging.write_text
+
+def slow(self, relative, text):
+    real(self, relative, text)
+    if relative == "metrics.csv":
+        Path(sys.argv[1], f"{self.name}.started").write_text("writing")
+        time.sleep(60)
+        Path(sys.argv[1], f"{self.name}.went-on").write_text("after the parent died")
+
+store.Staging.write_text = slow
+sys.exit(cli.main(["run", *sys.argv[2:4], "--out", sys.argv[4], "--jobs", "2", "--force"]))
+"""
+
+
+def test_workers_end_when_the_parent_is_killed(tmp_path):
+    """``kill -9`` of ``rwp run --jobs 2``: both workers end within seconds, write nothing
+    more, and the next run cleans their staging folders."""
+    import psutil
+
+    folder = tmp_path / "exp"
+    folder.mkdir()
+    specs = [folder / "one.yaml", folder / "two.yaml"]
+    for path in specs:
+        path.write_text(SPEC)
+    out = tmp_path / "results"
+    marks = tmp_path / "marks"
+    marks.mkdir()
+    parent = subprocess.Popen(
+        [sys.executable, "-c", textwrap.dedent(PARENT), str(marks), *map(str, specs), str(out)],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+    )
+    deadline = time.monotonic() + 90
+    while len(list(marks.glob("*.started"))) < 2:
+        assert parent.poll() is None, parent.stderr.read().decode()
+        assert time.monotonic() < deadline, "the workers never reached the write"
+        time.sleep(0.05)
+    workers = psutil.Process(parent.pid).children()
+    assert len(workers) >= 2
+    parent.kill()
+    parent.wait()
+    gone, alive = psutil.wait_procs(workers, timeout=15)
+    assert alive == [], f"workers still running after the parent died: {alive}"
+    assert not list(marks.glob("*.went-on"))
+    assert not (out / "one").exists() and not (out / "two").exists()
+    store.recover(out)
+    assert list((out / store.CACHE_DIR / "staging").iterdir()) == []
+
+
+def test_a_worker_told_to_stop_or_orphaned_takes_no_further_experiment(tmp_path):
+    """A SIGTERM that lands between two experiments (inside the pool's own code) must not
+    let the worker start the next one it was handed."""
+    from rwp.runs import runner
+
+    spec = tmp_path / "exp" / "small.yaml"
+    spec.parent.mkdir()
+    spec.write_text(SPEC)
+    (item,) = runner.plan([spec])
+    out = tmp_path / "results"
+    for state in ({"stop": True}, {"parent": 1}):
+        pid = os.fork()
+        if pid == 0:
+            runner._WORKER_STATE.update(state)
+            try:
+                runner._run_in_worker(item, out, True, None)
+            finally:
+                os._exit(0)
+        _, status = os.waitpid(pid, 0)
+        assert os.waitstatus_to_exitcode(status) == 130, state
+        assert not (out / "small").exists()

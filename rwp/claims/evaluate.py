@@ -43,8 +43,6 @@ from __future__ import annotations
 import fnmatch
 import json
 import math
-import os
-import tempfile
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -66,7 +64,8 @@ from rwp.claims.reduce import (
     selection_values,
 )
 from rwp.claims.schema import Claim, ClaimsFile, unknown_column
-from rwp.spec.load import SpecLoader
+from rwp.spec.load import SpecLoader, load_merged_data
+from rwp.spec.safe_yaml import load_yaml_file
 
 #: The columns every claims table has had (the golden file compares these).
 BASE_COLUMNS = ["claim_id", "setup", "experiment", "published", "measured", "verdict", "reason"]
@@ -108,7 +107,7 @@ def load_claims(path: Path) -> ClaimsFile:
     """Load and validate a claims file (safe loader); :class:`ClaimsError` on failure."""
     path = Path(path)
     try:
-        data = load_yaml(path.read_text(encoding="utf-8"))
+        data = load_yaml_file(path, ClaimsError)
     except OSError as exc:
         raise ClaimsError(f"{path}: cannot read: {exc.strerror}") from None
     except yaml.YAMLError as exc:
@@ -128,7 +127,7 @@ def discover_specs(experiments_dir: Path) -> list[SpecInfo]:
         if path.name in NOT_SPECS:
             continue
         try:
-            data = load_yaml(path.read_text(encoding="utf-8"))
+            data = load_merged_data(path, ClaimsError)
         except (OSError, yaml.YAMLError):
             raise ClaimsError(f"{path}: cannot read the spec as YAML") from None
         if not isinstance(data, dict):
@@ -641,17 +640,11 @@ def to_csv_text(df: pd.DataFrame) -> str:
 
 
 def write_atomic(text: str, path: Path) -> None:
-    """Write ``text`` to ``path`` through a temporary file in the same folder and a rename."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="") as handle:
-            handle.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    """Write ``text`` to ``path`` through a temporary file in the same folder and a rename
+    (``rwp.runs.store``: the permissions of every result file)."""
+    from rwp.runs.store import write_text_atomic
+
+    write_text_atomic(path, text)
 
 
 def check(

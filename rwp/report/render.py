@@ -32,6 +32,7 @@ from rwp.report.results import (
     load_experiments,
 )
 from rwp.report.sections import Inputs, build_document
+from rwp.style import styled
 
 MARKDOWN_NAME = "REPORT.md"
 HTML_NAME = "report.html"
@@ -98,6 +99,7 @@ def start_comparisons(
     return PendingComparisons(results_root, jobs, names)
 
 
+@styled
 def render_report(
     results_root: Path,
     experiments_dir: Path,
