@@ -43,6 +43,7 @@ from rwp.runs.executors import SerialExecutor
 from rwp.runs.expand import expand
 from rwp.runs.runner import reference_available
 from rwp.runs.simulation import simulate_runs
+from rwp.runs.tables import read_metrics
 from rwp.spec.load import load_spec
 from rwp.spec.schema import SimulationSpec
 
@@ -156,7 +157,7 @@ def compare_with_results(name: str, metrics: pd.DataFrame) -> None:
     if not path.is_file():
         print(f"note: {shown} is not there (run `make reproduce`); nothing to compare with")
         return
-    committed = pd.read_csv(path)
+    committed = read_metrics(path.parent)
     for column in ("settling_time_s", "overshoot_pct", "final_abs_x1"):
         a = committed[column].to_numpy(dtype=float)
         b = metrics[column].to_numpy(dtype=float)
@@ -164,7 +165,7 @@ def compare_with_results(name: str, metrics: pd.DataFrame) -> None:
             diff = np.where(a == b, 0.0, np.abs(a - b) / np.maximum(np.abs(a), 1e-300))
         print(
             f"{column}: largest relative difference, in memory against {shown}: "
-            f"{np.max(diff):.2g} (the CSV keeps 10 significant digits)"
+            f"{np.max(diff):.2g} (the CSV keeps every float exactly)"
         )
 
 

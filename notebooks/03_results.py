@@ -261,13 +261,13 @@ if reference is not None:
 
 # %% [markdown]
 # The difference $x_1 - x_{1,\mathrm{ref}}$ along the runs of the reconstructed Fig. 3 (from
-# its `trajectories.csv`):
+# its `trajectories.parquet`):
 
 # %%
 exp = by_name.get("fig3_reconstructed")
 traj = exp.trajectories() if exp is not None else None
 if traj is None or "x1_ref" not in traj.columns:
-    note("fig3_reconstructed/trajectories.csv with the reference columns is missing")
+    note("fig3_reconstructed trajectories with the reference columns is missing")
 else:
     labels = exp.metrics().set_index("run_id")["controller"]
     fig, ax = plt.subplots(figsize=(7, 3.5), layout="constrained")

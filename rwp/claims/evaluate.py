@@ -36,6 +36,7 @@ from rwp.claims.reduce import (
     selection_values,
 )
 from rwp.claims.schema import Claim, ClaimsFile
+from rwp.runs import tables
 from rwp.spec.load import SpecLoader
 
 COLUMNS = ["claim_id", "setup", "experiment", "published", "measured", "verdict", "reason"]
@@ -149,13 +150,12 @@ def _load_rows(claim: Claim, folder: Path) -> pd.DataFrame:
         return _read_csv(path)
     if not metrics.is_file():
         raise SelectionError(f"{metrics} missing")
-    frame = _read_csv(metrics)
+    frame = tables.read_metrics(folder)
     if kind == "metrics":
         return frame
-    path = folder / "trajectories.csv"
-    if not path.is_file():
-        raise SelectionError(f"{path} missing")
-    traj = _read_csv(path)
+    if tables.trajectories_path(folder) is None:
+        raise SelectionError(f"{folder / tables.TRAJECTORIES_FILE} missing")
+    traj = tables.read_trajectories(folder)
     extra = [c for c in frame.columns if c not in traj.columns or c == "run_id"]
     return traj.merge(frame[extra], on="run_id", how="left")
 

@@ -17,6 +17,8 @@ from typing import Any
 import pandas as pd
 import yaml
 
+from rwp.runs import tables
+
 #: Order of setups everywhere in the report: as printed first, then readings, then
 #: reconstructed setups; anything else last.
 SETUP_ORDER = ("as_printed", "reading", "reconstructed")
@@ -94,12 +96,22 @@ class Experiment:
         return None
 
     def metrics(self) -> pd.DataFrame | None:
-        """``metrics.csv`` as a frame, or None if the folder has none."""
-        return read_csv(self.path / "metrics.csv")
+        """``metrics.csv`` as a frame (``rwp.runs.tables.read_metrics``), or None if absent."""
+        try:
+            return tables.read_metrics(self.path)
+        except FileNotFoundError:
+            return None
+        except tables.ResultFileError as exc:
+            raise ReportInputError(str(exc)) from None
 
     def trajectories(self) -> pd.DataFrame | None:
-        """``trajectories.csv`` as a frame, or None if the folder has none."""
-        return read_csv(self.path / "trajectories.csv")
+        """The trajectories as a frame (``rwp.runs.tables.read_trajectories``), or None."""
+        try:
+            return tables.read_trajectories(self.path)
+        except FileNotFoundError:
+            return None
+        except tables.ResultFileError as exc:
+            raise ReportInputError(str(exc)) from None
 
     def provenance(self) -> dict[str, Any] | None:
         """``provenance.json`` as a dict, or None if absent."""
