@@ -1,4 +1,4 @@
-"""Runner: expansion into runs, metrics.csv and trajectories.csv, caching, determinism,
+"""Runner: expansion into runs, metrics.csv and trajectories.parquet, caching, determinism,
 atomicity on failure, dependency order, reconstructed overrides, analysis outputs."""
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ from rwp.metrics import Band, summarise
 from rwp.runs import runner
 from rwp.runs.expand import expand, holding_limit_deg
 from rwp.runs.runner import RunError, plan, run_specs
-from rwp.runs.tables import METRIC_COLUMNS, metrics_columns
+from rwp.runs.tables import METRIC_COLUMNS, metrics_columns, read_metrics, read_trajectories
 from rwp.simulate import simulate
 from rwp.spec.load import SpecError, load_spec
 
@@ -102,7 +102,7 @@ def test_metrics_match_a_direct_simulation(tmp_path):
         "diverged",
     ):
         assert column in metrics.columns
-    assert not (folder / "trajectories.csv").exists()
+    assert not (folder / "trajectories.parquet").exists()
     # independent: one simulate() call per IOC run
     for i in range(4):
         row = metrics.iloc[i]
@@ -135,8 +135,8 @@ def test_trajectories_long_format_and_reference(tmp_path):
     spec = write_spec(tmp_path / "exp", n=40, ref="true", traj="true")
     run_specs([spec], out)
     folder = out / "small"
-    metrics = pd.read_csv(folder / "metrics.csv")
-    traj = pd.read_csv(folder / "trajectories.csv")
+    metrics = read_metrics(folder)
+    traj = read_trajectories(folder)
     assert list(metrics.columns) == metrics_columns(True)
     assert (metrics["ref_max_abs_dx1"] >= 0).all() and (metrics["ref_max_abs_dx2"] >= 0).all()
     assert list(traj.columns) == [
@@ -176,9 +176,10 @@ def test_cache_skips_unchanged_and_force_is_byte_identical(tmp_path):
     assert forced.status == "ran"
     after = files(out / "small")
     for name in before:
-        if name.endswith((".csv", ".json", ".svg", ".png")):
+        if name.endswith((".csv", ".parquet", ".json", ".svg", ".png")):
             assert after[name] == before[name], name
     assert any(n.endswith(".svg") for n in before)  # the figures were compared too
+    assert "trajectories.parquet" in before
     spec.write_text(spec.read_text().replace("n_samples: 30", "n_samples: 31"))
     (changed,) = run_specs([spec], out)
     assert changed.status == "ran"
@@ -344,7 +345,9 @@ def test_analysis_outputs_are_written(tmp_path):
         "provenance.json",
         "run.log",
     } <= set(files(folder))
-    assert (folder / "squares.csv").read_text() == "i,sq\n0,0\n1,0.3333333333\n2,1.333333333\n3,3\n"
+    assert (
+        folder / "squares.csv"
+    ).read_text() == "i,sq\n0,0.0\n1,0.3333333333333333\n2,1.3333333333333333\n3,3.0\n"
     assert json.loads((folder / "summary.json").read_text()) == {"n": 4, "root": "results"}
     manifest = json.loads((folder / "manifest.json").read_text())
     assert manifest["kind"] == "analysis"

@@ -134,7 +134,7 @@ marker = Path(sys.argv[1])
 
 def slow(self, relative, text):
     real(self, relative, text)
-    if relative == "metrics.csv":
+    if relative == "manifest.json":  # after the tables, before provenance.json
         marker.write_text("writing")
         time.sleep(60)
 

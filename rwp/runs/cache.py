@@ -1,7 +1,8 @@
 """Result cache: an experiment is not re-run while what produced it is unchanged.
 
 The key is the spec's SHA-256, the code hash, the hashes of the inputs read from other
-experiments and the package versions, all taken from ``provenance.json``. The git commit is
+experiments, the versions of the output formats (``rwp.runs.tables.OUTPUT_FORMATS``) and the
+package versions, all taken from ``provenance.json``. The git commit is
 not part of the key: a commit that changes neither the code nor the spec keeps the results.
 """
 
@@ -13,7 +14,7 @@ from pathlib import Path
 from typing import Any
 
 #: Fields of ``provenance.json`` that must match for a cached result to be reused.
-KEY_FIELDS = ("spec_sha256", "code_hash", "inputs", "packages")
+KEY_FIELDS = ("spec_sha256", "code_hash", "inputs", "output_formats", "packages")
 
 
 def cache_key(provenance: Mapping[str, Any]) -> dict[str, Any]:

@@ -11,8 +11,9 @@ parameter runs once rather than once per value it ignores. Rows are ordered by c
 
 from __future__ import annotations
 
+import itertools
 import math
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from typing import Any
 
 import numpy as np
@@ -67,9 +68,8 @@ def _base_values(spec: SimulationSpec) -> dict[str, Any]:
 
 def _rows(
     spec: SimulationSpec, controller: ControllerSpec, overrides: Mapping[str, Any]
-) -> list[dict[str, Any]]:
+) -> Iterator[dict[str, Any]]:
     definition = controllers.get(controller.law)
-    rows = []
     for point in spec.grid(controller):
         values = _base_values(spec)
         params = {**definition.defaults, **controller.params}
@@ -77,16 +77,13 @@ def _rows(
         for key, value in (*overrides.items(), *point.items()):
             _apply(key, value, controller.law, values, params, options)
         definition.resolve_options(options)  # re-check values set by overrides
-        rows.append(
-            {
-                "controller": controller.label,
-                "law": controller.law,
-                "options": options,
-                "params": params,
-                **values,
-            }
-        )
-    return rows
+        yield {
+            "controller": controller.label,
+            "law": controller.law,
+            "options": options,
+            "params": params,
+            **values,
+        }
 
 
 def expand(
@@ -112,9 +109,32 @@ def expand(
     """
     overrides = dict(overrides or {})
     rows = [r for c in spec.controllers for r in _rows(spec, c, overrides)]
+    return _frame(spec, name, rows, 0)
+
+
+def expand_blocks(
+    spec: SimulationSpec, name: str, overrides: Mapping[str, Any] | None, size: int
+) -> Iterator[pd.DataFrame]:
+    """The frame of :func:`expand`, cut into blocks of at most ``size`` consecutive runs.
+
+    The blocks are built one at a time (a sweep's runs are never all in memory); concatenated
+    they equal :func:`expand`'s frame.
+    """
+    if size < 1:
+        raise ValueError("block size must be at least 1")
+    overrides = dict(overrides or {})
+    rows = itertools.chain.from_iterable(_rows(spec, c, overrides) for c in spec.controllers)
+    start = 0
+    while block := list(itertools.islice(rows, size)):
+        yield _frame(spec, name, block, start)
+        start += len(block)
+
+
+def _frame(spec: SimulationSpec, name: str, rows: list[dict[str, Any]], start: int) -> pd.DataFrame:
+    """The run table of ``rows`` (from :func:`_rows`), run ids from ``start``."""
     unit = spec.initial_state
     out: dict[str, Any] = {
-        "run_id": np.arange(len(rows)),
+        "run_id": np.arange(start, start + len(rows)),
         "experiment": [name] * len(rows),
         "setup": [spec.setup] * len(rows),
         "controller": [r["controller"] for r in rows],

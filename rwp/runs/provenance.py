@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 import rwp
+from rwp.runs.tables import OUTPUT_FORMATS
 
 #: Distributions whose versions are recorded (absent ones are recorded as null).
 PACKAGES = (
@@ -30,6 +31,7 @@ PACKAGES = (
     "numba",
     "dask",
     "distributed",
+    "pyarrow",
 )
 
 #: Paths of the repository whose uncommitted changes make the results "dirty".
@@ -129,6 +131,7 @@ def build_provenance(
         "spec_sha256": sha256_file(spec_path),
         "code_hash": code if code is not None else code_hash(),
         "inputs": dict(sorted(inputs.items())),
+        "output_formats": dict(OUTPUT_FORMATS),
         "rwp_version": rwp.__version__,
         "git": git_state(),
         "python": platform.python_version(),

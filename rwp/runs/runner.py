@@ -5,9 +5,10 @@ written), adds the dependencies found beside them, and orders them so every expe
 after what it depends on (``depends_on`` and ``reconstructed_from``). :func:`run_experiment`
 skips an experiment whose results are current (``rwp.runs.cache``) unless forced; otherwise
 it builds the whole folder in a staging area and swaps it in (``rwp.runs.store``):
-``metrics.csv`` and ``trajectories.csv`` (simulation) or the analysis's tables and
-``summary.json``, the figures (PNG and SVG), ``manifest.json``, ``provenance.json`` and
-``run.log`` (the only file with wall-clock times).
+``metrics.csv`` and ``trajectories.parquet`` (simulation, written block by block by
+``rwp.runs.streaming``) or the analysis's tables and ``summary.json``, the figures (PNG and
+SVG), ``manifest.json``, ``provenance.json`` and ``run.log`` (the only file with wall-clock
+times).
 """
 
 from __future__ import annotations
@@ -32,12 +33,11 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from rwp.runs import store
+from rwp.runs import store, tables
 from rwp.runs.cache import is_current
 from rwp.runs.executors import Executor, SerialExecutor
-from rwp.runs.expand import expand
 from rwp.runs.provenance import build_provenance, display_path, sha256_file
-from rwp.runs.simulation import simulate_runs
+from rwp.runs.streaming import write_simulation
 from rwp.runs.tables import csv_text, json_text
 from rwp.spec.load import SpecError, load_spec
 from rwp.spec.schema import AnalysisSpec, SimulationSpec, check_key_values, option_names
@@ -47,6 +47,9 @@ Progress = Callable[[str], None]
 
 #: File names an analysis may not use for its tables and figures.
 RESERVED = frozenset({"manifest", "provenance", "summary", "run", "metrics", "trajectories"})
+#: Simulations with more runs than this keep their tables but draw no figures (they would
+#: need every trajectory in memory, and a figure of more curves is unreadable).
+FIGURE_MAX_RUNS = 2000
 
 
 class RunError(Exception):
@@ -308,46 +311,56 @@ def _run_simulation(
 ) -> int:
     spec = item.spec
     assert isinstance(spec, SimulationSpec)
-    runs = expand(spec, item.name, overrides)
     with_reference = spec.reference.enabled and reference_available()
     if spec.reference.enabled and not with_reference:
         log.append("note: reference enabled but rwp.reference is not available; skipped")
-    result = simulate_runs(spec, runs, executor, with_reference=with_reference, progress=progress)
-    log.append(f"runs: {len(runs)} in {result.n_chunks} chunk(s)")
+    start = time.perf_counter()
+    traj_file = tables.TRAJECTORIES_FILE if spec.outputs.trajectories else None
+    result = write_simulation(
+        spec,
+        item.name,
+        overrides,
+        executor,
+        with_reference=with_reference,
+        metrics_path=staging.path(tables.METRICS_FILE),
+        trajectories_path=staging.path(traj_file) if traj_file else None,
+    )
+    n_runs = result.n_runs
+    if progress is not None and time.perf_counter() - start > 1.0:
+        progress(f"    {n_runs} runs in {result.n_chunks} chunk(s)")
+    log.append(f"runs: {n_runs} in {result.n_chunks} chunk(s)")
     log.append(f"simulate+metrics: {result.seconds_simulate:.3f} s")
     if with_reference:
         log.append(f"reference: {result.seconds_reference:.3f} s")
-    start = time.perf_counter()
-    staging.write_text("metrics.csv", csv_text(result.metrics))
-    tables = [
+    tables_made = [
         {
-            "file": "metrics.csv",
+            "file": tables.METRICS_FILE,
             "caption": "One row per run: controller, gains, setup and measured metrics",
         }
     ]
-    traj = result.trajectories
-    if traj is not None:
-        staging.write_text("trajectories.csv", csv_text(traj))
-        tables.append(
+    if traj_file:
+        tables_made.append(
             {
-                "file": "trajectories.csv",
-                "caption": "Sampled signals per run (long format)"
+                "file": traj_file,
+                "caption": "Sampled signals per run (long format, Parquet)"
                 + (", with the continuous-time reference" if with_reference else ""),
             }
         )
-    log.append(f"write tables: {time.perf_counter() - start:.3f} s")
+    log.append(f"simulate and write tables: {time.perf_counter() - start:.3f} s")
     figures: list[dict[str, str]] = []
     module = _optional_module("rwp.report.figures")
     if module is None or not hasattr(module, "experiment_figures"):
         log.append("note: rwp.report.figures.experiment_figures not available; no figures")
-    else:
+    elif traj_file and n_runs > FIGURE_MAX_RUNS:
+        log.append(f"note: {n_runs} runs > {FIGURE_MAX_RUNS}: no figures drawn")
+    elif traj_file:
         start = time.perf_counter()
-        traj_frame = traj if traj is not None else pd.DataFrame(columns=["run_id", "k", "t"])
-        made = module.experiment_figures(spec, result.metrics, traj_frame)
+        metrics = tables.read_metrics(staging.dir)
+        made = module.experiment_figures(spec, metrics, tables.read_trajectories(staging.dir))
         figures = save_figures(staging, made, {k: _figure_caption(spec, k) for k in made})
         log.append(f"figures: {len(figures)} in {time.perf_counter() - start:.3f} s")
-    staging.write_text("manifest.json", json_text(_manifest(item, tables, figures)))
-    return len(runs)
+    staging.write_text("manifest.json", json_text(_manifest(item, tables_made, figures)))
+    return n_runs
 
 
 def _run_analysis(
