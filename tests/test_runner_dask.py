@@ -3,7 +3,7 @@
 A small sweep over three laws is run twice through the command line, once with the default
 serial executor and once on a two-worker local Dask cluster, into two folders; its runs are
 cut into several chunks (a few runs each) so that the cluster really maps chunks of batched
-runs over its workers. ``metrics.csv`` and ``trajectories.csv`` must be byte-identical.
+runs over its workers. ``metrics.csv`` and ``trajectories.parquet`` must be byte-identical.
 """
 
 from __future__ import annotations
@@ -15,6 +15,7 @@ import pytest
 
 from rwp import cli
 from rwp.runs import simulation
+from rwp.runs.tables import read_trajectories
 
 pytest.importorskip("dask.distributed")
 pytestmark = pytest.mark.dask
@@ -69,9 +70,9 @@ def test_dask_executor_writes_the_same_tables_as_serial(tmp_path, monkeypatch):
     # 12 IOC runs (q21 x u_bound), 3 Lyapunov and 3 LQR runs (u_bound only): 4 + 1 + 1 chunks.
     assert serial_runs == dask_runs == 18
     assert serial_chunks == dask_chunks == 6
-    for name in ("metrics.csv", "trajectories.csv"):
+    for name in ("metrics.csv", "trajectories.parquet"):
         serial = (folders["serial"] / name).read_bytes()
         dask = (folders["dask"] / name).read_bytes()
         assert serial == dask, f"{name} differs between the serial and the Dask executor"
-    header = (folders["dask"] / "trajectories.csv").read_text(encoding="utf-8").split("\n")[0]
-    assert "x1_ref" in header  # the continuous reference ran on the workers too
+    columns = read_trajectories(folders["dask"]).columns
+    assert "x1_ref" in columns  # the continuous reference ran on the workers too

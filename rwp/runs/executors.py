@@ -1,4 +1,5 @@
-"""Executors: map a function over chunks of batched runs, serially or on Dask.
+"""Executors: map a function over chunks of batched runs, serially or on Dask
+(``rwp.runs.dask_cluster``).
 
 Results come back in input order, so any executor gives results identical to the serial one.
 """
@@ -8,6 +9,8 @@ from __future__ import annotations
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from typing import Any, Protocol
+
+from rwp.runs.dask_cluster import DaskExecutor  # noqa: F401 (its home is dask_cluster)
 
 
 class Executor(Protocol):
@@ -22,39 +25,6 @@ class SerialExecutor:
 
     def map(self, fn: Callable[[Any], Any], items: Iterable[Any]) -> list[Any]:
         return [fn(item) for item in items]
-
-
-@dataclass(frozen=True)
-class DaskExecutor:
-    """Run chunks on a Dask cluster: a local one by default, or ``address`` of a scheduler.
-
-    Needs the optional extra ``dask[distributed]``.
-    """
-
-    address: str | None = None
-    n_workers: int = 2
-
-    def map(self, fn: Callable[[Any], Any], items: Iterable[Any]) -> list[Any]:
-        try:
-            from dask.distributed import Client, LocalCluster
-        except ImportError as exc:  # pragma: no cover - depends on the optional extra
-            raise RuntimeError(
-                "the dask executor needs the optional extra: pip install 'rwp[dask]'"
-            ) from exc
-        items = list(items)
-        if self.address:
-            with Client(self.address) as client:
-                return client.gather(client.map(fn, items, pure=False))
-        with (
-            LocalCluster(
-                n_workers=self.n_workers,
-                threads_per_worker=1,
-                processes=True,
-                dashboard_address=None,
-            ) as cluster,
-            Client(cluster) as client,
-        ):
-            return client.gather(client.map(fn, items, pure=False))
 
 
 def chunks(n: int, size: int) -> Sequence[slice]:

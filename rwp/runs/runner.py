@@ -326,6 +326,7 @@ def _run_simulation(
         trajectories_path=staging.path(traj_file) if traj_file else None,
     )
     n_runs = result.n_runs
+    log.extend(f"note: {note}" for note in result.notes)
     if progress is not None and time.perf_counter() - start > 1.0:
         progress(f"    {n_runs} runs in {result.n_chunks} chunk(s)")
     log.append(f"runs: {n_runs} in {result.n_chunks} chunk(s)")

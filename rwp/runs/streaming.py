@@ -69,6 +69,7 @@ class Streamed:
     n_chunks: int
     seconds_simulate: float
     seconds_reference: float
+    notes: tuple[str, ...] = ()
 
 
 def block_frame(
@@ -121,6 +122,15 @@ def write_simulation(
     ``trajectories_path`` None: no trajectories file (the spec keeps none).
     """
     size = chunk_size(spec.n_samples)
+    n_blocks = -(-spec.n_runs() // size)
+    notes: list[str] = []
+    min_tasks = int(getattr(executor, "min_tasks", 0))
+    if n_blocks < min_tasks:
+        notes.append(
+            f"{n_blocks} block(s) of at most {size} runs: fewer than the {min_tasks} tasks "
+            f"worth distributing, so they ran serially in this process"
+        )
+        executor = SerialExecutor()
     pending: collections.deque[pd.DataFrame] = collections.deque()
     n_chunks = 0
 
@@ -148,5 +158,4 @@ def write_simulation(
             n_runs += len(block)
             seconds_sim += sum(r.seconds_simulate for r in results)
             seconds_ref += sum(r.seconds_reference for r in results)
-    return Streamed(n_runs, n_chunks, seconds_sim, seconds_ref)
-
+    return Streamed(n_runs, n_chunks, seconds_sim, seconds_ref, tuple(notes))
