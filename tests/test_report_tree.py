@@ -1,8 +1,8 @@
 """A small results tree in the contract's layout, built from real simulations, for the
 report tests; and tests of the tree reader ``rwp.report.results``.
 
-The tree is written the way the runner writes it (metrics.csv with "%.10g" floats,
-long-format trajectories.csv, manifest.json, provenance.json, figures as PNG+SVG).
+The tree is written the way the runner writes it (metrics.csv with shortest round-trip
+floats, long-format trajectories.parquet, manifest.json, provenance.json, figures as PNG+SVG).
 """
 
 from __future__ import annotations
@@ -26,6 +26,7 @@ from rwp.report.results import (
     load_deviations,
     load_experiments,
 )
+from rwp.runs.tables import TRAJECTORIES_FILE, csv_text
 from rwp.simulate import simulate
 
 N_SAMPLES = 300
@@ -183,7 +184,7 @@ def simulate_experiment(name, setup, x1_0_deg, u_bound, runs, with_ref, n=N_SAMP
 
 
 def _write_csv(df: pd.DataFrame, path: Path) -> None:
-    df.to_csv(path, index=False, float_format="%.10g")
+    path.write_text(csv_text(df), encoding="utf-8")
 
 
 def _provenance(name: str, inputs: dict | None = None) -> dict:
@@ -228,7 +229,7 @@ def build_tree(
         )
         figures = []
         if with_traj:
-            _write_csv(traj, folder / "trajectories.csv")
+            traj.to_parquet(folder / TRAJECTORIES_FILE, index=False, compression="zstd")
             captions = experiment_captions(spec, metrics)
             for key, fig in experiment_figures(spec, metrics, traj).items():
                 png, svg = save_figure(fig, folder, key)

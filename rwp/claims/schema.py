@@ -9,7 +9,7 @@ justification. Unknown keys are refused everywhere.
 Sources
 -------
 ``metrics``       ``results/<stem>/metrics.csv`` of simulation specs (one row per run).
-``trajectories``  ``results/<stem>/trajectories.csv`` (long format), joined with the run's
+``trajectories``  ``results/<stem>/trajectories.parquet`` (long format), joined with the run's
                   ``metrics.csv`` row on ``run_id`` so that rows can be filtered by law.
 ``table``         ``results/<stem>/<table>.csv`` of an analysis spec.
 ``summary``       one key of ``results/<stem>/summary.json`` of an analysis spec (``key``,

@@ -6,7 +6,7 @@
   Eq. (34), IDA-PBC Eq. (35)).
 - A wheel-speed panel per experiment (the wheel, ``theta'' = c u`` of Eq. (1)).
 
-The continuous-time reference (``x1_ref`` etc. in ``trajectories.csv``) is drawn dashed in
+The continuous-time reference (``x1_ref`` etc. in ``trajectories.parquet``) is drawn dashed in
 the colour of its run. Runs that fell (|x1| left the holding region) or diverged are marked in
 the legend. The y-range of a panel is set by the runs that did not diverge (:func:`y_range`):
 a diverged run, or its reference, leaves the axes and the legend says so, so that an exploding
@@ -731,7 +731,7 @@ def rendered_comparison(results_root: Path, kind: str) -> RenderedComparison | N
 def comparison_figures(results_root: Path) -> dict[str, Figure]:
     """``{"fig2_comparison": Figure, "fig3_comparison": Figure}`` (keys present if drawable).
 
-    Reads ``manifest.json``, ``metrics.csv`` and ``trajectories.csv`` of every experiment
+    Reads ``manifest.json``, ``metrics.csv`` and ``trajectories.parquet`` of every experiment
     under ``results_root``; see :func:`comparisons`.
     """
     return {c.key: c.figure for c in comparisons(results_root)}

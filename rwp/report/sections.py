@@ -150,8 +150,8 @@ def overview(inputs: Inputs) -> list[Block]:
         Paragraph(f"Paper: {PAPER}"),
         Paragraph(
             "Every number and figure below is read from the result files next to this report "
-            "(results/<experiment>/metrics.csv, trajectories.csv, provenance.json, the analyses' "
-            "tables, results/claims.csv) and from experiments/deviations.yaml.",
+            "(results/<experiment>/metrics.csv, trajectories.parquet, provenance.json, the "
+            "analyses' tables, results/claims.csv) and from experiments/deviations.yaml.",
             style="note",
         ),
     ]
