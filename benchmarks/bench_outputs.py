@@ -119,15 +119,18 @@ def memory_case(
 
 
 def memory_table(
-    label: str, code: Path, plans: list[tuple[bool, int, tuple[int, int]]], traced: bool
+    label: str, code: Path, plans: list[tuple[bool, int, tuple[int, ...]]], traced: bool
 ):
-    """Rows of the memory table for one checkout; ``plans`` = (trajectories, N, (n1, n2))."""
+    """Rows of the memory table for one checkout; ``plans`` = (trajectories, N, sizes).
+
+    The bytes per run are the growth of the memory between the last two sizes divided by the
+    runs added (the first size shows the allocator's warm-up: a heap that grows over the
+    first few blocks and then stays)."""
     rows = []
-    for trajectories, n_samples, (n1, n2) in plans:
-        small = memory_case(code, n1, n_samples, trajectories, traced)
-        big = memory_case(code, n2, n_samples, trajectories, traced)
-        per_run = (big["extra"] - small["extra"]) / (n2 - n1)
-        for case in (small, big):
+    for trajectories, n_samples, sizes in plans:
+        cases = [memory_case(code, n, n_samples, trajectories, traced) for n in sizes]
+        per_run = (cases[-1]["extra"] - cases[-2]["extra"]) / (sizes[-1] - sizes[-2])
+        for case in cases:
             disk = sum(v for k, v in case["sizes"].items() if k.startswith("trajectories"))
             rows.append(
                 {
@@ -196,6 +199,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--tracemalloc", action="store_true",
                         help="memory as the tracemalloc peak instead of peak RSS")  # fmt: skip
     parser.add_argument("--skip-memory", action="store_true")
+    parser.add_argument("--only-code", action="store_true", help="measure only --code")
     parser.add_argument("--dask", action="store_true", help="also time the Dask crossover")
     parser.add_argument("--dask-sizes", default="4000,8000,16000,32000,64000")
     parser.add_argument("--dask-n-samples", type=int, default=1000)
@@ -211,12 +215,14 @@ def main(argv: list[str] | None = None) -> int:
         }
     }
     if not args.skip_memory:
-        first = max(block, big // 5)
-        after = [(False, n, (first, big)), (True, n, (first, big))]
-        result["memory"] = memory_table("this checkout", ROOT, after, args.tracemalloc)
+        sizes = tuple(sorted({max(block, big // 5), max(2 * block, 3 * big // 5), big}))
+        after = [(False, n, sizes), (True, n, sizes)]
+        result["memory"] = (
+            [] if args.only_code else memory_table("this checkout", ROOT, after, args.tracemalloc)
+        )
         if args.code is not None:
-            half = args.before_traj_runs // 2
-            before = [(False, n, (first, big)), (True, n, (half, args.before_traj_runs))]
+            few = args.before_traj_runs
+            before = [(False, n, sizes), (True, n, (few // 4, few // 2, few))]
             result["memory"] += memory_table(f"{args.code}", args.code, before, args.tracemalloc)
     if args.dask:
         sizes = [int(s) for s in args.dask_sizes.split(",")]

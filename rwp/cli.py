@@ -256,7 +256,8 @@ def build_parser() -> argparse.ArgumentParser:
             "--scheduler",
             default=None,
             metavar="ADDR",
-            help="Dask scheduler address (default: a local cluster)",
+            help="Dask scheduler address (default: $DASK_SCHEDULER_ADDRESS, else a local "
+            "cluster started once per process)",
         )
         p.add_argument(
             "--jobs",
