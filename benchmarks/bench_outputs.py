@@ -180,11 +180,18 @@ def dask_crossover(sizes: list[int], n_samples: int, repeats: int) -> dict:
                     best = min(best, time.perf_counter() - t)
                 row[f"{name}_s"] = round(best, 3)
             row["dask_over_serial"] = round(row["dask_s"] / row["serial_s"], 2)
+            tasks = -(-runs // chunk_size(n_samples))
+            row["tasks"] = tasks
+            row["dask_ran_serially"] = tasks < dask_cluster.MIN_TASKS
             row["load_1min_after"] = round(_load(), 2)
             out["rows"].append(row)
             print(json.dumps(row), flush=True)
     dask_cluster.close_all()
-    wins = [r["runs"] for r in out["rows"] if r["dask_s"] < r["serial_s"]]
+    # the smallest distributed sweep from which Dask is faster at every larger size measured
+    rows = [r for r in out["rows"] if not r["dask_ran_serially"]]
+    wins = [
+        r["runs"] for i, r in enumerate(rows) if all(x["dask_s"] < x["serial_s"] for x in rows[i:])
+    ]
     out["smallest_sweep_where_dask_wins"] = min(wins) if wins else None
     return out
 

@@ -52,8 +52,8 @@ _CLIENTS: dict[tuple[int, str | None, int], Any] = {}
 def client(address: str | None = None, n_workers: int = 2) -> Any:
     """The process's Dask client for ``address`` (None: its own local cluster), made once.
 
-    The local cluster has ``n_workers`` worker processes of one thread each and no
-    dashboard. A client that is no longer running is replaced. Clients and local clusters
+    The local cluster has ``n_workers`` worker processes of one thread each (its dashboard,
+    if any, on a free port). A client that is no longer running is replaced. Clients and local clusters
     are closed when the process exits (:func:`close_all`).
     """
     key = (os.getpid(), address, n_workers)
@@ -68,7 +68,7 @@ def client(address: str | None = None, n_workers: int = 2) -> Any:
             n_workers=n_workers,
             threads_per_worker=1,
             processes=True,
-            dashboard_address=None,
+            dashboard_address=":0",  # any free port: never clashes with another cluster
         )
         made = distributed.Client(cluster, set_as_default=False)
     _CLIENTS[key] = made
