@@ -53,8 +53,8 @@ def client(address: str | None = None, n_workers: int = 2) -> Any:
     """The process's Dask client for ``address`` (None: its own local cluster), made once.
 
     The local cluster has ``n_workers`` worker processes of one thread each (its dashboard,
-    if any, on a free port). A client that is no longer running is replaced. Clients and local clusters
-    are closed when the process exits (:func:`close_all`).
+    if any, on a free port). A client that is no longer running is replaced. Clients and
+    local clusters are closed when the process exits (:func:`close_all`).
     """
     key = (os.getpid(), address, n_workers)
     made = _CLIENTS.get(key)
