@@ -28,6 +28,7 @@ from rwp.report.figures import (
     off_axes_note,
     y_range,
 )
+from rwp.runs.tables import read_metrics, read_trajectories
 
 IOC = [("IOC", "ioc", {"q22": 1.2e6}, {"f_variant": "paper"})]
 FIG3 = [
@@ -209,8 +210,8 @@ def test_comparison_curves_come_from_each_experiments_trajectories(tree):
     results, _ = tree
     fig3 = {c.key: c for c in comparisons(results)}["fig3_comparison"]
     assert fig3.experiments == ("fig3_as_printed", "fig3_reconstructed")
-    traj = pd.read_csv(results / "fig3_reconstructed" / "trajectories.csv")
-    metrics = pd.read_csv(results / "fig3_reconstructed" / "metrics.csv")
+    traj = read_trajectories(results / "fig3_reconstructed")
+    metrics = read_metrics(results / "fig3_reconstructed")
     solid, dashed = _curves(fig3.figure.get_axes()[1])
     assert len(solid) == len(metrics) and dashed == []
     ioc = int(metrics.loc[metrics.controller == "IOC", "run_id"].iloc[0])
