@@ -35,13 +35,7 @@ from rwp.runs.simulation import (
     chunk_size,
     run_batch,
 )
-from rwp.runs.tables import (
-    METRIC_COLUMNS,
-    REFERENCE_COLUMNS,
-    MetricsWriter,
-    TrajectoryWriter,
-    metrics_columns,
-)
+from rwp.runs.tables import MetricsWriter, TrajectoryWriter, metrics_columns
 from rwp.spec.schema import SimulationSpec
 
 
@@ -75,8 +69,9 @@ class Streamed:
 def block_frame(
     block: pd.DataFrame, results: list[ChunkResult], with_reference: bool
 ) -> pd.DataFrame:
-    """The ``metrics.csv`` rows of one block of runs from its chunks' results."""
-    metric_cols = list(METRIC_COLUMNS) + (list(REFERENCE_COLUMNS) if with_reference else [])
+    """The ``metrics.csv`` rows of one block of runs from its chunks' results (every column
+    of :func:`rwp.runs.tables.metrics_columns` that the run table lacks is a measured one)."""
+    metric_cols = [c for c in metrics_columns(with_reference) if c not in block.columns]
     start = int(block["run_id"].iloc[0])
     measured: dict[str, NDArray] = {}
     for result in results:
