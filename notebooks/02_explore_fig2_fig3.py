@@ -112,7 +112,7 @@ def compare_with_results(name: str, metrics: pd.DataFrame) -> None:
     for column, diff in found.items():
         print(
             f"{column}: largest relative difference, in memory against {shown}: "
-            f"{diff:.2g} (the CSV keeps 10 significant digits)"
+            f"{diff:.2g} (the CSV keeps every float exactly)"
         )
 
 

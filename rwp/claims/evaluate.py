@@ -64,6 +64,7 @@ from rwp.claims.reduce import (
     selection_values,
 )
 from rwp.claims.schema import Claim, ClaimsFile, unknown_column
+from rwp.runs import tables
 from rwp.spec.load import SpecLoader, load_merged_data
 from rwp.spec.safe_yaml import load_yaml_file
 
@@ -170,13 +171,20 @@ def _read_csv(path: Path) -> pd.DataFrame:
     return pd.read_csv(path, keep_default_na=True, na_values=[""])
 
 
-#: The trajectories file of a simulation's result folder (the one place that names it).
-TRAJECTORIES_FILE = "trajectories.csv"
+def _read_file(path: Path) -> pd.DataFrame:
+    """A result table: metrics and trajectories through the readers of :mod:`rwp.runs.tables`,
+    any other (an analysis table) as CSV."""
+    if path.name == tables.METRICS_FILE:
+        return tables.read_metrics(path.parent)
+    if path.name in (tables.TRAJECTORIES_FILE, tables.LEGACY_TRAJECTORIES_FILE):
+        return tables.read_trajectories(path.parent)
+    return _read_csv(path)
 
 
 def trajectories_file(folder: Path) -> Path:
-    """Where a result folder keeps its trajectories (it may not exist)."""
-    return Path(folder) / TRAJECTORIES_FILE
+    """Where a result folder keeps its trajectories (it may not exist): the Parquet file of
+    :mod:`rwp.runs.tables`, or the CSV of a folder written before it."""
+    return tables.trajectories_path(folder) or Path(folder) / tables.TRAJECTORIES_FILE
 
 
 class ResultFiles:
@@ -195,13 +203,13 @@ class ResultFiles:
         path = Path(path)
         if path in self._frames:
             return self._frames[path]
-        key = ("csv", path)
+        key = ("file", path)
         if key not in self._cache:
-            self._cache[key] = _read_csv(path)
+            self._cache[key] = _read_file(path)
         return self._cache[key]
 
     def trajectory_rows(self, folder: Path) -> pd.DataFrame:
-        """``trajectories.csv`` joined with the run's ``metrics.csv`` row on ``run_id``."""
+        """The trajectories joined with the run's ``metrics.csv`` row on ``run_id``."""
         key = ("traj", Path(folder))
         if key not in self._cache:
             frame = self.read(Path(folder) / "metrics.csv")

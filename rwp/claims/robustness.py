@@ -8,7 +8,7 @@ each one of these kinds:
 ``reference``
     The continuous-time reference (``rwp.reference``, zero-order hold on the nonlinear
     plant) instead of the Euler model eq. (4): the metrics of each run are computed from its
-    reference trajectory (``x1_ref, x2_ref, u_ref, wheel_speed_ref`` of ``trajectories.csv``),
+    reference trajectory (``x1_ref, x2_ref, u_ref, wheel_speed_ref`` of the trajectories file),
     with the experiment's bands. The reference has the run's N samples; where it does not
     decide within them, the decision-horizon columns keep the Euler run's (documented
     approximation: a 20 s reference would cost more than the whole reproduce).

@@ -3,7 +3,8 @@ is served from it is verified first.
 
 The key is the spec's SHA-256 and the spec as validated (so a change in a spec it
 ``extends`` counts), the code hash, the hashes of the inputs read from other
-experiments and the package versions, all taken from ``provenance.json``. The git commit is
+experiments, the versions of the output formats (``rwp.runs.tables.OUTPUT_FORMATS``) and the
+package versions, all taken from ``provenance.json``. The git commit is
 not part of the key: a commit that changes neither the code nor the spec keeps the results.
 Before a folder is served from the cache, every file listed in its ``manifest.json``
 (``files``: relative name -> SHA-256, written by the runner) must be present with that
@@ -21,7 +22,7 @@ from typing import Any
 from rwp.runs.store import read_manifest, sha256_of
 
 #: Fields of ``provenance.json`` that must match for a cached result to be reused.
-KEY_FIELDS = ("spec_sha256", "spec", "code_hash", "inputs", "packages")
+KEY_FIELDS = ("spec_sha256", "spec", "code_hash", "inputs", "output_formats", "packages")
 
 
 def cache_key(provenance: Mapping[str, Any]) -> dict[str, Any]:

@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any
 
 import rwp
+from rwp.runs.tables import OUTPUT_FORMATS
 
 #: Distributions whose versions are recorded (absent ones are recorded as null).
 PACKAGES = (
@@ -31,6 +32,7 @@ PACKAGES = (
     "numba",
     "dask",
     "distributed",
+    "pyarrow",
 )
 
 #: Paths of the repository whose uncommitted changes make the results "dirty".
@@ -135,6 +137,7 @@ def build_provenance(
         "extends": {display_path(p): sha256_file(p) for p in extends},
         "code_hash": code if code is not None else code_hash(),
         "inputs": dict(sorted(inputs.items())),
+        "output_formats": dict(OUTPUT_FORMATS),
         "rwp_version": rwp.__version__,
         "git": git_state(),
         "python": platform.python_version(),
