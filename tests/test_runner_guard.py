@@ -171,7 +171,7 @@ def test_full_disk_mid_write_is_one_line_and_keeps_the_old_results(tmp_path, mon
     real = store.write_bytes_atomic
 
     def full(path, data):
-        if Path(path).name == "metrics.csv":
+        if Path(path).name == "manifest.json":  # after the tables, streamed in place
             raise OSError(errno.ENOSPC, "No space left on device", str(path))
         real(path, data)
 

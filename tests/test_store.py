@@ -231,7 +231,7 @@ real = store.Staging.write_text
 
 def slow(self, relative, text):
     real(self, relative, text)
-    if relative == "metrics.csv":
+    if relative == "manifest.json":  # after the tables, before provenance.json
         Path(sys.argv[1], f"{self.name}.started").write_text("writing")
         time.sleep(60)
         Path(sys.argv[1], f"{self.name}.went-on").write_text("after the parent died")

@@ -3,6 +3,7 @@ their readers, and the streamed simulation tables against the in-memory computat
 
 from __future__ import annotations
 
+import hashlib
 import json
 
 import numpy as np
@@ -191,10 +192,12 @@ def test_results_of_another_output_format_are_not_served_from_the_cache(tmp_path
     spec.write_text("title: x\n", encoding="utf-8")
     folder = tmp_path / "s"
     folder.mkdir()
-    (folder / "manifest.json").write_text("{}", encoding="utf-8")
     provenance = build_provenance("s", spec, {}, code="c")
     assert provenance["output_formats"] == tables.OUTPUT_FORMATS
     (folder / "provenance.json").write_text(json.dumps(provenance), encoding="utf-8")
+    digest = hashlib.sha256((folder / "provenance.json").read_bytes()).hexdigest()
+    manifest = {"files": {"provenance.json": digest}}
+    (folder / "manifest.json").write_text(json.dumps(manifest), encoding="utf-8")
     assert cache.is_current(folder, provenance)
     monkeypatch.setitem(tables.OUTPUT_FORMATS, "trajectories", "csv-%.10g/0")
     assert not cache.is_current(folder, build_provenance("s", spec, {}, code="c"))

@@ -21,6 +21,7 @@ from __future__ import annotations
 import io
 import json
 import math
+import os
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import IO, Any
@@ -31,6 +32,7 @@ import pandas as pd
 from rwp import controllers
 from rwp.metrics import SUMMARY_COLUMNS
 from rwp.runs.horizon import HORIZON_COLUMNS
+from rwp.runs.store import FILE_MODE
 
 #: ``float_format`` of ``DataFrame.to_csv``: None writes each float in its shortest
 #: round-trip form (``repr``).
@@ -176,6 +178,7 @@ class MetricsWriter:
         if self._handle is not None:
             self._handle.close()
             self._handle = None
+            os.chmod(self.path, FILE_MODE)
 
     def __enter__(self) -> MetricsWriter:
         return self
@@ -235,6 +238,7 @@ class TrajectoryWriter:
         if self._writer is not None:
             self._writer.close()
             self._writer = None
+            os.chmod(self.path, FILE_MODE)
 
     def __enter__(self) -> TrajectoryWriter:
         return self
