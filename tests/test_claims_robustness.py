@@ -61,7 +61,7 @@ def fig3_ref8(tmp_path_factory):
     root = tmp_path_factory.mktemp("robust")
     exp, out = root / "experiments", root / "results"
     exp.mkdir()
-    for name in ("fig3_x0_ref8.yaml", "claims.yaml"):
+    for name in ("fig3_x0_ref8.yaml", "fig3_as_printed.yaml", "claims.yaml"):  # and its base
         shutil.copy(REPO / "experiments" / name, exp / name)
     run_specs([exp / "fig3_x0_ref8.yaml"], out)
     return exp, out

@@ -48,7 +48,9 @@ EXPECTED = Path("tests") / "golden" / "claims_golden.csv"
 #: Names of the cache-key fields in a stale experiment's reason.
 KEY_NAMES = {
     "spec_sha256": "spec",
+    "spec": "spec",
     "code_hash": "code",
+    "output_formats": "output formats",
     "inputs": "inputs",
     "packages": "package versions",
 }
@@ -175,7 +177,7 @@ def _stale_reason(folder: Path, expected: dict[str, Any]) -> str:
     if not isinstance(stored, dict):
         return f"{folder}/provenance.json is not an object; re-run it"
     now, then = cache_key(expected), cache_key(stored)
-    changed = [KEY_NAMES.get(k, k) for k in now if now[k] != then.get(k)]
+    changed = list(dict.fromkeys(KEY_NAMES.get(k, k) for k in now if now[k] != then.get(k)))
     what = ", ".join(changed) if changed else "its results files"
     return f"{what} changed since its results were computed; re-run it (rwp reproduce)"
 
