@@ -15,17 +15,76 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-#: Paper values, stated once: a and b from Section 4 (after ref. [8]); c from ref. [8];
-#: Ts from Appendix 1.
-PAPER_A = 78.4
-PAPER_B = 1.08
-PAPER_C = 198.0
-PAPER_TS = 1e-3
+from rwp import paper
+from rwp.jit import python, scalar
+
+#: Paper values (re-exported from :mod:`rwp.paper`, where they are stated once).
+PAPER_A = paper.A
+PAPER_B = paper.B
+PAPER_C = paper.C
+PAPER_TS = paper.TS
 
 #: Names of the discrete-model variants used by the controllers' internal prediction.
 #: ``"paper"`` is eq. (6); ``"appendix"`` is Appendix 1, line 12, whose first row reads
 #: ``Ts*a*x2 + x1`` instead of ``Ts*x2 + x1``.
 F_VARIANTS = ("paper", "appendix")
+
+#: A state beyond this magnitude (or non-finite) counts as diverged.
+DIVERGENCE_THRESHOLD = 1e6
+
+
+# --------------------------------------------------------------------- scalar equations
+# Each equation once, over floats (compiled by numba) or arrays (``rwp.jit.python``).
+
+
+@scalar
+def rhs(x1, x2, u, a, b):
+    """Eq. (2): ``(x1', x2') = (x2, a sin(x1) - b u)``."""
+    return x2, a * np.sin(x1) - b * u
+
+
+@scalar
+def drift(x1, x2, t1, ts_a):
+    """Drift ``f(x_k)`` of eq. (6): ``(t1 x2 + x1, Ts a sin(x1) + x2)``.
+
+    ``t1 = Ts`` is eq. (6); ``t1 = Ts a`` is Appendix 1, line 12 (see :func:`first_row`).
+    """
+    return t1 * x2 + x1, ts_a * np.sin(x1) + x2
+
+
+@scalar
+def euler_step(x1, x2, u, ts, ts_a, ts_b):
+    """Eq. (4): ``x(k+1) = f(x_k) + g(x_k) u_k`` with ``g = (0, -Ts b)`` (eqs. (5)-(6))."""
+    f1, f2 = drift(x1, x2, ts, ts_a)
+    return f1, f2 - ts_b * u
+
+
+@scalar
+def saturate(u, bound):
+    """``|u| <= bound`` as Appendix 1, lines 18-22 (``inf``: none; NaN passes through)."""
+    return np.minimum(np.maximum(u, -bound), bound)
+
+
+@scalar
+def wheel_step(w, ts_c, u):
+    """Wheel speed under ``theta'' = c u`` (eq. (1)), Euler step: ``w + Ts c u``."""
+    return w + ts_c * u
+
+
+@scalar
+def bounded(n1, n2, u, threshold):
+    """The divergence rule: True while ``|x1|, |x2| <= threshold`` and ``u`` is finite.
+
+    ``threshold`` must be finite (non-finite states then fail the comparison).
+    """
+    return (np.abs(n1) <= threshold) & (np.abs(n2) <= threshold) & (np.abs(u) < np.inf)
+
+
+def first_row(Ts: ArrayLike, a: ArrayLike, variant: str) -> NDArray:
+    """The coefficient ``t1`` of x2 in f's first row: ``Ts`` (eq. (6)) or ``Ts a`` (App. 1)."""
+    if variant not in F_VARIANTS:
+        raise ValueError(f"unknown f variant {variant!r}; expected one of {F_VARIANTS}")
+    return np.asarray(Ts * a if variant == "appendix" else Ts, dtype=float)
 
 
 @dataclass(frozen=True)
@@ -68,28 +127,26 @@ class Plant:
 
 
 def continuous_rhs(x: ArrayLike, u: ArrayLike, a: ArrayLike, b: ArrayLike) -> NDArray:
-    """Right-hand side of eq. (2): ``x1' = x2``, ``x2' = a sin(x1) - b u``.
+    """:func:`rhs` (eq. (2)) on states of shape ``(..., 2)``.
 
     Eq. (1) prints the first row as ``phi' = a sin(phi) - b u``; with ``x2 = x1'`` eq. (2)
     makes it a second-order equation, which is what is implemented.
     """
     x = np.asarray(x, dtype=float)
-    x1, x2 = x[..., 0], x[..., 1]
-    return np.stack([x2 + 0.0 * x1, a * np.sin(x1) - b * np.asarray(u, dtype=float)], axis=-1)
+    d1, d2 = python(rhs)(x[..., 0], x[..., 1], np.asarray(u, dtype=float), a, b)
+    return np.stack(np.broadcast_arrays(d1, d2), axis=-1)
 
 
 def discrete_f(x: ArrayLike, a: ArrayLike, Ts: ArrayLike, variant: str = "paper") -> NDArray:
-    """Drift ``f(x_k)`` of eq. (6), or of Appendix 1 line 12 with ``variant="appendix"``.
+    """:func:`drift` of eq. (6), or of Appendix 1 line 12 with ``variant="appendix"``.
 
     ``paper``:    f = [Ts x2 + x1,   Ts a sin(x1) + x2]
     ``appendix``: f = [Ts a x2 + x1, Ts a sin(x1) + x2]
     """
     x = np.asarray(x, dtype=float)
-    x1, x2 = x[..., 0], x[..., 1]
-    if variant not in F_VARIANTS:
-        raise ValueError(f"unknown f variant {variant!r}; expected one of {F_VARIANTS}")
-    first_gain = Ts * a if variant == "appendix" else Ts
-    return np.stack([first_gain * x2 + x1, Ts * a * np.sin(x1) + x2], axis=-1)
+    t1 = first_row(Ts, a, variant)
+    f1, f2 = python(drift)(x[..., 0], x[..., 1], t1, Ts * a)
+    return np.stack(np.broadcast_arrays(f1, f2), axis=-1)
 
 
 def discrete_g(x: ArrayLike, b: ArrayLike, Ts: ArrayLike) -> NDArray:
@@ -101,10 +158,12 @@ def discrete_g(x: ArrayLike, b: ArrayLike, Ts: ArrayLike) -> NDArray:
 
 
 def discrete_step(x: ArrayLike, u: ArrayLike, a: ArrayLike, b: ArrayLike, Ts: ArrayLike) -> NDArray:
-    """One step of the Euler model eq. (4): ``x(k+1) = f(x_k) + g(x_k) u_k`` (eq. (5))."""
-    f = discrete_f(x, a, Ts, "paper")
-    g = discrete_g(x, b, Ts)
-    return f + g * np.asarray(u, dtype=float)[..., None]
+    """:func:`euler_step`, eq. (4), on states of shape ``(..., 2)``."""
+    x = np.asarray(x, dtype=float)
+    Ts = np.asarray(Ts, dtype=float)
+    n1, n2 = python(euler_step)(x[..., 0], x[..., 1], np.asarray(u, dtype=float), Ts, Ts * a,
+                                Ts * b)  # fmt: skip
+    return np.stack(np.broadcast_arrays(n1, n2), axis=-1)
 
 
 def linearised(plant: Plant) -> tuple[NDArray, NDArray, NDArray, NDArray]:

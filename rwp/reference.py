@@ -33,7 +33,7 @@ components, which would let one run's local error exceed the stated tolerance by
 
 Over one sample interval under the hold, the flow is computed by ``scipy.integrate.DOP853``
 stepped directly (``integrator="scipy"``) or, where numba is installed (``"auto"``, the
-default), by the same algorithm compiled (``rwp.fast_kernels.zoh_dop853``: scipy's tableau,
+default), by the same algorithm compiled (``rwp.sim.zoh_kernel.zoh_dop853``: scipy's tableau,
 error estimate and step-size control; equal to scipy's to rounding). The per-call overhead of
 the scipy solver object, about 0.1 ms per interval, was most of the reference's cost.
 
@@ -51,10 +51,16 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.integrate import BDF, DOP853, LSODA, RK23, RK45, Radau, solve_ivp
 
 from rwp import controllers
-from rwp.fast import fast_kernels
+from rwp.jit import python
 from rwp.metrics import Band, overshoot_pct, settling_time
-from rwp.model import Plant
-from rwp.simulate import DIVERGENCE_THRESHOLD, Trajectories, _batch, plant_batch
+from rwp.model import DIVERGENCE_THRESHOLD, Plant, saturate
+from rwp.model import rhs as plant_rhs
+from rwp.sim.batch import K_A, K_B, K_C, K_TS, K_U, K_W0, Batch, Trajectories, prepare
+
+try:  # the compiled DOP853 needs numba; without it scipy's solver is stepped
+    from rwp.sim import zoh_kernel
+except ImportError:  # pragma: no cover - exercised only where numba is missing
+    zoh_kernel = None
 
 DEFAULT_RTOL = 1e-10
 DEFAULT_ATOL = 1e-12
@@ -82,23 +88,24 @@ def make_control(
     """A registry law as ``control(idx, x1, x2) -> u`` over a subset ``idx`` of ``n`` runs.
 
     Parameters and options are resolved (and ``prepare`` run) exactly as in
-    :func:`rwp.simulate.simulate`; ``model`` holds the design ``a, b, Ts`` per run.
+    :func:`rwp.sim.simulate`; ``model`` holds the design ``a, b, Ts`` per run.
     """
     definition = controllers.get(controller)
     opts = definition.resolve_options(options)
-    p = definition.resolve_params(params, n)
-    if definition.prepare is not None:
-        p = definition.prepare(p, model, **opts)
-    subset = _Subsets(
-        {**{f"p.{k}": v for k, v in p.items()}, **{f"m.{k}": v for k, v in model.items()}}, n
-    )
+    P = definition.pack(definition.resolve_params(params, n), model, opts).reshape(n, -1)
+    return control_of(definition.kernel, P)
+
+
+def control_of(kernel: Callable[..., float], P: NDArray) -> Control:
+    """``control(idx, x1, x2)``: the Python source of a scalar law on the runs ``idx`` of a
+    batch whose constants are ``P`` ``(runs, k)``."""
+    law = python(kernel)
+    subset = _Subsets({"P": P}, P.shape[0])
 
     def control(idx: NDArray, x1: NDArray, x2: NDArray) -> NDArray:
-        sub = subset(idx)
-        sub_p = {key: sub[f"p.{key}"] for key in p}
-        sub_m = {key: sub[f"m.{key}"] for key in model}
         with np.errstate(all="ignore"):
-            return np.asarray(definition.law(x1, x2, sub_p, sub_m, **opts), dtype=float)
+            u = law(x1, x2, subset(idx)["P"].T)
+        return np.broadcast_to(np.asarray(u, dtype=float), np.shape(x1))
 
     return control
 
@@ -161,30 +168,6 @@ def combine_controls(controls: list[Control], group: ArrayLike) -> Control:
     return control
 
 
-def _design_model(
-    pl: Mapping[str, NDArray], design: Mapping[str, ArrayLike] | None, n: int
-) -> dict[str, NDArray]:
-    model = {k: pl[k] for k in ("a", "b", "Ts")}
-    for key, value in (design or {}).items():
-        if key not in model:
-            raise ValueError(f"design: unknown model constant {key!r}; allowed a, b, Ts")
-        model[key] = _batch(value, n, f"design.{key}")
-    return model
-
-
-def _x0_batch(x0: ArrayLike) -> NDArray:
-    x0 = np.atleast_2d(np.asarray(x0, dtype=float))
-    if x0.ndim != 2 or x0.shape[-1] != 2:
-        raise ValueError(f"x0 must have shape (runs, 2), got {x0.shape}")
-    return x0
-
-
-def _check_n(n_samples: int) -> int:
-    if int(n_samples) != n_samples or n_samples < 1:
-        raise ValueError(f"n_samples must be a positive integer, got {n_samples!r}")
-    return int(n_samples)
-
-
 def zoh_interval(
     x1: NDArray,
     x2: NDArray,
@@ -204,7 +187,7 @@ def zoh_interval(
     system. Returns ``(x1, x2, ok)``; ``ok`` is False for runs whose integration failed
     (each run is retried alone when the batch fails, so one bad run does not spoil others).
     ``integrator``: ``"scipy"`` steps ``scipy.integrate``'s solver ``method``; ``"compiled"``
-    runs :func:`rwp.fast_kernels.zoh_dop853` (``method`` DOP853 only; needs numba);
+    runs :func:`rwp.sim.zoh_kernel.zoh_dop853` (``method`` DOP853 only; needs numba);
     ``"auto"`` = compiled where it applies, else scipy.
     """
     if integrator not in INTEGRATORS:
@@ -215,7 +198,7 @@ def zoh_interval(
         ts_a, ts_bu = Ts * a, Ts * b * u
     compiled = _use_compiled(integrator, method, rtol / scale)
     if compiled:
-        y, ok = fast_kernels.zoh_dop853(
+        y, ok = zoh_kernel.zoh_dop853(
             np.concatenate([x1, x2]), np.ascontiguousarray(Ts, dtype=float),
             np.ascontiguousarray(ts_a, dtype=float), np.ascontiguousarray(ts_bu, dtype=float),
             rtol / scale, atol / scale, *_DOP853_TABLEAU,
@@ -225,7 +208,8 @@ def zoh_interval(
         return _one_by_one(x1, x2, u, a, b, Ts, rtol, atol, method, integrator)
 
     def rhs(_tau: float, y: NDArray) -> NDArray:
-        return np.concatenate((Ts * y[m:], ts_a * np.sin(y[:m]) - ts_bu))
+        d1, d2 = python(plant_rhs)(y[:m], y[m:], ts_bu, ts_a, 1.0)  # eq. (2) in tau = t / Ts
+        return np.concatenate((Ts * d1, d2))
 
     with np.errstate(all="ignore"):
         # the stepping loop of solve_ivp without its per-call set-up and output assembly
@@ -258,7 +242,7 @@ def _use_compiled(integrator: str, method: str, rtol: float) -> bool:
     100 machine epsilons to that floor with a warning; such calls are left to scipy)."""
     if integrator == "scipy":
         return False
-    usable = fast_kernels is not None and method == "DOP853"
+    usable = zoh_kernel is not None and method == "DOP853"
     if integrator == "compiled" and not usable:
         raise ValueError("integrator 'compiled' needs numba and method 'DOP853'")
     return usable and rtol >= 100 * np.finfo(float).eps
@@ -316,7 +300,7 @@ def sampled_reference(
         if alive.size == 0:
             break
         s1, s2 = x1[alive, k], x2[alive, k]
-        uk = np.clip(control(alive, s1, s2), -bound[alive], bound[alive])
+        uk = python(saturate)(control(alive, s1, s2), bound[alive])
         u[alive, k] = uk
         more = n_each[alive] > k + 1
         if more.all():
@@ -423,28 +407,33 @@ def simulate_reference(
     -------
     rwp.simulate.Trajectories
     """
-    n_samples = _check_n(n_samples)
-    x0 = _x0_batch(x0)
-    n = x0.shape[0]
-    pl = plant_batch(plant if plant is not None else Plant(), n)
-    model = _design_model(pl, design, n)
-    control = make_control(controller, n, params=params, options=options, model=model)
-    bound = _batch(u_bound, n, "u_bound")
-    if np.any(~(bound > 0)):
-        raise ValueError("u_bound must be positive (inf for none)")
-    return sampled_reference(
-        control,
-        x0,
-        n_samples,
-        pl,
-        bound,
-        _batch(wheel_speed0, n, "wheel_speed0"),
-        rtol=rtol,
-        atol=atol,
-        method=method,
+    batch = prepare(
+        controller, x0, n_samples, params=params, options=options, plant=plant,
+        design=design, u_bound=u_bound, wheel_speed0=wheel_speed0,
         divergence_threshold=divergence_threshold,
-        integrator=integrator,
-    )
+    )  # fmt: skip
+    return reference_of_batch(batch, rtol=rtol, atol=atol, method=method, integrator=integrator)
+
+
+def _plant_of(batch: Batch) -> dict[str, NDArray]:
+    K = batch.K
+    return {"a": K[:, K_A], "b": K[:, K_B], "c": K[:, K_C], "Ts": K[:, K_TS]}
+
+
+def reference_of_batch(
+    batch: Batch,
+    *,
+    rtol: float = DEFAULT_RTOL,
+    atol: float = DEFAULT_ATOL,
+    method: str = DEFAULT_METHOD,
+    integrator: str = "auto",
+) -> Trajectories:
+    """:func:`simulate_reference` of a validated batch (``rwp.sim.simulate(method="zoh")``)."""
+    return sampled_reference(
+        control_of(batch.law.kernel, batch.P), batch.x0, batch.n_samples, _plant_of(batch),
+        batch.K[:, K_U].copy(), batch.K[:, K_W0].copy(), rtol=rtol, atol=atol, method=method,
+        divergence_threshold=batch.threshold, integrator=integrator,
+    )  # fmt: skip
 
 
 def simulate_continuous_law(
@@ -475,19 +464,30 @@ def simulate_continuous_law(
 
     Parameters and return value as in :func:`simulate_reference`.
     """
-    n_samples = _check_n(n_samples)
     definition = controllers.get(controller)
     opts = dict(options or {})
     if "scaling" in definition.options and "scaling" not in opts:
         opts["scaling"] = "ref8"
-    x0 = _x0_batch(x0)
-    n = x0.shape[0]
-    pl = plant_batch(plant if plant is not None else Plant(), n)
-    model = _design_model(pl, design, n)
-    control = make_control(controller, n, params=params, options=opts, model=model)
-    bound = _batch(u_bound, n, "u_bound")
-    if np.any(~(bound > 0)):
-        raise ValueError("u_bound must be positive (inf for none)")
+    batch = prepare(
+        definition, x0, n_samples, params=params, options=opts, plant=plant, design=design,
+        u_bound=u_bound, wheel_speed0=wheel_speed0, divergence_threshold=divergence_threshold,
+    )  # fmt: skip
+    return continuous_of_batch(batch, rtol=rtol, atol=atol, method=method)
+
+
+def continuous_of_batch(
+    batch: Batch,
+    *,
+    rtol: float = DEFAULT_RTOL,
+    atol: float = DEFAULT_ATOL,
+    method: str = DEFAULT_METHOD,
+) -> Trajectories:
+    """:func:`simulate_continuous_law` of a validated batch (``method="continuous"``)."""
+    control = control_of(batch.law.kernel, batch.P)
+    x0, n_samples, n = batch.x0, batch.n_samples, batch.n_runs
+    divergence_threshold = batch.threshold
+    pl = _plant_of(batch)
+    bound = batch.K[:, K_U].copy()
     a, b, c, Ts = pl["a"], pl["b"], pl["c"], pl["Ts"]
     x1 = np.full((n, n_samples), np.nan)
     x2 = np.full((n, n_samples), np.nan)
@@ -495,7 +495,7 @@ def simulate_continuous_law(
     diverged = ~np.isfinite(x0).all(axis=1)
     diverged_at = np.where(diverged, 0, -1)
     alive = np.flatnonzero(~diverged)
-    y0 = np.concatenate([x0[alive, 0], x0[alive, 1], _batch(wheel_speed0, n, "w0")[alive]])
+    y0 = np.concatenate([x0[alive, 0], x0[alive, 1], batch.K[alive, K_W0]])
     tau0 = 0.0
     while alive.size and tau0 <= n_samples - 1:
         m = alive.size
@@ -503,10 +503,9 @@ def simulate_continuous_law(
         idx = alive
 
         def rhs(_tau, y, aa=aa, bb=bb, cc=cc, tt=tt, uu=uu, idx=idx, m=m):
-            uk = np.clip(control(idx, y[:m], y[m : 2 * m]), -uu, uu)
-            return np.concatenate(
-                [tt * y[m : 2 * m], tt * (aa * np.sin(y[:m]) - bb * uk), tt * cc * uk]
-            )
+            uk = python(saturate)(control(idx, y[:m], y[m : 2 * m]), uu)
+            d1, d2 = python(plant_rhs)(y[:m], y[m : 2 * m], uk, aa, bb)
+            return np.concatenate([tt * d1, tt * d2, tt * cc * uk])
 
         def blow_up(_tau, y, m=m):
             return divergence_threshold - np.max(np.abs(y[: 2 * m]))
@@ -560,7 +559,7 @@ def simulate_continuous_law(
     for k in range(n_samples):
         r = rows[ok[rows, k]]
         if r.size:
-            u[r, k] = np.clip(control(r, x1[r, k], x2[r, k]), -bound[r], bound[r])
+            u[r, k] = python(saturate)(control(r, x1[r, k], x2[r, k]), bound[r])
     return Trajectories(
         x1=x1,
         x2=x2,

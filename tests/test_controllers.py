@@ -244,14 +244,14 @@ def test_lqr_prepare_groups_per_run_parameters():
     n = 4
     p = d.resolve_params({"q1": [1e4, 1e3, 1e4, 1e3]}, n)
     model = _model(**PAPER, n=n)
-    prepared = d.prepare(p, model)
+    K1, K2 = d.prepare(p, model)
     for i, q1 in enumerate([1e4, 1e3, 1e4, 1e3]):
         K = lqr_gain(78.4, 1.08, 1e-3, q1, 1e2, 1.0)
-        assert prepared["K1"][i] == pytest.approx(K[0], rel=1e-12)
-        assert prepared["K2"][i] == pytest.approx(K[1], rel=1e-12)
+        assert K1[i] == pytest.approx(K[0], rel=1e-12)
+        assert K2[i] == pytest.approx(K[1], rel=1e-12)
     x1, x2 = np.full(n, 0.1), np.full(n, -0.2)
-    u = d.law(x1, x2, prepared, model)
-    np.testing.assert_allclose(u, -(prepared["K1"] * 0.1 - prepared["K2"] * 0.2), rtol=1e-14)
+    u = d.law(x1, x2, p, model)
+    np.testing.assert_allclose(u, -(K1 * 0.1 - K2 * 0.2), rtol=1e-14)
 
 
 # ---------------------------------------------------------------- registry
@@ -289,7 +289,7 @@ def test_parameter_shape_mismatch_names_the_parameter():
 
 def test_duplicate_registration_refused():
     existing = controllers.get("ioc")
-    clone = ControllerDef(name="ioc", law=existing.law, defaults={})
+    clone = ControllerDef(name="ioc", kernel=existing.kernel, prepare=existing.prepare, defaults={})
     with pytest.raises(ValueError, match="already registered"):
         register(clone)
     assert controllers.get("ioc") is existing
@@ -297,9 +297,9 @@ def test_duplicate_registration_refused():
 
 def test_laws_called_directly_refuse_unknown_options():
     x, p = np.array([0.1]), {"q21": np.array([1.0]), "q22": np.array([1.0])}
-    with pytest.raises(ValueError, match="f variant"):
+    with pytest.raises(ValueError, match="f.variant"):
         ioc_closed_law(x, x, p, _model(**PAPER, n=1), f_variant="typo")
-    with pytest.raises(ValueError, match="f variant"):
+    with pytest.raises(ValueError, match="f.variant"):
         ioc_general_law(x, x, {**p, "q11": x, "q12": x}, _model(**PAPER, n=1), f_variant="typo")
     with pytest.raises(ValueError, match="scaling"):
         lyapunov_law(x, x, {"k1": x, "k2": x}, _model(**PAPER, n=1), scaling="typo")

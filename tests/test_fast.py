@@ -1,16 +1,20 @@
-"""rwp.fast: gain forms of every law, and agreement of the numba and numpy paths with
-rwp.simulate.simulate and rwp.metrics.summarise (to rounding), divergence and saturation
-included."""
+"""rwp.fast / rwp.sim: every law's compiled kernel equals its Python source on arrays, and
+the numba and numpy paths agree with rwp.simulate.simulate and rwp.metrics.summarise
+(bit for bit), divergence and saturation included."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from rwp import controllers, fast, fast_numpy
-from rwp.fast_gains import GAINS, gains_for
+from rwp import controllers, fast
+from rwp.jit import python
 from rwp.metrics import Band, summarise
+from rwp.sim import stream
 from rwp.simulate import simulate
+
+if fast.HAVE_NUMBA:
+    from rwp.sim import euler_numba
 
 BACKENDS = ["numpy", *(["numba"] if fast.HAVE_NUMBA else [])]
 RTOL = 1e-12
@@ -38,16 +42,6 @@ def _close(x, y, rtol=RTOL):
 # ----------------------------------------------------------------------------- gains
 
 
-def test_gains_registry_covers_every_registered_law():
-    missing = set(controllers.names()) - set(GAINS)
-    assert not missing, f"laws without a gain form in rwp.fast_gains.GAINS: {sorted(missing)}"
-
-
-def test_unknown_law_gains_error_is_clear():
-    with pytest.raises(KeyError, match="no gain form"):
-        gains_for("no_such_law")
-
-
 def _option_sets(name):
     d = controllers.get(name)
     if not d.options:
@@ -59,27 +53,27 @@ def _option_sets(name):
 LAW_CASES = [(name, opts) for name in controllers.names() for opts in _option_sets(name)]
 
 
+@pytest.mark.skipif(not fast.HAVE_NUMBA, reason="numba not installed")
 @pytest.mark.parametrize(("name", "opts"), LAW_CASES, ids=[f"{n}-{o}" for n, o in LAW_CASES])
-def test_gain_form_reproduces_the_law(name, opts):
+def test_compiled_law_equals_its_python_source_on_arrays(name, opts):
+    """One source: the compiled scalar law and its Python source on arrays agree exactly."""
     rng = np.random.default_rng(7)
     n = 400
     d = controllers.get(name)
     params = {k: v * rng.uniform(0.5, 2.0, n) for k, v in d.defaults.items()}
-    p = d.resolve_params(params, n)
     model = {
         "a": rng.uniform(50, 100, n),
         "b": rng.uniform(0.5, 2.0, n),
         "Ts": rng.choice([1e-4, 1e-3, 1e-2], n),
     }
-    if d.prepare is not None:
-        p = d.prepare(p, model, **opts)
+    P = d.pack(d.resolve_params(params, n), model, d.resolve_options(opts))
     x1 = rng.uniform(-3, 3, n)
     x2 = rng.uniform(-20, 20, n)
-    expected = d.law(x1, x2, p, model, **opts)
-    g1, g2, g3 = gains_for(name)(p, model, **opts)
-    got = g1 * x1 + g2 * x2 + g3 * np.sin(x1)
-    terms = np.abs(g1 * x1) + np.abs(g2 * x2) + np.abs(g3)
-    np.testing.assert_array_less(np.abs(got - expected), 1e-13 * terms)
+    on_arrays = python(d.kernel)(x1, x2, P.T)
+    compiled = np.array([d.kernel(x1[i], x2[i], P[i]) for i in range(n)])
+    np.testing.assert_array_equal(compiled, on_arrays)
+    np.testing.assert_array_equal(d.law(x1, x2, d.resolve_params(params, n), model, **opts),
+                                  on_arrays)  # fmt: skip
 
 
 # ----------------------------------------------------------------------------- simulation
@@ -189,13 +183,14 @@ def test_cases_exercise_divergence_and_saturation():
 @pytest.mark.skipif(not fast.HAVE_NUMBA, reason="numba not installed")
 @pytest.mark.parametrize("case", sorted(SIM_CASES | SENSITIVE_CASES))
 def test_numba_and_numpy_paths_agree(case):
-    """Both paths do the same IEEE operations in the same order (sin from libm / numpy)."""
+    """Both paths do the same IEEE operations in the same order (sin from libm / numpy):
+    equal bit for bit, the rounding-sensitive loops included."""
     controller, x0, kw = _sim_kwargs(case)
     a = fast.simulate_fast(controller, x0, 1000, backend="numba", **kw)
     b = fast.simulate_fast(controller, x0, 1000, backend="numpy", **kw)
     np.testing.assert_array_equal(a.diverged_at, b.diverged_at)
     for key in ("x1", "x2", "u", "wheel_speed"):
-        _close(getattr(a, key), getattr(b, key), rtol=1e-14)
+        np.testing.assert_array_equal(getattr(a, key), getattr(b, key), err_msg=key)
 
 
 @pytest.mark.skipif(not fast.HAVE_NUMBA, reason="numba not installed")
@@ -205,9 +200,9 @@ def test_serial_and_parallel_kernels_agree(monkeypatch, serial_below):
     x0 = np.repeat(x0, 50, axis=0)
     kw["u_bound"] = np.repeat(kw["u_bound"], 50)
     ref = simulate(controller, x0, 300, **kw)
-    monkeypatch.setattr(fast.fast_kernels, "SERIAL_BELOW", serial_below)
+    monkeypatch.setattr(euler_numba, "SERIAL_BELOW", serial_below)
     got = fast.simulate_fast(controller, x0, 300, backend="numba", **kw)
-    _close(got.x1, ref.x1)
+    np.testing.assert_array_equal(got.x1, ref.x1)
     m = fast.simulate_metrics(controller, x0, 300, backend="numba", **kw)
     np.testing.assert_array_equal(m["settling_samples"], summarise(ref)["settling_samples"])
 
@@ -281,7 +276,7 @@ def test_several_bands_agree_across_backends(monkeypatch, serial_below):
     controller, x0, kw = _sim_kwargs("ioc-saturated")
     x0 = np.repeat(x0, 40, axis=0)
     kw["u_bound"] = np.repeat(kw["u_bound"], 40)
-    monkeypatch.setattr(fast.fast_kernels, "SERIAL_BELOW", serial_below)
+    monkeypatch.setattr(euler_numba, "SERIAL_BELOW", serial_below)
     a = fast.simulate_metrics_bands(controller, x0, 400, bands=ALL_BANDS, backend="numba", **kw)
     b = fast.simulate_metrics_bands(controller, x0, 400, bands=ALL_BANDS, backend="numpy", **kw)
     for ma, mb in zip(a, b, strict=True):
@@ -300,7 +295,7 @@ def test_no_band_is_refused():
 def test_numpy_metrics_chunking_does_not_change_results(monkeypatch):
     controller, x0, kw = _sim_kwargs("nonfinite-and-threshold")
     whole = fast.simulate_metrics(controller, x0, 400, backend="numpy", **kw)
-    monkeypatch.setattr(fast_numpy, "CHUNK_SAMPLES", 400 * 2)  # two runs per chunk
+    monkeypatch.setattr(stream, "CHUNK_SAMPLES", 400 * 2)  # two runs per chunk
     chunked = fast.simulate_metrics(controller, x0, 400, backend="numpy", **kw)
     for key, value in whole.items():
         np.testing.assert_array_equal(chunked[key], value, err_msg=key)
@@ -346,18 +341,17 @@ def test_warm_compiles_the_kernels_the_simulators_call(monkeypatch):
     if not fast.HAVE_NUMBA:
         assert fast.warm() is False
         return
-    from rwp import fast_kernels
+    from rwp.sim import euler_numba, zoh_kernel
 
+    names = ("trajectories", "trajectories_serial", "metrics", "metrics_serial")
     called = set()
-    for name in ("trajectories_kernel", "trajectories_kernel_serial", "metrics_kernel",
-                 "metrics_kernel_serial", "zoh_dop853"):  # fmt: skip
-        kernel = getattr(fast_kernels, name)
+    for module, name in [*((euler_numba, n) for n in names), (zoh_kernel, "zoh_dop853")]:
+        kernel = getattr(module, name)
 
         def spy(*args, _kernel=kernel, _name=name):
             called.add(_name)
             return _kernel(*args)
 
-        monkeypatch.setattr(fast_kernels, name, spy)
+        monkeypatch.setattr(module, name, spy)
     assert fast.warm() is True
-    assert called == {"trajectories_kernel", "trajectories_kernel_serial", "metrics_kernel",
-                      "metrics_kernel_serial", "zoh_dop853"}  # fmt: skip
+    assert called == {*names, "zoh_dop853"}

@@ -10,7 +10,9 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from rwp import paper
 from rwp.controllers.registry import ControllerDef, Params, register
+from rwp.jit import scalar
 
 SCALINGS = ("printed", "ref8")
 
@@ -24,31 +26,53 @@ _SCALE = {
 
 def _scale(model: Params, scaling: str) -> NDArray:
     try:
-        return _SCALE[scaling](model)
+        return np.asarray(_SCALE[scaling](model), dtype=float)
     except KeyError:
         raise ValueError(f"unknown scaling {scaling!r}; expected one of {SCALINGS}") from None
 
 
-def lyapunov_law(x1: NDArray, x2: NDArray, p: Params, model: Params, scaling: str) -> NDArray:
-    """Eq. (34): ``u = (1/(Ts b)) (k1 x1 + k2 x2 + 2 a sin x1)`` (``1/b`` with ``ref8``)."""
-    return _scale(model, scaling) * (p["k1"] * x1 + p["k2"] * x2 + 2.0 * model["a"] * np.sin(x1))
+@scalar
+def lyapunov34(x1, x2, p):
+    """Eq. (34): ``u = s (k1 x1 + k2 x2 + 2 a sin x1)``; ``p = (s, k1, k2, a)``."""
+    return p[0] * (p[1] * x1 + p[2] * x2 + 2.0 * p[3] * np.sin(x1))
 
 
-def idapbc_law(x1: NDArray, x2: NDArray, p: Params, model: Params, scaling: str) -> NDArray:
-    """Eq. (35): ``u = (1/(Ts b)) (-j1 alpha x1 + r2 x2 + a sin x1)`` (``1/b`` with ``ref8``).
+@scalar
+def idapbc35(x1, x2, p):
+    """Eq. (35): ``u = s (-j1 alpha x1 + r2 x2 + a sin x1)``; ``p = (s, -j1 alpha, r2, a)``.
 
     The paper numbers this equation "(30)" where it is printed; it is cited as (35).
     """
-    return _scale(model, scaling) * (
-        -p["j1"] * p["alpha"] * x1 + p["r2"] * x2 + model["a"] * np.sin(x1)
-    )
+    return p[0] * (p[1] * x1 + p[2] * x2 + p[3] * np.sin(x1))
+
+
+def lyapunov_prepare(p: Params, model: Params, scaling: str = "printed") -> tuple[NDArray, ...]:
+    """``P`` of :func:`lyapunov34`: ``s = 1/(Ts b)`` (printed) or ``1/b`` (ref. [8])."""
+    return _scale(model, scaling), p["k1"], p["k2"], model["a"]
+
+
+def idapbc_prepare(p: Params, model: Params, scaling: str = "printed") -> tuple[NDArray, ...]:
+    """``P`` of :func:`idapbc35`."""
+    return _scale(model, scaling), -p["j1"] * p["alpha"], p["r2"], model["a"]
+
+
+def lyapunov_law(x1: NDArray, x2: NDArray, p: Params, model: Params, scaling: str) -> NDArray:
+    """Eq. (34) on arrays (see :func:`lyapunov34`)."""
+    return LYAPUNOV.law(x1, x2, p, model, scaling=scaling)
+
+
+def idapbc_law(x1: NDArray, x2: NDArray, p: Params, model: Params, scaling: str) -> NDArray:
+    """Eq. (35) on arrays (see :func:`idapbc35`)."""
+    return IDAPBC.law(x1, x2, p, model, scaling=scaling)
 
 
 LYAPUNOV = register(
     ControllerDef(
         name="lyapunov",
-        law=lyapunov_law,
-        defaults={"k1": 3500.0, "k2": 135.0},
+        kernel=lyapunov34,
+        prepare=lyapunov_prepare,
+        defaults=dict(paper.LYAPUNOV_GAINS),
+        units={"k1": "rad/s^2 per rad", "k2": "rad/s^2 per rad/s"},
         options={"scaling": SCALINGS},
         equation="Eq. (34)",
         description="Lyapunov-based control of ref. [8]",
@@ -58,8 +82,10 @@ LYAPUNOV = register(
 IDAPBC = register(
     ControllerDef(
         name="idapbc",
-        law=idapbc_law,
-        defaults={"j1": -1.0, "alpha": 3500.0, "r2": 135.0},
+        kernel=idapbc35,
+        prepare=idapbc_prepare,
+        defaults=dict(paper.IDAPBC_GAINS),
+        units={"j1": "1", "alpha": "rad/s^2 per rad", "r2": "rad/s^2 per rad/s"},
         options={"scaling": SCALINGS},
         equation="Eq. (35)",
         description="IDA-PBC of ref. [14]",

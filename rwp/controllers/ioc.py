@@ -5,17 +5,66 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from rwp import paper
 from rwp.controllers.registry import ControllerDef, Params, register
-from rwp.model import F_VARIANTS, discrete_f, discrete_g
+from rwp.jit import python, scalar
+from rwp.model import F_VARIANTS, drift, first_row
 
-#: Appendix 1, line 9: ``Q = [12e3, 2e4; 32e6, 12e5]`` (row-major; not symmetric).
-APPENDIX_Q = ((12e3, 2e4), (32e6, 12e5))
+#: Appendix 1, line 9 (see :mod:`rwp.paper`).
+APPENDIX_Q = paper.APPENDIX_Q
+
+
+@scalar
+def ioc_beta(f1, f2, g1, g2, q11, q12, q21, q22):
+    """Eqs. (8)-(11) for two states and one input: ``u = beta(x) = -(1 + j)^-1 h``.
+
+    ``h = g^T Q f`` (8a), ``j = 1/2 g^T Q g`` (8b), any (not necessarily symmetric) ``Q``.
+    """
+    h = g1 * (q11 * f1 + q12 * f2) + g2 * (q21 * f1 + q22 * f2)
+    j = 0.5 * (g1 * (q11 * g1 + q12 * g2) + g2 * (q21 * g1 + q22 * g2))
+    return -h / (1.0 + j)
+
+
+@scalar
+def ioc_general_kernel(x1, x2, p):
+    """Eqs. (8)-(11) on the RWP model eq. (6): ``p = (q11, q12, q21, q22, t1, Ts a, Ts b)``."""
+    f1, f2 = drift(x1, x2, p[4], p[5])
+    return ioc_beta(f1, f2, 0.0, -p[6], p[0], p[1], p[2], p[3])
+
+
+@scalar
+def ioc33(x1, x2, p):
+    """Eq. (33): ``u = Ts b (q21 f1 + q22 f2) / (1 + q22 (Ts b)^2 / 2)``.
+
+    ``p = (q21, q22, t1, Ts a, Ts b, 1 + q22 (Ts b)^2 / 2)``; ``(f1, f2)`` is eq. (6)'s drift
+    (``t1 = Ts``) or Appendix 1's (``t1 = Ts a``). Only q21 and q22 enter: since
+    ``g = [0, -Ts b]``, the first row of Q is multiplied by zero.
+    """
+    f1, f2 = drift(x1, x2, p[2], p[3])
+    return p[4] * (p[0] * f1 + p[1] * f2) / p[5]
+
+
+def ioc_prepare(p: Params, model: Params, f_variant: str = "paper") -> tuple[NDArray, ...]:
+    """``P`` of :func:`ioc33`."""
+    a, b, Ts = model["a"], model["b"], model["Ts"]
+    tb = Ts * b
+    q22 = p["q22"]
+    return p["q21"], q22, first_row(Ts, a, f_variant), Ts * a, tb, 1.0 + 0.5 * q22 * tb * tb
+
+
+def ioc_general_prepare(p: Params, model: Params, f_variant: str = "paper") -> tuple[NDArray, ...]:
+    """``P`` of :func:`ioc_general_kernel`."""
+    a, b, Ts = model["a"], model["b"], model["Ts"]
+    t1 = first_row(Ts, a, f_variant)
+    return p["q11"], p["q12"], p["q21"], p["q22"], t1, Ts * a, Ts * b
 
 
 def ioc_general(f: ArrayLike, g: ArrayLike, Q: ArrayLike) -> NDArray:
     """Inverse optimal control for any control-affine discrete model, eqs. (8)-(11).
 
-    ``h = g^T Q f`` (8a), ``j = 1/2 g^T Q g`` (8b), ``u = beta(x) = -(I + j)^-1 h`` (11).
+    ``h = g^T Q f`` (8a), ``j = 1/2 g^T Q g`` (8b), ``u = beta(x) = -(I + j)^-1 h`` (11), for
+    ``n`` states and ``m`` inputs (the RWP's two states and one input use :func:`ioc_beta`,
+    which this equals there; this matrix form serves models of other sizes).
 
     Parameters
     ----------
@@ -41,32 +90,21 @@ def ioc_general(f: ArrayLike, g: ArrayLike, Q: ArrayLike) -> NDArray:
     return -np.linalg.solve(eye + j, h)[..., 0]
 
 
-def _q_matrix(p: Params) -> NDArray:
-    return np.stack([np.stack([p["q11"], p["q12"]], -1), np.stack([p["q21"], p["q22"]], -1)], -2)
+def beta_2x1(f: ArrayLike, g: ArrayLike, Q: ArrayLike) -> NDArray:
+    """:func:`ioc_beta` on arrays: ``f``, ``g`` of shape ``(..., 2)``, ``Q`` ``(2, 2)``."""
+    f, g, Q = np.asarray(f, dtype=float), np.asarray(g, dtype=float), np.asarray(Q, dtype=float)
+    return python(ioc_beta)(f[..., 0], f[..., 1], g[..., 0], g[..., 1], Q[0, 0], Q[0, 1],
+                            Q[1, 0], Q[1, 1])  # fmt: skip
 
 
 def ioc_general_law(x1: NDArray, x2: NDArray, p: Params, model: Params, f_variant: str) -> NDArray:
     """Eqs. (8)-(11) on the RWP model eq. (6) (or Appendix 1's f), with all four q entries."""
-    x = np.stack([x1, x2], axis=-1)
-    f = discrete_f(x, model["a"], model["Ts"], f_variant)
-    g = discrete_g(x, model["b"], model["Ts"])[..., None]
-    return ioc_general(f, g, _q_matrix(p))[..., 0]
+    return IOC_GENERAL.law(x1, x2, p, model, f_variant=f_variant)
 
 
 def ioc_closed_law(x1: NDArray, x2: NDArray, p: Params, model: Params, f_variant: str) -> NDArray:
-    """Closed form eq. (33).
-
-    ``u = Ts b (q21 f1 + q22 f2) / (1 + 1/2 q22 (Ts b)^2)`` with ``f1 = Ts x2 + x1`` (eq. (6))
-    or ``f1 = Ts a x2 + x1`` (Appendix 1), ``f2 = Ts a sin(x1) + x2``. Only q21 and q22
-    enter: since ``g = [0, -Ts b]``, the first row of Q is multiplied by zero.
-    """
-    a, b, Ts = model["a"], model["b"], model["Ts"]
-    if f_variant not in F_VARIANTS:
-        raise ValueError(f"unknown f variant {f_variant!r}; expected one of {F_VARIANTS}")
-    f1 = (Ts * a if f_variant == "appendix" else Ts) * x2 + x1
-    f2 = Ts * a * np.sin(x1) + x2
-    tb = Ts * b
-    return tb * (p["q21"] * f1 + p["q22"] * f2) / (1.0 + 0.5 * p["q22"] * tb * tb)
+    """Closed form eq. (33) on arrays (see :func:`ioc33`)."""
+    return IOC.law(x1, x2, p, model, f_variant=f_variant)
 
 
 _Q_DEFAULTS = {
@@ -75,12 +113,16 @@ _Q_DEFAULTS = {
     "q21": APPENDIX_Q[1][0],
     "q22": APPENDIX_Q[1][1],
 }
+#: Units of Q's entries: the cost is ``x^T Q x`` with x1 in rad and x2 in rad/s.
+_Q_UNITS = {"q11": "1/rad^2", "q12": "s/rad^2", "q21": "s/rad^2", "q22": "s^2/rad^2"}
 
 IOC = register(
     ControllerDef(
         name="ioc",
-        law=ioc_closed_law,
+        kernel=ioc33,
+        prepare=ioc_prepare,
         defaults={"q21": APPENDIX_Q[1][0], "q22": APPENDIX_Q[1][1]},
+        units={k: _Q_UNITS[k] for k in ("q21", "q22")},
         options={"f_variant": F_VARIANTS},
         equation="Eq. (33)",
         description="Inverse optimal control, closed form",
@@ -90,8 +132,10 @@ IOC = register(
 IOC_GENERAL = register(
     ControllerDef(
         name="ioc_general",
-        law=ioc_general_law,
+        kernel=ioc_general_kernel,
+        prepare=ioc_general_prepare,
         defaults=dict(_Q_DEFAULTS),
+        units=dict(_Q_UNITS),
         options={"f_variant": F_VARIANTS},
         equation="Eqs. (8)-(11)",
         description="Inverse optimal control, general form",

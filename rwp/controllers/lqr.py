@@ -6,6 +6,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rwp.controllers.registry import ControllerDef, Params, register
+from rwp.jit import scalar
 
 
 def lqr_gain(a: float, b: float, Ts: float, q1: float, q2: float, r: float) -> NDArray:
@@ -23,32 +24,36 @@ def lqr_gain(a: float, b: float, Ts: float, q1: float, q2: float, r: float) -> N
     return np.asarray(K, dtype=float)[0]
 
 
-def lqr_prepare(p: Params, model: Params) -> dict[str, NDArray]:
-    """Compute one gain per distinct (a, b, Ts, q1, q2, r) in the batch."""
+def lqr_prepare(p: Params, model: Params) -> tuple[NDArray, ...]:
+    """``P = (K1, K2)`` of :func:`lqr_kernel`: one gain per distinct (a, b, Ts, q1, q2, r)."""
     keys = np.stack(
         np.broadcast_arrays(model["a"], model["b"], model["Ts"], p["q1"], p["q2"], p["r"]), -1
     )
     unique, inverse = np.unique(keys.reshape(-1, 6), axis=0, return_inverse=True)
     gains = np.array([lqr_gain(*row) for row in unique])
     k = gains[inverse.reshape(-1)]
-    out = dict(p)
-    out["K1"] = k[:, 0].reshape(keys.shape[:-1])
-    out["K2"] = k[:, 1].reshape(keys.shape[:-1])
-    return out
+    return k[:, 0].reshape(keys.shape[:-1]), k[:, 1].reshape(keys.shape[:-1])
+
+
+@scalar
+def lqr_kernel(x1, x2, p):
+    """``u = -(K1 x1 + K2 x2)``; ``p = (K1, K2)``."""
+    return -(p[0] * x1 + p[1] * x2)
 
 
 def lqr_law(x1: NDArray, x2: NDArray, p: Params, model: Params) -> NDArray:
-    """``u = -(K1 x1 + K2 x2)``."""
-    return -(p["K1"] * x1 + p["K2"] * x2)
+    """The LQR law on arrays (see :func:`lqr_kernel`)."""
+    return LQR.law(x1, x2, p, model)
 
 
 LQR = register(
     ControllerDef(
         name="lqr",
-        law=lqr_law,
+        kernel=lqr_kernel,
+        prepare=lqr_prepare,
         defaults={"q1": 1.0e4, "q2": 1.0e2, "r": 1.0},
+        units={"q1": "1/rad^2", "q2": "s^2/rad^2", "r": "1"},
         equation="baseline (not in the paper)",
         description="Discrete LQR on the linearised Euler model",
-        prepare=lqr_prepare,
     )
 )

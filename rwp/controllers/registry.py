@@ -1,10 +1,12 @@
-"""Controller registry: each law is registered by name with its parameters and options.
+"""Law registry: each law is registered by name with its parameters, units and options.
 
-A law is a pure function ``law(x1, x2, p, model, **options) -> u`` over batch arrays, where
-``p`` maps parameter names to arrays broadcastable to the batch and ``model`` maps
-``a``, ``b``, ``Ts`` to the controller's *design* model (by default the plant's values).
-An optional ``prepare(p, model, **options) -> p`` computes derived quantities once before a
-simulation (for example the LQR gain), so the per-step law stays cheap.
+A law is written once as a scalar function ``u = kernel(x1, x2, P)`` (``rwp.jit.scalar``:
+compiled by numba, and callable on numpy arrays through ``rwp.jit.python``), where ``P`` is
+a short vector of floats. ``prepare(p, model, **options) -> tuple`` computes ``P`` once per
+run from the named parameters ``p`` (arrays over the batch) and the controller's *design*
+model ``a, b, Ts`` (by default the plant's values): options such as the f variant or the
+scaling, and per-run constants such as eq. (33)'s denominator or the LQR gain, are resolved
+there, so that the per-sample cost stays a few multiply-adds and one ``sin``.
 """
 
 from __future__ import annotations
@@ -15,9 +17,11 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
+from rwp.jit import python
+
 Params = Mapping[str, NDArray]
 Law = Callable[..., NDArray]
-Prepare = Callable[..., dict[str, NDArray]]
+Prepare = Callable[..., tuple[NDArray, ...]]
 
 
 @dataclass(frozen=True)
@@ -28,25 +32,40 @@ class ControllerDef:
     ----------
     name : str
         Registry key, used in experiment specs.
-    law : callable
-        ``law(x1, x2, p, model, **options) -> u``.
+    kernel : callable
+        The scalar law ``u = kernel(x1, x2, P)`` (``rwp.jit.scalar``).
+    prepare : callable
+        ``prepare(p, model, **options) -> tuple`` of the entries of ``P`` (arrays over the
+        batch), run once per simulation.
     defaults : dict
         Numeric parameters and their default values (the paper's where it gives them).
+    units : dict
+        Unit of each numeric parameter (``"1"`` for dimensionless).
     options : dict
         Categorical options: name -> allowed values; the first value is the default.
     equation : str
         Where the law stands in the paper, e.g. ``"Eq. (33)"``.
-    prepare : callable, optional
-        Pre-computation run once per simulation.
     """
 
     name: str
-    law: Law
+    kernel: Law
+    prepare: Prepare
     defaults: dict[str, float]
+    units: dict[str, str] = field(default_factory=dict)
     options: dict[str, tuple[str, ...]] = field(default_factory=dict)
     equation: str = ""
     description: str = ""
-    prepare: Prepare | None = None
+
+    def pack(self, p: Params, model: Params, options: Mapping[str, str]) -> NDArray:
+        """``P`` of every run, shape ``(runs, len(P))`` (C-contiguous float64)."""
+        cols = np.broadcast_arrays(*(np.asarray(c, dtype=float) for c in
+                                     self.prepare(p, model, **options)))  # fmt: skip
+        return np.ascontiguousarray(np.stack(cols, axis=-1), dtype=float)
+
+    def law(self, x1: NDArray, x2: NDArray, p: Params, model: Params, **options: str) -> NDArray:
+        """The law on arrays: ``kernel``'s Python source with ``P`` from ``prepare``."""
+        P = np.moveaxis(self.pack(p, model, self.resolve_options(options)), -1, 0)
+        return python(self.kernel)(x1, x2, P)
 
     def resolve_options(self, options: Mapping[str, str] | None) -> dict[str, str]:
         """Fill defaults and check every option against its allowed values."""

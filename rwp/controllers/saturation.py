@@ -1,9 +1,12 @@
-"""Input saturation |u| <= U, applied as in Appendix 1, lines 18-22."""
+"""Input saturation |u| <= U on arrays (the scalar rule is :func:`rwp.model.saturate`)."""
 
 from __future__ import annotations
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+
+from rwp import model
+from rwp.jit import python
 
 
 def saturate(u: ArrayLike, bound: ArrayLike) -> NDArray:
@@ -15,4 +18,4 @@ def saturate(u: ArrayLike, bound: ArrayLike) -> NDArray:
     bound = np.asarray(bound, dtype=float)
     if np.any(bound <= 0):
         raise ValueError("saturation bound must be positive (use inf for none)")
-    return np.clip(np.asarray(u, dtype=float), -bound, bound)
+    return np.asarray(python(model.saturate)(np.asarray(u, dtype=float), bound), dtype=float)

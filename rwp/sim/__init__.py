@@ -1,0 +1,178 @@
+"""One front door for every simulation: :func:`simulate`.
+
+``simulate(law, x0, n_samples, method=..., output=..., backend=...)`` validates its arguments
+once (:func:`rwp.sim.batch.prepare`) and dispatches through two registries, as
+``scipy.integrate.solve_ivp`` does with its ``METHODS``:
+
+- ``method``: ``"euler"`` (the discrete model eq. (4), the paper's plant), ``"zoh"`` (the
+  sampled law on the continuous plant eq. (2), input held over each sample; see
+  ``rwp.reference.simulate_reference``) or ``"continuous"`` (the law evaluated continuously
+  inside the ODE; ``rwp.reference.simulate_continuous_law``).
+- ``backend``: ``"numba"`` (compiled drivers), ``"numpy"`` (the same scalar equations on
+  arrays) or ``"auto"`` (numba where installed).
+- ``output``: ``"trajectories"`` (:class:`Trajectories`) or ``"metrics"`` (the columns of
+  ``rwp.metrics.summarise``, one dict per settling band in ``bands``; on the Euler model
+  these are streamed, without storing trajectories).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from rwp.jit import HAVE_NUMBA
+from rwp.metrics import Band, summarise
+from rwp.model import DIVERGENCE_THRESHOLD, Plant
+from rwp.sim import euler_numpy, stream
+from rwp.sim.batch import Batch, Trajectories, prepare
+
+METHODS = ("euler", "zoh", "continuous")
+OUTPUTS = ("trajectories", "metrics")
+BACKENDS = ("auto", "numba", "numpy")
+DEFAULT_BAND = Band()
+
+
+def resolve_backend(backend: str) -> str:
+    """``"numba"`` or ``"numpy"`` for a requested backend, or a clear error."""
+    if backend not in BACKENDS:
+        raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
+    if backend == "auto":
+        return "numba" if HAVE_NUMBA else "numpy"
+    if backend == "numba" and not HAVE_NUMBA:
+        raise ValueError("backend 'numba' not available (numba is not installed)")
+    return backend
+
+
+def _trajectories_numba(batch: Batch) -> dict[str, Any]:
+    from rwp.sim import euler_numba as k
+
+    n, N = batch.n_runs, batch.n_samples
+    out = {s: np.empty((n, N)) for s in ("x1", "x2", "u", "wheel_speed")}
+    div_at = np.empty(n, dtype=np.int64)
+    kernel = k.trajectories_serial if n * N < k.SERIAL_BELOW else k.trajectories
+    kernel(batch.law.kernel, batch.x0, batch.P, batch.K, batch.threshold,
+           out["x1"], out["x2"], out["u"], out["wheel_speed"], div_at)  # fmt: skip
+    out["diverged_at"] = div_at
+    return out
+
+
+#: Euler-model drivers per backend: trajectories and streamed metrics.
+EULER: dict[str, tuple[Callable[[Batch], dict], Callable[..., list[dict]]]] = {
+    "numpy": (euler_numpy.trajectories, stream.metrics_numpy),
+    "numba": (_trajectories_numba, stream.metrics_numba),
+}
+
+
+def _euler(batch: Batch, output: str, backend: str, bands, x2_band, **_: Any):
+    trajectories, metrics = EULER[backend]
+    if output == "metrics":
+        return metrics(batch, bands, x2_band)
+    return stream.to_trajectories(batch, trajectories(batch))
+
+
+def _reference(kind: str) -> Callable[..., Any]:
+    def run(batch: Batch, output: str, backend: str, bands, x2_band, **kw: Any):
+        from rwp import reference
+
+        if kind == "zoh":
+            kw.setdefault("integrator", "compiled" if backend == "numba" else "scipy")
+            traj = reference.reference_of_batch(batch, **kw)
+        else:
+            traj = reference.continuous_of_batch(batch, **kw)
+        if output == "trajectories":
+            return traj
+        return [_summary(traj, band, x2_band) for band in bands]
+
+    return run
+
+
+def _summary(traj: Trajectories, band: Band, x2_band: Band | None) -> dict:
+    cols = summarise(traj, band, x2_band if x2_band is not None else Band())
+    if x2_band is None:
+        del cols["x2_settling_time_s"]
+    return cols
+
+
+#: Plant discretisations by name.
+METHOD_RUNNERS: dict[str, Callable[..., Any]] = {
+    "euler": _euler,
+    "zoh": _reference("zoh"),
+    "continuous": _reference("continuous"),
+}
+
+
+def simulate(
+    law: Any,
+    x0: ArrayLike,
+    n_samples: int,
+    *,
+    params: Mapping[str, ArrayLike] | None = None,
+    options: Mapping[str, str] | None = None,
+    plant: Plant | Mapping[str, ArrayLike] | None = None,
+    design: Mapping[str, ArrayLike] | None = None,
+    u_bound: ArrayLike = np.inf,
+    wheel_speed0: ArrayLike = 0.0,
+    divergence_threshold: float = DIVERGENCE_THRESHOLD,
+    method: str = "euler",
+    output: str = "trajectories",
+    backend: str = "auto",
+    bands: Sequence[Band] = (DEFAULT_BAND,),
+    x2_band: Band | None = DEFAULT_BAND,
+    **method_options: Any,
+) -> Any:
+    """Simulate a batch of closed loops of one law.
+
+    Parameters
+    ----------
+    law : str or ControllerDef
+        Registry name (``rwp.controllers.names()``) or a law definition.
+    x0 : array_like, shape (runs, 2) or (2,)
+        Initial states ``(x1, x2)`` in rad and rad/s.
+    n_samples : int
+        Number of samples N (states ``x[0..N-1]``), as Appendix 1's ``N``.
+    params, options : mapping, optional
+        Law parameters (scalars or arrays ``(runs,)``; defaults: the paper's) and categorical
+        options (one value for the batch).
+    plant : Plant or mapping, optional
+        True plant constants ``a, b, c, Ts``, scalars or per-run arrays.
+    design : mapping, optional
+        The controller's model ``a, b, Ts`` where it differs from the plant's (robustness).
+    u_bound : array_like
+        Saturation bound per run; ``inf`` for none (Appendix 1: 10).
+    wheel_speed0 : array_like
+        Initial wheel speed.
+    divergence_threshold : float
+        A state beyond this magnitude counts as diverged.
+    method : {"euler", "zoh", "continuous"}
+    output : {"trajectories", "metrics"}
+    backend : {"auto", "numba", "numpy"}
+    bands, x2_band : Band
+        Settling bands on x1 (one metrics dict each) and on x2 (``None``: no
+        ``x2_settling_time_s``); ``output="metrics"`` only.
+    **method_options
+        ``rtol``, ``atol``, ``method`` (the ODE solver), ``integrator`` for ``"zoh"`` and
+        ``"continuous"``.
+
+    Returns
+    -------
+    Trajectories, or list of dict (``output="metrics"``)
+    """
+    if method not in METHOD_RUNNERS:
+        raise ValueError(f"method must be one of {METHODS}, got {method!r}")
+    if output not in OUTPUTS:
+        raise ValueError(f"output must be one of {OUTPUTS}, got {output!r}")
+    bands = list(bands)
+    if not bands:
+        raise ValueError("bands: at least one settling band is needed")
+    be = resolve_backend(backend)
+    batch = prepare(
+        law, x0, n_samples, params=params, options=options, plant=plant, design=design,
+        u_bound=u_bound, wheel_speed0=wheel_speed0, divergence_threshold=divergence_threshold,
+    )  # fmt: skip
+    return METHOD_RUNNERS[method](batch, output, be, bands, x2_band, **method_options)
+
+
+__all__ = ["BACKENDS", "METHODS", "OUTPUTS", "Batch", "Trajectories", "prepare", "simulate"]
