@@ -32,7 +32,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import brentq, minimize_scalar
 
-from rwp.model import discrete_f, discrete_g
+from rwp.controllers.ioc import beta_2x1
+from rwp.model import discrete_f, discrete_g, first_row
 
 
 def as_q(Q: ArrayLike) -> NDArray:
@@ -80,12 +81,10 @@ def delta_v(x1: ArrayLike, x2: ArrayLike, Q: ArrayLike) -> NDArray:
 def beta(f: ArrayLike, g: ArrayLike, Q: ArrayLike) -> NDArray:
     """``beta(x) = -(1 + j)^-1 h`` with ``h = g^T Q f``, ``j = 1/2 g^T Q g`` (eqs. (8), (11)).
 
-    ``f`` and ``g`` have shape ``(..., 2)`` (one input); returns shape ``(...)``.
+    ``f`` and ``g`` have shape ``(..., 2)`` (one input); returns shape ``(...)``. The law's
+    own source, :func:`rwp.controllers.ioc.ioc_beta`, on arrays.
     """
-    f, g, Q = np.asarray(f, dtype=float), np.asarray(g, dtype=float), as_q(Q)
-    h = np.einsum("...i,ij,...j->...", g, Q, f)
-    j = 0.5 * np.einsum("...i,ij,...j->...", g, Q, g)
-    return -h / (1.0 + j)
+    return beta_2x1(f, g, as_q(Q))
 
 
 def closed_loop(f: ArrayLike, g: ArrayLike, Q: ArrayLike) -> NDArray:
@@ -165,11 +164,9 @@ def rwp_linear_closed_loop(
 ) -> NDArray:
     """``A_cl`` with ``f~(x) = A_cl x + O(|x|^3)``: eq. (6) with ``sin x1 -> x1``, law eq. (11)."""
     a, b, Ts = float(model["a"]), float(model["b"]), float(model["Ts"])
-    first = Ts * a if f_variant == "appendix" else Ts
-    A = np.array([[1.0, first], [Ts * a, 1.0]])
+    A = np.array([[1.0, float(first_row(Ts, a, f_variant))], [Ts * a, 1.0]])
     g = np.array([0.0, -Ts * b])
-    Q = as_q(Q)
-    gain = -(g @ Q @ A) / (1.0 + 0.5 * g @ Q @ g)  # beta(x) = gain . x
+    gain = beta(A.T, g, Q)  # beta is linear in f: beta(x) = gain . x with f = A x
     return A + np.outer(g, gain)
 
 

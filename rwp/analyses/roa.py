@@ -23,16 +23,16 @@ chunks with :func:`rwp.runs.executors.chunks` and map them over the executor of 
 :class:`~rwp.analyses.registry.AnalysisContext`; results are concatenated in chunk order,
 so any executor gives results identical to the serial one. The simulator is one injectable
 callable with the signature of :func:`rwp.simulate.simulate`; the default is the compiled
-batch simulator :func:`rwp.fast.simulate_fast` (same sample convention and divergence rule,
-the law evaluated in its gain form ``G1 x1 + G2 x2 + G3 sin x1``, so equal to
-``rwp.simulate`` to rounding), used for every run of an analysis.
+batch simulator :func:`rwp.fast.simulate_fast` (the law's own scalar source compiled, the
+same operations as the numpy backend ``rwp.simulate``, so equal to it bit for bit), used for
+every run of an analysis.
 
 Rounding-sensitive loops: where the loop is held only by the saturation (the printed
 scaling ``1/(Ts b)`` of eqs. (34)-(35) at large bounds, e.g. U = 85, whose input switches
-between the bounds), single runs depend on last-bit rounding in the law, so the numpy and
-the compiled simulators classify some grid states differently (at the default resolution
-about 30 % of the states of the two printed-scaling maps at U = 85, none elsewhere). That
-is a property of those loops, not an error of either simulator; the basin fractions of
+between the bounds), single runs depend on last-bit rounding in the law: a different but
+equally valid evaluation order of the law (for example ``G1 x1 + G2 x2 + G3 sin x1`` instead
+of the printed form) classifies a sizeable share of the states of those maps differently.
+That is a property of those loops, not an error of either simulator; the basin fractions of
 those maps are known only to that extent. Chunking, executors and the symmetry shortcut
 are exact for either.
 """

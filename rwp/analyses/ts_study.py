@@ -43,6 +43,8 @@ from numpy.typing import ArrayLike, NDArray
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from rwp.analyses.registry import AnalysisContext, AnalysisDef, AnalysisOutput, register
+from rwp.jit import python
+from rwp.model import rhs, saturate
 from rwp.reference import (
     DEFAULT_ATOL,
     DEFAULT_RTOL,
@@ -152,12 +154,13 @@ def euler_sampled(
         idx = np.flatnonzero(live)
         out["x1"][idx, k], out["x2"][idx, k], out["w"][idx, k] = s1[idx], s2[idx], w[idx]
         uk = np.zeros(n)
-        uk[idx] = np.clip(control(idx, s1[idx], s2[idx]), -bound[idx], bound[idx])
+        uk[idx] = python(saturate)(control(idx, s1[idx], s2[idx]), bound[idx])
         out["u"][idx, k] = uk[idx]
         with np.errstate(all="ignore"):
             for j in range(m_max):
                 on = j < m_each
-                n1, n2 = s1 + h * s2, s2 + h * (a * np.sin(s1) - b * uk)
+                d1, d2 = python(rhs)(s1, s2, uk, a, b)  # eq. (2)
+                n1, n2 = s1 + h * d1, s2 + h * d2
                 s1, s2 = np.where(on, n1, s1), np.where(on, n2, s2)
             w = w + Ts * c * uk
         inside = (np.abs(s1) <= divergence_threshold) & (np.abs(s2) <= divergence_threshold)

@@ -23,7 +23,7 @@ import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
 
-from rwp import controllers
+from rwp import controllers, sim
 from rwp.metrics import Band, summarise
 from rwp.runs.executors import Executor, chunks
 from rwp.runs.expand import groups
@@ -34,7 +34,7 @@ from rwp.runs.tables import (
     TRAJECTORY_COLUMNS,
     metrics_columns,
 )
-from rwp.simulate import Trajectories, simulate
+from rwp.simulate import Trajectories
 from rwp.spec.schema import SimulationSpec
 
 #: Samples (runs x N) per chunk: bounds memory to a few tens of MB per chunk.
@@ -106,19 +106,29 @@ def _per_band(
     return out
 
 
-def _simulate_chunk(job: ChunkJob) -> tuple[Trajectories, dict[str, NDArray], float]:
-    """The discrete runs of one chunk, their metrics and the seconds they took."""
+def _simulate_chunk(job: ChunkJob) -> tuple[Trajectories | None, dict[str, NDArray], float]:
+    """The discrete runs of one chunk, their metrics and the seconds they took.
+
+    Compiled where numba is installed (``rwp.sim.simulate``, backend ``auto``); a chunk that
+    keeps no trajectories and has no reference gets its metrics streamed, for every band
+    value of the chunk from one simulation, and no trajectories (``None``).
+    """
     start = time.perf_counter()
-    traj = simulate(
-        job.law,
-        job.x0,
-        job.n_samples,
-        params=job.params,
-        options=job.options,
-        plant=job.plant,
-        u_bound=job.u_bound,
-    )
+    kw = dict(params=job.params, options=job.options, plant=job.plant, u_bound=job.u_bound)
     x2_band = Band(*job.x2_band)
+    if not job.keep_trajectories and job.reference is None:
+        values = np.unique(job.band_value)
+        bands = [Band(job.band_kind, float(v)) for v in values]
+        per_band = sim.simulate(job.law, job.x0, job.n_samples, output="metrics",
+                                bands=bands, x2_band=x2_band, **kw)  # fmt: skip
+        metrics = {}
+        for key in per_band[0]:
+            metrics[key] = np.empty(len(job.run_ids), dtype=per_band[0][key].dtype)
+            for value, cols in zip(values, per_band, strict=True):
+                idx = job.band_value == value
+                metrics[key][idx] = cols[key][idx]
+        return None, metrics, time.perf_counter() - start
+    traj = sim.simulate(job.law, job.x0, job.n_samples, **kw)
     metrics = _per_band(job, lambda idx, band: summarise(_take(traj, idx), band, x2_band))
     return traj, metrics, time.perf_counter() - start
 
@@ -192,6 +202,7 @@ def run_batch(jobs: list[ChunkJob]) -> list[ChunkResult]:
         seconds_per_run = (time.perf_counter() - start) / sum(len(jobs[i].run_ids) for i in wanted)
     results = []
     for job, (traj, metrics, seconds_sim), ref in zip(jobs, simulated, refs, strict=True):
+        assert traj is not None or not (job.keep_trajectories or ref is not None)
         signals = {s: getattr(traj, s) for s in SIGNALS} if job.keep_trajectories else None
         seconds_ref = 0.0
         if ref is not None:
