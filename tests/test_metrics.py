@@ -228,6 +228,7 @@ SUMMARY_COLUMNS = [
     "x2_settling_time_s",
     "peak_abs_u",
     "frac_at_bound",
+    "u_sign_changes_per_s",
     "ise_x1",
     "iae_x1",
     "final_abs_x1",
@@ -235,6 +236,7 @@ SUMMARY_COLUMNS = [
     "peak_abs_wheel_speed",
     "fell",
     "diverged",
+    "outcome",
 ]
 
 
@@ -247,6 +249,7 @@ def test_summarise_columns_and_consistency():
         assert np.shape(col) == (3,)
     settled = m["settled"]
     np.testing.assert_array_equal(settled, np.isfinite(m["settling_time_s"]))
+    assert m["outcome"].tolist() == ["settled", "settled", "fell"]
     np.testing.assert_array_equal(
         m["settling_samples"][settled], np.rint(m["settling_time_s"][settled] / TS)
     )
@@ -260,3 +263,127 @@ def test_summarise_columns_and_consistency():
         assert m["x2_settling_time_s"][i] == st2
     # 1 rad is far beyond the 7.9 deg holding limit: the bar falls, the others do not.
     assert m["fell"].tolist() == [False, False, True]
+
+
+# ---------------------------------------------------------------- outcome semantics
+
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+from hypothesis.extra.numpy import arrays  # noqa: E402
+
+from rwp import fast  # noqa: E402
+from rwp.simulate import Trajectories  # noqa: E402
+
+
+def _traj(x1: np.ndarray, diverged: np.ndarray) -> Trajectories:
+    runs, n = x1.shape
+    return Trajectories(
+        x1=x1,
+        x2=np.zeros_like(x1),
+        u=np.zeros_like(x1),
+        wheel_speed=np.zeros_like(x1),
+        Ts=np.full(runs, TS),
+        u_bound=np.full(runs, 10.0),
+        diverged=diverged,
+        diverged_at=np.where(diverged, n - 1, -1),
+    )
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    x1=arrays(
+        float,
+        st.tuples(st.integers(1, 4), st.integers(1, 40)),
+        elements=st.floats(-3.0, 3.0, allow_nan=False).map(lambda v: round(v, 6)),
+    ),
+    tail=st.integers(0, 3),
+)
+def test_outcome_semantics_property(x1, tail):
+    """Whatever the signal: ``settled`` and ``fell`` are exclusive, the overshoot is NaN
+    exactly where the run fell or diverged, and ``outcome`` names one of the four cases."""
+    x1 = x1.copy()
+    diverged = np.zeros(x1.shape[0], dtype=bool)
+    if tail and x1.shape[1] > 1:  # a NaN tail on the first run: it diverged
+        x1[0, -min(tail, x1.shape[1] - 1) :] = np.nan
+        diverged[0] = True
+    m = summarise(_traj(x1, diverged))
+    assert not np.any(m["settled"] & m["fell"])
+    gone = m["fell"] | m["diverged"]
+    np.testing.assert_array_equal(np.isnan(m["overshoot_pct"]), gone)
+    assert np.all(np.isinf(m["settling_time_s"][gone]))
+    assert np.all(m["settling_samples"][gone] == -1)
+    for i, outcome in enumerate(m["outcome"]):
+        assert outcome in metrics.OUTCOMES
+        expected = (
+            "diverged" if m["diverged"][i] else "fell" if m["fell"][i]
+            else "settled" if m["settled"][i] else "not settled within N"
+        )  # fmt: skip
+        assert outcome == expected
+
+
+def test_fallen_run_reports_no_overshoot():
+    """A bar that passes horizontal and swings back has neither an overshoot nor a settling
+    time: 0.0 % or a finite time would read as a measured first-order response."""
+    x = np.array([[0.5, 1.0, 2.0, 1.0, 0.0, 0.0], [0.5, 0.2, 0.0, 0.0, 0.0, 0.0]])
+    m = summarise(_traj(x, np.array([False, False])))
+    assert m["fell"].tolist() == [True, False]
+    assert np.isnan(m["overshoot_pct"][0]) and m["overshoot_pct"][1] == 0.0
+    assert m["settled"].tolist() == [False, True]
+    assert m["outcome"].tolist() == ["fell", "settled"]
+
+
+@pytest.mark.parametrize("backend", ["numpy", "numba"] if fast.HAVE_NUMBA else ["numpy"])
+def test_streaming_metrics_fallen_run_reports_no_overshoot(backend):
+    """The metrics-only path gives the same semantics: the printed setup (76 deg, |u| <= 10)
+    falls; its overshoot is NaN, it is not settled, its outcome is ``fell``."""
+    x0 = [[np.deg2rad(76.0), 0.0], [0.05, 0.0]]
+    m = fast.simulate_metrics("ioc", x0, 1000, u_bound=10.0, backend=backend)
+    assert m["fell"].tolist() == [True, False]
+    assert np.isnan(m["overshoot_pct"][0]) and np.isfinite(m["overshoot_pct"][1])
+    assert m["outcome"].tolist() == ["fell", "settled"]
+
+
+def test_short_run_is_not_settled_within_n_not_fallen():
+    m = summarise(simulate("ioc", [[0.12, 0.0]], 50, u_bound=10.0))
+    assert m["outcome"].tolist() == ["not settled within N"]
+    assert not m["fell"][0] and np.isfinite(m["overshoot_pct"][0])
+
+
+# ---------------------------------------------------------------- chattering
+
+
+def _sign_changes_loop(row: np.ndarray) -> int:
+    """Plain loop: switches between u > 0 and u < 0, zeros and NaN skipped."""
+    prev, count = 0, 0
+    for v in row:
+        if not np.isfinite(v) or v == 0:
+            continue
+        s = 1 if v > 0 else -1
+        if prev and s != prev:
+            count += 1
+        prev = s
+    return count
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    u=arrays(
+        float,
+        st.tuples(st.integers(1, 4), st.integers(1, 30)),
+        elements=st.sampled_from([-10.0, -0.5, 0.0, 0.5, 10.0, np.nan]),
+    )
+)
+def test_sign_changes_per_s_match_a_plain_loop(u):
+    got = metrics.sign_changes_per_s(u, TS)
+    for i, row in enumerate(u):
+        n_finite = int(np.isfinite(row).sum())
+        want = _sign_changes_loop(row) / (n_finite * TS) if n_finite else 0.0
+        assert got[i] == pytest.approx(want, rel=1e-12)
+
+
+def test_relay_switching_every_sample():
+    n = 1000
+    u = np.where(np.arange(n) % 2 == 0, 10.0, -10.0)[None, :]
+    assert metrics.sign_changes_per_s(u, TS)[0] == pytest.approx((n - 1) / (n * TS))
+    smooth = np.linspace(5.0, -5.0, n)[None, :]
+    assert metrics.sign_changes_per_s(smooth, TS)[0] == pytest.approx(1 / (n * TS))

@@ -98,7 +98,10 @@ def test_new_law_streamed_metrics_equal_summarise(backend):
         expected = summarise(traj, band)
         assert list(cols) == list(expected)
         for key, value in expected.items():
-            np.testing.assert_allclose(cols[key], value, rtol=1e-12, err_msg=key)
+            if value.dtype == object:
+                np.testing.assert_array_equal(cols[key], value, err_msg=key)
+            else:
+                np.testing.assert_allclose(cols[key], value, rtol=1e-12, err_msg=key)
 
 
 def test_new_law_on_arrays_is_its_own_source():

@@ -27,6 +27,7 @@ from rwp import controllers, sim
 from rwp.metrics import Band, summarise
 from rwp.runs.executors import Executor, chunks
 from rwp.runs.expand import groups
+from rwp.runs.horizon import HORIZON_COLUMNS, decide
 from rwp.runs.tables import (
     METRIC_COLUMNS,
     REFERENCE_COLUMNS,
@@ -116,6 +117,7 @@ def _simulate_chunk(job: ChunkJob) -> tuple[Trajectories | None, dict[str, NDArr
     start = time.perf_counter()
     kw = dict(params=job.params, options=job.options, plant=job.plant, u_bound=job.u_bound)
     x2_band = Band(*job.x2_band)
+    traj = None
     if not job.keep_trajectories and job.reference is None:
         values = np.unique(job.band_value)
         bands = [Band(job.band_kind, float(v)) for v in values]
@@ -127,9 +129,14 @@ def _simulate_chunk(job: ChunkJob) -> tuple[Trajectories | None, dict[str, NDArr
             for value, cols in zip(values, per_band, strict=True):
                 idx = job.band_value == value
                 metrics[key][idx] = cols[key][idx]
-        return None, metrics, time.perf_counter() - start
-    traj = sim.simulate(job.law, job.x0, job.n_samples, **kw)
-    metrics = _per_band(job, lambda idx, band: summarise(_take(traj, idx), band, x2_band))
+    else:
+        traj = sim.simulate(job.law, job.x0, job.n_samples, **kw)
+        metrics = _per_band(job, lambda idx, band: summarise(_take(traj, idx), band, x2_band))
+    # runs not decided within N: run again to the cap (rwp.runs.horizon), metrics only
+    metrics.update(
+        decide(job.law, job.x0, job.n_samples, job.params, job.options, job.plant, job.u_bound,
+               job.band_kind, job.band_value, metrics)
+    )  # fmt: skip
     return traj, metrics, time.perf_counter() - start
 
 
@@ -318,7 +325,8 @@ def simulate_runs(
     seconds = time.perf_counter() - start
     if progress is not None and seconds > 1.0:
         progress(f"    {len(runs)} runs in {len(jobs)} chunk(s): {seconds:.1f} s")
-    metric_cols = list(METRIC_COLUMNS) + (list(REFERENCE_COLUMNS) if with_reference else [])
+    metric_cols = [*METRIC_COLUMNS, *HORIZON_COLUMNS]
+    metric_cols += list(REFERENCE_COLUMNS) if with_reference else []
     measured: dict[str, NDArray] = {}
     for result in results:
         for col in metric_cols:

@@ -37,8 +37,8 @@ SERIAL_BELOW = 200_000
 F_PAST, F_PEAK_U, F_ISE, F_IAE, F_FINAL_X1, F_FINAL_W, F_PEAK_W, F_PEAK_X2 = range(8)
 N_FLOAT = 8
 # Rows of the integer accumulators.
-I_LAST2, I_NFIN_U, I_NAT_U, I_FELL, I_DIVERGED_AT = range(5)
-N_INT = 5
+I_LAST2, I_NFIN_U, I_NAT_U, I_FELL, I_DIVERGED_AT, I_NSIGN_U, I_PREV_SIGN = range(7)
+N_INT = 7
 # Rows of the per-lane state.
 _X1, _X2, _W = range(3)
 
@@ -118,6 +118,11 @@ def _fold(j, k, xa, xb, u, wv, i, W, ub_lo, limit, S, fa, ia, la, buf):
         ia[I_NFIN_U, j] += 1
         if au >= ub_lo:
             ia[I_NAT_U, j] += 1
+        su = 1 if u > 0 else (-1 if u < 0 else 0)  # sign changes, zeros skipped
+        if su != 0:
+            if ia[I_PREV_SIGN, j] != 0 and su != ia[I_PREV_SIGN, j]:
+                ia[I_NSIGN_U, j] += 1
+            ia[I_PREV_SIGN, j] = su
     fa[F_ISE, j] += xa * xa
     fa[F_IAE, j] += ax1
     if not (ax1 <= limit):
