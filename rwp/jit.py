@@ -14,6 +14,8 @@ import types
 from collections.abc import Callable
 from typing import Any
 
+import numpy as np
+
 try:
     import numba
 except ImportError:  # pragma: no cover - exercised only where numba is missing
@@ -26,7 +28,22 @@ def scalar(fn: Callable[..., Any]) -> Any:
     """Compile ``fn`` for the compiled drivers (``result.py_func`` is ``fn`` itself)."""
     if numba is None:  # pragma: no cover
         return fn
-    return numba.njit(cache=True, fastmath=False)(fn)
+    return numba.njit(cache=True, fastmath=False, inline="always")(fn)
+
+
+def _clip_scalar(u, lo, hi):
+    """``u`` clipped to ``[lo, hi]``, NaN passed through (compiled form of :func:`clip`)."""
+    if u > hi:
+        return hi
+    if u < lo:
+        return lo
+    return u
+
+
+#: A primitive, like ``np.sin``: clipping compiles to two predicted branches (no rounding),
+#: and runs as ``np.clip`` on arrays (the same values, NaN passed through).
+clip = scalar(_clip_scalar) if numba is not None else np.clip
+_PRIMITIVES = {id(clip): np.clip}
 
 
 def is_compiled(fn: Any) -> bool:
@@ -46,6 +63,8 @@ def python(fn: Any) -> Callable[..., Any]:
 
 
 def _python(fn: Any, done: dict[int, Callable[..., Any]]) -> Callable[..., Any]:
+    if id(fn) in _PRIMITIVES:
+        return _PRIMITIVES[id(fn)]
     if not is_compiled(fn):
         return fn
     if id(fn) in done:

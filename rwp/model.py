@@ -16,7 +16,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from rwp import paper
-from rwp.jit import python, scalar
+from rwp.jit import clip, python, scalar
 
 #: Paper values (re-exported from :mod:`rwp.paper`, where they are stated once).
 PAPER_A = paper.A
@@ -62,7 +62,7 @@ def euler_step(x1, x2, u, ts, ts_a, ts_b):
 @scalar
 def saturate(u, bound):
     """``|u| <= bound`` as Appendix 1, lines 18-22 (``inf``: none; NaN passes through)."""
-    return np.minimum(np.maximum(u, -bound), bound)
+    return clip(u, -bound, bound)
 
 
 @scalar

@@ -70,7 +70,7 @@ def test_compiled_law_equals_its_python_source_on_arrays(name, opts):
     x1 = rng.uniform(-3, 3, n)
     x2 = rng.uniform(-20, 20, n)
     on_arrays = python(d.kernel)(x1, x2, P.T)
-    compiled = np.array([d.kernel(x1[i], x2[i], P[i]) for i in range(n)])
+    compiled = np.array([d.kernel(x1[i], x2[i], euler_numba.row(P, i)) for i in range(n)])
     np.testing.assert_array_equal(compiled, on_arrays)
     np.testing.assert_array_equal(d.law(x1, x2, d.resolve_params(params, n), model, **opts),
                                   on_arrays)  # fmt: skip
@@ -355,3 +355,21 @@ def test_warm_compiles_the_kernels_the_simulators_call(monkeypatch):
         monkeypatch.setattr(module, name, spy)
     assert fast.warm() is True
     assert called == {*names, "zoh_dop853"}
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize(("name", "opts"), LAW_CASES, ids=[f"{n}-{o}" for n, o in LAW_CASES])
+def test_single_run_runner_equals_simulate(name, opts, backend):
+    """``rwp.sim.runner`` (validated once, for the latency path) gives ``simulate``'s run,
+    with the default parameters and with a parameter changed per call."""
+    from rwp import sim
+
+    run = sim.runner(name, 300, options=opts, u_bound=10.0, backend=backend)
+    key, value = next(iter(controllers.get(name).defaults.items()))
+    for params in ({}, {key: 0.9 * value}):
+        got = run(0.1, -0.2, **params)
+        ref = simulate(name, [[0.1, -0.2]], 300, params=params, options=opts, u_bound=10.0)
+        for sig in ("x1", "x2", "u", "wheel_speed", "diverged_at"):
+            np.testing.assert_array_equal(getattr(got, sig), getattr(ref, sig), err_msg=sig)
+    with pytest.raises(ValueError, match="unknown parameter"):
+        run(0.1, nope=1.0)

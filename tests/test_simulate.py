@@ -136,8 +136,10 @@ def test_divergence_flagged_per_run_without_exception():
     m = summarise(traj)
     assert m["diverged"].tolist() == [True, False, False]
     assert not m["settled"][0] and m["fell"][0]
+    assert np.isnan(m["overshoot_pct"][0])  # not defined for a run that diverged
     for key, col in m.items():
-        assert not np.any(np.isnan(np.asarray(col, dtype=float))), key
+        if key not in ("overshoot_pct", "outcome"):
+            assert not np.any(np.isnan(np.asarray(col, dtype=float))), key
 
 
 def test_ref8_scaling_unsaturated_is_stable_printed_is_not():

@@ -34,22 +34,25 @@ def ioc_general_kernel(x1, x2, p):
 
 @scalar
 def ioc33(x1, x2, p):
-    """Eq. (33): ``u = Ts b (q21 f1 + q22 f2) / (1 + q22 (Ts b)^2 / 2)``.
+    """Eq. (33), ``u = Ts b (q21 f1 + q22 f2) / (1 + q22 (Ts b)^2 / 2)``, expanded in x1, x2
+    and sin x1: ``u = p0 x1 + p1 x2 + p2 sin x1`` (``p`` from :func:`ioc_prepare`).
 
-    ``p = (q21, q22, t1, Ts a, Ts b, 1 + q22 (Ts b)^2 / 2)``; ``(f1, f2)`` is eq. (6)'s drift
-    (``t1 = Ts``) or Appendix 1's (``t1 = Ts a``). Only q21 and q22 enter: since
-    ``g = [0, -Ts b]``, the first row of Q is multiplied by zero.
+    With ``f1 = t1 x2 + x1`` (``t1 = Ts``, eq. (6); ``Ts a``, Appendix 1, line 12) and
+    ``f2 = Ts a sin x1 + x2``, and ``s = Ts b / (1 + q22 (Ts b)^2 / 2)``: ``p = (s q21,
+    s (q21 t1 + q22), s q22 Ts a)``. Only q21 and q22 enter: since ``g = [0, -Ts b]``, the
+    first row of Q is multiplied by zero. The expanded form is eq. (33) to rounding; its
+    per-sample dependency chain is two operations after ``sin`` instead of five.
     """
-    f1, f2 = drift(x1, x2, p[2], p[3])
-    return p[4] * (p[0] * f1 + p[1] * f2) / p[5]
+    return p[0] * x1 + p[1] * x2 + p[2] * np.sin(x1)
 
 
 def ioc_prepare(p: Params, model: Params, f_variant: str = "paper") -> tuple[NDArray, ...]:
     """``P`` of :func:`ioc33`."""
     a, b, Ts = model["a"], model["b"], model["Ts"]
     tb = Ts * b
-    q22 = p["q22"]
-    return p["q21"], q22, first_row(Ts, a, f_variant), Ts * a, tb, 1.0 + 0.5 * q22 * tb * tb
+    q21, q22 = p["q21"], p["q22"]
+    s = tb / (1.0 + 0.5 * q22 * tb * tb)
+    return s * q21, s * (q21 * first_row(Ts, a, f_variant) + q22), s * q22 * Ts * a
 
 
 def ioc_general_prepare(p: Params, model: Params, f_variant: str = "paper") -> tuple[NDArray, ...]:

@@ -19,6 +19,10 @@ from numpy.typing import NDArray
 
 from rwp.jit import python
 
+#: Length of ``P``: the compiled drivers pass it to the law as a tuple of this many floats
+#: (a value, kept in registers, with no reference counting per sample).
+N_P = 8
+
 Params = Mapping[str, NDArray]
 Law = Callable[..., NDArray]
 Prepare = Callable[..., tuple[NDArray, ...]]
@@ -57,9 +61,13 @@ class ControllerDef:
     description: str = ""
 
     def pack(self, p: Params, model: Params, options: Mapping[str, str]) -> NDArray:
-        """``P`` of every run, shape ``(runs, len(P))`` (C-contiguous float64)."""
-        cols = np.broadcast_arrays(*(np.asarray(c, dtype=float) for c in
-                                     self.prepare(p, model, **options)))  # fmt: skip
+        """``P`` of every run, shape ``(..., N_P)`` (C-contiguous float64, zero-padded)."""
+        cols = [np.asarray(c, dtype=float) for c in self.prepare(p, model, **options)]
+        if len(cols) > N_P:
+            raise ValueError(f"law {self.name!r}: prepare gives {len(cols)} constants; "
+                             f"at most {N_P} are supported")  # fmt: skip
+        cols = list(np.broadcast_arrays(*cols))
+        cols += [np.zeros_like(cols[0])] * (N_P - len(cols))
         return np.ascontiguousarray(np.stack(cols, axis=-1), dtype=float)
 
     def law(self, x1: NDArray, x2: NDArray, p: Params, model: Params, **options: str) -> NDArray:

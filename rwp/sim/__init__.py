@@ -175,4 +175,9 @@ def simulate(
     return METHOD_RUNNERS[method](batch, output, be, bands, x2_band, **method_options)
 
 
-__all__ = ["BACKENDS", "METHODS", "OUTPUTS", "Batch", "Trajectories", "prepare", "simulate"]
+from rwp.sim.single import Runner, runner  # noqa: E402  (needs resolve_backend above)
+
+__all__ = [
+    "BACKENDS", "METHODS", "OUTPUTS", "Batch", "Runner", "Trajectories", "prepare", "runner",
+    "simulate",
+]  # fmt: skip
