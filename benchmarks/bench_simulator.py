@@ -25,7 +25,7 @@ ROOT = Path(__file__).resolve().parents[1]
 N_STEPS = 1000
 U_BOUND = 10.0
 TARGET_RATE = 3e8
-TARGET_LATENCY_S = 1e-3
+TARGET_LATENCY_S = 20e-6
 TARGET_REPRODUCE_S = 15.0
 
 
@@ -171,21 +171,78 @@ def rates() -> list[dict]:
 
 
 def latency() -> dict:
-    from rwp import fast, fast_kernels
+    from rwp import fast, sim
+    from rwp.sim import euler_numba
 
     x0 = [[0.12, 0.0]]
-    fast.simulate_fast("ioc", x0, N_STEPS, u_bound=U_BOUND)  # warm-up
+    run = sim.runner("ioc", N_STEPS, u_bound=U_BOUND)  # validated once
+    run(0.12)  # warm-up
+    fast.simulate_fast("ioc", x0, N_STEPS, u_bound=U_BOUND)
+    one = _best(lambda: run(0.12), 200)
+    one_q = _best(lambda: run(0.12, q21=5e6), 200)
     full = _best(lambda: fast.simulate_fast("ioc", x0, N_STEPS, u_bound=U_BOUND), 200)
     met = _best(lambda: fast.simulate_metrics("ioc", x0, N_STEPS, u_bound=U_BOUND), 200)
-    batch = fast.prepare_batch("ioc", x0, N_STEPS, u_bound=U_BOUND)
-    P = fast._constants(batch, np.zeros(1))
+    b = sim.prepare("ioc", x0, N_STEPS, u_bound=U_BOUND)
     out = [np.empty((1, N_STEPS)) for _ in range(4)]
     div = np.empty(1, dtype=np.int64)
     kern = _best(
-        lambda: fast_kernels.trajectories_kernel_serial(batch.x0, P, batch.threshold, *out, div),
+        lambda: euler_numba.trajectories_serial(
+            b.law.kernel, b.x0, b.P, b.K, b.threshold, *out, div
+        ),  # fmt: skip
         200,
     )
-    return {"simulate_fast_s": full, "simulate_metrics_s": met, "kernel_only_s": kern}
+    return {
+        "sim.runner(...)(x1_0)_s": one,
+        "sim.runner(...)(x1_0, q21=...)_s": one_q,
+        "simulate_fast_s": full,
+        "simulate_metrics_s": met,
+        "kernel_only_s": kern,
+    }
+
+
+def _baseline_constants(old, x0: np.ndarray, width: np.ndarray) -> np.ndarray:
+    """The per-run constants of the baseline kernels: eq. (33) in gain form (as the
+    baseline computed them), paper values, |u| <= 10."""
+    n = x0.shape[0]
+    a, b, c, Ts, q21, q22 = 78.4, 1.08, 198.0, 1e-3, 32e6, 1.2e6
+    tb = Ts * b
+    s = tb / (1.0 + 0.5 * q22 * tb * tb)
+    one = np.ones(n)
+    g = (s * q21 * one, s * (q21 * Ts + q22) * one, s * q22 * Ts * a * one)
+    return old.constants(*g, a * one, b * one, c * one, Ts * one, U_BOUND * one, 0 * one, width)
+
+
+def side_by_side(path: Path) -> list[dict]:
+    """The baseline compiled kernels (``path``: a copy of the previous ``fast_kernels.py``)
+    against the current drivers in this process, alternating repeats, same workload."""
+    import importlib.util
+
+    from rwp import sim
+    from rwp.sim import euler_numba as new
+
+    spec = importlib.util.spec_from_file_location("baseline_kernels", path)
+    old = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(old)
+    rows = []
+    for n, repeats in ((1, 200), (1_000, 5), (100_000, 2)):
+        x0 = _x0(n)
+        b = sim.prepare("ioc", x0, N_STEPS, u_bound=U_BOUND)
+        W = np.ascontiguousarray(0.02 * np.abs(x0[:, 0])[None])
+        P = _baseline_constants(old, x0, W[0].copy())
+        par = n * N_STEPS >= new.SERIAL_BELOW
+        f_old = old.metrics_kernel if par else old.metrics_kernel_serial
+        f_new = new.metrics if par else new.metrics_serial
+        args_new = (b.law.kernel, b.x0, b.P, b.K, W, b.threshold, N_STEPS, 1, 0.02, np.pi / 2,
+                    1e-9)  # fmt: skip
+        args_old = (x0, P, np.zeros((0, n)), b.threshold, N_STEPS, 1, 0.02, np.pi / 2, 1e-9)
+        f_old(*args_old), f_new(*args_new)
+        t_old, t_new = [], []
+        for _ in range(3):
+            t_old.append(_best(lambda f=f_old, a=args_old: f(*a), repeats))
+            t_new.append(_best(lambda f=f_new, a=args_new: f(*a), repeats))
+        rows.append({"runs": n, "kernel": "metrics", "baseline_s": min(t_old),
+                     "current_s": min(t_new), "load": os.getloadavg()[0]})  # fmt: skip
+    return rows
 
 
 MEMORY_PROBE = """
@@ -309,8 +366,18 @@ def report(results: dict) -> str:
     lines += ["", f"## One {N_STEPS}-step run (best of 200 after warm-up)", ""]
     for k, v in lat.items():
         lines.append(f"- {k}: {v * 1e6:.1f} us")
-    verdict = "met" if lat["simulate_fast_s"] <= TARGET_LATENCY_S else "not met"
-    lines.append(f"- target <= 1 ms for simulate_fast: {verdict}")
+    one = lat["sim.runner(...)(x1_0)_s"]
+    verdict = "met" if one <= TARGET_LATENCY_S else "not met"
+    lines.append(f"- target <= {TARGET_LATENCY_S * 1e6:.0f} us for one run (sim.runner): {verdict}")
+    if results.get("side_by_side"):
+        lines += ["", "## Baseline kernels against the current drivers (same process)", ""]
+        lines += ["| runs | kernel | baseline (s) | current (s) | current / baseline | load |",
+                  "|---|---|---|---|---|---|"]  # fmt: skip
+        for r in results["side_by_side"]:
+            lines.append(
+                f"| {r['runs']:,} | {r['kernel']} | {r['baseline_s']:.4g} | {r['current_s']:.4g} "
+                f"| {r['current_s'] / r['baseline_s']:.2f} | {r['load']:.2f} |"
+            )
     lines += ["", "## Peak memory of one metrics-only sweep (fresh process per row)", ""]
     lines += [
         "| runs | samples | peak RSS growth (MiB) | bytes/run "
@@ -343,6 +410,9 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--skip-reproduce", action="store_true", help="do not time rwp reproduce")
     parser.add_argument("--json", type=Path, help="also write the raw figures to this file")
+    parser.add_argument(
+        "--baseline-kernels", type=Path, help="a previous fast_kernels.py to time side by side"
+    )
     args = parser.parse_args(argv)
     results = {
         "machine": machine(),
@@ -351,6 +421,8 @@ def main(argv: list[str] | None = None) -> int:
         "latency": latency(),
         "memory": memory(),
     }
+    if args.baseline_kernels:
+        results["side_by_side"] = side_by_side(args.baseline_kernels)
     results["reproduce"] = {"status": "skipped"} if args.skip_reproduce else reproduce_time()
     results["machine"]["load_avg_1min_at_end"] = os.getloadavg()[0]
     print(report(results))

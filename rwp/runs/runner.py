@@ -466,9 +466,11 @@ def _init_worker(threads: int) -> None:
     instead of spinning (a spinning thread takes the core the other worker needs).
     """
     os.environ["OMP_WAIT_POLICY"] = "PASSIVE"
-    os.environ["NUMBA_NUM_THREADS"] = str(threads)
     numba = sys.modules.get("numba")
-    if numba is not None:  # imported before the fork: its thread count was read already
+    if numba is None:
+        os.environ["NUMBA_NUM_THREADS"] = str(threads)
+    else:  # imported before the fork: its thread count was read already (numba refuses a
+        # changed NUMBA_NUM_THREADS once its threads run), so set the count in use only
         numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
 
 
