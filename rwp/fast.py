@@ -10,7 +10,8 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -18,7 +19,6 @@ from numpy.typing import ArrayLike, NDArray
 from rwp import sim
 from rwp.jit import HAVE_NUMBA
 from rwp.metrics import Band
-from rwp.model import DIVERGENCE_THRESHOLD, Plant
 from rwp.sim.batch import Batch, Trajectories
 from rwp.sim.batch import prepare as prepare_batch
 
@@ -37,34 +37,15 @@ __all__ = [
 
 
 def simulate_fast(
-    controller: str,
-    x0: ArrayLike,
-    n_samples: int,
-    *,
-    params: Mapping[str, ArrayLike] | None = None,
-    options: Mapping[str, str] | None = None,
-    plant: Plant | Mapping[str, ArrayLike] | None = None,
-    design: Mapping[str, ArrayLike] | None = None,
-    u_bound: ArrayLike = np.inf,
-    wheel_speed0: ArrayLike = 0.0,
-    divergence_threshold: float = DIVERGENCE_THRESHOLD,
-    backend: str = "auto",
+    controller: str, x0: ArrayLike, n_samples: int, *, backend: str = "auto", **setup: Any
 ) -> Trajectories:
-    """``rwp.sim.simulate`` (Euler model, trajectories) on ``backend`` (default: compiled)."""
-    return sim.simulate(
-        controller, x0, n_samples, params=params, options=options, plant=plant, design=design,
-        u_bound=u_bound, wheel_speed0=wheel_speed0, divergence_threshold=divergence_threshold,
-        backend=backend,
-    )  # fmt: skip
+    """``rwp.sim.simulate`` (Euler model, trajectories) on ``backend`` (default: compiled);
+    ``setup``: the keyword arguments of :func:`rwp.sim.batch.prepare`."""
+    return sim.simulate(controller, x0, n_samples, backend=backend, **setup)
 
 
 def simulate_metrics(
-    controller: str,
-    x0: ArrayLike,
-    n_samples: int,
-    *,
-    band: Band = DEFAULT_BAND,
-    **kwargs,
+    controller: str, x0: ArrayLike, n_samples: int, *, band: Band = DEFAULT_BAND, **kwargs: Any
 ) -> dict[str, NDArray]:
     """Per-run metrics without trajectories: the columns of ``rwp.metrics.summarise``.
 
@@ -78,25 +59,16 @@ def simulate_metrics_bands(
     x0: ArrayLike,
     n_samples: int,
     *,
-    params: Mapping[str, ArrayLike] | None = None,
-    options: Mapping[str, str] | None = None,
-    plant: Plant | Mapping[str, ArrayLike] | None = None,
-    design: Mapping[str, ArrayLike] | None = None,
-    u_bound: ArrayLike = np.inf,
-    wheel_speed0: ArrayLike = 0.0,
-    divergence_threshold: float = DIVERGENCE_THRESHOLD,
     bands: Sequence[Band] = (DEFAULT_BAND,),
     x2_band: Band | None = DEFAULT_BAND,
     backend: str = "auto",
+    **setup: Any,
 ) -> list[dict[str, NDArray]]:
     """``rwp.sim.simulate(..., output="metrics")``: one dict of ``summarise`` columns per
     x1 band of ``bands``, from one simulation (``x2_band=None`` drops
-    ``x2_settling_time_s``)."""
-    return sim.simulate(
-        controller, x0, n_samples, params=params, options=options, plant=plant, design=design,
-        u_bound=u_bound, wheel_speed0=wheel_speed0, divergence_threshold=divergence_threshold,
-        output="metrics", backend=backend, bands=bands, x2_band=x2_band,
-    )  # fmt: skip
+    ``x2_settling_time_s``); ``setup`` as :func:`simulate_fast`."""
+    return sim.simulate(controller, x0, n_samples, output="metrics", backend=backend,
+                        bands=bands, x2_band=x2_band, **setup)  # fmt: skip
 
 
 def warm() -> bool:

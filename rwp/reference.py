@@ -45,6 +45,7 @@ integrated with the other states).
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -53,7 +54,7 @@ from scipy.integrate import BDF, DOP853, LSODA, RK23, RK45, Radau, solve_ivp
 from rwp import controllers
 from rwp.jit import python
 from rwp.metrics import DID_NOT_SETTLE, NOT_DEFINED, Band, fell, overshoot_pct, settling_time
-from rwp.model import DIVERGENCE_THRESHOLD, Plant, saturate
+from rwp.model import DIVERGENCE_THRESHOLD, saturate
 from rwp.model import rhs as plant_rhs
 from rwp.sim.batch import K_A, K_B, K_C, K_TS, K_U, K_W0, Batch, Trajectories, prepare
 
@@ -369,17 +370,11 @@ def simulate_reference(
     x0: ArrayLike,
     n_samples: int,
     *,
-    params: Mapping[str, ArrayLike] | None = None,
-    options: Mapping[str, str] | None = None,
-    plant: Plant | Mapping[str, ArrayLike] | None = None,
-    design: Mapping[str, ArrayLike] | None = None,
-    u_bound: ArrayLike = np.inf,
-    wheel_speed0: ArrayLike = 0.0,
     rtol: float = DEFAULT_RTOL,
     atol: float = DEFAULT_ATOL,
     method: str = DEFAULT_METHOD,
-    divergence_threshold: float = DIVERGENCE_THRESHOLD,
     integrator: str = "auto",
+    **setup: Any,
 ) -> Trajectories:
     """The sampled controller on the continuous plant eq. (2), input held over each sample.
 
@@ -391,27 +386,24 @@ def simulate_reference(
 
     Parameters
     ----------
-    controller, x0, n_samples, params, options, plant, design, u_bound, wheel_speed0
+    controller, x0, n_samples
         As in :func:`rwp.simulate.simulate`.
     rtol, atol : float
         Per-component tolerances on every step of every run (see module notes).
     method : str
         ``solve_ivp`` method (default ``DOP853``).
-    divergence_threshold : float
-        A state beyond this magnitude counts as diverged.
     integrator : {"auto", "compiled", "scipy"}
         How each interval is integrated (see :func:`zoh_interval`); the same method and
         tolerances either way.
+    **setup
+        ``params, options, plant, design, u_bound, wheel_speed0, divergence_threshold``, as
+        :func:`rwp.sim.batch.prepare` (checked there).
 
     Returns
     -------
     rwp.simulate.Trajectories
     """
-    batch = prepare(
-        controller, x0, n_samples, params=params, options=options, plant=plant,
-        design=design, u_bound=u_bound, wheel_speed0=wheel_speed0,
-        divergence_threshold=divergence_threshold,
-    )  # fmt: skip
+    batch = prepare(controller, x0, n_samples, **setup)
     return reference_of_batch(batch, rtol=rtol, atol=atol, method=method, integrator=integrator)
 
 
@@ -441,16 +433,11 @@ def simulate_continuous_law(
     x0: ArrayLike,
     n_samples: int,
     *,
-    params: Mapping[str, ArrayLike] | None = None,
     options: Mapping[str, str] | None = None,
-    plant: Plant | Mapping[str, ArrayLike] | None = None,
-    design: Mapping[str, ArrayLike] | None = None,
-    u_bound: ArrayLike = np.inf,
-    wheel_speed0: ArrayLike = 0.0,
     rtol: float = DEFAULT_RTOL,
     atol: float = DEFAULT_ATOL,
     method: str = DEFAULT_METHOD,
-    divergence_threshold: float = DIVERGENCE_THRESHOLD,
+    **setup: Any,
 ) -> Trajectories:
     """A law evaluated continuously, ``u(t) = sat(law(x(t)))``, on the continuous plant eq. (2).
 
@@ -468,10 +455,7 @@ def simulate_continuous_law(
     opts = dict(options or {})
     if "scaling" in definition.options and "scaling" not in opts:
         opts["scaling"] = "ref8"
-    batch = prepare(
-        definition, x0, n_samples, params=params, options=opts, plant=plant, design=design,
-        u_bound=u_bound, wheel_speed0=wheel_speed0, divergence_threshold=divergence_threshold,
-    )  # fmt: skip
+    batch = prepare(definition, x0, n_samples, options=opts, **setup)
     return continuous_of_batch(batch, rtol=rtol, atol=atol, method=method)
 
 

@@ -15,35 +15,23 @@ longer contributes to the computation. Metrics treat it explicitly (see ``rwp.me
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from typing import Any
 
-import numpy as np
 from numpy.typing import ArrayLike
 
 from rwp import sim
-from rwp.model import DIVERGENCE_THRESHOLD, Plant
+from rwp.model import DIVERGENCE_THRESHOLD
 from rwp.sim.batch import Trajectories, plant_batch
 from rwp.sim.batch import per_run as _batch
 
 __all__ = ["DIVERGENCE_THRESHOLD", "Trajectories", "_batch", "plant_batch", "simulate"]
 
 
-def simulate(
-    controller: str,
-    x0: ArrayLike,
-    n_samples: int,
-    *,
-    params: Mapping[str, ArrayLike] | None = None,
-    options: Mapping[str, str] | None = None,
-    plant: Plant | Mapping[str, ArrayLike] | None = None,
-    design: Mapping[str, ArrayLike] | None = None,
-    u_bound: ArrayLike = np.inf,
-    wheel_speed0: ArrayLike = 0.0,
-    divergence_threshold: float = DIVERGENCE_THRESHOLD,
-) -> Trajectories:
-    """``rwp.sim.simulate`` on the numpy backend (arguments as there; Euler model eq. (4))."""
-    return sim.simulate(
-        controller, x0, n_samples, params=params, options=options, plant=plant, design=design,
-        u_bound=u_bound, wheel_speed0=wheel_speed0, divergence_threshold=divergence_threshold,
-        backend="numpy",
-    )  # fmt: skip
+def simulate(controller: str, x0: ArrayLike, n_samples: int, **setup: Any) -> Trajectories:
+    """``rwp.sim.simulate`` on the numpy backend, Euler model eq. (4).
+
+    ``setup``: the keyword arguments of :func:`rwp.sim.batch.prepare` (``params``,
+    ``options``, ``plant``, ``design``, ``u_bound``, ``wheel_speed0``,
+    ``divergence_threshold``).
+    """
+    return sim.simulate(controller, x0, n_samples, backend="numpy", **setup)

@@ -9,12 +9,10 @@ law parameters) on the Euler model eq. (4), with the same drivers and results as
 from __future__ import annotations
 
 import functools
-from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
 
-from rwp.model import DIVERGENCE_THRESHOLD, Plant
 from rwp.sim import euler_numpy
 from rwp.sim.batch import Batch, Trajectories, design_model, plant_batch, prepare
 
@@ -74,31 +72,20 @@ class Runner:
                             div_at.astype(int))  # fmt: skip
 
 
-def runner(
-    law: Any,
-    n_samples: int,
-    *,
-    params: Mapping[str, float] | None = None,
-    options: Mapping[str, str] | None = None,
-    plant: Plant | Mapping[str, float] | None = None,
-    design: Mapping[str, float] | None = None,
-    u_bound: float = np.inf,
-    wheel_speed0: float = 0.0,
-    divergence_threshold: float = DIVERGENCE_THRESHOLD,
-    backend: str = "auto",
-) -> Runner:
-    """A :class:`Runner` for one law and setup (arguments as :func:`rwp.sim.simulate`, each
-    a scalar), validated here once."""
+def runner(law: Any, n_samples: int, *, backend: str = "auto", **setup: Any) -> Runner:
+    """A :class:`Runner` for one law and setup, validated here once.
+
+    ``setup``: the keyword arguments of :func:`rwp.sim.batch.prepare` (``params``,
+    ``options``, ``plant``, ``design``, ``u_bound``, ``wheel_speed0``,
+    ``divergence_threshold``), each a scalar.
+    """
     from rwp.sim import resolve_backend
 
     compiled = resolve_backend(backend) == "numba"
-    batch = prepare(
-        law, [[0.0, 0.0]], n_samples, params=params, options=options, plant=plant,
-        design=design, u_bound=u_bound, wheel_speed0=wheel_speed0,
-        divergence_threshold=divergence_threshold,
-    )  # fmt: skip
+    batch = prepare(law, [[0.0, 0.0]], n_samples, **setup)
     definition = batch.law
-    opts = definition.resolve_options(options)
-    values = {k: float(v[0]) for k, v in definition.resolve_params(params, 1).items()}
-    model = {k: float(v[0]) for k, v in design_model(plant_batch(plant, 1), design, 1).items()}
+    opts = definition.resolve_options(setup.get("options"))
+    values = {k: float(v[0]) for k, v in definition.resolve_params(setup.get("params"), 1).items()}
+    pl = plant_batch(setup.get("plant"), 1)
+    model = {k: float(v[0]) for k, v in design_model(pl, setup.get("design"), 1).items()}
     return Runner(batch, opts, model, values, compiled)
