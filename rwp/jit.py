@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+numba: Any
 try:
     import numba
 except ImportError:  # pragma: no cover - exercised only where numba is missing

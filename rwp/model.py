@@ -84,7 +84,8 @@ def first_row(Ts: ArrayLike, a: ArrayLike, variant: str) -> NDArray:
     """The coefficient ``t1`` of x2 in f's first row: ``Ts`` (eq. (6)) or ``Ts a`` (App. 1)."""
     if variant not in F_VARIANTS:
         raise ValueError(f"unknown f variant {variant!r}; expected one of {F_VARIANTS}")
-    return np.asarray(Ts * a if variant == "appendix" else Ts, dtype=float)
+    ts, a_ = np.asarray(Ts, dtype=float), np.asarray(a, dtype=float)
+    return ts * a_ if variant == "appendix" else ts
 
 
 @dataclass(frozen=True)
@@ -145,7 +146,8 @@ def discrete_f(x: ArrayLike, a: ArrayLike, Ts: ArrayLike, variant: str = "paper"
     """
     x = np.asarray(x, dtype=float)
     t1 = first_row(Ts, a, variant)
-    f1, f2 = python(drift)(x[..., 0], x[..., 1], t1, Ts * a)
+    ts_a = np.asarray(Ts, dtype=float) * np.asarray(a, dtype=float)
+    f1, f2 = python(drift)(x[..., 0], x[..., 1], t1, ts_a)
     return np.stack(np.broadcast_arrays(f1, f2), axis=-1)
 
 
@@ -160,9 +162,10 @@ def discrete_g(x: ArrayLike, b: ArrayLike, Ts: ArrayLike) -> NDArray:
 def discrete_step(x: ArrayLike, u: ArrayLike, a: ArrayLike, b: ArrayLike, Ts: ArrayLike) -> NDArray:
     """:func:`euler_step`, eq. (4), on states of shape ``(..., 2)``."""
     x = np.asarray(x, dtype=float)
-    Ts = np.asarray(Ts, dtype=float)
-    n1, n2 = python(euler_step)(x[..., 0], x[..., 1], np.asarray(u, dtype=float), Ts, Ts * a,
-                                Ts * b)  # fmt: skip
+    ts = np.asarray(Ts, dtype=float)
+    ts_a, ts_b = ts * np.asarray(a, dtype=float), ts * np.asarray(b, dtype=float)
+    n1, n2 = python(euler_step)(x[..., 0], x[..., 1], np.asarray(u, dtype=float), ts, ts_a,
+                                ts_b)  # fmt: skip
     return np.stack(np.broadcast_arrays(n1, n2), axis=-1)
 
 

@@ -50,7 +50,7 @@ def _trajectories_numba(batch: Batch) -> dict[str, Any]:
     from rwp.sim import euler_numba as k
 
     n, N = batch.n_runs, batch.n_samples
-    out = {s: np.empty((n, N)) for s in ("x1", "x2", "u", "wheel_speed")}
+    out: dict[str, Any] = {s: np.empty((n, N)) for s in ("x1", "x2", "u", "wheel_speed")}
     div_at = np.empty(n, dtype=np.int64)
     kernel = k.trajectories_serial if n * N < k.SERIAL_BELOW else k.trajectories
     kernel(batch.law.kernel, batch.x0, batch.P, batch.K, batch.threshold,
