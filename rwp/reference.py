@@ -54,7 +54,7 @@ from scipy.integrate import BDF, DOP853, LSODA, RK23, RK45, Radau, solve_ivp
 from rwp import controllers
 from rwp.jit import python
 from rwp.metrics import DID_NOT_SETTLE, NOT_DEFINED, Band, fell, overshoot_pct, settling_time
-from rwp.model import DIVERGENCE_THRESHOLD, saturate
+from rwp.model import DIVERGENCE_THRESHOLD, saturate, wheel_step
 from rwp.model import rhs as plant_rhs
 from rwp.sim.batch import K_A, K_B, K_C, K_TS, K_U, K_W0, Batch, Trajectories, prepare
 
@@ -264,6 +264,19 @@ def _one_by_one(x1, x2, u, a, b, Ts, rtol, atol, method, integrator):
     return n1, n2, ok
 
 
+def _held_flow(x1, x2, u, a, b, Ts, **kw: Any) -> tuple[NDArray, NDArray, NDArray]:
+    """:func:`zoh_interval` for the runs with a finite input; NaN and not ok for the others."""
+    finite_u = np.isfinite(u)
+    if finite_u.all():
+        return zoh_interval(x1, x2, u, a, b, Ts, **kw)
+    n1, n2 = np.full(u.size, np.nan), np.full(u.size, np.nan)
+    ok = np.zeros(u.size, dtype=bool)
+    go = np.flatnonzero(finite_u)
+    if go.size:
+        n1[go], n2[go], ok[go] = zoh_interval(x1[go], x2[go], u[go], a[go], b[go], Ts[go], **kw)
+    return n1, n2, ok
+
+
 def sampled_reference(
     control: Control,
     x0: NDArray,
@@ -310,41 +323,10 @@ def sampled_reference(
             step, us = alive[more], uk[more]
         if step.size == 0:
             continue
-        finite_u = np.isfinite(us)
-        if finite_u.all():
-            n1, n2, ok = zoh_interval(
-                x1[step, k],
-                x2[step, k],
-                us,
-                a[step],
-                b[step],
-                Ts[step],
-                rtol=rtol,
-                atol=atol,
-                method=method,
-                integrator=integrator,
-            )
-        else:
-            n1 = np.full(step.size, np.nan)
-            n2 = np.full(step.size, np.nan)
-            ok = np.zeros(step.size, dtype=bool)
-            go = np.flatnonzero(finite_u)
-            if go.size:
-                r = step[go]
-                n1[go], n2[go], ok[go] = zoh_interval(
-                    x1[r, k],
-                    x2[r, k],
-                    us[go],
-                    a[r],
-                    b[r],
-                    Ts[r],
-                    rtol=rtol,
-                    atol=atol,
-                    method=method,
-                    integrator=integrator,
-                )
+        kw = {"rtol": rtol, "atol": atol, "method": method, "integrator": integrator}
+        n1, n2, ok = _held_flow(x1[step, k], x2[step, k], us, a[step], b[step], Ts[step], **kw)
         with np.errstate(all="ignore"):
-            nw = w[step, k] + Ts[step] * c[step] * us
+            nw = python(wheel_step)(w[step, k], Ts[step] * c[step], us)
         bad = ~ok | (np.abs(n1) > divergence_threshold) | (np.abs(n2) > divergence_threshold)
         x1[step, k + 1], x2[step, k + 1], w[step, k + 1] = n1, n2, nw
         if bad.any():
@@ -459,6 +441,30 @@ def simulate_continuous_law(
     return continuous_of_batch(batch, rtol=rtol, atol=atol, method=method)
 
 
+def _solve_segment(control, alive, y0, tau0, n_samples, pl, bound, threshold, rtol, atol,
+                   method):  # fmt: skip
+    """``solve_ivp`` of ``(x1, x2, w)`` of the runs ``alive`` under ``u = sat(law(x))`` from
+    ``tau0`` (normalised time) to the last sample, stopped by a divergence event."""
+    m = alive.size
+    aa, bb, cc, tt = pl["a"][alive], pl["b"][alive], pl["c"][alive], pl["Ts"][alive]
+    uu = bound[alive]
+
+    def rhs(_tau: float, y: NDArray) -> NDArray:
+        uk = python(saturate)(control(alive, y[:m], y[m : 2 * m]), uu)
+        d1, d2 = python(plant_rhs)(y[:m], y[m : 2 * m], uk, aa, bb)
+        return np.concatenate([tt * d1, tt * d2, tt * cc * uk])
+
+    def blow_up(_tau: float, y: NDArray) -> float:
+        return threshold - np.max(np.abs(y[: 2 * m]))
+
+    blow_up.terminal = True  # type: ignore[attr-defined]
+    t_eval = np.arange(np.ceil(tau0), n_samples, dtype=float)
+    scale = np.sqrt(3.0 * m)
+    with np.errstate(all="ignore"):
+        return solve_ivp(rhs, (tau0, float(n_samples - 1)), y0, method=method, t_eval=t_eval,
+                         events=blow_up, rtol=rtol / scale, atol=atol / scale)  # fmt: skip
+
+
 def continuous_of_batch(
     batch: Batch,
     *,
@@ -472,7 +478,7 @@ def continuous_of_batch(
     divergence_threshold = batch.threshold
     pl = _plant_of(batch)
     bound = batch.K[:, K_U].copy()
-    a, b, c, Ts = pl["a"], pl["b"], pl["c"], pl["Ts"]
+    Ts = pl["Ts"]
     x1 = np.full((n, n_samples), np.nan)
     x2 = np.full((n, n_samples), np.nan)
     w = np.full((n, n_samples), np.nan)
@@ -483,31 +489,8 @@ def continuous_of_batch(
     tau0 = 0.0
     while alive.size and tau0 <= n_samples - 1:
         m = alive.size
-        aa, bb, cc, tt, uu = a[alive], b[alive], c[alive], Ts[alive], bound[alive]
-        idx = alive
-
-        def rhs(_tau, y, aa=aa, bb=bb, cc=cc, tt=tt, uu=uu, idx=idx, m=m):
-            uk = python(saturate)(control(idx, y[:m], y[m : 2 * m]), uu)
-            d1, d2 = python(plant_rhs)(y[:m], y[m : 2 * m], uk, aa, bb)
-            return np.concatenate([tt * d1, tt * d2, tt * cc * uk])
-
-        def blow_up(_tau, y, m=m):
-            return divergence_threshold - np.max(np.abs(y[: 2 * m]))
-
-        blow_up.terminal = True
-        t_eval = np.arange(np.ceil(tau0), n_samples, dtype=float)
-        scale = np.sqrt(3.0 * m)
-        with np.errstate(all="ignore"):
-            sol = solve_ivp(
-                rhs,
-                (tau0, float(n_samples - 1)),
-                y0,
-                method=method,
-                t_eval=t_eval,
-                events=blow_up,
-                rtol=rtol / scale,
-                atol=atol / scale,
-            )
+        sol = _solve_segment(control, alive, y0, tau0, n_samples, pl, bound,
+                             divergence_threshold, rtol, atol, method)  # fmt: skip
         ks = np.rint(sol.t).astype(int)
         x1[np.ix_(alive, ks)] = sol.y[:m]
         x2[np.ix_(alive, ks)] = sol.y[m : 2 * m]

@@ -28,6 +28,47 @@ def _zoh_rhs(y, m, ts, ts_a, ts_bu, out):
 
 
 @njit(fastmath=False, cache=True)
+def _rk_step(y, f, h, h_abs, m, ts, ts_a, ts_bu, rtol, atol, A, B, E3, E5, K, ys, y_new):
+    """One DOP853 step of size ``h`` from ``y`` (slope ``f``) into ``y_new`` (stages in
+    ``K``); returns scipy's error norm of the step."""
+    n = y.shape[0]
+    n_stages = B.shape[0]
+    for i in range(n):
+        K[0, i] = f[i]
+    for s in range(1, n_stages):
+        for i in range(n):
+            acc = 0.0
+            for r in range(s):
+                acc += K[r, i] * A[s, r]
+            ys[i] = y[i] + acc * h
+        _zoh_rhs(ys, m, ts, ts_a, ts_bu, K[s])
+    for i in range(n):
+        acc = 0.0
+        for r in range(n_stages):
+            acc += K[r, i] * B[r]
+        y_new[i] = y[i] + h * acc
+    _zoh_rhs(y_new, m, ts, ts_a, ts_bu, K[n_stages])
+    e5 = 0.0
+    e3 = 0.0
+    for i in range(n):
+        sc = atol + max(abs(y[i]), abs(y_new[i])) * rtol
+        a5 = 0.0
+        a3 = 0.0
+        for r in range(n_stages + 1):
+            a5 += K[r, i] * E5[r]
+            a3 += K[r, i] * E3[r]
+        a5 /= sc
+        a3 /= sc
+        e5 += a5 * a5
+        e3 += a3 * a3
+    e5 = math.sqrt(e5) ** 2  # as scipy: squared norms from np.linalg.norm
+    e3 = math.sqrt(e3) ** 2
+    if e5 == 0.0 and e3 == 0.0:
+        return 0.0
+    return h_abs * e5 / math.sqrt((e5 + 0.01 * e3) * n)
+
+
+@njit(fastmath=False, cache=True)
 def zoh_dop853(y0, ts, ts_a, ts_bu, rtol, atol, A, B, C, E3, E5, exponent):
     """Flow of eq. (2) over ``tau`` in ``[0, 1]`` with the input held, by DOP853.
 
@@ -65,42 +106,8 @@ def zoh_dop853(y0, ts, ts_a, ts_bu, rtol, atol, A, B, C, E3, E5, exponent):
                 t_new = 1.0
             h = t_new - t
             h_abs = abs(h)
-            # rk_step
-            for i in range(n):
-                K[0, i] = f[i]
-            for s in range(1, n_stages):
-                for i in range(n):
-                    acc = 0.0
-                    for r in range(s):
-                        acc += K[r, i] * A[s, r]
-                    ys[i] = y[i] + acc * h
-                _zoh_rhs(ys, m, ts, ts_a, ts_bu, K[s])
-            for i in range(n):
-                acc = 0.0
-                for r in range(n_stages):
-                    acc += K[r, i] * B[r]
-                y_new[i] = y[i] + h * acc
-            _zoh_rhs(y_new, m, ts, ts_a, ts_bu, K[n_stages])
-            # error norm of DOP853
-            e5 = 0.0
-            e3 = 0.0
-            for i in range(n):
-                sc = atol + max(abs(y[i]), abs(y_new[i])) * rtol
-                a5 = 0.0
-                a3 = 0.0
-                for r in range(n_stages + 1):
-                    a5 += K[r, i] * E5[r]
-                    a3 += K[r, i] * E3[r]
-                a5 /= sc
-                a3 /= sc
-                e5 += a5 * a5
-                e3 += a3 * a3
-            e5 = math.sqrt(e5) ** 2  # as scipy: squared norms from np.linalg.norm
-            e3 = math.sqrt(e3) ** 2
-            if e5 == 0.0 and e3 == 0.0:
-                err = 0.0
-            else:
-                err = h_abs * e5 / math.sqrt((e5 + 0.01 * e3) * n)
+            err = _rk_step(y, f, h, h_abs, m, ts, ts_a, ts_bu, rtol, atol, A, B, E3, E5, K, ys,
+                           y_new)  # fmt: skip
             if err < 1.0:
                 if err == 0.0:
                     factor = RK_MAX_FACTOR
