@@ -136,9 +136,11 @@ def test_divergence_flagged_per_run_without_exception():
     m = summarise(traj)
     assert m["diverged"].tolist() == [True, False, False]
     assert not m["settled"][0] and m["fell"][0]
-    assert np.isnan(m["overshoot_pct"][0])  # not defined for a run that diverged
+    assert m["outcome"].tolist()[0] == "diverged"
+    # a diverged run has no overshoot (NaN, "not defined"); every other value is a number
+    assert np.isnan(m["overshoot_pct"][0]) and not np.isnan(m["overshoot_pct"][1:]).any()
     for key, col in m.items():
-        if key not in ("overshoot_pct", "outcome"):
+        if key not in ("outcome", "overshoot_pct"):
             assert not np.any(np.isnan(np.asarray(col, dtype=float))), key
 
 
