@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from rwp.controllers.registry import N_P
 from rwp.sim import euler_numpy
 from rwp.sim.batch import Batch, Trajectories, design_model, plant_batch, prepare
 
@@ -56,7 +57,8 @@ class Runner:
                 raise ValueError(f"unknown parameter(s) {sorted(unknown)}; "
                                  f"allowed: {sorted(self._params)}")  # fmt: skip
             cols = b.law.prepare({**self._params, **params}, self._model, **self._options)
-            P = np.array([[float(c) for c in cols]])
+            P = np.zeros((1, N_P))
+            P[0, : len(cols)] = [float(c) for c in cols]
         x0 = np.array([[x1_0, x2_0]], dtype=float)
         if not self._compiled:
             run = Batch(b.law, x0, P, b.K, b.n_samples, b.threshold)
