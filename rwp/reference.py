@@ -335,16 +335,7 @@ def sampled_reference(
             diverged_at[gone] = k + 1
             x1[gone, k + 1] = x2[gone, k + 1] = w[gone, k + 1] = np.nan
             alive = alive[~np.isin(alive, gone)]
-    return Trajectories(
-        x1=x1,
-        x2=x2,
-        u=u,
-        wheel_speed=w,
-        Ts=Ts.copy(),
-        u_bound=bound,
-        diverged=diverged,
-        diverged_at=diverged_at,
-    )
+    return Trajectories(x1, x2, u, w, Ts.copy(), bound, diverged, diverged_at)
 
 
 def simulate_reference(
@@ -527,16 +518,7 @@ def continuous_of_batch(
         r = rows[ok[rows, k]]
         if r.size:
             u[r, k] = python(saturate)(control(r, x1[r, k], x2[r, k]), bound[r])
-    return Trajectories(
-        x1=x1,
-        x2=x2,
-        u=u,
-        wheel_speed=w,
-        Ts=Ts.copy(),
-        u_bound=bound,
-        diverged=diverged,
-        diverged_at=diverged_at,
-    )
+    return Trajectories(x1, x2, u, w, Ts.copy(), bound, diverged, diverged_at)
 
 
 def _max_abs_diff(s: NDArray, r: NDArray) -> NDArray:
