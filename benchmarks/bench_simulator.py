@@ -86,8 +86,9 @@ def compile_times() -> dict:
     """First-call times in fresh processes: empty numba cache (compile) and warm cache."""
     code = (
         "import time, numpy as np; t0 = time.perf_counter(); from rwp import fast; "
-        "t1 = time.perf_counter(); fast.simulate_fast('ioc', [[0.1, 0.0]], 1000, u_bound=10.0); "
-        "t2 = time.perf_counter(); fast.simulate_metrics('ioc', [[0.1, 0.0]], 1000, u_bound=10.0);"
+        "t1 = time.perf_counter(); fast.simulate_fast('ioc', [[0.1, 0.0]], 1000, u_bound=10.0, "
+        "backend='numba'); t2 = time.perf_counter(); "
+        "fast.simulate_metrics('ioc', [[0.1, 0.0]], 1000, u_bound=10.0, backend='numba');"
         " t3 = time.perf_counter(); print(t1 - t0, t2 - t1, t3 - t2)"
     )
     out = {}
@@ -117,17 +118,25 @@ def rates() -> list[dict]:
         repeats = 20 if n == 1 else 5 if n <= 1_000 else 2 if n <= 100_000 else 1
         if n <= 100_000:
             t, cpu = _best_with_cpu(
-                lambda x0=x0: fast.simulate_fast("ioc", x0, N_STEPS, u_bound=U_BOUND), repeats
+                lambda x0=x0: fast.simulate_fast(
+                    "ioc", x0, N_STEPS, u_bound=U_BOUND, backend="numba"
+                ),
+                repeats,
             )
             rows.append(
                 {"runs": n, "mode": "trajectories (numba)", "seconds": t, "cpu_seconds": cpu}
             )
         t, cpu = _best_with_cpu(
-            lambda x0=x0: fast.simulate_metrics("ioc", x0, N_STEPS, u_bound=U_BOUND), repeats
+            lambda x0=x0: fast.simulate_metrics(
+                "ioc", x0, N_STEPS, u_bound=U_BOUND, backend="numba"
+            ),
+            repeats,
         )
         rows.append({"runs": n, "mode": "metrics-only (numba)", "seconds": t, "cpu_seconds": cpu})
         t, cpu = _best_with_cpu(
-            lambda x0=x0: fast.simulate_metrics("ioc", x0, N_STEPS, x2_band=None, u_bound=U_BOUND),
+            lambda x0=x0: fast.simulate_metrics(
+                "ioc", x0, N_STEPS, x2_band=None, u_bound=U_BOUND, backend="numba"
+            ),
             repeats,
         )
         rows.append(
@@ -177,11 +186,15 @@ def latency() -> dict:
     x0 = [[0.12, 0.0]]
     run = sim.runner("ioc", N_STEPS, u_bound=U_BOUND)  # validated once
     run(0.12)  # warm-up
-    fast.simulate_fast("ioc", x0, N_STEPS, u_bound=U_BOUND)
+    fast.simulate_fast("ioc", x0, N_STEPS, u_bound=U_BOUND, backend="numba")
     one = _best(lambda: run(0.12), 200)
     one_q = _best(lambda: run(0.12, q21=5e6), 200)
-    full = _best(lambda: fast.simulate_fast("ioc", x0, N_STEPS, u_bound=U_BOUND), 200)
-    met = _best(lambda: fast.simulate_metrics("ioc", x0, N_STEPS, u_bound=U_BOUND), 200)
+    full = _best(
+        lambda: fast.simulate_fast("ioc", x0, N_STEPS, u_bound=U_BOUND, backend="numba"), 200
+    )
+    met = _best(
+        lambda: fast.simulate_metrics("ioc", x0, N_STEPS, u_bound=U_BOUND, backend="numba"), 200
+    )
     b = sim.prepare("ioc", x0, N_STEPS, u_bound=U_BOUND)
     out = [np.empty((1, N_STEPS)) for _ in range(4)]
     div = np.empty(1, dtype=np.int64)
@@ -253,13 +266,13 @@ from rwp import fast
 def status(key):
     return int(re.search(key + r":\\s+(\\d+) kB", Path("/proc/self/status").read_text())[1])
 
-fast.simulate_metrics("ioc", [[0.1, 0.0]] * 64, 1000, u_bound=10.0)
+fast.simulate_metrics("ioc", [[0.1, 0.0]] * 64, 1000, u_bound=10.0, backend="numba")
 n, steps = int(sys.argv[1]), int(sys.argv[2])
 rng = np.random.default_rng(0)
 x0 = np.column_stack([rng.uniform(-0.13, 0.13, n), np.zeros(n)])
 Path("/proc/self/clear_refs").write_text("5")  # reset the peak-RSS mark (Linux)
 base = status("VmRSS")
-m = fast.simulate_metrics("ioc", x0, steps, u_bound=10.0)
+m = fast.simulate_metrics("ioc", x0, steps, u_bound=10.0, backend="numba")
 print(base, status("VmHWM"))
 """
 

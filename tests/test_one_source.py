@@ -131,3 +131,22 @@ def test_new_law_runs_through_the_roa_analysis(registered):
 
 def test_new_law_is_not_left_registered():
     assert LAW.name not in controllers.names()
+
+
+@scalar
+def _fresh_law(x1, x2, p):
+    """A law no other test compiles: ``u = p0 x1 + p1 x2``."""
+    return p[0] * x1 + p[1] * x2
+
+
+@pytest.mark.skipif(not HAVE_NUMBA, reason="numba not installed")
+def test_auto_backend_compiles_only_where_it_pays():
+    law = ControllerDef(name="fresh", kernel=_fresh_law, prepare=lambda p, m: (p["k1"], p["k2"]),
+                        defaults={"k1": 60.0, "k2": 12.0})  # fmt: skip
+    small = sim.prepare(law, [[0.1, 0.0]], 100)
+    large = sim.prepare(law, np.zeros((2000, 2)), 1000)
+    assert sim.auto_backend(small, "trajectories") == "numpy"  # compiling would cost more
+    assert sim.auto_backend(large, "trajectories") == "numba"
+    sim.simulate(law, [[0.1, 0.0]], 100, backend="numba")
+    assert sim.auto_backend(small, "trajectories") == "numba"  # compiled now: used
+    assert sim.auto_backend(small, "metrics") == "numpy"  # that driver is not

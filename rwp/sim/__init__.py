@@ -9,7 +9,8 @@ once (:func:`rwp.sim.batch.prepare`) and dispatches through two registries, as
   ``rwp.reference.simulate_reference``) or ``"continuous"`` (the law evaluated continuously
   inside the ODE; ``rwp.reference.simulate_continuous_law``).
 - ``backend``: ``"numba"`` (compiled drivers), ``"numpy"`` (the same scalar equations on
-  arrays) or ``"auto"`` (numba where installed).
+  arrays) or ``"auto"`` (numba where installed and the batch pays its compilation, see
+  :func:`auto_backend`).
 - ``output``: ``"trajectories"`` (:class:`Trajectories`) or ``"metrics"`` (the columns of
   ``rwp.metrics.summarise``, one dict per settling band in ``bands``; on the Euler model
   these are streamed, without storing trajectories).
@@ -44,6 +45,38 @@ def resolve_backend(backend: str) -> str:
     if backend == "numba" and not HAVE_NUMBA:
         raise ValueError("backend 'numba' not available (numba is not installed)")
     return backend
+
+
+#: ``backend="auto"`` compiles for a law only from this many state-steps (runs x N) on: the
+#: compiled drivers take the law as an argument, which numba compiles once per process (about
+#: 1 s; its disk cache does not key on a function argument), while numpy does 2e6 state-steps
+#: in about that time. Once compiled in the process, ``auto`` uses them at any size.
+AUTO_COMPILE_ABOVE = 2_000_000
+
+
+def _compiled_for(batch: Batch, output: str) -> bool:
+    """Whether the driver this batch would use is compiled for its law in this process."""
+    from rwp.sim import euler_numba as k
+
+    serial = batch.n_runs * batch.n_samples < k.SERIAL_BELOW
+    fn: Any
+    if output == "metrics":
+        fn = k.metrics_serial if serial else k.metrics
+    else:
+        fn = k.trajectories_serial if serial else k.trajectories
+    law = batch.law.kernel
+    return any(sig and getattr(sig[0], "dispatcher", None) is law for sig in fn.signatures)
+
+
+def auto_backend(batch: Batch, output: str) -> str:
+    """The backend ``"auto"`` chooses for an Euler-model batch (results are the same bit for
+    bit on either): numba where installed, for batches of at least
+    :data:`AUTO_COMPILE_ABOVE` state-steps or once compiled for the law; else numpy."""
+    if not HAVE_NUMBA:
+        return "numpy"
+    if batch.n_runs * batch.n_samples >= AUTO_COMPILE_ABOVE or _compiled_for(batch, output):
+        return "numba"
+    return "numpy"
 
 
 def _trajectories_numba(batch: Batch) -> dict[str, Any]:
@@ -172,12 +205,15 @@ def simulate(
         law, x0, n_samples, params=params, options=options, plant=plant, design=design,
         u_bound=u_bound, wheel_speed0=wheel_speed0, divergence_threshold=divergence_threshold,
     )  # fmt: skip
+    if backend == "auto" and method == "euler":
+        be = auto_backend(batch, output)
     return METHOD_RUNNERS[method](batch, output, be, bands, x2_band, **method_options)
 
 
 from rwp.sim.single import Runner, runner  # noqa: E402  (needs resolve_backend above)
 
 __all__ = [
-    "BACKENDS", "METHODS", "OUTPUTS", "Batch", "Runner", "Trajectories", "prepare", "runner",
+    "BACKENDS",
+    "auto_backend", "METHODS", "OUTPUTS", "Batch", "Runner", "Trajectories", "prepare", "runner",
     "simulate",
 ]  # fmt: skip
