@@ -27,7 +27,8 @@ def test_catch_region_is_eq33():
     u = swing_ioc(x1, x2, _p().T)
     ioc = controllers.get("ioc")
     wrapped = np.array([0.05, -0.08, 0.03])
-    want = ioc.law(wrapped, x2, {"q21": np.full(3, 32e6), "q22": np.full(3, 12e5)}, MODEL, "paper")
+    params = {"q21": np.full(3, 32e6), "q22": np.full(3, 12e5)}
+    want = ioc.law(wrapped, x2, params, MODEL, f_variant="paper")
     np.testing.assert_allclose(u, want, rtol=1e-12)
 
 

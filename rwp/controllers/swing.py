@@ -12,7 +12,8 @@ comes upright after a full turn is caught too) the IOC eq. (33) takes over. The 
 The law is one scalar function :func:`swing_ioc` ``u = law(x1, x2, p)`` of ``np.sin``,
 ``np.cos``, ``np.floor`` and arithmetic only (the switch is a product of comparisons, not
 an ``if``), so the same body runs on numpy arrays and compiles unchanged with
-``numba.njit``; ``p`` is the short float vector :func:`swing_vector` builds once per run.
+``numba.njit`` (registered compiled through ``rwp.jit.scalar``); ``p`` is the short float
+vector :func:`swing_prepare` builds once per run.
 """
 
 from __future__ import annotations
@@ -21,9 +22,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rwp.controllers.registry import ControllerDef, Params, register
+from rwp.jit import scalar
 
-#: Layout of the parameter vector ``p`` of :func:`swing_ioc`.
-P_FIELDS = ("a", "k_energy", "theta_catch", "omega_catch", "q21", "q22", "s", "t1", "Tsa")
+#: Layout of the parameter vector ``p`` of :func:`swing_ioc` (``g1 = s q21``, ``g2 = s q22``
+#: with ``s = Ts b / (1 + q22 (Ts b)^2 / 2)`` of eq. (33)).
+P_FIELDS = ("a", "k_energy", "theta_catch", "omega_catch", "g1", "g2", "Ts", "Tsa")
 
 
 def swing_ioc(x1, x2, p):
@@ -34,52 +37,46 @@ def swing_ioc(x1, x2, p):
     x1, x2 : float or ndarray
         Bar angle (rad, from upright, not wrapped) and rate (rad/s).
     p : sequence of float (or of arrays broadcasting with ``x1``)
-        ``(a, kE, theta_c, omega_c, q21, q22, s, t1, Ts a)`` with
-        ``s = Ts b / (1 + q22 (Ts b)^2 / 2)`` and ``t1 = Ts`` (eq. (6)), see
-        :func:`swing_vector`.
+        ``(a, kE, theta_c, omega_c, s q21, s q22, Ts, Ts a)`` with
+        ``s = Ts b / (1 + q22 (Ts b)^2 / 2)`` (eq. (33)), see :func:`swing_prepare`.
     """
     w = x1 - 2.0 * np.pi * np.floor((x1 + np.pi) / (2.0 * np.pi))
     energy = 0.5 * x2 * x2 + p[0] * np.cos(x1)
     pump = p[1] * (energy - p[0]) * x2
-    ioc = p[6] * (p[4] * (p[7] * x2 + w) + p[5] * (p[8] * np.sin(w) + x2))
+    ioc = p[4] * (p[6] * x2 + w) + p[5] * (p[7] * np.sin(w) + x2)
     inside = (np.abs(w) <= p[2]) * (np.abs(x2) <= p[3])
     return inside * ioc + (1 - inside) * pump
 
 
-def swing_vector(params: Params, model: Params) -> NDArray:
-    """The vector ``p`` of :func:`swing_ioc`, one row per run: shape ``(runs, 9)``."""
+def swing_prepare(p: Params, model: Params) -> tuple[NDArray, ...]:
+    """The constants ``p`` of :func:`swing_ioc` (:data:`P_FIELDS`), once per run."""
     a, b, Ts = (np.asarray(model[k], dtype=float) for k in ("a", "b", "Ts"))
-    q22 = np.asarray(params["q22"], dtype=float)
+    q22 = np.asarray(p["q22"], dtype=float)
     tb = Ts * b
-    cols = [
+    s = tb / (1.0 + 0.5 * q22 * tb * tb)
+    return (
         a,
-        params["k_energy"],
-        params["theta_catch"],
-        params["omega_catch"],
-        params["q21"],
-        q22,
-        tb / (1.0 + 0.5 * q22 * tb * tb),
+        np.asarray(p["k_energy"], dtype=float),
+        np.asarray(p["theta_catch"], dtype=float),
+        np.asarray(p["omega_catch"], dtype=float),
+        s * np.asarray(p["q21"], dtype=float),
+        s * q22,
         Ts,
         Ts * a,
-    ]
-    return np.stack(np.broadcast_arrays(*[np.asarray(c, dtype=float) for c in cols]), axis=-1)
+    )
 
 
-def _prepare(p: Params, model: Params) -> dict[str, NDArray]:
-    out = dict(p)
-    out["P"] = swing_vector(p, model)
-    return out
-
-
-def _law(x1: NDArray, x2: NDArray, p: Params, model: Params) -> NDArray:
-    del model  # resolved into p["P"] by _prepare
-    return swing_ioc(x1, x2, p["P"].T)
+def swing_vector(params: Params, model: Params) -> NDArray:
+    """The vector ``p`` of :func:`swing_ioc`, one row per run: shape ``(runs, 8)``."""
+    cols = np.broadcast_arrays(*swing_prepare(params, model))
+    return np.stack(cols, axis=-1)
 
 
 SWING = register(
     ControllerDef(
         name="swing_ioc",
-        law=_law,
+        kernel=scalar(swing_ioc),
+        prepare=swing_prepare,
         defaults={
             "k_energy": 2.0,
             "theta_catch": 0.1,
@@ -87,8 +84,14 @@ SWING = register(
             "q21": 32.0e6,
             "q22": 12.0e5,
         },
+        units={
+            "k_energy": "s^3/rad^3",
+            "theta_catch": "rad",
+            "omega_catch": "rad/s",
+            "q21": "s/rad^2",
+            "q22": "s^2/rad^2",
+        },
         equation="energy pumping, then Eq. (33) (not in the paper)",
         description="Swing-up by energy pumping with a switch to the IOC near upright",
-        prepare=_prepare,
     )
 )

@@ -27,7 +27,7 @@ from collections.abc import Mapping
 import numpy as np
 from numpy.typing import NDArray
 
-from rwp.metrics import OUTCOMES, Band, summarise
+from rwp.metrics import OUTCOMES, Band
 
 #: The longest horizon a run is extended to, in seconds (20 s: about 15 times the slowest
 #: settling time of the sweeps, short enough to cost milliseconds per run).
@@ -53,21 +53,12 @@ def _long_metrics(
     u_bound: NDArray,
     band: Band,
 ) -> dict[str, NDArray]:
-    """Metrics of ``n_samples``-sample runs: the compiled metrics-only path where the law has
-    a gain form (``rwp.fast``), else the reference simulator and ``summarise``."""
-    from rwp import fast
-    from rwp.fast_gains import GAINS
+    """Metrics of ``n_samples``-sample runs, streamed (``rwp.sim.simulate``, compiled where
+    numba is installed)."""
+    from rwp import sim
 
-    if law in GAINS:
-        return fast.simulate_metrics(
-            law, x0, n_samples, params=params, options=options, plant=plant, u_bound=u_bound,
-            band=band, x2_band=None,
-        )  # fmt: skip
-    from rwp.simulate import simulate
-
-    traj = simulate(law, x0, n_samples, params=params, options=options, plant=plant,
-                    u_bound=u_bound)  # fmt: skip
-    return summarise(traj, band)
+    kw = {"params": params, "options": options, "plant": plant, "u_bound": u_bound}
+    return sim.simulate(law, x0, n_samples, output="metrics", bands=[band], x2_band=None, **kw)[0]
 
 
 def decide(

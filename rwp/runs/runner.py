@@ -594,7 +594,6 @@ def _init_worker(threads: int) -> None:
     signal.signal(signal.SIGINT, _worker_interrupt)
     die_with_parent(signal.SIGTERM)
     os.environ["OMP_WAIT_POLICY"] = "PASSIVE"
-    os.environ["NUMBA_NUM_THREADS"] = str(threads)
     numba = sys.modules.get("numba")
     if numba is not None:  # imported before the fork: its thread count was read already
         # The pool is not launched yet (see start_method); size it as the environment now

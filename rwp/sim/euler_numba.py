@@ -1,0 +1,224 @@
+"""Compiled drivers of the Euler model eq. (4) under any registered law.
+
+Each driver takes the law's scalar kernel as a first-class argument (numba compiles one
+specialisation per law and inlines it), and calls the scalar equations of :mod:`rwp.model`
+(saturation, eq. (4), the wheel, the divergence rule) that the numpy backend runs on arrays,
+so the two backends perform the same IEEE operations (``fastmath`` off) in the same order.
+
+- :func:`trajectories` writes full ``(runs, N)`` arrays.
+- :func:`metrics` keeps per-run accumulators only (memory independent of ``N`` apart from an
+  optional scratch row of ``N`` samples per block of runs for the x2 band, whose relative
+  reference ``max |x2|`` is known only at the end), and tracks the last out-of-band sample of any
+  number of x1 bands, so one simulation gives the settling time in several bands.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from rwp.model import bounded, euler_step, saturate, wheel_step
+from rwp.sim.batch import K_TA, K_TB, K_TC, K_TS, K_U, K_W0
+
+#: Runs per ``prange`` item of :func:`metrics` (one x2 scratch row per block).
+BLOCK = 64
+#: Below this many state-steps (runs x N) the single-thread drivers are used.
+SERIAL_BELOW = 200_000
+
+# Rows of the float accumulators returned by :func:`metrics`.
+F_PAST, F_PEAK_U, F_ISE, F_IAE, F_FINAL_X1, F_FINAL_W, F_PEAK_W, F_PEAK_X2 = range(8)
+N_FLOAT = 8
+# Rows of the integer accumulators.
+I_LAST2, I_NFIN_U, I_NAT_U, I_FELL, I_DIVERGED_AT, I_NSIGN_U = range(6)
+N_INT = 6
+
+
+@njit(fastmath=False, cache=True)
+def row(P, i):
+    """Row ``i`` of ``P`` ``(runs, N_P)`` as a tuple of ``N_P`` (= 8) floats."""
+    return (P[i, 0], P[i, 1], P[i, 2], P[i, 3], P[i, 4], P[i, 5], P[i, 6], P[i, 7])
+
+
+@njit(fastmath=False, cache=True)
+def _trajectory(law, i, x0, P, K, thr, x1o, x2o, uo, wo, div_at):
+    """Run ``i`` into row ``i`` of the output arrays."""
+    N = x1o.shape[1]
+    xa, xb, wv = x0[i, 0], x0[i, 1], K[i, K_W0]
+    x1o[i, 0], x2o[i, 0], wo[i, 0] = xa, xb, wv
+    div_at[i] = -1
+    first_nan = N  # first sample of the NaN tail (N: none)
+    if not (math.isfinite(xa) and math.isfinite(xb)):
+        div_at[i] = 0
+        uo[i, 0] = np.nan
+        first_nan = 1
+    else:
+        p = row(P, i)
+        ts, ta, tb, tc, ub = K[i, K_TS], K[i, K_TA], K[i, K_TB], K[i, K_TC], K[i, K_U]
+        for k in range(N):
+            u = saturate(law(xa, xb, p), ub)
+            uo[i, k] = u
+            if k == N - 1:
+                break
+            n1, n2 = euler_step(xa, xb, u, ts, ta, tb)
+            if not bounded(n1, n2, u, thr):
+                div_at[i] = k + 1
+                first_nan = k + 1
+                break
+            xa, xb, wv = n1, n2, wheel_step(wv, tc, u)
+            x1o[i, k + 1], x2o[i, k + 1], wo[i, k + 1] = xa, xb, wv
+    for j in range(first_nan, N):
+        x1o[i, j] = x2o[i, j] = wo[i, j] = uo[i, j] = np.nan
+
+
+@njit(parallel=True, fastmath=False, cache=True)
+def trajectories(law, x0, P, K, thr, x1o, x2o, uo, wo, div_at):
+    """Fill ``x1o, x2o, uo, wo`` (each ``(runs, N)``) and ``div_at`` (``(runs,)``, -1: no)."""
+    for i in prange(x0.shape[0]):
+        _trajectory(law, i, x0, P, K, thr, x1o, x2o, uo, wo, div_at)
+
+
+@njit(fastmath=False, cache=True)
+def trajectories_serial(law, x0, P, K, thr, x1o, x2o, uo, wo, div_at):
+    """:func:`trajectories` on one thread (no thread start-up: small batches)."""
+    for i in range(x0.shape[0]):
+        _trajectory(law, i, x0, P, K, thr, x1o, x2o, uo, wo, div_at)
+
+
+@njit(fastmath=False, cache=True)
+def _x2_last_outside(buf, N, x2_mode, x2_value, peak_x2):
+    """Last sample of ``buf`` outside the x2 band (-1: none): relative to ``max |x2|``
+    (``x2_mode`` 1) or absolute (2)."""
+    w2 = x2_value * peak_x2 if x2_mode == 1 else x2_value
+    for k in range(N - 1, -1, -1):
+        if not (abs(buf[k]) <= w2):
+            return k
+    return -1
+
+
+@njit(fastmath=False, cache=True)
+def _run_metrics(law, i, x0, P, K, W, thr, N, x2_mode, limit, rtol, buf, lx, fout, iout):
+    """Simulate run ``i``, folding each sample into local accumulators (NaN semantics of
+    ``rwp.metrics``); writes ``fout[:, i]``, ``iout[:, i]`` and ``lx`` (last sample outside
+    each band of ``W``). Returns the first sample of the NaN tail (``N``: none)."""
+    xa, xb, wv = x0[i, 0], x0[i, 1], K[i, K_W0]
+    p = row(P, i)
+    ts, ta, tb, tc, ub = K[i, K_TS], K[i, K_TA], K[i, K_TB], K[i, K_TC], K[i, K_U]
+    sgn, ub_lo = np.sign(xa), (ub * (1 - rtol) if math.isfinite(ub) else np.inf)
+    wd = W[0, i]  # the first band in a local: the common case is one band
+    last1 = -1
+    for j in range(1, W.shape[0]):
+        lx[j] = -1
+    past = peak_u = s_ise = s_iae = peak_x2 = peak_w = 0.0
+    nfin_u = nat_u = nsign = prev_sign = fell = 0
+    diverged_at, first_nan = -1, N
+    alive = math.isfinite(xa) and math.isfinite(xb)
+    if not alive:
+        diverged_at, first_nan = 0, 1
+    for k in range(N):
+        u = saturate(law(xa, xb, p), ub) if alive else np.nan
+        ax1 = abs(xa)
+        if not (ax1 <= wd):
+            last1 = k
+        for j in range(1, W.shape[0]):
+            if not (ax1 <= W[j, i]):
+                lx[j] = k
+        v = -sgn * xa
+        if v > past:  # NaN is skipped
+            past = v
+        if math.isfinite(u):
+            au = abs(u)
+            peak_u = max(peak_u, au)
+            nfin_u += 1
+            if au >= ub_lo:
+                nat_u += 1
+            su = 1 if u > 0 else (-1 if u < 0 else 0)  # sign changes, zeros skipped
+            if su != 0:
+                if prev_sign != 0 and su != prev_sign:
+                    nsign += 1
+                prev_sign = su
+        s_ise += xa * xa
+        s_iae += ax1
+        if not (ax1 <= limit):
+            fell = 1
+        if math.isfinite(xb):
+            peak_x2 = max(peak_x2, abs(xb))
+        if math.isfinite(wv):
+            peak_w = max(peak_w, abs(wv))
+        if x2_mode != 0:
+            buf[k] = xb
+        if k == N - 1 or not alive:
+            break
+        n1, n2 = euler_step(xa, xb, u, ts, ta, tb)
+        if not bounded(n1, n2, u, thr):
+            diverged_at, first_nan = k + 1, k + 1
+            break
+        xa, xb, wv = n1, n2, wheel_step(wv, tc, u)
+    fout[F_PAST, i], fout[F_PEAK_U, i], fout[F_ISE, i], fout[F_IAE, i] = past, peak_u, s_ise, s_iae
+    fout[F_FINAL_X1, i], fout[F_FINAL_W, i], fout[F_PEAK_W, i] = xa, wv, peak_w
+    fout[F_PEAK_X2, i] = peak_x2
+    iout[I_NFIN_U, i], iout[I_NAT_U, i], iout[I_NSIGN_U, i] = nfin_u, nat_u, nsign
+    iout[I_FELL, i], iout[I_DIVERGED_AT, i] = fell, diverged_at
+    lx[0] = last1
+    return first_nan
+
+
+@njit(fastmath=False, cache=True)
+def _one_run(law, i, x0, P, K, W, thr, N, x2_mode, x2_value, limit, rtol, buf, lx, fout, iout,
+             lout):  # fmt: skip
+    """:func:`_run_metrics`, then the NaN tail of a diverged run accounted for as
+    ``rwp.metrics`` accounts for NaN samples (outside every band, fell, NaN sums and final
+    values), and the x2 band's last outside sample."""
+    first_nan = _run_metrics(law, i, x0, P, K, W, thr, N, x2_mode, limit, rtol, buf, lx,
+                             fout, iout)  # fmt: skip
+    last2 = -1
+    if first_nan < N:
+        last2 = N - 1
+        for j in range(W.shape[0]):
+            lx[j] = N - 1
+        iout[I_FELL, i] = 1
+        fout[F_ISE, i] = fout[F_IAE, i] = fout[F_FINAL_X1, i] = fout[F_FINAL_W, i] = np.nan
+    elif x2_mode != 0:
+        last2 = _x2_last_outside(buf, N, x2_mode, x2_value, fout[F_PEAK_X2, i])
+    iout[I_LAST2, i] = last2
+    for j in range(W.shape[0]):
+        lout[j, i] = lx[j]
+
+
+@njit(parallel=True, fastmath=False, cache=True)
+def metrics(law, x0, P, K, W, thr, N, x2_mode, x2_value, limit, rtol):
+    """Per-run accumulators of an ``N``-sample simulation, without storing trajectories.
+
+    ``W`` ``(bands, runs)``: half-widths of the x1 bands. ``x2_mode``: 0 = no x2 band, 1 =
+    relative to ``max |x2|``, 2 = absolute ``x2_value``. Returns ``(floats (N_FLOAT, runs),
+    ints (N_INT, runs), lasts (bands, runs))`` (rows ``F_*``, ``I_*``; ``lasts``: the last
+    sample outside each band, -1 if none). ``prange`` runs over blocks of ``BLOCK`` runs
+    (one scratch row of ``N`` x2 samples per block).
+    """
+    n = x0.shape[0]
+    fout = np.zeros((N_FLOAT, n))
+    iout = np.zeros((N_INT, n), dtype=np.int64)
+    lout = np.zeros((W.shape[0], n), dtype=np.int64)
+    for blk in prange((n + BLOCK - 1) // BLOCK):
+        buf = np.empty(N if x2_mode != 0 else 0)
+        lx = np.empty(W.shape[0], dtype=np.int64)
+        for i in range(blk * BLOCK, min((blk + 1) * BLOCK, n)):
+            _one_run(law, i, x0, P, K, W, thr, N, x2_mode, x2_value, limit, rtol, buf, lx,
+                     fout, iout, lout)  # fmt: skip
+    return fout, iout, lout
+
+
+@njit(fastmath=False, cache=True)
+def metrics_serial(law, x0, P, K, W, thr, N, x2_mode, x2_value, limit, rtol):
+    """:func:`metrics` on one thread (no thread start-up: small batches)."""
+    n = x0.shape[0]
+    fout = np.zeros((N_FLOAT, n))
+    iout = np.zeros((N_INT, n), dtype=np.int64)
+    lout = np.zeros((W.shape[0], n), dtype=np.int64)
+    buf = np.empty(N if x2_mode != 0 else 0)
+    lx = np.empty(W.shape[0], dtype=np.int64)
+    for i in range(n):
+        _one_run(law, i, x0, P, K, W, thr, N, x2_mode, x2_value, limit, rtol, buf, lx, fout,
+                 iout, lout)  # fmt: skip
+    return fout, iout, lout
