@@ -140,7 +140,7 @@ def _fresh_law(x1, x2, p):
 
 
 @pytest.mark.skipif(not HAVE_NUMBA, reason="numba not installed")
-def test_auto_backend_compiles_only_where_it_pays():
+def test_auto_backend_compiles_only_where_it_pays_and_ignores_the_process_history():
     law = ControllerDef(name="fresh", kernel=_fresh_law, prepare=lambda p, m: (p["k1"], p["k2"]),
                         defaults={"k1": 60.0, "k2": 12.0})  # fmt: skip
     small = sim.prepare(law, [[0.1, 0.0]], 100)
@@ -148,5 +148,7 @@ def test_auto_backend_compiles_only_where_it_pays():
     assert sim.auto_backend(small, "trajectories") == "numpy"  # compiling would cost more
     assert sim.auto_backend(large, "trajectories") == "numba"
     sim.simulate(law, [[0.1, 0.0]], 100, backend="numba")
-    assert sim.auto_backend(small, "trajectories") == "numba"  # compiled now: used
-    assert sim.auto_backend(small, "metrics") == "numpy"  # that driver is not
+    sim.simulate(law, [[0.1, 0.0]], 100, backend="numba", output="metrics")
+    # compiled now, yet the choice is the same: a result never depends on what ran before
+    assert sim.auto_backend(small, "trajectories") == "numpy"
+    assert sim.auto_backend(small, "metrics") == "numpy"

@@ -50,31 +50,18 @@ def resolve_backend(backend: str) -> str:
 #: ``backend="auto"`` compiles for a law only from this many state-steps (runs x N) on: the
 #: compiled drivers take the law as an argument, which numba compiles once per process (about
 #: 1 s; its disk cache does not key on a function argument), while numpy does 2e6 state-steps
-#: in about that time. Once compiled in the process, ``auto`` uses them at any size.
+#: in about that time. The choice depends on the batch alone, never on what this process
+#: compiled before, so a result never depends on the history of the process that made it
+#: (the streamed metrics sum ``ise``/``iae`` in another order than :func:`rwp.metrics.summarise`).
 AUTO_COMPILE_ABOVE = 2_000_000
 
 
-def _compiled_for(batch: Batch, output: str) -> bool:
-    """Whether the driver this batch would use is compiled for its law in this process."""
-    from rwp.sim import euler_numba as k
-
-    serial = batch.n_runs * batch.n_samples < k.SERIAL_BELOW
-    fn: Any
-    if output == "metrics":
-        fn = k.metrics_serial if serial else k.metrics
-    else:
-        fn = k.trajectories_serial if serial else k.trajectories
-    law = batch.law.kernel
-    return any(sig and getattr(sig[0], "dispatcher", None) is law for sig in fn.signatures)
-
-
 def auto_backend(batch: Batch, output: str) -> str:
-    """The backend ``"auto"`` chooses for an Euler-model batch (results are the same bit for
-    bit on either): numba where installed, for batches of at least
-    :data:`AUTO_COMPILE_ABOVE` state-steps or once compiled for the law; else numpy."""
-    if not HAVE_NUMBA:
-        return "numpy"
-    if batch.n_runs * batch.n_samples >= AUTO_COMPILE_ABOVE or _compiled_for(batch, output):
+    """The backend ``"auto"`` chooses for an Euler-model batch: numba where installed, for
+    batches of at least :data:`AUTO_COMPILE_ABOVE` state-steps; else numpy. ``output`` is
+    accepted for the callers' sake; the choice does not depend on it."""
+    del output
+    if HAVE_NUMBA and batch.n_runs * batch.n_samples >= AUTO_COMPILE_ABOVE:
         return "numba"
     return "numpy"
 
