@@ -180,7 +180,11 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     _run(specs, args)  # every spec is validated before anything runs
     render = _render_module()
     # The report's side-by-side figures render in worker processes during the claims check.
-    pending = render.start_comparisons(Path(args.out), args.jobs) if render else None
+    pending = (
+        render.start_comparisons(Path(args.out), args.jobs, Path(args.experiments))
+        if render
+        else None
+    )
     try:
         table = _check(args, optional=True)  # before the report, which shows claims.csv
         if render is not None:

@@ -49,10 +49,17 @@ def _data(controllers, q21s, x1_0_deg, *, with_ref, u_bound=10.0, n=200):
 
 
 def _curves(ax):
-    """Solid labelled data lines (one per run) and dashed reference lines of an axis."""
-    solid = [ln for ln in ax.get_lines() if ln.get_linestyle() == "-"]
-    dashed = [ln for ln in ax.get_lines() if ln.get_linestyle() == "--"]
-    return solid, dashed
+    """Labelled data lines (one per run) and dashed, unlabelled reference lines of an axis."""
+    runs = [ln for ln in ax.get_lines() if not ln.get_label().startswith("_")]
+    refs = [
+        ln for ln in ax.get_lines() if ln.get_label().startswith("_") and ln.get_linestyle() == "--"
+    ]
+    return runs, refs
+
+
+def _labels(legend):
+    """Legend entries of the runs (the settling band's entry left out)."""
+    return [t.get_text() for t in legend.get_texts() if not t.get_text().startswith("settling")]
 
 
 @pytest.fixture(scope="module")
@@ -88,14 +95,15 @@ def test_fig2_legend_in_units_of_1e6_and_reference_entry(fig2_case):
     metrics, traj = fig2_case
     legend = experiment_figures(_spec("fig2"), metrics, traj)["fig2"].get_axes()[0].get_legend()
     labels = [t.get_text() for t in legend.get_texts()]
-    assert labels == ["5", "20", "35", "continuous reference"]
+    assert labels[:3] == ["5", "20", "35"] and labels[-1] == "continuous reference"
+    assert labels[3].startswith("settling band ±")
     assert "×10⁶" in legend.get_title().get_text()  # q21 in units of 10^6
 
 
 def test_curves_sorted_by_q21_whatever_the_run_order():
     metrics, traj = _data(IOC, [35e6, 5e6], np.degrees(0.12), with_ref=False)
     fig = experiment_figures(_spec("fig2"), metrics, traj)["fig2"]
-    labels = [t.get_text() for t in fig.get_axes()[0].get_legend().get_texts()]
+    labels = _labels(fig.get_axes()[0].get_legend())
     assert labels == ["5", "35"]
     solid, dashed = _curves(fig.get_axes()[0])
     assert dashed == []
@@ -106,7 +114,7 @@ def test_runs_that_fell_are_marked():
     metrics, traj = _data(IOC, [5e6, 20e6], 76.0, with_ref=False)
     assert metrics["fell"].all()
     fig = experiment_figures(_spec("fig2"), metrics, traj)["fig2"]
-    labels = [t.get_text() for t in fig.get_axes()[0].get_legend().get_texts()]
+    labels = _labels(fig.get_axes()[0].get_legend())
     assert labels == ["5 [fell]", "20 [fell]"]
 
 
@@ -115,7 +123,7 @@ def test_diverged_runs_are_marked():
     metrics, traj = simulate_experiment("e", "reading", 6.0, None, runs, False, n=400)
     assert metrics["diverged"].all()  # the printed 1/(Ts b) scaling, unsaturated
     fig = experiment_figures(_spec("fig3"), metrics, traj)["fig3"]
-    labels = [t.get_text() for t in fig.get_axes()[0].get_legend().get_texts()]
+    labels = _labels(fig.get_axes()[0].get_legend())
     assert labels == ["Lyapunov [fell, diverged]"]
 
 
@@ -126,7 +134,7 @@ def test_fig3_one_x1_curve_per_controller_labelled_by_controller():
     (ax,) = figs["fig3"].get_axes()
     solid, dashed = _curves(ax)
     assert len(solid) == 3 and len(dashed) == 3
-    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    labels = _labels(ax.get_legend())
     # controllers sorted by label; law parameters that only differ between laws are omitted
     assert labels == ["IDA-PBC", "IOC", "Lyapunov", "continuous reference"]
     by_label = dict(zip(metrics["controller"], metrics["run_id"], strict=True))
@@ -147,15 +155,31 @@ def test_wheel_speed_panel_plots_wheel_speed():
         )
 
 
-def test_a_varying_sweep_key_is_added_to_the_label():
+def test_a_sweep_over_x1_0_is_labelled_by_x1_0_not_q21():
     m1, t1 = _data(IOC, [5e6], 2.0, with_ref=False)
     m2, t2 = _data(IOC, [5e6], 4.0, with_ref=False)
     m2["run_id"] = 1
     t2["run_id"] = 1
     metrics, traj = pd.concat([m1, m2]), pd.concat([t1, t2])
-    fig = experiment_figures(_spec("fig2"), metrics, traj)["fig2"]
-    labels = [t.get_text() for t in fig.get_axes()[0].get_legend().get_texts()]
-    assert labels == ["5 (x1_0_deg=2)", "5 (x1_0_deg=4)"]
+    legend = experiment_figures(_spec("fig2"), metrics, traj)["fig2"].get_axes()[0].get_legend()
+    assert _labels(legend) == ["2", "4"]
+    assert legend.get_title().get_text() == "x₁(0) [deg]"
+
+
+def test_a_second_varying_key_is_added_to_the_label():
+    m1, t1 = _data(IOC, [5e6, 20e6], 2.0, with_ref=False)
+    m2, t2 = _data(IOC, [5e6, 20e6], 4.0, with_ref=False)
+    m2["run_id"] += 2
+    t2["run_id"] += 2
+    metrics, traj = pd.concat([m1, m2]), pd.concat([t1, t2])
+    legend = experiment_figures(_spec("fig2"), metrics, traj)["fig2"].get_axes()[0].get_legend()
+    assert _labels(legend) == [
+        "5 (x1_0_deg=2)",
+        "5 (x1_0_deg=4)",
+        "20 (x1_0_deg=2)",
+        "20 (x1_0_deg=4)",
+    ]
+    assert "×10⁶" in legend.get_title().get_text()
 
 
 def test_no_trajectories_no_figures(fig2_case):

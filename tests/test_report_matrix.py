@@ -145,32 +145,25 @@ claims:
 
 def _tree_with_claims_yaml(tmp_path_factory, tmp_path):
     results, experiments = copy_of_tree(tmp_path_factory, tmp_path)
-    claims = pd.read_csv(results / "claims.csv")
-    claims["claim_id"] = claims["claim_id"].str.replace(".", "_")
-    claims.to_csv(results / "claims.csv", index=False)
     statement = "The IOC settles in about 370 ms (Fig. 3)."
     (experiments / "claims.yaml").write_text(
-        CLAIM_YAML.format(id="fig3_ioc_settling", statement=statement)
+        CLAIM_YAML.format(id="fig3_ioc_370ms", statement=statement)
     )
     return results, experiments, statement
 
 
-def test_report_shows_the_matrix_after_the_overview(tmp_path_factory, tmp_path):
+def test_claims_file_shows_the_matrix_first(tmp_path_factory, tmp_path):
     results, experiments, statement = _tree_with_claims_yaml(tmp_path_factory, tmp_path)
-    md_path, html_path = render_report(results, experiments)
-    md, html = unescape(md_path.read_text()), html_path.read_text()
+    _, html_path = render_report(results, experiments)
+    md, html = unescape((results / "claims.md").read_text()), html_path.read_text()
     headings = re.findall(r"^## (.*)$", md, re.MULTILINE)
-    assert headings[:3] == [
-        "What was run",
-        "Which setup reproduces which claim",
-        "Figures across setups",
-    ]
+    assert headings[:3] == ["Which setup reproduces which claim", "Claims", "Deviations register"]
     section = _section(md, "## Which setup reproduces which claim")
     lines = [ln for ln in section.splitlines() if ln.startswith("|")]
     assert lines[0] == ("| claim | statement | fig3_as_printed | fig3_reconstructed | ts_study |")
     assert lines[2] == "|  |  | printed | reconstructed | analyses |"
-    assert lines[3] == f"| fig3_ioc_settling | {statement} | ✗ | ✓ |  |"
-    assert lines[4] == "| theory_q_symmetric | — |  |  | – |"
+    assert lines[3] == f"| fig3_ioc_370ms | {statement} | ✗ | ✓ |  |"
+    assert lines[4] == "| q_printed_symmetric | — |  |  | – |"
     assert "✓ reproduced · ✗ not reproduced · – not applicable · blank: not evaluated" in section
     assert "As printed (1 experiment): of 1 evaluations, 0 reproduced, 1 not reproduced;" in section
     # HTML: group headings over the columns, cells coloured by verdict with the reason on hover
@@ -188,10 +181,12 @@ def test_figure_alt_text_is_the_short_title(tmp_path_factory, tmp_path):
     md_path, html_path = render_report(results, experiments)
     md, html = md_path.read_text(), html_path.read_text()
     assert "![Fig. 2 across setups](figures/fig2_comparison.png)" in md
+    readme = (results / "fig3_reconstructed" / "README.md").read_text()
+    assert "![Fig3 reconstructed: wheel speed](wheel_speed.png)" in readme
     alts = re.findall(r'<img [^>]*alt="([^"]*)"', html)
     assert "Fig. 3 across setups" in alts
-    assert "Fig3 reconstructed: wheel speed" in alts
-    assert all(len(alt) < 60 for alt in alts)
+    assert "Fig. 3 as printed (left) and its best reconstruction (right)" in alts
+    assert all(len(alt) < 70 for alt in alts)
     captions = re.findall(r"<figcaption>(.*?)</figcaption>", html, re.DOTALL)
     assert len(captions) == len(alts) and not set(alts) & set(captions)
 

@@ -13,10 +13,12 @@ import pandas as pd
 import pytest
 from test_report_tree import copy_of_tree
 
+from rwp.report.figures import compact_png
 from rwp.report.render import render_report, start_comparisons
 from rwp.report.results import ReportInputError
 
 LINK = re.compile(r"(?<!\\)\]\(([^)]+)\)")
+IMAGE = re.compile(r"!\[[^\]]*\]\(([^)]+)\)")
 #: Markdown escapes of the report, undone for comparing text (pipes stay escaped, so
 #: table rows still split on unescaped pipes).
 ESCAPED = re.compile(r"\\([\\`*_\[\]<>#.)+-])")
@@ -42,71 +44,109 @@ def _section(md: str, heading: str) -> str:
     return rest[: ends[0]] if ends else rest
 
 
-def test_paths_returned_and_comparison_figures_written(rendered):
+def _doc(results: Path, rel: str) -> str:
+    return unescape((results / rel).read_text())
+
+
+def _documents(results: Path) -> dict[str, str]:
+    """Every Markdown file the report wrote: ``{path relative to results: text}``."""
+    docs = ["REPORT.md", "claims.md", "provenance.md"]
+    docs += [f"{p.parent.name}/README.md" for p in sorted(results.glob("*/manifest.json"))]
+    return {rel: (results / rel).read_text() for rel in docs}
+
+
+def test_paths_returned_and_report_figures_written_png_only(rendered):
     results, _, _, _ = rendered
     assert (results / "REPORT.md").is_file() and (results / "report.html").is_file()
-    for key in ("fig2_comparison", "fig3_comparison"):
-        for ext in ("png", "svg"):
-            assert (results / "figures" / f"{key}.{ext}").stat().st_size > 0
-    assert "<dc:date>" not in (results / "figures" / "fig2_comparison.svg").read_text()
+    for key in ("key_fig3", "fig2_comparison", "fig3_comparison"):
+        assert (results / "figures" / f"{key}.png").stat().st_size > 0
+        assert not (results / "figures" / f"{key}.svg").exists()  # SVG only when asked
+        record = json.loads((results / "figures" / f"{key}.inputs.json").read_text())
+        assert len(record["digest"]) == 64 and record["caption"]
     assert (results / "REPORT.md").stat().st_mode & 0o044 == 0o044  # readable by all
 
 
+def test_svg_of_the_report_figures_when_asked(rendered, tmp_path):
+    results, experiments, _, _ = rendered
+    copy = tmp_path / "results"
+    shutil.copytree(results, copy)
+    render_report(copy, experiments, formats=("png", "svg"))
+    svg = (copy / "figures" / "fig2_comparison.svg").read_text()
+    assert svg.startswith("<?xml") and "<dc:date>" not in svg
+    render_report(copy, experiments)  # back to PNG only: the SVG the report wrote goes
+    assert not (copy / "figures" / "fig2_comparison.svg").exists()
+
+
 def test_markdown_links_resolve_to_files_in_the_tree(rendered):
-    results, _, md, _ = rendered
-    links = LINK.findall(md)
-    assert links
-    for link in links:
-        assert not link.startswith(("/", "http:", "https:")), link
-        assert (results / link).is_file(), link
+    results, _, _, _ = rendered
+    checked = 0
+    for rel, text in _documents(results).items():
+        base = (results / rel).parent
+        for link in LINK.findall(text):
+            assert not link.startswith(("/", "http:", "https:")), (rel, link)
+            assert (base / link).is_file(), (rel, link)
+            checked += 1
+    assert checked > 10
 
 
-def test_markdown_shows_every_manifest_figure(rendered):
+def test_every_manifest_figure_is_shown_in_its_experiment_readme(rendered):
     results, _, md, _ = rendered
-    links = set(LINK.findall(md))
-    expected = {"figures/fig2_comparison.png", "figures/fig3_comparison.png"}
     for manifest in results.glob("*/manifest.json"):
-        for entry in json.loads(manifest.read_text())["figures"]:
-            expected.add(f"{manifest.parent.name}/{entry['file']}")
-    assert links == expected
+        readme = (manifest.parent / "README.md").read_text()
+        links = set(LINK.findall(readme))
+        expected = {entry["file"] for entry in json.loads(manifest.read_text())["figures"]}
+        assert expected <= links, manifest.parent.name
+    assert set(LINK.findall(md)) >= {
+        "figures/key_fig3.png",
+        "figures/fig2_comparison.png",
+        "figures/fig3_comparison.png",
+    }
 
 
 def test_html_loads_nothing_from_outside(rendered):
-    _, _, _, html = rendered
+    results, _, _, html = rendered
     srcs = re.findall(r'\bsrc="([^"]*)"', html)
     hrefs = re.findall(r'\bhref="([^"]*)"', html)
     assert srcs and all(s.startswith("data:image/png;base64,") for s in srcs)
-    assert hrefs and all(h.startswith("#") for h in hrefs)
     ids = set(re.findall(r'\bid="([^"]*)"', html))
-    assert {h[1:] for h in hrefs} <= ids
+    anchors = [h for h in hrefs if h.startswith("#")]
+    assert anchors and {h[1:] for h in anchors} <= ids
+    files = [h for h in hrefs if not h.startswith("#")]
+    assert files and all((results / h).is_file() for h in files)  # files of the tree only
+    assert not any(h.startswith(("/", "http:", "https:", "//")) for h in hrefs)
     for banned in ("<link", "<script", "@import", "url(", "<iframe"):
         assert banned not in html
 
 
-def test_html_embeds_the_figure_files_byte_for_byte(rendered):
+def test_html_embeds_the_report_figures_compacted(rendered):
     results, _, md, html = rendered
-    embedded = {
+    embedded = [
         base64.b64decode(s) for s in re.findall(r'src="data:image/png;base64,([^"]*)"', html)
-    }
-    on_disk = {(results / link).read_bytes() for link in LINK.findall(md)}
+    ]
+    images = IMAGE.findall(md)
+    on_disk = [compact_png((results / link).read_bytes()) for link in images]
     assert embedded == on_disk
+    sizes = [len((results / link).read_bytes()) for link in images]
+    assert all(len(e) < size for e, size in zip(embedded, sizes, strict=True))
 
 
-def test_what_was_run_lists_every_experiment_with_setup_and_reading(rendered):
+def test_files_section_links_every_experiment_with_its_title(rendered):
     results, _, md, _ = rendered
-    section = _section(md, "## What was run")
+    section = _section(md, "## Full tables and files")
     for manifest in results.glob("*/manifest.json"):
         data = json.loads(manifest.read_text())
-        row = next(line for line in section.splitlines() if line.startswith(f"| {data['name']} |"))
-        assert data["title"] in row
-        if data["reading"]:
-            assert data["reading"] in row
-    assert "Description of fig3_reconstructed." in md
+        assert f"[{data['name']}: {data['title']}]({data['name']}/README.md)" in section
+    readme = _doc(results, "fig3_reconstructed/README.md")
+    assert "Description of fig3_reconstructed." in readme
+    assert SETUP_READING in readme
+
+
+SETUP_READING = "found after the fact by the reconstruction search"
 
 
 def test_metrics_tables_carry_the_numbers_of_metrics_csv(rendered):
-    results, _, md, _ = rendered
-    section = _section(md, "### Fig3 reconstructed")
+    results, _, _, _ = rendered
+    section = _doc(results, "fig3_reconstructed/README.md")
     metrics = pd.read_csv(results / "fig3_reconstructed" / "metrics.csv")
     for _, run in metrics.iterrows():
         row = next(ln for ln in section.splitlines() if ln.startswith(f"| {run.run_id} |"))
@@ -117,21 +157,21 @@ def test_metrics_tables_carry_the_numbers_of_metrics_csv(rendered):
         assert f"{run.overshoot_pct:.4g}" in cells
         assert ("yes" if run.fell else "no") in cells
     # the runs that fell at 76 deg never settle, and say so
-    printed = _section(md, "### Fig2 as printed")
+    printed = _doc(results, "fig2_as_printed/README.md")
     assert printed.count("did not settle") >= 3
 
 
 def test_metrics_only_experiment_has_a_table_and_no_figure(rendered):
-    _, _, md, _ = rendered
-    section = _section(md, "### Bound sweep")
+    results, _, _, _ = rendered
+    section = _doc(results, "bound_sweep/README.md")
     assert "| run_id | controller |" in section
     assert "![" not in section
 
 
 def test_claims_table_is_claims_csv_coloured_by_verdict(rendered):
-    results, _, md, html = rendered
+    results, _, _, html = rendered
     claims = pd.read_csv(results / "claims.csv")
-    section = _section(md, "## Claims")
+    section = _section(_doc(results, "claims.md"), "## Claims")
     for _, claim in claims.iterrows():
         row = next(
             ln
@@ -140,23 +180,30 @@ def test_claims_table_is_claims_csv_coloured_by_verdict(rendered):
         )
         for value in (claim.published, str(claim.measured), claim.verdict, claim.reason):
             assert str(value) in row
-    # once in the claims table, once next to fig3_reconstructed, which decides it
-    assert html.count('<tr class="verdict-reproduced">') == 2
+    # the page holds the full claims table
+    assert html.count('<tr class="verdict-reproduced">') == 1
     assert '<tr class="verdict-not-reproduced">' in html
     assert '<tr class="verdict-not-applicable">' in html
     assert 'table class="claims"' in html
 
 
 def test_claims_decided_by_an_experiment_are_shown_next_to_it(rendered):
+    results, _, _, _ = rendered
+    assert "q_printed_symmetric" in _doc(results, "ts_study/README.md")
+    assert "fig3_ioc_370ms" in _doc(results, "fig3_as_printed/README.md")
+
+
+def test_result_sections_compare_published_and_measured_per_setup(rendered):
     _, _, md, _ = rendered
-    analysis = _section(md, "### Discretisation study")
-    assert "theory.q_symmetric" in analysis
-    assert "fig3.ioc_settling" in _section(md, "### Fig3 as printed")
+    section = _section(md, "## Fig. 3: IOC against Lyapunov and IDA-PBC")
+    assert "| claim | published | fig3_as_printed | fig3_reconstructed |" in section
+    assert "| fig3_ioc_370ms | 370 ms | ✗ inf | ✓ 0.371 |" in section
+    assert "Verdict as printed: not reproduced." in section
 
 
 def test_deviations_register_renders_every_key(rendered):
-    _, _, md, html = rendered
-    section = _section(md, "## Deviations register")
+    results, _, md, html = rendered
+    section = _section(_doc(results, "claims.md"), "## Deviations register")
     header = next(ln for ln in section.splitlines() if ln.startswith("| id |"))
     assert [c.strip() for c in header.strip("|").split("|")] == [
         "id",
@@ -169,30 +216,32 @@ def test_deviations_register_renders_every_key(rendered):
     ]
     assert "fxk(1) = Ts a x2 + x1 \\| typo" in section  # a pipe in a cell is escaped
     assert "an extra key" in html
+    compact = _section(md, "## Deviations found")
+    assert "| id | where | effect | experiment |" in compact
 
 
 def test_reference_comparison_only_where_the_reference_ran(rendered):
-    _, _, md, _ = rendered
-    section = _section(md, "## Continuous-time reference")
-    assert "*fig2_as_printed.*" in section and "*fig3_as_printed.*" in section
-    assert "fig2_small_angle" not in section
-    assert "ref_max_abs_dx1" in section
+    results, _, _, _ = rendered
+    for name in ("fig2_as_printed", "fig3_as_printed"):
+        section = _section(_doc(results, f"{name}/README.md"), "#### Continuous-time reference")
+        assert "ref_max_abs_dx1" in section
+    assert "Continuous-time reference" not in _doc(results, "fig2_small_angle/README.md")
 
 
 def test_analysis_tables_figures_and_summary(rendered):
-    results, _, md, _ = rendered
-    section = _section(md, "### Discretisation study")
+    results, _, _, _ = rendered
+    section = _doc(results, "ts_study/README.md")
     assert "*Observed order of the Euler error.*" in section
-    # alt text: the short title; the caption follows the image
-    assert "![Discretisation study: order](ts_study/order.png)\n\n*Error against Ts.*" in section
+    # alt text: the short title; the caption follows the image; paths relative to the folder
+    assert "![Discretisation study: order](order.png)\n\n*Error against Ts." in section
     table = pd.read_csv(results / "ts_study" / "order.csv")
     assert f"| {table.Ts[1]:.4g} | {table.max_abs_dx1[1]:.4g} | 1 |" in section
     assert "| observed_order | 1 |" in section
 
 
 def test_provenance_per_experiment_and_package_versions(rendered):
-    _, _, md, _ = rendered
-    section = _section(md, "## Provenance")
+    results, _, _, _ = rendered
+    section = _section(_doc(results, "provenance.md"), "## Provenance")
     table = next(ln for ln in section.splitlines() if ln.startswith("| experiment |"))
     header = [c.strip() for c in table.strip("|").split("|")]
     assert header[:4] == ["experiment", "spec_file", "spec_sha256", "code_hash"]
@@ -207,29 +256,30 @@ def test_provenance_per_experiment_and_package_versions(rendered):
 
 def test_rendering_is_deterministic(rendered, tmp_path):
     results, experiments, md, html = rendered
-    figure = (results / "figures" / "fig2_comparison.svg").read_bytes()
+    figure = (results / "figures" / "fig2_comparison.png").read_bytes()
+    docs = _documents(results)
     copy = tmp_path / "results"
     shutil.copytree(results, copy)
+    shutil.rmtree(copy / "figures")  # drawn again, not read from the cache
     md2, html2 = render_report(copy, experiments)
     assert unescape(md2.read_text()) == md
     assert html2.read_text() == html
-    assert (copy / "figures" / "fig2_comparison.svg").read_bytes() == figure
+    assert (copy / "figures" / "fig2_comparison.png").read_bytes() == figure
+    assert _documents(copy) == docs
 
 
 def test_comparisons_rendered_in_workers_give_the_same_report(rendered, tmp_path):
     results, experiments, md, html = rendered
     copy = tmp_path / "results"
     shutil.copytree(results, copy)
-    with start_comparisons(copy, jobs=2) as pending:
+    shutil.rmtree(copy / "figures")
+    with start_comparisons(copy, jobs=2, experiments_dir=experiments) as pending:
         parallel = pending.result()
-    serial = start_comparisons(copy).result()
+    serial = start_comparisons(copy, experiments_dir=experiments).result()
     assert (
         [c.key for c in parallel]
         == [c.key for c in serial]
-        == [
-            "fig2_comparison",
-            "fig3_comparison",
-        ]
+        == ["key_fig3", "fig2_comparison", "fig3_comparison"]
     )
     assert [c.files for c in parallel] == [c.files for c in serial]
     md2, html2 = render_report(copy, experiments, rendered=parallel)
@@ -241,14 +291,19 @@ def test_missing_optional_inputs_render_as_not_available(tmp_path_factory, tmp_p
     results, experiments = copy_of_tree(tmp_path_factory, tmp_path, claims=False, deviations=False)
     shutil.rmtree(results / "figures", ignore_errors=True)
     md = unescape(render_report(results, experiments)[0].read_text())
-    assert "Not available: results/claims.csv has not been written" in _section(md, "## Claims")
-    assert "Not available: experiments/deviations.yaml does not exist" in md
+    claims_md = _doc(results, "claims.md")
+    assert "Not available: results/claims.csv has not been written" in _section(
+        claims_md, "## Claims"
+    )
+    assert "Not available: experiments/deviations.yaml does not exist" in claims_md
+    assert "Not available: results/claims.csv (written by rwp check): no verdict" in md
+    assert "## Figures across setups" in md  # with no result section, the figures still show
 
 
 def test_empty_results_folder_renders(tmp_path):
     md = unescape(render_report(tmp_path, tmp_path)[0].read_text())
-    assert "Not available: no experiment folder with a manifest.json" in md
-    assert "Not available: no experiment ran the continuous-time reference" in md
+    assert "Not available: results/claims.csv (written by rwp check): no verdict" in md
+    assert "Not available: results/claims.csv has not been written" in _doc(tmp_path, "claims.md")
 
 
 def test_bad_input_fails_with_one_line_and_keeps_the_old_report(rendered, tmp_path):
@@ -278,14 +333,16 @@ def test_a_listed_figure_that_is_missing_names_the_manifest(rendered, tmp_path):
 def test_markdown_parses_with_text_kept_literal_and_images_resolving(rendered):
     markdown_it = pytest.importorskip("markdown_it")
     results, _, _, _ = rendered
+    parser = markdown_it.MarkdownIt("commonmark").enable("table")
     raw = (results / "REPORT.md").read_text()
-    page = markdown_it.MarkdownIt("commonmark").enable("table").render(raw)
+    page = parser.render(raw)
     srcs = re.findall(r'<img src="([^"]*)"', page)
-    assert len(srcs) == len(LINK.findall(raw)) > 0
+    assert len(srcs) == raw.count("![") > 0
     assert all((results / src).is_file() for src in srcs)
-    # text with Markdown and HTML syntax in a manifest comes out as that text
-    assert "Uses Ts*a*x2 + x1, &lt;b&gt;not markup&lt;/b&gt;, _under_ and [8]." in page
-    assert "<b>not markup</b>" not in page
-    # tables parse as tables: one per Table block, including the claims table
     assert page.count("<table>") == raw.count("\n|---")
-    assert "<th>claim_id</th>" in page
+    # text with Markdown and HTML syntax in a manifest comes out as that text
+    readme = parser.render((results / "fig3_reconstructed" / "README.md").read_text())
+    assert "Uses Ts*a*x2 + x1, &lt;b&gt;not markup&lt;/b&gt;, _under_ and [8]." in readme
+    assert "<b>not markup</b>" not in readme
+    claims = parser.render((results / "claims.md").read_text())
+    assert "<th>claim_id</th>" in claims

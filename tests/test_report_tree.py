@@ -310,7 +310,7 @@ def _claims() -> pd.DataFrame:
     return pd.DataFrame(
         [
             (
-                "fig3.ioc_settling",
+                "fig3_ioc_370ms",
                 "as_printed",
                 "fig3_as_printed",
                 "370 ms",
@@ -319,7 +319,7 @@ def _claims() -> pd.DataFrame:
                 "IOC does not settle: the bar falls",
             ),
             (
-                "fig3.ioc_settling",
+                "fig3_ioc_370ms",
                 "reconstructed",
                 "fig3_reconstructed",
                 "370 ms",
@@ -328,7 +328,7 @@ def _claims() -> pd.DataFrame:
                 "within 10 %",
             ),
             (
-                "theory.q_symmetric",
+                "q_printed_symmetric",
                 "as_printed",
                 "ts_study",
                 "Q = Q^T > 0",

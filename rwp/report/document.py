@@ -66,7 +66,27 @@ class Fields:
     items: tuple[tuple[str, str], ...]
 
 
-Block = Heading | Paragraph | Image | Table | Fields
+@dataclass(frozen=True)
+class VerdictBox:
+    """The verdict box: per published result ``(label, anchor, verdict, cause, reproduces)``;
+    ``anchor`` is the id of the result's section."""
+
+    rows: tuple[tuple[str, str, str, str, str], ...]
+    caption: str = ""
+
+
+@dataclass(frozen=True)
+class Links:
+    """A list of links to files of the results tree; ``items`` are ``(text, path)`` with
+    ``path`` relative to the results root (or ``#anchor`` within the page); ``inline``: on
+    one line after ``intro``, not as a list."""
+
+    items: tuple[tuple[str, str], ...]
+    intro: str = ""
+    inline: bool = False
+
+
+Block = Heading | Paragraph | Image | Table | Fields | VerdictBox | Links
 
 
 def slug(text: str) -> str:

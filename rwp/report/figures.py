@@ -102,6 +102,7 @@ class Curve:
     k: np.ndarray
     signals: dict[str, np.ndarray] = field(repr=False)
     diverged: bool = False
+    law: str = ""
 
     def ref(self, name: str) -> np.ndarray | None:
         """The continuous reference of ``name`` if it holds any finite sample."""
@@ -152,6 +153,85 @@ def _varying(metrics: pd.DataFrame, exclude: str) -> list[str]:
     return cols
 
 
+#: Columns a sweep may run over, in the order the legend picks the first that varies (Fig. 2
+#: sweeps q21; a user's spec may sweep the initial angle or the bound instead).
+SWEEP_CANDIDATES = ("q21", "x1_0_deg", "u_bound", "q22", "x2_0", "band_value", "Ts")
+#: Legend titles of the swept columns.
+SWEEP_TITLES = {
+    "q21": "q₂₁ [×10⁶]",
+    "x1_0_deg": "x₁(0) [deg]",
+    "u_bound": "|u| bound",
+    "q22": "q₂₂",
+    "x2_0": "x₂(0) [rad/s]",
+    "band_value": "settling band",
+    "Ts": "Ts [s]",
+    "controller": "controller",
+    "run_id": "run",
+}
+#: Laws that are baselines, not in the paper, and how the legend says so.
+BASELINE_LAWS = ("lqr",)
+BASELINE_NOTE = "baseline, not in the paper"
+#: Line styles per law, so that curves lying on top of each other stay apart: the Lyapunov
+#: law broad and pale, IDA-PBC dashed with markers over it, the LQR baseline dotted grey.
+LAW_STYLES: dict[str, dict[str, Any]] = {
+    "ioc": {"lw": 1.5},
+    "ioc_general": {"lw": 1.5},
+    "lyapunov": {"lw": 3.2, "alpha": 0.55},
+    "idapbc": {"lw": 1.2, "ls": "--", "marker": "o", "markevery": 60, "ms": 3.5},
+    "lqr": {"lw": 1.2, "ls": ":", "color": "0.35"},
+}
+#: Settling band shading.
+BAND_STYLE = {"color": "tab:green", "alpha": 0.14, "lw": 0}
+#: Words of a figure title that say the values are the paper's, and the paper's printed
+#: initial angle and input bound (Appendix 1, line 6; Section 4) they stand for.
+AS_PRINTED_WORDS = ("as printed",)
+PRINTED_VALUES = {"x1_0_deg": 76.0, "u_bound": 10.0}
+
+
+def sweep_column(metrics: pd.DataFrame, kind: str) -> str:
+    """The column curves are ordered and labelled by: for Fig. 2 the first of
+    :data:`SWEEP_CANDIDATES` that varies between runs (q21 for the paper's sweep), else the
+    controller."""
+    if kind == "fig2":
+        for col in SWEEP_CANDIDATES:
+            if col in metrics.columns and metrics[col].astype(str).nunique(dropna=False) > 1:
+                return col
+    for col in ("controller", "run_id"):
+        if col in metrics.columns:
+            return col
+    return "run_id"
+
+
+def band_half_width(metrics: pd.DataFrame) -> float | None:
+    """Half-width in rad of the x1 settling band of the first run (``band_kind``,
+    ``band_value`` and ``x1_0_rad`` of metrics.csv), or None without those columns."""
+    needed = ("band_kind", "band_value", "x1_0_rad")
+    if metrics.empty or any(c not in metrics.columns for c in needed):
+        return None
+    row = metrics.iloc[0]
+    value = float(row["band_value"])
+    if not np.isfinite(value):
+        return None
+    return value * abs(float(row["x1_0_rad"])) if row["band_kind"] == "relative" else value
+
+
+def honest_title(title: str, metrics: pd.DataFrame) -> str:
+    """``title``, unless it says "as printed" while the runs' initial angle or bound differ
+    from the printed ones (:data:`PRINTED_VALUES`): then it names the values run instead."""
+    if not any(word in title.lower() for word in AS_PRINTED_WORDS):
+        return title
+    changed = []
+    for col, printed in PRINTED_VALUES.items():
+        if col not in metrics.columns:
+            continue
+        values = pd.to_numeric(metrics[col], errors="coerce").to_numpy(dtype=float)
+        if values.size and not np.allclose(values, printed, rtol=1e-9, atol=0.0):
+            changed.append(f"{col}={_fmt(values[0])}")
+    if not changed:
+        return title
+    return "Re-run with changed values (not as printed): " + ", ".join(changed)
+
+
 def _status(row: pd.Series) -> str:
     marks = [name for name in ("fell", "diverged") if name in row and bool(row[name])]
     return f" [{', '.join(marks)}]" if marks else ""
@@ -168,9 +248,7 @@ def build_curves(metrics: pd.DataFrame, traj: pd.DataFrame, kind: str) -> list[C
     for flag in ("fell", "diverged"):
         if flag in metrics.columns:
             metrics[flag] = _as_bool(metrics[flag])
-    primary = "q21" if kind == "fig2" and "q21" in metrics.columns else "controller"
-    if primary not in metrics.columns:
-        primary = "run_id"
+    primary = sweep_column(metrics, kind)
     sort_keys = [primary, "run_id"] if primary != "run_id" else ["run_id"]
     metrics = metrics.sort_values(sort_keys, kind="stable")
     extra = _varying(metrics, exclude=primary)
@@ -186,12 +264,15 @@ def build_curves(metrics: pd.DataFrame, traj: pd.DataFrame, kind: str) -> list[C
             label = f"{value / Q21_UNIT:g}"
         else:
             label = _fmt(value)
+        law = str(row["law"]) if "law" in row and isinstance(row["law"], str) else ""
+        if law in BASELINE_LAWS:
+            label += f" ({BASELINE_NOTE})"
         if extra:
             label += " (" + ", ".join(f"{c}={_fmt(row[c])}" for c in extra) + ")"
         label += _status(row)
         signals = {n: group[n].to_numpy(dtype=float) for n in names}
         diverged = bool(row["diverged"]) if "diverged" in row else False
-        curves.append(Curve(row["run_id"], label, group["k"].to_numpy(), signals, diverged))
+        curves.append(Curve(row["run_id"], label, group["k"].to_numpy(), signals, diverged, law))
     return curves
 
 
@@ -292,8 +373,10 @@ def draw_panel(
     title: str,
     ylabel: str,
     bounds: Sequence[float] = (),
+    band: float | None = None,
 ) -> Drawn:
-    """Draw ``signal`` of every curve against samples on ``ax``; reference dashed.
+    """Draw ``signal`` of every curve against samples on ``ax``; reference dashed; the x1
+    settling band ``±band`` shaded when given; line styles per law (:data:`LAW_STYLES`).
 
     The y-limits are :func:`y_range`'s; runs that leave them are named by
     :attr:`Drawn.note` (for the legend).
@@ -301,8 +384,9 @@ def draw_panel(
     colours = mpl.rcParams["axes.prop_cycle"].by_key()["color"]
     any_ref = False
     for i, curve in enumerate(curves):
-        colour = colours[i % len(colours)]
-        ax.plot(curve.k, curve.signals[signal], color=colour, lw=1.3, label=curve.label)
+        style = {"lw": 1.3, "color": colours[i % len(colours)], **LAW_STYLES.get(curve.law, {})}
+        colour = style["color"]
+        ax.plot(curve.k, curve.signals[signal], label=curve.label, **style)
         ref = curve.ref(signal)
         if ref is not None:
             ax.plot(curve.k, ref, color=colour, lw=1.0, ls="--", label="_nolegend_")
@@ -310,6 +394,8 @@ def draw_panel(
     for bound in bounds:
         for sign in (1.0, -1.0):
             ax.axhline(sign * bound, color="0.5", lw=0.8, ls=":", label="_nolegend_")
+    if band is not None and signal == "x1":
+        ax.axhspan(-band, band, label=f"settling band ±{band:.3g} rad", **BAND_STYLE)
     limits = y_range(curves, signal, bounds)
     note, off = "", ()
     if limits is not None:
@@ -395,40 +481,59 @@ def _grid(
     )
 
 
-def _legend_title(kind: str) -> str:
-    return "q₂₁ [×10⁶]" if kind == "fig2" else "controller"
+def _legend_title(column: str) -> str:
+    return SWEEP_TITLES.get(column, column)
 
 
-def _heading(spec: Any) -> str:
+def _heading(spec: Any, metrics: pd.DataFrame | None = None) -> str:
     figure = getattr(spec, "figure", None)
-    title = getattr(figure, "title", None) or getattr(spec, "title", "") or ""
+    title = str(getattr(figure, "title", None) or getattr(spec, "title", "") or "")
+    if metrics is not None:
+        title = honest_title(title, metrics)
     setup = getattr(spec, "setup", "") or ""
     return f"{title} [{setup}]" if setup else str(title)
 
 
-def _fig2(heading: str, curves: Sequence[Curve], bounds: Sequence[float]) -> Figure:
+def _fig2(
+    heading: str,
+    curves: Sequence[Curve],
+    bounds: Sequence[float],
+    legend: str = "q21",
+    band: float | None = None,
+) -> Figure:
     fig = Figure(figsize=(8.5, 8.0))
     axes = _grid(fig, 3, 1, top=0.75, right=LEGEND_MARGIN)[:, 0]
     drawn = [
         draw_panel(
-            ax, curves, signal, title=title, ylabel=ylabel, bounds=bounds if signal == "u" else ()
+            ax,
+            curves,
+            signal,
+            title=title,
+            ylabel=ylabel,
+            bounds=bounds if signal == "u" else (),
+            band=band,
         )
         for ax, (signal, title, ylabel) in zip(axes, FIG2_PANELS, strict=True)
     ]
     any_ref, notes = _notes(drawn)
-    _legend(axes[0], curves, _legend_title("fig2"), any_ref, outside=True, notes=notes)
+    _legend(axes[0], curves, _legend_title(legend), any_ref, outside=True, notes=notes)
     fig.suptitle(heading, fontsize=11)
     return fig
 
 
 def _single(
-    heading: str, curves: Sequence[Curve], panel: tuple[str, str, str], kind: str
+    heading: str,
+    curves: Sequence[Curve],
+    panel: tuple[str, str, str],
+    legend: str,
+    band: float | None = None,
 ) -> Figure:
     fig = Figure(figsize=(8.5, 4.0))
     ax = _grid(fig, 1, 1, top=0.75, right=LEGEND_MARGIN)[0, 0]
     signal, title, ylabel = panel
-    any_ref, notes = _notes([draw_panel(ax, curves, signal, title=title, ylabel=ylabel)])
-    _legend(ax, curves, _legend_title(kind), any_ref, outside=True, notes=notes)
+    drawn = draw_panel(ax, curves, signal, title=title, ylabel=ylabel, band=band)
+    any_ref, notes = _notes([drawn])
+    _legend(ax, curves, _legend_title(legend), any_ref, outside=True, notes=notes)
     fig.suptitle(heading, fontsize=11)
     return fig
 
@@ -462,14 +567,16 @@ def experiment_figures(
     curves = build_curves(metrics_df, traj_df, kind)
     if not curves:
         return {}
-    heading = _heading(spec)
+    heading = _heading(spec, metrics_df)
+    legend = sweep_column(metrics_df, kind)
+    band = band_half_width(metrics_df)
     figures: dict[str, Figure] = {}
     if kind == "fig2":
-        figures["fig2"] = _fig2(heading, curves, _bounds(metrics_df))
+        figures["fig2"] = _fig2(heading, curves, _bounds(metrics_df), legend, band)
     elif kind == "fig3":
-        figures["fig3"] = _single(heading, curves, FIG3_PANEL, kind)
+        figures["fig3"] = _single(heading, curves, FIG3_PANEL, legend, band)
     if "wheel_speed" in traj_df.columns:
-        figures["wheel_speed"] = _single(heading, curves, WHEEL_PANEL, kind)
+        figures["wheel_speed"] = _single(heading, curves, WHEEL_PANEL, legend)
     return figures
 
 
@@ -600,8 +707,9 @@ def comparison_layout(
     return Layout((width, height), tuple(rects), rows, columns)
 
 
-def _column_title(exp: Experiment, width: int) -> str:
-    head = textwrap.fill(f"{exp.title} [{exp.setup}]", width)
+def _column_title(exp: Experiment, width: int, metrics: pd.DataFrame | None = None) -> str:
+    title = honest_title(exp.title, metrics) if metrics is not None else exp.title
+    head = textwrap.fill(f"{title} [{exp.setup}]", width)
     reading = textwrap.fill(exp.reading, width) if exp.reading else ""
     return f"{head}\n{reading}" if reading else head
 
@@ -634,17 +742,20 @@ def _comparison(kind: str, experiments: Sequence[Experiment]) -> Comparison | No
             continue
         curves = build_curves(metrics, traj, kind)
         if curves:
-            columns.append((exp, curves, _bounds(metrics)))
+            columns.append((exp, curves, _bounds(metrics), metrics))
     if not columns:
         return None
     panels = FIG2_PANELS if kind == "fig2" else (FIG3_PANEL,)
-    titles = [_column_title(exp, TITLE_WIDTH) + "\n" + panels[0][1] for exp, _, _ in columns]
+    titles = [
+        _column_title(exp, TITLE_WIDTH, metrics) + "\n" + panels[0][1]
+        for exp, _, _, metrics in columns
+    ]
     layout = comparison_layout(
         [t.count("\n") + 1 for t in titles], len(panels), PANEL_INCHES.get(kind, (3.2, 2.7))
     )
     fig = Figure(figsize=layout.size)
     left = []
-    for j, (_exp, curves, bounds) in enumerate(columns):
+    for j, (_exp, curves, bounds, metrics) in enumerate(columns):
         axes = [fig.add_axes(rect) for rect in layout.rects[j]]
         drawn = [
             draw_panel(
@@ -654,18 +765,22 @@ def _comparison(kind: str, experiments: Sequence[Experiment]) -> Comparison | No
                 title=title,
                 ylabel=ylabel,
                 bounds=bounds if signal == "u" else (),
+                band=band_half_width(metrics),
             )
             for ax, (signal, title, ylabel) in zip(axes, panels, strict=True)
         ]
         any_ref, notes = _notes(drawn)
-        _legend(axes[0], curves, _legend_title(kind), any_ref, outside=False, notes=notes)
+        legend = _legend_title(sweep_column(metrics, kind))
+        _legend(axes[0], curves, legend, any_ref, outside=False, notes=notes)
         axes[0].set_title(titles[j], fontsize=8.5, y=1.0)
         off = sorted({i for d in drawn for i in d.off_axes})
         left.append([curves[i] for i in off])
     label = "Fig. 2" if kind == "fig2" else "Fig. 3"
     title = f"{label} across setups"
     fig.suptitle(title, fontsize=12, y=1 - 0.12 / layout.size[1])
-    described = "; ".join(f"{exp.title} [{exp.setup}]" for exp, _, _ in columns)
+    described = "; ".join(f"{exp.title} [{exp.setup}]" for exp, _, _, _ in columns)
+    specs = [str(exp.manifest.get("spec_file") or "") for exp, _, _, _ in columns]
+    specs = [s for s in specs if s]
     what = (
         "(a) x1, (b) x2, (c) u against samples, one curve per q21"
         if kind == "fig2"
@@ -675,56 +790,169 @@ def _comparison(kind: str, experiments: Sequence[Experiment]) -> Comparison | No
     caption = (
         f"{label} side by side: {what}; {block} per setup, at most {layout.columns} setups "
         "per row, read left to right and top to bottom (as printed first, then readings, "
-        f"then reconstructed; each titled with its reading). Setups: {described}."
+        f"then reconstructed; each titled with its reading). Setups: {described}. Shaded: "
+        "the settling band; Lyapunov broad and pale, IDA-PBC dashed with markers (where it "
+        "overlaps Lyapunov it lies under it); LQR dotted grey, a baseline not in the paper."
         + _off_axes_caption(left)
+        + (
+            f" Specs: {', '.join(specs)}; rebuild one with rwp run <spec>, e.g. rwp run "
+            f"{specs[0]}, then rwp report."
+            if specs
+            else ""
+        )
     )
-    names = tuple(exp.name for exp, _, _ in columns)
+    names = tuple(exp.name for exp, _, _, _ in columns)
     return Comparison(f"{kind}_comparison", fig, caption, names, title)
 
 
-#: The figure kinds drawn side by side across setups, in the report's order.
-COMPARISON_KINDS = ("fig2", "fig3")
+#: The figures of the report drawn from several experiments, in the report's order: the key
+#: figure, then Fig. 2 and Fig. 3 side by side across setups.
+COMPARISON_KINDS = ("key", "fig2", "fig3")
+#: File names of each kind in ``results/figures/`` (without the extension).
+COMPARISON_KEYS = {"key": "key_fig3", "fig2": "fig2_comparison", "fig3": "fig3_comparison"}
+#: Files of an experiment folder that are not inputs of a figure drawn from it.
+NOT_INPUTS = ("README.md", "run.log")
 
 
-def comparison(results_root: Path, kind: str) -> Comparison | None:
-    """Side-by-side figure of ``kind`` across all experiments with that figure kind.
+def comparison(
+    results_root: Path, kind: str, experiments_dir: Path | None = None
+) -> Comparison | None:
+    """The figure of ``kind`` (:data:`COMPARISON_KINDS`): the key figure
+    (:func:`key_comparison`) or the side-by-side figure of ``fig2``/``fig3`` across all
+    experiments with that figure kind.
 
     Experiments come in the report's order (as printed, readings, reconstructed; then by
     name); experiments without trajectories are left out. None if none is left.
     """
+    if kind == "key":
+        return key_comparison(results_root, experiments_dir)
     experiments = [e for e in load_experiments(Path(results_root)) if e.kind == "simulation"]
     return _comparison(kind, [e for e in experiments if e.figure_kind() == kind])
 
 
-def comparisons(results_root: Path) -> list[Comparison]:
-    """Side-by-side Fig. 2 and Fig. 3 across all experiments with that figure kind
-    (:func:`comparison` of each of :data:`COMPARISON_KINDS` that can be drawn)."""
-    out = [comparison(results_root, kind) for kind in COMPARISON_KINDS]
+def comparisons(results_root: Path, experiments_dir: Path | None = None) -> list[Comparison]:
+    """Every figure of :data:`COMPARISON_KINDS` that can be drawn (see :func:`comparison`)."""
+    out = [comparison(results_root, kind, experiments_dir) for kind in COMPARISON_KINDS]
     return [c for c in out if c is not None]
 
 
 @dataclass(frozen=True)
 class RenderedComparison:
-    """A side-by-side figure rendered to files: ``{"png": bytes, "svg": bytes}``."""
+    """A figure of :data:`COMPARISON_KINDS` rendered to files (``{"png": bytes, ...}``);
+    ``digest`` is :func:`comparison_digest` of its inputs."""
 
     key: str
     caption: str
     experiments: tuple[str, ...]
     files: dict[str, bytes] = field(repr=False)
     title: str = ""
+    digest: str = ""
 
 
-def rendered_comparison(results_root: Path, kind: str) -> RenderedComparison | None:
-    """:func:`comparison` of ``kind`` rendered by :func:`figure_files` (None if not drawable).
+def comparison_digest(
+    results_root: Path, kind: str, experiments_dir: Path | None, formats: Sequence[str]
+) -> str:
+    """SHA-256 of everything the figure of ``kind`` is drawn from: this module's source, the
+    matplotlib version, the formats, and every data file (not figures) of the experiments it
+    may show; for the key figure also claims.csv and claims.yaml."""
+    import hashlib
+
+    root = Path(results_root)
+    digest = hashlib.sha256()
+    digest.update(Path(__file__).read_bytes())
+    digest.update(f"{mpl.__version__}|{','.join(formats)}|{kind}".encode())
+    shown = "fig3" if kind == "key" else kind
+    for exp in load_experiments(root):
+        if exp.kind != "simulation" or exp.figure_kind() != shown:
+            continue
+        for path in sorted(p for p in exp.path.iterdir() if p.is_file()):
+            if path.suffix in (".png", ".svg") or path.name in NOT_INPUTS:
+                continue
+            digest.update(f"{exp.name}/{path.name}".encode())
+            digest.update(path.read_bytes())
+    if kind == "key":
+        extra = [root / "claims.csv"]
+        if experiments_dir is not None:
+            extra.append(Path(experiments_dir) / "claims.yaml")
+        for path in extra:
+            digest.update(path.read_bytes() if path.is_file() else b"absent")
+    return digest.hexdigest()
+
+
+def cache_record_path(results_root: Path, key: str) -> Path:
+    """Where the figure ``key``'s cache record (digest, caption) is kept."""
+    return Path(results_root) / "figures" / f"{key}.inputs.json"
+
+
+def cached_comparison(
+    results_root: Path, kind: str, experiments_dir: Path | None, formats: Sequence[str]
+) -> RenderedComparison | None:
+    """The figure of ``kind`` as rendered earlier, if its inputs are unchanged (its cache
+    record holds the same :func:`comparison_digest` and every file is there); else None."""
+    import json
+
+    key = COMPARISON_KEYS[kind]
+    record_path = cache_record_path(results_root, key)
+    if not record_path.is_file():
+        return None
+    try:
+        record = json.loads(record_path.read_text(encoding="utf-8"))
+    except ValueError:
+        return None
+    digest = comparison_digest(results_root, kind, experiments_dir, formats)
+    files = {fmt: Path(results_root) / "figures" / f"{key}.{fmt}" for fmt in formats}
+    if record.get("digest") != digest or not all(p.is_file() for p in files.values()):
+        return None
+    return RenderedComparison(
+        key,
+        str(record.get("caption", "")),
+        tuple(record.get("experiments", ())),
+        {fmt: path.read_bytes() for fmt, path in files.items()},
+        str(record.get("title", "")),
+        digest,
+    )
+
+
+def cache_record(comp: RenderedComparison) -> bytes:
+    """The cache record of a rendered figure (read back by :func:`cached_comparison`)."""
+    import json
+
+    record = {
+        "digest": comp.digest,
+        "caption": comp.caption,
+        "title": comp.title,
+        "experiments": list(comp.experiments),
+    }
+    return (json.dumps(record, indent=2, sort_keys=True) + "\n").encode("utf-8")
+
+
+def rendered_comparison(
+    results_root: Path,
+    kind: str,
+    experiments_dir: Path | None = None,
+    formats: Sequence[str] = ("png",),
+) -> RenderedComparison | None:
+    """The figure of ``kind`` rendered to ``formats`` (None if not drawable); taken from the
+    cache (:func:`cached_comparison`) when its inputs are unchanged, so a cached reproduce
+    draws nothing.
 
     A module-level function of picklable arguments, so worker processes can render the
-    side-by-side figures at the same time.
+    figures at the same time.
     """
-    comp = comparison(results_root, kind)
+    cached = cached_comparison(results_root, kind, experiments_dir, formats)
+    if cached is not None:
+        return cached
+    digest = comparison_digest(results_root, kind, experiments_dir, formats)
+    comp = comparison(results_root, kind, experiments_dir)
     if comp is None:
         return None
     return RenderedComparison(
-        comp.key, comp.caption, comp.experiments, figure_files(comp.figure), comp.title
+        comp.key,
+        comp.caption,
+        comp.experiments,
+        figure_files(comp.figure, formats),
+        comp.title,
+        digest,
     )
 
 
@@ -734,7 +962,7 @@ def comparison_figures(results_root: Path) -> dict[str, Figure]:
     Reads ``manifest.json``, ``metrics.csv`` and ``trajectories.csv`` of every experiment
     under ``results_root``; see :func:`comparisons`.
     """
-    return {c.key: c.figure for c in comparisons(results_root)}
+    return {c.key: c.figure for c in comparisons(results_root) if c.key != KEY_FIGURE_KEY}
 
 
 def figure_bytes(fig: Figure, fmt: str) -> bytes:
@@ -777,3 +1005,239 @@ def save_figure(fig: Figure, directory: Path, stem: str) -> tuple[Path, Path]:
         write_bytes_atomic(path, data)
         paths.append(path)
     return paths[0], paths[1]
+
+
+# --- the key figure: Fig. 3 as printed beside the best reconstruction ----------------------
+
+#: Laws by the names the published Fig. 3 times give them (their claims select by law).
+LAW_NAMES = {"ioc": "IOC", "lyapunov": "Lyapunov", "idapbc": "IDA-PBC", "lqr": "LQR"}
+KEY_FIGURE_KEY = COMPARISON_KEYS["key"]
+KEY_FIGURE_SIZE = (11.0, 4.4)
+#: Line style of a published settling time.
+PUBLISHED_STYLE = {"color": "black", "ls": "-.", "lw": 0.9}
+
+
+@dataclass(frozen=True)
+class PublishedTime:
+    """A settling time printed in the paper for Fig. 3 (from ``experiments/claims.yaml``)."""
+
+    seconds: float
+    laws: tuple[str, ...]
+    where: str
+
+
+def published_times(experiments_dir: Path | None) -> list[PublishedTime]:
+    """The settling times the paper prints for Fig. 3, one per distinct value, read from the
+    claims (``source.figure`` fig3, ``settling_time_s`` of one law compared ``approx``, quoted
+    from a section on Fig. 3).
+
+    Empty if ``experiments_dir`` or its ``claims.yaml`` is missing.
+    """
+    path = Path(experiments_dir) / "claims.yaml" if experiments_dir is not None else None
+    if path is None or not path.is_file():
+        return []
+    from rwp.claims import ClaimsError, load_claims
+    from rwp.report.results import ReportInputError
+
+    try:
+        claims = load_claims(path).claims
+    except ClaimsError as exc:
+        raise ReportInputError(str(exc)) from None
+    found: dict[float, tuple[list[str], list[str]]] = {}
+    for claim in claims:
+        select = getattr(claim.measure, "select", None)
+        figures = claim.source.figure or []
+        if select is None or "fig3" not in figures or claim.compare.op != "approx":
+            continue
+        if select.column != "settling_time_s" or not isinstance(select.where.get("law"), str):
+            continue
+        if "Fig. 3" not in claim.where.section:  # the figure's own times, not the conclusions'
+            continue
+        laws, wheres = found.setdefault(float(claim.compare.value), ([], []))
+        law = str(select.where["law"])
+        if law not in laws:
+            laws.append(law)
+        wheres.append(claim.where.section)
+    return [
+        PublishedTime(value, tuple(laws), "; ".join(dict.fromkeys(wheres)))
+        for value, (laws, wheres) in sorted(found.items())
+    ]
+
+
+def _claims_frame(results_root: Path) -> pd.DataFrame | None:
+    path = Path(results_root) / "claims.csv"
+    return pd.read_csv(path) if path.is_file() else None
+
+
+def best_reconstruction(
+    experiments: Sequence[Experiment], claims: pd.DataFrame | None
+) -> Experiment | None:
+    """The Fig. 3 experiment outside the as-printed setup that reproduces the most Fig. 3
+    claims (claims.csv); reconstructed setups win ties, then the report's order."""
+    others = [e for e in experiments if e.setup != "as_printed"]
+    if not others:
+        return None
+
+    def score(exp: Experiment) -> tuple[int, int]:
+        count = 0
+        if claims is not None:
+            rows = claims[
+                (claims["experiment"].astype(str) == exp.name)
+                & claims["claim_id"].astype(str).str.startswith("fig3_")
+            ]
+            count = int((rows["verdict"].astype(str) == "reproduced").sum())
+        return (-count, 0 if exp.setup == "reconstructed" else 1)
+
+    return min(others, key=score)
+
+
+def _run_values(metrics: pd.DataFrame) -> str:
+    parts = []
+    if "x1_0_deg" in metrics.columns:
+        parts.append(f"x₁(0) = {_fmt(float(metrics['x1_0_deg'].iloc[0]))}°")
+    if "u_bound" in metrics.columns:
+        parts.append(f"|u| ≤ {_fmt(float(metrics['u_bound'].iloc[0]))}")
+    return ", ".join(parts)
+
+
+def _key_panel(
+    ax: Axes,
+    exp: Experiment,
+    metrics: pd.DataFrame,
+    traj: pd.DataFrame,
+    published: Sequence[PublishedTime],
+    claims: pd.DataFrame | None,
+) -> None:
+    curves = build_curves(metrics, traj, "fig3")
+    ts = float(metrics["Ts"].iloc[0]) if "Ts" in metrics.columns else 1e-3
+    settle = dict(zip(metrics["run_id"], metrics.get("settling_time_s", []), strict=False))
+    colours = mpl.rcParams["axes.prop_cycle"].by_key()["color"]
+    band = band_half_width(metrics)
+    if band is not None:
+        ax.axhspan(-band, band, label=f"settling band ±{band:.3g} rad", **BAND_STYLE)
+    for i, curve in enumerate(curves):
+        style = {"lw": 1.3, "color": colours[i % len(colours)], **LAW_STYLES.get(curve.law, {})}
+        value = settle.get(curve.run_id)
+        measured = (
+            f"settles {value * 1e3:.0f} ms"
+            if _is_number(value) and np.isfinite(value)
+            else "does not settle"
+        )
+        ax.plot(
+            curve.k * ts * 1e3, curve.signals["x1"], label=f"{curve.label}: {measured}", **style
+        )
+    lo, hi = ax.get_ylim()
+    limits = y_range(curves, "x1")
+    if limits is not None:
+        lo, hi = min(limits.lo, -(band or 0.0)), max(limits.hi, band or 0.0)
+        ax.set_ylim(lo, hi)
+    for mark in published:
+        names = ", ".join(LAW_NAMES.get(law, law) for law in mark.laws)
+        ax.axvline(mark.seconds * 1e3, **PUBLISHED_STYLE, label="_nolegend_")
+        ax.text(
+            mark.seconds * 1e3,
+            hi,
+            f" {mark.seconds * 1e3:.0f} ms: {names}",
+            rotation=90,
+            va="top",
+            ha="right",
+            fontsize=7,
+        )
+    overlap = False
+    if claims is not None:
+        rows = claims[
+            (claims["experiment"].astype(str) == exp.name)
+            & (claims["claim_id"].astype(str) == "fig3_comparators_overlap")
+        ]
+        overlap = bool(len(rows)) and str(rows["verdict"].iloc[0]) == "reproduced"
+    if overlap:
+        ax.text(
+            0.98,
+            0.04,
+            "IDA-PBC (dashed) lies under Lyapunov",
+            transform=ax.transAxes,
+            ha="right",
+            va="bottom",
+            fontsize=7.5,
+        )
+    n = int(metrics["n_samples"].iloc[0]) if "n_samples" in metrics.columns else len(curves[0].k)
+    ax.set_xlim(0, n * ts * 1e3)
+    title = honest_title(exp.title, metrics)
+    ax.set_title(
+        textwrap.fill(f"{title} [{exp.setup}]", 60) + "\n" + _run_values(metrics), fontsize=9
+    )
+    ax.set_xlabel("time [ms] (samples k at Ts = 1 ms)" if ts == 1e-3 else "time [ms]")
+    ax.set_ylabel("x₁ [rad]")
+    ax.grid(True, lw=0.4, alpha=0.6)
+    handles, labels = ax.get_legend_handles_labels()
+    handles.append(Line2D([], [], **PUBLISHED_STYLE))
+    labels.append("published settling time")
+    ax.legend(
+        handles,
+        [textwrap.fill(t, 40) for t in labels],
+        fontsize=7,
+        loc="upper right",
+        framealpha=0.85,
+    )
+
+
+def key_comparison(results_root: Path, experiments_dir: Path | None = None) -> Comparison | None:
+    """The key figure: Fig. 3 as printed beside the best reconstruction
+    (:func:`best_reconstruction`), x1 against time with the published settling times
+    (:func:`published_times`) as vertical lines and the settling band shaded. None without
+    an as-printed and another Fig. 3 experiment with trajectories."""
+    root = Path(results_root)
+    fig3 = [
+        e
+        for e in load_experiments(root)
+        if e.kind == "simulation" and e.figure_kind() == "fig3" and e.trajectories_path()
+    ]
+    printed = next((e for e in fig3 if e.setup == "as_printed"), None)
+    claims = _claims_frame(root)
+    best = best_reconstruction(fig3, claims)
+    if printed is None or best is None:
+        return None
+    published = published_times(experiments_dir)
+    fig = Figure(figsize=KEY_FIGURE_SIZE)
+    axes = _grid(fig, 1, 2, top=0.85, right=0.3, left=0.75, bottom=0.6, wspace=0.75)[0]
+    for ax, exp in zip(axes, (printed, best), strict=True):
+        metrics, traj = exp.metrics(), exp.trajectories()
+        assert metrics is not None and traj is not None
+        _key_panel(ax, exp, metrics, traj, published, claims)
+    title = "Fig. 3 as printed (left) and its best reconstruction (right)"
+    fig.suptitle(title, fontsize=11, y=1 - 0.1 / KEY_FIGURE_SIZE[1])
+    marks = "; ".join(
+        f"{m.seconds * 1e3:.0f} ms for {', '.join(LAW_NAMES.get(x, x) for x in m.laws)} ({m.where})"
+        for m in published
+    )
+    specs = [
+        str(e.manifest.get("spec_file") or f"experiments/{e.name}.yaml") for e in (printed, best)
+    ]
+    caption = (
+        f"x₁ of each controller against time. Left: {printed.title} ({specs[0]}); right: "
+        f"{best.title} ({specs[1]}), the setup that reproduces the most Fig. 3 claims in "
+        "claims.csv. Shaded: the settling band; dash-dotted verticals: the settling times the "
+        f"paper prints ({marks or 'experiments/claims.yaml not available'}); the legend gives "
+        "each run's measured settling time (metrics.csv). LQR: a baseline not in the paper. "
+        f"Rebuild: rwp run {specs[0]} {specs[1]}, then rwp report."
+    )
+    return Comparison(KEY_FIGURE_KEY, fig, caption, (printed.name, best.name), title)
+
+
+def compact_png(data: bytes, max_width: int = 1400) -> bytes:
+    """A smaller PNG of the same figure for embedding in the HTML page: at most
+    ``max_width`` pixels wide and reduced to a 256-colour palette (Pillow, deterministic).
+
+    Line plots on a white ground lose nothing visible; the page stays under its size limit.
+    """
+    from PIL import Image as PILImage
+
+    with PILImage.open(io.BytesIO(data)) as image:
+        image = image.convert("RGB")
+        if image.width > max_width:
+            height = round(image.height * max_width / image.width)
+            image = image.resize((max_width, height), PILImage.Resampling.LANCZOS)
+        image = image.quantize(colors=256, method=PILImage.Quantize.MEDIANCUT, dither=0)
+        out = io.BytesIO()
+        image.save(out, format="PNG", optimize=True)
+    return out.getvalue()

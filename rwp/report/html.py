@@ -1,7 +1,9 @@
 """Render report blocks as one self-contained HTML page.
 
 Figures are embedded as base64 PNG data URIs and the style sheet is inline, so the page
-loads no external resource and opens offline. The only links are to anchors in the page.
+loads no external resource and opens offline. Links go to anchors in the page or to files of
+the results tree next to it (the full tables). The verdict box comes first, then the key
+figure, then the contents; at phone width the box stacks and wide tables scroll in their box.
 """
 
 from __future__ import annotations
@@ -11,7 +13,18 @@ from collections.abc import Mapping, Sequence
 from html import escape
 from typing import Any
 
-from rwp.report.document import Block, Fields, Heading, Image, Paragraph, Table
+from rwp.report.document import (
+    Block,
+    Fields,
+    Heading,
+    Image,
+    Links,
+    Paragraph,
+    Table,
+    VerdictBox,
+    slug,
+)
+from rwp.report.markdown import VERDICT_HEADER, verdict_text
 
 CSS = """
 body { font-family: system-ui, -apple-system, "Segoe UI", sans-serif; margin: 2em auto;
@@ -40,6 +53,25 @@ table.claims-matrix tr.columns th + th + th { writing-mode: vertical-rl;
 table.claims-matrix tr.groups th { text-align: center; }
 table.claims-matrix { font-size: 0.8em; }
 table.claims-matrix td:nth-child(2) { min-width: 16em; max-width: 24em; }
+.verdict-box { border: 2px solid #444; border-radius: 6px; padding: 0.4em 0.8em;
+  margin: 0.6em 0 1em; background: #fafafa; }
+.verdict-box .vcaption { margin: 0.2em 0 0.4em; font-size: 0.85em; color: #555; }
+.vline { display: grid; grid-template-columns: 15em 9.5em 1fr 1fr; gap: 0.2em 0.8em;
+  border-top: 1px solid #ddd; padding: 0.3em 0; font-size: 0.88em; }
+.vline.vhead { font-weight: 600; border-top: none; color: #333; }
+.vline .vword { font-weight: 700; }
+.vline.verdict-not-reproduced .vword { color: #9a1d12; }
+.vline.verdict-reproduced .vword { color: #1d6b24; }
+.vline.verdict-not-applicable .vword { color: #555; }
+ul.links { columns: 2; font-size: 0.92em; }
+@media (max-width: 760px) {
+  body { margin: 0.5em auto; padding: 0 0.6em; }
+  h1 { font-size: 1.2em; margin: 0.3em 0; }
+  .vline { grid-template-columns: 1fr auto; font-size: 0.85em; }
+  .vline .vcause, .vline .vrepro { grid-column: 1 / -1; }
+  .vline.vhead { display: none; }
+  nav ul, ul.links { columns: 1; }
+}
 dl.fields { display: grid; grid-template-columns: max-content auto; gap: 0.1em 1em; }
 dl.fields dt { font-weight: 600; } dl.fields dd { margin: 0; }
 """
@@ -88,6 +120,24 @@ def _table(table: Table) -> str:
     return "\n".join(parts)
 
 
+def _verdict_box(box: VerdictBox) -> str:
+    head = "".join(f"<div>{escape(h)}</div>" for h in VERDICT_HEADER)
+    parts = ['<section class="verdict-box" id="verdict">']
+    if box.caption:
+        parts.append(f'<p class="vcaption">{escape(box.caption)}</p>')
+    parts.append(f'<div class="vline vhead">{head}</div>')
+    for label, anchor, verdict, cause, reproduces in box.rows:
+        link = f'<a href="#{escape(anchor)}">{escape(label)}</a>' if anchor else escape(label)
+        parts.append(
+            f'<div class="vline verdict-{slug(verdict)}"><div class="vlabel"><b>{link}</b></div>'
+            f'<div class="vword">{escape(verdict_text(verdict))}</div>'
+            f'<div class="vcause">{escape(cause)}</div>'
+            f'<div class="vrepro">{escape(reproduces)}</div></div>'
+        )
+    parts.append("</section>")
+    return "\n".join(parts)
+
+
 def _block(block: Block, images: Mapping[str, bytes]) -> str:
     if isinstance(block, Heading):
         anchor = f' id="{escape(block.anchor)}"' if block.anchor else ""
@@ -104,6 +154,19 @@ def _block(block: Block, images: Mapping[str, bytes]) -> str:
         )
     if isinstance(block, Table):
         return _table(block)
+    if isinstance(block, VerdictBox):
+        return _verdict_box(block)
+    if isinstance(block, Links):
+        if block.inline:
+            links = " · ".join(
+                f'<a href="{escape(path)}">{escape(text)}</a>' for text, path in block.items
+            )
+            return f'<p class="note">{escape(block.intro)} {links}</p>'
+        intro = f"<p>{escape(block.intro)}</p>" if block.intro else ""
+        items = "".join(
+            f'<li><a href="{escape(path)}">{escape(text)}</a></li>' for text, path in block.items
+        )
+        return f'{intro}<ul class="links">{items}</ul>'
     if isinstance(block, Fields):
         items = "".join(
             f"<dt>{escape(name)}</dt><dd>{escape(value)}</dd>" for name, value in block.items
@@ -121,20 +184,28 @@ def _contents(blocks: Sequence[Block]) -> str:
     return f"<nav><h2>Contents</h2><ul>{''.join(items)}</ul></nav>" if items else ""
 
 
+def _nav_position(blocks: Sequence[Block]) -> int:
+    """Index of the block the contents go before: the first section heading after the
+    verdict box and the figure under it (after the title when there is no box)."""
+    start = next((i for i, b in enumerate(blocks) if isinstance(b, VerdictBox)), 0)
+    for i in range(start, len(blocks)):
+        if isinstance(blocks[i], Heading) and blocks[i].level == 2:
+            return i
+    return len(blocks)
+
+
 def to_html(blocks: Sequence[Block], images: Mapping[str, bytes], title: str) -> str:
     """The whole report as one HTML page; ``images`` maps each Image path to PNG bytes."""
     body = [_block(block, images) for block in blocks]
-    heading, rest = (
-        (body[:1], body[1:]) if blocks and isinstance(blocks[0], Heading) else ([], body)
-    )
+    at = _nav_position(blocks)
     return (
         '<!DOCTYPE html>\n<html lang="en">\n<head>\n<meta charset="utf-8">\n'
         '<meta name="viewport" content="width=device-width, initial-scale=1">\n'
         f"<title>{escape(title)}</title>\n<style>{CSS}</style>\n</head>\n<body>\n"
-        + "\n".join(heading)
+        + "\n".join(body[:at])
         + "\n"
         + _contents(blocks)
         + "\n"
-        + "\n".join(rest)
+        + "\n".join(body[at:])
         + "\n</body>\n</html>\n"
     )

@@ -2,10 +2,24 @@
 
 from __future__ import annotations
 
+import posixpath
 import re
 from collections.abc import Sequence
 
-from rwp.report.document import Block, Fields, Heading, Image, Paragraph, Table
+from rwp.report.document import (
+    Block,
+    Fields,
+    Heading,
+    Image,
+    Links,
+    Paragraph,
+    Table,
+    VerdictBox,
+)
+
+#: Header of the verdict box (the same in HTML).
+VERDICT_HEADER = ("Published result", "Verdict as printed", "Measured cause", "What reproduces it")
+VERDICT_MARKS = {"reproduced": "✓", "not reproduced": "✗", "not applicable": "–"}
 
 _SPECIAL = re.compile(r"([\\`*\[\]<>])")
 _EDGE_UNDERSCORE = re.compile(r"(?<![A-Za-z0-9])_|_(?![A-Za-z0-9])")
@@ -43,7 +57,32 @@ def _table(table: Table) -> list[str]:
     return lines
 
 
-def _block(block: Block) -> list[str]:
+def relative(path: str, base: str) -> str:
+    """``path`` (relative to the results root) as seen from the folder ``base``."""
+    if path.startswith("#") or not base:
+        return path
+    return posixpath.relpath(path, base)
+
+
+def verdict_text(verdict: str) -> str:
+    """A verdict with its mark, e.g. ``✗ not reproduced``."""
+    mark = VERDICT_MARKS.get(verdict)
+    return f"{mark} {verdict}" if mark else verdict
+
+
+def _verdict_box(box: VerdictBox) -> list[str]:
+    lines = []
+    if box.caption:
+        lines += [f"*{_cell(box.caption)}*", ""]
+    lines.append("| " + " | ".join(VERDICT_HEADER) + " |")
+    lines.append("|" + "|".join("---" for _ in VERDICT_HEADER) + "|")
+    for label, _anchor, verdict, cause, reproduces in box.rows:
+        cells = (f"**{_cell(label)}**", f"**{_cell(verdict_text(verdict))}**")
+        lines.append("| " + " | ".join(cells + (_cell(cause), _cell(reproduces))) + " |")
+    return lines
+
+
+def _block(block: Block, base: str = "") -> list[str]:
     if isinstance(block, Heading):
         return ["#" * block.level + " " + escape(block.text)]
     if isinstance(block, Paragraph):
@@ -56,14 +95,23 @@ def _block(block: Block) -> list[str]:
     if isinstance(block, Image):
         caption = escape(block.caption)
         alt = escape(block.alt) if block.alt else caption
-        return [f"![{alt}]({block.path})", "", f"*{caption}*"]
+        return [f"![{alt}]({relative(block.path, base)})", "", f"*{caption}*"]
     if isinstance(block, Table):
         return _table(block)
     if isinstance(block, Fields):
         return [f"- **{escape(name)}**: {escape(value)}" for name, value in block.items]
+    if isinstance(block, VerdictBox):
+        return _verdict_box(block)
+    if isinstance(block, Links):
+        links = [f"[{escape(text)}]({relative(path, base)})" for text, path in block.items]
+        if block.inline:
+            return [" ".join(filter(None, [escape(block.intro), " · ".join(links)]))]
+        head = [escape(block.intro), ""] if block.intro else []
+        return head + [f"- [{escape(text)}]({relative(path, base)})" for text, path in block.items]
     raise TypeError(f"unknown block {type(block).__name__}")
 
 
-def to_markdown(blocks: Sequence[Block]) -> str:
-    """The whole report as Markdown text, blocks separated by blank lines."""
-    return "\n\n".join("\n".join(_block(b)) for b in blocks) + "\n"
+def to_markdown(blocks: Sequence[Block], base: str = "") -> str:
+    """A document as Markdown text, blocks separated by blank lines; links and images are
+    written relative to ``base``, the document's folder inside the results root."""
+    return "\n\n".join("\n".join(_block(b, base)) for b in blocks) + "\n"

@@ -16,8 +16,13 @@ from pathlib import Path
 
 from rwp.report.document import Image
 from rwp.report.figures import (
+    COMPARISON_KEYS,
     COMPARISON_KINDS,
     RenderedComparison,
+    cache_record,
+    cache_record_path,
+    cached_comparison,
+    compact_png,
     rendered_comparison,
     write_bytes_atomic,
 )
@@ -30,45 +35,77 @@ from rwp.report.results import (
     load_deviations,
     load_experiments,
 )
-from rwp.report.sections import Inputs, build_document
+from rwp.report.sections import (
+    Inputs,
+    build_claims_document,
+    build_experiment_document,
+    build_provenance_document,
+    build_report,
+)
 
 MARKDOWN_NAME = "REPORT.md"
 HTML_NAME = "report.html"
+CLAIMS_NAME = "claims.md"
+PROVENANCE_NAME = "provenance.md"
+EXPERIMENT_README = "README.md"
 FIGURES_DIR = "figures"
 TITLE = "rwp replication report"
 
 
 class PendingComparisons:
-    """The side-by-side figures of a results tree, being rendered (:func:`start_comparisons`).
+    """The figures of a results tree drawn from several experiments (the key figure and the
+    side-by-side figures), being rendered (:func:`start_comparisons`).
 
-    With ``jobs > 1`` and forked worker processes available, each figure kind renders in a
+    A figure whose inputs are unchanged since it was last written is read back from
+    ``results/figures/`` (:func:`rwp.report.figures.cached_comparison`) and not drawn. With
+    ``jobs > 1`` and forked worker processes available, each other figure renders in a
     worker of its own while this process goes on (e.g. with the claims check); otherwise
     :meth:`result` renders them here. Use as a context manager, or call :meth:`close`.
     """
 
-    def __init__(self, results_root: Path, jobs: int = 1) -> None:
+    def __init__(
+        self,
+        results_root: Path,
+        jobs: int = 1,
+        experiments_dir: Path | None = None,
+        formats: Sequence[str] = ("png",),
+    ) -> None:
         self._root = Path(results_root)
+        self._experiments = Path(experiments_dir) if experiments_dir is not None else None
+        self._formats = tuple(formats)
         self._pool: concurrent.futures.ProcessPoolExecutor | None = None
-        self._futures: list[concurrent.futures.Future[RenderedComparison | None]] = []
-        if jobs > 1:
+        self._futures: dict[str, concurrent.futures.Future[RenderedComparison | None]] = {}
+        self._cached = {
+            kind: cached_comparison(self._root, kind, self._experiments, self._formats)
+            for kind in COMPARISON_KINDS
+        }
+        missing = [kind for kind in COMPARISON_KINDS if self._cached[kind] is None]
+        if jobs > 1 and missing:
             from rwp.runs.runner import start_method
 
             if start_method() == "fork":  # a spawned worker would import everything again
                 self._pool = concurrent.futures.ProcessPoolExecutor(
-                    max_workers=min(jobs, len(COMPARISON_KINDS)),
+                    max_workers=min(jobs, len(missing)),
                     mp_context=multiprocessing.get_context("fork"),
                 )
-                self._futures = [
-                    self._pool.submit(rendered_comparison, self._root, kind)
-                    for kind in COMPARISON_KINDS
-                ]
+                self._futures = {
+                    kind: self._pool.submit(
+                        rendered_comparison, self._root, kind, self._experiments, self._formats
+                    )
+                    for kind in missing
+                }
 
     def result(self) -> list[RenderedComparison]:
         """The rendered figures, in :data:`COMPARISON_KINDS` order (waits for the workers)."""
-        if self._pool is None:
-            done = [rendered_comparison(self._root, kind) for kind in COMPARISON_KINDS]
-        else:
-            done = [future.result() for future in self._futures]
+        done = []
+        for kind in COMPARISON_KINDS:
+            cached = self._cached[kind]
+            if cached is not None:
+                done.append(cached)
+            elif kind in self._futures:
+                done.append(self._futures[kind].result())
+            else:
+                done.append(rendered_comparison(self._root, kind, self._experiments, self._formats))
         return [c for c in done if c is not None]
 
     def close(self) -> None:
@@ -84,10 +121,15 @@ class PendingComparisons:
         self.close()
 
 
-def start_comparisons(results_root: Path, jobs: int = 1) -> PendingComparisons:
-    """Start rendering the side-by-side figures of ``results_root`` (see
-    :class:`PendingComparisons`)."""
-    return PendingComparisons(results_root, jobs)
+def start_comparisons(
+    results_root: Path,
+    jobs: int = 1,
+    experiments_dir: Path | None = None,
+    formats: Sequence[str] = ("png",),
+) -> PendingComparisons:
+    """Start rendering the report's figures of ``results_root`` (see
+    :class:`PendingComparisons`); ``formats`` adds ``svg`` where asked for."""
+    return PendingComparisons(results_root, jobs, experiments_dir, formats)
 
 
 def render_report(
@@ -95,6 +137,7 @@ def render_report(
     experiments_dir: Path,
     *,
     rendered: Sequence[RenderedComparison] | None = None,
+    formats: Sequence[str] = ("png",),
 ) -> tuple[Path, Path]:
     """Render the report of the results tree ``results_root``.
 
@@ -107,8 +150,11 @@ def render_report(
         The specs folder (``experiments/``), read for ``deviations.yaml`` and for the claims'
         statements in ``claims.yaml`` (both optional).
     rendered : sequence of RenderedComparison, optional
-        The side-by-side figures of this tree, already rendered
-        (:meth:`PendingComparisons.result`); rendered here when not given.
+        The report's figures of this tree, already rendered
+        (:meth:`PendingComparisons.result`); rendered (or read from the cache) here when
+        not given.
+    formats : sequence of str
+        Formats of the report's figures when rendered here: ``png``, and ``svg`` if asked.
 
     Returns
     -------
@@ -123,38 +169,74 @@ def render_report(
     root = Path(results_root)
     if not root.is_dir():
         raise ReportInputError(f"{root}: results folder not found")
-    comps = tuple(rendered if rendered is not None else start_comparisons(root).result())
+    experiments = tuple(load_experiments(root))  # every input read and checked first
+    claims = load_claims(root)
+    deviations = load_deviations(Path(experiments_dir))
+    statements = load_claim_statements(Path(experiments_dir))
+    if rendered is None:
+        rendered = start_comparisons(root, 1, Path(experiments_dir), formats).result()
     inputs = Inputs(
         results_root=root,
-        experiments=tuple(load_experiments(root)),
-        claims=load_claims(root),
-        deviations=load_deviations(Path(experiments_dir)),
-        comparisons=comps,
+        experiments=experiments,
+        claims=claims,
+        deviations=deviations,
+        comparisons=tuple(rendered),
         comparison_dir=FIGURES_DIR,
-        statements=load_claim_statements(Path(experiments_dir)),
+        statements=statements,
     )
-    blocks = build_document(inputs)
+    comps = inputs.comparisons
+    report = build_report(inputs)
+    documents: dict[str, tuple[list, str]] = {
+        MARKDOWN_NAME: (report, ""),
+        CLAIMS_NAME: (build_claims_document(inputs), ""),
+        PROVENANCE_NAME: (build_provenance_document(inputs), ""),
+    }
+    for exp in inputs.experiments:
+        documents[f"{exp.name}/{EXPERIMENT_README}"] = (
+            build_experiment_document(inputs, exp),
+            exp.name,
+        )
     comparison_files = {}
     for comp in comps:
         for fmt, data in comp.files.items():
             comparison_files[f"{FIGURES_DIR}/{comp.key}.{fmt}"] = data
+    records = {
+        cache_record_path(root, comp.key).relative_to(root).as_posix(): cache_record(comp)
+        for comp in comps
+    }
+    # the page embeds the report's figures (compacted) and the full claims table
+    page = report + build_claims_document(inputs)[2:]
     images = {}
-    for block in blocks:
+    for block in page:
         if isinstance(block, Image):
-            images[block.path] = (
-                comparison_files.get(block.path) or (root / block.path).read_bytes()
-            )
-    markdown = to_markdown(blocks).encode("utf-8")
-    html = to_html(blocks, images, TITLE).encode("utf-8")
+            data = comparison_files.get(block.path) or (root / block.path).read_bytes()
+            images[block.path] = compact_png(data)
+    texts = {
+        rel: to_markdown(blocks, base).encode("utf-8") for rel, (blocks, base) in documents.items()
+    }
+    for rel, (blocks, _) in documents.items():
+        for block in blocks:
+            if isinstance(block, Image) and not (
+                block.path in comparison_files or (root / block.path).is_file()
+            ):
+                raise ReportInputError(f"{root / rel}: figure {block.path} not found")
+    html = to_html(page, images, TITLE).encode("utf-8")
 
     figures_dir = root / FIGURES_DIR
-    for rel, data in sorted(comparison_files.items()):
-        write_bytes_atomic(root / rel, data)
+    written = {**comparison_files, **records}
+    for rel, data in sorted(written.items()):
+        if not ((root / rel).is_file() and (root / rel).read_bytes() == data):
+            write_bytes_atomic(root / rel, data)
     if figures_dir.is_dir():
-        for stale in sorted(figures_dir.glob("*_comparison.*")):
-            if f"{FIGURES_DIR}/{stale.name}" not in comparison_files:
+        keys = tuple(COMPARISON_KEYS.values())
+        for stale in sorted(figures_dir.iterdir()):
+            ours = stale.name.startswith(keys) and stale.suffix in (".png", ".svg", ".json")
+            if ours and f"{FIGURES_DIR}/{stale.name}" not in written:
                 stale.unlink()
+    for rel, data in texts.items():
+        if rel != MARKDOWN_NAME:
+            write_bytes_atomic(root / rel, data)
     md_path, html_path = root / MARKDOWN_NAME, root / HTML_NAME
-    write_bytes_atomic(md_path, markdown)
+    write_bytes_atomic(md_path, texts[MARKDOWN_NAME])
     write_bytes_atomic(html_path, html)
     return md_path, html_path

@@ -101,6 +101,11 @@ class Experiment:
         """``trajectories.csv`` as a frame, or None if the folder has none."""
         return read_csv(self.path / "trajectories.csv")
 
+    def trajectories_path(self) -> Path | None:
+        """The trajectories file of the folder (``trajectories.csv``), or None."""
+        path = self.path / "trajectories.csv"
+        return path if path.is_file() else None
+
     def provenance(self) -> dict[str, Any] | None:
         """``provenance.json`` as a dict, or None if absent."""
         return read_json(self.path / "provenance.json", required=False)

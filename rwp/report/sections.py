@@ -15,7 +15,7 @@ from typing import Any
 
 import pandas as pd
 
-from rwp.report.document import Block, Fields, Heading, Image, Paragraph, Table, slug
+from rwp.report.document import Block, Fields, Heading, Image, Links, Paragraph, Table, slug
 from rwp.report.figures import Comparison, RenderedComparison
 from rwp.report.formatting import MISSING, format_value, frame_table
 from rwp.report.results import Experiment, ReportInputError, read_csv, read_json
@@ -92,6 +92,7 @@ class Inputs:
     comparisons: tuple[Comparison | RenderedComparison, ...]
     comparison_dir: str = "figures"
     statements: Mapping[str, str] | None = None
+    extra_lines: tuple[Any, ...] = ()
 
 
 def _missing(what: str) -> Paragraph:
@@ -698,4 +699,310 @@ def build_document(inputs: Inputs) -> list[Block]:
     blocks: list[Block] = []
     for build in builders:
         blocks += build(inputs)
+    return blocks
+
+
+# --- the report a person reads: verdict box, key figure, one section per result -----------
+
+#: The key figure's file (relative to the results root) and its caption's lead.
+KEY_FIGURE = "figures/key_fig3.png"
+#: A compact table has at most this many columns; more setups are split over tables.
+MAX_COLUMNS = 10
+#: Mark of a verdict that flips under a reasonable change of an arbitrary choice.
+FRAGILE_MARK = "⚠"
+VERDICT_NOTE = (
+    "Verdict as printed: on the paper's own numbers (x₁(0), |u| bound, gains and equations as "
+    "printed). Every number in this box is read from the result files (claims.csv, "
+    "<experiment>/metrics.csv, the analyses' summary.json); the sections below give each "
+    "result's published and measured values per setup."
+)
+
+
+def _fragile(claims: pd.DataFrame, index: int) -> bool:
+    """Whether row ``index`` of claims.csv is flagged as not robust (``robustness`` column
+    saying fragile, or a non-empty ``flipped_by``), where those columns exist."""
+    row = claims.loc[index]
+    robustness = str(row.get("robustness", "") or "").lower()
+    flipped = row.get("flipped_by", "")
+    flipped = (
+        "" if flipped is None or (isinstance(flipped, float) and pd.isna(flipped)) else flipped
+    )
+    return "fragile" in robustness or bool(str(flipped).strip())
+
+
+def _cell_text(claims: pd.DataFrame, index: int) -> str:
+    from rwp.report.verdict import parsed
+
+    row = claims.loc[index]
+    text = f"{_mark(str(row['verdict']))} {format_value(parsed(row['measured']))}"
+    return f"{text} {FRAGILE_MARK}" if _fragile(claims, index) else text
+
+
+def _experiment_order(inputs: Inputs, names: Iterable[str]) -> list[str]:
+    from rwp.report.results import setup_rank
+
+    setups = {e.name: e.setup for e in inputs.experiments}
+    rank = {e.name: i for i, e in enumerate(inputs.experiments)}
+    claims = inputs.claims
+    assert claims is not None
+    claim_setup = dict(
+        zip(claims["experiment"].astype(str), claims["setup"].astype(str), strict=False)
+    )
+
+    def key(name: str) -> tuple[int, int, str]:
+        base = name.split(":", 1)[0]
+        setup = setups.get(base) or claim_setup.get(name, "")
+        return (setup_rank(setup), rank.get(base, len(rank)), name)
+
+    return sorted(dict.fromkeys(names), key=key)
+
+
+def result_tables(inputs: Inputs, result: Any) -> list[Table]:
+    """Published against measured per setup for one published result, compact.
+
+    Claims as rows and setups (experiments) as columns when they fit in
+    :data:`MAX_COLUMNS`; otherwise setups as rows if the claims fit; otherwise claims as rows
+    with the setups split over several tables. A cell is the verdict mark and the measured
+    value of that row of claims.csv (⚠: fragile).
+    """
+    claims = inputs.claims
+    assert claims is not None
+    mine = claims[claims["claim_id"].astype(str).map(result.owns)]
+    if mine.empty:
+        return []
+    order = list(inputs.statements or {})
+    ids = sorted(
+        dict.fromkeys(mine["claim_id"].astype(str)),
+        key=lambda c: (order.index(c) if c in order else len(order), c),
+    )
+    exps = _experiment_order(inputs, mine["experiment"].astype(str))
+    at = {
+        (str(r.claim_id), str(r.experiment)): i
+        for i, r in zip(mine.index, mine.itertuples(index=False), strict=True)
+    }
+    published = {
+        cid: format_value(mine[mine["claim_id"].astype(str) == cid]["published"].iloc[0])
+        for cid in ids
+    }
+
+    def cell(cid: str, exp: str) -> str:
+        return _cell_text(claims, at[(cid, exp)]) if (cid, exp) in at else ""
+
+    caption = (
+        f"{result.label}: published against measured (✓ reproduced, ✗ not reproduced, – not "
+        "applicable; ⚠ fragile), one row of claims.csv per cell."
+    )
+    if len(exps) + 2 <= MAX_COLUMNS or len(ids) + 1 > MAX_COLUMNS:
+        tables = []
+        width = MAX_COLUMNS - 2
+        for start in range(0, len(exps), width):
+            part = exps[start : start + width]
+            rows = tuple((cid, published[cid], *(cell(cid, e) for e in part)) for cid in ids)
+            tables.append(Table(("claim", "published", *part), rows, caption=caption))
+            caption = f"{result.label}, continued."
+        return tables
+    rows = tuple((exp, *(cell(cid, exp) for cid in ids)) for exp in exps)
+    rows = (("published", *(published[c] for c in ids)),) + rows
+    return [Table(("setup", *ids), rows, caption=caption)]
+
+
+def verdict_section(inputs: Inputs) -> list[Block]:
+    """The verdict box, read from the result files by :mod:`rwp.report.verdict`."""
+    from rwp.report.document import VerdictBox
+    from rwp.report.verdict import verdict_lines
+
+    lines = verdict_lines(inputs.results_root, inputs.claims, inputs.experiments)
+    extra = [line for line in inputs.extra_lines]
+    if not lines and not extra:
+        return [_missing("results/claims.csv (written by rwp check): no verdict to show")]
+    rows = tuple(
+        (line.result.label, line.result.anchor, line.verdict, line.cause, line.reproduces)
+        for line in [*lines, *extra]
+    )
+    return [VerdictBox(rows, VERDICT_NOTE)]
+
+
+def key_figure_section(inputs: Inputs) -> list[Block]:
+    """The key figure under the verdict box (if it could be drawn)."""
+    for comp in inputs.comparisons:
+        if comp.key == "key_fig3":
+            return [Image(f"{inputs.comparison_dir}/{comp.key}.png", comp.caption, comp.title)]
+    return []
+
+
+def _experiment_links(inputs: Inputs, names: Iterable[str]) -> list[tuple[str, str]]:
+    known = {e.name for e in inputs.experiments}
+    bases = dict.fromkeys(n.split(":", 1)[0] for n in names)
+    return [(b, f"{b}/README.md") for b in bases if b in known]
+
+
+#: Figures drawn from several experiments shown in a result's section, by result key.
+SECTION_FIGURES = {"fig2": "fig2_comparison", "fig3": "fig3_comparison"}
+
+
+def result_section(inputs: Inputs, result: Any, line: Any | None) -> list[Block]:
+    """One published result: its verdict, the compact table, links to the full tables."""
+    blocks: list[Block] = [Heading(2, result.label, result.anchor)]
+    if line is not None:
+        blocks.append(Paragraph(f"Verdict as printed: {line.verdict}. Cause: {line.cause}"))
+        blocks.append(Paragraph(f"What reproduces it: {line.reproduces}"))
+    tables = result_tables(inputs, result)
+    blocks += tables
+    claims = inputs.claims
+    assert claims is not None
+    mine = claims[claims["claim_id"].astype(str).map(result.owns)]
+    fragile = [i for i in mine.index if _fragile(claims, i)]
+    if fragile:
+        ids = ", ".join(dict.fromkeys(str(claims.loc[i, "claim_id"]) for i in fragile))
+        blocks.append(
+            Paragraph(
+                f"{FRAGILE_MARK} Fragile: {len(fragile)} of {len(mine)} verdicts flip under a "
+                f"reasonable change of an arbitrary choice (claims.csv flipped_by): {ids}.",
+                style="note",
+            )
+        )
+    links = [("claims.md", "claims.md")] + _experiment_links(inputs, mine["experiment"].astype(str))
+    blocks.append(Links(tuple(links), "Full tables:", inline=True))
+    for comp in inputs.comparisons:
+        if comp.key == SECTION_FIGURES.get(result.key):
+            blocks.append(
+                Image(f"{inputs.comparison_dir}/{comp.key}.png", comp.caption, comp.title)
+            )
+    return blocks
+
+
+def results_sections(inputs: Inputs) -> list[Block]:
+    """One section per published result of :data:`rwp.report.verdict.PUBLISHED`."""
+    from rwp.report.verdict import PUBLISHED, verdict_lines
+
+    if inputs.claims is None or not len(inputs.claims):
+        return []
+    lines = {
+        line.result.key: line
+        for line in verdict_lines(inputs.results_root, inputs.claims, inputs.experiments)
+    }
+    blocks: list[Block] = []
+    for result in PUBLISHED:
+        if result.key in lines:
+            blocks += result_section(inputs, result, lines[result.key])
+    return blocks
+
+
+def other_figures_section(inputs: Inputs) -> list[Block]:
+    """Figures across setups whose result has no section (no claim of it in claims.csv)."""
+    from rwp.report.verdict import PUBLISHED
+
+    shown = set()
+    if inputs.claims is not None and len(inputs.claims):
+        ids = inputs.claims["claim_id"].astype(str)
+        shown = {
+            SECTION_FIGURES[r.key]
+            for r in PUBLISHED
+            if r.key in SECTION_FIGURES and ids.map(r.owns).any()
+        }
+    rest = [c for c in inputs.comparisons if c.key not in shown and c.key != "key_fig3"]
+    if not rest:
+        return []
+    blocks: list[Block] = [Heading(2, "Figures across setups", "figures-across-setups")]
+    for comp in rest:
+        blocks.append(Image(f"{inputs.comparison_dir}/{comp.key}.png", comp.caption, comp.title))
+    return blocks
+
+
+def deviations_summary(inputs: Inputs) -> list[Block]:
+    """The deviations register, compact: id, where, effect, experiment (all keys in
+    claims.md)."""
+    blocks: list[Block] = [Heading(2, "Deviations found", "deviations")]
+    if not inputs.deviations:
+        return blocks + [_missing("experiments/deviations.yaml lists no deviations")]
+    keys = ("id", "where", "effect", "experiment")
+    rows = tuple(tuple(format_value(e.get(k)) for k in keys) for e in inputs.deviations)
+    blocks.append(
+        Table(
+            keys,
+            rows,
+            caption="Where the paper's equations, appendix, text and figures disagree "
+            "(experiments/deviations.yaml; every field in claims.md).",
+        )
+    )
+    return blocks
+
+
+def files_section(inputs: Inputs) -> list[Block]:
+    """Links to every full table: claims, each experiment's README, provenance."""
+    blocks: list[Block] = [Heading(2, "Full tables and files", "files")]
+    items = [("claims.md: every row of claims.csv, the matrix, the deviations", "claims.md")]
+    if inputs.claims is not None:
+        items.append(("claims.csv", "claims.csv"))
+    items.append(("provenance.md: spec and code hashes, versions", "provenance.md"))
+    for exp in inputs.experiments:
+        items.append((f"{exp.name}: {exp.title}", f"{exp.name}/README.md"))
+    blocks.append(Links(tuple(items)))
+    return blocks
+
+
+def header_blocks() -> list[Block]:
+    return [
+        Heading(
+            1,
+            "Replication report: discrete-time inverse optimal control for a reaction "
+            "wheel pendulum",
+            "top",
+        ),
+        Paragraph(f"Paper: {PAPER}", style="note"),
+    ]
+
+
+def build_report(inputs: Inputs) -> list[Block]:
+    """REPORT.md and report.html: verdict box, key figure, one section per published
+    result, the figures across setups, the deviations and links to the full tables."""
+    return (
+        header_blocks()
+        + verdict_section(inputs)
+        + key_figure_section(inputs)
+        + results_sections(inputs)
+        + other_figures_section(inputs)
+        + deviations_summary(inputs)
+        + files_section(inputs)
+    )
+
+
+def build_claims_document(inputs: Inputs) -> list[Block]:
+    """claims.md: the claims matrix, the full claims table and the deviations register."""
+    head: list[Block] = [
+        Heading(1, "Claims: every evaluation", "claims-top"),
+        Links((("back to the report", "REPORT.md"),)),
+    ]
+    return head + matrix_section(inputs) + claims_section(inputs) + deviations_section(inputs)
+
+
+def build_provenance_document(inputs: Inputs) -> list[Block]:
+    """provenance.md."""
+    head: list[Block] = [
+        Heading(1, "Provenance", "provenance-top"),
+        Links((("back to the report", "REPORT.md"),)),
+    ]
+    return head + provenance_section(inputs)
+
+
+def build_experiment_document(inputs: Inputs, exp: Experiment) -> list[Block]:
+    """<experiment>/README.md: header, figures, full metrics, reference, claims."""
+    head: list[Block] = [Links((("back to the report", "REPORT.md"),))]
+    if exp.kind != "simulation":
+        return head + analysis_section(inputs, exp)
+    blocks = head + simulation_section(inputs, exp)
+    metrics = exp.metrics()
+    if metrics is not None and any(c.startswith("ref_") for c in metrics.columns):
+        cols = ("run_id", "controller", "q21", "x1_0_deg", "u_bound") + REFERENCE_COLUMNS
+        blocks.append(Heading(4, "Continuous-time reference", "reference"))
+        blocks.append(
+            frame_table(
+                metrics,
+                cols,
+                caption="Discrete run against the continuous plant under the same sampled "
+                "controller (ref_*), differences (ref_d_*) and max state differences."
+                + _capped(metrics, f"{exp.name}/metrics.csv"),
+                max_rows=MAX_ROWS,
+            )
+        )
     return blocks

@@ -1,0 +1,182 @@
+"""The verdict box: verdicts as printed, and every number in it traced to a result file.
+
+Each number of a line is a :class:`rwp.report.verdict.Fact`; the test reads it back from its
+file independently of the reader (pandas / json here) and then checks that, with the facts
+taken out, no digit is left in the line's text except in fixed labels (``Fig. 3``,
+``eq. (33)``, ``x₁(0)``): a number typed into a sentence fails it.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import shutil
+from pathlib import Path
+
+import pandas as pd
+import pytest
+from test_report_tree import copy_of_tree
+
+from rwp.report.formatting import format_value
+from rwp.report.render import render_report
+from rwp.report.results import load_claims, load_experiments
+from rwp.report.verdict import (
+    NOT_APPLICABLE,
+    NOT_EVALUATED,
+    NOT_REPRODUCED,
+    PUBLISHED,
+    REPRODUCED,
+    Fact,
+    verdict_as_printed,
+    verdict_lines,
+)
+
+REPO_RESULTS = Path(__file__).resolve().parents[1] / "results"
+#: Fixed labels that hold digits but no measured number.
+LABELS = re.compile(r"x[₁₂]\(0\)|x₀|eq\. \(\d+\)|inequality \(\d+\)|Fig\. \d|Lemma \d|ref\. \[\d\]")
+
+
+def _number(text: str):
+    try:
+        return float(text)
+    except ValueError:
+        return text
+
+
+def trace(root: Path, fact: Fact) -> str:
+    """The fact's value read again from its file, formatted as the report prints it."""
+    path = root / fact.source
+    if fact.key:
+        value = json.loads(path.read_text())
+        for part in fact.key:
+            value = value[part]
+        return format_value(value, fact.key[-1])
+    frame = pd.read_csv(path)
+    if fact.row is not None:
+        return format_value(_number(frame[fact.column].iloc[fact.row]), fact.column)
+    mask = pd.Series(True, index=frame.index)
+    for column, values in fact.where:
+        mask &= frame[column].astype(str).isin(values)
+    return str(int(mask.sum()))
+
+
+def untraced_digits(text: str, facts: tuple[Fact, ...], names: tuple[str, ...] = ()) -> str:
+    """``text`` without its facts' texts, the names of experiments and claims (``names``,
+    e.g. ``fig2_bound85``) and fixed labels; what is left must hold no digit."""
+    for name in sorted(names, key=len, reverse=True):
+        text = re.sub(rf"\b{re.escape(name)}\b", "", text)
+    for fact in sorted(facts, key=lambda f: -len(f.text)):
+        text = text.replace(fact.text, "")
+    return re.sub(r"[^0-9]", "", LABELS.sub("", text))
+
+
+def _lines(root: Path):
+    return verdict_lines(root, load_claims(root), load_experiments(root))
+
+
+@pytest.fixture(scope="module")
+def tree(tmp_path_factory):
+    return copy_of_tree(tmp_path_factory, tmp_path_factory.mktemp("verdict"))
+
+
+def _check_traced(root: Path) -> int:
+    lines = _lines(root)
+    assert lines
+    claims = pd.read_csv(root / "claims.csv")
+    names = tuple(p.parent.name for p in root.glob("*/manifest.json")) + tuple(
+        claims["claim_id"].astype(str).unique()
+    )
+    checked = 0
+    for line in lines:
+        for fact in line.facts:
+            assert trace(root, fact) == fact.text, fact
+            checked += 1
+        text = f"{line.cause} {line.reproduces}"
+        assert untraced_digits(text, line.facts, names) == "", (line.result.key, text)
+    return checked
+
+
+def test_every_number_of_the_box_is_read_from_a_result_file(tree):
+    results, _ = tree
+    assert _check_traced(results) > 0
+
+
+@pytest.mark.skipif(not (REPO_RESULTS / "claims.csv").is_file(), reason="no committed results")
+def test_every_number_of_the_box_is_traced_on_the_committed_results():
+    lines = _lines(REPO_RESULTS)
+    assert {line.result.key for line in lines} >= {"appendix", "fig2", "fig3", "stability"}
+    assert _check_traced(REPO_RESULTS) > 20
+
+
+def test_a_typed_number_is_caught():
+    fact = Fact("7.918", "x/metrics.csv", "holding_limit_deg", 0)
+    assert untraced_digits("limit 7.918° at Fig. 3 and eq. (33)", (fact,)) == ""
+    assert untraced_digits("limit 7.9° (typed)", (fact,)) == "79"
+
+
+def test_a_changed_result_file_changes_the_box(tree, tmp_path):
+    results, _ = tree
+    copy = tmp_path / "results"
+    shutil.copytree(results, copy)
+    metrics = pd.read_csv(copy / "fig3_as_printed" / "metrics.csv")
+    metrics["holding_limit_deg"] = 12.5
+    metrics.to_csv(copy / "fig3_as_printed" / "metrics.csv", index=False)
+    line = next(ln for ln in _lines(copy) if ln.result.key == "fig3")
+    assert "holding limit asin(b·U/a) = 12.5°" in line.cause
+    assert _check_traced(copy) > 0
+
+
+def test_the_fig3_line_of_the_tree(tree):
+    results, _ = tree
+    line = next(ln for ln in _lines(results) if ln.result.key == "fig3")
+    assert line.verdict == NOT_REPRODUCED
+    assert "x₁(0) = 76° lies beyond the holding limit" in line.cause
+    assert "fig3_reconstructed reproduces 1 of 1 claims" in line.reproduces
+
+
+def _claims(*rows):
+    return pd.DataFrame(rows, columns=["claim_id", "setup", "experiment", "verdict"])
+
+
+@pytest.mark.parametrize(
+    ("verdicts", "expected"),
+    [
+        ((REPRODUCED, REPRODUCED), REPRODUCED),
+        ((REPRODUCED, NOT_APPLICABLE), REPRODUCED),
+        ((REPRODUCED, NOT_REPRODUCED), NOT_REPRODUCED),
+        ((NOT_APPLICABLE, NOT_APPLICABLE), NOT_APPLICABLE),
+        ((REPRODUCED, "mixed"), NOT_REPRODUCED),
+    ],
+)
+def test_verdict_as_printed_follows_the_rescience_words(verdicts, expected):
+    fig3 = next(r for r in PUBLISHED if r.key == "fig3")
+    claims = _claims(
+        *(("fig3_x", "as_printed", "e", v) for v in verdicts),
+        ("fig3_y", "reconstructed", "r", NOT_REPRODUCED),  # other setups do not count
+        ("fig2_z", "as_printed", "e", NOT_REPRODUCED),  # other results do not count
+    )
+    assert verdict_as_printed(claims, fig3) == expected
+
+
+def test_a_result_without_an_as_printed_row_is_not_evaluated():
+    fig3 = next(r for r in PUBLISHED if r.key == "fig3")
+    assert verdict_as_printed(_claims(("fig3_x", "reading", "e", REPRODUCED)), fig3) == (
+        NOT_EVALUATED
+    )
+    assert verdict_as_printed(None, fig3) == NOT_EVALUATED
+
+
+def test_the_box_comes_first_in_both_renderings(tree, tmp_path):
+    results, experiments = tree
+    copy = tmp_path / "results"
+    shutil.copytree(results, copy)
+    md_path, html_path = render_report(copy, experiments)
+    md, html = md_path.read_text(), html_path.read_text()
+    blocks = [b for b in md.split("\n\n") if b.strip()]
+    assert blocks[0].startswith("# ")  # title, the paper, the box's note, the box
+    assert blocks[3].startswith("| Published result | Verdict as printed | Measured cause |")
+    assert "| **Fig. 3: IOC against Lyapunov and IDA-PBC** | **✗ not reproduced** |" in blocks[3]
+    body = html[html.index("<body>") :]
+    assert body.index('class="verdict-box"') < min(
+        body.index(tag) for tag in ("<h2", "<table", "<nav", "<figure")
+    )
