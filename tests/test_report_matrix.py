@@ -181,8 +181,8 @@ def test_figure_alt_text_is_the_short_title(tmp_path_factory, tmp_path):
     md_path, html_path = render_report(results, experiments)
     md, html = md_path.read_text(), html_path.read_text()
     assert "![Fig. 2 across setups](figures/fig2_comparison.png)" in md
-    readme = (results / "fig3_reconstructed" / "README.md").read_text()
-    assert "![Fig3 reconstructed: wheel speed](wheel_speed.png)" in readme
+    readme = (results / "figures" / "fig3_reconstructed.md").read_text()
+    assert "![Fig3 reconstructed: wheel speed](../fig3_reconstructed/wheel_speed.png)" in readme
     alts = re.findall(r'<img [^>]*alt="([^"]*)"', html)
     assert "Fig. 3 across setups" in alts
     assert "Fig. 3 as printed (left) and its best reconstruction (right)" in alts

@@ -51,7 +51,7 @@ def _doc(results: Path, rel: str) -> str:
 def _documents(results: Path) -> dict[str, str]:
     """Every Markdown file the report wrote: ``{path relative to results: text}``."""
     docs = ["REPORT.md", "claims.md", "provenance.md"]
-    docs += [f"{p.parent.name}/README.md" for p in sorted(results.glob("*/manifest.json"))]
+    docs += [f"figures/{p.parent.name}.md" for p in sorted(results.glob("*/manifest.json"))]
     return {rel: (results / rel).read_text() for rel in docs}
 
 
@@ -92,9 +92,12 @@ def test_markdown_links_resolve_to_files_in_the_tree(rendered):
 def test_every_manifest_figure_is_shown_in_its_experiment_readme(rendered):
     results, _, md, _ = rendered
     for manifest in results.glob("*/manifest.json"):
-        readme = (manifest.parent / "README.md").read_text()
+        readme = (results / "figures" / f"{manifest.parent.name}.md").read_text()
         links = set(LINK.findall(readme))
-        expected = {entry["file"] for entry in json.loads(manifest.read_text())["figures"]}
+        expected = {
+            f"../{manifest.parent.name}/{entry['file']}"
+            for entry in json.loads(manifest.read_text())["figures"]
+        }
         assert expected <= links, manifest.parent.name
     assert set(LINK.findall(md)) >= {
         "figures/key_fig3.png",
@@ -135,8 +138,8 @@ def test_files_section_links_every_experiment_with_its_title(rendered):
     section = _section(md, "## Full tables and files")
     for manifest in results.glob("*/manifest.json"):
         data = json.loads(manifest.read_text())
-        assert f"[{data['name']}: {data['title']}]({data['name']}/README.md)" in section
-    readme = _doc(results, "fig3_reconstructed/README.md")
+        assert f"[{data['name']}: {data['title']}](figures/{data['name']}.md)" in section
+    readme = _doc(results, "figures/fig3_reconstructed.md")
     assert "Description of fig3_reconstructed." in readme
     assert SETUP_READING in readme
 
@@ -146,7 +149,7 @@ SETUP_READING = "found after the fact by the reconstruction search"
 
 def test_metrics_tables_carry_the_numbers_of_metrics_csv(rendered):
     results, _, _, _ = rendered
-    section = _doc(results, "fig3_reconstructed/README.md")
+    section = _doc(results, "figures/fig3_reconstructed.md")
     metrics = pd.read_csv(results / "fig3_reconstructed" / "metrics.csv")
     for _, run in metrics.iterrows():
         row = next(ln for ln in section.splitlines() if ln.startswith(f"| {run.run_id} |"))
@@ -157,13 +160,13 @@ def test_metrics_tables_carry_the_numbers_of_metrics_csv(rendered):
         assert f"{run.overshoot_pct:.4g}" in cells
         assert ("yes" if run.fell else "no") in cells
     # the runs that fell at 76 deg never settle, and say so
-    printed = _doc(results, "fig2_as_printed/README.md")
+    printed = _doc(results, "figures/fig2_as_printed.md")
     assert printed.count("did not settle") >= 3
 
 
 def test_metrics_only_experiment_has_a_table_and_no_figure(rendered):
     results, _, _, _ = rendered
-    section = _doc(results, "bound_sweep/README.md")
+    section = _doc(results, "figures/bound_sweep.md")
     assert "| run_id | controller |" in section
     assert "![" not in section
 
@@ -189,8 +192,8 @@ def test_claims_table_is_claims_csv_coloured_by_verdict(rendered):
 
 def test_claims_decided_by_an_experiment_are_shown_next_to_it(rendered):
     results, _, _, _ = rendered
-    assert "q_printed_symmetric" in _doc(results, "ts_study/README.md")
-    assert "fig3_ioc_370ms" in _doc(results, "fig3_as_printed/README.md")
+    assert "q_printed_symmetric" in _doc(results, "figures/ts_study.md")
+    assert "fig3_ioc_370ms" in _doc(results, "figures/fig3_as_printed.md")
 
 
 def test_result_sections_compare_published_and_measured_per_setup(rendered):
@@ -223,17 +226,17 @@ def test_deviations_register_renders_every_key(rendered):
 def test_reference_comparison_only_where_the_reference_ran(rendered):
     results, _, _, _ = rendered
     for name in ("fig2_as_printed", "fig3_as_printed"):
-        section = _section(_doc(results, f"{name}/README.md"), "#### Continuous-time reference")
+        section = _section(_doc(results, f"figures/{name}.md"), "#### Continuous-time reference")
         assert "ref_max_abs_dx1" in section
-    assert "Continuous-time reference" not in _doc(results, "fig2_small_angle/README.md")
+    assert "Continuous-time reference" not in _doc(results, "figures/fig2_small_angle.md")
 
 
 def test_analysis_tables_figures_and_summary(rendered):
     results, _, _, _ = rendered
-    section = _doc(results, "ts_study/README.md")
+    section = _doc(results, "figures/ts_study.md")
     assert "*Observed order of the Euler error.*" in section
     # alt text: the short title; the caption follows the image; paths relative to the folder
-    assert "![Discretisation study: order](order.png)\n\n*Error against Ts." in section
+    assert "![Discretisation study: order](../ts_study/order.png)\n\n*Error against Ts." in section
     table = pd.read_csv(results / "ts_study" / "order.csv")
     assert f"| {table.Ts[1]:.4g} | {table.max_abs_dx1[1]:.4g} | 1 |" in section
     assert "| observed_order | 1 |" in section
@@ -341,8 +344,18 @@ def test_markdown_parses_with_text_kept_literal_and_images_resolving(rendered):
     assert all((results / src).is_file() for src in srcs)
     assert page.count("<table>") == raw.count("\n|---")
     # text with Markdown and HTML syntax in a manifest comes out as that text
-    readme = parser.render((results / "fig3_reconstructed" / "README.md").read_text())
+    readme = parser.render((results / "figures" / "fig3_reconstructed.md").read_text())
     assert "Uses Ts*a*x2 + x1, &lt;b&gt;not markup&lt;/b&gt;, _under_ and [8]." in readme
     assert "<b>not markup</b>" not in readme
     claims = parser.render((results / "claims.md").read_text())
     assert "<th>claim_id</th>" in claims
+
+
+def test_the_report_writes_nothing_into_experiment_folders(tmp_path_factory, tmp_path):
+    results, experiments = copy_of_tree(tmp_path_factory, tmp_path)
+    folders = [p.parent for p in results.glob("*/manifest.json")]
+    before = {f: sorted(p.name for p in f.iterdir()) for f in folders}
+    render_report(results, experiments)
+    assert {f: sorted(p.name for p in f.iterdir()) for f in folders} == before
+    top = sorted(p.name for p in results.iterdir() if p.is_file())
+    assert top == ["REPORT.md", "claims.csv", "claims.md", "provenance.md", "report.html"]

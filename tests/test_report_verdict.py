@@ -173,9 +173,9 @@ def test_the_box_comes_first_in_both_renderings(tree, tmp_path):
     md_path, html_path = render_report(copy, experiments)
     md, html = md_path.read_text(), html_path.read_text()
     blocks = [b for b in md.split("\n\n") if b.strip()]
-    assert blocks[0].startswith("# ")  # title, the paper, the box's note, the box
-    assert blocks[3].startswith("| Published result | Verdict as printed | Measured cause |")
-    assert "| **Fig. 3: IOC against Lyapunov and IDA-PBC** | **✗ not reproduced** |" in blocks[3]
+    assert blocks[0].startswith("# ")  # title, the paper, then the box
+    assert blocks[2].startswith("| Published result | Verdict as printed | Measured cause |")
+    assert "| **Fig. 3: IOC against Lyapunov and IDA-PBC** | **✗ not reproduced** |" in blocks[2]
     body = html[html.index("<body>") :]
     assert body.index('class="verdict-box"') < min(
         body.index(tag) for tag in ("<h2", "<table", "<nav", "<figure")

@@ -811,7 +811,7 @@ COMPARISON_KINDS = ("key", "fig2", "fig3")
 #: File names of each kind in ``results/figures/`` (without the extension).
 COMPARISON_KEYS = {"key": "key_fig3", "fig2": "fig2_comparison", "fig3": "fig3_comparison"}
 #: Files of an experiment folder that are not inputs of a figure drawn from it.
-NOT_INPUTS = ("README.md", "run.log")
+NOT_INPUTS = ("run.log",)
 
 
 def comparison(

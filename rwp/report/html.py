@@ -27,9 +27,10 @@ from rwp.report.document import (
 from rwp.report.markdown import VERDICT_HEADER, verdict_text
 
 CSS = """
-body { font-family: system-ui, -apple-system, "Segoe UI", sans-serif; margin: 2em auto;
-       max-width: 1200px; padding: 0 1em; color: #1b1b1b; line-height: 1.45; }
-h1 { font-size: 1.6em; } h2 { border-bottom: 1px solid #ccc; margin-top: 2em; }
+body { font-family: system-ui, -apple-system, "Segoe UI", sans-serif; margin: 1em auto;
+       max-width: 1280px; padding: 0 1em; color: #1b1b1b; line-height: 1.45; }
+h1 { font-size: 1.45em; margin: 0.4em 0 0.2em; }
+p.note:first-of-type { margin-top: 0.2em; } h2 { border-bottom: 1px solid #ccc; margin-top: 2em; }
 h3 { margin-top: 1.6em; }
 nav ul { columns: 2; }
 .note { color: #555; font-size: 0.92em; }
@@ -56,7 +57,7 @@ table.claims-matrix td:nth-child(2) { min-width: 16em; max-width: 24em; }
 .verdict-box { border: 2px solid #444; border-radius: 6px; padding: 0.4em 0.8em;
   margin: 0.6em 0 1em; background: #fafafa; }
 .verdict-box .vcaption { margin: 0.2em 0 0.4em; font-size: 0.85em; color: #555; }
-.vline { display: grid; grid-template-columns: 15em 9.5em 1fr 1fr; gap: 0.2em 0.8em;
+.vline { display: grid; grid-template-columns: 13em 8.5em 1fr 1fr; gap: 0.2em 0.8em;
   border-top: 1px solid #ddd; padding: 0.3em 0; font-size: 0.88em; }
 .vline.vhead { font-weight: 600; border-top: none; color: #333; }
 .vline .vword { font-weight: 700; }
@@ -69,6 +70,8 @@ ul.links { columns: 2; font-size: 0.92em; }
   h1 { font-size: 1.2em; margin: 0.3em 0; }
   .vline { grid-template-columns: 1fr auto; font-size: 0.85em; }
   .vline .vcause, .vline .vrepro { grid-column: 1 / -1; }
+  .vline .vcause::before { content: "Cause: "; font-weight: 600; }
+  .vline .vrepro::before { content: "Reproduced by: "; font-weight: 600; }
   .vline.vhead { display: none; }
   nav ul, ul.links { columns: 1; }
 }
@@ -123,8 +126,6 @@ def _table(table: Table) -> str:
 def _verdict_box(box: VerdictBox) -> str:
     head = "".join(f"<div>{escape(h)}</div>" for h in VERDICT_HEADER)
     parts = ['<section class="verdict-box" id="verdict">']
-    if box.caption:
-        parts.append(f'<p class="vcaption">{escape(box.caption)}</p>')
     parts.append(f'<div class="vline vhead">{head}</div>')
     for label, anchor, verdict, cause, reproduces in box.rows:
         link = f'<a href="#{escape(anchor)}">{escape(label)}</a>' if anchor else escape(label)
@@ -134,6 +135,8 @@ def _verdict_box(box: VerdictBox) -> str:
             f'<div class="vcause">{escape(cause)}</div>'
             f'<div class="vrepro">{escape(reproduces)}</div></div>'
         )
+    if box.caption:
+        parts.append(f'<p class="vcaption">{escape(box.caption)}</p>')
     parts.append("</section>")
     return "\n".join(parts)
 

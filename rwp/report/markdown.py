@@ -72,13 +72,13 @@ def verdict_text(verdict: str) -> str:
 
 def _verdict_box(box: VerdictBox) -> list[str]:
     lines = []
-    if box.caption:
-        lines += [f"*{_cell(box.caption)}*", ""]
     lines.append("| " + " | ".join(VERDICT_HEADER) + " |")
     lines.append("|" + "|".join("---" for _ in VERDICT_HEADER) + "|")
     for label, _anchor, verdict, cause, reproduces in box.rows:
         cells = (f"**{_cell(label)}**", f"**{_cell(verdict_text(verdict))}**")
         lines.append("| " + " | ".join(cells + (_cell(cause), _cell(reproduces))) + " |")
+    if box.caption:
+        lines += ["", f"*{_cell(box.caption)}*"]
     return lines
 
 

@@ -41,13 +41,13 @@ from rwp.report.sections import (
     build_experiment_document,
     build_provenance_document,
     build_report,
+    experiment_page,
 )
 
 MARKDOWN_NAME = "REPORT.md"
 HTML_NAME = "report.html"
 CLAIMS_NAME = "claims.md"
 PROVENANCE_NAME = "provenance.md"
-EXPERIMENT_README = "README.md"
 FIGURES_DIR = "figures"
 TITLE = "rwp replication report"
 
@@ -192,9 +192,9 @@ def render_report(
         PROVENANCE_NAME: (build_provenance_document(inputs), ""),
     }
     for exp in inputs.experiments:
-        documents[f"{exp.name}/{EXPERIMENT_README}"] = (
+        documents[experiment_page(exp.name)] = (
             build_experiment_document(inputs, exp),
-            exp.name,
+            FIGURES_DIR,
         )
     comparison_files = {}
     for comp in comps:
@@ -231,7 +231,9 @@ def render_report(
         keys = tuple(COMPARISON_KEYS.values())
         for stale in sorted(figures_dir.iterdir()):
             ours = stale.name.startswith(keys) and stale.suffix in (".png", ".svg", ".json")
-            if ours and f"{FIGURES_DIR}/{stale.name}" not in written:
+            page = stale.suffix == ".md"  # experiment pages: the report's only Markdown here
+            rel = f"{FIGURES_DIR}/{stale.name}"
+            if (ours and rel not in written) or (page and rel not in texts):
                 stale.unlink()
     for rel, data in texts.items():
         if rel != MARKDOWN_NAME:

@@ -712,9 +712,9 @@ MAX_COLUMNS = 10
 FRAGILE_MARK = "⚠"
 VERDICT_NOTE = (
     "Verdict as printed: on the paper's own numbers (x₁(0), |u| bound, gains and equations as "
-    "printed). Every number in this box is read from the result files (claims.csv, "
-    "<experiment>/metrics.csv, the analyses' summary.json); the sections below give each "
-    "result's published and measured values per setup."
+    "printed); reproduced only if every claim of the result holds there. Every number in this "
+    "box is read from the result files (claims.csv, <experiment>/metrics.csv, the analyses' "
+    "summary.json); each result's section below compares published and measured per setup."
 )
 
 
@@ -833,7 +833,17 @@ def key_figure_section(inputs: Inputs) -> list[Block]:
 def _experiment_links(inputs: Inputs, names: Iterable[str]) -> list[tuple[str, str]]:
     known = {e.name for e in inputs.experiments}
     bases = dict.fromkeys(n.split(":", 1)[0] for n in names)
-    return [(b, f"{b}/README.md") for b in bases if b in known]
+    return [(b, experiment_page(b)) for b in bases if b in known]
+
+
+#: Folder of the report's own files in the results tree (figures and one page per
+#: experiment); a name no experiment may take, so the runner never meets these files.
+PAGES_DIR = "figures"
+
+
+def experiment_page(name: str) -> str:
+    """Path (relative to the results root) of the page of experiment ``name``."""
+    return f"{PAGES_DIR}/{name}.md"
 
 
 #: Figures drawn from several experiments shown in a result's section, by result key.
@@ -929,14 +939,14 @@ def deviations_summary(inputs: Inputs) -> list[Block]:
 
 
 def files_section(inputs: Inputs) -> list[Block]:
-    """Links to every full table: claims, each experiment's README, provenance."""
+    """Links to every full table: claims, each experiment's page, provenance."""
     blocks: list[Block] = [Heading(2, "Full tables and files", "files")]
     items = [("claims.md: every row of claims.csv, the matrix, the deviations", "claims.md")]
     if inputs.claims is not None:
         items.append(("claims.csv", "claims.csv"))
     items.append(("provenance.md: spec and code hashes, versions", "provenance.md"))
     for exp in inputs.experiments:
-        items.append((f"{exp.name}: {exp.title}", f"{exp.name}/README.md"))
+        items.append((f"{exp.name}: {exp.title}", experiment_page(exp.name)))
     blocks.append(Links(tuple(items)))
     return blocks
 
@@ -986,7 +996,8 @@ def build_provenance_document(inputs: Inputs) -> list[Block]:
 
 
 def build_experiment_document(inputs: Inputs, exp: Experiment) -> list[Block]:
-    """<experiment>/README.md: header, figures, full metrics, reference, claims."""
+    """The experiment's page (:func:`experiment_page`): header, figures, full metrics,
+    reference, claims."""
     head: list[Block] = [Links((("back to the report", "REPORT.md"),))]
     if exp.kind != "simulation":
         return head + analysis_section(inputs, exp)

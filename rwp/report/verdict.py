@@ -106,6 +106,7 @@ class Reader:
         self.claims = claims
         self.facts: list[Fact] = []
         self._frames: dict[str, pd.DataFrame | None] = {}
+        self.search_stated = False  # the search's setup is spelled out once per box
 
     def take(self) -> tuple[Fact, ...]:
         """The facts read since the last call."""
@@ -314,7 +315,10 @@ def _score_text(read: Reader, result: Published, experiment: str) -> str:
 
 
 def _search_setup(read: Reader) -> str:
-    """The search's best setup, from ``search/summary.json`` ("" if absent)."""
+    """The search's best setup, from ``search/summary.json`` ("" if absent); after its first
+    mention in the box, only the caveat."""
+    if read.search_stated:
+        return " (found after the fact)"
     src = "search/summary.json"
     parts = []
     x0 = read.json(src, "rank1_setup", "setup_x1_0_deg")
@@ -329,6 +333,7 @@ def _search_setup(read: Reader) -> str:
         parts.append(f"band {band}" + (f" ({kind})" if kind else ""))
     if not parts:
         return ""
+    read.search_stated = True
     ties = read.json(src, "n_points_with_best_score")
     tie = f"; one of {ties} grid points with the same score" if ties is not None else ""
     return f" (found after the fact by the search: {', '.join(parts)}{tie})"
