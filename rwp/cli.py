@@ -161,7 +161,10 @@ def _report(args: argparse.Namespace, pending: Any | None = None) -> bool:
         return False
     start = time.perf_counter()
     rendered = pending.result() if pending is not None else None
-    written = render.render_report(Path(args.out), Path(args.experiments), rendered=rendered)
+    formats = ("png", "svg") if getattr(args, "svg", False) else ("png",)
+    written = render.render_report(
+        Path(args.out), Path(args.experiments), rendered=rendered, formats=formats
+    )
     names = ", ".join(str(p) for p in written)
     _progress(f"report written in {time.perf_counter() - start:.1f} s: {names}")
     return True
@@ -181,7 +184,12 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     render = _render_module()
     # The report's side-by-side figures render in worker processes during the claims check.
     pending = (
-        render.start_comparisons(Path(args.out), args.jobs, Path(args.experiments))
+        render.start_comparisons(
+            Path(args.out),
+            args.jobs,
+            Path(args.experiments),
+            ("png", "svg") if args.svg else ("png",),
+        )
         if render
         else None
     )
@@ -294,6 +302,10 @@ def build_parser() -> argparse.ArgumentParser:
         "--write-golden", default=None, metavar="FILE", help="also write the claims table to FILE"
     )
     common(parsers["report"])
+    for name in ("reproduce", "report"):
+        parsers[name].add_argument(
+            "--svg", action="store_true", help="also write the report's figures as SVG"
+        )
     return parser
 
 

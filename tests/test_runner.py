@@ -178,7 +178,7 @@ def test_cache_skips_unchanged_and_force_is_byte_identical(tmp_path):
     for name in before:
         if name.endswith((".csv", ".json", ".svg", ".png")):
             assert after[name] == before[name], name
-    assert any(n.endswith(".svg") for n in before)  # the figures were compared too
+    assert any(n.endswith(".png") for n in before)  # the figures were compared too
     spec.write_text(spec.read_text().replace("n_samples: 30", "n_samples: 31"))
     (changed,) = run_specs([spec], out)
     assert changed.status == "ran"
@@ -331,7 +331,10 @@ if "runner_test_table" not in analyses.names():
 def test_analysis_outputs_are_written(tmp_path):
     spec = tmp_path / "exp" / "squares_study.yaml"
     spec.parent.mkdir()
-    spec.write_text("kind: analysis\nanalysis: runner_test_table\ntitle: sq\nconfig: {n: 4}\n")
+    spec.write_text(
+        "kind: analysis\nanalysis: runner_test_table\ntitle: sq\nconfig: {n: 4}\n"
+        "outputs: {svg: true}\n"
+    )
     out = tmp_path / "results"
     run_specs([spec], out)
     folder = out / "squares_study"

@@ -966,9 +966,11 @@ def comparison_figures(results_root: Path) -> dict[str, Figure]:
 
 
 def figure_bytes(fig: Figure, fmt: str) -> bytes:
-    """Render ``fig`` as ``png`` or ``svg`` bytes, deterministically.
+    """Render ``fig`` as ``png`` or ``svg`` bytes, deterministically: the one figure-writing
+    policy of rwp (per-experiment figures through the runner and the report's own figures).
 
-    SVG ids use a fixed hash salt and no date is written; PNG carries no software stamp.
+    SVG ids use a fixed hash salt, text stays text and no date is written; PNG carries no
+    software stamp. Identical figures give identical bytes.
     """
     metadata = {"png": PNG_METADATA, "svg": SVG_METADATA}[fmt]
     buffer = io.BytesIO()
@@ -992,7 +994,7 @@ def write_bytes_atomic(path: Path, data: bytes) -> None:
         raise
 
 
-def figure_files(fig: Figure, formats: Sequence[str] = ("png", "svg")) -> dict[str, bytes]:
+def figure_files(fig: Figure, formats: Sequence[str] = ("png",)) -> dict[str, bytes]:
     """``{format: bytes}`` of ``fig`` for each of ``formats`` (see :func:`figure_bytes`)."""
     return {fmt: figure_bytes(fig, fmt) for fmt in formats}
 
@@ -1000,7 +1002,7 @@ def figure_files(fig: Figure, formats: Sequence[str] = ("png", "svg")) -> dict[s
 def save_figure(fig: Figure, directory: Path, stem: str) -> tuple[Path, Path]:
     """Write ``<directory>/<stem>.png`` and ``.svg`` atomically; returns both paths."""
     paths = []
-    for fmt, data in figure_files(fig).items():
+    for fmt, data in figure_files(fig, ("png", "svg")).items():
         path = Path(directory) / f"{stem}.{fmt}"
         write_bytes_atomic(path, data)
         paths.append(path)

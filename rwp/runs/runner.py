@@ -6,7 +6,7 @@ after what it depends on (``depends_on`` and ``reconstructed_from``). :func:`run
 skips an experiment whose results are current (``rwp.runs.cache``) unless forced; otherwise
 it builds the whole folder in a staging area and swaps it in (``rwp.runs.store``):
 ``metrics.csv`` and ``trajectories.csv`` (simulation) or the analysis's tables and
-``summary.json``, the figures (PNG and SVG), ``manifest.json``, ``provenance.json`` and
+``summary.json``, the figures (PNG; SVG where the spec asks), ``manifest.json``, ``provenance.json`` and
 ``run.log`` (the only file with wall-clock times).
 """
 
@@ -241,24 +241,34 @@ def reference_available() -> bool:
 
 
 def save_figures(
-    staging: store.Staging, figures: Mapping[str, Any], captions: Mapping[str, str]
+    staging: store.Staging,
+    figures: Mapping[str, Any],
+    captions: Mapping[str, str],
+    formats: Sequence[str] = ("png",),
 ) -> list[dict[str, str]]:
-    """Write each figure as ``<key>.png`` and ``<key>.svg`` (deterministic SVG)."""
-    import matplotlib
+    """Write each figure as ``<key>.png`` (and ``<key>.svg`` if in ``formats``) by the
+    report's one figure-writing policy (``rwp.report.figures.figure_files``)."""
     import matplotlib.pyplot as plt
+
+    from rwp.report.figures import figure_files
 
     entries = []
     for key in sorted(figures):
         _check_key(key, "figure")
         fig = figures[key]
-        with matplotlib.rc_context({"svg.hashsalt": "rwp", "svg.fonttype": "none"}):
-            for ext, metadata in (("png", None), ("svg", {"Date": None})):
-                buffer = io.BytesIO()
-                fig.savefig(buffer, format=ext, metadata=metadata)
-                staging.write_bytes(f"{key}.{ext}", buffer.getvalue())
+        for ext, data in figure_files(fig, formats).items():
+            staging.write_bytes(f"{key}.{ext}", data)
         plt.close(fig)
-        entries.append({"file": f"{key}.png", "svg": f"{key}.svg", "caption": captions[key]})
+        entry = {"file": f"{key}.png"}
+        if "svg" in formats:
+            entry["svg"] = f"{key}.svg"
+        entries.append({**entry, "caption": captions[key]})
     return entries
+
+
+def _figure_formats(spec: Spec) -> tuple[str, ...]:
+    """PNG, and SVG where the spec asks for it (``outputs.svg``)."""
+    return ("png", "svg") if spec.outputs.svg else ("png",)
 
 
 def _check_key(key: str, what: str) -> None:
@@ -344,7 +354,8 @@ def _run_simulation(
         start = time.perf_counter()
         traj_frame = traj if traj is not None else pd.DataFrame(columns=["run_id", "k", "t"])
         made = module.experiment_figures(spec, result.metrics, traj_frame)
-        figures = save_figures(staging, made, {k: _figure_caption(spec, k) for k in made})
+        captions = {k: _figure_caption(spec, k) for k in made}
+        figures = save_figures(staging, made, captions, _figure_formats(spec))
         log.append(f"figures: {len(figures)} in {time.perf_counter() - start:.3f} s")
     staging.write_text("manifest.json", json_text(_manifest(item, tables, figures)))
     return len(runs)
@@ -377,7 +388,7 @@ def _run_analysis(
         raise RunError(f"analysis {spec.analysis!r}: summary: {exc}") from None
     staging.write_text("summary.json", summary)
     captions = {k: output.captions.get(k, k) for k in output.figures}
-    figures = save_figures(staging, output.figures, captions)
+    figures = save_figures(staging, output.figures, captions, _figure_formats(spec))
     staging.write_text("manifest.json", json_text(_manifest(item, tables, figures)))
 
 

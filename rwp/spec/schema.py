@@ -225,8 +225,14 @@ class FigureSpec(_Strict):
     title: OneLine = ""
 
 
-class OutputsSpec(_Strict):
-    """What to keep besides ``metrics.csv``."""
+class FigureOutputsSpec(_Strict):
+    """Figure formats: PNG always; ``svg: true`` also writes each figure as SVG."""
+
+    svg: Annotated[bool, Strict()] = False
+
+
+class OutputsSpec(FigureOutputsSpec):
+    """What to keep besides ``metrics.csv``, and the figure formats."""
 
     trajectories: Annotated[bool, Strict()] = True
 
@@ -423,6 +429,7 @@ class AnalysisSpec(_Strict):
     description: Annotated[str, Strict()] = ""
     depends_on: list[Stem] = Field(default_factory=list)
     config: dict[Name, Any] = Field(default_factory=dict)
+    outputs: FigureOutputsSpec = Field(default_factory=FigureOutputsSpec)
 
     @model_validator(mode="after")
     def _config_valid(self) -> AnalysisSpec:
