@@ -6,8 +6,8 @@ after what it depends on (``depends_on`` and ``reconstructed_from``). :func:`run
 skips an experiment whose results are current (``rwp.runs.cache``) unless forced; otherwise
 it builds the whole folder in a staging area and swaps it in (``rwp.runs.store``):
 ``metrics.csv`` and ``trajectories.csv`` (simulation) or the analysis's tables and
-``summary.json``, the figures (PNG; SVG where the spec asks), ``manifest.json``, ``provenance.json`` and
-``run.log`` (the only file with wall-clock times).
+``summary.json``, the figures (PNG; SVG where the spec asks), ``manifest.json``,
+``provenance.json`` and ``run.log`` (the only file with wall-clock times).
 """
 
 from __future__ import annotations
@@ -17,7 +17,6 @@ import datetime
 import graphlib
 import importlib
 import importlib.util
-import io
 import math
 import multiprocessing
 import os
