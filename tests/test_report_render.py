@@ -237,6 +237,7 @@ def test_analysis_tables_figures_and_summary(rendered):
     assert "*Observed order of the Euler error.*" in section
     # alt text: the short title; the caption follows the image; paths relative to the folder
     assert "![Discretisation study: order](../ts_study/order.png)\n\n*Error against Ts." in section
+    assert "Spec: experiments/ts_study.yaml; rebuild: rwp run experiments/ts_study.yaml." in section
     table = pd.read_csv(results / "ts_study" / "order.csv")
     assert f"| {table.Ts[1]:.4g} | {table.max_abs_dx1[1]:.4g} | 1 |" in section
     assert "| observed_order | 1 |" in section

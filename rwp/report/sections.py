@@ -133,7 +133,15 @@ def _figure_image(
     caption = entry.get("caption", "").rstrip()
     if note:
         caption = f"{caption}{'' if caption.endswith('.') else '.'} {note}"
+    spec = exp.manifest.get("spec_file")
+    if spec:
+        caption = f"{caption}{'' if caption.endswith('.') else '.'} {rebuild_note(str(spec))}"
     return Image(path.relative_to(root).as_posix(), caption, _figure_alt(exp, entry))
+
+
+def rebuild_note(spec_file: str) -> str:
+    """Caption sentence naming a figure's spec and the command that rebuilds it."""
+    return f"Spec: {spec_file}; rebuild: rwp run {spec_file}."
 
 
 # --- what was run -------------------------------------------------------------------------
