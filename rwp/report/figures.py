@@ -734,7 +734,9 @@ def _off_axes_caption(left: Sequence[Sequence[Curve]]) -> str:
     return " " + "; ".join(parts) + "."
 
 
-def _comparison(kind: str, experiments: Sequence[Experiment]) -> Comparison | None:
+def _comparison(
+    kind: str, experiments: Sequence[Experiment], experiments_dir: Path | None = None
+) -> Comparison | None:
     columns = []
     for exp in experiments:
         metrics, traj = exp.metrics(), exp.trajectories()
@@ -755,6 +757,7 @@ def _comparison(kind: str, experiments: Sequence[Experiment]) -> Comparison | No
     )
     fig = Figure(figsize=layout.size)
     left = []
+    marks: dict[str, list[PublishedTime]] = {}
     for j, (_exp, curves, bounds, metrics) in enumerate(columns):
         axes = [fig.add_axes(rect) for rect in layout.rects[j]]
         drawn = [
@@ -769,6 +772,15 @@ def _comparison(kind: str, experiments: Sequence[Experiment]) -> Comparison | No
             )
             for ax, (signal, title, ylabel) in zip(axes, panels, strict=True)
         ]
+        ts = float(metrics["Ts"].iloc[0]) if "Ts" in metrics.columns else 1e-3
+        for signal, column in PUBLISHED_PANELS.get(kind, ()):
+            at = [i for i, p in enumerate(panels) if p[0] == signal]
+            if at and experiments_dir is not None:
+                mark_published(
+                    axes[at[0]],
+                    marks.setdefault(column, published_times(experiments_dir, kind, column)),
+                    1.0 / ts,
+                )
         any_ref, notes = _notes(drawn)
         legend = _legend_title(sweep_column(metrics, kind))
         _legend(axes[0], curves, legend, any_ref, outside=False, notes=notes)
@@ -791,7 +803,8 @@ def _comparison(kind: str, experiments: Sequence[Experiment]) -> Comparison | No
         f"{label} side by side: {what}; {block} per setup, at most {layout.columns} setups "
         "per row, read left to right and top to bottom (as printed first, then readings, "
         f"then reconstructed; each titled with its reading). Setups: {described}. Shaded: "
-        "the settling band; Lyapunov broad and pale, IDA-PBC dashed with markers (where it "
+        "the settling band; dash-dotted verticals: the times the paper prints for this figure "
+        "(experiments/claims.yaml); Lyapunov broad and pale, IDA-PBC dashed with markers (where it "
         "overlaps Lyapunov it lies under it); LQR dotted grey, a baseline not in the paper."
         + _off_axes_caption(left)
         + (
@@ -827,7 +840,8 @@ def comparison(
     if kind == "key":
         return key_comparison(results_root, experiments_dir)
     experiments = [e for e in load_experiments(Path(results_root)) if e.kind == "simulation"]
-    return _comparison(kind, [e for e in experiments if e.figure_kind() == kind])
+    chosen = [e for e in experiments if e.figure_kind() == kind]
+    return _comparison(kind, chosen, experiments_dir)
 
 
 def comparisons(results_root: Path, experiments_dir: Path | None = None) -> list[Comparison]:
@@ -870,10 +884,10 @@ def comparison_digest(
                 continue
             digest.update(f"{exp.name}/{path.name}".encode())
             digest.update(path.read_bytes())
-    if kind == "key":
-        extra = [root / "claims.csv"]
-        if experiments_dir is not None:
-            extra.append(Path(experiments_dir) / "claims.yaml")
+    extra = [root / "claims.csv"] if kind == "key" else []
+    if experiments_dir is not None:
+        extra.append(Path(experiments_dir) / "claims.yaml")  # the published times drawn
+    if extra:
         for path in extra:
             digest.update(path.read_bytes() if path.is_file() else b"absent")
     return digest.hexdigest()
@@ -1028,10 +1042,20 @@ class PublishedTime:
     where: str
 
 
-def published_times(experiments_dir: Path | None) -> list[PublishedTime]:
-    """The settling times the paper prints for Fig. 3, one per distinct value, read from the
-    claims (``source.figure`` fig3, ``settling_time_s`` of one law compared ``approx``, quoted
-    from a section on Fig. 3).
+#: Published times drawn on a figure's panels: figure kind -> ((signal, metric column), ...).
+PUBLISHED_PANELS = {
+    "fig2": (("x1", "settling_time_s"), ("x2", "x2_settling_time_s")),
+    "fig3": (("x1", "settling_time_s"),),
+}
+
+
+def published_times(
+    experiments_dir: Path | None, figure: str = "fig3", column: str = "settling_time_s"
+) -> list[PublishedTime]:
+    """The times the paper prints for a figure, one per distinct value, read from the claims:
+    ``source.figure`` lists ``figure``, the measure selects ``column`` (of every run or of
+    one law), the comparison is ``approx`` or ``ge`` (about / at least), and the quote is from
+    a section on that figure (not the conclusions').
 
     Empty if ``experiments_dir`` or its ``claims.yaml`` is missing.
     """
@@ -1045,25 +1069,40 @@ def published_times(experiments_dir: Path | None) -> list[PublishedTime]:
         claims = load_claims(path).claims
     except ClaimsError as exc:
         raise ReportInputError(str(exc)) from None
+    label = f"Fig. {figure.removeprefix('fig')}"
     found: dict[float, tuple[list[str], list[str]]] = {}
     for claim in claims:
         select = getattr(claim.measure, "select", None)
         figures = claim.source.figure or []
-        if select is None or "fig3" not in figures or claim.compare.op != "approx":
+        if select is None or figure not in figures or claim.compare.op not in ("approx", "ge"):
             continue
-        if select.column != "settling_time_s" or not isinstance(select.where.get("law"), str):
+        law = select.where.get("law", "")
+        if select.column != column or not isinstance(law, str):
             continue
-        if "Fig. 3" not in claim.where.section:  # the figure's own times, not the conclusions'
+        if label not in claim.where.section:
             continue
         laws, wheres = found.setdefault(float(claim.compare.value), ([], []))
-        law = str(select.where["law"])
-        if law not in laws:
+        if law and law not in laws:
             laws.append(law)
         wheres.append(claim.where.section)
     return [
         PublishedTime(value, tuple(laws), "; ".join(dict.fromkeys(wheres)))
         for value, (laws, wheres) in sorted(found.items())
     ]
+
+
+def mark_published(
+    ax: Axes, marks: Sequence[PublishedTime], scale: float, top: float | None = None
+) -> None:
+    """Vertical dash-dotted lines at the published times (``seconds * scale`` on the x axis:
+    1e3 for ms, 1/Ts for samples), each labelled with its value and laws."""
+    hi = ax.get_ylim()[1] if top is None else top
+    for mark in marks:
+        names = ", ".join(LAW_NAMES.get(law, law) for law in mark.laws)
+        x = mark.seconds * scale
+        ax.axvline(x, **PUBLISHED_STYLE, label="_nolegend_")
+        text = f" published {mark.seconds * 1e3:.0f} ms" + (f": {names}" if names else "")
+        ax.text(x, hi, text, rotation=90, va="top", ha="right", fontsize=6.5)
 
 
 def _claims_frame(results_root: Path) -> pd.DataFrame | None:
@@ -1133,18 +1172,7 @@ def _key_panel(
     if limits is not None:
         lo, hi = min(limits.lo, -(band or 0.0)), max(limits.hi, band or 0.0)
         ax.set_ylim(lo, hi)
-    for mark in published:
-        names = ", ".join(LAW_NAMES.get(law, law) for law in mark.laws)
-        ax.axvline(mark.seconds * 1e3, **PUBLISHED_STYLE, label="_nolegend_")
-        ax.text(
-            mark.seconds * 1e3,
-            hi,
-            f" {mark.seconds * 1e3:.0f} ms: {names}",
-            rotation=90,
-            va="top",
-            ha="right",
-            fontsize=7,
-        )
+    mark_published(ax, published, 1e3, hi)
     overlap = False
     if claims is not None:
         rows = claims[
