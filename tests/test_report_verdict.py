@@ -180,3 +180,24 @@ def test_the_box_comes_first_in_both_renderings(tree, tmp_path):
     assert body.index('class="verdict-box"') < min(
         body.index(tag) for tag in ("<h2", "<table", "<nav", "<figure")
     )
+
+
+def test_fragile_and_same_everywhere_claims_are_flagged(tree, tmp_path):
+    results, experiments = tree
+    copy = tmp_path / "results"
+    shutil.copytree(results, copy)
+    claims = pd.read_csv(copy / "claims.csv")
+    claims["robustness"] = ["fragile", "robust", ""]
+    claims["flipped_by"] = ["band 1 %", "", ""]
+    claims["discriminating"] = [True, True, False]
+    claims["margin"] = [float("nan"), 0.9, float("nan")]
+    claims.to_csv(copy / "claims.csv", index=False)
+    md = render_report(copy, experiments)[0].read_text()
+    section = md[md.index("## Fig. 3") :]
+    section = section[: section.index("\n## ")]
+    assert "| fig3_ioc_370ms | 370 ms | ✗ inf ⚠ | ✓ 0.371 |" in section
+    assert "⚠ Fragile: 1 of 2 verdicts flip" in section
+    lemma = md[md.index("## Lemma 1") :]
+    assert "| q_printed_symmetric ° |" in lemma
+    full = (copy / "claims.md").read_text()
+    assert "| margin | robustness | flipped_by | reason |" in full

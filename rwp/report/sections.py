@@ -70,7 +70,18 @@ REFERENCE_COLUMNS = (
     "ref_max_abs_dx1",
     "ref_max_abs_dx2",
 )
-CLAIM_COLUMNS = ("claim_id", "setup", "experiment", "published", "measured", "verdict", "reason")
+CLAIM_COLUMNS = (
+    "claim_id",
+    "setup",
+    "experiment",
+    "published",
+    "measured",
+    "verdict",
+    "margin",
+    "robustness",
+    "flipped_by",
+    "reason",
+)
 VERDICT_MARKS = {"reproduced": "✓", "not reproduced": "✗", "not applicable": "–"}
 DEVIATION_KEYS = ("id", "where", "paper_says", "other_says", "effect", "experiment")
 PROVENANCE_KEYS = ("spec_file", "spec_sha256", "code_hash", "rwp_version", "python")
@@ -718,6 +729,9 @@ KEY_FIGURE = "figures/key_fig3.png"
 MAX_COLUMNS = 10
 #: Mark of a verdict that flips under a reasonable change of an arbitrary choice.
 FRAGILE_MARK = "⚠"
+#: Mark of a claim whose verdict is the same in every experiment where it applies (it does
+#: not tell the readings apart; claims.csv ``discriminating`` False).
+SAME_EVERYWHERE_MARK = "°"
 VERDICT_NOTE = (
     "Verdict as printed: on the paper's own numbers (x₁(0), |u| bound, gains and equations as "
     "printed); reproduced only if every claim of the result holds there. Every number in this "
@@ -796,22 +810,34 @@ def result_tables(inputs: Inputs, result: Any) -> list[Table]:
     def cell(cid: str, exp: str) -> str:
         return _cell_text(claims, at[(cid, exp)]) if (cid, exp) in at else ""
 
+    same = _same_everywhere(mine)
+    names = {cid: f"{cid} {SAME_EVERYWHERE_MARK}" if cid in same else cid for cid in ids}
+
     caption = (
         f"{result.label}: published against measured (✓ reproduced, ✗ not reproduced, – not "
-        "applicable; ⚠ fragile), one row of claims.csv per cell."
+        f"applicable; {FRAGILE_MARK} fragile; {SAME_EVERYWHERE_MARK} the same verdict in every "
+        "setup, so it does not tell them apart), one row of claims.csv per cell."
     )
     if len(exps) + 2 <= MAX_COLUMNS or len(ids) + 1 > MAX_COLUMNS:
         tables = []
         width = MAX_COLUMNS - 2
         for start in range(0, len(exps), width):
             part = exps[start : start + width]
-            rows = tuple((cid, published[cid], *(cell(cid, e) for e in part)) for cid in ids)
+            rows = tuple((names[cid], published[cid], *(cell(cid, e) for e in part)) for cid in ids)
             tables.append(Table(("claim", "published", *part), rows, caption=caption))
             caption = f"{result.label}, continued."
         return tables
     rows = tuple((exp, *(cell(cid, exp) for cid in ids)) for exp in exps)
     rows = (("published", *(published[c] for c in ids)),) + rows
-    return [Table(("setup", *ids), rows, caption=caption)]
+    return [Table(("setup", *(names[c] for c in ids)), rows, caption=caption)]
+
+
+def _same_everywhere(rows: pd.DataFrame) -> set[str]:
+    """Claims whose ``discriminating`` column (where claims.csv has it) is False."""
+    if "discriminating" not in rows.columns:
+        return set()
+    flag = rows["discriminating"].astype(str).str.strip().str.lower()
+    return set(rows.loc[flag.isin(("false", "0")), "claim_id"].astype(str))
 
 
 def verdict_section(inputs: Inputs) -> list[Block]:
