@@ -27,6 +27,7 @@ from rwp.report.verdict import (
     PUBLISHED,
     REPRODUCED,
     Fact,
+    limits_line,
     verdict_as_printed,
     verdict_lines,
 )
@@ -50,7 +51,7 @@ def trace(root: Path, fact: Fact) -> str:
         value = json.loads(path.read_text())
         for part in fact.key:
             value = value[part]
-        return format_value(value, fact.key[-1])
+        return format_value(value, next(k for k in reversed(fact.key) if isinstance(k, str)))
     frame = pd.read_csv(path)
     if fact.row is not None:
         return format_value(_number(frame[fact.column].iloc[fact.row]), fact.column)
@@ -201,3 +202,90 @@ def test_fragile_and_same_everywhere_claims_are_flagged(tree, tmp_path):
     assert "| q_printed_symmetric ° |" in lemma
     full = (copy / "claims.md").read_text()
     assert "| margin | robustness | flipped_by | reason |" in full
+
+
+REGION = {
+    "rank1_setup": {"setup_x1_0_deg": 75.0, "setup_u_bound": 85.0},
+    "region": {
+        "fig3": {
+            "best_score": 8,
+            "n_observables": 9,
+            "n_ties": 72,
+            "ranges": {
+                "x1_0_deg": [70.0, 80.0],
+                "u_bound": [80.0, 90.0],
+                "u_bound_unsaturated_in_ties": False,
+            },
+        },
+        "plausibility": {
+            "max_peak_abs_u": 85.0,
+            "printed_bound": 10.0,
+            "max_abs_final_wheel_speed_rpm": 36054.2,
+        },
+    },
+}
+LIMITS = {
+    "headline_experiment": "fig3_x0_7p6deg",
+    "headline_controller": "IOC",
+    "headline_settling_s": 0.468,
+    "headline_band_limit_s": 0.331,
+    "headline_ratio_to_band_limit": 1.41389,
+    "printed_x1_0_deg": 76.0,
+    "printed_u_bound": 10.0,
+    "printed_holding_limit_deg": 7.917964428,
+    "printed_band_limit_s": 0.912,
+    "printed_upright_by_admissible_controller": True,
+    "printed_swing_settling_s": 1.351,
+    "printed_swing_peak_wheel_speed_rpm": 41234.5,
+}
+
+
+def _with_analyses(results: Path, tmp_path: Path) -> Path:
+    copy = tmp_path / "results"
+    shutil.copytree(results, copy)
+    (copy / "search").mkdir()
+    (copy / "search" / "summary.json").write_text(json.dumps(REGION))
+    (copy / "limits").mkdir()
+    (copy / "limits" / "summary.json").write_text(json.dumps(LIMITS))
+    pd.DataFrame(
+        {"experiment": ["fig3_x0_7p6deg"], "u_bound": [10.0], "band_limit_s": [0.331]}
+    ).to_csv(copy / "limits" / "limits.csv", index=False)
+    pd.DataFrame(
+        {
+            "experiment": ["fig3_x0_7p6deg"] * 3,
+            "controller": ["IOC", "Lyapunov", "NMPC"],
+            "ratio_to_band_limit": [1.41389, 1.4, None],
+        }
+    ).to_csv(copy / "limits" / "ratios.csv", index=False)
+    return copy
+
+
+def test_the_search_region_and_the_limits_line_are_read_and_traced(tree, tmp_path):
+    results, experiments = tree
+    copy = _with_analyses(results, tmp_path)
+    fig3 = next(ln for ln in _lines(copy) if ln.result.key == "fig3")
+    assert (
+        "search region, found after the fact: 72 grid points reproduce 8 of 9 observables, "
+        "x₁(0) 70–80°, |u| ≤ 80–90; its best setup drives |u| up to 85 against the printed 10 "
+        "and leaves the wheel at 3.605e+04 rpm" in fig3.reproduces
+    )
+    line = limits_line(copy)
+    assert line is not None and line.verdict == "can be done"
+    assert "fig3_x0_7p6deg: 0.331 s; the paper's IOC takes 0.468 s (1.414 times" in line.cause
+    assert "beyond the holding limit 7.918°" in line.reproduces
+    assert "settles in 1.351 s with the wheel peaking at 4.123e+04 rpm" in line.reproduces
+    names = ("fig3_x0_7p6deg",)
+    for fact in line.facts:
+        assert trace(copy, fact) == fact.text
+    assert untraced_digits(f"{line.cause} {line.reproduces}", line.facts, names) == ""
+    assert _check_traced(copy) > 0
+    md = render_report(copy, experiments)[0].read_text()
+    box = md.split("\n\n")[2]
+    assert "| **Physical limits (beyond the paper)** | **can be done** |" in box
+    section = md[md.index("## Physical limits") :]
+    assert "| fig3_x0_7p6deg | 10 | 0.331 | 1.414 | 1.4 | — |" in section
+
+
+def test_no_limits_files_no_limits_line(tree):
+    results, _ = tree
+    assert limits_line(results) is None

@@ -103,7 +103,6 @@ class Inputs:
     comparisons: tuple[Comparison | RenderedComparison, ...]
     comparison_dir: str = "figures"
     statements: Mapping[str, str] | None = None
-    extra_lines: tuple[Any, ...] = ()
 
 
 def _missing(what: str) -> Paragraph:
@@ -843,10 +842,11 @@ def _same_everywhere(rows: pd.DataFrame) -> set[str]:
 def verdict_section(inputs: Inputs) -> list[Block]:
     """The verdict box, read from the result files by :mod:`rwp.report.verdict`."""
     from rwp.report.document import VerdictBox
-    from rwp.report.verdict import verdict_lines
+    from rwp.report.verdict import limits_line, verdict_lines
 
     lines = verdict_lines(inputs.results_root, inputs.claims, inputs.experiments)
-    extra = [line for line in inputs.extra_lines]
+    limits = limits_line(inputs.results_root)
+    extra = [limits] if limits is not None else []
     if not lines and not extra:
         return [_missing("results/claims.csv (written by rwp check): no verdict to show")]
     rows = tuple(
@@ -932,6 +932,64 @@ def results_sections(inputs: Inputs) -> list[Block]:
     return blocks
 
 
+#: Laws in the order of the limits table's columns (others follow in name order).
+LIMIT_LAWS = ("IOC", "Lyapunov", "IDA-PBC", "LQR", "NMPC")
+
+
+def limits_section(inputs: Inputs) -> list[Block]:
+    """The physical limits (results/limits/, beyond the paper): the verdict line, and per
+    setup the time-optimal settling limit beside each law's ratio to it."""
+    from rwp.report.verdict import limits_line
+
+    line = limits_line(inputs.results_root)
+    if line is None:
+        return []
+    blocks: list[Block] = [
+        Heading(2, line.result.label, line.result.anchor),
+        Paragraph(f"{line.cause[:1].upper()}{line.cause[1:]}"),
+        Paragraph(f"The printed start: {line.reproduces}") if line.reproduces else None,
+    ]
+    blocks = [b for b in blocks if b is not None]
+    root = inputs.results_root / "limits"
+    limits, ratios = read_csv(root / "limits.csv"), read_csv(root / "ratios.csv")
+    if (
+        limits is not None
+        and ratios is not None
+        and {"experiment", "controller"} <= set(ratios.columns)
+    ):
+        laws = [c for c in LIMIT_LAWS if c in set(ratios["controller"].astype(str))]
+        laws += sorted(set(ratios["controller"].astype(str)) - set(laws))
+        rows = []
+        for rec in limits.itertuples(index=False):
+            mine = ratios[ratios["experiment"].astype(str) == str(rec.experiment)]
+            cells = []
+            for law in laws:
+                vals = mine.loc[mine["controller"].astype(str) == law, "ratio_to_band_limit"]
+                finite = pd.to_numeric(vals, errors="coerce").dropna()
+                cells.append(format_value(float(finite.min())) if len(finite) else MISSING)
+            rows.append(
+                (
+                    str(rec.experiment),
+                    format_value(getattr(rec, "u_bound", None), "u_bound"),
+                    format_value(getattr(rec, "band_limit_s", None)),
+                    *cells,
+                )
+            )
+        blocks.append(
+            Table(
+                ("setup", "u_bound", "fastest possible [s]", *(f"{law} ×" for law in laws)),
+                tuple(rows)[: MAX_COLUMNS * 3],
+                caption="Time-optimal entry into the settling band (limits/limits.csv) and each "
+                "law's settling time as a multiple of it (limits/ratios.csv; the best run of a "
+                "law where it has several; — did not settle).",
+            )
+        )
+    exp = next((e for e in inputs.experiments if e.name == "limits"), None)
+    if exp is not None:
+        blocks.append(Links(((exp.name, experiment_page(exp.name)),), "Full tables:", inline=True))
+    return blocks
+
+
 def other_figures_section(inputs: Inputs) -> list[Block]:
     """Figures across setups whose result has no section (no claim of it in claims.csv)."""
     from rwp.report.verdict import PUBLISHED
@@ -1005,6 +1063,7 @@ def build_report(inputs: Inputs) -> list[Block]:
         + verdict_section(inputs)
         + key_figure_section(inputs)
         + results_sections(inputs)
+        + limits_section(inputs)
         + other_figures_section(inputs)
         + deviations_summary(inputs)
         + files_section(inputs)

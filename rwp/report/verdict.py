@@ -71,8 +71,8 @@ class Fact:
         CSV column (a cell or a count), or "" for JSON.
     row : int or None
         CSV row (0-based, header excluded) of a cell; None for a count or JSON.
-    key : tuple of str
-        JSON key path (JSON facts only).
+    key : tuple of str or int
+        JSON key path, mapping keys and list indices (JSON facts only).
     where : tuple of (str, tuple of str)
         For a count: rows of ``source`` whose ``column`` values (as text) are in the given
         sets; ``text`` is the number of such rows.
@@ -82,7 +82,7 @@ class Fact:
     source: str
     column: str = ""
     row: int | None = None
-    key: tuple[str, ...] = ()
+    key: tuple[str | int, ...] = ()
     where: tuple[tuple[str, tuple[str, ...]], ...] = ()
 
 
@@ -103,6 +103,7 @@ class Reader:
 
     def __init__(self, root: Path, claims: pd.DataFrame | None) -> None:
         self.root = Path(root)
+        self._json: dict[str, Any] = {}
         self.claims = claims
         self.facts: list[Fact] = []
         self._frames: dict[str, pd.DataFrame | None] = {}
@@ -140,14 +141,29 @@ class Reader:
         self.facts.append(Fact(text, source, pairs[0][0] if pairs else "", None, (), pairs))
         return text
 
-    def json(self, source: str, *key: str) -> str | None:
-        """The value at ``key`` of the JSON file ``source``, formatted; None if absent."""
-        data: Any = read_json(self.root / source, required=False)
+    def value(self, source: str, *key: str | int) -> Any:
+        """The raw value at ``key`` (mapping keys, list indices) of the JSON file ``source``;
+        None if absent. Not a fact: use :meth:`json` for a value the box prints."""
+        if source not in self._json:
+            self._json[source] = read_json(self.root / source, required=False)
+        data: Any = self._json[source]
         for part in key:
-            if not isinstance(data, Mapping) or part not in data:
+            if isinstance(part, int) and isinstance(data, list) and -len(data) <= part < len(data):
+                data = data[part]
+            elif isinstance(part, str) and isinstance(data, Mapping) and part in data:
+                data = data[part]
+            else:
                 return None
-            data = data[part]
-        text = format_value(data, key[-1] if key else "")
+        return data
+
+    def json(self, source: str, *key: str | int) -> str | None:
+        """The value at ``key`` of the JSON file ``source``, formatted; None if absent (or
+        null)."""
+        data = self.value(source, *key)
+        if data is None:
+            return None
+        column = next((str(k) for k in reversed(key) if isinstance(k, str)), "")
+        text = format_value(data, column)
         self.facts.append(Fact(text, source, key=tuple(key)))
         return text
 
@@ -314,12 +330,47 @@ def _score_text(read: Reader, result: Published, experiment: str) -> str:
     return f"{experiment} reproduces {ok} of {total} claims"
 
 
+SEARCH = "search/summary.json"
+
+
+def _search_region(read: Reader, figure: str) -> str:
+    """The search's tie set for ``figure`` as a region (``region`` of search/summary.json):
+    how many grid points share the best score and the ranges of x₁(0) and of the bound;
+    "" where the search did not write a region."""
+    src, base = SEARCH, ("region", figure)
+    if read.value(src, *base) is None:
+        return ""
+    ties = read.json(src, *base, "n_ties")
+    score = read.json(src, *base, "best_score")
+    of = read.json(src, *base, "n_observables")
+    parts = [f"{ties} grid points reproduce {score} of {of} observables"]
+    lo, hi = (read.json(src, *base, "ranges", "x1_0_deg", i) for i in (0, 1))
+    if lo is not None and hi is not None:
+        parts.append(f"x₁(0) {lo}–{hi}°")
+    ulo, uhi = (read.json(src, *base, "ranges", "u_bound", i) for i in (0, 1))
+    if ulo is not None and uhi is not None:
+        unsat = read.value(src, *base, "ranges", "u_bound_unsaturated_in_ties")
+        parts.append(f"|u| ≤ {ulo}–{uhi}" + (" or unbounded" if unsat else ""))
+    text = "search region, found after the fact: " + ", ".join(parts)
+    if not read.search_stated:
+        peak = read.json(src, "region", "plausibility", "max_peak_abs_u")
+        bound = read.json(src, "region", "plausibility", "printed_bound")
+        rpm = read.json(src, "region", "plausibility", "max_abs_final_wheel_speed_rpm")
+        if peak is not None and bound is not None:
+            extra = f"; its best setup drives |u| up to {peak} against the printed {bound}"
+            if rpm is not None:
+                extra += f" and leaves the wheel at {rpm} rpm"
+            text += extra
+        read.search_stated = True
+    return text
+
+
 def _search_setup(read: Reader) -> str:
     """The search's best setup, from ``search/summary.json`` ("" if absent); after its first
     mention in the box, only the caveat."""
     if read.search_stated:
         return " (found after the fact)"
-    src = "search/summary.json"
+    src = SEARCH
     parts = []
     x0 = read.json(src, "rank1_setup", "setup_x1_0_deg")
     if x0 is not None:
@@ -353,9 +404,9 @@ def _reproduces(read: Reader, result: Published) -> str:
     if readings:
         parts.append("best reading: " + _score_text(read, result, readings[0][0]))
     if recon:
-        parts.append(
-            "reconstructed: " + _score_text(read, result, recon[0][0]) + _search_setup(read)
-        )
+        region = _search_region(read, result.key) if result.key in ("fig2", "fig3") else ""
+        where = f" ({region})" if region else _search_setup(read)
+        parts.append("reconstructed: " + _score_text(read, result, recon[0][0]) + where)
     return "; ".join(parts) + "."
 
 
@@ -392,3 +443,65 @@ def verdict_lines(
         reproduces = _reproduces(read, result)
         lines.append(VerdictLine(result, verdict, cause, reproduces, read.take()))
     return lines
+
+
+# --- physical limits (beyond the paper) ---------------------------------------------------
+
+LIMITS = "limits/summary.json"
+LIMITS_RESULT = Published("limits", "Physical limits (beyond the paper)", ())
+#: Verdict words of the limits line: the printed start can or cannot be made to work.
+CAN_BE_DONE, CANNOT_BE_HELD = "can be done", "cannot be done"
+
+
+def limits_line(results_root: Path) -> VerdictLine | None:
+    """The line on the physical limits, from ``results/limits/summary.json`` (the limits
+    analysis): the fastest possible settling against the paper's law, and whether the
+    printed start (76°, |u| ≤ 10) can be made upright, and with what. None without it."""
+    read = Reader(results_root, None)
+    src = LIMITS
+    if read.value(src) is None:
+        return None
+    cause = []
+    exp = read.value(src, "headline_experiment")
+    law = read.value(src, "headline_controller")
+    limit = read.json(src, "headline_band_limit_s")
+    settle = read.json(src, "headline_settling_s")
+    ratio = read.json(src, "headline_ratio_to_band_limit")
+    if exp and limit is not None:
+        text = f"fastest possible entry into the settling band in {exp}: {limit} s"
+        if settle is not None and law:
+            text += f"; the paper's {law} takes {settle} s"
+            text += f" ({ratio} times the limit)" if ratio is not None else ""
+        cause.append(text)
+    x0 = read.json(src, "printed_x1_0_deg")
+    bound = read.json(src, "printed_u_bound")
+    hold = read.json(src, "printed_holding_limit_deg")
+    upright = read.value(src, "printed_upright_by_admissible_controller")
+    parts = []
+    if x0 is not None and bound is not None:
+        head = f"x₁(0) = {x0}° with |u| ≤ {bound}"
+        if hold is not None:
+            head += f": beyond the holding limit {hold}°, the bar cannot be held still"
+        parts.append(head)
+    best = read.json(src, "printed_band_limit_s")
+    if best is not None:
+        parts.append(f"a minimum-time swing-up enters the band in {best} s")
+    if upright:
+        swing = read.json(src, "printed_swing_settling_s")
+        rpm = read.json(src, "printed_swing_peak_wheel_speed_rpm")
+        text = "a swing-up law (energy pumping, then eq. (33)) settles"
+        text += f" in {swing} s" if swing is not None else ""
+        text += f" with the wheel peaking at {rpm} rpm" if rpm is not None else ""
+        parts.append(text)
+    elif upright is not None:
+        parts.append("no admissible feedback law brought it upright in the run")
+    if not cause and not parts:
+        return None
+    verdict = CAN_BE_DONE if upright else CANNOT_BE_HELD
+    return VerdictLine(
+        LIMITS_RESULT,
+        verdict,
+        ("; ".join(cause) + ".") if cause else "no law measured against the limit.",
+        ("; ".join(parts) + ".") if parts else "",
+        read.take(),
+    )
