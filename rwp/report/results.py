@@ -24,6 +24,9 @@ SETUP_ORDER = ("as_printed", "reading", "reconstructed")
 #: Figure kinds drawn in the paper's form (file stems of the per-experiment figures).
 PAPER_FIGURE_KINDS = ("fig2", "fig3")
 
+#: Names a simulation's trajectories file may have (Parquet, or CSV in older trees).
+TRAJECTORY_FILES = ("trajectories.parquet", "trajectories.csv")
+
 CLAIMS_COLUMNS = ("claim_id", "setup", "published", "measured", "verdict", "reason")
 MANIFEST_KEYS = ("name", "title", "kind")
 
@@ -102,9 +105,12 @@ class Experiment:
         return read_csv(self.path / "trajectories.csv")
 
     def trajectories_path(self) -> Path | None:
-        """The trajectories file of the folder (``trajectories.csv``), or None."""
-        path = self.path / "trajectories.csv"
-        return path if path.is_file() else None
+        """The trajectories file of the folder (``trajectories.parquet`` or ``.csv``), or
+        None; a cheap test, without reading it."""
+        for name in TRAJECTORY_FILES:
+            if (self.path / name).is_file():
+                return self.path / name
+        return None
 
     def provenance(self) -> dict[str, Any] | None:
         """``provenance.json`` as a dict, or None if absent."""
