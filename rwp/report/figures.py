@@ -176,7 +176,7 @@ BASELINE_NOTE = "baseline, not in the paper"
 LAW_STYLES: dict[str, dict[str, Any]] = {
     "ioc": {"lw": 1.5},
     "ioc_general": {"lw": 1.5},
-    "lyapunov": {"lw": 3.2, "alpha": 0.55},
+    "lyapunov": {"lw": 3.2, "alpha": 0.55, "zorder": 1.8},  # under the others
     "idapbc": {"lw": 1.2, "ls": "--", "marker": "o", "markevery": 60, "ms": 3.5},
     "lqr": {"lw": 1.2, "ls": ":", "color": "0.35"},
 }
@@ -1267,7 +1267,7 @@ def compact_png(data: bytes, max_width: int = 1400) -> bytes:
         if image.width > max_width:
             height = round(image.height * max_width / image.width)
             image = image.resize((max_width, height), PILImage.Resampling.LANCZOS)
-        image = image.quantize(colors=256, method=PILImage.Quantize.MEDIANCUT, dither=0)
+        image = image.quantize(colors=256, method=PILImage.Quantize.FASTOCTREE, dither=0)
         out = io.BytesIO()
-        image.save(out, format="PNG", optimize=True)
+        image.save(out, format="PNG", compress_level=9)
     return out.getvalue()

@@ -574,9 +574,12 @@ def _diverged_note(metrics: pd.DataFrame | None) -> str:
     )
 
 
-def simulation_section(inputs: Inputs, exp: Experiment) -> list[Block]:
-    """One simulation experiment: header, figures, metrics table, claims it decides."""
-    metrics = exp.metrics()
+def simulation_section(
+    inputs: Inputs, exp: Experiment, metrics: pd.DataFrame | None = None
+) -> list[Block]:
+    """One simulation experiment: header, figures, metrics table, claims it decides
+    (``metrics``: its metrics.csv, read here when not given)."""
+    metrics = exp.metrics() if metrics is None else metrics
     blocks = _header(exp) + _figures(exp, inputs.results_root, _diverged_note(metrics))
     if metrics is None:
         blocks.append(_missing(f"{exp.name}/metrics.csv"))
@@ -1094,8 +1097,8 @@ def build_experiment_document(inputs: Inputs, exp: Experiment) -> list[Block]:
     head: list[Block] = [Links((("back to the report", "REPORT.md"),))]
     if exp.kind != "simulation":
         return head + analysis_section(inputs, exp)
-    blocks = head + simulation_section(inputs, exp)
     metrics = exp.metrics()
+    blocks = head + simulation_section(inputs, exp, metrics)
     if metrics is not None and any(c.startswith("ref_") for c in metrics.columns):
         cols = ("run_id", "controller", "q21", "x1_0_deg", "u_bound") + REFERENCE_COLUMNS
         blocks.append(Heading(4, "Continuous-time reference", "reference"))
