@@ -8,6 +8,7 @@ import shutil
 from types import SimpleNamespace
 
 import numpy as np
+import pandas as pd
 import pytest
 from matplotlib.patches import Rectangle
 from test_report_tree import copy_of_tree, expand_runs, simulate_experiment
@@ -167,3 +168,16 @@ def test_the_cache_is_not_used_for_other_formats(tmp_path_factory, tmp_path):
     assert figures.cached_comparison(results, "fig2", experiments, ("png", "svg")) is None
     shutil.rmtree(results / "figures")
     assert figures.cached_comparison(results, "fig2", experiments, ("png",)) is None
+
+
+def test_captions_name_the_swept_column():
+    runs = expand_runs([FIG3[0]], None, 2.0, 10.0)
+    m1, _ = simulate_experiment("e", "reading", 2.0, 10.0, runs, False, n=50)
+    m2, _ = simulate_experiment("e", "reading", 4.0, 10.0, runs, False, n=50)
+    m2["run_id"] = 1
+    metrics = pd.concat([m1, m2])
+    caption = figures.experiment_captions(_spec(), metrics)["fig2"]
+    assert "one curve per x₁(0) [deg]" in caption and "q21" not in caption
+    sweep = pd.concat([m1, m1.assign(run_id=1, q21=[20e6])])
+    q21 = figures.experiment_captions(_spec(), sweep)["fig2"]
+    assert "one curve per q21 (legend in units of 1e6)" in q21

@@ -202,6 +202,14 @@ def sweep_column(metrics: pd.DataFrame, kind: str) -> str:
     return "run_id"
 
 
+def _sweep_words(metrics: pd.DataFrame) -> str:
+    """What one curve of a Fig. 2 form stands for, e.g. ``q21 (legend in units of 1e6)``."""
+    column = sweep_column(metrics, "fig2")
+    if column == "q21":
+        return "q21 (legend in units of 1e6)"
+    return SWEEP_TITLES.get(column, column)
+
+
 def band_half_width(metrics: pd.DataFrame) -> float | None:
     """Half-width in rad of the x1 settling band of the first run (``band_kind``,
     ``band_value`` and ``x1_0_rad`` of metrics.csv), or None without those columns."""
@@ -599,8 +607,9 @@ def experiment_captions(spec: Any, metrics_df: pd.DataFrame) -> dict[str, str]:
     context = f"{title} (setup: {setup}; reading: {reading}). {status}"
     ref = " Dashed: continuous-time reference."
     return {
-        "fig2": "Fig. 2 form: (a) x1, (b) x2, (c) u against samples k, one curve per q21 "
-        f"(legend in units of 1e6), Eq. (33); dotted: the input bound. {context}{ref}",
+        "fig2": "Fig. 2 form: (a) x1, (b) x2, (c) u against samples k, one curve per "
+        f"{_sweep_words(metrics_df)}, Eq. (33); dotted: the input bound; shaded: the settling "
+        f"band. {context}{ref}",
         "fig3": f"Fig. 3 form: x1 of each controller against samples k. {context}{ref}",
         "wheel_speed": f"Wheel speed against samples k. {context}{ref}",
     }
@@ -793,8 +802,9 @@ def _comparison(
     described = "; ".join(f"{exp.title} [{exp.setup}]" for exp, _, _, _ in columns)
     specs = [str(exp.manifest.get("spec_file") or "") for exp, _, _, _ in columns]
     specs = [s for s in specs if s]
+    swept = sorted({_sweep_words(metrics) for _, _, _, metrics in columns})
     what = (
-        "(a) x1, (b) x2, (c) u against samples, one curve per q21"
+        f"(a) x1, (b) x2, (c) u against samples, one curve per {' or '.join(swept)}"
         if kind == "fig2"
         else "x1 of each controller against samples"
     )
