@@ -7,7 +7,35 @@ claim lists), the measured value is reduced from ``results/<stem>/`` with
 ``results/claims.csv`` (columns :data:`COLUMNS`), written atomically.
 
 A missing result file, column or key gives ``not applicable`` with the reason, never an
-exception; a run whose bar fell is a recorded outcome (``not reproduced: the bar fell ...``).
+exception; a claim whose premise (``applies_when``) fails is ``not applicable`` with the
+premise's sentence; a run whose bar fell is a recorded outcome (``not reproduced: the bar
+fell ...``).
+
+Columns of ``claims.csv`` (:data:`COLUMNS`; the contract, also in
+``experiments/README.md``):
+
+``claim_id, setup, experiment, published, measured``
+    The claim, where it was evaluated, the published value, the measured value
+    (``inf`` = did not settle; empty = none).
+``verdict``
+    ``reproduced`` | ``not reproduced`` | ``not applicable``.
+``reason``
+    Plain sentences: the measured value against the range the claim allows, or why the
+    claim does not apply; notes a chattering law where a comparator claim is judged.
+``margin``
+    Signed distance of ``measured`` to the threshold the verdict turns on, divided by the
+    tolerance ``max(abs, rel |value|)`` (by ``|value|`` where the comparison has no
+    tolerance). Positive: inside (the claim holds), negative: outside. For ``approx``:
+    ``(tol - |measured - value|) / tol``. Empty where not defined (boolean or exact
+    comparisons, infinite values, rows decided by a fallen bar, not applicable rows).
+``robustness``
+    ``robust`` (no declared perturbation flips the verdict) | ``fragile`` | empty (not
+    assessed: analysis claims, not applicable rows).
+``flipped_by``
+    The perturbations that flip it, ``;``-joined (empty when robust).
+``discriminating``
+    ``True`` where the claim's verdicts differ between the experiments it applies to,
+    ``False`` where they are all the same (or it applies to one experiment only).
 """
 
 from __future__ import annotations
@@ -17,7 +45,7 @@ import json
 import math
 import os
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -28,17 +56,22 @@ import yaml
 from pydantic import ValidationError
 
 from rwp.claims.reduce import (
+    MissingColumn,
     SelectionError,
+    condition_mask,
     pair_difference,
     passes,
     reduce_measure,
     select_rows,
     selection_values,
 )
-from rwp.claims.schema import Claim, ClaimsFile
+from rwp.claims.schema import Claim, ClaimsFile, unknown_column
 from rwp.spec.load import SpecLoader
 
-COLUMNS = ["claim_id", "setup", "experiment", "published", "measured", "verdict", "reason"]
+#: The columns every claims table has had (the golden file compares these).
+BASE_COLUMNS = ["claim_id", "setup", "experiment", "published", "measured", "verdict", "reason"]
+#: The columns of ``claims.csv`` (see the module docs).
+COLUMNS = [*BASE_COLUMNS, "margin", "robustness", "flipped_by", "discriminating"]
 VERDICTS = ("reproduced", "not reproduced", "not applicable")
 CLAIMS_FILE = "claims.yaml"
 #: Files of the experiments folder that are not experiment specs.
@@ -138,26 +171,73 @@ def _read_csv(path: Path) -> pd.DataFrame:
     return pd.read_csv(path, keep_default_na=True, na_values=[""])
 
 
-def _load_rows(claim: Claim, folder: Path) -> pd.DataFrame:
+#: The trajectories file of a simulation's result folder (the one place that names it).
+TRAJECTORIES_FILE = "trajectories.csv"
+
+
+def trajectories_file(folder: Path) -> Path:
+    """Where a result folder keeps its trajectories (it may not exist)."""
+    return Path(folder) / TRAJECTORIES_FILE
+
+
+class ResultFiles:
+    """The result tables one evaluation reads: each file read once, or served from frames
+    held in memory (``frames``: path -> DataFrame, e.g. perturbed runs never written).
+    Frames handed out are shared: callers do not modify them."""
+
+    def __init__(self, frames: Mapping[Path, pd.DataFrame] | None = None) -> None:
+        self._frames = {Path(k): v for k, v in (frames or {}).items()}
+        self._cache: dict[tuple[str, Path], pd.DataFrame] = {}
+
+    def has(self, path: Path) -> bool:
+        return Path(path) in self._frames or Path(path).is_file()
+
+    def read(self, path: Path) -> pd.DataFrame:
+        path = Path(path)
+        if path in self._frames:
+            return self._frames[path]
+        key = ("csv", path)
+        if key not in self._cache:
+            self._cache[key] = _read_csv(path)
+        return self._cache[key]
+
+    def trajectory_rows(self, folder: Path) -> pd.DataFrame:
+        """``trajectories.csv`` joined with the run's ``metrics.csv`` row on ``run_id``."""
+        key = ("traj", Path(folder))
+        if key not in self._cache:
+            frame = self.read(Path(folder) / "metrics.csv")
+            traj = self.read(trajectories_file(folder))
+            extra = [c for c in frame.columns if c not in traj.columns or c == "run_id"]
+            self._cache[key] = traj.merge(frame[extra], on="run_id", how="left")
+        return self._cache[key]
+
+
+def _load_rows(claim: Claim, folder: Path, files: ResultFiles | None = None) -> pd.DataFrame:
     """The rows a claim reduces, from one experiment folder (SelectionError if missing)."""
+    files = files or ResultFiles()
     kind = claim.source.kind
     metrics = folder / "metrics.csv"
     if kind == "table":
         path = folder / f"{claim.source.table}.csv"
-        if not path.is_file():
-            raise SelectionError(f"{path} missing")
-        return _read_csv(path)
-    if not metrics.is_file():
-        raise SelectionError(f"{metrics} missing")
-    frame = _read_csv(metrics)
+        if not files.has(path):
+            raise SelectionError(f"the result file {path} is missing (not run yet?)")
+        return files.read(path)
+    if not files.has(metrics):
+        raise SelectionError(f"the result file {metrics} is missing (not run yet?)")
     if kind == "metrics":
-        return frame
-    path = folder / "trajectories.csv"
-    if not path.is_file():
-        raise SelectionError(f"{path} missing")
-    traj = _read_csv(path)
-    extra = [c for c in frame.columns if c not in traj.columns or c == "run_id"]
-    return traj.merge(frame[extra], on="run_id", how="left")
+        return files.read(metrics)
+    path = trajectories_file(folder)
+    if not files.has(path):
+        raise SelectionError(f"the result file {path} is missing (not run yet?)")
+    return files.trajectory_rows(folder)
+
+
+def _header(path: Path) -> list[str]:
+    """The column names of a CSV file (empty if unreadable)."""
+    try:
+        return list(pd.read_csv(path, nrows=0).columns)
+    except (OSError, ValueError):
+        return []
 
 
 def _pair_value(claim: Claim, rows: pd.DataFrame) -> tuple[float, int, int]:
@@ -182,9 +262,11 @@ def _pair_value(claim: Claim, rows: pd.DataFrame) -> tuple[float, int, int]:
     return float(value[0]), 2, n_fell
 
 
-def measured_value(claim: Claim, folder: Path) -> tuple[Any, int, int]:
+def measured_value(
+    claim: Claim, folder: Path, files: ResultFiles | None = None
+) -> tuple[Any, int, int]:
     """``(value, n, n_fell)`` of a non-summary claim on one experiment folder."""
-    rows = _load_rows(claim, folder)
+    rows = _load_rows(claim, folder, files)
     if claim.measure.pair is not None:
         return _pair_value(claim, rows)
     out = reduce_measure(rows, claim.measure)
@@ -200,7 +282,7 @@ def summary_value(key: str, folder: Path) -> Any:
     """One key of ``summary.json`` (SelectionError if the file or key is missing)."""
     path = folder / "summary.json"
     if not path.is_file():
-        raise SelectionError(f"{path} missing")
+        raise SelectionError(f"the result file {path} is missing (not run yet?)")
     try:
         data = json.loads(path.read_text(encoding="utf-8"))
     except (OSError, json.JSONDecodeError):
@@ -230,25 +312,165 @@ def format_value(value: Any) -> str:
     return f"{number:.10g}"
 
 
-def verdict(claim: Claim, value: Any, n: int = 1, n_fell: int = 0) -> tuple[str, str]:
-    """The verdict and its reason for one measured value."""
+def allowed_range(claim: Claim) -> str:
+    """What the claim's comparison allows, in words: ``0.333 to 0.407 s``, ``at most 1 %``."""
+    c = claim.compare
+    unit = f" {claim.unit}" if claim.unit else ""
+    if isinstance(c.value, bool):
+        return str(c.value)
+    v, tol = float(c.value), c.tolerance
+    if c.op == "approx":
+        return f"{v - tol:.4g} to {v + tol:.4g}{unit}"
+    if c.op == "eq":
+        return f"exactly {v:g}{unit}" if tol == 0 else f"{v - tol:.4g} to {v + tol:.4g}{unit}"
+    words = {"le": "at most", "lt": "below", "ge": "at least", "gt": "above"}[c.op]
+    edge = v + tol if c.op in ("le", "lt") else v - tol
+    return f"{words} {edge:.4g}{unit}"
+
+
+def margin(claim: Claim, value: Any) -> float:
+    """Signed distance of ``value`` to the threshold the verdict turns on, over the
+    tolerance (over ``|value|`` without tolerance); positive inside, negative outside;
+    NaN where not defined (see the module docs)."""
+    c = claim.compare
+    if isinstance(c.value, bool) or c.op == "eq" or isinstance(value, bool | np.bool_):
+        return math.nan
+    try:
+        m = float(value)
+    except (TypeError, ValueError):
+        return math.nan
+    v, tol = float(c.value), c.tolerance
+    scale = tol if tol > 0 else abs(v)
+    if not math.isfinite(m) or scale == 0:
+        return math.nan
+    if c.op == "approx":
+        return (tol - abs(m - v)) / scale
+    if c.op in ("le", "lt"):
+        return (v + tol - m) / scale
+    return (m - (v - tol)) / scale
+
+
+def verdict(
+    claim: Claim, value: Any, n: int = 1, n_fell: int = 0, n_samples: int | None = None
+) -> tuple[str, str]:
+    """The verdict and its reason (plain sentences) for one measured value."""
     unit = f" {claim.unit}" if claim.unit else ""
     shown = format_value(value)
     if shown and not isinstance(value, bool | np.bool_) and math.isfinite(float(value)):
         shown = f"{float(value):.4g}"
     if claim.fallen_runs == "fail" and n_fell > 0:
-        return "not reproduced", f"the bar fell in {n_fell} of {n} selected runs"
+        runs = "the selected run" if n == 1 else f"{n_fell} of the {n} selected runs"
+        return "not reproduced", (
+            f"The bar fell (passed horizontal) in {runs}, so there is no regulated response "
+            "to compare with the claim."
+        )
     if not shown:
-        return "not applicable", "no measured value (every selected value is missing)"
+        return "not applicable", "There is no measured value: every selected value is missing."
     ok = bool(passes(np.array([value], dtype=object), claim.compare)[0])
+    allowed = allowed_range(claim)
+    if isinstance(value, bool | np.bool_):
+        statement = claim.statement.rstrip(".")
+        if ok:
+            return "reproduced", f"Holds here: {statement}."
+        return "not reproduced", (
+            f"Does not hold here: {statement} (measured {shown}; the claim needs {allowed})."
+        )
     if ok:
-        return "reproduced", f"measured {shown}{unit}, within {claim.published}"
+        return "reproduced", f"Measured {shown}{unit}, inside what the claim allows ({allowed})."
     if isinstance(value, float) and math.isinf(value):
-        return "not reproduced", f"measured {shown}: did not settle within the run"
-    return "not reproduced", f"measured {shown}{unit}, outside {claim.published}"
+        within = f"its {n_samples} samples" if n_samples else "the run"
+        return "not reproduced", (
+            f"Did not settle within {within}: x1 was still outside the settling band at the "
+            "last sample (this is a measured time of 'more than the run', not instability)."
+        )
+    return "not reproduced", f"Measured {shown}{unit}, outside what the claim allows ({allowed})."
 
 
-def _row(claim: Claim, setup: str, experiment: str, value: Any, verdict_: str, reason: str):
+#: A law chatters where u switches sign at least this often per sample (one switch every
+#: ten samples: 100 per second at Ts = 1 ms); the reason of a ``note_chattering`` claim says so.
+CHATTER_SWITCHES_PER_SAMPLE = 0.1
+
+
+def premise_failure(claim: Claim, metrics: pd.DataFrame) -> str | None:
+    """The sentence of the first premise (``applies_when``) that does not hold, or None."""
+    for premise in claim.applies_when:
+        mask = np.ones(len(metrics), dtype=bool)
+        for column, cond in premise.where.items():
+            mask &= condition_mask(metrics, column, cond)
+        holds = bool(mask.all() if premise.rows == "all" else mask.any()) and len(metrics) > 0
+        if not holds:
+            return premise.otherwise
+    return None
+
+
+def chattering_note(claim: Claim, metrics: pd.DataFrame) -> str:
+    """A sentence naming each selected law that chatters (empty if none or not asked)."""
+    needed = {"u_sign_changes_per_s", "frac_at_bound", "Ts", "controller"}
+    if not claim.note_chattering or not needed <= set(metrics.columns):
+        return ""
+    picked = _selected(claim, metrics)
+    if picked.empty:
+        return ""
+    limit = CHATTER_SWITCHES_PER_SAMPLE / pd.to_numeric(picked["Ts"], errors="coerce")
+    rate = pd.to_numeric(picked["u_sign_changes_per_s"], errors="coerce")
+    loud = picked[rate >= limit]
+    parts = [
+        f"{r.controller} chatters ({r.u_sign_changes_per_s:.0f} sign changes of u per second, "
+        f"{100 * r.frac_at_bound:.0f} % of samples at the bound)"
+        for r in loud.itertuples()
+    ]
+    if not parts:
+        return ""
+    return " " + "; ".join(parts) + ": a relay, not a smooth response, is judged here."
+
+
+def _selected(claim: Claim, metrics: pd.DataFrame) -> pd.DataFrame:
+    """The metrics rows any of the claim's selections picks (run-level conditions only)."""
+    picked = np.zeros(len(metrics), dtype=bool)
+    for _, sel in claim.selections():
+        mask = np.ones(len(metrics), dtype=bool)
+        try:
+            for column, cond in sel.where.items():
+                if column != "k":
+                    mask &= condition_mask(metrics, column, cond)
+        except SelectionError:
+            continue
+        picked |= mask
+    return metrics.loc[picked]
+
+
+def horizon_note(claim: Claim, metrics: pd.DataFrame) -> str:
+    """A sentence naming the selected runs judged on the longer decision horizon (claims
+    reading a ``decided_*`` column), or empty."""
+    reads = {sel.column for _, sel in claim.selections()}
+    if not any(str(c).startswith("decided_") for c in reads):
+        return ""
+    if "horizon_extended" not in metrics.columns:
+        return ""
+    picked = _selected(claim, metrics)
+    longer = picked[picked["horizon_extended"].astype(str) == "True"]
+    if longer.empty:
+        return " Every selected run decided within its N samples."
+    names = ", ".join(
+        f"{r.controller}" + (f" q21 = {r.q21:g}" if "q21" in longer and r.q21 == r.q21 else "")
+        + f" ({r.decided_outcome} on {r.decided_horizon_s:g} s)"
+        for r in longer.itertuples()
+    )  # fmt: skip
+    return (
+        f" {len(longer)} of the {len(picked)} selected runs did not decide within their N "
+        f"samples and were judged on a longer horizon: {names}."
+    )
+
+
+def _row(
+    claim: Claim,
+    setup: str,
+    experiment: str,
+    value: Any,
+    verdict_: str,
+    reason: str,
+    margin_: float = math.nan,
+) -> dict[str, Any]:
     return {
         "claim_id": claim.id,
         "setup": setup,
@@ -257,36 +479,68 @@ def _row(claim: Claim, setup: str, experiment: str, value: Any, verdict_: str, r
         "measured": value,
         "verdict": verdict_,
         "reason": reason,
+        "margin": margin_,
+        "robustness": "",
+        "flipped_by": "",
+        "discriminating": "",
     }
 
 
+def judge(
+    claim: Claim, folder: Path, files: ResultFiles | None = None
+) -> tuple[Any, str, str, float]:
+    """``(measured, verdict, reason, margin)`` of a metrics or trajectories claim on one
+    experiment folder; premises first (``not applicable`` with their sentence)."""
+    files = files or ResultFiles()
+    path = folder / "metrics.csv"
+    try:
+        metrics = files.read(path) if files.has(path) else None
+        if metrics is not None:
+            failed = premise_failure(claim, metrics)
+            if failed is not None:
+                return None, "not applicable", failed, math.nan
+        value, n, n_fell = measured_value(claim, folder, files)
+    except SelectionError as exc:
+        return None, "not applicable", f"{str(exc)[:1].upper()}{str(exc)[1:]}.", math.nan
+    n_samples = None
+    if metrics is not None and "n_samples" in metrics.columns and len(metrics):
+        n_samples = int(pd.to_numeric(metrics["n_samples"], errors="coerce").max())
+    verdict_, reason = verdict(claim, value, n, n_fell, n_samples)
+    fell_decided = claim.fallen_runs == "fail" and n_fell > 0
+    m = math.nan if fell_decided or verdict_ == "not applicable" else margin(claim, value)
+    if metrics is not None and verdict_ != "not applicable":
+        reason += chattering_note(claim, metrics) + horizon_note(claim, metrics)
+    return value, verdict_, reason, m
+
+
 def evaluate_claim(
-    claim: Claim, specs: list[SpecInfo], results_root: Path
+    claim: Claim, specs: list[SpecInfo], results_root: Path, files: ResultFiles | None = None
 ) -> Iterator[dict[str, Any]]:
     """Rows of the claims table for one claim: one per (experiment, setup) it applies to."""
     results_root = Path(results_root)
+    files = files or ResultFiles()
     matched = matching_specs(claim, specs)
     if claim.source.kind in ("summary", "table"):
-        yield from _evaluate_analysis_claim(claim, matched, results_root)
+        yield from _evaluate_analysis_claim(claim, matched, results_root, files)
         return
     for setup in claim.setups:
         chosen = [s for s in matched if s.setup == setup]
         if not chosen:
             what = f"figure {'/'.join(claim.source.figure)}" if claim.source.figure else "it"
             yield _row(
-                claim, setup, "", None, "not applicable", f"no {setup} experiment matches {what}"
+                claim,
+                setup,
+                "",
+                None,
+                "not applicable",
+                f"No {setup} experiment matches {what}.",
             )
         for spec in chosen:
-            try:
-                value, n, n_fell = measured_value(claim, results_root / spec.stem)
-            except SelectionError as exc:
-                yield _row(claim, setup, spec.stem, None, "not applicable", str(exc))
-                continue
-            yield _row(claim, setup, spec.stem, value, *verdict(claim, value, n, n_fell))
+            yield _row(claim, setup, spec.stem, *judge(claim, results_root / spec.stem, files))
 
 
 def _evaluate_analysis_claim(
-    claim: Claim, matched: list[SpecInfo], results_root: Path
+    claim: Claim, matched: list[SpecInfo], results_root: Path, files: ResultFiles
 ) -> Iterator[dict[str, Any]]:
     src = claim.source
     if src.keys is not None:
@@ -301,7 +555,7 @@ def _evaluate_analysis_claim(
                 "",
                 None,
                 "not applicable",
-                f"no experiment runs analysis {src.analysis!r}",
+                f"No experiment runs the analysis {src.analysis!r}.",
             )
             continue
         for spec in matched:
@@ -311,17 +565,67 @@ def _evaluate_analysis_claim(
                 if src.kind == "summary":
                     value, n, n_fell = summary_value(key, folder), 1, 0
                 else:
-                    value, n, n_fell = measured_value(claim, folder)
+                    value, n, n_fell = measured_value(claim, folder, files)
+            except MissingColumn as exc:
+                # the table exists and lacks the column: a misspelling in the claims file,
+                # never a silent "not applicable"
+                table = folder / f"{src.table}.csv"
+                raise ClaimsError(
+                    f"claim {claim.id!r}: {unknown_column(exc.column, _header(table))} in {table}"
+                ) from None
             except SelectionError as exc:
-                yield _row(claim, setup, experiment, None, "not applicable", str(exc))
+                text = f"{str(exc)[:1].upper()}{str(exc)[1:]}."
+                yield _row(claim, setup, experiment, None, "not applicable", text)
                 continue
-            yield _row(claim, setup, experiment, value, *verdict(claim, value, n, n_fell))
+            verdict_, reason = verdict(claim, value, n, n_fell)
+            m = math.nan if verdict_ == "not applicable" else margin(claim, value)
+            yield _row(claim, setup, experiment, value, verdict_, reason, m)
 
 
-def evaluate(claims: ClaimsFile, specs: list[SpecInfo], results_root: Path) -> pd.DataFrame:
-    """The claims table (columns :data:`COLUMNS`), in claims-file order."""
-    rows = [row for claim in claims.claims for row in evaluate_claim(claim, specs, results_root)]
-    return pd.DataFrame(rows, columns=COLUMNS)
+def discriminating(df: pd.DataFrame) -> pd.Series:
+    """Per row: whether its claim's verdict differs between the experiments where it
+    applies (False for one verdict everywhere, or a claim applying once)."""
+    applicable = df[df["verdict"] != "not applicable"]
+    kinds = applicable.groupby("claim_id")["verdict"].nunique()
+    return df["claim_id"].map(lambda c: bool(kinds.get(c, 0) > 1))
+
+
+def evaluate(
+    claims: ClaimsFile,
+    specs: list[SpecInfo],
+    results_root: Path,
+    files: ResultFiles | None = None,
+) -> pd.DataFrame:
+    """The claims table (columns :data:`COLUMNS`), in claims-file order.
+
+    ``files`` serves the result tables (default: read from ``results_root``, once each).
+    """
+    files = files or ResultFiles()
+    rows = [
+        row for claim in claims.claims for row in evaluate_claim(claim, specs, results_root, files)
+    ]
+    df = pd.DataFrame(rows, columns=COLUMNS)
+    df["discriminating"] = discriminating(df) if len(df) else pd.Series(dtype=bool)
+    perturbed = _perturbed_table(specs, Path(results_root))
+    if perturbed is not None and len(df):
+        from rwp.claims.robustness import robustness_columns
+
+        order = list(dict.fromkeys(perturbed["perturbation"]))
+        marks = robustness_columns(df.fillna({"experiment": ""}), perturbed, order)
+        df["robustness"] = marks["robustness"]
+        df["flipped_by"] = marks["flipped_by"]
+    return df
+
+
+def _perturbed_table(specs: list[SpecInfo], results_root: Path) -> pd.DataFrame | None:
+    """The verdicts under perturbation (``rwp.claims.robustness``), where that analysis ran."""
+    from rwp.claims.robustness import ANALYSIS, TABLE
+
+    for spec in specs:
+        path = results_root / spec.stem / f"{TABLE}.csv"
+        if spec.kind == "analysis" and spec.analysis == ANALYSIS and path.is_file():
+            return pd.read_csv(path, dtype=str, keep_default_na=False)
+    return None
 
 
 # ----------------------------------------------------------------------------- writing
@@ -329,8 +633,10 @@ def evaluate(claims: ClaimsFile, specs: list[SpecInfo], results_root: Path) -> p
 
 def to_csv_text(df: pd.DataFrame) -> str:
     """The claims table as CSV text, values formatted by :func:`format_value`."""
-    out = df[COLUMNS].copy()
+    out = df.reindex(columns=COLUMNS).copy()
     out["measured"] = [format_value(v) for v in df["measured"]]
+    out["margin"] = [format_value(v) for v in out["margin"]]
+    out = out.fillna({c: "" for c in ("robustness", "flipped_by", "discriminating")})
     return out.to_csv(index=False, lineterminator="\n")
 
 
@@ -371,6 +677,15 @@ def check(
     claims = load_claims(Path(claims_path) if claims_path else experiments_dir / CLAIMS_FILE)
     df = evaluate(claims, discover_specs(experiments_dir), Path(results_root))
     write_atomic(to_csv_text(df), Path(results_root) / "claims.csv")
+    register_path = experiments_dir / "deviations.yaml"
+    if register_path.is_file():  # the register's measured values, read from the results
+        from rwp.claims.deviations import MEASURED_FILE, load_deviations, measured_table
+
+        table = measured_table(load_deviations(register_path), results_root)
+        table["value"] = [format_value(v) for v in table["value"]]
+        write_atomic(
+            table.to_csv(index=False, lineterminator="\n"), Path(results_root) / MEASURED_FILE
+        )
     return df
 
 
@@ -382,9 +697,13 @@ def write_golden(df: pd.DataFrame, path: Path | str) -> None:
 def read_claims_csv(path: Path | str) -> pd.DataFrame:
     """Read a claims table (or golden file); ``measured`` back to float, bool or None."""
     df = pd.read_csv(path, dtype=str, keep_default_na=False)
-    missing = [c for c in COLUMNS if c not in df.columns]
+    missing = [c for c in BASE_COLUMNS if c not in df.columns]
     if missing:
         raise ClaimsError(f"{path}: missing column(s) {missing}")
+    for column in COLUMNS:
+        if column not in df.columns:
+            df[column] = ""
+    df["margin"] = [float(t) if t else math.nan for t in df["margin"]]
 
     def parse(text: str) -> Any:
         if text in ("True", "False"):
