@@ -4,7 +4,7 @@ title: "Region of attraction under input saturation"
 description: >
   For each controller (IOC eq. (33) with the paper's gains q21 = 32e6, q22 = 12e5;
   Lyapunov eq. (34) and IDA-PBC eq. (35), each with the ref. [8] scaling 1/b and the
-  printed scaling 1/(Ts b); the LQR baseline) and each bound U on |u|, a grid of initial
+  printed scaling 1/(Ts b); the LQR baseline, its weights by Bryson's rule) and each bound U on |u|, a grid of initial
   states (x1(0), x2(0)) is simulated on the discrete model eq. (4) and classified as
   stabilised (never diverged; from some sample to the end of the run, for at least hold_s,
   |x1| <= x1_tol_rad and |x2| <= x2_tol_rad_s) or not. This tests the "global asymptotic
@@ -15,11 +15,11 @@ description: >
   x2: {min: -20.0, max: 20.0, num: 81}} with n_samples: 4000
   (about 60 times the default cost; run it with --executor dask).
   Runs use the compiled batch simulator (rwp.fast.simulate_fast, equal to rwp.simulate to
-  rounding). With the printed scaling 1/(Ts b) and U = 85 the saturated loop switches
-  between the bounds and the classification of single states is sensitive to rounding in
-  the law (the numpy simulator, which evaluates the law in its printed form, classifies
-  about 30 % of the states of those two maps differently); it does not depend on the
-  chunking, the executor or the symmetry shortcut, which are exact.
+  rounding). x1 is tested wrapped to [-pi, pi) (rule.wrap_x1): a bar that goes over the top
+  and ends upright at 2 pi n is upright. Every state is also run from four initial states
+  perturbed by 1e-12 relative (sensitivity_rel); a state whose runs disagree is reported
+  as "sensitive" (its class hangs on rounding: chattering or saturation-held loops, e.g.
+  the printed scaling 1/(Ts b) at U = 85), so no class depends on the simulator backend.
 depends_on: []
 config:
   controllers:
@@ -29,13 +29,15 @@ config:
     - {label: IDA-PBC (ref8), law: idapbc, params: {j1: -1.0, alpha: 3500.0, r2: 135.0}, options: {scaling: ref8}}
     - {label: IDA-PBC (printed), law: idapbc, params: {j1: -1.0, alpha: 3500.0, r2: 135.0}, options: {scaling: printed}}
     - {label: LQR, law: lqr, params: {q1: 1.0e+4, q2: 1.0e+2, r: 1.0}}
+  lqr_weights: {x1_max_rad: 0.1, x2_max_rad_s: 1.0, u_max: 10.0}   # Bryson's rule for the LQR
   u_bounds: [10.0, 20.0, 50.0, 85.0, null]
   grid:
     x1: {min: -3.141592653589793, max: 3.141592653589793, num: 21}
     x2: {min: -20.0, max: 20.0, num: 15}
   n_samples: 2000
   plant: {a: 78.4, b: 1.08, c: 198.0, Ts: 1.0e-3}
-  rule: {x1_tol_rad: 0.0175, x2_tol_rad_s: 0.1, hold_s: 0.1}
+  rule: {x1_tol_rad: 0.0175, x2_tol_rad_s: 0.1, hold_s: 0.1, wrap_x1: true}
+  sensitivity_rel: 1.0e-12    # four perturbed runs per state find the sensitive ones
   symmetric: true
   horizon_checkpoints_s: [0.5, 1.0, 1.5]
   chunk_size: 1024
