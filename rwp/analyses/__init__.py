@@ -8,6 +8,7 @@ from rwp.analyses.registry import AnalysisContext, AnalysisDef, AnalysisOutput, 
 #: analyses are added one by one.
 _MODULES = (
     "ts_study", "theory_checks", "search", "roa", "gains", "robustness", "verdict_robustness",
+    "limits",
 )  # fmt: skip
 
 for _name in _MODULES:
