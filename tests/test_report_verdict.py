@@ -237,6 +237,10 @@ LIMITS = {
     "printed_upright_by_admissible_controller": True,
     "printed_swing_settling_s": 1.351,
     "printed_swing_peak_wheel_speed_rpm": 41234.5,
+    "printed_optimal_max_abs_x1_deg": 295.6,
+    "roa_u_bound": 10.0,
+    "roa_possible_fraction_lower": 0.9047619,
+    "roa_paper_law_fraction": 0.009523809524,
 }
 
 
@@ -270,9 +274,12 @@ def test_the_search_region_and_the_limits_line_are_read_and_traced(tree, tmp_pat
         "and leaves the wheel at 3.605e+04 rpm" in fig3.reproduces
     )
     line = limits_line(copy)
-    assert line is not None and line.verdict == "can be done"
+    assert line is not None and line.verdict == "possible only by a swing-up"
     assert "fig3_x0_7p6deg: 0.331 s; the paper's IOC takes 0.468 s (1.414 times" in line.cause
     assert "beyond the holding limit 7.918°" in line.reproduces
+    assert "at |u| ≤ 10, at least a fraction 0.9048 can be brought upright" in line.cause
+    assert "the paper's law brings 0.009524" in line.cause
+    assert "(through the hanging position, |x₁| up to 295.6°)" in line.reproduces
     assert "settles in 1.351 s with the wheel peaking at 4.123e+04 rpm" in line.reproduces
     names = ("fig3_x0_7p6deg",)
     for fact in line.facts:
@@ -281,9 +288,9 @@ def test_the_search_region_and_the_limits_line_are_read_and_traced(tree, tmp_pat
     assert _check_traced(copy) > 0
     md = render_report(copy, experiments)[0].read_text()
     box = md.split("\n\n")[2]
-    assert "| **Physical limits (beyond the paper)** | **can be done** |" in box
+    assert "| **Physical limits (beyond the paper)** | **possible only by a swing-up** |" in box
     section = md[md.index("## Physical limits") :]
-    assert "| fig3_x0_7p6deg | 10 | 0.331 | 1.414 | 1.4 | — |" in section
+    assert "| fig3_x0_7p6deg | 10 | 0.331 | 1.414 | 1.4 | did not settle |" in section
 
 
 def test_no_limits_files_no_limits_line(tree):

@@ -17,7 +17,7 @@ import pandas as pd
 
 from rwp.report.document import Block, Fields, Heading, Image, Links, Paragraph, Table, slug
 from rwp.report.figures import Comparison, RenderedComparison
-from rwp.report.formatting import MISSING, format_value, frame_table
+from rwp.report.formatting import DID_NOT_SETTLE, MISSING, format_value, frame_table
 from rwp.report.results import Experiment, ReportInputError, read_csv, read_json
 
 PAPER = (
@@ -969,7 +969,10 @@ def limits_section(inputs: Inputs) -> list[Block]:
             for law in laws:
                 vals = mine.loc[mine["controller"].astype(str) == law, "ratio_to_band_limit"]
                 finite = pd.to_numeric(vals, errors="coerce").dropna()
-                cells.append(format_value(float(finite.min())) if len(finite) else MISSING)
+                if len(finite):
+                    cells.append(format_value(float(finite.min())))
+                else:  # no run of the law here (blank), or none that settled
+                    cells.append(DID_NOT_SETTLE if len(vals) else "")
             rows.append(
                 (
                     str(rec.experiment),
@@ -984,7 +987,7 @@ def limits_section(inputs: Inputs) -> list[Block]:
                 tuple(rows)[: MAX_COLUMNS * 3],
                 caption="Time-optimal entry into the settling band (limits/limits.csv) and each "
                 "law's settling time as a multiple of it (limits/ratios.csv; the best run of a "
-                "law where it has several; — did not settle).",
+                "law where it has several; blank: the law is not run in that setup).",
             )
         )
     exp = next((e for e in inputs.experiments if e.name == "limits"), None)

@@ -449,14 +449,16 @@ def verdict_lines(
 
 LIMITS = "limits/summary.json"
 LIMITS_RESULT = Published("limits", "Physical limits (beyond the paper)", ())
-#: Verdict words of the limits line: the printed start can or cannot be made to work.
-CAN_BE_DONE, CANNOT_BE_HELD = "can be done", "cannot be done"
+#: Verdict words of the limits line: the printed start is possible only by a swing-up (a
+#: time-optimal manoeuvre was found) or not at all (none found up to the horizon).
+SWING_UP_ONLY, NOT_POSSIBLE = "possible only by a swing-up", "not possible"
 
 
 def limits_line(results_root: Path) -> VerdictLine | None:
     """The line on the physical limits, from ``results/limits/summary.json`` (the limits
-    analysis): the fastest possible settling against the paper's law, and whether the
-    printed start (76°, |u| ≤ 10) can be made upright, and with what. None without it."""
+    analysis): the fastest possible settling against the paper's law, the states that can be
+    brought upright against those the paper's law brings, and whether the printed start
+    (76°, |u| ≤ 10) can be made upright, and with what. None without that file."""
     read = Reader(results_root, None)
     src = LIMITS
     if read.value(src) is None:
@@ -473,10 +475,18 @@ def limits_line(results_root: Path) -> VerdictLine | None:
             text += f"; the paper's {law} takes {settle} s"
             text += f" ({ratio} times the limit)" if ratio is not None else ""
         cause.append(text)
+    lower = read.json(src, "roa_possible_fraction_lower")
+    paper = read.json(src, "roa_paper_law_fraction")
+    roa_bound = read.json(src, "roa_u_bound")
+    if lower is not None and paper is not None:
+        at = f" at |u| ≤ {roa_bound}" if roa_bound is not None else ""
+        cause.append(
+            f"of the region-of-attraction grid{at}, at least a fraction {lower} can be brought "
+            f"upright, the paper's law brings {paper}"
+        )
     x0 = read.json(src, "printed_x1_0_deg")
     bound = read.json(src, "printed_u_bound")
     hold = read.json(src, "printed_holding_limit_deg")
-    upright = read.value(src, "printed_upright_by_admissible_controller")
     parts = []
     if x0 is not None and bound is not None:
         head = f"x₁(0) = {x0}° with |u| ≤ {bound}"
@@ -485,7 +495,11 @@ def limits_line(results_root: Path) -> VerdictLine | None:
         parts.append(head)
     best = read.json(src, "printed_band_limit_s")
     if best is not None:
-        parts.append(f"a minimum-time swing-up enters the band in {best} s")
+        text = f"a minimum-time swing-up enters the band in {best} s"
+        swing_deg = read.json(src, "printed_optimal_max_abs_x1_deg")
+        text += f" (through the hanging position, |x₁| up to {swing_deg}°)" if swing_deg else ""
+        parts.append(text)
+    upright = read.value(src, "printed_upright_by_admissible_controller")
     if upright:
         swing = read.json(src, "printed_swing_settling_s")
         rpm = read.json(src, "printed_swing_peak_wheel_speed_rpm")
@@ -494,10 +508,10 @@ def limits_line(results_root: Path) -> VerdictLine | None:
         text += f" with the wheel peaking at {rpm} rpm" if rpm is not None else ""
         parts.append(text)
     elif upright is not None:
-        parts.append("no admissible feedback law brought it upright in the run")
+        parts.append("the swing-up feedback law tried did not settle in its run")
     if not cause and not parts:
         return None
-    verdict = CAN_BE_DONE if upright else CANNOT_BE_HELD
+    verdict = SWING_UP_ONLY if best is not None or upright else NOT_POSSIBLE
     return VerdictLine(
         LIMITS_RESULT,
         verdict,
