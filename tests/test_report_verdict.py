@@ -270,8 +270,8 @@ def test_the_search_region_and_the_limits_line_are_read_and_traced(tree, tmp_pat
     fig3 = next(ln for ln in _lines(copy) if ln.result.key == "fig3")
     assert (
         "search region, found after the fact: 72 grid points reproduce 8 of 9 observables, "
-        "x₁(0) 70–80°, |u| ≤ 80–90; its best setup drives |u| up to 85 against the printed 10 "
-        "and leaves the wheel at 3.605e+04 rpm" in fig3.reproduces
+        "x₁(0) 70–80°, |u| ≤ 80–90; the best setup for both figures drives |u| up to 85 "
+        "(printed: 10) and leaves the wheel at 3.605e+04 rpm" in fig3.reproduces
     )
     line = limits_line(copy)
     assert line is not None and line.verdict == "possible only by a swing-up"

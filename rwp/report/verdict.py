@@ -357,7 +357,7 @@ def _search_region(read: Reader, figure: str) -> str:
         bound = read.json(src, "region", "plausibility", "printed_bound")
         rpm = read.json(src, "region", "plausibility", "max_abs_final_wheel_speed_rpm")
         if peak is not None and bound is not None:
-            extra = f"; its best setup drives |u| up to {peak} against the printed {bound}"
+            extra = f"; the best setup for both figures drives |u| up to {peak} (printed: {bound})"
             if rpm is not None:
                 extra += f" and leaves the wheel at {rpm} rpm"
             text += extra
