@@ -360,3 +360,12 @@ def test_the_report_writes_nothing_into_experiment_folders(tmp_path_factory, tmp
     assert {f: sorted(p.name for p in f.iterdir()) for f in folders} == before
     top = sorted(p.name for p in results.iterdir() if p.is_file())
     assert top == ["REPORT.md", "claims.csv", "claims.md", "provenance.md", "report.html"]
+
+
+def test_only_the_named_experiments_are_reported(tmp_path_factory, tmp_path):
+    results, experiments = copy_of_tree(tmp_path_factory, tmp_path)
+    names = ("fig3_as_printed", "fig3_reconstructed", "ts_study")
+    md = render_report(results, experiments, names=names)[0].read_text()
+    assert "figures/fig2_as_printed.md" not in md and "figures/fig3_as_printed.md" in md
+    assert not (results / "figures" / "fig2_comparison.png").exists()
+    assert (results / "figures" / "key_fig3.png").is_file()

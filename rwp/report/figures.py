@@ -23,7 +23,7 @@ import numbers
 import os
 import tempfile
 import textwrap
-from collections.abc import Sequence
+from collections.abc import Collection, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -838,25 +838,34 @@ NOT_INPUTS = ("run.log",)
 
 
 def comparison(
-    results_root: Path, kind: str, experiments_dir: Path | None = None
+    results_root: Path,
+    kind: str,
+    experiments_dir: Path | None = None,
+    names: Collection[str] | None = None,
 ) -> Comparison | None:
     """The figure of ``kind`` (:data:`COMPARISON_KINDS`): the key figure
     (:func:`key_comparison`) or the side-by-side figure of ``fig2``/``fig3`` across all
     experiments with that figure kind.
 
     Experiments come in the report's order (as printed, readings, reconstructed; then by
-    name); experiments without trajectories are left out. None if none is left.
+    name); experiments without trajectories are left out. None if none is left. ``names``:
+    only those experiments (the replication's), where given.
     """
     if kind == "key":
-        return key_comparison(results_root, experiments_dir)
-    experiments = [e for e in load_experiments(Path(results_root)) if e.kind == "simulation"]
+        return key_comparison(results_root, experiments_dir, names)
+    found = load_experiments(Path(results_root), names)
+    experiments = [e for e in found if e.kind == "simulation"]
     chosen = [e for e in experiments if e.figure_kind() == kind]
     return _comparison(kind, chosen, experiments_dir)
 
 
-def comparisons(results_root: Path, experiments_dir: Path | None = None) -> list[Comparison]:
+def comparisons(
+    results_root: Path,
+    experiments_dir: Path | None = None,
+    names: Collection[str] | None = None,
+) -> list[Comparison]:
     """Every figure of :data:`COMPARISON_KINDS` that can be drawn (see :func:`comparison`)."""
-    out = [comparison(results_root, kind, experiments_dir) for kind in COMPARISON_KINDS]
+    out = [comparison(results_root, kind, experiments_dir, names) for kind in COMPARISON_KINDS]
     return [c for c in out if c is not None]
 
 
@@ -874,7 +883,11 @@ class RenderedComparison:
 
 
 def comparison_digest(
-    results_root: Path, kind: str, experiments_dir: Path | None, formats: Sequence[str]
+    results_root: Path,
+    kind: str,
+    experiments_dir: Path | None,
+    formats: Sequence[str],
+    names: Collection[str] | None = None,
 ) -> str:
     """SHA-256 of everything the figure of ``kind`` is drawn from: this module's source, the
     matplotlib version, the formats, and every data file (not figures) of the experiments it
@@ -885,8 +898,9 @@ def comparison_digest(
     digest = hashlib.sha256()
     digest.update(Path(__file__).read_bytes())
     digest.update(f"{mpl.__version__}|{','.join(formats)}|{kind}".encode())
+    digest.update(repr(None if names is None else sorted(names)).encode())
     shown = "fig3" if kind == "key" else kind
-    for exp in load_experiments(root):
+    for exp in load_experiments(root, names):
         if exp.kind != "simulation" or exp.figure_kind() != shown:
             continue
         for path in sorted(p for p in exp.path.iterdir() if p.is_file()):
@@ -909,7 +923,11 @@ def cache_record_path(results_root: Path, key: str) -> Path:
 
 
 def cached_comparison(
-    results_root: Path, kind: str, experiments_dir: Path | None, formats: Sequence[str]
+    results_root: Path,
+    kind: str,
+    experiments_dir: Path | None,
+    formats: Sequence[str],
+    names: Collection[str] | None = None,
 ) -> RenderedComparison | None:
     """The figure of ``kind`` as rendered earlier, if its inputs are unchanged (its cache
     record holds the same :func:`comparison_digest` and every file is there); else None."""
@@ -923,7 +941,7 @@ def cached_comparison(
         record = json.loads(record_path.read_text(encoding="utf-8"))
     except ValueError:
         return None
-    digest = comparison_digest(results_root, kind, experiments_dir, formats)
+    digest = comparison_digest(results_root, kind, experiments_dir, formats, names)
     files = {fmt: Path(results_root) / "figures" / f"{key}.{fmt}" for fmt in formats}
     if record.get("digest") != digest or not all(p.is_file() for p in files.values()):
         return None
@@ -955,6 +973,7 @@ def rendered_comparison(
     kind: str,
     experiments_dir: Path | None = None,
     formats: Sequence[str] = ("png",),
+    names: Collection[str] | None = None,
 ) -> RenderedComparison | None:
     """The figure of ``kind`` rendered to ``formats`` (None if not drawable); taken from the
     cache (:func:`cached_comparison`) when its inputs are unchanged, so a cached reproduce
@@ -963,11 +982,11 @@ def rendered_comparison(
     A module-level function of picklable arguments, so worker processes can render the
     figures at the same time.
     """
-    cached = cached_comparison(results_root, kind, experiments_dir, formats)
+    cached = cached_comparison(results_root, kind, experiments_dir, formats, names)
     if cached is not None:
         return cached
-    digest = comparison_digest(results_root, kind, experiments_dir, formats)
-    comp = comparison(results_root, kind, experiments_dir)
+    digest = comparison_digest(results_root, kind, experiments_dir, formats, names)
+    comp = comparison(results_root, kind, experiments_dir, names)
     if comp is None:
         return None
     return RenderedComparison(
@@ -1221,7 +1240,11 @@ def _key_panel(
     )
 
 
-def key_comparison(results_root: Path, experiments_dir: Path | None = None) -> Comparison | None:
+def key_comparison(
+    results_root: Path,
+    experiments_dir: Path | None = None,
+    names: Collection[str] | None = None,
+) -> Comparison | None:
     """The key figure: Fig. 3 as printed beside the best reconstruction
     (:func:`best_reconstruction`), x1 against time with the published settling times
     (:func:`published_times`) as vertical lines and the settling band shaded. None without
@@ -1229,7 +1252,7 @@ def key_comparison(results_root: Path, experiments_dir: Path | None = None) -> C
     root = Path(results_root)
     fig3 = [
         e
-        for e in load_experiments(root)
+        for e in load_experiments(root, names)
         if e.kind == "simulation" and e.figure_kind() == "fig3" and e.trajectories_path()
     ]
     printed = next((e for e in fig3 if e.setup == "as_printed"), None)

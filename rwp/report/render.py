@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import concurrent.futures
 import multiprocessing
-from collections.abc import Sequence
+from collections.abc import Collection, Sequence
 from pathlib import Path
 
 from rwp.report.document import Image
@@ -69,14 +69,16 @@ class PendingComparisons:
         jobs: int = 1,
         experiments_dir: Path | None = None,
         formats: Sequence[str] = ("png",),
+        names: Collection[str] | None = None,
     ) -> None:
         self._root = Path(results_root)
+        self._names = None if names is None else tuple(names)
         self._experiments = Path(experiments_dir) if experiments_dir is not None else None
         self._formats = tuple(formats)
         self._pool: concurrent.futures.ProcessPoolExecutor | None = None
         self._futures: dict[str, concurrent.futures.Future[RenderedComparison | None]] = {}
         self._cached = {
-            kind: cached_comparison(self._root, kind, self._experiments, self._formats)
+            kind: cached_comparison(self._root, kind, self._experiments, self._formats, self._names)
             for kind in COMPARISON_KINDS
         }
         missing = [kind for kind in COMPARISON_KINDS if self._cached[kind] is None]
@@ -90,7 +92,12 @@ class PendingComparisons:
                 )
                 self._futures = {
                     kind: self._pool.submit(
-                        rendered_comparison, self._root, kind, self._experiments, self._formats
+                        rendered_comparison,
+                        self._root,
+                        kind,
+                        self._experiments,
+                        self._formats,
+                        self._names,
                     )
                     for kind in missing
                 }
@@ -105,7 +112,11 @@ class PendingComparisons:
             elif kind in self._futures:
                 done.append(self._futures[kind].result())
             else:
-                done.append(rendered_comparison(self._root, kind, self._experiments, self._formats))
+                done.append(
+                    rendered_comparison(
+                        self._root, kind, self._experiments, self._formats, self._names
+                    )
+                )
         return [c for c in done if c is not None]
 
     def close(self) -> None:
@@ -126,10 +137,13 @@ def start_comparisons(
     jobs: int = 1,
     experiments_dir: Path | None = None,
     formats: Sequence[str] = ("png",),
+    *,
+    names: Collection[str] | None = None,
 ) -> PendingComparisons:
     """Start rendering the report's figures of ``results_root`` (see
-    :class:`PendingComparisons`); ``formats`` adds ``svg`` where asked for."""
-    return PendingComparisons(results_root, jobs, experiments_dir, formats)
+    :class:`PendingComparisons`); ``formats`` adds ``svg`` where asked for; ``names``: of
+    those experiments only, where given."""
+    return PendingComparisons(results_root, jobs, experiments_dir, formats, names)
 
 
 def render_report(
@@ -138,6 +152,7 @@ def render_report(
     *,
     rendered: Sequence[RenderedComparison] | None = None,
     formats: Sequence[str] = ("png",),
+    names: Collection[str] | None = None,
 ) -> tuple[Path, Path]:
     """Render the report of the results tree ``results_root``.
 
@@ -155,6 +170,8 @@ def render_report(
         not given.
     formats : sequence of str
         Formats of the report's figures when rendered here: ``png``, and ``svg`` if asked.
+    names : collection of str, optional
+        Report only these experiments (e.g. the replication's); every one where not given.
 
     Returns
     -------
@@ -169,12 +186,13 @@ def render_report(
     root = Path(results_root)
     if not root.is_dir():
         raise ReportInputError(f"{root}: results folder not found")
-    experiments = tuple(load_experiments(root))  # every input read and checked first
+    experiments = tuple(load_experiments(root, names))  # every input read and checked first
     claims = load_claims(root)
     deviations = load_deviations(Path(experiments_dir))
     statements = load_claim_statements(Path(experiments_dir))
     if rendered is None:
-        rendered = start_comparisons(root, 1, Path(experiments_dir), formats).result()
+        pending = start_comparisons(root, 1, Path(experiments_dir), formats, names=names)
+        rendered = pending.result()
     inputs = Inputs(
         results_root=root,
         experiments=experiments,

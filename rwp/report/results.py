@@ -9,7 +9,7 @@ so the report can say "not available".
 from __future__ import annotations
 
 import json
-from collections.abc import Mapping
+from collections.abc import Collection, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -161,14 +161,17 @@ def setup_rank(setup: str) -> int:
     return SETUP_ORDER.index(setup) if setup in SETUP_ORDER else len(SETUP_ORDER)
 
 
-def load_experiments(results_root: Path) -> list[Experiment]:
-    """Every ``<results_root>/<name>/manifest.json``, simulations first, then analyses.
+def load_experiments(results_root: Path, names: Collection[str] | None = None) -> list[Experiment]:
+    """Every ``<results_root>/<name>/manifest.json``, simulations first, then analyses;
+    only the experiments ``names`` where given (the replication's, ``rwp.replication``).
 
     Within a kind, experiments are ordered by setup (:data:`SETUP_ORDER`), then by name.
     """
     results_root = Path(results_root)
     found = []
     for manifest_path in sorted(results_root.glob("*/manifest.json")):
+        if names is not None and manifest_path.parent.name not in names:
+            continue
         manifest = read_json(manifest_path)
         assert manifest is not None
         for key in MANIFEST_KEYS:
