@@ -188,20 +188,23 @@ def test_fragile_and_same_everywhere_claims_are_flagged(tree, tmp_path):
     copy = tmp_path / "results"
     shutil.copytree(results, copy)
     claims = pd.read_csv(copy / "claims.csv")
-    claims["robustness"] = ["fragile", "robust", ""]
-    claims["flipped_by"] = ["band 1 %", "", ""]
+    claims["robustness"] = ["robust", "fragile", ""]
+    claims["flipped_by"] = ["", "band 1 %", ""]
     claims["discriminating"] = [True, True, False]
     claims["margin"] = [float("nan"), 0.9, float("nan")]
     claims.to_csv(copy / "claims.csv", index=False)
     md = render_report(copy, experiments)[0].read_text()
     section = md[md.index("## Fig. 3") :]
     section = section[: section.index("\n## ")]
-    assert "| fig3_ioc_370ms | 370 ms | ✗ inf ⚠ | ✓ 0.371 |" in section
+    assert "| fig3_ioc_370ms | 370 ms | ✗ inf | ✓ 0.371 ⚠ |" in section
     assert "⚠ Fragile: 1 of 2 verdicts flip" in section
     lemma = md[md.index("## Lemma 1") :]
     assert "| q_printed_symmetric ° |" in lemma
     full = (copy / "claims.md").read_text()
     assert "| margin | robustness | flipped_by | reason |" in full
+    fig3 = next(ln for ln in _lines(copy) if ln.result.key == "fig3")
+    assert "fig3_reconstructed reproduces 1 of 1 claims, 1 of them fragile" in fig3.reproduces
+    assert _check_traced(copy) > 0
 
 
 REGION = {

@@ -327,7 +327,20 @@ def _score_text(read: Reader, result: Published, experiment: str) -> str:
     ids = sorted({str(c) for c in claims["claim_id"] if result.owns(str(c))})
     ok = read.count(CLAIMS_FILE, claim_id=ids, experiment=[experiment], verdict=[REPRODUCED])
     total = read.count(CLAIMS_FILE, claim_id=ids, experiment=[experiment])
-    return f"{experiment} reproduces {ok} of {total} claims"
+    text = f"{experiment} reproduces {ok} of {total} claims"
+    if "robustness" in claims.columns:
+        mine = claims[claims["claim_id"].astype(str).isin(ids)]
+        mine = mine[mine["experiment"].astype(str) == experiment]
+        if (mine["robustness"].astype(str) == "fragile").any():
+            fragile = read.count(
+                CLAIMS_FILE,
+                claim_id=ids,
+                experiment=[experiment],
+                verdict=[REPRODUCED],
+                robustness=["fragile"],
+            )
+            text += f", {fragile} of them fragile"
+    return text
 
 
 SEARCH = "search/summary.json"
