@@ -27,6 +27,9 @@ SETUP_ORDER = ("as_printed", "reading", "reconstructed")
 #: Figure kinds drawn in the paper's form (file stems of the per-experiment figures).
 PAPER_FIGURE_KINDS = ("fig2", "fig3")
 
+#: Names a simulation's trajectories file may have (Parquet, or CSV in older trees).
+TRAJECTORY_FILES = ("trajectories.parquet", "trajectories.csv")
+
 CLAIMS_COLUMNS = ("claim_id", "setup", "published", "measured", "verdict", "reason")
 MANIFEST_KEYS = ("name", "title", "kind")
 
@@ -114,6 +117,14 @@ class Experiment:
         except tables.ResultFileError as exc:
             raise ReportInputError(str(exc)) from None
 
+    def trajectories_path(self) -> Path | None:
+        """The trajectories file of the folder (``trajectories.parquet`` or ``.csv``), or
+        None; a cheap test, without reading it."""
+        for name in TRAJECTORY_FILES:
+            if (self.path / name).is_file():
+                return self.path / name
+        return None
+
     def provenance(self) -> dict[str, Any] | None:
         """``provenance.json`` as a dict, or None if absent."""
         return read_json(self.path / "provenance.json", required=False)
@@ -163,9 +174,7 @@ def setup_rank(setup: str) -> int:
     return SETUP_ORDER.index(setup) if setup in SETUP_ORDER else len(SETUP_ORDER)
 
 
-def load_experiments(
-    results_root: Path, names: Collection[str] | None = None
-) -> list[Experiment]:
+def load_experiments(results_root: Path, names: Collection[str] | None = None) -> list[Experiment]:
     """Every ``<results_root>/<name>/manifest.json``, simulations first, then analyses;
     only the experiments ``names`` where given (the replication's, ``rwp.replication``).
 

@@ -255,8 +255,14 @@ class FigureSpec(_Strict):
     title: OneLine = ""
 
 
-class OutputsSpec(_Strict):
-    """What to keep besides ``metrics.csv``."""
+class FigureOutputsSpec(_Strict):
+    """Figure formats: PNG always; ``svg: true`` also writes each figure as SVG."""
+
+    svg: Annotated[bool, Strict()] = False
+
+
+class OutputsSpec(FigureOutputsSpec):
+    """What to keep besides ``metrics.csv``, and the figure formats."""
 
     trajectories: Annotated[bool, Strict()] = True
 
@@ -469,6 +475,7 @@ class AnalysisSpec(_Strict):
     description: Text = ""
     depends_on: list[Stem] = Field(default_factory=list)
     config: dict[Name, Any] = Field(default_factory=dict)
+    outputs: FigureOutputsSpec = Field(default_factory=FigureOutputsSpec)
 
     @model_validator(mode="after")
     def _config_valid(self) -> AnalysisSpec:
