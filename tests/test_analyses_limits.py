@@ -6,6 +6,7 @@ import json
 import math
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import pytest
 import yaml
@@ -164,3 +165,21 @@ def test_roa_possible_on_a_small_grid(tmp_path):
     assert len({s["case"] for s in solves}) == 1  # one of the pair was solved
     assert summary["roa_possible_fraction_lower"] <= summary["roa_possible_fraction_upper"]
     assert summary["roa_paper_law_fraction"] == 0.5
+
+
+def test_a_swing_up_that_passes_the_horizontal_settles_by_the_band_alone():
+    """From 76 deg at |u| <= 10 the swing law falls past horizontal (summarise: fell, never
+    settled) and then stays upright: swing_settling measures that, on the wrapped angle."""
+    from rwp.analyses.limits import swing_settling
+    from rwp.metrics import summarise
+    from rwp.simulate import simulate
+
+    x0 = math.radians(76.0)
+    traj = simulate("swing_ioc", [x0, 0.0], 2500, u_bound=10.0)
+    assert bool(summarise(traj)["fell"][0])  # the regulation metrics call it fallen
+    k = swing_settling(traj, 0.02 * x0)
+    assert k is not None and 0 < k < 2500
+    wrapped = traj.x1[0] - 2 * math.pi * np.round(traj.x1[0] / (2 * math.pi))
+    assert np.all(np.abs(wrapped[k:]) <= 0.02 * x0)
+    assert np.abs(wrapped[k - 1]) > 0.02 * x0
+    assert swing_settling(traj, 0.0) is None  # a band it never stays in

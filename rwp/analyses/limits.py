@@ -96,7 +96,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from rwp import controllers
 from rwp.analyses.registry import AnalysisContext, AnalysisDef, AnalysisOutput, register
 from rwp.limits.timeopt import Case, Minimum, Solve, TimeOptimal
-from rwp.metrics import Band, summarise
+from rwp.metrics import Band, settling_index, summarise
 from rwp.model import Plant
 from rwp.simulate import Trajectories, simulate
 from rwp.spec.schema import ControllerSpec, PlantSpec
@@ -255,6 +255,18 @@ def _wrapped(traj: Trajectories) -> Trajectories:
     return replace(traj, x1=x1)
 
 
+def swing_settling(traj: Trajectories, width: float) -> int | None:
+    """The sample from which a swing-up run's wrapped angle stays within ``width`` (rad) of
+    upright to its end, or None if it never does (a diverged run's NaN counts as outside).
+
+    A swing-up passes the horizontal by design, so the regulation rule of
+    :func:`rwp.metrics.summarise` (a run whose bar fell never counts as settled) does not
+    apply to it; :func:`rwp.metrics.settling_index` on the wrapped angle is the measure.
+    """
+    idx = int(settling_index(_wrapped(traj).x1, np.array([width]))[0])
+    return idx if idx >= 0 else None
+
+
 def _solution_signals(s: Solve, case: Case, c: float) -> dict[str, NDArray]:
     assert s.x is not None and s.u is not None
     u = np.append(s.u, s.u[-1] if s.problem == "band" else 0.0)
@@ -403,9 +415,8 @@ def _printed(cfg: LimitsConfig, rows_solves: list, summary: dict, tables: dict, 
         plant=plant,
         u_bound=pc.u_bound,
     )
-    met = summarise(_wrapped(traj), band=band)
-    settled = bool(met["settled"][0])
-    swing_k = int(met["settling_samples"][0]) if settled else None
+    swing_k = swing_settling(traj, width)
+    settled = swing_k is not None
     # The time-optimal problem, started from the law's trajectory (its upright target).
     turns = float(np.round(traj.x1[0, -1] / (2 * np.pi))) if np.isfinite(traj.x1[0, -1]) else 0.0
     case = Case(pl.a, pl.b, pl.Ts, pc.u_bound, x0, target=2 * np.pi * turns, band=width)
