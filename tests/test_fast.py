@@ -341,20 +341,24 @@ def test_warm_compiles_the_kernels_the_simulators_call(monkeypatch):
     if not fast.HAVE_NUMBA:
         assert fast.warm() is False
         return
-    from rwp.sim import euler_numba, zoh_kernel
+    from rwp import controllers
+    from rwp.sim import per_law, zoh_kernel
 
     names = ("trajectories", "trajectories_serial", "metrics", "metrics_serial")
+    modules = {law: per_law.drivers(controllers.get(law)) for law in controllers.names()}
     called = set()
-    for module, name in [*((euler_numba, n) for n in names), (zoh_kernel, "zoh_dop853")]:
+    targets = [*((law, m, n) for law, m in modules.items() for n in names),
+               ("zoh", zoh_kernel, "zoh_dop853")]  # fmt: skip
+    for law, module, name in targets:
         kernel = getattr(module, name)
 
-        def spy(*args, _kernel=kernel, _name=name):
-            called.add(_name)
+        def spy(*args, _kernel=kernel, _key=(law, name)):
+            called.add(_key)
             return _kernel(*args)
 
         monkeypatch.setattr(module, name, spy)
     assert fast.warm() is True
-    assert called == {*names, "zoh_dop853"}
+    assert called == {(law, n) for law in modules for n in names} | {("zoh", "zoh_dop853")}
 
 
 @pytest.mark.parametrize("backend", BACKENDS)

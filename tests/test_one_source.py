@@ -150,3 +150,9 @@ def test_auto_backend_compiles_only_where_it_pays():
     sim.simulate(law, [[0.1, 0.0]], 100, backend="numba")
     assert sim.auto_backend(small, "trajectories") == "numba"  # compiled now: used
     assert sim.auto_backend(small, "metrics") == "numpy"  # that driver is not
+
+
+@pytest.mark.skipif(not HAVE_NUMBA, reason="numba not installed")
+def test_auto_backend_compiles_a_registered_law_at_any_size():
+    small = sim.prepare("ioc", [[0.1, 0.0]], 10)
+    assert sim.auto_backend(small, "trajectories") == "numba"  # cached on disk: no compile cost

@@ -9,8 +9,7 @@ once (:func:`rwp.sim.batch.prepare`) and dispatches through two registries, as
   ``rwp.reference.simulate_reference``) or ``"continuous"`` (the law evaluated continuously
   inside the ODE; ``rwp.reference.simulate_continuous_law``).
 - ``backend``: ``"numba"`` (compiled drivers), ``"numpy"`` (the same scalar equations on
-  arrays) or ``"auto"`` (numba where installed and the batch pays its compilation, see
-  :func:`auto_backend`).
+  arrays) or ``"auto"`` (numba where installed, see :func:`auto_backend`).
 - ``output``: ``"trajectories"`` (:class:`Trajectories`) or ``"metrics"`` (the columns of
   ``rwp.metrics.summarise``, one dict per settling band in ``bands``; on the Euler model
   these are streamed, without storing trajectories).
@@ -47,15 +46,16 @@ def resolve_backend(backend: str) -> str:
     return backend
 
 
-#: ``backend="auto"`` compiles for a law only from this many state-steps (runs x N) on: the
-#: compiled drivers take the law as an argument, which numba compiles once per process (about
-#: 1 s; its disk cache does not key on a function argument), while numpy does 2e6 state-steps
-#: in about that time. Once compiled in the process, ``auto`` uses them at any size.
+#: For a law outside the registry (whose drivers take it as an argument, which numba compiles
+#: once per process, about 1 s, and cannot cache on disk), ``backend="auto"`` compiles only
+#: from this many state-steps (runs x N) on, numpy's cost for about that time; once compiled
+#: in the process, ``auto`` uses them at any size.
 AUTO_COMPILE_ABOVE = 2_000_000
 
 
 def _compiled_for(batch: Batch, output: str) -> bool:
-    """Whether the driver this batch would use is compiled for its law in this process."""
+    """Whether the law-argument driver this batch would use is compiled for its law in this
+    process."""
     from rwp.sim import euler_numba as k
 
     serial = batch.n_runs * batch.n_samples < k.SERIAL_BELOW
@@ -70,10 +70,17 @@ def _compiled_for(batch: Batch, output: str) -> bool:
 
 def auto_backend(batch: Batch, output: str) -> str:
     """The backend ``"auto"`` chooses for an Euler-model batch (results are the same bit for
-    bit on either): numba where installed, for batches of at least
-    :data:`AUTO_COMPILE_ABOVE` state-steps or once compiled for the law; else numpy."""
+    bit on either): numba where installed, at any size for a registered law (its drivers are
+    loaded from numba's disk cache, see ``rwp.sim.per_law``; ``rwp warm`` fills it); for
+    another law, from :data:`AUTO_COMPILE_ABOVE` state-steps on or once compiled; else numpy."""
+    from types import ModuleType
+
+    from rwp.sim.per_law import drivers
+
     if not HAVE_NUMBA:
         return "numpy"
+    if isinstance(drivers(batch.law), ModuleType):
+        return "numba"
     if batch.n_runs * batch.n_samples >= AUTO_COMPILE_ABOVE or _compiled_for(batch, output):
         return "numba"
     return "numpy"
@@ -81,12 +88,14 @@ def auto_backend(batch: Batch, output: str) -> str:
 
 def _trajectories_numba(batch: Batch) -> dict[str, Any]:
     from rwp.sim import euler_numba as k
+    from rwp.sim.per_law import drivers
 
     n, N = batch.n_runs, batch.n_samples
     out: dict[str, Any] = {s: np.empty((n, N)) for s in ("x1", "x2", "u", "wheel_speed")}
     div_at = np.empty(n, dtype=np.int64)
-    kernel = k.trajectories_serial if n * N < k.SERIAL_BELOW else k.trajectories
-    kernel(batch.law.kernel, batch.x0, batch.P, batch.K, batch.threshold,
+    d = drivers(batch.law)
+    kernel = d.trajectories_serial if n * N < k.SERIAL_BELOW else d.trajectories
+    kernel(batch.x0, batch.P, batch.K, batch.threshold,
            out["x1"], out["x2"], out["u"], out["wheel_speed"], div_at)  # fmt: skip
     out["diverged_at"] = div_at
     return out

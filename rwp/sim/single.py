@@ -34,6 +34,19 @@ def _bound_kernel(law: Any) -> Any:
     return kernel
 
 
+def _kernel(definition: Any) -> Any:
+    """The single-thread trajectory driver of a law: its cached per-law specialisation
+    (``rwp.sim.per_law``), else :func:`_bound_kernel`."""
+    from types import ModuleType
+
+    from rwp.sim.per_law import drivers
+
+    d = drivers(definition)
+    if isinstance(d, ModuleType):
+        return d.trajectories_serial
+    return _bound_kernel(definition.kernel)
+
+
 class Runner:
     """A validated single-run simulator; see :func:`runner`."""
 
@@ -45,7 +58,7 @@ class Runner:
         self._params = params
         self._compiled = compiled
         if compiled:
-            self._kernel = _bound_kernel(batch.law.kernel)
+            self._kernel = _kernel(batch.law)
 
     def __call__(self, x1_0: float, x2_0: float = 0.0, **params: float) -> Trajectories:
         """The run from ``(x1_0, x2_0)``; keyword arguments change law parameters."""

@@ -84,13 +84,15 @@ def metrics_numba(batch: Batch, bands: Sequence[Band], x2_band: Band | None) -> 
     """On-the-fly accumulators of the compiled driver, finished with the formulas of
     ``rwp.metrics``; one simulation, one dict per x1 band."""
     from rwp.sim import euler_numba as k
+    from rwp.sim.per_law import drivers
 
     N, Ts = batch.n_samples, batch.Ts
     scale = np.abs(batch.x0[:, 0])
     W = np.ascontiguousarray(np.array([b.width(scale) for b in bands], dtype=float))
     mode2, value2 = _band_code(x2_band)
-    kernel = k.metrics_serial if batch.n_runs * N < k.SERIAL_BELOW else k.metrics
-    f, i, lasts = kernel(batch.law.kernel, batch.x0, batch.P, batch.K, W.reshape(len(bands), -1),
+    d = drivers(batch.law)
+    kernel = d.metrics_serial if batch.n_runs * N < k.SERIAL_BELOW else d.metrics
+    f, i, lasts = kernel(batch.x0, batch.P, batch.K, W.reshape(len(bands), -1),
                          batch.threshold, N, mode2, value2, FELL_LIMIT, AT_BOUND_RTOL)  # fmt: skip
     past = np.maximum(f[k.F_PAST], 0.0)
     with np.errstate(invalid="ignore"):
