@@ -117,7 +117,11 @@ def _run_metrics(law, i, x0, P, K, W, thr, N, x2_mode, limit, rtol, buf, lx, fou
     if not alive:
         diverged_at, first_nan = 0, 1
     for k in range(N):
-        u = saturate(law(xa, xb, p), ub) if alive else np.nan
+        # The law before any branch: its block dominates the Euler step, so the compiler
+        # computes sin(x1) once for both (under `if alive:` it was computed twice).
+        u = saturate(law(xa, xb, p), ub)
+        if not alive:
+            u = np.nan
         ax1 = abs(xa)
         if not (ax1 <= wd):
             last1 = k
