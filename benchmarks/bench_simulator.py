@@ -94,7 +94,7 @@ def compile_times() -> dict:
     out = {}
     with tempfile.TemporaryDirectory() as cache:
         for label in ("empty_cache", "warm_cache"):
-            env = dict(os.environ, NUMBA_CACHE_DIR=cache)
+            env = dict(os.environ, NUMBA_CACHE_DIR=cache, RWP_CACHE_DIR=cache)
             res = subprocess.run(
                 [sys.executable, "-c", code],
                 capture_output=True,
@@ -204,12 +204,17 @@ def latency() -> dict:
         ),  # fmt: skip
         200,
     )
+    from rwp.sim.per_law import drivers
+
+    per_law = drivers(b.law).trajectories_serial
+    kern_law = _best(lambda: per_law(b.x0, b.P, b.K, b.threshold, *out, div), 200)
     return {
         "sim.runner(...)(x1_0)_s": one,
         "sim.runner(...)(x1_0, q21=...)_s": one_q,
         "simulate_fast_s": full,
         "simulate_metrics_s": met,
-        "kernel_only_s": kern,
+        "kernel_only_s (law as argument)": kern,
+        "kernel_only_s (per-law driver)": kern_law,
     }
 
 
@@ -227,34 +232,42 @@ def _baseline_constants(old, x0: np.ndarray, width: np.ndarray) -> np.ndarray:
 
 def side_by_side(path: Path) -> list[dict]:
     """The baseline compiled kernels (``path``: a copy of the previous ``fast_kernels.py``)
-    against the current drivers in this process, alternating repeats, same workload."""
+    against the current drivers in this process, alternating repeats, same workload: the
+    per-law drivers ``simulate`` calls (``current``) and the law-argument drivers of
+    ``rwp.sim.euler_numba`` (``argument``)."""
     import importlib.util
 
     from rwp import sim
     from rwp.sim import euler_numba as new
+    from rwp.sim.per_law import drivers
 
     spec = importlib.util.spec_from_file_location("baseline_kernels", path)
     old = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = old  # numba's disk cache re-imports the module by name
     spec.loader.exec_module(old)
     rows = []
-    for n, repeats in ((1, 200), (1_000, 5), (100_000, 2)):
+    for n, repeats in ((1, 200), (1_000, 5), (20_000, 2), (100_000, 2)):
         x0 = _x0(n)
         b = sim.prepare("ioc", x0, N_STEPS, u_bound=U_BOUND)
         W = np.ascontiguousarray(0.02 * np.abs(x0[:, 0])[None])
         P = _baseline_constants(old, x0, W[0].copy())
         par = n * N_STEPS >= new.SERIAL_BELOW
         f_old = old.metrics_kernel if par else old.metrics_kernel_serial
-        f_new = new.metrics if par else new.metrics_serial
-        args_new = (b.law.kernel, b.x0, b.P, b.K, W, b.threshold, N_STEPS, 1, 0.02, np.pi / 2,
-                    1e-9)  # fmt: skip
+        d = drivers(b.law)
+        f_new = d.metrics if par else d.metrics_serial
+        f_arg = new.metrics if par else new.metrics_serial
+        args_new = (b.x0, b.P, b.K, W, b.threshold, N_STEPS, 1, 0.02, np.pi / 2, 1e-9)
+        args_arg = (b.law.kernel, *args_new)
         args_old = (x0, P, np.zeros((0, n)), b.threshold, N_STEPS, 1, 0.02, np.pi / 2, 1e-9)
-        f_old(*args_old), f_new(*args_new)
-        t_old, t_new = [], []
+        f_old(*args_old), f_new(*args_new), f_arg(*args_arg)
+        t_old, t_new, t_arg = [], [], []
         for _ in range(3):
             t_old.append(_best(lambda f=f_old, a=args_old: f(*a), repeats))
             t_new.append(_best(lambda f=f_new, a=args_new: f(*a), repeats))
+            t_arg.append(_best(lambda f=f_arg, a=args_arg: f(*a), repeats))
         rows.append({"runs": n, "kernel": "metrics", "baseline_s": min(t_old),
-                     "current_s": min(t_new), "load": os.getloadavg()[0]})  # fmt: skip
+                     "current_s": min(t_new), "argument_s": min(t_arg),
+                     "load": os.getloadavg()[0]})  # fmt: skip
     return rows
 
 
@@ -384,12 +397,14 @@ def report(results: dict) -> str:
     lines.append(f"- target <= {TARGET_LATENCY_S * 1e6:.0f} us for one run (sim.runner): {verdict}")
     if results.get("side_by_side"):
         lines += ["", "## Baseline kernels against the current drivers (same process)", ""]
-        lines += ["| runs | kernel | baseline (s) | current (s) | current / baseline | load |",
-                  "|---|---|---|---|---|---|"]  # fmt: skip
+        lines += ["| runs | kernel | baseline (s) | per-law (s) | per-law / baseline "
+                  "| law as argument (s) | argument / baseline | load |",
+                  "|---|---|---|---|---|---|---|---|"]  # fmt: skip
         for r in results["side_by_side"]:
             lines.append(
                 f"| {r['runs']:,} | {r['kernel']} | {r['baseline_s']:.4g} | {r['current_s']:.4g} "
-                f"| {r['current_s'] / r['baseline_s']:.2f} | {r['load']:.2f} |"
+                f"| {r['current_s'] / r['baseline_s']:.2f} | {r['argument_s']:.4g} "
+                f"| {r['argument_s'] / r['baseline_s']:.2f} | {r['load']:.2f} |"
             )
     lines += ["", "## Peak memory of one metrics-only sweep (fresh process per row)", ""]
     lines += [
