@@ -10,6 +10,10 @@ so the two backends perform the same IEEE operations (``fastmath`` off) in the s
   optional scratch row of ``N`` samples per block of runs for the x2 band, whose relative
   reference ``max |x2|`` is known only at the end), and tracks the last out-of-band sample of any
   number of x1 bands, so one simulation gives the settling time in several bands.
+
+A law passed as an argument keeps these drivers out of numba's disk cache (its address is in
+the code); ``rwp.sim.per_law`` writes this source once per registered law with ``law`` a
+module global instead, which numba caches, and ``rwp.sim.simulate`` calls those.
 """
 
 from __future__ import annotations
