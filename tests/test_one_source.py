@@ -152,3 +152,9 @@ def test_auto_backend_compiles_only_where_it_pays_and_ignores_the_process_histor
     # compiled now, yet the choice is the same: a result never depends on what ran before
     assert sim.auto_backend(small, "trajectories") == "numpy"
     assert sim.auto_backend(small, "metrics") == "numpy"
+
+
+@pytest.mark.skipif(not HAVE_NUMBA, reason="numba not installed")
+def test_auto_backend_compiles_a_registered_law_at_any_size():
+    small = sim.prepare("ioc", [[0.1, 0.0]], 10)
+    assert sim.auto_backend(small, "trajectories") == "numba"  # cached on disk: no compile cost

@@ -10,6 +10,10 @@ so the two backends perform the same IEEE operations (``fastmath`` off) in the s
   optional scratch row of ``N`` samples per block of runs for the x2 band, whose relative
   reference ``max |x2|`` is known only at the end), and tracks the last out-of-band sample of any
   number of x1 bands, so one simulation gives the settling time in several bands.
+
+A law passed as an argument keeps these drivers out of numba's disk cache (its address is in
+the code); ``rwp.sim.per_law`` writes this source once per registered law with ``law`` a
+module global instead, which numba caches, and ``rwp.sim.simulate`` calls those.
 """
 
 from __future__ import annotations
@@ -117,7 +121,11 @@ def _run_metrics(law, i, x0, P, K, W, thr, N, x2_mode, limit, rtol, buf, lx, fou
     if not alive:
         diverged_at, first_nan = 0, 1
     for k in range(N):
-        u = saturate(law(xa, xb, p), ub) if alive else np.nan
+        # The law before any branch: its block dominates the Euler step, so the compiler
+        # computes sin(x1) once for both (under `if alive:` it was computed twice).
+        u = saturate(law(xa, xb, p), ub)
+        if not alive:
+            u = np.nan
         ax1 = abs(xa)
         if not (ax1 <= wd):
             last1 = k
