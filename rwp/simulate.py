@@ -32,6 +32,8 @@ def simulate(controller: str, x0: ArrayLike, n_samples: int, **setup: Any) -> Tr
 
     ``setup``: the keyword arguments of :func:`rwp.sim.batch.prepare` (``params``,
     ``options``, ``plant``, ``design``, ``u_bound``, ``wheel_speed0``,
-    ``divergence_threshold``).
+    ``divergence_threshold``). Defaults (see :func:`rwp.sim.batch.prepare`): the paper's
+    plant, the law's registered parameters, **no input bound** (``u_bound = inf``), the
+    wheel at rest.
     """
     return sim.simulate(controller, x0, n_samples, backend="numpy", **setup)

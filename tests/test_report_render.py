@@ -369,3 +369,27 @@ def test_only_the_named_experiments_are_reported(tmp_path_factory, tmp_path):
     assert "figures/fig2_as_printed.md" not in md and "figures/fig3_as_printed.md" in md
     assert not (results / "figures" / "fig2_comparison.png").exists()
     assert (results / "figures" / "key_fig3.png").is_file()
+
+
+def test_the_key_figure_is_drawn_from_the_claims_written_after_it_was_started(tmp_path):
+    """The reproduce starts the report's figures before the claims check writes claims.csv:
+    the key figure (drawn from claims.csv) must use the claims present at result(), not
+    those of an earlier run or none."""
+    import shutil
+
+    from rwp.replication import listed_names
+    from rwp.report.figures import comparison_digest
+    from rwp.report.render import render_report, start_comparisons
+
+    repo = Path(__file__).resolve().parents[1]
+    root = tmp_path / "results"
+    shutil.copytree(repo / "results", root, ignore=shutil.ignore_patterns(".cache"))
+    claims = (root / "claims.csv").read_bytes()
+    render_report(root, repo / "experiments")  # the figure cache is current for these claims
+    names = listed_names(repo / "experiments")
+    pending = start_comparisons(root, 1, repo / "experiments", names=names)
+    # the claims check of this run writes other claims (here: one verdict no longer holds)
+    (root / "claims.csv").write_bytes(claims.replace(b",reproduced,", b",not reproduced,", 1))
+    key = next(c for c in pending.result() if c.key == "key_fig3")
+    pending.close()
+    assert key.digest == comparison_digest(root, "key", repo / "experiments", ("png",), names)

@@ -247,3 +247,16 @@ def test_appendix_variant_unsaturated_diverges_as_its_linear_loop_predicts():
         traj = simulate("ioc", [0.12, 0.0], 1000, options={"f_variant": variant})
         assert (rho > 1) == unstable
         assert bool(traj.diverged[0]) == unstable
+
+
+def test_trajectories_repr_is_one_short_line_and_the_default_has_no_bound():
+    """A sweep's repr does not print its samples; without ``u_bound`` the input is unbounded
+    (the paper's |u| <= 10 must be asked for)."""
+    from rwp.simulate import simulate as simulate_numpy
+
+    traj = simulate_numpy("ioc", [[0.1, 0.0], [1.3, 0.0]], 1000)
+    text = repr(traj)
+    assert "\n" not in text and len(text) < 200
+    assert "2 runs x 1000 samples" in text
+    assert np.all(np.isinf(traj.u_bound))
+    assert np.max(np.abs(traj.u)) > 10.0  # unbounded: eq. (33) far from upright is large

@@ -832,6 +832,9 @@ def _comparison(
 #: The figures of the report drawn from several experiments, in the report's order: the key
 #: figure, then Fig. 2 and Fig. 3 side by side across setups.
 COMPARISON_KINDS = ("key", "fig2", "fig3")
+#: Kinds drawn from ``claims.csv`` too (the key figure's best reconstruction and its overlap
+#: note): looked up and drawn only once the claims of this run are written, never earlier.
+AFTER_CLAIMS = frozenset({"key"})
 #: File names of each kind in ``results/figures/`` (without the extension).
 COMPARISON_KEYS = {"key": "key_fig3", "fig2": "fig2_comparison", "fig3": "fig3_comparison"}
 #: Files of an experiment folder that are not inputs of a figure drawn from it.

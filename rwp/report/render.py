@@ -17,6 +17,7 @@ from pathlib import Path
 from rwp.replication import listed_names
 from rwp.report.document import Image
 from rwp.report.figures import (
+    AFTER_CLAIMS,
     COMPARISON_KEYS,
     COMPARISON_KINDS,
     RenderedComparison,
@@ -79,11 +80,19 @@ class PendingComparisons:
         self._formats = tuple(formats)
         self._pool: concurrent.futures.ProcessPoolExecutor | None = None
         self._futures: dict[str, concurrent.futures.Future[RenderedComparison | None]] = {}
+        # A figure drawn from claims.csv (AFTER_CLAIMS) waits for result(): the claims of this
+        # run may not be written yet, and the file there now may be an earlier run's.
         self._cached = {
-            kind: cached_comparison(self._root, kind, self._experiments, self._formats, self._names)
+            kind: None
+            if kind in AFTER_CLAIMS
+            else cached_comparison(self._root, kind, self._experiments, self._formats, self._names)
             for kind in COMPARISON_KINDS
         }
-        missing = [kind for kind in COMPARISON_KINDS if self._cached[kind] is None]
+        missing = [
+            kind
+            for kind in COMPARISON_KINDS
+            if self._cached[kind] is None and kind not in AFTER_CLAIMS
+        ]
         if jobs > 1 and missing:
             from rwp.runs.runner import start_method
 
@@ -105,10 +114,17 @@ class PendingComparisons:
                 }
 
     def result(self) -> list[RenderedComparison]:
-        """The rendered figures, in :data:`COMPARISON_KINDS` order (waits for the workers)."""
+        """The rendered figures, in :data:`COMPARISON_KINDS` order (waits for the workers).
+
+        Call it once this run's ``claims.csv`` is written: the figures drawn from it
+        (:data:`rwp.report.figures.AFTER_CLAIMS`) are looked up and drawn here."""
         done = []
         for kind in COMPARISON_KINDS:
             cached = self._cached[kind]
+            if kind in AFTER_CLAIMS:
+                cached = cached_comparison(
+                    self._root, kind, self._experiments, self._formats, self._names
+                )
             if cached is not None:
                 done.append(cached)
             elif kind in self._futures:

@@ -21,9 +21,18 @@ from rwp.controllers.registry import ControllerDef
 from rwp.model import DIVERGENCE_THRESHOLD, Plant
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False)
 class Trajectories:
     """Per-run sampled signals, each of shape ``(runs, N)``, and per-run flags."""
+
+    def __repr__(self) -> str:
+        """A one-line summary (the arrays are not printed: a sweep holds millions of samples)."""
+        fell = int(np.count_nonzero(np.nanmax(np.abs(self.x1), axis=1, initial=0.0) > np.pi / 2))
+        return (
+            f"Trajectories({self.n_runs} runs x {self.n_samples} samples, "
+            f"Ts = {np.unique(self.Ts).tolist()} s, |u| <= {np.unique(self.u_bound).tolist()}, "
+            f"{int(np.count_nonzero(self.diverged))} diverged, {fell} past horizontal)"
+        )
 
     x1: NDArray
     x2: NDArray
@@ -170,7 +179,13 @@ def prepare(
     wheel_speed0: ArrayLike = 0.0,
     divergence_threshold: float = DIVERGENCE_THRESHOLD,
 ) -> Batch:
-    """Validate the arguments of :func:`rwp.sim.simulate` into a :class:`Batch`."""
+    """Validate the arguments of :func:`rwp.sim.simulate` into a :class:`Batch`.
+
+    Defaults: the paper's plant (``rwp.paper``: a = 78.4, b = 1.08, Ts = 1 ms, Section 4),
+    the law's registered parameters and first option values, the design model equal to the
+    plant, **no input bound** (``u_bound = inf``; the paper's ``|u| <= 10`` must be asked for),
+    the wheel at rest, and the divergence threshold :data:`DIVERGENCE_THRESHOLD`.
+    """
     n_samples = check_n(n_samples)
     definition = law if isinstance(law, ControllerDef) else controllers.get(law)
     opts = definition.resolve_options(options)
