@@ -334,3 +334,12 @@ def test_chattering_comparators_are_named_in_the_reason(tmp_path):
         reason = row(df, claim, "fig3_p").reason
         assert "Lyapunov chatters" in reason and f"{rate['lyapunov']:.0f} sign changes" in reason
     assert "chatters" not in row(df, "fig3_ioc_370ms", "fig3_p").reason  # not asked there
+
+
+def test_discovered_specs_leave_out_the_data_files_and_the_replication_manifest():
+    from rwp.claims.evaluate import discover_specs
+
+    experiments = Path(__file__).resolve().parents[1] / "experiments"
+    stems = {s.stem for s in discover_specs(experiments)}
+    assert not stems & {"claims", "deviations", "replication"}
+    assert {"appendix", "fig3_as_printed", "verdict_robustness"} <= stems

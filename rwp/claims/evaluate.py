@@ -64,6 +64,7 @@ from rwp.claims.reduce import (
     selection_values,
 )
 from rwp.claims.schema import Claim, ClaimsFile, unknown_column
+from rwp.replication import NOT_SPECS  # the data files of the folder, manifest included
 from rwp.runs import tables
 from rwp.spec.load import SpecLoader, load_merged_data
 from rwp.spec.safe_yaml import load_yaml_file
@@ -74,8 +75,6 @@ BASE_COLUMNS = ["claim_id", "setup", "experiment", "published", "measured", "ver
 COLUMNS = [*BASE_COLUMNS, "margin", "robustness", "flipped_by", "discriminating"]
 VERDICTS = ("reproduced", "not reproduced", "not applicable")
 CLAIMS_FILE = "claims.yaml"
-#: Files of the experiments folder that are not experiment specs.
-NOT_SPECS = frozenset({"claims.yaml", "deviations.yaml"})
 
 
 class ClaimsError(Exception):
