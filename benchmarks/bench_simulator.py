@@ -218,6 +218,79 @@ def latency() -> dict:
     }
 
 
+def _median_best(fn, calls: int) -> tuple[float, float]:
+    """Median and best wall time of ``calls`` calls."""
+    times = np.empty(calls)
+    for i in range(calls):
+        t = time.perf_counter()
+        fn()
+        times[i] = time.perf_counter() - t
+    return float(np.median(times)), float(times.min())
+
+
+def simulate_latency(calls: int = 5000, warmup: int = 100) -> dict:
+    """One 1000-step IOC run (|u| <= 10) through the public ``rwp.sim.simulate`` (its memo
+    of validated setups serves every call after the first; also with a new ``q21`` per call,
+    a memo miss each, and with 3 runs), beside ``rwp.sim.runner`` and the per-law compiled
+    driver alone: median and best of ``calls`` after ``warmup`` calls, interleaved so that
+    all see the same load; the load average before and after."""
+    from rwp import sim
+    from rwp.sim.per_law import drivers
+
+    load = os.getloadavg()
+    x0 = [[0.12, 0.0]]
+    run = sim.runner("ioc", N_STEPS, u_bound=U_BOUND)
+    b = sim.prepare("ioc", x0, N_STEPS, u_bound=U_BOUND)
+    kernel = drivers(b.law).trajectories_serial
+    out = [np.empty((1, N_STEPS)) for _ in range(4)]
+    div = np.empty(1, dtype=np.int64)
+    x0_3 = _x0(3).tolist()
+    q21 = iter(np.linspace(2e7, 4e7, 2 * (calls + 4 * warmup)).tolist())  # a memo miss each
+    cases = {
+        "sim.simulate(law, x0, N, u_bound=10.0)": lambda: sim.simulate(
+            "ioc", x0, N_STEPS, u_bound=U_BOUND
+        ),
+        "sim.simulate(..., params={'q21': new value})": lambda: sim.simulate(
+            "ioc", x0, N_STEPS, params={"q21": next(q21)}, u_bound=U_BOUND
+        ),
+        "sim.simulate(3 runs)": lambda: sim.simulate("ioc", x0_3, N_STEPS, u_bound=U_BOUND),
+        "sim.runner(...)(x1_0)": lambda: run(0.12),
+        "per-law driver alone": lambda: kernel(b.x0, b.P, b.K, b.threshold, *out, div),
+    }
+    for fn in cases.values():
+        for _ in range(warmup):
+            fn()
+    times = {k: ([], []) for k in cases}
+    for _ in range(10):  # interleaved rounds
+        for key, fn in cases.items():
+            med, best = _median_best(fn, calls // 10)
+            times[key][0].append(med)
+            times[key][1].append(best)
+    return {
+        "calls": calls,
+        "load_avg_before": load,
+        "load_avg_after": os.getloadavg(),
+        **{f"{k}_median_s": float(np.median(v[0])) for k, v in times.items()},
+        **{f"{k}_best_s": min(v[1]) for k, v in times.items()},
+    }
+
+
+def simulate_latency_report(lat: dict) -> list[str]:
+    """Markdown lines of :func:`simulate_latency`."""
+    lines = [f"## One {N_STEPS}-step run through rwp.sim.simulate (median / best of "
+             f"{lat['calls']} calls after warm-up)", ""]  # fmt: skip
+    for key in (k[: -len("_median_s")] for k in lat if k.endswith("_median_s")):
+        lines.append(f"- {key}: {lat[key + '_median_s'] * 1e6:.1f} us median, "
+                     f"{lat[key + '_best_s'] * 1e6:.1f} us best")  # fmt: skip
+    med = lat["sim.simulate(law, x0, N, u_bound=10.0)_median_s"]
+    verdict = "met" if med <= TARGET_LATENCY_S else "not met"
+    before, after = ("/".join(f"{v:.2f}" for v in lat[k]) for k in ("load_avg_before",
+                                                                     "load_avg_after"))  # fmt: skip
+    lines.append(f"- target <= {TARGET_LATENCY_S * 1e6:.0f} us (sim.simulate, median): {verdict}")
+    lines.append(f"- load average (1/5/15 min) before: {before}; after: {after}")
+    return lines
+
+
 def _baseline_constants(old, x0: np.ndarray, width: np.ndarray) -> np.ndarray:
     """The per-run constants of the baseline kernels: eq. (33) in gain form (as the
     baseline computed them), paper values, |u| <= 10."""
@@ -395,6 +468,8 @@ def report(results: dict) -> str:
     one = lat["sim.runner(...)(x1_0)_s"]
     verdict = "met" if one <= TARGET_LATENCY_S else "not met"
     lines.append(f"- target <= {TARGET_LATENCY_S * 1e6:.0f} us for one run (sim.runner): {verdict}")
+    if results.get("simulate_latency"):
+        lines += ["", *simulate_latency_report(results["simulate_latency"])]
     if results.get("side_by_side"):
         lines += ["", "## Baseline kernels against the current drivers (same process)", ""]
         lines += ["| runs | kernel | baseline (s) | per-law (s) | per-law / baseline "
@@ -441,12 +516,19 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--baseline-kernels", type=Path, help="a previous fast_kernels.py to time side by side"
     )
+    parser.add_argument(
+        "--latency-only", action="store_true", help="only time one run through rwp.sim.simulate"
+    )
     args = parser.parse_args(argv)
+    if args.latency_only:
+        print("\n".join(simulate_latency_report(simulate_latency())))
+        return 0
     results = {
         "machine": machine(),
         "compile": compile_times(),
         "rates": rates(),
         "latency": latency(),
+        "simulate_latency": simulate_latency(),
         "memory": memory(),
     }
     if args.baseline_kernels:

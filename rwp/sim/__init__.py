@@ -2,7 +2,10 @@
 
 ``simulate(law, x0, n_samples, method=..., output=..., backend=...)`` validates its arguments
 once (:func:`rwp.sim.batch.prepare`) and dispatches through two registries, as
-``scipy.integrate.solve_ivp`` does with its ``METHODS``:
+``scipy.integrate.solve_ivp`` does with its ``METHODS``. Euler-model trajectories of a law
+named with scalar arguments reuse a memo of validated setups (``rwp.sim.single``), so a
+repeated call checks only its initial states (the latency path of notebook sliders), with
+the same results bit for bit.
 
 - ``method``: ``"euler"`` (the discrete model eq. (4), the paper's plant), ``"zoh"`` (the
   sampled law on the continuous plant eq. (2), input held over each sample; see
@@ -75,16 +78,23 @@ def auto_backend(batch: Batch, output: str) -> str:
     return "numpy"
 
 
-def _trajectories_numba(batch: Batch) -> dict[str, Any]:
+def trajectory_driver(batch: Batch) -> Callable[..., None]:
+    """The compiled trajectory driver of a batch: the law's (``rwp.sim.per_law``), serial
+    below ``euler_numba.SERIAL_BELOW`` state-steps, parallel from there on."""
     from rwp.sim import euler_numba as k
     from rwp.sim.per_law import drivers
 
+    d = drivers(batch.law)
+    serial = batch.n_runs * batch.n_samples < k.SERIAL_BELOW
+    return d.trajectories_serial if serial else d.trajectories
+
+
+def _trajectories_numba(batch: Batch) -> dict[str, Any]:
     n, N = batch.n_runs, batch.n_samples
     out: dict[str, Any] = {s: np.empty((n, N)) for s in ("x1", "x2", "u", "wheel_speed")}
     div_at = np.empty(n, dtype=np.int64)
-    d = drivers(batch.law)
-    kernel = d.trajectories_serial if n * N < k.SERIAL_BELOW else d.trajectories
-    kernel(batch.x0, batch.P, batch.K, batch.threshold,
+    driver = trajectory_driver(batch)
+    driver(batch.x0, batch.P, batch.K, batch.threshold,
            out["x1"], out["x2"], out["u"], out["wheel_speed"], div_at)  # fmt: skip
     out["diverged_at"] = div_at
     return out
@@ -190,6 +200,13 @@ def simulate(
     Returns
     -------
     Trajectories, or list of dict (``output="metrics"``)
+
+    Notes
+    -----
+    With ``method="euler"``, ``output="trajectories"``, ``law`` a registry name and every
+    other argument but ``x0`` a scalar (or a mapping of scalars), the validated setup is
+    kept in a bounded memo (``rwp.sim.single.validated_setup``) and a repeated call validates
+    only ``x0``; every returned array is new. Invalid arguments raise the same errors.
     """
     if method not in METHOD_RUNNERS:
         raise ValueError(f"method must be one of {METHODS}, got {method!r}")
@@ -199,6 +216,14 @@ def simulate(
     if not bands:
         raise ValueError("bands: at least one settling band is needed")
     be = resolve_backend(backend)
+    if method == "euler" and output == "trajectories" and not method_options:
+        traj = memo_trajectories(
+            law, x0, n_samples, params=params, options=options, plant=plant, design=design,
+            u_bound=u_bound, wheel_speed0=wheel_speed0,
+            divergence_threshold=divergence_threshold, backend=backend,
+        )  # fmt: skip
+        if traj is not None:
+            return traj
     batch = prepare(
         law, x0, n_samples, params=params, options=options, plant=plant, design=design,
         u_bound=u_bound, wheel_speed0=wheel_speed0, divergence_threshold=divergence_threshold,
@@ -208,7 +233,7 @@ def simulate(
     return METHOD_RUNNERS[method](batch, output, be, bands, x2_band, **method_options)
 
 
-from rwp.sim.single import Runner, runner  # noqa: E402  (needs resolve_backend above)
+from rwp.sim.single import Runner, memo_trajectories, runner  # noqa: E402  (see above)
 
 __all__ = [
     "BACKENDS",

@@ -61,11 +61,15 @@ K_TS, K_TA, K_TB, K_TC, K_U, K_W0, K_A, K_B, K_C = range(9)
 N_K = 9
 #: The largest finite float: the divergence rule needs a finite threshold.
 _BIG = float(np.finfo(float).max)
+#: The paper's plant (a frozen dataclass): the defaults of :func:`plant_batch`.
+_PAPER_PLANT = Plant()
 
 
 def per_run(value: ArrayLike, n: int, name: str) -> NDArray:
     """``value`` broadcast to ``(n,)`` float64 (a copy), or an error naming ``name``."""
     arr = np.asarray(value, dtype=float)
+    if arr.ndim == 0:
+        return np.full(n, arr)
     try:
         return np.broadcast_to(arr, (n,)).astype(float)
     except ValueError:
@@ -79,17 +83,16 @@ def plant_batch(plant: Plant | Mapping[str, ArrayLike] | None, n: int) -> dict[s
     non-positive ``Ts`` are refused with an error naming the constant.
     """
     if plant is None:
-        plant = Plant()
+        plant = _PAPER_PLANT
     if isinstance(plant, Plant):
         plant = {"a": plant.a, "b": plant.b, "c": plant.c, "Ts": plant.Ts}
     names = ("a", "b", "c", "Ts")
     unknown = sorted(set(plant) - set(names))
     if unknown:
         raise ValueError(f"plant: unknown constant(s) {unknown}; allowed a, b, c, Ts")
-    defaults = Plant()
-    out = {k: per_run(plant.get(k, getattr(defaults, k)), n, f"plant.{k}") for k in names}
+    out = {k: per_run(plant.get(k, getattr(_PAPER_PLANT, k)), n, f"plant.{k}") for k in names}
     for k, v in out.items():
-        if not np.all(np.isfinite(v)):
+        if not np.isfinite(v).all():
             raise ValueError(f"plant.{k} must be finite")
     if np.any(out["Ts"] <= 0):
         raise ValueError("plant.Ts must be positive")
@@ -105,7 +108,7 @@ def design_model(
         if key not in model:
             raise ValueError(f"design: unknown model constant {key!r}; allowed a, b, Ts")
         model[key] = per_run(value, n, f"design.{key}")
-        if not np.all(np.isfinite(model[key])):
+        if not np.isfinite(model[key]).all():
             raise ValueError(f"design.{key} must be finite")
     return model
 
@@ -128,7 +131,7 @@ def x0_batch(x0: ArrayLike) -> NDArray:
 def bound_batch(u_bound: ArrayLike, n: int) -> NDArray:
     """The saturation bound per run (``inf`` for none); refuses a non-positive bound."""
     bound = per_run(u_bound, n, "u_bound")
-    if np.any(~(bound > 0)):
+    if not (bound > 0).all():
         raise ValueError("u_bound must be positive (inf for none)")
     return bound
 
