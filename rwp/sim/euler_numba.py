@@ -11,6 +11,13 @@ so the two backends perform the same IEEE operations (``fastmath`` off) in the s
   reference ``max |x2|`` is known only at the end), and tracks the last out-of-band sample of any
   number of x1 bands, so one simulation gives the settling time in several bands.
 
+Both advance up to :data:`LANES` runs together, one time step for all at once
+(:func:`_lanes_trajectories`, :func:`_lanes_metrics`): one run at a time, each step waits for
+the previous one's ``sin`` (a latency bound); taken for many runs at once, the independent
+``sin`` calls overlap and the metrics' accumulators are updated on vector registers. The
+values are those of the one-run code (:func:`_trajectory`, :func:`_one_run`) bit for bit, and
+the rare runs outside the common case (non-finite start, divergence) are handed back to it.
+
 A law passed as an argument keeps these drivers out of numba's disk cache (its address is in
 the code); ``rwp.sim.per_law`` writes this source once per registered law with ``law`` a
 module global instead, which numba caches, and ``rwp.sim.simulate`` calls those.
@@ -30,6 +37,11 @@ from rwp.sim.batch import K_TA, K_TB, K_TC, K_TS, K_U, K_W0
 BLOCK = 64
 #: Below this many state-steps (runs x N) the single-thread drivers are used.
 SERIAL_BELOW = 200_000
+#: At most this many runs are advanced together, one time step for all at once
+#: (:func:`_lanes_metrics`, :func:`_lanes_trajectories`); fewer than :data:`MIN_LANES` runs
+#: are simulated one at a time.
+LANES = 64
+MIN_LANES = 8
 
 # Rows of the float accumulators returned by :func:`metrics`.
 F_PAST, F_PEAK_U, F_ISE, F_IAE, F_FINAL_X1, F_FINAL_W, F_PEAK_W, F_PEAK_X2 = range(8)
@@ -76,18 +88,84 @@ def _trajectory(law, i, x0, P, K, thr, x1o, x2o, uo, wo, div_at):
         x1o[i, j] = x2o[i, j] = wo[i, j] = uo[i, j] = np.nan
 
 
+@njit(fastmath=False, cache=True)
+def _lanes_trajectories(law, i0, L, x0, P, K, thr, x1o, x2o, uo, wo, div_at):
+    """Runs ``i0 .. i0 + L - 1`` (``L <= LANES``) advanced together, one time step for all
+    at once (the law and eq. (4) run by run, so their ``sin`` calls overlap; see
+    :func:`_lanes_metrics`): the rows of :func:`_trajectory`, bit for bit. A run that starts
+    non-finite or diverges is marked (its state then held at the origin) and simulated again
+    by :func:`_trajectory`."""
+    N = x1o.shape[1]
+    pl = np.empty((LANES, 8))
+    ts, ta, tb, tc = np.empty(LANES), np.empty(LANES), np.empty(LANES), np.empty(LANES)
+    ub = np.empty(LANES)
+    xa, xb, wv = np.empty(LANES), np.empty(LANES), np.empty(LANES)
+    U, N1, N2 = np.empty(LANES), np.empty(LANES), np.empty(LANES)
+    bad = np.zeros(LANES, dtype=np.int64)
+    for j in range(L):
+        i = i0 + j
+        for q in range(8):
+            pl[j, q] = P[i, q]
+        ts[j], ta[j], tb[j], tc[j] = K[i, K_TS], K[i, K_TA], K[i, K_TB], K[i, K_TC]
+        ub[j] = K[i, K_U]
+        xa[j], xb[j], wv[j] = x0[i, 0], x0[i, 1], K[i, K_W0]
+        if not (math.isfinite(xa[j]) and math.isfinite(xb[j])):
+            bad[j] = 1
+            xa[j] = xb[j] = 0.0
+    for k in range(N):
+        for j in range(L):
+            a, b = xa[j], xb[j]
+            u = saturate(law(a, b, row(pl, j)), ub[j])
+            U[j] = u
+            N1[j], N2[j] = euler_step(a, b, u, ts[j], ta[j], tb[j])
+        for j in range(L):
+            i = i0 + j
+            x1o[i, k], x2o[i, k], wo[i, k], uo[i, k] = xa[j], xb[j], wv[j], U[j]
+        if k == N - 1:
+            break
+        for j in range(L):
+            n1, n2, u = N1[j], N2[j], U[j]
+            ok = (abs(n1) <= thr) & (abs(n2) <= thr) & (abs(u) < np.inf)
+            bad[j] |= 0 if ok else 1
+            xa[j] = n1 if ok else 0.0
+            xb[j] = n2 if ok else 0.0
+            wv[j] = wheel_step(wv[j], tc[j], u)
+    for j in range(L):
+        if bad[j] != 0:
+            _trajectory(law, i0 + j, x0, P, K, thr, x1o, x2o, uo, wo, div_at)
+        else:
+            div_at[i0 + j] = -1
+
+
+@njit(fastmath=False, cache=True)
+def _trajectories_range(law, lo, hi, x0, P, K, thr, x1o, x2o, uo, wo, div_at):
+    """Runs ``lo .. hi - 1``: groups of up to :data:`LANES` runs, a group of fewer than
+    :data:`MIN_LANES` one run at a time."""
+    i = lo
+    while i < hi:
+        L = min(LANES, hi - i)
+        if L >= MIN_LANES:
+            _lanes_trajectories(law, i, L, x0, P, K, thr, x1o, x2o, uo, wo, div_at)
+        else:
+            for r in range(i, i + L):
+                _trajectory(law, r, x0, P, K, thr, x1o, x2o, uo, wo, div_at)
+        i += L
+
+
 @njit(parallel=True, fastmath=False, cache=True)
 def trajectories(law, x0, P, K, thr, x1o, x2o, uo, wo, div_at):
-    """Fill ``x1o, x2o, uo, wo`` (each ``(runs, N)``) and ``div_at`` (``(runs,)``, -1: no)."""
-    for i in prange(x0.shape[0]):
-        _trajectory(law, i, x0, P, K, thr, x1o, x2o, uo, wo, div_at)
+    """Fill ``x1o, x2o, uo, wo`` (each ``(runs, N)``) and ``div_at`` (``(runs,)``, -1: no);
+    ``prange`` over blocks of ``BLOCK`` runs, each advanced :data:`LANES` runs at a time."""
+    n = x0.shape[0]
+    for blk in prange((n + BLOCK - 1) // BLOCK):
+        _trajectories_range(law, blk * BLOCK, min((blk + 1) * BLOCK, n), x0, P, K, thr, x1o,
+                            x2o, uo, wo, div_at)  # fmt: skip
 
 
 @njit(fastmath=False, cache=True)
 def trajectories_serial(law, x0, P, K, thr, x1o, x2o, uo, wo, div_at):
     """:func:`trajectories` on one thread (no thread start-up: small batches)."""
-    for i in range(x0.shape[0]):
-        _trajectory(law, i, x0, P, K, thr, x1o, x2o, uo, wo, div_at)
+    _trajectories_range(law, 0, x0.shape[0], x0, P, K, thr, x1o, x2o, uo, wo, div_at)
 
 
 @njit(fastmath=False, cache=True)
@@ -194,6 +272,140 @@ def _one_run(law, i, x0, P, K, W, thr, N, x2_mode, x2_value, limit, rtol, buf, l
         lout[j, i] = lx[j]
 
 
+@njit(fastmath=False, cache=True)
+def _lanes_metrics(law, i0, L, x0, P, K, W, thr, N, x2_mode, x2_value, limit, rtol, buf, lx,
+                   fout, iout, lout):  # fmt: skip
+    """Runs ``i0 .. i0 + L - 1`` (``L <= LANES``) advanced together: the per-run values of
+    :func:`_one_run`, bit for bit.
+
+    Why hand-written: one run at a time, each step waits for the previous one (``sin`` and
+    the law's multiply-adds form one dependency chain) and every ``sin`` call spills the
+    metrics' accumulators; no library interleaves independent scalar recurrences. Here each
+    time step is taken for all ``L`` runs at once: first the law and eq. (4) run by run (the
+    independent ``sin`` calls overlap in the processor), then each accumulator of
+    :func:`_run_metrics` in a loop of its own over the runs, with no call and no branch, which
+    the compiler runs on vector registers. Each run's values are folded in sample order, so
+    sums and extremes are the same as one run at a time.
+
+    Only the common case is handled here: a run that starts non-finite, leaves the
+    divergence bound, or has a non-finite input or wheel speed is marked (its state is then
+    held at the origin) and simulated again by :func:`_one_run`, so the rare cases keep the
+    semantics of one place.
+    """
+    nb = W.shape[0]
+    pl = np.empty((LANES, 8))
+    ts, ta, tb, tc = np.empty(LANES), np.empty(LANES), np.empty(LANES), np.empty(LANES)
+    ub, ub_lo, sgn, wd = np.empty(LANES), np.empty(LANES), np.empty(LANES), np.empty(LANES)
+    wl = np.empty((nb, LANES))
+    xa, xb, wv = np.empty(LANES), np.empty(LANES), np.empty(LANES)
+    U, N1, N2 = np.empty(LANES), np.empty(LANES), np.empty(LANES)
+    past, peak_u, s_ise, s_iae = np.zeros(LANES), np.zeros(LANES), np.zeros(LANES), np.zeros(LANES)
+    peak_x2, peak_w = np.zeros(LANES), np.zeros(LANES)
+    nat_u, nsign = np.zeros(LANES, dtype=np.int64), np.zeros(LANES, dtype=np.int64)
+    prev, fell = np.zeros(LANES, dtype=np.int64), np.zeros(LANES, dtype=np.int64)
+    bad = np.zeros(LANES, dtype=np.int64)
+    last = np.full((nb, LANES), -1, dtype=np.int64)
+    for j in range(L):
+        i = i0 + j
+        for q in range(8):
+            pl[j, q] = P[i, q]
+        ts[j], ta[j], tb[j], tc[j] = K[i, K_TS], K[i, K_TA], K[i, K_TB], K[i, K_TC]
+        ub[j] = K[i, K_U]
+        ub_lo[j] = ub[j] * (1 - rtol) if math.isfinite(ub[j]) else np.inf
+        xa[j], xb[j], wv[j] = x0[i, 0], x0[i, 1], K[i, K_W0]
+        sgn[j] = np.sign(xa[j])
+        wd[j] = W[0, i]
+        for b in range(nb):
+            wl[b, j] = W[b, i]
+        if not (math.isfinite(xa[j]) and math.isfinite(xb[j])):
+            bad[j] = 1
+            xa[j] = xb[j] = 0.0
+    for k in range(N):
+        for j in range(L):
+            a, b = xa[j], xb[j]
+            u = saturate(law(a, b, row(pl, j)), ub[j])
+            U[j] = u
+            N1[j], N2[j] = euler_step(a, b, u, ts[j], ta[j], tb[j])
+        for j in range(L):
+            last[0, j] = k if not (abs(xa[j]) <= wd[j]) else last[0, j]
+        for b in range(1, nb):
+            for j in range(L):
+                last[b, j] = k if not (abs(xa[j]) <= wl[b, j]) else last[b, j]
+        for j in range(L):
+            v = -sgn[j] * xa[j]
+            past[j] = v if v > past[j] else past[j]
+        for j in range(L):
+            au = abs(U[j])
+            peak_u[j] = au if au > peak_u[j] else peak_u[j]
+            nat_u[j] += 1 if au >= ub_lo[j] else 0
+        for j in range(L):
+            u = U[j]
+            su = 1 if u > 0 else (-1 if u < 0 else 0)
+            ps = prev[j]
+            nsign[j] += 1 if (su != 0) & (ps != 0) & (su != ps) else 0
+            prev[j] = su if su != 0 else ps
+        for j in range(L):
+            a = xa[j]
+            s_ise[j] += a * a
+            s_iae[j] += abs(a)
+        for j in range(L):
+            fell[j] |= 1 if not (abs(xa[j]) <= limit) else 0
+        for j in range(L):
+            ab = abs(xb[j])
+            peak_x2[j] = ab if ab > peak_x2[j] else peak_x2[j]
+            aw = abs(wv[j])
+            peak_w[j] = aw if aw > peak_w[j] else peak_w[j]
+        if x2_mode != 0:
+            for j in range(L):
+                buf[j, k] = xb[j]
+        if k == N - 1:
+            for j in range(L):
+                bad[j] |= 0 if abs(U[j]) < np.inf else 1
+            break
+        for j in range(L):
+            n1, n2, u = N1[j], N2[j], U[j]
+            ok = (abs(n1) <= thr) & (abs(n2) <= thr) & (abs(u) < np.inf)
+            bad[j] |= 0 if ok else 1
+            xa[j] = n1 if ok else 0.0
+            xb[j] = n2 if ok else 0.0
+            wv[j] = wheel_step(wv[j], tc[j], u)
+    for j in range(L):
+        i = i0 + j
+        if bad[j] != 0 or not math.isfinite(wv[j]):
+            _one_run(law, i, x0, P, K, W, thr, N, x2_mode, x2_value, limit, rtol, buf[j], lx,
+                     fout, iout, lout)  # fmt: skip
+            continue
+        fout[F_PAST, i], fout[F_PEAK_U, i], fout[F_ISE, i] = past[j], peak_u[j], s_ise[j]
+        fout[F_IAE, i], fout[F_FINAL_X1, i], fout[F_FINAL_W, i] = s_iae[j], xa[j], wv[j]
+        fout[F_PEAK_W, i], fout[F_PEAK_X2, i] = peak_w[j], peak_x2[j]
+        iout[I_NFIN_U, i], iout[I_NAT_U, i], iout[I_NSIGN_U, i] = N, nat_u[j], nsign[j]
+        iout[I_FELL, i], iout[I_DIVERGED_AT, i] = fell[j], -1
+        last2 = -1
+        if x2_mode != 0:
+            last2 = _x2_last_outside(buf[j], N, x2_mode, x2_value, peak_x2[j])
+        iout[I_LAST2, i] = last2
+        for b in range(nb):
+            lout[b, i] = last[b, j]
+
+
+@njit(fastmath=False, cache=True)
+def _metrics_range(law, lo, hi, x0, P, K, W, thr, N, x2_mode, x2_value, limit, rtol, buf, lx,
+                   fout, iout, lout):  # fmt: skip
+    """Runs ``lo .. hi - 1``: groups of up to :data:`LANES` runs (:func:`_lanes_metrics`), a
+    group of fewer than :data:`MIN_LANES` one run at a time. ``buf``: ``(LANES, N or 0)``."""
+    i = lo
+    while i < hi:
+        L = min(LANES, hi - i)
+        if L >= MIN_LANES:
+            _lanes_metrics(law, i, L, x0, P, K, W, thr, N, x2_mode, x2_value, limit, rtol, buf,
+                           lx, fout, iout, lout)  # fmt: skip
+        else:
+            for r in range(i, i + L):
+                _one_run(law, r, x0, P, K, W, thr, N, x2_mode, x2_value, limit, rtol, buf[0],
+                         lx, fout, iout, lout)  # fmt: skip
+        i += L
+
+
 @njit(parallel=True, fastmath=False, cache=True)
 def metrics(law, x0, P, K, W, thr, N, x2_mode, x2_value, limit, rtol):
     """Per-run accumulators of an ``N``-sample simulation, without storing trajectories.
@@ -201,19 +413,18 @@ def metrics(law, x0, P, K, W, thr, N, x2_mode, x2_value, limit, rtol):
     ``W`` ``(bands, runs)``: half-widths of the x1 bands. ``x2_mode``: 0 = no x2 band, 1 =
     relative to ``max |x2|``, 2 = absolute ``x2_value``. Returns ``(floats (N_FLOAT, runs),
     ints (N_INT, runs), lasts (bands, runs))`` (rows ``F_*``, ``I_*``; ``lasts``: the last
-    sample outside each band, -1 if none). ``prange`` runs over blocks of ``BLOCK`` runs
-    (one scratch row of ``N`` x2 samples per block).
+    sample outside each band, -1 if none). ``prange`` runs over blocks of ``BLOCK`` runs,
+    each advanced :data:`LANES` runs at a time (:func:`_lanes_metrics`).
     """
     n = x0.shape[0]
     fout = np.zeros((N_FLOAT, n))
     iout = np.zeros((N_INT, n), dtype=np.int64)
     lout = np.zeros((W.shape[0], n), dtype=np.int64)
     for blk in prange((n + BLOCK - 1) // BLOCK):
-        buf = np.empty(N if x2_mode != 0 else 0)
+        buf = np.empty((LANES, N if x2_mode != 0 else 0))
         lx = np.empty(W.shape[0], dtype=np.int64)
-        for i in range(blk * BLOCK, min((blk + 1) * BLOCK, n)):
-            _one_run(law, i, x0, P, K, W, thr, N, x2_mode, x2_value, limit, rtol, buf, lx,
-                     fout, iout, lout)  # fmt: skip
+        _metrics_range(law, blk * BLOCK, min((blk + 1) * BLOCK, n), x0, P, K, W, thr, N,
+                       x2_mode, x2_value, limit, rtol, buf, lx, fout, iout, lout)  # fmt: skip
     return fout, iout, lout
 
 
@@ -224,9 +435,8 @@ def metrics_serial(law, x0, P, K, W, thr, N, x2_mode, x2_value, limit, rtol):
     fout = np.zeros((N_FLOAT, n))
     iout = np.zeros((N_INT, n), dtype=np.int64)
     lout = np.zeros((W.shape[0], n), dtype=np.int64)
-    buf = np.empty(N if x2_mode != 0 else 0)
+    buf = np.empty((LANES, N if x2_mode != 0 else 0))
     lx = np.empty(W.shape[0], dtype=np.int64)
-    for i in range(n):
-        _one_run(law, i, x0, P, K, W, thr, N, x2_mode, x2_value, limit, rtol, buf, lx, fout,
-                 iout, lout)  # fmt: skip
+    _metrics_range(law, 0, n, x0, P, K, W, thr, N, x2_mode, x2_value, limit, rtol, buf, lx,
+                   fout, iout, lout)  # fmt: skip
     return fout, iout, lout
