@@ -29,8 +29,13 @@ lint: $(STAMP)
 	$(BIN)/ruff check rwp tests benchmarks notebooks
 	$(BIN)/mypy
 
+# Speed records (benchmarks/README.md): the machine's limits, the simulators (rates at 1 to
+# 1e6 runs against the plain numpy loop, latency, memory, reproduce time), result writing at
+# 1e5 runs and the Dask crossover; each prints its figures with the load average.
 bench: $(STAMP)
+	$(BIN)/python benchmarks/bench_ceiling.py
 	$(BIN)/python benchmarks/bench_simulator.py
+	$(BIN)/python benchmarks/bench_outputs.py --dask
 
 notebooks: $(STAMP)
 	$(BIN)/jupytext --to ipynb notebooks/*.py

@@ -17,14 +17,16 @@ import subprocess
 import sys
 import tempfile
 import time
+from functools import partial
 from pathlib import Path
 
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 N_STEPS = 1000
 U_BOUND = 10.0
-TARGET_RATE = 3e8
+TARGET_RATE = 4e8
 TARGET_LATENCY_S = 20e-6
 TARGET_REPRODUCE_S = 15.0
 
@@ -109,70 +111,44 @@ def compile_times() -> dict:
 
 
 def rates() -> list[dict]:
+    """Rates at 1, 1e2, 1e4 and 1e5 runs (and 1e6, metrics-only) of the compiled drivers, the
+    plain numpy batch loop (``bench_ceiling.plain_numpy_loop``: vectorised over runs, no
+    metrics) and the numpy backend (``rwp.sim``, trajectories), all in this process."""
+    from bench_ceiling import plain_numpy_loop
+
     from rwp import fast
-    from rwp.simulate import simulate
+    from rwp.sim.batch import K_TA, K_TB, K_TS, prepare
 
     rows = []
-    for n in (1, 1_000, 100_000, 1_000_000):
+
+    def add(n: int, mode: str, fn, repeats: int) -> None:
+        t, cpu = _best_with_cpu(fn, repeats)
+        rows.append({"runs": n, "mode": mode, "seconds": t, "cpu_seconds": cpu,
+                     "load": os.getloadavg()[0]})  # fmt: skip
+
+    for n in (1, 100, 10_000, 100_000, 1_000_000):
         x0 = _x0(n)
-        repeats = 20 if n == 1 else 5 if n <= 1_000 else 2 if n <= 100_000 else 1
+        repeats = 20 if n <= 100 else 3 if n <= 10_000 else 2 if n <= 100_000 else 1
+        setup = {"u_bound": U_BOUND, "backend": "numba"}
         if n <= 100_000:
-            t, cpu = _best_with_cpu(
-                lambda x0=x0: fast.simulate_fast(
-                    "ioc", x0, N_STEPS, u_bound=U_BOUND, backend="numba"
-                ),
-                repeats,
-            )
-            rows.append(
-                {"runs": n, "mode": "trajectories (numba)", "seconds": t, "cpu_seconds": cpu}
-            )
-        t, cpu = _best_with_cpu(
-            lambda x0=x0: fast.simulate_metrics(
-                "ioc", x0, N_STEPS, u_bound=U_BOUND, backend="numba"
-            ),
-            repeats,
-        )
-        rows.append({"runs": n, "mode": "metrics-only (numba)", "seconds": t, "cpu_seconds": cpu})
-        t, cpu = _best_with_cpu(
-            lambda x0=x0: fast.simulate_metrics(
-                "ioc", x0, N_STEPS, x2_band=None, u_bound=U_BOUND, backend="numba"
-            ),
-            repeats,
-        )
-        rows.append(
-            {
-                "runs": n,
-                "mode": "metrics-only, no x2 band (numba)",
-                "seconds": t,
-                "cpu_seconds": cpu,
-            }
-        )
-    # baselines: plain numpy loop (rwp.simulate) and plain Python, at sizes that take seconds
-    for n in (1, 1_000, 10_000):
-        x0 = _x0(n)
-        t, cpu = _best_with_cpu(
-            lambda x0=x0: simulate("ioc", x0, N_STEPS, u_bound=U_BOUND), 3 if n < 1e4 else 1
-        )
-        rows.append(
-            {"runs": n, "mode": "numpy loop (rwp.simulate)", "seconds": t, "cpu_seconds": cpu}
-        )
-    for n in (1_000, 10_000):
-        x0 = _x0(n)
-        t, cpu = _best_with_cpu(
-            lambda x0=x0: fast.simulate_fast("ioc", x0, N_STEPS, backend="numpy", u_bound=U_BOUND),
-            1,
-        )
-        rows.append(
-            {
-                "runs": n,
-                "mode": "numpy fallback (rwp.fast, numpy)",
-                "seconds": t,
-                "cpu_seconds": cpu,
-            }
-        )
+            add(n, "trajectories (numba)", partial(fast.simulate_fast, "ioc", x0, N_STEPS, **setup),
+                repeats)  # fmt: skip
+        add(n, "metrics-only (numba)", partial(fast.simulate_metrics, "ioc", x0, N_STEPS, **setup),
+            repeats)  # fmt: skip
+        add(n, "metrics-only, no x2 band (numba)",
+            partial(fast.simulate_metrics, "ioc", x0, N_STEPS, x2_band=None, **setup), repeats)
+        if n > 100_000:
+            continue
+        b = prepare("ioc", x0, N_STEPS, u_bound=U_BOUND)
+        consts = [float(v) for v in b.P[0, :3]] + [float(b.K[0, k]) for k in (K_TS, K_TA, K_TB)]
+        add(n, "plain numpy batch loop (no metrics)",
+            partial(plain_numpy_loop, x0[:, 0].copy(), *consts, U_BOUND, N_STEPS),
+            min(repeats, 3))  # fmt: skip
+        add(n, "numpy backend (rwp.sim, trajectories)",
+            partial(fast.simulate_fast, "ioc", x0, N_STEPS, u_bound=U_BOUND, backend="numpy"),
+            1 if n >= 10_000 else 3)  # fmt: skip
     x0 = _x0(20)
-    t, cpu = _best_with_cpu(lambda: python_loop(x0, N_STEPS), 3)
-    rows.append({"runs": 20, "mode": "plain Python loop", "seconds": t, "cpu_seconds": cpu})
+    add(20, "plain Python loop", lambda: python_loop(x0, N_STEPS), 3)
     for r in rows:
         r["state_steps_per_s"] = r["runs"] * N_STEPS / r["seconds"]
         r["state_steps_per_cpu_s"] = r["runs"] * N_STEPS / r["cpu_seconds"]
@@ -431,35 +407,36 @@ def report(results: dict) -> str:
         )
     lines += ["", f"## State-steps per second (IOC eq. (33), |u| <= 10, {N_STEPS} steps)", ""]
     lines += [
-        "| runs | mode | best wall (s) | state-steps/s | vs Python loop | vs numpy loop "
-        "| CPU s (all threads) | state-steps per CPU-s |",
-        "|---|---|---|---|---|---|---|---|",
+        "| runs | mode | best wall (s) | state-steps/s | vs plain numpy loop (same runs) "
+        "| vs Python loop | CPU s (all threads) | state-steps per CPU-s | load |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     rows = results["rates"]
     py = next(r for r in rows if r["mode"] == "plain Python loop")["state_steps_per_s"]
-    npy = {r["runs"]: r["state_steps_per_s"] for r in rows if r["mode"].startswith("numpy loop")}
+    npy = {r["runs"]: r["state_steps_per_s"] for r in rows if r["mode"].startswith("plain numpy")}
     for r in rows:
-        # the numpy loop is measured up to 1e4 runs; larger batches use its 1e4 rate
-        ref = npy.get(r["runs"], npy[max(k for k in npy if k <= r["runs"])])
+        ref = npy.get(r["runs"])
+        vs = f"{r['state_steps_per_s'] / ref:.3g}" if ref else "-"
         lines.append(
             f"| {r['runs']:,} | {r['mode']} | {r['seconds']:.4g} | "
-            f"{r['state_steps_per_s']:.3g} | {r['state_steps_per_s'] / py:.3g} | "
-            f"{r['state_steps_per_s'] / ref:.3g} | {r['cpu_seconds']:.4g} | "
-            f"{r['state_steps_per_cpu_s']:.3g} |"
+            f"{r['state_steps_per_s']:.3g} | {vs} | {r['state_steps_per_s'] / py:.3g} | "
+            f"{r['cpu_seconds']:.4g} | {r['state_steps_per_cpu_s']:.3g} | {r['load']:.2f} |"
         )
     lines += [
         "",
-        "The plain Python loop is measured on 20 runs and is per-step constant; the "
-        "numpy loop (rwp.simulate) is measured at 1, 1e3 and 1e4 runs and its 1e4 rate is "
-        "used for the ratios at 1e5 and 1e6. At 1e6 runs only metrics-only mode is run.",
+        "The plain numpy batch loop runs on one thread (numpy's own); the compiled drivers on "
+        "all numba threads above 2e5 state-steps. The plain Python loop is measured on 20 "
+        "runs (its rate is per-step constant). At 1e6 runs only the metrics-only modes run.",
     ]
-    best = max(r["state_steps_per_s"] for r in rows if "numba" in r["mode"])
-    verdict = "met" if best >= TARGET_RATE else "not met"
+    at = {r["mode"]: r for r in rows if r["runs"] == 100_000}
+    met = at["metrics-only (numba)"]["state_steps_per_s"]
+    ratio = met / npy[100_000]
     lines += [
         "",
-        f"Target >= {TARGET_RATE:.0e} state-steps/s (wall): best {best:.3g} ({verdict}). "
-        "Wall rates fall when other processes share the cores: compare CPU s with "
-        "threads x wall s, and the load average in the Machine section.",
+        f"Targets at 1e5 runs with metrics: >= {TARGET_RATE:.0e} state-steps/s: "
+        f"{met:.3g} ({'met' if met >= TARGET_RATE else 'not met'}); >= 3x the plain numpy "
+        f"loop: {ratio:.2f}x ({'met' if ratio >= 3 else 'not met'}). Wall rates fall when "
+        "other processes share the cores: compare CPU s with threads x wall s, and the load.",
     ]
     lat = results["latency"]
     lines += ["", f"## One {N_STEPS}-step run (best of 200 after warm-up)", ""]
