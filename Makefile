@@ -55,13 +55,19 @@ lab: notebooks
 
 # Recompile requirements.lock (exact versions and hashes) from requirements.in, keeping the
 # versions of the current lock where requirements.in allows; uv runs from a throwaway venv.
+# --universal: the hashes of every wheel of each pinned version (any CPython 3.11+, any
+# platform), so the same lock installs on 3.11, 3.12 and 3.13; platform-only packages get
+# environment markers.
 lock:
 	$(PYTHON) -m venv /tmp/rwp-lock-venv
 	/tmp/rwp-lock-venv/bin/python -m pip install --quiet uv
-	grep -E '^[A-Za-z0-9_.-]+==' requirements.lock | sed 's/ .*//' > /tmp/rwp-lock-pins.txt
+	grep -E '^[A-Za-z0-9_.-]+==' requirements.lock | sed 's/ .*//; s/;.*//' > /tmp/rwp-lock-pins.txt
 	/tmp/rwp-lock-venv/bin/uv pip compile requirements.in -c /tmp/rwp-lock-pins.txt \
-	  --generate-hashes --python-version 3.11.7 --index-strategy unsafe-best-match \
-	  --no-header -o requirements.lock
+	  --generate-hashes --universal --python-version 3.11.7 --index-strategy unsafe-best-match \
+	  --no-header -o /tmp/rwp-lock-new.txt
+	{ echo '# Compiled by uv from requirements.in: see the Makefile lock target.'; \
+	  sed 's|-c /tmp/rwp-lock-pins.txt|-c the versions of the previous lock|' /tmp/rwp-lock-new.txt; } \
+	  > requirements.lock
 
 clean:
 	rm -rf $(VENV) .pytest_cache .ruff_cache

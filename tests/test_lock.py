@@ -16,7 +16,11 @@ def _requirements() -> dict[str, tuple[str, list[str]]]:
         line = line.split("#", 1)[0].strip()
         if not line:
             continue
-        match = re.match(r"^([A-Za-z0-9_.-]+)==(\S+)((?:\s+--hash=sha256:[0-9a-f]{64})*)\s*$", line)
+        # name==version, an optional environment marker, the hashes
+        match = re.match(
+            r"^([A-Za-z0-9_.-]+)==([^\s;]+)(?:\s*;[^-]+?)?((?:\s+--hash=sha256:[0-9a-f]{64})*)\s*$",
+            line,
+        )
         assert match, f"not an exact, hashed pin: {line!r}"
         hashes = re.findall(r"sha256:([0-9a-f]{64})", match[3])
         found[match[1].lower().replace("_", "-")] = (match[2], hashes)
@@ -47,3 +51,12 @@ def test_lock_holds_the_tools_and_the_reviewed_pins():
 def test_makefile_installs_with_required_hashes():
     makefile = (LOCK.parent / "Makefile").read_text(encoding="utf-8")
     assert "--require-hashes -r requirements.lock" in makefile
+
+
+def test_lock_holds_the_wheels_of_every_supported_python():
+    """Compiled with ``--universal``: a compiled package carries the hashes of its wheels for
+    every CPython and platform (one hash per wheel), not just of the Python that made it, so
+    ``--require-hashes`` installs on 3.11, 3.12 and 3.13 alike (CI runs 3.11 and 3.12)."""
+    requirements = _requirements()
+    for name in ("numpy", "scipy", "numba", "llvmlite", "pyarrow", "pydantic-core", "casadi"):
+        assert len(requirements[name][1]) >= 3, name
