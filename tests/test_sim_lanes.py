@@ -1,6 +1,6 @@
-"""The lane drivers of ``rwp.sim.euler_numba`` (many runs advanced together per time step)
-give, bit for bit, the values of the one-run-at-a-time code they replace, including the runs
-they hand back to it (non-finite start, divergence, non-finite input)."""
+"""The metrics drivers of ``rwp.sim.euler_numba``, which advance many runs together per time
+step, give bit for bit the values of the one-run-at-a-time code, including the runs they
+hand back to it (non-finite start, divergence, non-finite input)."""
 
 from __future__ import annotations
 
@@ -78,24 +78,3 @@ def test_the_cases_exercise_every_branch():
     f, i, _ = en.metrics_serial(get("ioc").kernel, batch.x0, batch.P, batch.K, W, thr, 203, 0,
                                 0.05, np.pi / 2, 1e-9)  # fmt: skip
     assert 0 < i[en.I_FELL].sum() < 150
-
-
-@pytest.mark.parametrize("law", ["ioc", "swing_ioc"])
-@pytest.mark.parametrize(("seed", "u_bound", "nan_run"), [(0, 10.0, False), (1, np.inf, True)])
-def test_lane_trajectories_equal_one_run_at_a_time(law, seed, u_bound, nan_run):
-    n, N = 150, 203
-    batch, _, thr = _case(law, seed, n, N, u_bound, nan_run)
-    kernel = get(law).kernel
-    outs = []
-    drivers = ("reference", "trajectories_serial") + (("trajectories",) if law == "ioc" else ())
-    for driver in drivers:
-        o = [np.full((n, N), -7.0) for _ in range(4)] + [np.full(n, -9, dtype=np.int64)]
-        if driver == "reference":
-            for r in range(n):
-                en._trajectory(kernel, r, batch.x0, batch.P, batch.K, thr, *o)
-        else:
-            getattr(en, driver)(kernel, batch.x0, batch.P, batch.K, thr, *o)
-        outs.append(o)
-    for got in outs[1:]:
-        for a, b in zip(outs[0], got, strict=True):
-            np.testing.assert_array_equal(a, b)

@@ -11,12 +11,12 @@ so the two backends perform the same IEEE operations (``fastmath`` off) in the s
   reference ``max |x2|`` is known only at the end), and tracks the last out-of-band sample of any
   number of x1 bands, so one simulation gives the settling time in several bands.
 
-Both advance up to :data:`LANES` runs together, one time step for all at once
-(:func:`_lanes_trajectories`, :func:`_lanes_metrics`): one run at a time, each step waits for
-the previous one's ``sin`` (a latency bound); taken for many runs at once, the independent
-``sin`` calls overlap and the metrics' accumulators are updated on vector registers. The
-values are those of the one-run code (:func:`_trajectory`, :func:`_one_run`) bit for bit, and
-the rare runs outside the common case (non-finite start, divergence) are handed back to it.
+:func:`metrics` advances up to :data:`LANES` runs together, one time step for all at once
+(:func:`_lanes_metrics`): one run at a time, each step waits for the previous one's ``sin``
+(a latency bound); taken for many runs at once, the independent ``sin`` calls overlap and
+the metrics' accumulators are updated on vector registers. The values are those of the
+one-run code (:func:`_one_run`) bit for bit, and the rare runs outside the common case
+(non-finite start, divergence) are handed back to it.
 
 A law passed as an argument keeps these drivers out of numba's disk cache (its address is in
 the code); ``rwp.sim.per_law`` writes this source once per registered law with ``law`` a
@@ -38,8 +38,7 @@ BLOCK = 64
 #: Below this many state-steps (runs x N) the single-thread drivers are used.
 SERIAL_BELOW = 200_000
 #: At most this many runs are advanced together, one time step for all at once
-#: (:func:`_lanes_metrics`, :func:`_lanes_trajectories`); fewer than :data:`MIN_LANES` runs
-#: are simulated one at a time.
+#: (:func:`_lanes_metrics`); fewer than :data:`MIN_LANES` runs are simulated one at a time.
 LANES = 64
 MIN_LANES = 8
 
@@ -88,84 +87,23 @@ def _trajectory(law, i, x0, P, K, thr, x1o, x2o, uo, wo, div_at):
         x1o[i, j] = x2o[i, j] = wo[i, j] = uo[i, j] = np.nan
 
 
-@njit(fastmath=False, cache=True)
-def _lanes_trajectories(law, i0, L, x0, P, K, thr, x1o, x2o, uo, wo, div_at):
-    """Runs ``i0 .. i0 + L - 1`` (``L <= LANES``) advanced together, one time step for all
-    at once (the law and eq. (4) run by run, so their ``sin`` calls overlap; see
-    :func:`_lanes_metrics`): the rows of :func:`_trajectory`, bit for bit. A run that starts
-    non-finite or diverges is marked (its state then held at the origin) and simulated again
-    by :func:`_trajectory`."""
-    N = x1o.shape[1]
-    pl = np.empty((LANES, 8))
-    ts, ta, tb, tc = np.empty(LANES), np.empty(LANES), np.empty(LANES), np.empty(LANES)
-    ub = np.empty(LANES)
-    xa, xb, wv = np.empty(LANES), np.empty(LANES), np.empty(LANES)
-    U, N1, N2 = np.empty(LANES), np.empty(LANES), np.empty(LANES)
-    bad = np.zeros(LANES, dtype=np.int64)
-    for j in range(L):
-        i = i0 + j
-        for q in range(8):
-            pl[j, q] = P[i, q]
-        ts[j], ta[j], tb[j], tc[j] = K[i, K_TS], K[i, K_TA], K[i, K_TB], K[i, K_TC]
-        ub[j] = K[i, K_U]
-        xa[j], xb[j], wv[j] = x0[i, 0], x0[i, 1], K[i, K_W0]
-        if not (math.isfinite(xa[j]) and math.isfinite(xb[j])):
-            bad[j] = 1
-            xa[j] = xb[j] = 0.0
-    for k in range(N):
-        for j in range(L):
-            a, b = xa[j], xb[j]
-            u = saturate(law(a, b, row(pl, j)), ub[j])
-            U[j] = u
-            N1[j], N2[j] = euler_step(a, b, u, ts[j], ta[j], tb[j])
-        for j in range(L):
-            i = i0 + j
-            x1o[i, k], x2o[i, k], wo[i, k], uo[i, k] = xa[j], xb[j], wv[j], U[j]
-        if k == N - 1:
-            break
-        for j in range(L):
-            n1, n2, u = N1[j], N2[j], U[j]
-            ok = (abs(n1) <= thr) & (abs(n2) <= thr) & (abs(u) < np.inf)
-            bad[j] |= 0 if ok else 1
-            xa[j] = n1 if ok else 0.0
-            xb[j] = n2 if ok else 0.0
-            wv[j] = wheel_step(wv[j], tc[j], u)
-    for j in range(L):
-        if bad[j] != 0:
-            _trajectory(law, i0 + j, x0, P, K, thr, x1o, x2o, uo, wo, div_at)
-        else:
-            div_at[i0 + j] = -1
-
-
-@njit(fastmath=False, cache=True)
-def _trajectories_range(law, lo, hi, x0, P, K, thr, x1o, x2o, uo, wo, div_at):
-    """Runs ``lo .. hi - 1``: groups of up to :data:`LANES` runs, a group of fewer than
-    :data:`MIN_LANES` one run at a time."""
-    i = lo
-    while i < hi:
-        L = min(LANES, hi - i)
-        if L >= MIN_LANES:
-            _lanes_trajectories(law, i, L, x0, P, K, thr, x1o, x2o, uo, wo, div_at)
-        else:
-            for r in range(i, i + L):
-                _trajectory(law, r, x0, P, K, thr, x1o, x2o, uo, wo, div_at)
-        i += L
-
-
 @njit(parallel=True, fastmath=False, cache=True)
 def trajectories(law, x0, P, K, thr, x1o, x2o, uo, wo, div_at):
-    """Fill ``x1o, x2o, uo, wo`` (each ``(runs, N)``) and ``div_at`` (``(runs,)``, -1: no);
-    ``prange`` over blocks of ``BLOCK`` runs, each advanced :data:`LANES` runs at a time."""
-    n = x0.shape[0]
-    for blk in prange((n + BLOCK - 1) // BLOCK):
-        _trajectories_range(law, blk * BLOCK, min((blk + 1) * BLOCK, n), x0, P, K, thr, x1o,
-                            x2o, uo, wo, div_at)  # fmt: skip
+    """Fill ``x1o, x2o, uo, wo`` (each ``(runs, N)``) and ``div_at`` (``(runs,)``, -1: no).
+
+    One run at a time per thread: each run's rows are written in order. (Advancing many runs
+    together, as :func:`metrics` does, measured 0.4-0.5x of this here: the interleaved
+    stores into many rows cost more than the overlapped ``sin`` calls save.)
+    """
+    for i in prange(x0.shape[0]):
+        _trajectory(law, i, x0, P, K, thr, x1o, x2o, uo, wo, div_at)
 
 
 @njit(fastmath=False, cache=True)
 def trajectories_serial(law, x0, P, K, thr, x1o, x2o, uo, wo, div_at):
     """:func:`trajectories` on one thread (no thread start-up: small batches)."""
-    _trajectories_range(law, 0, x0.shape[0], x0, P, K, thr, x1o, x2o, uo, wo, div_at)
+    for i in range(x0.shape[0]):
+        _trajectory(law, i, x0, P, K, thr, x1o, x2o, uo, wo, div_at)
 
 
 @njit(fastmath=False, cache=True)
@@ -284,7 +222,8 @@ def _lanes_metrics(law, i0, L, x0, P, K, W, thr, N, x2_mode, x2_value, limit, rt
     time step is taken for all ``L`` runs at once: first the law and eq. (4) run by run (the
     independent ``sin`` calls overlap in the processor), then each accumulator of
     :func:`_run_metrics` in a loop of its own over the runs, with no call and no branch, which
-    the compiler runs on vector registers. Each run's values are folded in sample order, so
+    the compiler runs on vector registers (merged into fewer loops, the compiler no longer
+    vectorises them: measured 0.75x). Each run's values are folded in sample order, so
     sums and extremes are the same as one run at a time.
 
     Only the common case is handled here: a run that starts non-finite, leaves the
