@@ -18,7 +18,6 @@ and exits with status 2, writing nothing for the experiment concerned.
 from __future__ import annotations
 
 import argparse
-import importlib
 import json
 import os
 import sys
@@ -55,22 +54,25 @@ def _progress(message: str) -> None:
     print(f"rwp: {message}", file=sys.stderr, flush=True)
 
 
-def _bad_input_errors() -> tuple[type[BaseException], ...]:
-    """Exception types meaning "bad input" (exit 2), from whichever modules are present."""
-    from rwp.runs.runner import RunError
-    from rwp.spec.load import SpecError
+#: Exception types meaning "bad input" (exit 2): the module that defines each, its name.
+BAD_INPUT = (
+    ("rwp.spec.safe_yaml", "SpecError"),
+    ("rwp.runs.store", "RunError"),
+    ("rwp.claims.evaluate", "ClaimsError"),
+    ("rwp.claims.gate", "GateError"),
+    ("rwp.replication", "ReplicationError"),
+    ("rwp.report.results", "ReportInputError"),
+)
 
-    found: list[type[BaseException]] = [SpecError, RunError]
-    for module, name in (
-        ("rwp.claims", "ClaimsError"),
-        ("rwp.claims.gate", "GateError"),
-        ("rwp.replication", "ReplicationError"),
-        ("rwp.report.results", "ReportInputError"),
-    ):
-        try:
-            found.append(getattr(importlib.import_module(module), name))
-        except (ImportError, AttributeError):
-            continue
+
+def _bad_input_errors() -> tuple[type[BaseException], ...]:
+    """Exception types meaning "bad input" (exit 2) among the modules imported so far (an
+    exception can only come from an imported module; none is imported for this)."""
+    found = []
+    for module, name in BAD_INPUT:
+        error = getattr(sys.modules.get(module), name, None)
+        if isinstance(error, type) and issubclass(error, BaseException):
+            found.append(error)
     return tuple(found)
 
 
@@ -80,7 +82,7 @@ def _executor(args: argparse.Namespace):
     return make_executor(args.executor, args.scheduler)
 
 
-def _run(specs: Sequence[Path], args: argparse.Namespace) -> list[Any]:
+def _run(specs: Sequence[Path], args: argparse.Namespace, env: Any | None = None) -> list[Any]:
     from rwp.runs.runner import run_specs
 
     start = time.perf_counter()
@@ -93,6 +95,7 @@ def _run(specs: Sequence[Path], args: argparse.Namespace) -> list[Any]:
         progress=_progress,
         jobs=args.jobs,
         memory_budget=None if budget is None else int(budget * 2**30),
+        env=env,
     )
     ran = sum(o.status == "ran" for o in outcomes)
     _progress(
@@ -126,17 +129,47 @@ def claims_summary(claims: Any) -> str:
     return "\n".join(lines)
 
 
-def _check(args: argparse.Namespace, *, optional: bool = False) -> Any | None:
-    """Run the claims check; the claims table, or None where it could not run."""
-    if optional and not (Path(args.experiments) / "claims.yaml").is_file():
+def _check(
+    args: argparse.Namespace,
+    *,
+    optional: bool = False,
+    key: Any | None = None,
+    digest: str | None = None,
+) -> str | None:
+    """Run the claims check, unless its files are current (:mod:`rwp.runs.derived`: same
+    inputs, outputs unchanged); its summary (:func:`claims_summary`), or None where it
+    could not run. ``key``: :func:`rwp.runs.derived.environment_key` and ``digest``:
+    :func:`rwp.runs.derived.claims_digest`, if taken already."""
+    experiments, out = Path(args.experiments), Path(args.out)
+    if optional and not (experiments / "claims.yaml").is_file():
         _progress(f"{args.experiments}/claims.yaml not found; claims check skipped")
         return None
-    from rwp.claims.gate import evaluate_replication
+    from rwp.runs import derived
 
     start = time.perf_counter()
-    table = evaluate_replication(args.out, args.experiments, write=True)
+    key = key if key is not None else derived.environment_key()
+    if digest is None:
+        digest = derived.claims_digest(out, experiments, env=key)
+    record = derived.current_record(out, derived.CLAIMS_RECORD, digest)
+    if record is not None and isinstance(record.get("summary"), str):
+        _progress(f"claims current (inputs unchanged), kept: {args.out}/claims.csv")
+        return record["summary"]
+    from rwp.claims.deviations import MEASURED_FILE
+    from rwp.claims.gate import evaluate_replication
+
+    table = evaluate_replication(out, experiments, write=True)
+    summary = claims_summary(table)
+    outputs = [name for name in ("claims.csv", MEASURED_FILE) if (out / name).is_file()]
+    derived.write_record(
+        out,
+        derived.CLAIMS_RECORD,
+        digest,
+        outputs,
+        summary=summary,
+        claims_files=derived.claims_files_digest(experiments, env=key),
+    )
     _progress(f"claims checked in {time.perf_counter() - start:.1f} s: {args.out}/claims.csv")
-    return table
+    return summary
 
 
 def _render_module() -> Any | None:
@@ -151,18 +184,43 @@ def _render_module() -> Any | None:
     return render
 
 
-def _report(args: argparse.Namespace, pending: Any | None = None) -> bool:
-    """Write the report; ``pending``: its side-by-side figures, started earlier."""
+def _formats(args: argparse.Namespace) -> tuple[str, ...]:
+    return ("png", "svg") if getattr(args, "svg", False) else ("png",)
+
+
+def _report_current(args: argparse.Namespace, key: Any | None = None) -> bool:
+    """Whether the report's files are current (:mod:`rwp.runs.derived`)."""
+    from rwp.replication import listed_names
+    from rwp.runs import derived
+
+    out, experiments = Path(args.out), Path(args.experiments)
+    names = listed_names(experiments)
+    digest = derived.report_digest(out, experiments, formats=_formats(args), names=names, env=key)
+    record = derived.current_record(out, derived.REPORT_RECORD, digest, derived.REPORT_FOLDERS)
+    return record is not None
+
+
+def _report(
+    args: argparse.Namespace,
+    pending: Any | None = None,
+    key: Any | None = None,
+    current: bool | None = None,
+) -> bool:
+    """Write the report, unless its files are current; ``pending``: its side-by-side
+    figures, started earlier; ``key``: :func:`rwp.runs.derived.environment_key`;
+    ``current``: :func:`_report_current`, if found already."""
     if args.out is None:
         args.out = "results"
+    if current if current is not None else _report_current(args, key):
+        _progress(f"report current (inputs unchanged), kept: {args.out}/")
+        return True
     render = _render_module()
     if render is None:
         return False
     start = time.perf_counter()
     rendered = pending.result() if pending is not None else None
-    formats = ("png", "svg") if getattr(args, "svg", False) else ("png",)
     written = render.render_report(
-        Path(args.out), Path(args.experiments), rendered=rendered, formats=formats
+        Path(args.out), Path(args.experiments), rendered=rendered, formats=_formats(args), env=key
     )
     names = ", ".join(str(p) for p in written)
     _progress(f"report written in {time.perf_counter() - start:.1f} s: {names}")
@@ -184,9 +242,20 @@ def cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _validate_claims_inputs(experiments: Path) -> None:
+def _validate_claims_inputs(experiments: Path, out: Path, key: Any) -> None:
     """Load ``claims.yaml`` and ``deviations.yaml`` (where present) before anything runs, so a
-    bad one stops ``reproduce`` before the first result is written."""
+    bad one stops ``reproduce`` before the first result is written; not where the claims
+    check's record in ``out`` shows that these same files loaded with this same code."""
+    from rwp.runs import derived
+
+    try:
+        record = json.loads((out / derived.CLAIMS_RECORD).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        record = None
+    if isinstance(record, dict) and record.get("claims_files") == derived.claims_files_digest(
+        experiments, env=key
+    ):
+        return
     try:
         from rwp.claims import load_claims
         from rwp.claims.deviations import load_deviations
@@ -199,44 +268,51 @@ def _validate_claims_inputs(experiments: Path) -> None:
 
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
-    from rwp.replication import MANIFEST, listed_names, replication_specs
+    """Run the replication's experiments, the claims check and the report; each stage keeps
+    its files where their inputs are unchanged (the experiments: ``rwp.runs.cache``; the
+    claims and the report: ``rwp.runs.derived``), so a second call imports and draws
+    nothing it does not need."""
+    from rwp.replication import MANIFEST, listed_names, split_specs
+    from rwp.runs import derived
+    from rwp.runs.provenance import environment
 
-    specs = replication_specs(Path(args.experiments))
+    experiments, out = Path(args.experiments), Path(args.out)
+    specs, others = split_specs(experiments)
     if not specs:
         print(f"rwp: {args.experiments}: no experiment specs found", file=sys.stderr)
         return EXIT_BAD_INPUT
-    _validate_claims_inputs(Path(args.experiments))
-    listed = {p.name for p in specs}
-    for path in experiment_specs(Path(args.experiments)):
-        if path.name not in listed:
-            _progress(f"{path}: not listed in {MANIFEST}, not part of the replication; not run")
-    _run(specs, args)  # every spec is validated before anything runs
-    _note_other_folders(Path(args.out), [p.stem for p in specs])
-    render = _render_module()
-    # The report's side-by-side figures render in worker processes during the claims check.
-    names = listed_names(Path(args.experiments))
-    pending = (
-        render.start_comparisons(
-            Path(args.out),
-            args.jobs,
-            Path(args.experiments),
-            ("png", "svg") if args.svg else ("png",),
-            names=names,
-        )
-        if render
-        else None
-    )
-    try:
-        table = _check(args, optional=True)  # before the report, which shows claims.csv
+    env = environment()  # once for every experiment, the claims and the report
+    key = derived.environment_key(env)
+    _validate_claims_inputs(experiments, out, key)
+    for path in others:
+        _progress(f"{path}: not listed in {MANIFEST}, not part of the replication; not run")
+    _run(specs, args, env)  # every spec is validated before anything runs
+    _note_other_folders(out, [p.stem for p in specs])
+    pending, report, current = None, True, None
+    digest = derived.claims_digest(out, experiments, env=key)
+    if (experiments / "claims.yaml").is_file() and derived.current_record(
+        out, derived.CLAIMS_RECORD, digest
+    ):  # the report's inputs are final: see whether it is current too
+        current = _report_current(args, key)
+    if not current:
+        render = _render_module()
+        report = render is not None
+        # The report's side-by-side figures render in worker processes during the check.
         if render is not None:
-            _report(args, pending)
+            pending = render.start_comparisons(
+                out, args.jobs, experiments, _formats(args), names=listed_names(experiments)
+            )
+    try:
+        summary = _check(args, optional=True, key=key, digest=digest)  # claims.csv first
+        if report:
+            _report(args, pending, key, current)
     finally:
         if pending is not None:
             pending.close()
-    if table is None:
+    if summary is None:
         _progress("no claims summary: the claims check did not run")
     else:
-        print(claims_summary(table))
+        print(summary)
     return 0
 
 

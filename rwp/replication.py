@@ -12,7 +12,7 @@ not listed) is a user's own experiment: ``rwp run`` writes it to :data:`SCRATCH`
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from pydantic import BaseModel, ConfigDict, ValidationError, field_validator
@@ -55,20 +55,38 @@ class Manifest(BaseModel):
         return names
 
 
-def experiment_specs(experiments_dir: Path | str) -> list[Path]:
+Reader = Callable[[Path], object]
+
+
+def _reader() -> Reader:
+    """A reader of YAML files for one look at a folder: each file parsed once, None where
+    it does not parse (the spec loader reports that file's errors)."""
+    seen: dict[Path, object] = {}
+
+    def read(path: Path) -> object:
+        if path not in seen:
+            try:
+                seen[path] = load_yaml_file(path)
+            except SpecError:
+                seen[path] = None
+        return seen[path]
+
+    return read
+
+
+def experiment_specs(experiments_dir: Path | str, read: Reader | None = None) -> list[Path]:
     """Every experiment spec of a folder: ``*.yaml`` except the data files.
 
     A file is left out by name (:data:`NOT_SPECS`) or by content (a top-level key of
     :data:`NOT_SPEC_KEYS`); a file that does not parse stays in, so its error is reported.
+    ``read``: the YAML reader to use (a fresh one where not given).
     """
+    read = read or _reader()
     specs = []
     for path in sorted(Path(experiments_dir).glob("*.yaml")):
         if path.name in NOT_SPECS:
             continue
-        try:
-            data = load_yaml_file(path)
-        except SpecError:
-            data = None
+        data = read(path)
         if isinstance(data, dict) and NOT_SPEC_KEYS & set(data):
             continue
         specs.append(path)
@@ -95,8 +113,9 @@ def load_manifest(experiments_dir: Path | str) -> Manifest | None:
         raise ReplicationError(f"{path}: {loc}: {first['msg']}") from None
 
 
-def replication_specs(experiments_dir: Path | str) -> list[Path]:
-    """The spec files of the replication, in manifest order (every spec without one).
+def replication_specs(experiments_dir: Path | str, read: Reader | None = None) -> list[Path]:
+    """The spec files of the replication, in manifest order (every spec without one);
+    ``read``: the YAML reader to use (a fresh one where not given).
 
     Raises
     ------
@@ -104,9 +123,10 @@ def replication_specs(experiments_dir: Path | str) -> list[Path]:
         The manifest is malformed, or names an experiment with no spec in the folder.
     """
     folder = Path(experiments_dir)
+    read = read or _reader()
     manifest = load_manifest(folder)
     if manifest is None:
-        return experiment_specs(folder)
+        return experiment_specs(folder, read)
     specs = []
     for i, name in enumerate(manifest.replication):
         path = folder / f"{name}.yaml"
@@ -114,7 +134,7 @@ def replication_specs(experiments_dir: Path | str) -> list[Path]:
             raise ReplicationError(
                 f"{folder / MANIFEST}: replication.{i}: no spec {path.name} in {folder}"
             )
-        if _setup(path) == "exploration":
+        if _setup(read(path)) == "exploration":
             raise ReplicationError(
                 f"{folder / MANIFEST}: replication.{i}: {path.name} has setup: exploration, "
                 "a user's own experiment, not part of the replication"
@@ -123,14 +143,26 @@ def replication_specs(experiments_dir: Path | str) -> list[Path]:
     return specs
 
 
-def _setup(path: Path) -> object:
-    """The ``setup`` field of a spec file, or None where it cannot be read (the spec loader
-    reports that file's errors)."""
-    try:
-        data = load_yaml_file(path)
-    except SpecError:
-        return None
+def _setup(data: object) -> object:
+    """The ``setup`` field of a spec file's data, or None where it could not be read (the
+    spec loader reports that file's errors)."""
     return data.get("setup") if isinstance(data, dict) else None
+
+
+def split_specs(experiments_dir: Path | str) -> tuple[list[Path], list[Path]]:
+    """The replication's spec files (:func:`replication_specs`) and the folder's other
+    experiment specs (:func:`experiment_specs` not in the replication), each file parsed
+    once.
+
+    Raises
+    ------
+    ReplicationError
+        As :func:`replication_specs`.
+    """
+    read = _reader()
+    specs = replication_specs(experiments_dir, read)
+    listed = {p.name for p in specs}
+    return specs, [p for p in experiment_specs(experiments_dir, read) if p.name not in listed]
 
 
 def replication_names(experiments_dir: Path | str) -> tuple[str, ...]:

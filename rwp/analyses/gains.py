@@ -24,13 +24,10 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from functools import partial
-from typing import Annotated, Literal
+from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 import numpy as np
 import pandas as pd
-from matplotlib.colors import LogNorm
-from matplotlib.figure import Figure
-from matplotlib.ticker import LogFormatter
 from numpy.typing import NDArray
 from pydantic import Field, model_validator
 from scipy.optimize import differential_evolution
@@ -49,6 +46,9 @@ from rwp.metrics import Band, summarise
 from rwp.runs.executors import Executor, SerialExecutor
 from rwp.simulate import Trajectories
 from rwp.spec.schema import BandSpec, Name, PlantSpec, PositiveFloat
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 #: Cost the optimiser sees for an infeasible gain pair (finite, so that a population that is
 #: infeasible everywhere counts as converged).
@@ -398,12 +398,17 @@ LANDSCAPE_INCHES = {
 }
 
 
-class _PlainLogFormatter(LogFormatter):
-    """Colour-bar tick labels on a log scale as plain numbers (``0.006``, ``0.9``): the
-    ticks :class:`~matplotlib.ticker.LogFormatter` labels, without mathtext."""
+def _plain_log_formatter(**kwargs: Any) -> Any:
+    """A :class:`~matplotlib.ticker.LogFormatter` whose colour-bar tick labels on a log
+    scale are plain numbers (``0.006``, ``0.9``): the ticks it labels, without mathtext.
+    The class is made here, so that importing this module does not import Matplotlib."""
+    from matplotlib.ticker import LogFormatter
 
-    def __call__(self, x: float, pos: int | None = None) -> str:
-        return f"{x:.3g}" if super().__call__(x, pos) else ""
+    class _PlainLogFormatter(LogFormatter):
+        def __call__(self, x: float, pos: int | None = None) -> str:
+            return f"{x:.3g}" if super().__call__(x, pos) else ""
+
+    return _PlainLogFormatter(**kwargs)
 
 
 def _landscape_axes(fig: Figure, rows: int, cols: int) -> list[list[tuple]]:
@@ -433,6 +438,9 @@ def _landscape_axes(fig: Figure, rows: int, cols: int) -> list[list[tuple]]:
 def landscape_figure(config: GainsConfig, landscape: pd.DataFrame, table: pd.DataFrame) -> Figure:
     """Cost over ``(q21, q22)`` per case (rows) and objective (columns), log colour scale;
     grey where infeasible; star: optimum; cross: the paper's gains."""
+    from matplotlib.colors import LogNorm
+    from matplotlib.figure import Figure
+
     l1, l2 = config.landscape.log10_q21.values(), config.landscape.log10_q22.values()
     nc, no = len(config.cases), len(config.objectives)
     g = LANDSCAPE_INCHES
@@ -471,7 +479,7 @@ def landscape_figure(config: GainsConfig, landscape: pd.DataFrame, table: pd.Dat
                     cbar.ax.yaxis.set_minor_formatter,
                 ):
                     axis_formatter(
-                        _PlainLogFormatter(labelOnlyBase=False, minor_thresholds=(2, 0.5))
+                        _plain_log_formatter(labelOnlyBase=False, minor_thresholds=(2, 0.5))
                     )
                 cbar.ax.tick_params(which="both", labelsize=8)
             else:

@@ -80,11 +80,10 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Mapping
-from typing import Annotated, Any, Literal
+from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 import numpy as np
 import pandas as pd
-from matplotlib.figure import Figure
 from numpy.typing import ArrayLike, NDArray
 from pydantic import BaseModel, ConfigDict, Field
 
@@ -92,6 +91,9 @@ from rwp import theory
 from rwp.controllers.saturation import saturate
 from rwp.metrics import fell
 from rwp.spec.schema import StepRange
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 FiniteFloat = Annotated[float, Field(allow_inf_nan=False)]
 Positive = Annotated[float, Field(gt=0, allow_inf_nan=False)]
@@ -483,6 +485,8 @@ def run_lemma3(
 
 
 def _kappa_figure(kappas: NDArray, curves: Mapping[tuple[str, str], NDArray]) -> Figure:
+    from matplotlib.figure import Figure
+
     fig = Figure(figsize=(7.0, 3.6))
     fig.subplots_adjust(left=0.11, right=0.97, bottom=0.15, top=0.9)
     ax = fig.add_subplot()
@@ -501,6 +505,8 @@ def _kappa_figure(kappas: NDArray, curves: Mapping[tuple[str, str], NDArray]) ->
 
 
 def _q11_figure(table: pd.DataFrame, interval: Mapping[str, float]) -> Figure:
+    from matplotlib.figure import Figure
+
     fig = Figure(figsize=(7.0, 3.6))
     fig.subplots_adjust(left=0.11, right=0.97, bottom=0.15, top=0.9)
     ax = fig.add_subplot()

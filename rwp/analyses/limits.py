@@ -85,11 +85,10 @@ from __future__ import annotations
 
 import math
 from dataclasses import replace
-from typing import Annotated, Any, Literal
+from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 import numpy as np
 import pandas as pd
-from matplotlib.figure import Figure
 from numpy.typing import NDArray
 from pydantic import BaseModel, ConfigDict, Field
 
@@ -100,6 +99,9 @@ from rwp.metrics import Band, settling_index, summarise
 from rwp.model import Plant
 from rwp.simulate import Trajectories, simulate
 from rwp.spec.schema import ControllerSpec, PlantSpec
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 PositiveFinite = Annotated[float, Field(gt=0, allow_inf_nan=False)]
 RPM_PER_RAD_S = 60.0 / (2.0 * math.pi)
@@ -337,6 +339,8 @@ def _none(value: Any) -> Any:
 def _fig_setup(
     experiment: str, t: NDArray, optimal: dict[str, dict[str, NDArray]], laws: list
 ) -> Figure:
+    from matplotlib.figure import Figure
+
     fig = Figure(figsize=(7.0, 6.4), layout="constrained")
     axes = fig.subplots(3, 1, sharex=True)
     names = (("x1", "x1 (rad)"), ("x2", "x2 (rad/s)"), ("u", "u"))
@@ -398,6 +402,8 @@ def _run_mpc(
 
 
 def _printed(cfg: LimitsConfig, rows_solves: list, summary: dict, tables: dict, figures: dict):
+    from matplotlib.figure import Figure
+
     pc = cfg.printed
     pl = pc.plant
     x0 = (pc.x1_0_deg * math.pi / 180, pc.x2_0)

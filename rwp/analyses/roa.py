@@ -62,12 +62,10 @@ import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, replace
 from functools import partial
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
 import numpy as np
 import pandas as pd
-from matplotlib.colors import ListedColormap
-from matplotlib.figure import Figure
 from numpy.typing import NDArray
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
@@ -80,6 +78,9 @@ from rwp.model import Plant
 from rwp.runs.executors import Executor, chunks
 from rwp.simulate import Trajectories
 from rwp.spec.schema import ControllerSpec, PlantSpec, PositiveFloat
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 SimulateFn = Callable[..., Trajectories]
 Reducer = Callable[[Trajectories], dict[str, NDArray]]
@@ -541,6 +542,9 @@ def horizon_table(grid: pd.DataFrame, config: RoaConfig) -> pd.DataFrame:
 def map_figure(grid: pd.DataFrame, config: RoaConfig) -> Figure:
     """One panel per controller (rows) and bound (columns): stabilised states in colour,
     the holding limit ``|x1| = asin(b U / a)`` dashed where ``b U < a``."""
+    from matplotlib.colors import ListedColormap
+    from matplotlib.figure import Figure
+
     v1, v2 = state_grid(config)
     d1 = (v1[-1] - v1[0]) / max(v1.size - 1, 1)
     d2 = (v2[-1] - v2[0]) / max(v2.size - 1, 1)
@@ -598,6 +602,8 @@ def map_figure(grid: pd.DataFrame, config: RoaConfig) -> Figure:
 
 def area_figure(table: pd.DataFrame, config: RoaConfig) -> Figure:
     """Basin fraction of the grid against the bound, one line per controller."""
+    from matplotlib.figure import Figure
+
     fig = Figure(figsize=(6.0, 3.6), layout="constrained")
     ax = fig.subplots()
     labels = [bound_label(u) for u in config.bounds()]

@@ -31,11 +31,10 @@ from __future__ import annotations
 
 import math
 from functools import partial
-from typing import Annotated, Literal
+from typing import TYPE_CHECKING, Annotated, Literal
 
 import numpy as np
 import pandas as pd
-from matplotlib.figure import Figure
 from numpy.typing import NDArray
 from pydantic import Field, field_validator, model_validator
 
@@ -55,6 +54,9 @@ from rwp.metrics import Band, summarise
 from rwp.runs.executors import Executor
 from rwp.simulate import Trajectories
 from rwp.spec.schema import BandSpec, ControllerSpec, InitialState, PlantSpec, PositiveFloat
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 #: Metric columns kept from ``rwp.metrics.summarise``.
 METRIC_COLUMNS = (
@@ -283,6 +285,8 @@ def summary_table(runs: pd.DataFrame, config: RobustnessConfig) -> pd.DataFrame:
 def map_figure(runs: pd.DataFrame, config: RobustnessConfig) -> Figure:
     """Settling time over the (da, db) grid per controller; grey: not stabilised or not
     settled; dashed: where ``a sin|x1(0)| = b U`` (holdable to its upper left)."""
+    from matplotlib.figure import Figure
+
     p = config.perturbation
     n = p.grid_num
     edge = 100.0 * p.max_rel * (1 + 1 / max(n - 1, 1))
@@ -343,6 +347,8 @@ def map_figure(runs: pd.DataFrame, config: RobustnessConfig) -> Figure:
 def distribution_figure(runs: pd.DataFrame, config: RobustnessConfig) -> Figure:
     """Box plots over the Monte Carlo sample: settling time (settled, stabilised runs) and
     overshoot (stabilised runs) per controller, with the fraction stabilised."""
+    from matplotlib.figure import Figure
+
     mc = runs[runs["sample"] == "monte_carlo"]
     if mc.empty:
         mc = runs[runs["sample"] == "grid"]

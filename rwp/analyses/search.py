@@ -29,12 +29,10 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Annotated, Any, Literal
+from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 import numpy as np
 import pandas as pd
-from matplotlib.figure import Figure
-from matplotlib.image import NonUniformImage
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from rwp.analyses.registry import AnalysisContext, AnalysisDef, AnalysisOutput, register
@@ -47,6 +45,9 @@ from rwp.metrics import Band
 from rwp.model import Plant
 from rwp.runs.executors import chunks
 from rwp.spec.schema import BandSpec, PlantSpec, StepRange
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 Positive = Annotated[float, Field(gt=0, allow_inf_nan=False)]
 
@@ -311,6 +312,9 @@ def _outer_edges(centres: np.ndarray) -> tuple[float, float]:
 
 
 def _map_figure(grid: Grid, best: np.ndarray, n_claims: int, plant: Plant) -> Figure:
+    from matplotlib.figure import Figure
+    from matplotlib.image import NonUniformImage
+
     fig = Figure(figsize=(7.5, 4.8))
     ax = fig.add_subplot()
     finite = np.isfinite(grid.u_bound)

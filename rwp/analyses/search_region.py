@@ -51,15 +51,16 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pandas as pd
-from matplotlib.figure import Figure
-from matplotlib.image import NonUniformImage
 
 from rwp.model import Plant
 from rwp.simulate import simulate
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 #: Axes (in grid order) each figure's claims depend on.
 FIGURE_AXES = {
@@ -268,6 +269,9 @@ def region_summary(
 
 def tie_figure(grid, tie: np.ndarray, plant: Plant, joint: Mapping[str, Any], printed_flat: int):
     """The tie set on the (x1(0), U) map: tied points per cell (over the other axes)."""
+    from matplotlib.figure import Figure
+    from matplotlib.image import NonUniformImage
+
     counts = tie.sum(axis=(2, 3, 4, 5)).astype(float)
     counts[counts == 0] = np.nan
     fig = Figure(figsize=(7.5, 4.8))

@@ -57,11 +57,10 @@ Lemma 3 and Lemma 2 examined (config section ``lemma3``): the tables
 from __future__ import annotations
 
 import math
-from typing import Annotated, Any, Literal
+from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 import numpy as np
 import pandas as pd
-from matplotlib.figure import Figure
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from rwp import theory
@@ -72,6 +71,9 @@ from rwp.controllers.ioc import APPENDIX_Q
 from rwp.metrics import fell, fraction_at_bound
 from rwp.simulate import simulate
 from rwp.spec.schema import PlantSpec
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 FiniteFloat = Annotated[float, Field(allow_inf_nan=False)]
 Q_NAMES = ("printed", "qsym")
@@ -367,6 +369,8 @@ def _fixed_layout(fig: Figure, width: float, height: float, wspace: float) -> No
 
 
 def _map_figure(maps: dict[str, np.ndarray], g: GridConfig) -> Figure:
+    from matplotlib.figure import Figure
+
     fig = Figure(figsize=(8.0, 3.4))
     _fixed_layout(fig, 8.0, 3.4, wspace=0.08)
     axes = fig.subplots(1, len(maps), sharey=True)
@@ -388,6 +392,8 @@ def _map_figure(maps: dict[str, np.ndarray], g: GridConfig) -> Figure:
 
 
 def _v_figure(trajs, Qs, cfg: TheoryConfig) -> Figure:
+    from matplotlib.figure import Figure
+
     fig = Figure(figsize=(8.0, 3.4))
     _fixed_layout(fig, 8.0, 3.4, wspace=0.3)
     axes = fig.subplots(1, len(Qs))

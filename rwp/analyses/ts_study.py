@@ -33,12 +33,10 @@ order_first_pair, order_last_pair, step_min, step_max). Summary keys:
 from __future__ import annotations
 
 import math
-from typing import Annotated, Any, Literal
+from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 import numpy as np
 import pandas as pd
-from matplotlib.figure import Figure
-from matplotlib.ticker import FuncFormatter
 from numpy.typing import ArrayLike, NDArray
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
@@ -56,6 +54,9 @@ from rwp.reference import (
 )
 from rwp.simulate import DIVERGENCE_THRESHOLD, Trajectories, _batch, plant_batch
 from rwp.spec.schema import ControllerSpec, PlantSpec
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 FiniteFloat = Annotated[float, Field(allow_inf_nan=False)]
 PositiveFinite = Annotated[float, Field(gt=0, allow_inf_nan=False)]
@@ -434,11 +435,15 @@ def power_of_ten_ticks(*axes: Any) -> None:
     """Label the major ticks of log-scale ``axes`` (``ax.xaxis``, ``ax.yaxis``) as plain
     text with Unicode superscripts (``10⁻³``) instead of mathtext, which matplotlib parses
     for every label and which cost more than drawing the figure."""
+    from matplotlib.ticker import FuncFormatter
+
     for axis in axes:
         axis.set_major_formatter(FuncFormatter(_power_of_ten))
 
 
 def _figure(errors: pd.DataFrame, cfg: TsStudyConfig) -> Figure:
+    from matplotlib.figure import Figure
+
     width, height = 8.0, 3.4
     fig = Figure(figsize=(width, height))
     # A fixed layout in inches (tight_layout measured every text and cost more than drawing).

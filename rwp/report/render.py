@@ -11,8 +11,9 @@ from __future__ import annotations
 
 import concurrent.futures
 import multiprocessing
-from collections.abc import Collection, Sequence
+from collections.abc import Collection, Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
 from rwp.replication import listed_names
 from rwp.report.document import Image
@@ -45,6 +46,7 @@ from rwp.report.sections import (
     build_report,
     experiment_page,
 )
+from rwp.runs import derived
 from rwp.style import styled
 
 MARKDOWN_NAME = "REPORT.md"
@@ -172,8 +174,13 @@ def render_report(
     rendered: Sequence[RenderedComparison] | None = None,
     formats: Sequence[str] = ("png",),
     names: Collection[str] | None = None,
+    env: Mapping[str, Any] | None = None,
 ) -> tuple[Path, Path]:
     """Render the report of the results tree ``results_root``.
+
+    Beside it, ``figures/report.inputs.json`` records the digest of its inputs and of every
+    file it wrote (:mod:`rwp.runs.derived`), by which a later run that would write the same
+    files keeps them instead.
 
     Parameters
     ----------
@@ -192,6 +199,9 @@ def render_report(
         Formats of the report's figures when rendered here: ``png``, and ``svg`` if asked.
     names : collection of str, optional
         Report only these experiments (e.g. the replication's); every one where not given.
+    env : mapping, optional
+        :func:`rwp.runs.derived.environment_key` (code hash, package and Python versions),
+        taken here where not given.
 
     Returns
     -------
@@ -208,6 +218,9 @@ def render_report(
         raise ReportInputError(f"{root}: results folder not found")
     if names is None:  # the replication's experiments only
         names = listed_names(Path(experiments_dir))
+    digest = derived.report_digest(
+        root, Path(experiments_dir), formats=formats, names=names, env=env
+    )
     experiments = tuple(load_experiments(root, names))  # every input read and checked first
     claims = load_claims(root)
     deviations = load_deviations(Path(experiments_dir))
@@ -281,4 +294,9 @@ def render_report(
     md_path, html_path = root / MARKDOWN_NAME, root / HTML_NAME
     write_bytes_atomic(md_path, texts[MARKDOWN_NAME])
     write_bytes_atomic(html_path, html)
+    outputs = {HTML_NAME, *texts, *written}
+    for folder in derived.REPORT_FOLDERS:  # with any file of another's left there
+        outputs.update(derived.folder_files(root, folder))
+    outputs.discard(derived.REPORT_RECORD)
+    derived.write_record(root, derived.REPORT_RECORD, digest, outputs)
     return md_path, html_path

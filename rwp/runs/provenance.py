@@ -14,6 +14,7 @@ import importlib.metadata
 import platform
 import subprocess
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -95,6 +96,24 @@ def git_state(repo: Path = REPO_DIR) -> dict[str, Any]:
     return {"commit": commit.strip(), "dirty": None if status is None else bool(status.strip())}
 
 
+@dataclass(frozen=True)
+class Environment:
+    """What a run's provenance records of its surroundings, the same for every experiment
+    of one run: the code hash, the git state and the package versions. Taken once per run
+    (:func:`environment`) instead of once per experiment (a ``git status`` and a package
+    metadata scan each)."""
+
+    code_hash: str
+    git: Mapping[str, Any] = field(default_factory=dict)
+    packages: Mapping[str, str | None] = field(default_factory=dict)
+
+
+def environment(package_dir: Path = PACKAGE_DIR, repo: Path = REPO_DIR) -> Environment:
+    """The :class:`Environment` now: :func:`code_hash`, :func:`git_state`,
+    :func:`package_versions`."""
+    return Environment(code_hash(package_dir), git_state(repo), package_versions())
+
+
 def platform_info() -> dict[str, str]:
     """Operating system, machine and Python implementation (no host name, no time)."""
     return {
@@ -122,13 +141,18 @@ def build_provenance(
     code: str | None = None,
     spec: Mapping[str, Any] | None = None,
     extends: Sequence[Path | str] = (),
+    env: Environment | None = None,
 ) -> dict[str, Any]:
     """The provenance record of experiment ``name`` run from ``spec_path``.
 
     ``inputs`` maps files read from other experiments (``"search/ranked.csv"``) to their
     SHA-256 (None where absent); ``spec`` is the validated spec (``model_dump(mode="json")``)
-    and ``extends`` the spec files it extends (nearest first) with their SHA-256.
+    and ``extends`` the spec files it extends (nearest first) with their SHA-256. ``env``:
+    the code hash, git state and package versions taken once for the run (taken here where
+    not given); ``code`` overrides its code hash.
     """
+    if code is None and env is not None:
+        code = env.code_hash
     return {
         "experiment": name,
         "spec_file": display_path(spec_path),
@@ -139,8 +163,8 @@ def build_provenance(
         "inputs": dict(sorted(inputs.items())),
         "output_formats": dict(OUTPUT_FORMATS),
         "rwp_version": rwp.__version__,
-        "git": git_state(),
+        "git": dict(env.git) if env is not None else git_state(),
         "python": platform.python_version(),
         "platform": platform_info(),
-        "packages": package_versions(),
+        "packages": dict(env.packages) if env is not None else package_versions(),
     }

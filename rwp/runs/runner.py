@@ -32,15 +32,18 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import pandas as pd
 
 from rwp import style
-from rwp.runs import store, tables
+from rwp.runs import store
 from rwp.runs.cache import cache_status
 from rwp.runs.executors import Executor, SerialExecutor, die_with_parent
-from rwp.runs.provenance import build_provenance, display_path, sha256_file
-from rwp.runs.streaming import write_simulation
-from rwp.runs.tables import csv_text, json_text
+from rwp.runs.provenance import (
+    Environment,
+    build_provenance,
+    display_path,
+    environment,
+    sha256_file,
+)
 from rwp.spec.load import SpecError, load_merged, validate_spec
 from rwp.spec.schema import AnalysisSpec, SimulationSpec, check_key_values, option_names
 
@@ -191,6 +194,8 @@ def reconstructed_overrides(item: Planned, out: Path) -> tuple[dict[str, Any], s
     RunError
         If the table, its row or a mapped column is missing, or a value is invalid.
     """
+    import pandas as pd
+
     spec = item.spec
     assert isinstance(spec, SimulationSpec) and spec.reconstructed_from is not None
     source = spec.reconstructed_from
@@ -346,6 +351,9 @@ def _run_simulation(
     progress: Progress | None,
     manifest: dict[str, Any],
 ) -> int:
+    from rwp.runs import tables
+    from rwp.runs.streaming import write_simulation
+
     spec = item.spec
     assert isinstance(spec, SimulationSpec)
     with_reference = spec.reference.enabled and reference_available()
@@ -411,6 +419,7 @@ def _run_analysis(
     manifest: dict[str, Any],
 ) -> None:
     from rwp.analyses import AnalysisContext, AnalysisOutput, get
+    from rwp.runs.tables import csv_text, json_text
 
     spec = item.spec
     assert isinstance(spec, AnalysisSpec)
@@ -439,22 +448,37 @@ def _run_analysis(
 
 
 def expected_provenance(
-    item: Planned, out: Path, *, code: str | None = None
+    item: Planned,
+    out: Path,
+    *,
+    code: str | None = None,
+    env: Environment | None = None,
+    read_overrides: bool = True,
 ) -> tuple[dict[str, Any], dict[str, Any]]:
     """The provenance a run of ``item`` into ``out`` records now, and the overrides it
     reads from another experiment (``reconstructed_from``). The cache (and the claims gate,
     ``rwp check``) compare it with the stored one.
 
+    ``env``: the run's code hash, git state and package versions (taken here where not
+    given). With ``read_overrides`` false the ``reconstructed_from`` table is only hashed,
+    not read (no overrides returned, no error for a missing table: its hash is then None,
+    which no stored provenance holds); enough to decide whether the cache is current, since
+    the same table gives the same overrides.
+
     Raises
     ------
     RunError
-        A ``reconstructed_from`` table, row or column is missing.
+        A ``reconstructed_from`` table, row or column is missing (``read_overrides`` only).
     """
     overrides: dict[str, Any] = {}
     inputs = dependency_inputs(item, out)
     spec = item.spec
     if isinstance(spec, SimulationSpec) and spec.reconstructed_from is not None:
-        overrides, relative, digest = reconstructed_overrides(item, out)
+        if read_overrides:
+            overrides, relative, digest = reconstructed_overrides(item, out)
+        else:
+            relative = f"{spec.reconstructed_from.experiment}/ranked.csv"
+            digest = sha256_file(out / relative) if (out / relative).is_file() else None
         inputs[relative] = digest
     provenance = build_provenance(
         item.name,
@@ -463,6 +487,7 @@ def expected_provenance(
         code=code,
         spec=item.spec.model_dump(mode="json"),
         extends=item.bases,
+        env=env,
     )
     return provenance, overrides
 
@@ -474,12 +499,14 @@ def run_experiment(
     force: bool = False,
     executor: Executor | None = None,
     progress: Progress | None = None,
+    env: Environment | None = None,
 ) -> Outcome:
-    """Run one planned experiment into ``<out>/<name>/`` (or keep it if current)."""
+    """Run one planned experiment into ``<out>/<name>/`` (or keep it if current);
+    ``env``: the run's :class:`~rwp.runs.provenance.Environment` (taken here if not given)."""
     out = Path(out)
     executor = executor or SerialExecutor()
     start = time.perf_counter()
-    provenance, overrides = expected_provenance(item, out)
+    provenance, overrides = expected_provenance(item, out, env=env)
     folder = out / item.name
     current, stale = cache_status(folder, provenance)
     if not force and current:
@@ -506,6 +533,8 @@ def _write_experiment(
     stale: str | None,
 ) -> Outcome:
     """Build ``<out>/<name>/`` in a staging folder and swap it in (see :func:`run_experiment`)."""
+    from rwp.runs.tables import json_text
+
     start = time.perf_counter()
     spec = item.spec
     folder = out / item.name
@@ -548,7 +577,13 @@ def _announce(progress: Progress | None, i: int, n: int, outcome: Outcome) -> No
         progress(f"    note: {note}")
 
 
-def _run_in_worker(item: Planned, out: Path, force: bool, executor: Executor | None) -> Outcome:
+def _run_in_worker(
+    item: Planned,
+    out: Path,
+    force: bool,
+    executor: Executor | None,
+    env: Environment | None = None,
+) -> Outcome:
     """Worker-process entry point of :func:`_run_parallel` (module level, so picklable).
 
     An interruption (SIGINT, or SIGTERM from the parent or from the parent's death) unwinds
@@ -560,7 +595,7 @@ def _run_in_worker(item: Planned, out: Path, force: bool, executor: Executor | N
     if _WORKER_STATE.get("stop") or os.getppid() != _WORKER_STATE.get("parent", os.getppid()):
         os._exit(130)
     try:
-        return run_experiment(item, out, force=force, executor=executor)
+        return run_experiment(item, out, force=force, executor=executor, env=env)
     except KeyboardInterrupt:
         os._exit(130)
 
@@ -644,21 +679,28 @@ def _run_parallel(
     executor: Executor | None,
     progress: Progress | None,
     jobs: int,
+    env: Environment | None = None,
+    done: Mapping[str, Outcome] | None = None,
 ) -> list[Outcome]:
     """Run independent experiments in ``jobs`` processes, each after its dependencies.
 
     Every experiment is computed exactly as in a serial run (same code, same chunks), in a
     worker process (:func:`start_method`), so the results do not depend on ``jobs``.
-    Ready experiments are submitted in :func:`_priority` order.
+    Ready experiments are submitted in :func:`_priority` order. ``done``: outcomes already
+    known (experiments found current), not run again.
     """
-    names = {item.name for item in planned}
-    order = _priority(planned)
-    waiting = {item.name: {d for d in item.dependencies() if d in names} for item in planned}
-    by_name = {item.name: item for item in planned}
-    done: dict[str, Outcome] = {}
+    done = dict(done or {})
+    todo = [item for item in planned if item.name not in done]
+    names = {item.name for item in todo}
+    order = _priority(todo)
+    waiting = {item.name: {d for d in item.dependencies() if d in names} for item in todo}
+    by_name = {item.name: item for item in todo}
     number: dict[str, int] = {}
     n = len(planned)
-    context = multiprocessing.get_context(start_method())
+    method = start_method()
+    if method == "fork":
+        _preload()
+    context = multiprocessing.get_context(method)
     threads = max(1, _usable_cores() // jobs)
     with concurrent.futures.ProcessPoolExecutor(
         max_workers=jobs, mp_context=context, initializer=_init_worker, initargs=(threads,)
@@ -673,7 +715,8 @@ def _run_parallel(
                 number[name] = len(done) + len(running) + 1  # the same at start and finish
                 if progress is not None:
                     progress(f"[{number[name]}/{n}] {name} ...")
-                running[pool.submit(_run_in_worker, by_name[name], out, force, executor)] = name
+                future = pool.submit(_run_in_worker, by_name[name], out, force, executor, env)
+                running[future] = name
 
         submit_ready()
         try:
@@ -692,6 +735,25 @@ def _run_parallel(
             _stop_workers(pool)
             raise
     return [done[item.name] for item in planned]
+
+
+#: Modules an experiment's run imports (simulation, tables, figures, the analyses' own
+#: dependencies): imported once before the workers are forked, so that each forked worker
+#: inherits them instead of importing them again. Only speed depends on this list.
+WORKER_MODULES = (
+    "pandas",
+    "matplotlib.pyplot",
+    "rwp.runs.streaming",
+    "rwp.runs.tables",
+    "rwp.report.figures",
+    "rwp.analyses",
+)
+
+
+def _preload(modules: Sequence[str] = WORKER_MODULES) -> None:
+    """Import ``modules`` (those that are installed) in this process before it forks."""
+    for name in modules:
+        _optional_module(name)
 
 
 def _stop_workers(pool: concurrent.futures.ProcessPoolExecutor) -> None:
@@ -802,26 +864,54 @@ def run_specs(
     progress: Progress | None = None,
     jobs: int = 1,
     memory_budget: int | None = None,
+    env: Environment | None = None,
 ) -> list[Outcome]:
     """Plan and run specs in dependency order; see :func:`plan` and :func:`run_experiment`.
 
     Every spec is loaded and every output checked (:func:`preflight`) before anything is
     written; the results folder is then locked (:class:`rwp.runs.store.OutputLock`) while
-    experiments are written, and SIGTERM acts as SIGINT. ``jobs > 1`` runs independent
-    experiments in that many worker processes (with the default serial executor only; a
-    Dask executor parallelises within an experiment); they end when this process does.
+    experiments are written, and SIGTERM acts as SIGINT. Unless forced, the experiments
+    whose results are current are found first, here (:func:`current_outcomes`); only the
+    others are run. ``jobs > 1`` runs independent experiments in that many worker processes
+    (with the default serial executor only; a Dask executor parallelises within an
+    experiment); they end when this process does. ``env``: the run's code hash, git state
+    and package versions (:func:`rwp.runs.provenance.environment`, taken here if not given).
     """
     planned = plan(paths)
     out = Path(out)
     preflight(planned, out, memory_budget)
+    env = env if env is not None else environment()
     try:
         with _sigterm_as_interrupt(), store.OutputLock(out):
-            return _run_planned(planned, out, force, executor, progress, jobs)
+            return _run_planned(planned, out, force, executor, progress, jobs, env)
     except OSError as exc:
         raise RunError(
             f"{out}: cannot write the results: {exc.strerror or exc}"
             + (f" ({exc.filename})" if exc.filename else "")
         ) from None
+
+
+def current_outcomes(
+    planned: Sequence[Planned], out: Path, env: Environment | None = None
+) -> dict[str, Outcome]:
+    """The experiments of ``planned`` (in plan order) whose results in ``out`` are current
+    now, as "cached" outcomes: each one whose dependencies among ``planned`` are current
+    too and whose folder passes :func:`rwp.runs.cache.cache_status` (every file verified).
+
+    An experiment after a dependency that must run is left to :func:`run_experiment`, which
+    checks its cache once that dependency is written.
+    """
+    names = {item.name for item in planned}
+    found: dict[str, Outcome] = {}
+    for item in planned:
+        if any(d in names and d not in found for d in item.dependencies()):
+            continue
+        start = time.perf_counter()
+        provenance, _ = expected_provenance(item, out, env=env, read_overrides=False)
+        folder = out / item.name
+        if cache_status(folder, provenance)[0]:
+            found[item.name] = Outcome(item.name, "cached", folder, time.perf_counter() - start)
+    return found
 
 
 def _run_planned(
@@ -831,16 +921,30 @@ def _run_planned(
     executor: Executor | None,
     progress: Progress | None,
     jobs: int,
+    env: Environment | None = None,
 ) -> list[Outcome]:
-    if jobs > 1 and len(planned) > 1 and isinstance(executor or SerialExecutor(), SerialExecutor):
+    done = {} if force else current_outcomes(planned, out, env)
+    n = len(planned)
+    for i, item in enumerate((item for item in planned if item.name in done), 1):
+        _announce(progress, i, n, done[item.name])
+    todo = [item for item in planned if item.name not in done]
+    serial = isinstance(executor or SerialExecutor(), SerialExecutor)
+    if todo and jobs > 1 and len(planned) > 1 and serial:
         return _run_parallel(
-            planned, out, force=force, executor=executor, progress=progress, jobs=jobs
+            planned,
+            out,
+            force=force,
+            executor=executor,
+            progress=progress,
+            jobs=jobs,
+            env=env,
+            done=done,
         )
-    outcomes = []
-    for i, item in enumerate(planned, 1):
+    for i, item in enumerate(todo, len(done) + 1):
         if progress is not None:
-            progress(f"[{i}/{len(planned)}] {item.name} ...")
-        outcome = run_experiment(item, out, force=force, executor=executor, progress=progress)
-        _announce(progress, i, len(planned), outcome)
-        outcomes.append(outcome)
-    return outcomes
+            progress(f"[{i}/{n}] {item.name} ...")
+        done[item.name] = run_experiment(
+            item, out, force=force, executor=executor, progress=progress, env=env
+        )
+        _announce(progress, i, n, done[item.name])
+    return [done[item.name] for item in planned]
