@@ -375,6 +375,28 @@ def test_parallel_experiments_match_serial_ones(tmp_path):
             assert a[file] == b[file]
 
 
+def test_current_experiments_are_kept_without_a_worker_and_dependents_follow(tmp_path, monkeypatch):
+    """With every result current no worker process starts (the cache is verified in this
+    process); a changed experiment runs, and so does what depends on it, not the rest."""
+    folder = tmp_path / "exp"
+    specs = [
+        write_spec(folder, "one"),
+        write_spec(folder, "two", n=45),
+        write_spec(folder, "three", extra="depends_on: [one]\n"),
+    ]
+    out = tmp_path / "results"
+    assert [o.status for o in run_specs(specs, out, jobs=2)] == ["ran"] * 3
+
+    def no_pool(*args, **kwargs):
+        raise AssertionError("a worker pool was started")
+
+    with monkeypatch.context() as patch:
+        patch.setattr(runner.concurrent.futures, "ProcessPoolExecutor", no_pool)
+        assert [o.status for o in run_specs(specs, out, jobs=2)] == ["cached"] * 3
+    specs[0].write_text(specs[0].read_text().replace("n_samples: 60", "n_samples: 61"))
+    assert [o.status for o in run_specs(specs, out, jobs=2)] == ["ran", "cached", "ran"]
+
+
 if "runner_test_reads_file" not in analyses.names():
     analyses.register(
         AnalysisDef(

@@ -19,11 +19,9 @@ import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from rwp import cli
+from rwp import analyses, cli  # noqa: F401 - analyses: its configs loaded once, before any fork
 from rwp.runs import runner  # noqa: F401 - imported once here, shared by every forked child
 from rwp.spec.load import SpecError, validate_spec
-
-cli._bad_input_errors()  # loads the claims and report modules once, before any fork
 
 #: Wall-time limit per case; a refused spec takes milliseconds (the modules are loaded).
 SECONDS = 20
