@@ -43,6 +43,27 @@ def test_iterate_beta_matches_the_registered_ioc_simulation(bound):
     np.testing.assert_allclose(xs[..., 1], tr.x2, rtol=1e-9, atol=1e-9)
 
 
+@pytest.mark.parametrize("variant", ["paper", "appendix"])
+@pytest.mark.parametrize("bound", [10.0, math.inf])
+def test_iterate_is_the_plain_loop_bit_for_bit(bound, variant):
+    """``iterate`` takes ``g``, ``f``'s coefficients and the bound's check once: the states
+    and inputs are those of the loop over :func:`rwp.theory.rwp_fg` and ``saturate``."""
+    from rwp.controllers.saturation import saturate
+
+    x0 = np.array([[0.12, 0.0], [math.radians(76.0), 0.0], [3.0, -40.0]])
+    law = kappa_law(np.array([1.0, 0.5, 1.2]), QP)
+    xs, us = iterate(x0, 600, MODEL, law, bound, variant)
+    x = x0.copy()
+    for k in range(600):
+        f, g = theory.rwp_fg(x, MODEL, variant)
+        u = saturate(law(f, g), bound)
+        with np.errstate(over="ignore", invalid="ignore"):
+            x = f + g * u[..., None]
+            x = np.where(np.isfinite(x).all(axis=-1, keepdims=True), x, np.nan)
+        assert np.array_equal(us[..., k], u, equal_nan=True)
+        assert np.array_equal(xs[..., k + 1, :], x, equal_nan=True)
+
+
 def _direct_cost(x0, n, Q):
     """Eq. (24)-(26) by a plain scalar loop with the closed form eq. (33)."""
     a, b, Ts = MODEL["a"], MODEL["b"], MODEL["Ts"]

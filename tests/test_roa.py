@@ -320,6 +320,19 @@ def test_wrapped_rule_counts_upright_at_two_pi_n():
                                [0.0, -np.pi, -0.1], atol=1e-12)  # fmt: skip
 
 
+def test_wrap_angle_is_mod_bit_for_bit():
+    """The shortcut inside ``[0, 2 pi)`` gives ``np.mod(x + pi, 2 pi) - pi`` exactly."""
+    rng = np.random.default_rng(1)
+    edges = [0.0, -0.0, np.pi, -np.pi, 3 * np.pi, -3 * np.pi, np.nextafter(np.pi, 0.0),
+             np.nextafter(-np.pi, 0.0), np.nextafter(-np.pi, -4.0), 1e300, -1e300, 5e-324,
+             np.nan, np.inf, -np.inf]  # fmt: skip
+    x = np.concatenate([rng.normal(0.0, 2.0, 20_000), rng.normal(0.0, 300.0, 5_000), edges])
+    with np.errstate(invalid="ignore"):
+        expected = np.mod(x + np.pi, 2 * np.pi) - np.pi
+        got = roa.wrap_angle(x.reshape(5, -1)).ravel()
+    assert np.array_equal(got.view(np.int64), expected.view(np.int64))
+
+
 def test_perturbations_are_closed_under_negation():
     x0 = np.array([[0.3, -2.0], [0.0, 0.0]])
     plus = roa.perturbed_states(x0, 1e-12)

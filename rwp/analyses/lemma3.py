@@ -87,9 +87,12 @@ import pandas as pd
 from numpy.typing import ArrayLike, NDArray
 from pydantic import BaseModel, ConfigDict, Field
 
+from rwp import model as rwp_model
 from rwp import theory
 from rwp.controllers.saturation import saturate
+from rwp.jit import python
 from rwp.metrics import fell
+from rwp.model import drift, first_row
 from rwp.spec.schema import StepRange
 
 if TYPE_CHECKING:
@@ -179,15 +182,28 @@ def iterate(
 
     Returns the states ``(..., n_steps + 1, 2)`` and applied inputs ``(..., n_steps)``;
     a run whose state overflows is NaN from there on.
+
+    Each step computes what :func:`rwp.theory.rwp_fg` and
+    :func:`rwp.controllers.saturation.saturate` compute, with the same operations, but what
+    does not change from step to step is taken once: ``g(x) = (0, -Ts b)`` (it depends on
+    the batch's shape only), the coefficients of ``f`` and the check of the bound.
     """
     x = np.array(x0, dtype=float)
     xs = np.empty((*x.shape[:-1], n_steps + 1, 2))
     us = np.empty((*x.shape[:-1], n_steps))
     xs[..., 0, :] = x
+    g = theory.rwp_fg(x, model, f_variant)[1]
+    t1 = first_row(model["Ts"], model["a"], f_variant)  # as discrete_f takes them
+    ts_a = np.asarray(model["Ts"], dtype=float) * np.asarray(model["a"], dtype=float)
+    f_of, clip_to = python(drift), python(rwp_model.saturate)
+    bound = np.asarray(u_bound, dtype=float)
+    if n_steps > 0:
+        saturate(np.zeros(()), bound)  # the bound's check, once
     with np.errstate(over="ignore", invalid="ignore"):
         for k in range(n_steps):
-            f, g = theory.rwp_fg(x, model, f_variant)
-            u = saturate(law(f, g), u_bound)
+            f1, f2 = f_of(x[..., 0], x[..., 1], t1, ts_a)
+            f = np.stack(np.broadcast_arrays(f1, f2), axis=-1)
+            u = np.asarray(clip_to(np.asarray(law(f, g), dtype=float), bound), dtype=float)
             x = f + g * u[..., None]
             x = np.where(np.isfinite(x).all(axis=-1, keepdims=True), x, np.nan)
             xs[..., k + 1, :] = x

@@ -220,8 +220,18 @@ class StabilityRule(_Strict):
 
 
 def wrap_angle(x: NDArray) -> NDArray:
-    """``x`` wrapped to ``[-pi, pi)`` (NaN stays NaN)."""
-    return np.mod(np.asarray(x, dtype=float) + math.pi, 2.0 * math.pi) - math.pi
+    """``x`` wrapped to ``[-pi, pi)`` (NaN stays NaN): ``mod(x + pi, 2 pi) - pi``.
+
+    ``mod`` is taken only where ``y = x + pi`` lies outside ``[0, 2 pi)``: inside, ``mod(y,
+    2 pi)`` is ``y`` itself (the remainder is exact and ``y = 0`` is ``+0``), so the values
+    are those of ``np.mod`` everywhere, bit for bit, at a third of its cost for the bars
+    that stay within half a turn.
+    """
+    y = np.asarray(x, dtype=float) + math.pi
+    inside = (y >= 0.0) & (y < 2.0 * math.pi)
+    wrapped = np.mod(y, 2.0 * math.pi, out=y.copy(), where=~inside)
+    wrapped -= math.pi
+    return wrapped
 
 
 #: Sign patterns of the perturbed initial states (closed under negation).
@@ -234,22 +244,31 @@ def perturbed_states(x0: NDArray, rel: float) -> list[NDArray]:
     return [x0 + scale * np.asarray(s) for s in SENSITIVITY_PATTERNS]
 
 
-def capture_index(traj: Trajectories, rule: StabilityRule) -> NDArray:
+def x2_index(traj: Trajectories, rule: StabilityRule) -> NDArray:
+    """First sample from which ``|x2| <= x2_tol`` to the end (``-1``: none)."""
+    return settling_index(traj.x2, np.full(traj.n_runs, rule.x2_tol_rad_s))
+
+
+def capture_index(traj: Trajectories, rule: StabilityRule, k2: NDArray | None = None) -> NDArray:
     """First sample from which both ``|x1| <= x1_tol`` and ``|x2| <= x2_tol`` to the end.
 
     ``-1`` where there is none (including diverged runs, whose NaN samples count as
-    outside). Uses :func:`rwp.metrics.settling_index` with absolute widths on each state.
+    outside). Uses :func:`rwp.metrics.settling_index` with absolute widths on each state;
+    ``k2``: :func:`x2_index`, where known already.
     """
     n = traj.n_runs
     x1 = wrap_angle(traj.x1) if rule.wrap_x1 else traj.x1
     k1 = settling_index(x1, np.full(n, rule.x1_tol_rad))
-    k2 = settling_index(traj.x2, np.full(n, rule.x2_tol_rad_s))
+    k2 = x2_index(traj, rule) if k2 is None else k2
     return np.where((k1 >= 0) & (k2 >= 0), np.maximum(k1, k2), -1)
 
 
-def classify(traj: Trajectories, rule: StabilityRule) -> dict[str, NDArray]:
-    """Per run: ``stabilised`` (bool), ``capture_time_s`` (``inf`` if not), ``diverged``."""
-    k = capture_index(traj, rule)
+def classify(
+    traj: Trajectories, rule: StabilityRule, k2: NDArray | None = None
+) -> dict[str, NDArray]:
+    """Per run: ``stabilised`` (bool), ``capture_time_s`` (``inf`` if not), ``diverged``;
+    ``k2``: :func:`x2_index`, where known already."""
+    k = capture_index(traj, rule, k2)
     hold = np.rint(rule.hold_s / traj.Ts).astype(int)
     stabilised = ~traj.diverged & (k >= 0) & (k <= traj.n_samples - hold)
     return {
@@ -260,11 +279,13 @@ def classify(traj: Trajectories, rule: StabilityRule) -> dict[str, NDArray]:
 
 
 def _classify_both(traj: Trajectories, rule: StabilityRule) -> dict[str, NDArray]:
-    """:func:`classify` with ``rule``, plus ``stabilised_unwrapped`` (x1 not wrapped)."""
-    out = classify(traj, rule)
+    """:func:`classify` with ``rule``, plus ``stabilised_unwrapped`` (x1 not wrapped); the
+    x2 test, the same in both, made once."""
+    k2 = x2_index(traj, rule)
+    out = classify(traj, rule, k2)
     plain = rule.model_copy(update={"wrap_x1": False})
     out["stabilised_unwrapped"] = (
-        classify(traj, plain)["stabilised"] if rule.wrap_x1 else out["stabilised"].copy()
+        classify(traj, plain, k2)["stabilised"] if rule.wrap_x1 else out["stabilised"].copy()
     )
     return out
 

@@ -743,6 +743,7 @@ def _run_parallel(
 WORKER_MODULES = (
     "pandas",
     "matplotlib.pyplot",
+    "control",  # the LQR gains of the baselines
     "rwp.runs.streaming",
     "rwp.runs.tables",
     "rwp.report.figures",
