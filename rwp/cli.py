@@ -526,10 +526,11 @@ def _version() -> str:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    errors = _bad_input_errors()
     try:
         return args.func(args)
-    except errors as exc:
+    except Exception as exc:
+        if not isinstance(exc, _bad_input_errors()):  # looked up now: what was imported
+            raise
         print(" ".join(str(exc).split()), file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:

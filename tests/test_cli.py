@@ -68,6 +68,22 @@ def test_bad_spec_as_a_process(tmp_path):
     assert "Traceback" not in done.stderr and not out.exists()
 
 
+def test_bad_claims_file_as_a_process(tmp_path):
+    """In a fresh process the error of a module imported only on the way (here the claims
+    package) is still bad input: exit 2, one line."""
+    folder = tmp_path / "exp"
+    write(folder, "tiny.yaml", GOOD)
+    write(folder, "claims.yaml", "claims:\n  - {id: x}\n")
+    done = subprocess.run(
+        [sys.executable, "-m", "rwp", "reproduce", "--experiments", str(folder),
+         "--out", str(tmp_path / "results")],
+        capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert done.returncode == 2, done.stderr
+    assert done.stderr.count("\n") == 1 and "claims.yaml" in done.stderr
+    assert "Traceback" not in done.stderr and not (tmp_path / "results").exists()
+
+
 def test_run_writes_and_then_keeps(tmp_path, capsys):
     spec = write(tmp_path / "exp", "tiny.yaml", GOOD)
     out = tmp_path / "results"
