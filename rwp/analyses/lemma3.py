@@ -175,10 +175,11 @@ def iterate(
     n_steps: int,
     model: Mapping[str, float],
     law: Law,
-    u_bound: float = math.inf,
+    u_bound: ArrayLike = math.inf,
     f_variant: str = "paper",
 ) -> tuple[NDArray, NDArray]:
-    """Iterate eq. (7a) ``x_{k+1} = f(x_k) + g(x_k) sat(u_k)`` for a batch of ``x0``.
+    """Iterate eq. (7a) ``x_{k+1} = f(x_k) + g(x_k) sat(u_k)`` for a batch of ``x0``
+    (``u_bound`` broadcasts against the batch shape).
 
     Returns the states ``(..., n_steps + 1, 2)`` and applied inputs ``(..., n_steps)``;
     a run whose state overflows is NaN from there on.
@@ -323,13 +324,17 @@ def run_lemma3(
     summary: dict[str, Any] = {}
     by_name = {s.name: s for s in setups}
 
-    # -- cost decomposition per run, u = beta (saturated where the setup is)
+    # -- cost decomposition per run, u = beta (saturated where the setup is); the setups
+    # iterated as one batch per Q (each run's values are those of iterating it alone)
+    bounds = np.array([math.inf if s.u_bound is None else s.u_bound for s in setups])
+    starts = np.array([s.x0_rad() for s in setups], dtype=float).reshape(len(setups), 2)
+    runs = {qn: iterate(starts, n, model, beta_law(Q), bounds) for qn, Q in Qs.items()}
     rows, resid = [], []
-    for s in setups:
+    for i, s in enumerate(setups):
         bound = math.inf if s.u_bound is None else s.u_bound
         x0 = np.array(s.x0_rad())
         for qn, Q in Qs.items():
-            xs, us = iterate(x0, n, model, beta_law(Q), bound)
+            xs, us = runs[qn][0][i], runs[qn][1][i]
             t = {k: float(v) for k, v in cost_terms(xs, us, Q, model).items()}
             half = cost_terms(xs[: n // 2 + 1], us[: n // 2], Q, model)
             conv = bool(np.isfinite(t["VN"]) and abs(t["VN"]) <= cfg.converged_tol * abs(t["V0"]))
@@ -402,9 +407,10 @@ def run_lemma3(
     q_rows = []
     summary.update({"q11_pd_bound": pd_bound, "q11_interval_lo": _none(interval["lo"]),
                     "q11_interval_hi": _none(interval["hi"])})  # fmt: skip
-    for name in kappa_setups:
-        x0 = np.array(by_name[name].x0_rad())
-        xs, us = iterate(x0, n, model, beta_law(Qs["qsym"]))
+    starts = np.array([by_name[name].x0_rad() for name in kappa_setups], dtype=float)
+    xs_all, us_all = iterate(starts.reshape(-1, 2), n, model, beta_law(Qs["qsym"]))
+    for j, name in enumerate(kappa_setups):
+        xs, us = xs_all[j], us_all[j]
         inside = []
         for q11 in q11s:
             Q = theory.symmetric_equivalent(q11, q21, q22)
@@ -422,18 +428,34 @@ def run_lemma3(
         )
     q11_table = pd.DataFrame(q_rows)
 
-    # -- Lemma 2's law u = beta + w, and u = beta, in the configured setups
+    # -- Lemma 2's law u = beta + w, and u = beta, in the configured setups; the setups of
+    # one law (the same q21 and run length) iterated as one batch
+    laws = (("beta", beta_law), ("beta_plus_w", lemma2_law))
+    groups: dict[tuple[float, int], list[int]] = {}
+    for i, s in enumerate(cfg.lemma2_setups):
+        groups.setdefault((q21 if s.q21 is None else s.q21, s.n_samples), []).append(i)
+    lemma2_runs: dict[tuple[int, str], tuple[NDArray, NDArray]] = {}
+    for (q21_s, n_s), members in groups.items():
+        Qp = np.array(Qs["printed"], dtype=float)
+        Qp[1, 0] = q21_s
+        chosen = [cfg.lemma2_setups[i] for i in members]
+        starts = np.array([[s.x1_0_rad(), 0.0] for s in chosen])
+        bounds = np.array([math.inf if s.u_bound is None else s.u_bound for s in chosen])
+        for law_name, make in laws:
+            xs_all, us_all = iterate(starts, n_s - 1, model, make(Qp), bounds)
+            for j, i in enumerate(members):
+                lemma2_runs[(i, law_name)] = (xs_all[j], us_all[j])
     l_rows = []
-    for s in cfg.lemma2_setups:
+    for i, s in enumerate(cfg.lemma2_setups):
         bound = math.inf if s.u_bound is None else s.u_bound
         q21_s = q21 if s.q21 is None else s.q21
         Qp = np.array(Qs["printed"], dtype=float)
         Qp[1, 0] = q21_s
         Qset = {"printed": Qp, "qsym": theory.symmetric_equivalent(q11_for(q21_s), q21_s, q22)}
         x0 = np.array([s.x1_0_rad(), 0.0])
-        for law_name, make in (("beta", beta_law), ("beta_plus_w", lemma2_law)):
+        for law_name, _ in laws:
             # the law eq. (11)/(19) with the printed Q; V measured with each Q
-            xs, us = iterate(x0, s.n_samples - 1, model, make(Qp), bound)
+            xs, us = lemma2_runs[(i, law_name)]
             fallen = bool(fell(xs[None, :, 0])[0])
             for qn, Q in Qset.items():
                 v = theory.lyapunov_value(xs, Q)
