@@ -62,12 +62,10 @@ import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, replace
 from functools import partial
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
 import numpy as np
 import pandas as pd
-from matplotlib.colors import ListedColormap
-from matplotlib.figure import Figure
 from numpy.typing import NDArray
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
@@ -80,6 +78,9 @@ from rwp.model import Plant
 from rwp.runs.executors import Executor, chunks
 from rwp.simulate import Trajectories
 from rwp.spec.schema import ControllerSpec, PlantSpec, PositiveFloat
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 SimulateFn = Callable[..., Trajectories]
 Reducer = Callable[[Trajectories], dict[str, NDArray]]
@@ -219,8 +220,18 @@ class StabilityRule(_Strict):
 
 
 def wrap_angle(x: NDArray) -> NDArray:
-    """``x`` wrapped to ``[-pi, pi)`` (NaN stays NaN)."""
-    return np.mod(np.asarray(x, dtype=float) + math.pi, 2.0 * math.pi) - math.pi
+    """``x`` wrapped to ``[-pi, pi)`` (NaN stays NaN): ``mod(x + pi, 2 pi) - pi``.
+
+    ``mod`` is taken only where ``y = x + pi`` lies outside ``[0, 2 pi)``: inside, ``mod(y,
+    2 pi)`` is ``y`` itself (the remainder is exact and ``y = 0`` is ``+0``), so the values
+    are those of ``np.mod`` everywhere, bit for bit, at a third of its cost for the bars
+    that stay within half a turn.
+    """
+    y = np.asarray(x, dtype=float) + math.pi
+    inside = (y >= 0.0) & (y < 2.0 * math.pi)
+    wrapped = np.mod(y, 2.0 * math.pi, out=y.copy(), where=~inside)
+    wrapped -= math.pi
+    return wrapped
 
 
 #: Sign patterns of the perturbed initial states (closed under negation).
@@ -233,22 +244,31 @@ def perturbed_states(x0: NDArray, rel: float) -> list[NDArray]:
     return [x0 + scale * np.asarray(s) for s in SENSITIVITY_PATTERNS]
 
 
-def capture_index(traj: Trajectories, rule: StabilityRule) -> NDArray:
+def x2_index(traj: Trajectories, rule: StabilityRule) -> NDArray:
+    """First sample from which ``|x2| <= x2_tol`` to the end (``-1``: none)."""
+    return settling_index(traj.x2, np.full(traj.n_runs, rule.x2_tol_rad_s))
+
+
+def capture_index(traj: Trajectories, rule: StabilityRule, k2: NDArray | None = None) -> NDArray:
     """First sample from which both ``|x1| <= x1_tol`` and ``|x2| <= x2_tol`` to the end.
 
     ``-1`` where there is none (including diverged runs, whose NaN samples count as
-    outside). Uses :func:`rwp.metrics.settling_index` with absolute widths on each state.
+    outside). Uses :func:`rwp.metrics.settling_index` with absolute widths on each state;
+    ``k2``: :func:`x2_index`, where known already.
     """
     n = traj.n_runs
     x1 = wrap_angle(traj.x1) if rule.wrap_x1 else traj.x1
     k1 = settling_index(x1, np.full(n, rule.x1_tol_rad))
-    k2 = settling_index(traj.x2, np.full(n, rule.x2_tol_rad_s))
+    k2 = x2_index(traj, rule) if k2 is None else k2
     return np.where((k1 >= 0) & (k2 >= 0), np.maximum(k1, k2), -1)
 
 
-def classify(traj: Trajectories, rule: StabilityRule) -> dict[str, NDArray]:
-    """Per run: ``stabilised`` (bool), ``capture_time_s`` (``inf`` if not), ``diverged``."""
-    k = capture_index(traj, rule)
+def classify(
+    traj: Trajectories, rule: StabilityRule, k2: NDArray | None = None
+) -> dict[str, NDArray]:
+    """Per run: ``stabilised`` (bool), ``capture_time_s`` (``inf`` if not), ``diverged``;
+    ``k2``: :func:`x2_index`, where known already."""
+    k = capture_index(traj, rule, k2)
     hold = np.rint(rule.hold_s / traj.Ts).astype(int)
     stabilised = ~traj.diverged & (k >= 0) & (k <= traj.n_samples - hold)
     return {
@@ -259,11 +279,13 @@ def classify(traj: Trajectories, rule: StabilityRule) -> dict[str, NDArray]:
 
 
 def _classify_both(traj: Trajectories, rule: StabilityRule) -> dict[str, NDArray]:
-    """:func:`classify` with ``rule``, plus ``stabilised_unwrapped`` (x1 not wrapped)."""
-    out = classify(traj, rule)
+    """:func:`classify` with ``rule``, plus ``stabilised_unwrapped`` (x1 not wrapped); the
+    x2 test, the same in both, made once."""
+    k2 = x2_index(traj, rule)
+    out = classify(traj, rule, k2)
     plain = rule.model_copy(update={"wrap_x1": False})
     out["stabilised_unwrapped"] = (
-        classify(traj, plain)["stabilised"] if rule.wrap_x1 else out["stabilised"].copy()
+        classify(traj, plain, k2)["stabilised"] if rule.wrap_x1 else out["stabilised"].copy()
     )
     return out
 
@@ -541,6 +563,9 @@ def horizon_table(grid: pd.DataFrame, config: RoaConfig) -> pd.DataFrame:
 def map_figure(grid: pd.DataFrame, config: RoaConfig) -> Figure:
     """One panel per controller (rows) and bound (columns): stabilised states in colour,
     the holding limit ``|x1| = asin(b U / a)`` dashed where ``b U < a``."""
+    from matplotlib.colors import ListedColormap
+    from matplotlib.figure import Figure
+
     v1, v2 = state_grid(config)
     d1 = (v1[-1] - v1[0]) / max(v1.size - 1, 1)
     d2 = (v2[-1] - v2[0]) / max(v2.size - 1, 1)
@@ -598,6 +623,8 @@ def map_figure(grid: pd.DataFrame, config: RoaConfig) -> Figure:
 
 def area_figure(table: pd.DataFrame, config: RoaConfig) -> Figure:
     """Basin fraction of the grid against the bound, one line per controller."""
+    from matplotlib.figure import Figure
+
     fig = Figure(figsize=(6.0, 3.6), layout="constrained")
     ax = fig.subplots()
     labels = [bound_label(u) for u in config.bounds()]
