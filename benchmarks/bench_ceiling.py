@@ -155,7 +155,7 @@ def measure(runs: int = 16384) -> dict:
 def report(res: dict) -> str:
     base = res["rows"][3]["per_s"]
     lines = [
-        f"One thread, {res['runs']} runs x {N_STEPS} steps (numpy loop: 1024 runs); load "
+        f"One thread, {res['runs']} runs x {N_STEPS} steps (numpy backend: 1024 runs); load "
         f"{res['load_before']:.2f} -> {res['load_after']:.2f}.",
         "",
         "| case | state-steps (or sin calls) per s, one core | / shipped metrics driver |",
