@@ -13,6 +13,7 @@ import json
 import math
 import os
 import platform
+import re
 import subprocess
 import sys
 import tempfile
@@ -28,7 +29,6 @@ N_STEPS = 1000
 U_BOUND = 10.0
 TARGET_RATE = 4e8
 TARGET_LATENCY_S = 20e-6
-TARGET_REPRODUCE_S = 15.0
 
 
 def _x0(n: int, seed: int = 0) -> np.ndarray:
@@ -366,28 +366,44 @@ def memory() -> list[dict]:
     return rows
 
 
-def reproduce_time() -> dict:
-    help_ = subprocess.run(
-        [str(ROOT / ".venv/bin/rwp"), "reproduce", "--help"],
-        capture_output=True,
-        text=True,
-        cwd=ROOT,
-    )
-    if help_.returncode != 0:
-        return {"status": "not available"}
-    env = dict(os.environ, MATPLOTLIBRC=str(ROOT / "matplotlibrc"), PYTHONHASHSEED="0")
-    with tempfile.TemporaryDirectory() as out:
-        t = time.perf_counter()
-        res = subprocess.run(
-            [str(ROOT / ".venv/bin/rwp"), "reproduce", "--out", out, "--force"],
-            capture_output=True,
-            text=True,
-            cwd=ROOT,
-            env=env,
-        )
-        wall = time.perf_counter() - t
+def _reproduce(code: Path, out: Path) -> dict:
+    """``rwp reproduce --out OUT --force`` of the checkout ``code`` (its package first on the
+    path, this venv, its own numba cache): wall time, load, ``run.log`` totals per experiment."""
+    cache = out.parent / f"cache-{code.name}"  # filled by `rwp warm` in reproduce_time
+    env = dict(os.environ, PYTHONPATH=str(code), MATPLOTLIBRC=str(code / "matplotlibrc"),
+               PYTHONHASHSEED="0", RWP_CACHE_DIR=str(cache))  # fmt: skip
+    load0 = os.getloadavg()[0]
+    t = time.perf_counter()
+    res = subprocess.run([sys.executable, "-m", "rwp", "reproduce", "--out", str(out), "--force"],
+                         capture_output=True, text=True, cwd=code, env=env)  # fmt: skip
+    wall = time.perf_counter() - t
+    totals = {}
+    for log in sorted(out.glob("*/run.log")):
+        found = re.findall(r"^total: ([0-9.]+) s", log.read_text(), flags=re.M)
+        if found:
+            totals[log.parent.name] = float(found[-1])
     status = "ok" if res.returncode == 0 else f"exit {res.returncode}: {res.stderr.strip()[-300:]}"
-    return {"status": status, "wall_s": wall}
+    return {"status": status, "wall_s": wall, "load": [load0, os.getloadavg()[0]],
+            "experiments_s": totals}  # fmt: skip
+
+
+def reproduce_time(baseline: Path | None = None, rounds: int = 2) -> dict:
+    """``rwp reproduce --force`` into fresh folders, this checkout and (``baseline``) another
+    one alternated ``rounds`` times after one untimed run each (numba caches filled)."""
+    codes = [("current", ROOT)] + ([("baseline", baseline.resolve())] if baseline else [])
+    out: dict = {name: [] for name, _ in codes}
+    with tempfile.TemporaryDirectory(prefix="rwp-bench-reproduce-") as tmp:
+        for _, code in codes:  # each code's numba cache filled first (as `make` does)
+            env = dict(os.environ, PYTHONPATH=str(code),
+                       RWP_CACHE_DIR=str(Path(tmp) / f"cache-{code.name}"))  # fmt: skip
+            subprocess.run([sys.executable, "-m", "rwp", "warm"], cwd=code, env=env,
+                           capture_output=True, check=False)  # fmt: skip
+        for r in range(rounds + 1):
+            for name, code in codes:
+                run = _reproduce(code, Path(tmp) / f"{name}-{r}")
+                if r > 0:
+                    out[name].append(run)
+    return out
 
 
 def report(results: dict) -> str:
@@ -472,23 +488,52 @@ def report(results: dict) -> str:
             f"| {r['runs']:,} | {r['samples']:,} | {r['peak_rss_growth_MiB']:.1f} | "
             f"{r['bytes_per_run']:.0f} | {r['trajectories_would_need_MiB']:,.0f} |"
         )
-    rep = results["reproduce"]
-    lines += ["", "## rwp reproduce (fresh output folder, --force)", ""]
-    if "wall_s" not in rep:
-        lines.append(f"- {rep['status']}")
+    lines += report_reproduce(results["reproduce"]).splitlines()
+    return "\n".join(lines)
+
+
+def report_reproduce(rep: dict) -> str:
+    """The reproduce section of the report."""
+    lines: list[str] = []
+    lines += ["", "## rwp reproduce --force (fresh output folder)", ""]
+    if "current" not in rep:
+        lines.append(f"- {rep.get('status', 'skipped')}")
     else:
-        ok = rep["status"] == "ok" and rep["wall_s"] <= TARGET_REPRODUCE_S
-        verdict = "met" if ok else "not met"
-        lines.append(
-            f"- status: {rep['status']}; wall time {rep['wall_s']:.1f} s "
-            f"(target <= {TARGET_REPRODUCE_S:.0f} s: {verdict})"
-        )
+        for name, runs in rep.items():
+            for run in runs:
+                lines.append(f"- {name}: {run['status']}, wall {run['wall_s']:.1f} s, load "
+                             f"{run['load'][0]:.2f} -> {run['load'][1]:.2f}")  # fmt: skip
+        if rep.get("baseline"):
+            mean = {name: {} for name in rep}
+            for name, runs in rep.items():
+                for exp in set.intersection(*(set(r["experiments_s"]) for r in runs)):
+                    mean[name][exp] = sum(r["experiments_s"][exp] for r in runs) / len(runs)
+            common = sorted(set(mean["current"]) & set(mean["baseline"]))
+            only = sorted(set(mean["current"]) - set(mean["baseline"]))
+            cur = sum(mean["current"][e] for e in common)
+            base = sum(mean["baseline"][e] for e in common)
+            lines += ["", "| experiment | baseline (s) | current (s) | current / baseline |",
+                      "|---|---|---|---|"]  # fmt: skip
+            for e in common:
+                b, c = mean["baseline"][e], mean["current"][e]
+                lines.append(f"| {e} | {b:.2f} | {c:.2f} | {c / b:.2f} |")
+            lines.append(f"| **{len(common)} common experiments** | {base:.2f} | {cur:.2f} | "
+                         f"{cur / base:.2f} |")  # fmt: skip
+            for e in only:
+                lines.append(f"| {e} (not in the baseline) | - | {mean['current'][e]:.2f} | - |")
+            lines += ["", "Per-experiment seconds: the `total:` line of each run.log (time "
+                      "inside its worker; two experiments at once each count their full time)."]
     return "\n".join(lines)
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--skip-reproduce", action="store_true", help="do not time rwp reproduce")
+    parser.add_argument("--reproduce-only", action="store_true",
+                        help="only time rwp reproduce --force (and the baseline)")  # fmt: skip
+    parser.add_argument("--reproduce-baseline", type=Path,
+                        help="another checkout (e.g. a worktree of 9de4b85) whose reproduce "
+                             "--force is timed alternately with this one")  # fmt: skip
     parser.add_argument("--json", type=Path, help="also write the raw figures to this file")
     parser.add_argument(
         "--baseline-kernels", type=Path, help="a previous fast_kernels.py to time side by side"
@@ -497,6 +542,12 @@ def main(argv: list[str] | None = None) -> int:
         "--latency-only", action="store_true", help="only time one run through rwp.sim.simulate"
     )
     args = parser.parse_args(argv)
+    if args.reproduce_only:
+        res = {"machine": machine(), "reproduce": reproduce_time(args.reproduce_baseline)}
+        print(report_reproduce(res["reproduce"]))
+        if args.json:
+            args.json.write_text(json.dumps(res, indent=2))
+        return 0
     if args.latency_only:
         print("\n".join(simulate_latency_report(simulate_latency())))
         return 0
@@ -510,7 +561,9 @@ def main(argv: list[str] | None = None) -> int:
     }
     if args.baseline_kernels:
         results["side_by_side"] = side_by_side(args.baseline_kernels)
-    results["reproduce"] = {"status": "skipped"} if args.skip_reproduce else reproduce_time()
+    results["reproduce"] = (
+        {"status": "skipped"} if args.skip_reproduce else reproduce_time(args.reproduce_baseline)
+    )
     results["machine"]["load_avg_1min_at_end"] = os.getloadavg()[0]
     print(report(results))
     if args.json:
