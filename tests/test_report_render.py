@@ -393,3 +393,18 @@ def test_the_key_figure_is_drawn_from_the_claims_written_after_it_was_started(tm
     key = next(c for c in pending.result() if c.key == "key_fig3")
     pending.close()
     assert key.digest == comparison_digest(root, "key", repo / "experiments", ("png",), names)
+
+
+def test_a_claim_row_without_an_experiment_renders(rendered, tmp_path):
+    """A not-applicable row may have no experiment (an empty cell, which pandas reads as NaN
+    and keeps as NaN through ``astype(str)``): the report still renders, the row listed."""
+    results, experiments, _, _ = rendered
+    copy = tmp_path / "results"
+    shutil.copytree(results, copy)
+    claims = pd.read_csv(copy / "claims.csv", keep_default_na=False)
+    row = claims.index[claims["verdict"] == "not applicable"][0]
+    claims.loc[row, "experiment"] = ""
+    claims.to_csv(copy / "claims.csv", index=False)
+    render_report(copy, experiments)
+    claims_md = _doc(copy, "claims.md")
+    assert claims.loc[row, "claim_id"] in claims_md

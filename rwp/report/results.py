@@ -31,6 +31,8 @@ PAPER_FIGURE_KINDS = ("fig2", "fig3")
 TRAJECTORY_FILES = ("trajectories.parquet", "trajectories.csv")
 
 CLAIMS_COLUMNS = ("claim_id", "setup", "published", "measured", "verdict", "reason")
+#: Columns of claims.csv holding names (read as text, an empty cell as "").
+ID_COLUMNS = ("claim_id", "setup", "experiment", "verdict")
 MANIFEST_KEYS = ("name", "title", "kind")
 
 
@@ -207,6 +209,11 @@ def load_claims(results_root: Path) -> pd.DataFrame | None:
     for column in CLAIMS_COLUMNS:
         if column not in claims.columns:
             raise ReportInputError(f"{path}: missing column {column!r}")
+    # Names as text, an empty cell as "" (pandas reads it as NaN, and keeps NaN through
+    # astype(str)): a claim that applies to no experiment of a setup has no experiment.
+    for column in ID_COLUMNS:
+        if column in claims.columns:
+            claims[column] = claims[column].fillna("").astype(str)
     return claims
 
 
