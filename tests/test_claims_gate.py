@@ -189,6 +189,16 @@ def test_out_not_found_exits_2_and_creates_nothing(tree, tmp_path, capsys):
     assert err.strip().count("\n") == 0 and "results folder not found" in err
 
 
+def test_out_a_file_exits_2_and_leaves_it(tree, tmp_path, capsys):
+    a_file = tmp_path / "notes.txt"
+    a_file.write_text("mine\n")
+    code = cli.main(["check", "--out", str(a_file), "--experiments", str(tree / "experiments")])
+    err = capsys.readouterr().err
+    assert code == EXIT_BAD_INPUT
+    assert a_file.read_text() == "mine\n"
+    assert err.strip().count("\n") == 0 and "is a file, not a folder" in err
+
+
 def test_no_expected_file_exits_2(tree, capsys):
     (tree / "tests" / "golden" / "claims_golden.csv").unlink()
     code, _, err = check(tree, capsys)

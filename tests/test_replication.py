@@ -179,6 +179,11 @@ def test_single_experiment_report(tmp_path, capsys, monkeypatch):
     capsys.readouterr()
     assert cli.main(["report", "nothing.yaml"]) == 2
     assert "no such spec file" in capsys.readouterr().err
+    (tmp_path / "notes.txt").write_text("mine\n")
+    assert cli.main(["report", "notes.txt"]) == 2  # neither a spec nor a results folder
+    err = capsys.readouterr().err
+    assert err.strip().count("\n") == 0 and "not a spec (.yaml) nor a results folder" in err
+    assert not (tmp_path / "runs" / "notes").exists()
 
 
 def test_reproduce_runs_the_listed_specs_and_notes_the_rest(tmp_path, capsys):

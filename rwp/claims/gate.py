@@ -310,6 +310,8 @@ def run_gate(
     """
     results_root = Path(results_root)
     experiments_dir = Path(experiments_dir)
+    if results_root.exists() and not results_root.is_dir():
+        raise GateError(f"{results_root}: the results folder (--out) is a file, not a folder")
     if not results_root.is_dir():
         raise GateError(f"{results_root}: results folder not found (run `rwp reproduce` first)")
     expected_path = Path(expected_path) if expected_path else default_expected(experiments_dir)

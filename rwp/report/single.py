@@ -27,6 +27,8 @@ def experiment_folder(target: Path, out: Path | None = None) -> Path:
         return target
     if not target.is_file():
         raise ReportInputError(f"{target}: no such spec file or results folder")
+    if target.suffix.lower() not in (".yaml", ".yml"):
+        raise ReportInputError(f"{target}: not a spec (.yaml) nor a results folder")
     if out is None:
         from rwp.replication import default_out
 
