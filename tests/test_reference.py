@@ -206,3 +206,18 @@ def test_compare_fallen_run_has_no_overshoot_on_either_side():
     assert np.isnan(out["ref_overshoot_pct"][0]) and np.isnan(out["ref_d_overshoot_pct"][0])
     assert np.isinf(out["ref_settling_time_s"][0])
     assert np.isfinite(out["ref_overshoot_pct"][1])
+
+
+@pytest.mark.skipif(not HAVE_NUMBA, reason="numba not installed")
+def test_compiled_interval_with_underflowing_error_estimate_matches_scipy():
+    """A state near 1e-164 (a run regulated for about 100 s): the squared error estimate of
+    the 5th-order solution underflows to 0 while the 3rd-order one does not, so scipy's norm
+    is 0 / 0 = NaN (a rejected step); the compiled solver does the same instead of raising
+    ZeroDivisionError, and ends where scipy ends."""
+    one = np.ones(1)
+    x1, x2, u = 1.52945698e-164 * one, -4.09849648e-163 * one, -8.939187e-162 * one
+    got = zoh_interval(x1, x2, u, 78.4 * one, 1.08 * one, 1e-3 * one, integrator="compiled")
+    ref = zoh_interval(x1, x2, u, 78.4 * one, 1.08 * one, 1e-3 * one, integrator="scipy")
+    assert got[2].all() and ref[2].all()
+    np.testing.assert_allclose(got[0], ref[0], rtol=1e-12)
+    np.testing.assert_allclose(got[1], ref[1], rtol=1e-12)

@@ -65,7 +65,12 @@ def _rk_step(y, f, h, h_abs, m, ts, ts_a, ts_bu, rtol, atol, A, B, E3, E5, K, ys
     e3 = math.sqrt(e3) ** 2
     if e5 == 0.0 and e3 == 0.0:
         return 0.0
-    return h_abs * e5 / math.sqrt((e5 + 0.01 * e3) * n)
+    denom = math.sqrt((e5 + 0.01 * e3) * n)
+    if denom == 0.0:
+        # e5 = 0 with e3 subnormal (a state decayed to subnormals): 0 / 0, which numpy (and so
+        # scipy) evaluates to NaN, rejecting the step; numba would raise ZeroDivisionError.
+        return np.nan
+    return h_abs * e5 / denom
 
 
 @njit(fastmath=False, cache=True)
