@@ -277,3 +277,27 @@ def test_vocabulary_and_json_schema():
         "initial_state",
         "controllers",
     }
+
+
+@pytest.mark.parametrize(
+    "raw",
+    [
+        [1.0, 2.0],
+        {"start": 1.0, "stop": 10.0, "num": 10},
+        {"start": 10.0, "stop": 50.0, "step": 5.0},
+    ],
+)
+def test_a_validated_sweep_serialises_by_its_tag_without_warnings(raw, recwarn):
+    """Serialising picks the union member by the same tag as validating (a model instance is
+    tagged by its class), so no 'failed to get discriminator value' warning, and the dump
+    validates back to the same values."""
+    from pydantic import TypeAdapter
+
+    from rwp.spec.schema import SweepValues, sweep_values
+
+    adapter = TypeAdapter(SweepValues)
+    value = adapter.validate_python(raw)
+    dumped = adapter.dump_python(value)
+    assert not [w for w in recwarn if "discriminator" in str(w.message)]
+    assert dumped == raw
+    assert sweep_values(adapter.validate_python(dumped)) == sweep_values(value)

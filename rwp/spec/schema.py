@@ -192,8 +192,14 @@ class StepRange(_Strict):
 
 
 def _sweep_tag(value: Any) -> str | None:
+    """The tag of a sweep entry: raw (a list or a mapping, when validating) or validated (a
+    model, when serialising)."""
     if isinstance(value, list):
         return "list"
+    if isinstance(value, StepRange):
+        return "range"
+    if isinstance(value, Linspace):
+        return "linspace"
     if isinstance(value, Mapping):
         return "range" if "step" in value else "linspace"
     return None
