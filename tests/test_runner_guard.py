@@ -385,3 +385,18 @@ def test_a_forked_worker_can_compile_a_kernel():
         initargs=(max(1, numba.config.NUMBA_NUM_THREADS - 1),),
     ) as pool:
         assert pool.submit(_compile_in_worker, 1.5).result(timeout=120) == 3.0
+
+
+def test_a_failed_write_is_one_line_naming_the_folder_and_the_file(tmp_path, monkeypatch):
+    """A write that fails with an OS error (disk full; not producible by permissions as
+    root) stops with one line naming the experiment's folder, the reason and the file."""
+
+    def full_disk(*_args, **_kwargs):
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), "metrics.csv")
+
+    monkeypatch.setattr(runner, "_write_experiment", full_disk)
+    spec = write_spec(tmp_path / "exp")
+    code, err = run_cli("run", str(spec), "--out", str(tmp_path / "O"))
+    assert code == 2
+    assert_one_line(err, "small: cannot write the results", os.strerror(errno.ENOSPC),
+                    "(metrics.csv)")  # fmt: skip

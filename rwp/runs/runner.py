@@ -517,10 +517,15 @@ def run_experiment(
     try:
         return _write_experiment(item, out, executor, progress, overrides, provenance, stale)
     except OSError as exc:
-        raise RunError(
-            f"{folder}: cannot write the results: {exc.strerror or exc}"
-            + (f" ({exc.filename})" if exc.filename else "")
-        ) from None
+        raise _write_error(folder, exc) from None
+
+
+def _write_error(where: Path, exc: OSError) -> RunError:
+    """The one-line error of a failed write under ``where`` (the file, when known)."""
+    return RunError(
+        f"{where}: cannot write the results: {exc.strerror or exc}"
+        + (f" ({exc.filename})" if exc.filename else "")
+    )
 
 
 def _write_experiment(
@@ -886,10 +891,7 @@ def run_specs(
         with _sigterm_as_interrupt(), store.OutputLock(out):
             return _run_planned(planned, out, force, executor, progress, jobs, env)
     except OSError as exc:
-        raise RunError(
-            f"{out}: cannot write the results: {exc.strerror or exc}"
-            + (f" ({exc.filename})" if exc.filename else "")
-        ) from None
+        raise _write_error(out, exc) from None
 
 
 def current_outcomes(
