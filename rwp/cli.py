@@ -248,11 +248,8 @@ def _validate_claims_inputs(experiments: Path, out: Path, key: Any) -> None:
     check's record in ``out`` shows that these same files loaded with this same code."""
     from rwp.runs import derived
 
-    try:
-        record = json.loads((out / derived.CLAIMS_RECORD).read_text(encoding="utf-8"))
-    except (OSError, ValueError):
-        record = None
-    if isinstance(record, dict) and record.get("claims_files") == derived.claims_files_digest(
+    record = derived.read_record(out, derived.CLAIMS_RECORD)
+    if record is not None and record.get("claims_files") == derived.claims_files_digest(
         experiments, env=key
     ):
         return

@@ -29,7 +29,7 @@ from typing import Any
 
 from rwp.replication import NOT_SPECS
 from rwp.runs import provenance
-from rwp.runs.store import write_text_atomic
+from rwp.runs.store import sha256_of, write_text_atomic
 
 #: The claims check's record, relative to the results folder.
 CLAIMS_RECORD = "claims.inputs.json"
@@ -60,8 +60,7 @@ def _files(folder: Path, skip: Collection[str] = ()) -> list[Path]:
 def _add_file(digest: Any, label: str, path: Path) -> None:
     """Feed ``label`` and the SHA-256 of ``path`` (or "absent") into ``digest``."""
     try:
-        with open(path, "rb") as handle:
-            content = hashlib.file_digest(handle, "sha256").hexdigest()
+        content = sha256_of(path)
     except FileNotFoundError:
         content = "absent"
     digest.update(f"{label}\0{content}\n".encode())
@@ -182,12 +181,19 @@ def write_record(
     the SHA-256 of each of ``outputs`` (relative names of files now present) and
     ``fields``."""
     root = Path(results_root)
-    written = {}
-    for rel in sorted(set(outputs)):
-        with open(root / rel, "rb") as handle:
-            written[rel] = hashlib.file_digest(handle, "sha256").hexdigest()
+    written = {rel: sha256_of(root / rel) for rel in sorted(set(outputs))}
     data = {**fields, "digest": digest, "outputs": written}
     write_text_atomic(root / record, json.dumps(data, indent=2, sort_keys=True) + "\n")
+
+
+def read_record(results_root: Path, record: str) -> dict[str, Any] | None:
+    """The record ``record`` (relative to ``results_root``) as written by
+    :func:`write_record`, or None where it is missing or unreadable."""
+    try:
+        data = json.loads((Path(results_root) / record).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    return data if isinstance(data, dict) else None
 
 
 def current_record(
@@ -200,11 +206,8 @@ def current_record(
     output it lists has its recorded SHA-256, and each of ``folders`` holds no file but the
     listed outputs and the record. None otherwise (or where there is no readable record)."""
     root = Path(results_root)
-    try:
-        data = json.loads((root / record).read_text(encoding="utf-8"))
-    except (OSError, ValueError):
-        return None
-    if not isinstance(data, dict) or data.get("digest") != digest:
+    data = read_record(root, record)
+    if data is None or data.get("digest") != digest:
         return None
     outputs = data.get("outputs")
     if not isinstance(outputs, dict) or not outputs:
@@ -214,11 +217,9 @@ def current_record(
         if ".." in Path(str(rel)).parts:
             return None
         try:
-            with open(path, "rb") as handle:
-                actual = hashlib.file_digest(handle, "sha256").hexdigest()
+            if sha256_of(path) != expected:
+                return None
         except OSError:
-            return None
-        if actual != expected:
             return None
     for folder in folders:
         listed = {rel for rel in outputs if rel.startswith(f"{folder}/")}

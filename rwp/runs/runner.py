@@ -184,6 +184,11 @@ def _column_value(key: str, column: str, raw: Any, unit: str) -> Any:
     return raw
 
 
+def reconstructed_table(source: Any) -> str:
+    """The table a ``reconstructed_from`` entry reads, relative to the output folder."""
+    return f"{source.experiment}/ranked.csv"
+
+
 def reconstructed_overrides(item: Planned, out: Path) -> tuple[dict[str, Any], str, str]:
     """Override values from ``<out>/<experiment>/ranked.csv`` row ``rank``.
 
@@ -199,7 +204,7 @@ def reconstructed_overrides(item: Planned, out: Path) -> tuple[dict[str, Any], s
     spec = item.spec
     assert isinstance(spec, SimulationSpec) and spec.reconstructed_from is not None
     source = spec.reconstructed_from
-    relative = f"{source.experiment}/ranked.csv"
+    relative = reconstructed_table(source)
     table_path = out / relative
     where = f"{display_path(item.path)}: reconstructed_from"
     if not table_path.is_file():
@@ -477,7 +482,7 @@ def expected_provenance(
         if read_overrides:
             overrides, relative, digest = reconstructed_overrides(item, out)
         else:
-            relative = f"{spec.reconstructed_from.experiment}/ranked.csv"
+            relative = reconstructed_table(spec.reconstructed_from)
             digest = sha256_file(out / relative) if (out / relative).is_file() else None
         inputs[relative] = digest
     provenance = build_provenance(
