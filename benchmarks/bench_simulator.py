@@ -87,10 +87,10 @@ def machine() -> dict:
 def compile_times() -> dict:
     """First-call times in fresh processes: empty numba cache (compile) and warm cache."""
     code = (
-        "import time, numpy as np; t0 = time.perf_counter(); from rwp import fast; "
-        "t1 = time.perf_counter(); fast.simulate_fast('ioc', [[0.1, 0.0]], 1000, u_bound=10.0, "
+        "import time, numpy as np; t0 = time.perf_counter(); from rwp import sim; "
+        "t1 = time.perf_counter(); sim.simulate('ioc', [[0.1, 0.0]], 1000, u_bound=10.0, "
         "backend='numba'); t2 = time.perf_counter(); "
-        "fast.simulate_metrics('ioc', [[0.1, 0.0]], 1000, u_bound=10.0, backend='numba');"
+        "sim.simulate('ioc', [[0.1, 0.0]], 1000, output='metrics', u_bound=10.0, backend='numba');"
         " t3 = time.perf_counter(); print(t1 - t0, t2 - t1, t3 - t2)"
     )
     out = {}
@@ -116,7 +116,7 @@ def rates() -> list[dict]:
     metrics) and the numpy backend (``rwp.sim``, trajectories), all in this process."""
     from bench_ceiling import plain_numpy_loop
 
-    from rwp import fast
+    from rwp import sim
     from rwp.sim.batch import K_TA, K_TB, K_TS, prepare
 
     rows = []
@@ -131,12 +131,12 @@ def rates() -> list[dict]:
         repeats = 20 if n <= 100 else 3 if n <= 10_000 else 2 if n <= 100_000 else 1
         setup = {"u_bound": U_BOUND, "backend": "numba"}
         if n <= 100_000:
-            add(n, "trajectories (numba)", partial(fast.simulate_fast, "ioc", x0, N_STEPS, **setup),
+            add(n, "trajectories (numba)", partial(sim.simulate, "ioc", x0, N_STEPS, **setup),
                 repeats)  # fmt: skip
-        add(n, "metrics-only (numba)", partial(fast.simulate_metrics, "ioc", x0, N_STEPS, **setup),
-            repeats)  # fmt: skip
+        metrics = partial(sim.simulate, "ioc", x0, N_STEPS, output="metrics")
+        add(n, "metrics-only (numba)", partial(metrics, **setup), repeats)
         add(n, "metrics-only, no x2 band (numba)",
-            partial(fast.simulate_metrics, "ioc", x0, N_STEPS, x2_band=None, **setup), repeats)
+            partial(metrics, x2_band=None, **setup), repeats)
         if n > 100_000:
             continue
         b = prepare("ioc", x0, N_STEPS, u_bound=U_BOUND)
@@ -145,7 +145,7 @@ def rates() -> list[dict]:
             partial(plain_numpy_loop, x0[:, 0].copy(), *consts, U_BOUND, N_STEPS),
             min(repeats, 3))  # fmt: skip
         add(n, "numpy backend (rwp.sim, trajectories)",
-            partial(fast.simulate_fast, "ioc", x0, N_STEPS, u_bound=U_BOUND, backend="numpy"),
+            partial(sim.simulate, "ioc", x0, N_STEPS, u_bound=U_BOUND, backend="numpy"),
             1 if n >= 10_000 else 3)  # fmt: skip
     x0 = _x0(20)
     add(20, "plain Python loop", lambda: python_loop(x0, N_STEPS), 3)
@@ -156,20 +156,23 @@ def rates() -> list[dict]:
 
 
 def latency() -> dict:
-    from rwp import fast, sim
+    from rwp import sim
     from rwp.sim import euler_numba
 
     x0 = [[0.12, 0.0]]
     run = sim.runner("ioc", N_STEPS, u_bound=U_BOUND)  # validated once
     run(0.12)  # warm-up
-    fast.simulate_fast("ioc", x0, N_STEPS, u_bound=U_BOUND, backend="numba")
+    sim.simulate("ioc", x0, N_STEPS, u_bound=U_BOUND, backend="numba")
     one = _best(lambda: run(0.12), 200)
     one_q = _best(lambda: run(0.12, q21=5e6), 200)
     full = _best(
-        lambda: fast.simulate_fast("ioc", x0, N_STEPS, u_bound=U_BOUND, backend="numba"), 200
+        lambda: sim.simulate("ioc", x0, N_STEPS, u_bound=U_BOUND, backend="numba"), 200
     )
     met = _best(
-        lambda: fast.simulate_metrics("ioc", x0, N_STEPS, u_bound=U_BOUND, backend="numba"), 200
+        lambda: sim.simulate(
+            "ioc", x0, N_STEPS, output="metrics", u_bound=U_BOUND, backend="numba"
+        ),
+        200,
     )
     b = sim.prepare("ioc", x0, N_STEPS, u_bound=U_BOUND)
     out = [np.empty((1, N_STEPS)) for _ in range(4)]
@@ -323,18 +326,18 @@ def side_by_side(path: Path) -> list[dict]:
 MEMORY_PROBE = """
 import re, sys, numpy as np
 from pathlib import Path
-from rwp import fast
+from rwp import sim
 
 def status(key):
     return int(re.search(key + r":\\s+(\\d+) kB", Path("/proc/self/status").read_text())[1])
 
-fast.simulate_metrics("ioc", [[0.1, 0.0]] * 64, 1000, u_bound=10.0, backend="numba")
+sim.simulate("ioc", [[0.1, 0.0]] * 64, 1000, output="metrics", u_bound=10.0, backend="numba")
 n, steps = int(sys.argv[1]), int(sys.argv[2])
 rng = np.random.default_rng(0)
 x0 = np.column_stack([rng.uniform(-0.13, 0.13, n), np.zeros(n)])
 Path("/proc/self/clear_refs").write_text("5")  # reset the peak-RSS mark (Linux)
 base = status("VmRSS")
-m = fast.simulate_metrics("ioc", x0, steps, u_bound=10.0, backend="numba")
+m = sim.simulate("ioc", x0, steps, output="metrics", u_bound=10.0, backend="numba")
 print(base, status("VmHWM"))
 """
 
@@ -412,7 +415,7 @@ def report(results: dict) -> str:
     lines += [f"- {k}: {v}" for k, v in m.items()]
     lines += ["", "## JIT compile (first call in a fresh process)", ""]
     lines += [
-        "| numba cache | import rwp.fast (s) | first simulate_fast (s) "
+        "| numba cache | import rwp.sim (s) | first simulate (s) "
         "| first simulate_metrics (s) |",
         "|---|---|---|---|",
     ]

@@ -39,7 +39,7 @@ from rwp.model import (
     linearised,
 )
 from rwp.paths import repo_root
-from rwp.simulate import simulate
+from rwp.sim import simulate
 from rwp.theory import is_symmetric, lyapunov_value, symmetric_eigenvalues
 
 ROOT = repo_root()
@@ -268,7 +268,7 @@ plt.show()
 #
 # `rwp.appendix.run_appendix()` runs the general law eqs. (8)-(11) with Appendix 1's drift
 # and non-symmetric $Q$, $x_1(0) = 76°$, $|u| \le 10$, $N = 1000$, through
-# `rwp.simulate.simulate`. `rwp.appendix.appendix_script()` is a line-by-line
+# `rwp.sim.simulate`. `rwp.appendix.appendix_script()` is a line-by-line
 # transcription of the MATLAB loop, as an independent check.
 
 # %%

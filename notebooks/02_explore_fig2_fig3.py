@@ -188,7 +188,7 @@ show(metrics, figures)
 # ## With the continuous-time reference
 #
 # The specs switch the continuous-time reference on (`reference.enabled`); the re-runs above
-# leave it off for speed. One re-run with it (`rwp.reference` on the continuous plant eq.
+# leave it off for speed. One re-run with it (`rwp.sim.reference` on the continuous plant eq.
 # (2), same sampled controller), drawn dashed in the run's colour, with the `ref_*` columns:
 
 # %%
@@ -199,7 +199,7 @@ if reference_available():
     show(metrics, figures, keys=("fig3",))
     display(metrics[["controller", *[c for c in metrics.columns if c.startswith("ref_")]]])
 else:
-    print("note: rwp.reference is not available; no continuous-time reference")
+    print("note: rwp.sim.reference is not available; no continuous-time reference")
 
 # %% [markdown]
 # ## Sliders

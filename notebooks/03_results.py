@@ -211,7 +211,7 @@ for stem in ("fig2_comparison", "fig3_comparison"):
 # ## The continuous-time reference
 #
 # Every simulation with the reference on also ran the same sampled controller on the
-# continuous plant eq. (2) (`rwp.reference`): the `ref_*` columns of its `metrics.csv`.
+# continuous plant eq. (2) (`rwp.sim.reference`): the `ref_*` columns of its `metrics.csv`.
 # Per experiment, the largest state differences and the largest change of settling time
 # and overshoot between the Euler model eq. (4) and the continuous plant:
 

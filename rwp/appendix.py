@@ -4,7 +4,7 @@
 general inverse optimal control law, Eqs. (8)-(11), with the appendix's drift (``f_variant =
 "appendix"``, line 12: ``Ts*a*x2 + x1`` in the first row), the appendix's non-symmetric
 ``Q = [12e3, 2e4; 32e6, 12e5]`` (line 9), ``x1(0) = 76 deg`` (line 6), ``|u| <= 10``
-(lines 18-22) and ``N = 1000`` (line 2), simulated by :func:`rwp.simulate.simulate`.
+(lines 18-22) and ``N = 1000`` (line 2), simulated by :func:`rwp.sim.simulate`.
 
 :func:`appendix_script` is a literal, line-by-line transcription of the MATLAB loop in plain
 Python (scalar arithmetic, a ``for`` loop, MATLAB's 1-based ``k`` shifted to 0-based), with
@@ -23,7 +23,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from rwp.controllers.ioc import APPENDIX_Q
 from rwp.model import PAPER_A, PAPER_B, PAPER_TS
-from rwp.simulate import Trajectories, simulate
+from rwp.sim import simulate
+from rwp.sim.batch import Trajectories
 
 #: Appendix 1, line 2.
 APPENDIX_N = 1000
@@ -59,7 +60,7 @@ def run_appendix(n_samples: int = APPENDIX_N) -> Trajectories:
         n_samples,
         params={"q11": q11, "q12": q12, "q21": q21, "q22": q22},
         options={"f_variant": "appendix"},
-        u_bound=APPENDIX_U_BOUND,
+        u_bound=APPENDIX_U_BOUND, backend="numpy",
     )
 
 

@@ -380,10 +380,10 @@ def cmd_schema(args: argparse.Namespace) -> int:
 
 
 def cmd_warm(args: argparse.Namespace) -> int:
-    from rwp import fast
+    from rwp.sim.warm import warm
 
     start = time.perf_counter()
-    if fast.warm():
+    if warm():
         _progress(f"compiled kernels ready in {time.perf_counter() - start:.1f} s (cached)")
     else:
         _progress("numba is not installed: the numpy simulators are used; nothing to compile")

@@ -2,7 +2,7 @@
 
 All functions take arrays of shape ``(runs, N)`` (sample ``k`` at time ``k Ts``, ``k = 0`` at
 ``t = 0``) and return arrays of shape ``(runs,)``. NaN samples (after a divergence, see
-``rwp.simulate``) are treated explicitly: a run with NaN samples never counts as settled.
+``rwp.sim.simulate``) are treated explicitly: a run with NaN samples never counts as settled.
 
 Outcome of a run (column ``outcome`` of :func:`summarise`, :data:`OUTCOMES`), in this
 order of precedence:
@@ -207,7 +207,7 @@ def apply_outcome(columns: dict[str, NDArray]) -> dict[str, NDArray]:
     Where a run fell or diverged: ``settled`` False, settling times ``inf`` and
     ``settling_samples`` -1 (it did not settle), ``overshoot_pct`` :data:`NOT_DEFINED`;
     then the ``outcome`` column (:func:`run_outcome`). Shared by :func:`summarise` and the
-    streaming metrics of ``rwp.fast`` so that both mean the same.
+    streaming metrics of ``rwp.sim.simulate(output="metrics")`` so that both mean the same.
     """
     gone = np.asarray(columns["fell"], dtype=bool) | np.asarray(columns["diverged"], dtype=bool)
     for key in ("settling_time_s", "x2_settling_time_s"):
@@ -221,7 +221,7 @@ def apply_outcome(columns: dict[str, NDArray]) -> dict[str, NDArray]:
 
 
 def summarise(traj, band: Band = Band(), x2_band: Band = Band()) -> dict[str, NDArray]:
-    """All per-run metrics of a :class:`rwp.simulate.Trajectories`, as columns.
+    """All per-run metrics of a :class:`rwp.sim.batch.Trajectories`, as columns.
 
     ``settling_time_s`` uses ``band`` on x1 relative to ``|x1(0)|``; ``x2_settling_time_s``
     uses ``x2_band`` on x2 relative to ``max_k |x2[k]|``. Runs that fell or diverged get

@@ -172,7 +172,7 @@ def test_a_swing_up_that_passes_the_horizontal_settles_by_the_band_alone():
     settled) and then stays upright: swing_settling measures that, on the wrapped angle."""
     from rwp.analyses.limits import swing_settling
     from rwp.metrics import summarise
-    from rwp.simulate import simulate
+    from tests.numpy_sim import simulate
 
     x0 = math.radians(76.0)
     traj = simulate("swing_ioc", [x0, 0.0], 2500, u_bound=10.0)

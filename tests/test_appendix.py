@@ -8,7 +8,7 @@ import pytest
 from rwp.appendix import APPENDIX_N, appendix_script, appendix_x0, run_appendix
 from rwp.controllers.ioc import APPENDIX_Q
 from rwp.metrics import fell, summarise
-from rwp.simulate import simulate
+from tests.numpy_sim import simulate
 
 
 @pytest.fixture(scope="module")

@@ -21,7 +21,7 @@ from rwp.claims.evaluate import load_claims, margin, write_golden
 from rwp.claims.reduce import passes
 from rwp.claims.schema import Claim
 from rwp.metrics import Band, summarise
-from rwp.simulate import simulate
+from tests.numpy_sim import simulate
 
 REPO = Path(__file__).resolve().parents[1]
 

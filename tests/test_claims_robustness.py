@@ -19,7 +19,7 @@ from rwp.claims.robustness import (
 )
 from rwp.metrics import Band, summarise
 from rwp.runs.runner import run_specs
-from rwp.simulate import simulate
+from tests.numpy_sim import simulate
 
 REPO = Path(__file__).resolve().parents[1]
 IOC = {"q21": 32e6, "q22": 1.2e6}

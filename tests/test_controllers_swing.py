@@ -9,7 +9,7 @@ import pytest
 
 from rwp import controllers
 from rwp.controllers.swing import swing_ioc, swing_vector
-from rwp.simulate import simulate
+from tests.numpy_sim import simulate
 
 MODEL = {"a": 78.4, "b": 1.08, "Ts": 1e-3}
 DEFAULTS = controllers.get("swing_ioc").defaults

@@ -137,7 +137,7 @@ def test_too_little_work_runs_serially_and_says_so(tmp_path):
     below has no scheduler) and ``run.log`` says the runs ran in this process."""
     spec = tmp_path / "one_block.yaml"
     # (No reference: one batch of several multi-run laws with the reference on trips over
-    # rwp.reference.combine_controls, independently of the executor.)
+    # rwp.sim.reference.combine_controls, independently of the executor.)
     spec.write_text(SPEC.replace("enabled: true", "enabled: false"), encoding="utf-8")
     folder = _run(spec, tmp_path / "out", "--executor", "dask", "--scheduler", "tcp://127.0.0.1:9")
     log = (folder / "run.log").read_text(encoding="utf-8")

@@ -1,5 +1,5 @@
-"""rwp.fast / rwp.sim: every law's compiled kernel equals its Python source on arrays, and
-the numba and numpy paths agree with rwp.simulate.simulate and rwp.metrics.summarise
+"""rwp.sim: every law's compiled kernel equals its Python source on arrays, and
+the numba and numpy paths agree with the numpy backend of rwp.sim.simulate and rwp.metrics.summarise
 (bit for bit), divergence and saturation included."""
 
 from __future__ import annotations
@@ -7,16 +7,18 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from rwp import controllers, fast
-from rwp.jit import python
+from rwp import controllers, sim
+from rwp.jit import HAVE_NUMBA, python
 from rwp.metrics import Band, summarise
 from rwp.sim import stream
-from rwp.simulate import simulate
+from rwp.sim.warm import warm
+from tests import numpy_sim as fast
+from tests.numpy_sim import simulate
 
-if fast.HAVE_NUMBA:
+if HAVE_NUMBA:
     from rwp.sim import euler_numba
 
-BACKENDS = ["numpy", *(["numba"] if fast.HAVE_NUMBA else [])]
+BACKENDS = ["numpy", *(["numba"] if HAVE_NUMBA else [])]
 RTOL = 1e-12
 DEG = np.pi / 180
 
@@ -53,7 +55,7 @@ def _option_sets(name):
 LAW_CASES = [(name, opts) for name in controllers.names() for opts in _option_sets(name)]
 
 
-@pytest.mark.skipif(not fast.HAVE_NUMBA, reason="numba not installed")
+@pytest.mark.skipif(not HAVE_NUMBA, reason="numba not installed")
 @pytest.mark.parametrize(("name", "opts"), LAW_CASES, ids=[f"{n}-{o}" for n, o in LAW_CASES])
 def test_compiled_law_equals_its_python_source_on_arrays(name, opts):
     """One source: the compiled scalar law and its Python source on arrays agree exactly."""
@@ -142,7 +144,7 @@ def _sim_kwargs(case):
 def test_trajectories_agree_with_simulate(case, backend, n_samples):
     controller, x0, kw = _sim_kwargs(case)
     ref = simulate(controller, x0, n_samples, **kw)
-    got = fast.simulate_fast(controller, x0, n_samples, backend=backend, **kw)
+    got = sim.simulate(controller, x0, n_samples, backend=backend, **kw)
     np.testing.assert_array_equal(got.diverged, ref.diverged)
     np.testing.assert_array_equal(got.diverged_at, ref.diverged_at)
     np.testing.assert_array_equal(got.Ts, ref.Ts)
@@ -160,7 +162,7 @@ def test_rounding_sensitive_loops_differ_only_as_much_as_one_ulp_of_x0(case, bac
     controller, x0, kw = _sim_kwargs(case)
     ref = simulate(controller, x0, 1000, **kw)
     ulp = simulate(controller, np.nextafter(x0, np.inf), 1000, **kw)
-    got = fast.simulate_fast(controller, x0, 1000, backend=backend, **kw)
+    got = sim.simulate(controller, x0, 1000, backend=backend, **kw)
     for key in ("x1", "x2", "u", "wheel_speed"):
         g, r, e = getattr(got, key), getattr(ref, key), getattr(ulp, key)
         _close(g[:, :200], r[:, :200])
@@ -180,20 +182,20 @@ def test_cases_exercise_divergence_and_saturation():
     assert diverged >= 4 and saturated >= 8
 
 
-@pytest.mark.skipif(not fast.HAVE_NUMBA, reason="numba not installed")
+@pytest.mark.skipif(not HAVE_NUMBA, reason="numba not installed")
 @pytest.mark.parametrize("case", sorted(SIM_CASES | SENSITIVE_CASES))
 def test_numba_and_numpy_paths_agree(case):
     """Both paths do the same IEEE operations in the same order (sin from libm / numpy):
     equal bit for bit, the rounding-sensitive loops included."""
     controller, x0, kw = _sim_kwargs(case)
-    a = fast.simulate_fast(controller, x0, 1000, backend="numba", **kw)
-    b = fast.simulate_fast(controller, x0, 1000, backend="numpy", **kw)
+    a = sim.simulate(controller, x0, 1000, backend="numba", **kw)
+    b = sim.simulate(controller, x0, 1000, backend="numpy", **kw)
     np.testing.assert_array_equal(a.diverged_at, b.diverged_at)
     for key in ("x1", "x2", "u", "wheel_speed"):
         np.testing.assert_array_equal(getattr(a, key), getattr(b, key), err_msg=key)
 
 
-@pytest.mark.skipif(not fast.HAVE_NUMBA, reason="numba not installed")
+@pytest.mark.skipif(not HAVE_NUMBA, reason="numba not installed")
 @pytest.mark.parametrize("serial_below", [0, 10**12])
 def test_serial_and_parallel_kernels_agree(monkeypatch, serial_below):
     controller, x0, kw = _sim_kwargs("ioc-saturated")
@@ -201,7 +203,7 @@ def test_serial_and_parallel_kernels_agree(monkeypatch, serial_below):
     kw["u_bound"] = np.repeat(kw["u_bound"], 50)
     ref = simulate(controller, x0, 300, **kw)
     monkeypatch.setattr(euler_numba, "SERIAL_BELOW", serial_below)
-    got = fast.simulate_fast(controller, x0, 300, backend="numba", **kw)
+    got = sim.simulate(controller, x0, 300, backend="numba", **kw)
     np.testing.assert_array_equal(got.x1, ref.x1)
     m = fast.simulate_metrics(controller, x0, 300, backend="numba", **kw)
     np.testing.assert_array_equal(m["settling_samples"], summarise(ref)["settling_samples"])
@@ -270,7 +272,7 @@ def test_several_bands_from_one_simulation_equal_one_band_each(case, backend, x2
             np.testing.assert_array_equal(got[key], value, err_msg=f"{band}: {key}")
 
 
-@pytest.mark.skipif(not fast.HAVE_NUMBA, reason="numba not installed")
+@pytest.mark.skipif(not HAVE_NUMBA, reason="numba not installed")
 @pytest.mark.parametrize("serial_below", [0, 10**12])
 def test_several_bands_agree_across_backends(monkeypatch, serial_below):
     controller, x0, kw = _sim_kwargs("ioc-saturated")
@@ -330,7 +332,7 @@ def test_settling_of_a_known_run():
 )
 def test_bad_arguments_are_refused(kwargs, message):
     args = dict(controller="ioc", x0=[[0.1, 0.0], [0.2, 0.0]], n_samples=10) | kwargs
-    for fn in (fast.simulate_fast, fast.simulate_metrics):
+    for fn in (sim.simulate, fast.simulate_metrics):
         with pytest.raises(ValueError, match=message):
             fn(args["controller"], args["x0"], args["n_samples"], **{
                 k: v for k, v in args.items() if k not in ("controller", "x0", "n_samples")
@@ -338,8 +340,8 @@ def test_bad_arguments_are_refused(kwargs, message):
 
 
 def test_warm_compiles_the_kernels_the_simulators_call(monkeypatch):
-    if not fast.HAVE_NUMBA:
-        assert fast.warm() is False
+    if not HAVE_NUMBA:
+        assert warm() is False
         return
     from rwp import controllers
     from rwp.sim import per_law, zoh_kernel
@@ -357,7 +359,7 @@ def test_warm_compiles_the_kernels_the_simulators_call(monkeypatch):
             return _kernel(*args)
 
         monkeypatch.setattr(module, name, spy)
-    assert fast.warm() is True
+    assert warm() is True
     assert called == {(law, n) for law in modules for n in names} | {("zoh", "zoh_dop853")}
 
 

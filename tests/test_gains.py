@@ -15,7 +15,7 @@ from pydantic import ValidationError
 from rwp.analyses import gains, registry
 from rwp.metrics import summarise
 from rwp.runs.executors import SerialExecutor
-from rwp.simulate import simulate
+from tests.numpy_sim import simulate
 
 ROOT = Path(__file__).resolve().parents[1]
 SPEC = yaml.safe_load((ROOT / "experiments" / "gain_optimisation.yaml").read_text())

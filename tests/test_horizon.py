@@ -14,7 +14,7 @@ from rwp.claims import check
 from rwp.metrics import Band, summarise
 from rwp.runs import horizon
 from rwp.runs.runner import run_specs
-from rwp.simulate import simulate
+from tests.numpy_sim import simulate
 
 REPO = Path(__file__).resolve().parents[1]
 X0 = np.radians(7.6)  # Fig. 2 at 7.6 deg: q21 = 5e6 settles after N = 1000 samples

@@ -22,7 +22,7 @@ from rwp.analyses.lemma3 import (
     run_lemma3,
 )
 from rwp.analyses.theory_checks import SetupConfig
-from rwp.simulate import simulate
+from tests.numpy_sim import simulate
 
 MODEL = {"a": 78.4, "b": 1.08, "Ts": 1e-3}
 QP = np.array([[12e3, 2e4], [32e6, 12e5]])

@@ -20,7 +20,7 @@ from rwp.metrics import (
     settling_time,
     summarise,
 )
-from rwp.simulate import simulate
+from tests.numpy_sim import simulate
 
 TS = 1e-3
 
@@ -271,8 +271,9 @@ from hypothesis import given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 from hypothesis.extra.numpy import arrays  # noqa: E402
 
-from rwp import fast  # noqa: E402
-from rwp.simulate import Trajectories  # noqa: E402
+from rwp.jit import HAVE_NUMBA  # noqa: E402
+from rwp.sim.batch import Trajectories  # noqa: E402
+from tests import numpy_sim as fast  # noqa: E402
 
 
 def _traj(x1: np.ndarray, diverged: np.ndarray) -> Trajectories:
@@ -332,7 +333,7 @@ def test_fallen_run_reports_no_overshoot():
     assert m["outcome"].tolist() == ["fell", "settled"]
 
 
-@pytest.mark.parametrize("backend", ["numpy", "numba"] if fast.HAVE_NUMBA else ["numpy"])
+@pytest.mark.parametrize("backend", ["numpy", "numba"] if HAVE_NUMBA else ["numpy"])
 def test_streaming_metrics_fallen_run_reports_no_overshoot(backend):
     """The metrics-only path gives the same semantics: the printed setup (76 deg, |u| <= 10)
     falls; its overshoot is NaN, it is not settled, its outcome is ``fell``."""

@@ -1,4 +1,4 @@
-"""rwp.reference: the continuous reference against exact solutions of linear cases."""
+"""rwp.sim.reference: the continuous reference against exact solutions of linear cases."""
 
 from __future__ import annotations
 
@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 from scipy.linalg import expm
 
-from rwp.fast import HAVE_NUMBA
+from rwp.jit import HAVE_NUMBA
 from rwp.metrics import Band, overshoot_pct, settling_time
-from rwp.reference import compare, simulate_continuous_law, simulate_reference, zoh_interval
-from rwp.simulate import simulate
+from rwp.sim.reference import compare, simulate_continuous_law, simulate_reference, zoh_interval
+from tests.numpy_sim import simulate
 
 K1, K2 = 3500.0, 135.0
 INTEGRATORS = ["scipy", *(["compiled"] if HAVE_NUMBA else [])]

@@ -27,7 +27,7 @@ from rwp.report.results import (
     load_experiments,
 )
 from rwp.runs.tables import TRAJECTORIES_FILE, csv_text
-from rwp.simulate import simulate
+from tests.numpy_sim import simulate
 
 N_SAMPLES = 300
 PLANT = Plant()

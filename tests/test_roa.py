@@ -12,10 +12,11 @@ import pytest
 import yaml
 from pydantic import ValidationError
 
+from rwp import sim
 from rwp.analyses import registry, roa
-from rwp.fast import simulate_fast
 from rwp.runs.executors import SerialExecutor
-from rwp.simulate import Trajectories, simulate
+from rwp.sim.batch import Trajectories
+from tests.numpy_sim import simulate
 
 ROOT = Path(__file__).resolve().parents[1]
 A, B = 78.4, 1.08
@@ -217,7 +218,7 @@ def test_injected_simulator_is_used():
 
     def counting(*args, **kwargs):
         calls.append(args[0])
-        return simulate_fast(*args, **kwargs)  # the default simulator, counted
+        return sim.simulate(*args, **kwargs)  # the default simulator, counted
 
     cfg = small_config()
     grid = roa.basin_grid(cfg, SerialExecutor(), simulate_fn=counting)
@@ -343,7 +344,7 @@ def test_perturbations_are_closed_under_negation():
 
 
 def test_backends_agree_outside_the_sensitive_class():
-    """numpy (rwp.simulate) and compiled (rwp.fast) simulators: equal classes wherever
+    """numpy and compiled backends of rwp.sim.simulate: equal classes wherever
     neither finds the state sensitive; saturation-held switching loops have sensitive
     states, smooth loops none."""
     printed = {"label": "Lyap printed", "law": "lyapunov", "options": {"scaling": "printed"}}

@@ -13,9 +13,9 @@ import yaml
 from pydantic import ValidationError
 
 from rwp.analyses import registry, roa, robustness
-from rwp.fast import simulate_fast
 from rwp.metrics import summarise
 from rwp.runs.executors import SerialExecutor
+from rwp.sim import simulate
 
 ROOT = Path(__file__).resolve().parents[1]
 SPEC = yaml.safe_load((ROOT / "experiments" / "robustness.yaml").read_text())
@@ -82,7 +82,7 @@ def test_zero_perturbation_equals_the_nominal_run():
         assert row["a"] == A and row["b"] == B
         # The analysis's own simulator (rwp.fast, the law in gain form), so equality is exact;
         # its agreement with rwp.simulate to rounding is tested in test_fast.py.
-        traj = simulate_fast(
+        traj = simulate(
             entry["law"],
             [[0.12, 0.0]],
             1000,
@@ -104,7 +104,7 @@ def test_design_stays_nominal_on_a_perturbed_plant():
     cfg = config(controllers=[IOC])
     runs = robustness.robustness_runs(cfg, SerialExecutor())
     row = runs[runs["sample"] == "monte_carlo"].iloc[2]
-    traj = simulate_fast(
+    traj = simulate(
         "ioc",
         [[0.12, 0.0]],
         1000,
@@ -114,7 +114,7 @@ def test_design_stays_nominal_on_a_perturbed_plant():
         u_bound=10.0,
     )
     assert row["settling_time_s"] == summarise(traj)["settling_time_s"][0]
-    retuned = simulate_fast(
+    retuned = simulate(
         "ioc",
         [[0.12, 0.0]],
         1000,

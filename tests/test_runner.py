@@ -18,8 +18,8 @@ from rwp.runs import runner
 from rwp.runs.expand import expand, holding_limit_deg
 from rwp.runs.runner import RunError, plan, run_specs
 from rwp.runs.tables import METRIC_COLUMNS, metrics_columns, read_metrics, read_trajectories
-from rwp.simulate import simulate
 from rwp.spec.load import SpecError, load_spec
+from tests.numpy_sim import simulate
 
 SPEC = """\
 title: "runner test"

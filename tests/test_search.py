@@ -19,7 +19,7 @@ from rwp.analyses import get
 from rwp.analyses.registry import AnalysisContext
 from rwp.claims import check
 from rwp.metrics import Band, summarise
-from rwp.simulate import simulate
+from tests.numpy_sim import simulate
 
 REPO = Path(__file__).resolve().parents[1]
 Q21 = [20e6, 32e6]

@@ -15,7 +15,7 @@ from rwp.analyses.search_region import (
     observable_score,
     ranking,
 )
-from rwp.simulate import simulate
+from tests.numpy_sim import simulate
 
 GROUPED = {
     **CONFIG,

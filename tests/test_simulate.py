@@ -7,7 +7,7 @@ import pytest
 
 from rwp.metrics import summarise
 from rwp.model import Plant, linearised
-from rwp.simulate import simulate
+from tests.numpy_sim import simulate
 
 A, B, C, TS = 78.4, 1.08, 198.0, 1e-3
 
@@ -252,7 +252,7 @@ def test_appendix_variant_unsaturated_diverges_as_its_linear_loop_predicts():
 def test_trajectories_repr_is_one_short_line_and_the_default_has_no_bound():
     """A sweep's repr does not print its samples; without ``u_bound`` the input is unbounded
     (the paper's |u| <= 10 must be asked for)."""
-    from rwp.simulate import simulate as simulate_numpy
+    from tests.numpy_sim import simulate as simulate_numpy
 
     traj = simulate_numpy("ioc", [[0.1, 0.0], [1.3, 0.0]], 1000)
     text = repr(traj)

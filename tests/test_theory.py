@@ -8,7 +8,7 @@ from scipy.linalg import solve_discrete_lyapunov
 
 from rwp import theory
 from rwp.controllers.ioc import APPENDIX_Q, ioc_closed_law
-from rwp.simulate import simulate
+from tests.numpy_sim import simulate
 
 MODEL = {"a": 78.4, "b": 1.08, "Ts": 1e-3}
 A = np.array([[0.95, 0.05], [-0.02, 0.9]])

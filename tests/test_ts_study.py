@@ -11,7 +11,7 @@ from pydantic import ValidationError
 
 from rwp.analyses import AnalysisContext, get
 from rwp.analyses.ts_study import TsStudyConfig, observed_order, simulate_substepped
-from rwp.simulate import simulate
+from tests.numpy_sim import simulate
 
 ROOT = Path(__file__).resolve().parents[1]
 LYAP = {"label": "Lyapunov", "law": "lyapunov", "options": {"scaling": "ref8"}}

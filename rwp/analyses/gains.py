@@ -14,7 +14,7 @@ the ISE when the bar neither falls (``|x1| > pi/2``) nor diverges, and for the s
 when, in addition, ``x1`` settles in the run; infeasible pairs cost ``inf`` in the tables and
 :data:`PENALTY` inside the optimiser. Every reported number comes from
 :func:`rwp.metrics.summarise` on a fresh simulation of the gains. Every run uses the
-compiled batch simulator :func:`rwp.fast.simulate_fast` (equal to ``rwp.simulate`` to
+compiled batch simulator :func:`rwp.sim.simulate` (equal to the numpy backend to
 rounding).
 """
 
@@ -41,10 +41,10 @@ from rwp.analyses.roa import (
     make_batch,
     run_batches,
 )
-from rwp.fast import simulate_fast
 from rwp.metrics import Band, summarise
 from rwp.runs.executors import Executor, SerialExecutor
-from rwp.simulate import Trajectories
+from rwp.sim import simulate
+from rwp.sim.batch import Trajectories
 from rwp.spec.schema import BandSpec, Name, PlantSpec, PositiveFloat
 
 if TYPE_CHECKING:
@@ -197,7 +197,7 @@ def evaluate(
     log_q21: NDArray,
     log_q22: NDArray,
     executor: Executor,
-    simulate_fn: SimulateFn = simulate_fast,
+    simulate_fn: SimulateFn = simulate,
 ) -> dict[str, NDArray]:
     """Metrics of eq. (33) with gains ``10**log_q21, 10**log_q22`` from ``case``."""
     return evaluate_many(config, [(case, log_q21, log_q22)], executor, simulate_fn)[0]
@@ -207,7 +207,7 @@ def evaluate_many(
     config: GainsConfig,
     jobs: list[tuple[Case, NDArray, NDArray]],
     executor: Executor,
-    simulate_fn: SimulateFn = simulate_fast,
+    simulate_fn: SimulateFn = simulate,
 ) -> list[dict[str, NDArray]]:
     """:func:`evaluate` for several cases in one executor ``map``."""
     batches = []
@@ -232,7 +232,7 @@ def evaluate_many(
 
 
 def landscape_grid(
-    config: GainsConfig, executor: Executor, simulate_fn: SimulateFn = simulate_fast
+    config: GainsConfig, executor: Executor, simulate_fn: SimulateFn = simulate
 ) -> pd.DataFrame:
     """Metrics and costs on the landscape grid for every case (one row per case and pair)."""
     l1, l2 = config.landscape.log10_q21.values(), config.landscape.log10_q22.values()
@@ -278,7 +278,7 @@ def optimise(
     case: Case,
     objective: str,
     landscape: pd.DataFrame,
-    simulate_fn: SimulateFn = simulate_fast,
+    simulate_fn: SimulateFn = simulate,
 ) -> Optimum:
     """Differential evolution on ``(log10 q21, log10 q22)`` within the landscape box.
 
@@ -340,7 +340,7 @@ def optimum_table(
     config: GainsConfig,
     landscape: pd.DataFrame,
     optima: dict[tuple[str, str], Optimum],
-    simulate_fn: SimulateFn = simulate_fast,
+    simulate_fn: SimulateFn = simulate,
 ) -> pd.DataFrame:
     """Per case and objective: the optimum and the paper's gains, re-simulated and measured."""
     rows = []
@@ -517,7 +517,7 @@ def landscape_figure(config: GainsConfig, landscape: pd.DataFrame, table: pd.Dat
 
 
 def run(
-    config: GainsConfig, ctx: AnalysisContext, *, simulate_fn: SimulateFn = simulate_fast
+    config: GainsConfig, ctx: AnalysisContext, *, simulate_fn: SimulateFn = simulate
 ) -> AnalysisOutput:
     """The ``gains`` analysis: landscape, optima, their metrics, the landscape figure."""
     landscape = landscape_grid(config, ctx.executor, simulate_fn)

@@ -38,7 +38,7 @@ Lemma 2's law.
 The closed loops are iterated here from :mod:`rwp.theory` (``x_{k+1} = f(x_k) + g u_k``,
 eq. (7a), with ``f, g`` of eq. (6) from :mod:`rwp.model`): the laws ``kappa beta`` and
 ``beta + w`` are not registered control laws. ``u = beta`` agrees with
-:func:`rwp.simulate.simulate` on law ``ioc`` to rounding (tested).
+:func:`rwp.sim.simulate` on law ``ioc`` to rounding (tested).
 
 Tables (``results/theory/``)
 ----------------------------

@@ -6,7 +6,7 @@ Euler model eq. (4)) is put beside each law's measured settling time (``metrics.
 that experiment). For the printed setup (76 deg, ``|u| <= 10``, beyond the holding limit
 ``asin(b U / a)``) the minimum-time manoeuvre is computed and a practical law, energy
 pumping with a switch to the IOC eq. (33) (:mod:`rwp.controllers.swing`), is run through the
-pipeline's simulator (:func:`rwp.simulate.simulate`) and measured by :mod:`rwp.metrics`.
+pipeline's simulator (:func:`rwp.sim.simulate`) and measured by :mod:`rwp.metrics`.
 
 Two limits per setup (see :mod:`rwp.limits.timeopt`):
 
@@ -33,7 +33,7 @@ origin_below_status, band_limit_samples, band_limit_s, band_status, band_below_s
 settling_samples, resimulated_settling_samples, band_limit_samples, origin_limit_samples,
 ratio_to_band_limit, ratio_to_origin_limit`` (ratios empty where the run did not settle or
 the limit is unknown; ``resimulated_settling_samples`` is the same run simulated again by
-:func:`rwp.simulate.simulate` here, a check of the reading of ``metrics.csv``).
+:func:`rwp.sim.simulate` here, a check of the reading of ``metrics.csv``).
 ``solves.csv``: every NLP solve: ``case, problem, n, horizon, status, iterations, seconds,
 residual, feasible, start``.
 ``printed.csv``: the printed setup: rows ``time_optimal_origin``, ``time_optimal_band``,
@@ -97,7 +97,8 @@ from rwp.analyses.registry import AnalysisContext, AnalysisDef, AnalysisOutput, 
 from rwp.limits.timeopt import Case, Minimum, Solve, TimeOptimal
 from rwp.metrics import Band, settling_index, summarise
 from rwp.model import Plant
-from rwp.simulate import Trajectories, simulate
+from rwp.sim import simulate
+from rwp.sim.batch import Trajectories
 from rwp.spec.schema import ControllerSpec, PlantSpec
 
 if TYPE_CHECKING:
@@ -313,7 +314,7 @@ def _resimulate(row: pd.Series, n: int) -> Trajectories:
         params=params,
         options=options,
         plant=plant,
-        u_bound=float(row["u_bound"]),
+        u_bound=float(row["u_bound"]), backend="numpy",
     )
 
 
@@ -419,7 +420,7 @@ def _printed(cfg: LimitsConfig, rows_solves: list, summary: dict, tables: dict, 
         params=pc.controller.params,
         options=d.resolve_options(pc.controller.options),
         plant=plant,
-        u_bound=pc.u_bound,
+        u_bound=pc.u_bound, backend="numpy",
     )
     swing_k = swing_settling(traj, width)
     settled = swing_k is not None
@@ -546,7 +547,7 @@ def _roa_possible(
     A state counts as *possible* when some input with ``|u| <= U`` brings the bar into the
     roa capture box (``x1`` wrapped: upright after whole turns is upright) by sample
     ``N - hold`` and keeps it there; certified either by the swing law run through
-    :func:`rwp.simulate.simulate` (a feedback law with ``|u| <= U``), or, where that law
+    :func:`rwp.sim.simulate` (a feedback law with ``|u| <= U``), or, where that law
     does not capture the state, by a feasible solve of the origin problem at
     ``n = N - hold`` (target: the upright position nearest the swing law's end), started
     from the swing law's trajectory, then from the linear guess. A state whose solves all
@@ -583,7 +584,7 @@ def _roa_possible(
         params=rc.controller.params,
         options=d.resolve_options(rc.controller.options),
         plant=plant,
-        u_bound=rc.u_bound,
+        u_bound=rc.u_bound, backend="numpy",
     )
     rule = StabilityRule(
         x1_tol_rad=rc.rule.x1_tol_rad, x2_tol_rad_s=rc.rule.x2_tol_rad_s, hold_s=rc.rule.hold_s

@@ -41,9 +41,9 @@ The batched-simulation helpers (:class:`Batch`, :func:`run_batches`) split work 
 chunks with :func:`rwp.runs.executors.chunks` and map them over the executor of the
 :class:`~rwp.analyses.registry.AnalysisContext`; results are concatenated in chunk order,
 so any executor gives results identical to the serial one. The simulator is one injectable
-callable with the signature of :func:`rwp.simulate.simulate`; the default is the compiled
-batch simulator :func:`rwp.fast.simulate_fast` (the law's own scalar source compiled, the
-same operations as the numpy backend ``rwp.simulate``, so equal to it bit for bit), used for
+callable with the signature of :func:`rwp.sim.simulate`; the default is the compiled
+batch simulator :func:`rwp.sim.simulate` (the law's own scalar source compiled, the
+same operations as the numpy backend the numpy backend, so equal to it bit for bit), used for
 every run of an analysis.
 
 Rounding-sensitive loops: where the loop is held only by the saturation (the printed
@@ -72,11 +72,11 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator, model_valida
 from rwp import controllers
 from rwp.analyses.lqr_weights import BrysonWeights, check_lqr_weights, lqr_summary
 from rwp.analyses.registry import AnalysisContext, AnalysisDef, AnalysisOutput, register
-from rwp.fast import simulate_fast
 from rwp.metrics import settling_index
 from rwp.model import Plant
 from rwp.runs.executors import Executor, chunks
-from rwp.simulate import Trajectories
+from rwp.sim import simulate
+from rwp.sim.batch import Trajectories
 from rwp.spec.schema import ControllerSpec, PlantSpec, PositiveFloat
 
 if TYPE_CHECKING:
@@ -162,7 +162,7 @@ class SimChunk:
 
     batch: Batch
     reduce: Reducer
-    simulate_fn: SimulateFn = simulate_fast
+    simulate_fn: SimulateFn = simulate
 
 
 def run_chunk(chunk: SimChunk) -> dict[str, NDArray]:
@@ -186,7 +186,7 @@ def run_batches(
     reduce: Reducer,
     executor: Executor,
     chunk_size: int,
-    simulate_fn: SimulateFn = simulate_fast,
+    simulate_fn: SimulateFn = simulate,
 ) -> list[dict[str, NDArray]]:
     """Reduce every batch, its runs split into chunks of ``chunk_size``, in one ``map``.
 
@@ -407,7 +407,7 @@ def bound_label(u: float) -> str:
 
 
 def basin_grid(
-    config: RoaConfig, executor: Executor, simulate_fn: SimulateFn = simulate_fast
+    config: RoaConfig, executor: Executor, simulate_fn: SimulateFn = simulate
 ) -> pd.DataFrame:
     """Classify every grid state for every controller and bound.
 
@@ -643,7 +643,7 @@ def area_figure(table: pd.DataFrame, config: RoaConfig) -> Figure:
 
 
 def run(
-    config: RoaConfig, ctx: AnalysisContext, *, simulate_fn: SimulateFn = simulate_fast
+    config: RoaConfig, ctx: AnalysisContext, *, simulate_fn: SimulateFn = simulate
 ) -> AnalysisOutput:
     """The ``roa`` analysis: grid, basin table, horizon table, maps, summary."""
     grid = basin_grid(config, ctx.executor, simulate_fn)

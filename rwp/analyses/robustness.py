@@ -7,7 +7,7 @@ the nominal plant exactly) and on a seeded Monte Carlo sample (``numpy.random.Ge
 uniform). Each run is classified with the rule of :mod:`rwp.analyses.roa` and measured with
 :func:`rwp.metrics.summarise`; per controller the table gives the fraction stabilised and
 the distribution of settling time and overshoot. Runs use the compiled batch simulator
-:func:`rwp.fast.simulate_fast` (equal to ``rwp.simulate`` to rounding; see
+:func:`rwp.sim.simulate` (equal to the numpy backend to rounding; see
 :mod:`rwp.analyses.roa` on loops held only by the saturation, whose single runs are
 sensitive to rounding).
 
@@ -49,10 +49,10 @@ from rwp.analyses.roa import (
     make_batch,
     run_batches,
 )
-from rwp.fast import simulate_fast
 from rwp.metrics import Band, summarise
 from rwp.runs.executors import Executor
-from rwp.simulate import Trajectories
+from rwp.sim import simulate
+from rwp.sim.batch import Trajectories
 from rwp.spec.schema import BandSpec, ControllerSpec, InitialState, PlantSpec, PositiveFloat
 
 if TYPE_CHECKING:
@@ -177,7 +177,7 @@ def start_angles(config: RobustnessConfig, a: NDArray, b: NDArray) -> NDArray:
 
 
 def robustness_runs(
-    config: RobustnessConfig, executor: Executor, simulate_fn: SimulateFn = simulate_fast
+    config: RobustnessConfig, executor: Executor, simulate_fn: SimulateFn = simulate
 ) -> pd.DataFrame:
     """One row per controller and perturbed plant, with its classification and metrics."""
     samples = perturbations(config.perturbation)
@@ -387,7 +387,7 @@ def distribution_figure(runs: pd.DataFrame, config: RobustnessConfig) -> Figure:
 
 
 def run(
-    config: RobustnessConfig, ctx: AnalysisContext, *, simulate_fn: SimulateFn = simulate_fast
+    config: RobustnessConfig, ctx: AnalysisContext, *, simulate_fn: SimulateFn = simulate
 ) -> AnalysisOutput:
     """The ``robustness`` analysis: per-run table, summary table, map and box plots."""
     runs = robustness_runs(config, ctx.executor, simulate_fn)

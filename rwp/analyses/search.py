@@ -14,7 +14,7 @@ with the same reductions and comparisons as ``rwp check`` (:mod:`rwp.claims.redu
 
 Runs are simulated once per law and option by the compiled batch simulator, which gives
 the settling time in every band of the grid from one simulation
-(``rwp.fast.simulate_metrics_bands``; ``rwp.fast.simulate_fast`` for the x1 curves that the
+(``rwp.sim.simulate`` with ``output="metrics"``; with trajectories for the x1 curves that the
 "overlap" claim compares), in chunks mapped over the context's executor. Grid points are
 ranked by the number of observables reproduced (claims grouped under ``observables`` in
 the config measure one quantity and count once, as reproduced when all of them are), then
@@ -40,10 +40,10 @@ from rwp.analyses.search_region import observable_groups, region_summary
 from rwp.claims.evaluate import load_claims
 from rwp.claims.reduce import SelectionError, pair_difference, passes, reduce_measure
 from rwp.claims.schema import Claim
-from rwp.fast import simulate_fast, simulate_metrics_bands
 from rwp.metrics import Band
 from rwp.model import Plant
 from rwp.runs.executors import chunks
+from rwp.sim import simulate
 from rwp.spec.schema import BandSpec, PlantSpec, StepRange
 
 if TYPE_CHECKING:
@@ -134,8 +134,8 @@ def build_grid(cfg: SearchConfig) -> Grid:
 
 def _metrics_task(task: dict[str, Any]) -> list[dict[str, np.ndarray]]:
     """Metrics of one chunk of runs of one law, one dict per band (one simulation)."""
-    return simulate_metrics_bands(
-        task["law"], task["x0"], task["n_samples"], params=task["params"],
+    return simulate(
+        task["law"], task["x0"], task["n_samples"], output="metrics", params=task["params"],
         options=task["options"], plant=task["plant"], u_bound=task["u_bound"],
         bands=task["bands"], x2_band=task["x2_band"],
     )  # fmt: skip
@@ -143,7 +143,7 @@ def _metrics_task(task: dict[str, Any]) -> list[dict[str, np.ndarray]]:
 
 def _x1_task(task: dict[str, Any]) -> np.ndarray:
     """The x1 trajectories of one chunk of runs (for the overlap of two laws)."""
-    traj = simulate_fast(
+    traj = simulate(
         task["law"], task["x0"], task["n_samples"], params=task["params"],
         options=task["options"], plant=task["plant"], u_bound=task["u_bound"],
     )  # fmt: skip

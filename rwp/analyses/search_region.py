@@ -57,7 +57,7 @@ import numpy as np
 import pandas as pd
 
 from rwp.model import Plant
-from rwp.simulate import simulate
+from rwp.sim import simulate
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -184,7 +184,8 @@ def plausibility(cfg, setup: Mapping[str, Any], printed_bound: float = 10.0) -> 
     ]  # fmt: skip
     rows = []
     for figure, law, params, options in runs:
-        tr = simulate(law, x0, cfg.n_samples, params=params, options=options, plant=plant,
+        tr = simulate(law, x0, cfg.n_samples, backend="numpy", params=params, options=options,
+                      plant=plant,
                       u_bound=bound)  # fmt: skip
         u, w = tr.u[0], tr.wheel_speed[0]
         peak_u = float(np.nanmax(np.abs(u)))

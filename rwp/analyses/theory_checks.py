@@ -69,7 +69,7 @@ from rwp.analyses.registry import AnalysisContext, AnalysisDef, AnalysisOutput, 
 from rwp.analyses.ts_study import power_of_ten_ticks
 from rwp.controllers.ioc import APPENDIX_Q
 from rwp.metrics import fell, fraction_at_bound
-from rwp.simulate import simulate
+from rwp.sim import simulate
 from rwp.spec.schema import PlantSpec
 
 if TYPE_CHECKING:
@@ -266,7 +266,7 @@ def run_theory_checks(cfg: TheoryConfig, ctx: AnalysisContext) -> AnalysisOutput
             params={"q21": q21, "q22": q22},
             options={"f_variant": "paper"},
             plant={"a": pl.a, "b": pl.b, "c": pl.c, "Ts": pl.Ts},
-            u_bound=bound,
+            u_bound=bound, backend="numpy",
         )
         trajs[s.name] = traj
         w_end = float(traj.wheel_speed[0, -1])

@@ -7,9 +7,9 @@ The same runs are repeated at several step sizes in two ways:
     recomputed, since it contains ``Ts``) every ``Ts``, the plant is the Euler model eq. (4)
     with step ``Ts``, and ``N = horizon_s / Ts`` keeps the horizon. Its reference is the same
     sampled law at the same ``Ts`` on the continuous plant eq. (2) with the input held
-    (:func:`rwp.reference.sampled_reference`). For laws whose formula does not contain
+    (:func:`rwp.sim.reference.sampled_reference`). For laws whose formula does not contain
     ``Ts`` (eqs. (34)-(35) with ``scaling: ref8``) the error against the continuous-time law
-    (:func:`rwp.reference.simulate_continuous_law`) is also given: it adds the sampling error.
+    (:func:`rwp.sim.reference.simulate_continuous_law`) is also given: it adds the sampling error.
 ``substep``
     The controller at ``controller_Ts`` (1 ms) with the input held, while the Euler model is
     sub-stepped ``m`` times per sample (step ``h = controller_Ts / m``); its reference is the
@@ -42,8 +42,10 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from rwp.analyses.registry import AnalysisContext, AnalysisDef, AnalysisOutput, register
 from rwp.jit import python
-from rwp.model import rhs, saturate
-from rwp.reference import (
+from rwp.model import DIVERGENCE_THRESHOLD, rhs, saturate
+from rwp.sim.batch import Trajectories, plant_batch
+from rwp.sim.batch import per_run as _batch
+from rwp.sim.reference import (
     DEFAULT_ATOL,
     DEFAULT_RTOL,
     Control,
@@ -52,7 +54,6 @@ from rwp.reference import (
     sampled_reference,
     simulate_continuous_law,
 )
-from rwp.simulate import DIVERGENCE_THRESHOLD, Trajectories, _batch, plant_batch
 from rwp.spec.schema import ControllerSpec, PlantSpec
 
 if TYPE_CHECKING:
@@ -197,7 +198,7 @@ def simulate_substepped(
 
     Between samples ``k`` and ``k+1`` the Euler model eq. (4) is applied ``substeps`` times
     with step ``h = Ts / substeps`` and ``u[k]`` held; ``substeps = 1`` is the loop of
-    :func:`rwp.simulate.simulate`. Outputs are sampled at ``k Ts``. The wheel speed is
+    :func:`rwp.sim.simulate`. Outputs are sampled at ``k Ts``. The wheel speed is
     ``w[k+1] = w[k] + Ts c u[k]`` (exact under the hold, as in the simulator). Written here
     because the simulator has one plant step per sample by design (Appendix 1).
     """

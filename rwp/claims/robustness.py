@@ -6,7 +6,7 @@ are declared in YAML (the ``verdict_robustness`` analysis spec, :class:`Robustne
 each one of these kinds:
 
 ``reference``
-    The continuous-time reference (``rwp.reference``, zero-order hold on the nonlinear
+    The continuous-time reference (``rwp.sim.reference``, zero-order hold on the nonlinear
     plant) instead of the Euler model eq. (4): the metrics of each run are computed from its
     reference trajectory (``x1_ref, x2_ref, u_ref, wheel_speed_ref`` of the trajectories file),
     with the experiment's bands. The reference has the run's N samples; where it does not
@@ -162,7 +162,7 @@ def _resimulate(spec, runs: pd.DataFrame, p: Perturbation, keep_trajectories: bo
 
 def _on_reference(spec, metrics: pd.DataFrame, traj: pd.DataFrame):
     """Metrics and trajectories of each run's continuous-time reference (None if absent)."""
-    from rwp.simulate import Trajectories
+    from rwp.sim.batch import Trajectories
 
     signals = ("x1", "x2", "u", "wheel_speed")
     if any(f"{s}_ref" not in traj.columns for s in signals):

@@ -10,7 +10,7 @@ over each block of ``block`` samples (move blocking: ``blocks`` decisions) and
 solution shifted by one block; it applies the first block's input for ``block`` samples.
 The NLP is built once (the measured state is a parameter). The closed loop runs on eq. (4)
 itself (:func:`rwp.model.discrete_step`), with the same sample convention and wheel
-integration as :func:`rwp.simulate.simulate`; each solve's wall time and IPOPT status are
+integration as :func:`rwp.sim.simulate`; each solve's wall time and IPOPT status are
 recorded (a state beyond the simulator's divergence threshold ends the run as diverged),
 and a failed solve is kept with its status (its input is still IPOPT's last
 iterate, clipped to ``+-U``; the count of failed solves is reported beside the result).
@@ -28,8 +28,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from rwp.model import Plant, discrete_step
-from rwp.simulate import DIVERGENCE_THRESHOLD, Trajectories
+from rwp.model import DIVERGENCE_THRESHOLD, Plant, discrete_step
+from rwp.sim.batch import Trajectories
 
 
 @dataclass(frozen=True)

@@ -79,7 +79,7 @@ def decide(
     Parameters
     ----------
     law, x0, n_samples, params, options, plant, u_bound
-        As the runs were simulated (``rwp.simulate.simulate``'s arguments, per run arrays).
+        As the runs were simulated (``rwp.sim.simulate``'s arguments, per run arrays).
     band_kind, band_value
         The settling band (kind, per-run value).
     metrics : mapping

@@ -275,8 +275,8 @@ def _optional_module(name: str) -> Any | None:
 
 
 def reference_available() -> bool:
-    """Whether ``rwp.reference`` (the continuous-time reference) is installed."""
-    return importlib.util.find_spec("rwp.reference") is not None
+    """Whether ``rwp.sim.reference`` (the continuous-time reference) is installed."""
+    return importlib.util.find_spec("rwp.sim.reference") is not None
 
 
 def save_figures(
@@ -363,7 +363,7 @@ def _run_simulation(
     assert isinstance(spec, SimulationSpec)
     with_reference = spec.reference.enabled and reference_available()
     if spec.reference.enabled and not with_reference:
-        log.append("note: reference enabled but rwp.reference is not available; skipped")
+        log.append("note: reference enabled but rwp.sim.reference is not available; skipped")
     start = time.perf_counter()
     traj_file = tables.TRAJECTORIES_FILE if spec.outputs.trajectories else None
     result = write_simulation(

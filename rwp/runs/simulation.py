@@ -1,14 +1,14 @@
 """Run the expanded runs of a simulation spec: batched ``simulate`` calls, metrics, reference.
 
-Runs of one law and option set go to :func:`rwp.simulate.simulate` together, in chunks
+Runs of one law and option set go to :func:`rwp.sim.simulate` together, in chunks
 (:func:`chunk_size` runs each); every chunk is a self-contained, picklable
 :class:`ChunkJob`. Consecutive chunks are grouped into batches of at most
 :data:`SAMPLES_PER_CHUNK` samples (:func:`batch_jobs`), the unit an executor
 (``rwp.runs.executors``) maps, so the serial and the Dask executor give the same numbers.
 Each chunk is measured by :func:`rwp.metrics.summarise` and, where the reference is on,
-compared with the continuous-time reference by ``rwp.reference.compare``: the reference of
+compared with the continuous-time reference by ``rwp.sim.reference.compare``: the reference of
 all the runs of a batch, whatever their laws, is one integration
-(``rwp.reference.sampled_reference`` with ``combine_controls``), since its cost is almost
+(``rwp.sim.reference.sampled_reference`` with ``combine_controls``), since its cost is almost
 all per sample interval, not per run. Trajectories are kept only where the spec asks for
 them, so a metrics-only sweep holds one batch of samples at a time.
 """
@@ -35,7 +35,7 @@ from rwp.runs.tables import (
     TRAJECTORY_COLUMNS,
     metrics_columns,
 )
-from rwp.simulate import Trajectories
+from rwp.sim.batch import Trajectories
 from rwp.spec.schema import SimulationSpec
 
 #: Samples (runs x N) per chunk: bounds memory to a few tens of MB per chunk.
@@ -143,12 +143,12 @@ def _simulate_chunk(job: ChunkJob) -> tuple[Trajectories | None, dict[str, NDArr
 def batch_reference(jobs: list[ChunkJob]) -> list[Trajectories]:
     """The continuous-time reference of every run of ``jobs``, as one integration.
 
-    Each chunk's law (parameters and options resolved as in ``rwp.simulate.simulate``)
-    drives its own runs through ``rwp.reference.combine_controls``; the tolerances are the
+    Each chunk's law (parameters and options resolved as in ``rwp.sim.simulate``)
+    drives its own runs through ``rwp.sim.reference.combine_controls``; the tolerances are the
     first chunk's (one spec: the same for all). Returns one ``Trajectories`` per chunk.
     """
-    from rwp import reference
-    from rwp.simulate import plant_batch
+    from rwp.sim import reference
+    from rwp.sim.batch import plant_batch
 
     sizes = [len(job.run_ids) for job in jobs]
     controls = []
@@ -182,8 +182,8 @@ def batch_reference(jobs: list[ChunkJob]) -> list[Trajectories]:
 
 
 def _compare(job: ChunkJob, traj: Trajectories, ref: Trajectories) -> dict[str, NDArray]:
-    """The ``ref_*`` columns of one chunk (``rwp.reference.compare`` per band value)."""
-    from rwp import reference
+    """The ``ref_*`` columns of one chunk (``rwp.sim.reference.compare`` per band value)."""
+    from rwp.sim import reference
 
     x2_band = Band(*job.x2_band)
     compared = _per_band(

@@ -70,7 +70,7 @@ SETUP_COLUMNS = (
 )
 #: Columns of ``rwp.metrics.summarise``, in its order.
 METRIC_COLUMNS = SUMMARY_COLUMNS
-#: Columns of ``rwp.reference.compare``, present where the reference is on.
+#: Columns of ``rwp.sim.reference.compare``, present where the reference is on.
 REFERENCE_COLUMNS = (
     "ref_settling_time_s",
     "ref_overshoot_pct",

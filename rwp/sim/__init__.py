@@ -9,8 +9,8 @@ the same results bit for bit.
 
 - ``method``: ``"euler"`` (the discrete model eq. (4), the paper's plant), ``"zoh"`` (the
   sampled law on the continuous plant eq. (2), input held over each sample; see
-  ``rwp.reference.simulate_reference``) or ``"continuous"`` (the law evaluated continuously
-  inside the ODE; ``rwp.reference.simulate_continuous_law``).
+  ``rwp.sim.reference.simulate_reference``) or ``"continuous"`` (the law evaluated continuously
+  inside the ODE; ``rwp.sim.reference.simulate_continuous_law``).
 - ``backend``: ``"numba"`` (compiled drivers), ``"numpy"`` (the same scalar equations on
   arrays) or ``"auto"`` (numba where installed, see :func:`auto_backend`).
 - ``output``: ``"trajectories"`` (:class:`Trajectories`) or ``"metrics"`` (the columns of
@@ -116,7 +116,7 @@ def _euler(batch: Batch, output: str, backend: str, bands, x2_band, **_: Any):
 
 def _reference(kind: str) -> Callable[..., Any]:
     def run(batch: Batch, output: str, backend: str, bands, x2_band, **kw: Any):
-        from rwp import reference
+        from rwp.sim import reference
 
         if kind == "zoh":
             kw.setdefault("integrator", "compiled" if backend == "numba" else "scipy")

@@ -1,6 +1,6 @@
 """Compiled DOP853 over one sample interval of the continuous plant eq. (2), input held.
 
-Used by ``rwp.reference.zoh_interval`` where numba is installed (the ``"zoh"`` method of
+Used by ``rwp.sim.reference.zoh_interval`` where numba is installed (the ``"zoh"`` method of
 ``rwp.sim.simulate``). Importing this module requires numba.
 """
 
@@ -78,7 +78,7 @@ def zoh_dop853(y0, ts, ts_a, ts_bu, rtol, atol, A, B, C, E3, E5, exponent):
     """Flow of eq. (2) over ``tau`` in ``[0, 1]`` with the input held, by DOP853.
 
     The algorithm of ``scipy.integrate.DOP853`` stepped from ``tau = 0`` with first step 1
-    (as ``rwp.reference.zoh_interval`` calls it), compiled: the same Butcher tableau
+    (as ``rwp.sim.reference.zoh_interval`` calls it), compiled: the same Butcher tableau
     (``A, B, C``), the same embedded 5th/3rd-order error estimate (``E5, E3``) and RMS
     error norm over the whole system, the same step acceptance and step-size factors
     (``RK_*``, ``exponent = -1/8``). Results equal scipy's to rounding (sums in another

@@ -247,7 +247,7 @@ class MetricsSpec(_Strict):
 
 
 class ReferenceSpec(_Strict):
-    """Continuous-time reference (``rwp.reference``): on/off and solver tolerances."""
+    """Continuous-time reference (``rwp.sim.reference``): on/off and solver tolerances."""
 
     enabled: Annotated[bool, Strict()] = False
     rtol: PositiveFloat = 1.0e-10

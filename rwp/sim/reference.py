@@ -3,7 +3,7 @@
 Two references are provided.
 
 :func:`simulate_reference`
-    The *same sampled controller* as :func:`rwp.simulate.simulate` (registry law evaluated at
+    The *same sampled controller* as :func:`rwp.sim.simulate` (registry law evaluated at
     ``x(k Ts)``, saturated, held constant over ``[k Ts, (k+1) Ts)``: a zero-order hold) acting
     on the continuous plant eq. (2), ``x1' = x2``, ``x2' = a sin(x1) - b u``, instead of the
     Euler model eq. (4). The difference between the two is the error of the Euler model.
@@ -12,7 +12,7 @@ Two references are provided.
     plant: the comparators eqs. (34)-(35) as the continuous-time laws of ref. [8] (``scaling:
     ref8``, the ``1/b`` form, is the default for laws that have that option).
 
-Both return :class:`rwp.simulate.Trajectories` sampled at ``t = k Ts`` (the same instants as
+Both return :class:`rwp.sim.batch.Trajectories` sampled at ``t = k Ts`` (the same instants as
 the discrete run), with the same divergence convention: a run whose state becomes non-finite
 or exceeds the threshold is flagged at that sample and is NaN afterwards.
 
@@ -351,7 +351,7 @@ def simulate_reference(
 ) -> Trajectories:
     """The sampled controller on the continuous plant eq. (2), input held over each sample.
 
-    Same arguments, sample convention and output as :func:`rwp.simulate.simulate`: sample
+    Same arguments, sample convention and output as :func:`rwp.sim.simulate`: sample
     ``k`` is ``t = k Ts``, ``u[k] = sat(law(x(k Ts)))`` is held on ``[k Ts, (k+1) Ts)``, and
     ``x[k+1]`` is the exact (to ``rtol``, ``atol``) flow of eq. (2) over that interval instead
     of the Euler step eq. (4). The wheel speed is ``w[k+1] = w[k] + Ts c u[k]`` (exact under
@@ -360,7 +360,7 @@ def simulate_reference(
     Parameters
     ----------
     controller, x0, n_samples
-        As in :func:`rwp.simulate.simulate`.
+        As in :func:`rwp.sim.simulate`.
     rtol, atol : float
         Per-component tolerances on every step of every run (see module notes).
     method : str
@@ -374,7 +374,7 @@ def simulate_reference(
 
     Returns
     -------
-    rwp.simulate.Trajectories
+    rwp.sim.batch.Trajectories
     """
     batch = prepare(controller, x0, n_samples, **setup)
     return reference_of_batch(batch, rtol=rtol, atol=atol, method=method, integrator=integrator)
