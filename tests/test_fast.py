@@ -88,9 +88,11 @@ SIM_CASES = {
         u_bound=[10.0, 10.0, 5.0, 10.0],
     ),
     # Appendix 1's f unsaturated diverges
-    "ioc-appendix": dict(controller="ioc", x0=[[0.12, 0.0]], options={"f_variant": "appendix"}),
+    "ioc-appendix": dict(
+        controller="ioc", x0=[[0.12, 0.0]], options={"f_variant": "appendix"}, u_bound=np.inf
+    ),
     # printed 1/(Ts b) scaling diverges unsaturated
-    "lyapunov-printed": dict(controller="lyapunov", x0=[[0.12, 0.0], [-0.3, 1.0]]),
+    "lyapunov-printed": dict(controller="lyapunov", x0=[[0.12, 0.0], [-0.3, 1.0]], u_bound=np.inf),
     "idapbc-ref8": dict(
         controller="idapbc",
         x0=[[0.12, 0.0], [0.5, -1.0]],
@@ -103,6 +105,7 @@ SIM_CASES = {
         x0=[[0.12, 0.0], [0.1, 0.0], [0.3, 0.0]],
         plant={"a": [78.4, 90.0, 78.4], "b": 1.08, "c": 198.0, "Ts": [1e-3, 1e-3, 5e-3]},
         design={"a": 78.4},
+        u_bound=np.inf,
     ),
     # non-finite initial states, and a low divergence threshold crossed mid-run
     "nonfinite-and-threshold": dict(

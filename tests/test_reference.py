@@ -58,7 +58,9 @@ def test_small_angle_matches_exact_linear_zoh(integrator):
     a, b, Ts = 78.4, 1.08, 1e-3
     x0 = np.array([[1e-6, 0.0], [-2e-6, 1e-5]])
     n = 400
-    ref = simulate_reference("lyapunov", x0, n, options={"scaling": "ref8"}, integrator=integrator)
+    ref = simulate_reference(
+        "lyapunov", x0, n, options={"scaling": "ref8"}, integrator=integrator, u_bound=np.inf
+    )
     A = np.array([[0.0, 1.0], [a, 0.0]])
     B = np.array([[0.0], [-b]])
     Phi, Gam = _zoh_matrices(A, B, Ts)
@@ -77,7 +79,7 @@ def test_continuous_law_matches_matrix_exponential():
     a, Ts = 78.4, 1e-3
     x0 = np.array([[1e-6, 0.0]])
     n = 300
-    traj = simulate_continuous_law("lyapunov", x0, n)  # scaling defaults to ref8
+    traj = simulate_continuous_law("lyapunov", x0, n, u_bound=np.inf)  # scaling defaults to ref8
     Acl = np.array([[0.0, 1.0], [a - (K1 + 2 * a), -K2]])
     for k in (0, 10, 57, 299):
         expected = expm(Acl * k * Ts) @ x0[0]
@@ -105,7 +107,7 @@ def test_reference_close_to_euler_run_and_flags_divergence():
     assert not ref.diverged[0]
     gap = np.max(np.abs(disc.x1 - ref.x1))
     assert 1e-6 < gap < 1e-2  # the Euler model's error: present, and of order Ts
-    bad = simulate_reference("lyapunov", x0, 200, options={"scaling": "printed"})
+    bad = simulate_reference("lyapunov", x0, 200, options={"scaling": "printed"}, u_bound=np.inf)
     assert bad.diverged[0] and bad.diverged_at[0] > 0
     assert np.all(np.isnan(bad.x1[0, bad.diverged_at[0] :]))
     assert np.all(np.isfinite(bad.x1[0, : bad.diverged_at[0]]))
@@ -144,8 +146,8 @@ def test_compare_columns():
 
 def test_compare_with_one_diverged_run_is_inf():
     x0 = [[0.12, 0.0]]
-    stable = simulate_reference("lyapunov", x0, 200, options={"scaling": "ref8"})
-    bad = simulate_reference("lyapunov", x0, 200, options={"scaling": "printed"})
+    stable = simulate_reference("lyapunov", x0, 200, options={"scaling": "ref8"}, u_bound=np.inf)
+    bad = simulate_reference("lyapunov", x0, 200, options={"scaling": "printed"}, u_bound=np.inf)
     out = compare(bad, stable)
     assert out["ref_max_abs_dx1"][0] == np.inf
     assert np.isnan(compare(bad, bad)["ref_d_settling_time_s"][0])

@@ -87,7 +87,7 @@ def test_small_angle_matches_linear_discrete_solution(name):
     x0 = np.array([1e-6, -2e-6])
     n = 600
     opts = {"scaling": "ref8"} if name != "ioc" else None
-    traj = simulate(name, x0, n, options=opts)
+    traj = simulate(name, x0, n, options=opts, u_bound=np.inf)
     Acl = _closed_loop_matrix(name, plant)
     expected = np.empty((n, 2))
     x = x0.copy()
@@ -109,7 +109,7 @@ def test_lqr_small_angle_matches_linear_solution():
     _, _, Ad, Bd = linearised(plant)
     Acl = Ad - Bd @ K[None, :]
     x0 = np.array([1e-6, 0.0])
-    traj = simulate("lqr", x0, 500)
+    traj = simulate("lqr", x0, 500, u_bound=np.inf)
     xs = [x0]
     for _ in range(499):
         xs.append(Acl @ xs[-1])
@@ -146,16 +146,16 @@ def test_divergence_flagged_per_run_without_exception():
 
 def test_ref8_scaling_unsaturated_is_stable_printed_is_not():
     x0 = [0.12, 0.0]
-    printed = simulate("lyapunov", x0, 1000, options={"scaling": "printed"})
-    ref8 = simulate("lyapunov", x0, 1000, options={"scaling": "ref8"})
+    printed = simulate("lyapunov", x0, 1000, options={"scaling": "printed"}, u_bound=np.inf)
+    ref8 = simulate("lyapunov", x0, 1000, options={"scaling": "ref8"}, u_bound=np.inf)
     assert printed.diverged[0] and not ref8.diverged[0]
     assert abs(ref8.x1[0, -1]) < 1e-6
-    ida = simulate("idapbc", x0, 1000, options={"scaling": "printed"})
+    ida = simulate("idapbc", x0, 1000, options={"scaling": "printed"}, u_bound=np.inf)
     assert ida.diverged[0]
 
 
 def test_nonfinite_initial_state_is_diverged_at_zero():
-    traj = simulate("ioc", [[np.nan, 0.0], [0.1, 0.0]], 50)
+    traj = simulate("ioc", [[np.nan, 0.0], [0.1, 0.0]], 50, u_bound=np.inf)
     assert traj.diverged.tolist() == [True, False]
     assert traj.diverged_at.tolist() == [0, -1]
     assert np.all(np.isfinite(traj.x1[1]))
@@ -244,19 +244,31 @@ def test_appendix_variant_unsaturated_diverges_as_its_linear_loop_predicts():
     for variant, f1_gain, unstable in (("paper", Ts, False), ("appendix", Ts * a, True)):
         K = -c * np.array([q21 + q22 * Ts * a, q21 * f1_gain + q22])
         rho = np.max(np.abs(np.linalg.eigvals(Ad - Bd @ K[None, :])))
-        traj = simulate("ioc", [0.12, 0.0], 1000, options={"f_variant": variant})
+        traj = simulate("ioc", [0.12, 0.0], 1000, options={"f_variant": variant}, u_bound=np.inf)
         assert (rho > 1) == unstable
         assert bool(traj.diverged[0]) == unstable
 
 
-def test_trajectories_repr_is_one_short_line_and_the_default_has_no_bound():
-    """A sweep's repr does not print its samples; without ``u_bound`` the input is unbounded
-    (the paper's |u| <= 10 must be asked for)."""
+def test_trajectories_repr_is_one_short_line():
+    """A sweep's repr does not print its samples."""
     from tests.numpy_sim import simulate as simulate_numpy
 
     traj = simulate_numpy("ioc", [[0.1, 0.0], [1.3, 0.0]], 1000)
     text = repr(traj)
     assert "\n" not in text and len(text) < 200
-    assert "2 runs x 1000 samples" in text
-    assert np.all(np.isinf(traj.u_bound))
-    assert np.max(np.abs(traj.u)) > 10.0  # unbounded: eq. (33) far from upright is large
+    assert "2 runs x 1000 samples" in text and "|u| <= [10.0]" in text
+
+
+def test_default_bound_is_the_papers_and_unbounded_only_when_asked():
+    """One default everywhere: |u| <= 10 (rwp.paper.U_BOUND, the specs' default)."""
+    from rwp import paper, sim
+
+    x0 = [np.radians(76.0), 0.0]
+    for backend in ("numpy", "auto"):
+        traj = sim.simulate("ioc", x0, 1000, backend=backend)
+        assert np.nanmax(np.abs(traj.u)) <= paper.U_BOUND
+        np.testing.assert_array_equal(traj.u_bound, [paper.U_BOUND])
+    free = sim.simulate("ioc", x0, 1000, u_bound=None, backend="numpy")
+    inf = sim.simulate("ioc", x0, 1000, u_bound=np.inf, backend="numpy")
+    assert np.nanmax(np.abs(free.u)) > 1000 * paper.U_BOUND
+    np.testing.assert_array_equal(free.u, inf.u)

@@ -104,7 +104,7 @@ def test_linear_closed_loop_matches_the_nonlinear_map_near_zero(rng):
 
 
 def test_delta_v_and_telescoping_cost_on_an_unsaturated_run():
-    traj = simulate("ioc", [[0.12, 0.0]], 400)
+    traj = simulate("ioc", [[0.12, 0.0]], 400, u_bound=np.inf)
     Qsym = theory.symmetric_equivalent(1e9, 32e6, 1.2e6)
     dv = theory.delta_v(traj.x1, traj.x2, Qsym)
     x = np.stack([traj.x1, traj.x2], axis=-1)

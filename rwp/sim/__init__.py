@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from rwp import paper
 from rwp.jit import HAVE_NUMBA
 from rwp.metrics import Band, summarise
 from rwp.model import DIVERGENCE_THRESHOLD, Plant
@@ -154,7 +155,7 @@ def simulate(
     options: Mapping[str, str] | None = None,
     plant: Plant | Mapping[str, ArrayLike] | None = None,
     design: Mapping[str, ArrayLike] | None = None,
-    u_bound: ArrayLike = np.inf,
+    u_bound: ArrayLike | None = paper.U_BOUND,
     wheel_speed0: ArrayLike = 0.0,
     divergence_threshold: float = DIVERGENCE_THRESHOLD,
     method: str = "euler",
@@ -181,8 +182,9 @@ def simulate(
         True plant constants ``a, b, c, Ts``, scalars or per-run arrays.
     design : mapping, optional
         The controller's model ``a, b, Ts`` where it differs from the plant's (robustness).
-    u_bound : array_like
-        Saturation bound per run; ``inf`` for none (Appendix 1: 10).
+    u_bound : array_like or None
+        Saturation bound per run; default the paper's ``|u| <= 10`` (Appendix 1, lines
+        18-22, as the specs' default); ``None`` or ``inf`` for none.
     wheel_speed0 : array_like
         Initial wheel speed.
     divergence_threshold : float

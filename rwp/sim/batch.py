@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from rwp import controllers
+from rwp import controllers, paper
 from rwp.controllers.registry import ControllerDef
 from rwp.model import DIVERGENCE_THRESHOLD, Plant
 
@@ -128,9 +128,10 @@ def x0_batch(x0: ArrayLike) -> NDArray:
     return np.ascontiguousarray(x0).copy()
 
 
-def bound_batch(u_bound: ArrayLike, n: int) -> NDArray:
-    """The saturation bound per run (``inf`` for none); refuses a non-positive bound."""
-    bound = per_run(u_bound, n, "u_bound")
+def bound_batch(u_bound: ArrayLike | None, n: int) -> NDArray:
+    """The saturation bound per run (``None`` or ``inf`` for none); refuses a non-positive
+    bound."""
+    bound = per_run(np.inf if u_bound is None else u_bound, n, "u_bound")
     if not (bound > 0).all():
         raise ValueError("u_bound must be positive (inf for none)")
     return bound
@@ -178,7 +179,7 @@ def prepare(
     options: Mapping[str, str] | None = None,
     plant: Plant | Mapping[str, ArrayLike] | None = None,
     design: Mapping[str, ArrayLike] | None = None,
-    u_bound: ArrayLike = np.inf,
+    u_bound: ArrayLike | None = paper.U_BOUND,
     wheel_speed0: ArrayLike = 0.0,
     divergence_threshold: float = DIVERGENCE_THRESHOLD,
 ) -> Batch:
@@ -186,8 +187,9 @@ def prepare(
 
     Defaults: the paper's plant (``rwp.paper``: a = 78.4, b = 1.08, Ts = 1 ms, Section 4),
     the law's registered parameters and first option values, the design model equal to the
-    plant, **no input bound** (``u_bound = inf``; the paper's ``|u| <= 10`` must be asked for),
-    the wheel at rest, and the divergence threshold :data:`DIVERGENCE_THRESHOLD`.
+    plant, the paper's input bound ``|u| <= 10`` (Appendix 1, lines 18-22; the specs'
+    default too; ``u_bound=None`` or ``inf`` for none), the wheel at rest, and the
+    divergence threshold :data:`DIVERGENCE_THRESHOLD`.
     """
     n_samples = check_n(n_samples)
     definition = law if isinstance(law, ControllerDef) else controllers.get(law)

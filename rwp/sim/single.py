@@ -251,7 +251,8 @@ def memo_trajectories(
         x0 = x0_batch(x0)
         key = (
             law, id(definition), int(n_samples), x0.shape[0], _items(params, _bits),
-            _items(options, _text), _plant_items(plant), _items(design, _bits), _bits(u_bound),
+            _items(options, _text), _plant_items(plant), _items(design, _bits),
+            _bits(np.inf if u_bound is None else u_bound),
             _bits(wheel_speed0), _bits(divergence_threshold), backend,
         )  # fmt: skip
         setup = validated_setup(key)
