@@ -84,7 +84,10 @@ def appendix_script(
     """Literal transcription of the MATLAB loop of Appendix 1 (lines 2-26).
 
     Written out by hand on purpose, as an independent check of :func:`run_appendix`; each
-    statement carries the number of the MATLAB line it transcribes. The plant update
+    statement carries the number of the MATLAB line it transcribes. It is the one place
+    outside :mod:`rwp.model` and the laws that writes eq. (4) and the drift again, and
+    deliberately so: it keeps the script's own order of operations (line 24 adds ``x2``
+    last), so it checks the package's equations instead of repeating them. The plant update
     (lines 23-25) is Eq. (4); the controller (lines 12-17) is Eqs. (8a), (8b) and (11) with
     the appendix's drift.
     """
@@ -95,9 +98,8 @@ def appendix_script(
     x2[0] = 0.0
     Q = np.asarray(Q, dtype=float)  # line 9
     for k in range(1, N):  # line 11: for k = 2:N
-        fxk = np.array(
-            [[Ts * a * x2[k - 1] + x1[k - 1]], [Ts * a * np.sin(x1[k - 1]) + x2[k - 1]]]
-        )  # lines 12-13
+        sin_x1 = np.sin(x1[k - 1])  # sin(x1(k-1)) of lines 13 and 24, the same value
+        fxk = np.array([[Ts * a * x2[k - 1] + x1[k - 1]], [Ts * a * sin_x1 + x2[k - 1]]])  # 12-13
         gxk = np.array([[0.0], [-Ts * b]])  # line 14
         hxk = gxk.T @ Q @ fxk  # line 15
         jxk = (1 / 2) * gxk.T @ Q @ gxk  # line 16
@@ -107,5 +109,5 @@ def appendix_script(
         elif u[k - 1] < -u_max:
             u[k - 1] = -u_max
         x1[k] = Ts * x2[k - 1] + x1[k - 1]  # line 23
-        x2[k] = Ts * a * np.sin(x1[k - 1]) - Ts * b * u[k - 1] + x2[k - 1]  # lines 24-25
+        x2[k] = Ts * a * sin_x1 - Ts * b * u[k - 1] + x2[k - 1]  # lines 24-25
     return AppendixScriptResult(x1=x1, x2=x2, u=u)

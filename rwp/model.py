@@ -11,6 +11,7 @@ any leading batch shape broadcasts against the parameters.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -57,6 +58,13 @@ def euler_step(x1, x2, u, ts, ts_a, ts_b):
     """Eq. (4): ``x(k+1) = f(x_k) + g(x_k) u_k`` with ``g = (0, -Ts b)`` (eqs. (5)-(6))."""
     f1, f2 = drift(x1, x2, ts, ts_a)
     return f1, f2 - ts_b * u
+
+
+@scalar
+def linear_step(x1, x2, u, ts, ts_a, ts_b):
+    """Eq. (4) linearised at the origin (``sin x1`` replaced by ``x1``): ``Ad x + Bd u`` of
+    :func:`linearised`, written as :func:`euler_step` is (the small-angle model)."""
+    return ts * x2 + x1, ts_a * x1 + x2 - ts_b * u
 
 
 @scalar
@@ -118,13 +126,26 @@ class Plant:
             raise ValueError(f"Plant.Ts must be positive, got {self.Ts!r}")
 
     def holding_limit(self, u_bound: float) -> float:
-        """Largest |x1| (rad) at which ``|u| <= u_bound`` can still hold the bar.
+        """Largest |x1| (rad) at which ``|u| <= u_bound`` can still hold the bar
+        (:func:`holding_limit` of this plant)."""
+        return float(holding_limit(self.a, self.b, u_bound))
 
-        Equilibrium of eq. (2) needs ``a sin(x1) = b u``; with ``|u| <= U`` this is possible
-        only where ``|sin x1| <= b U / a``. Returns pi/2 when ``b U >= a``.
-        """
-        ratio = self.b * u_bound / self.a
-        return float(np.arcsin(ratio)) if ratio < 1 else float(np.pi / 2)
+
+def holding_limit(a: ArrayLike, b: ArrayLike, u_bound: ArrayLike) -> NDArray:
+    """Largest |x1| (rad) at which ``|u| <= U`` can still hold the bar, per plant ``(a, b)``.
+
+    Equilibrium of eq. (2) needs ``a sin(x1) = b u``; with ``|u| <= U`` this is possible
+    only where ``|sin x1| <= b U / a``: ``asin(min(b U / a, 1))``, pi/2 when ``b U >= a``.
+    Broadcasts over arrays of plants.
+    """
+    b_, u_, a_ = (np.asarray(v, dtype=float) for v in (b, u_bound, a))
+    return np.arcsin(np.minimum(b_ * u_ / a_, 1.0))
+
+
+def gravity_term(x1: float, plant: Any) -> float:
+    """``a |sin x1|``: the bar's acceleration at rest without input (eq. (2), ``x2 = u = 0``),
+    which an input must cancel to hold it at ``x1``; ``plant`` has attributes ``a``, ``b``."""
+    return abs(float(python(rhs)(x1, 0.0, 0.0, plant.a, plant.b)[1]))
 
 
 def continuous_rhs(x: ArrayLike, u: ArrayLike, a: ArrayLike, b: ArrayLike) -> NDArray:

@@ -117,6 +117,33 @@ def test_every_solve_is_recorded_with_its_status(ran):
     assert solves.loc[~solves["feasible"], "residual"].isna().all()
 
 
+def test_each_limit_carries_its_evidence_and_says_it_is_local(ran):
+    """Issue 23 item 8: the least violation IPOPT reached one sample earlier is recorded
+    beside each limit, and every limit says it is a local optimum (an upper bound)."""
+    limits = pd.read_csv(ran / "limits" / "limits.csv")
+    solves = pd.read_csv(ran / "limits" / "solves.csv")
+    row = limits.iloc[0]
+    for problem in ("origin", "band"):
+        n = int(row[f"{problem}_limit_samples"])
+        mine = solves[(solves["case"] == "small") & (solves["problem"] == problem)]
+        below = mine[mine["n"] == n - 1]
+        assert len(below) and not below["feasible"].any()
+        least = row[f"{problem}_below_least_violation"]
+        assert least == below["violation"].min()
+        if row[f"{problem}_below_status"] == "Infeasible_Problem_Detected":
+            assert least > 1e-6  # far from feasible: the evidence behind "infeasible"
+        at = mine[(mine["n"] == n) & mine["feasible"]]
+        assert len(at) and (at["violation"] <= 1e-6).all()
+    assert (limits["optimality"] == "local optimum (an upper bound)").all()
+    summary = json.loads((ran / "limits" / "summary.json").read_text())
+    assert "local optimum (an upper bound)" in summary["limit_optimality"]
+    assert summary["printed_origin_limit_optimality"] == "local optimum (an upper bound)"
+    assert "local optim" in summary["verdict_line"]
+    printed = pd.read_csv(ran / "limits" / "printed.csv").set_index("what")
+    assert printed.loc["time_optimal_origin", "optimality"] == "local optimum (an upper bound)"
+    assert pd.isna(printed.loc["swing_law", "optimality"])
+
+
 def test_unbounded_setup_is_refused_with_a_clear_message(tmp_path):
     specs, out = tmp_path / "experiments", tmp_path / "results"
     specs.mkdir()
@@ -136,7 +163,8 @@ def test_roa_possible_on_a_small_grid(tmp_path):
     """Near-upright states are certified by the swing law; a mirror pair gets one answer;
     a state the law cannot bring up in time goes to the solver and is recorded."""
     from rwp.analyses import AnalysisContext
-    from rwp.analyses.limits import _roa_possible
+    from rwp.analyses.limits import roa_possible
+    from rwp.analyses.limits.solving import solver_of
 
     roa = tmp_path / "roa"
     roa.mkdir()
@@ -155,7 +183,8 @@ def test_roa_possible_on_a_small_grid(tmp_path):
         CONFIG | {"roa": {"controller": {"label": "Swing", "law": "swing_ioc"}}}
     )
     solves, summary, tables = [], {}, {}
-    _roa_possible(cfg, AnalysisContext(tmp_path, tmp_path / "x.yaml"), solves, summary, tables)
+    ctx = AnalysisContext(tmp_path, tmp_path / "x.yaml")
+    roa_possible(cfg, ctx, solver_of(cfg.solver, ctx), solves, summary, tables)
     table = tables["roa_possible"]
     near = table[table["x1"].abs() < 0.1]
     assert near["swing_captured_wrapped"].all() and (near["how"] == "swing_law").all()

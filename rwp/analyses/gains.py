@@ -42,6 +42,7 @@ from rwp.analyses.roa import (
     run_batches,
 )
 from rwp.metrics import Band, summarise
+from rwp.model import gravity_term
 from rwp.runs.executors import Executor, SerialExecutor
 from rwp.sim import simulate
 from rwp.sim.batch import Trajectories
@@ -534,7 +535,7 @@ def run(
         entry = {
             "x1_0_deg": math.degrees(x1_0),
             "u_bound": None if math.isinf(case.bound()) else case.bound(),
-            "a_sin_x1_0": config.plant.a * abs(math.sin(x1_0)),
+            "a_sin_x1_0": gravity_term(x1_0, config.plant),
             "b_u_bound": config.plant.b * case.bound() if math.isfinite(case.bound()) else None,
             "landscape_fell_fraction": float(sel["fell"].mean()),
             "fell_for_every_gain": bool(

@@ -13,12 +13,13 @@ sensitive to rounding).
 
 A perturbed plant can make the initial state impossible to hold: with ``|u| <= U`` the
 bar can be held only where ``a |sin x1| <= b U``; ``holdable`` records whether
-``|x1(0)|`` is within that limit for the true plant. With a fixed start (``start.mode:
-fixed``) the fraction stabilised then mostly measures that holding limit. With
-``start.mode: holding_fraction`` (the committed spec) every perturbed plant starts at
-``x1(0) = fraction * asin(b' U / a')``, the same fraction of its own holding limit (sign of
-``initial_state.x1``, ``x2(0)`` from ``initial_state``): every start is holdable, and the
-study measures the effect of the a, b mismatch between design and plant on each law.
+``|x1(0)|`` is within that limit for the true plant (:func:`rwp.model.holding_limit`).
+With a fixed start (``start.mode: fixed``) the fraction stabilised then mostly measures
+that holding limit. With ``start.mode: holding_fraction`` (the committed spec) every
+perturbed plant starts at ``x1(0) = fraction * asin(b' U / a')``, the same fraction of its
+own holding limit (sign of ``initial_state.x1``, ``x2(0)`` from ``initial_state``): every
+start is holdable, and the study measures the effect of the a, b mismatch between design
+and plant on each law.
 
 Summary keys (``summary.json``): ``x1_0_rad``, ``x2_0`` (the configured initial state),
 ``start_mode``, ``start_fraction`` (null for a fixed start), ``start`` (sentence),
@@ -50,6 +51,7 @@ from rwp.analyses.roa import (
     run_batches,
 )
 from rwp.metrics import Band, summarise
+from rwp.model import gravity_term, holding_limit
 from rwp.runs.executors import Executor
 from rwp.sim import simulate
 from rwp.sim.batch import Trajectories
@@ -172,7 +174,7 @@ def start_angles(config: RobustnessConfig, a: NDArray, b: NDArray) -> NDArray:
     x1_0 = config.x0()[0]
     if config.start.mode == "fixed":
         return np.full(np.shape(a), x1_0)
-    limit = np.arcsin(np.minimum(b * config.bound() / a, 1.0))
+    limit = holding_limit(a, b, config.bound())
     return math.copysign(1.0, x1_0) * config.start.fraction * limit
 
 
@@ -207,8 +209,8 @@ def robustness_runs(
     x2_band = Band(config.x2_band.kind, config.x2_band.value)
     reduce = partial(reduce_runs, rule=config.rule, band=band, x2_band=x2_band)
     results = run_batches(batches, reduce, executor, config.chunk_size, simulate_fn)
-    with np.errstate(invalid="ignore"):
-        holdable = (b * U >= a) | (a * np.abs(np.sin(x1_start)) <= b * U)
+    # Inside the holding limit (or every angle, where b U >= a), on the upright side.
+    holdable = (b * U >= a) | (np.abs(x1_start) <= holding_limit(a, b, U))
     frames = []
     for c, res in zip(config.controllers, results, strict=True):
         frames.append(
@@ -330,7 +332,7 @@ def map_figure(runs: pd.DataFrame, config: RobustnessConfig) -> Figure:
         )
         if math.isfinite(U) and config.start.mode == "fixed":
             da = np.linspace(-edge, edge, 50)
-            k = config.plant.a * abs(math.sin(x1_0)) / (config.plant.b * U)
+            k = gravity_term(x1_0, config.plant) / (config.plant.b * U)
             ax.plot(da, 100.0 * ((1 + da / 100.0) * k - 1), "r--", lw=1.0)
         ax.set_xlim(-edge, edge)
         ax.set_ylim(-edge, edge)

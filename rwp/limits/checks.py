@@ -14,7 +14,10 @@ Neither uses CasADi or IPOPT:
   on the grid when both are admissible. A grid can miss a thin feasible set, so this gives
   an upper bound of the true minimum that meets it whenever the feasible set is not thin.
 
-Written here because no library solves discrete minimum-time problems by enumeration.
+Written here because no library solves discrete minimum-time problems by enumeration. The
+plant step is the model's own (:func:`rwp.model.euler_step`, through
+:mod:`rwp.limits.symbolic`): what is independent of the solver is the method (enumeration
+and an exact LP, no NLP), not the equation.
 """
 
 from __future__ import annotations
@@ -24,6 +27,8 @@ import itertools
 import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import linprog
+
+from rwp.limits import symbolic
 
 
 def linear_reachable(
@@ -89,11 +94,14 @@ def grid_reachable(
     x1 = np.full(len(combos), float(x0[0]))
     x2 = np.full(len(combos), float(x0[1]))
     for j in range(free):
-        x1, x2 = x1 + Ts * x2, x2 + Ts * a * np.sin(x1) - Ts * b * combos[:, j]
-    x2_next = (target - x1 - Ts * x2) / Ts
-    u_a = (x2 + Ts * a * np.sin(x1) - x2_next) / (Ts * b)
-    x1_next = x1 + Ts * x2
-    u_b = (x2_next + Ts * a * np.sin(x1_next)) / (Ts * b)
+        x1, x2 = symbolic.step("euler", x1, x2, combos[:, j], Ts, a, b)
+    # The last two inputs solve eq. (4) for x_n = (target, 0): the unforced step gives
+    # x1_{n-1} and the x2_{n-1} it needs, the input makes up the difference.
+    x1_next, free_x2 = symbolic.step("euler", x1, x2, 0.0, Ts, a, b)
+    x2_next = (target - x1_next) / Ts
+    u_a = (free_x2 - x2_next) / (Ts * b)
+    _, free_x2_next = symbolic.step("euler", x1_next, x2_next, 0.0, Ts, a, b)
+    u_b = free_x2_next / (Ts * b)
     ok = (np.abs(u_a) <= u_bound) & (np.abs(u_b) <= u_bound)
     return bool(ok.any())
 

@@ -28,6 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from rwp.limits import symbolic
 from rwp.model import DIVERGENCE_THRESHOLD, Plant, discrete_step
 from rwp.sim.batch import Trajectories
 
@@ -79,16 +80,11 @@ class Mpc:
         V = ca.SX.sym("V", 1, blocks)
         P = ca.SX.sym("P", 2)
         U = ca.repmat(V, block, 1).reshape((1, M))  # u_j = V[j // block]
-        Ts, a, b = plant.Ts, plant.a, plant.b
+        Ts = plant.Ts
         x1, x2 = X[0, :M], X[1, :M]
+        f1, f2 = symbolic.step("euler", x1, x2, U, Ts, plant.a, plant.b)
         g = ca.vertcat(
-            ca.vec(X[:, 0] - P),
-            ca.vec(
-                ca.vertcat(
-                    X[0, 1:] - (x1 + Ts * x2),
-                    X[1, 1:] - (x2 + Ts * a * ca.sin(x1) - Ts * b * U),
-                )
-            ),
+            ca.vec(X[:, 0] - P), ca.vec(ca.vertcat(X[0, 1:] - f1, X[1, 1:] - f2))
         )
         w = weights
         f = Ts * ca.sum2(w.q1 * x1**2 + w.q2 * x2**2 + w.r * U**2) + w.qf * (

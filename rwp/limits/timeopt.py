@@ -37,13 +37,21 @@ starting point before it reports ``N*``.
 
 from __future__ import annotations
 
+import functools
+import hashlib
+import json
 import math
+import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
+
+from rwp.limits import symbolic
+from rwp.limits.solve_cache import SolveCache, Stored, solve_key
 
 PROBLEMS = ("origin", "band")
 MODELS = ("euler", "linearised")
@@ -88,7 +96,7 @@ class Case:
             raise ValueError(f"model must be one of {MODELS}, got {self.model!r}")
         if not (np.isfinite(self.u_bound) and self.u_bound > 0):
             raise ValueError(f"u_bound must be positive and finite, got {self.u_bound!r}")
-        if abs(np.sin(self.target)) > 1e-9:
+        if abs(math.remainder(self.target, 2 * math.pi)) > 1e-9:
             raise ValueError(f"target must be a multiple of 2 pi, got {self.target!r}")
         if self.band < 0:
             raise ValueError(f"band must be non-negative, got {self.band!r}")
@@ -100,6 +108,11 @@ class Solve:
 
     ``feasible`` is True only when IPOPT succeeded and the roll-out met the constraints;
     ``residual`` is the roll-out's largest constraint violation (NaN when not checked).
+    ``violation`` is the largest violation of the NLP's own constraints (initial state,
+    bounds, every step of eq. (4), the problem's state constraints; no roll-out) by the
+    point IPOPT returned, whatever its status: where IPOPT reports local infeasibility it
+    is the least violation the solver found, the evidence behind "infeasible" (NaN when
+    IPOPT returned no finite point).
     """
 
     problem: str
@@ -111,6 +124,7 @@ class Solve:
     residual: float
     feasible: bool
     start: str
+    violation: float = float("nan")
     x: NDArray | None = field(default=None, repr=False)
     u: NDArray | None = field(default=None, repr=False)
 
@@ -143,34 +157,33 @@ class Minimum:
 def rollout(case: Case, u: NDArray, n_steps: int | None = None) -> NDArray:
     """States ``x_0 .. x_n`` of eq. (4) under the inputs ``u`` clipped to ``+-U`` (numpy).
 
-    Independent of the CasADi graph: it is the check every solve is accepted by.
+    Evaluated in numpy, apart from the CasADi graph: it is the check every solve is accepted
+    by (the same equation, :mod:`rwp.limits.symbolic`, on floats).
     """
     u = np.clip(np.asarray(u, dtype=float), -case.u_bound, case.u_bound)
     n = len(u) if n_steps is None else n_steps
     x = np.empty((n + 1, 2))
     x[0] = case.x0
     for j in range(n):
-        x1, x2 = x[j]
-        x[j + 1, 0] = x1 + case.Ts * x2
-        s1 = np.sin(x1) if case.model == "euler" else x1
-        x[j + 1, 1] = x2 + case.Ts * case.a * s1 - case.Ts * case.b * u[j]
+        x[j + 1] = symbolic.step(case.model, x[j, 0], x[j, 1], u[j], case.Ts, case.a, case.b)
     return x
 
 
 def step(case: Case, x: NDArray, u: NDArray) -> NDArray:
     """Eq. (4) applied to every row of ``x`` (shape ``(m, 2)``) with inputs ``u`` (numpy)."""
-    s1 = np.sin(x[:, 0]) if case.model == "euler" else x[:, 0]
-    return np.stack(
-        [x[:, 0] + case.Ts * x[:, 1], x[:, 1] + case.Ts * (case.a * s1 - case.b * u)], axis=1
-    )
+    n1, n2 = symbolic.step(case.model, x[:, 0], x[:, 1], u, case.Ts, case.a, case.b)
+    return np.stack([n1, n2], axis=1)
 
 
-def _residual(case: Case, problem: str, n: int, horizon: int, x: NDArray, u: NDArray) -> float:
+def _residual(
+    case: Case, problem: str, n: int, horizon: int, x: NDArray, u: NDArray, rolled: bool = True
+) -> float:
     """Largest violation of the problem's constraints by a candidate ``(x, u)``, in numpy.
 
     Checked: the initial state, ``|u| <= U``, every step of eq. (4) (the defect
     ``|x_{j+1} - F(x_j, u_j)|``), and the problem's own constraints on the states. For
-    ``origin`` the open-loop roll-out of ``u`` to ``x_N`` is checked too. The band problem's
+    ``origin`` the open-loop roll-out of ``u`` to ``x_N`` is checked too (unless
+    ``rolled`` is False: then it is the NLP's own constraint violation). The band problem's
     long held tail is not rolled out open-loop: on the unstable upright equilibrium a
     roll-out amplifies the solver's 1e-12 defects by ``(1 + Ts sqrt(a))^H``, which says
     nothing about the existence of the trajectory.
@@ -184,12 +197,24 @@ def _residual(case: Case, problem: str, n: int, horizon: int, x: NDArray, u: NDA
     ]
     if problem == "origin":
         parts.append(float(max(abs(x[n, 0] - case.target), abs(x[n, 1]))))
-        xr = rollout(case, u, n)
-        parts.append(float(max(abs(xr[n, 0] - case.target), abs(xr[n, 1]))))
+        if rolled:
+            xr = rollout(case, u, n)
+            parts.append(float(max(abs(xr[n, 0] - case.target), abs(xr[n, 1]))))
     else:
         over = np.abs(x[n:, 0] - case.target) - case.band
         parts.append(float(max(np.max(over, initial=0.0), abs(x[horizon, 1]))))
     return max(parts)
+
+
+@functools.cache
+def _source_digest() -> str:
+    """SHA-256 of the sources that build the NLP (this module, the model's equations)."""
+    from rwp import jit, model
+
+    h = hashlib.sha256()
+    for mod in (sys.modules[__name__], symbolic, model, jit):
+        h.update(Path(str(mod.__file__)).read_bytes())
+    return h.hexdigest()
 
 
 class TimeOptimal:
@@ -205,6 +230,9 @@ class TimeOptimal:
         IPOPT iteration limit per solve.
     check_tol : float
         Largest roll-out violation (rad, rad/s) that still counts as feasible.
+    cache : SolveCache, optional
+        Where solves are stored by the digest of their inputs
+        (:mod:`rwp.limits.solve_cache`); a stored solve is returned as IPOPT returned it.
     """
 
     def __init__(
@@ -215,6 +243,7 @@ class TimeOptimal:
         *,
         max_iter: int = 1000,
         check_tol: float = 1e-6,
+        cache: SolveCache | None = None,
     ) -> None:
         if problem not in PROBLEMS:
             raise ValueError(f"problem must be one of {PROBLEMS}, got {problem!r}")
@@ -227,10 +256,8 @@ class TimeOptimal:
         H = self.horizon
         X = ca.SX.sym("X", 2, H + 1)
         U = ca.SX.sym("U", 1, H)
-        x1, x2 = X[0, :H], X[1, :H]
-        g1 = X[0, 1:] - (x1 + case.Ts * x2)
-        s1 = ca.sin(x1) if case.model == "euler" else x1
-        g2 = X[1, 1:] - (x2 + case.Ts * case.a * s1 - case.Ts * case.b * U)
+        f1, f2 = symbolic.step(case.model, X[0, :H], X[1, :H], U, case.Ts, case.a, case.b)
+        g1, g2 = X[0, 1:] - f1, X[1, 1:] - f2
         nlp = {
             "x": ca.vertcat(ca.vec(X), ca.vec(U)),
             "f": ca.sumsqr(U) / (H * case.u_bound**2),
@@ -245,6 +272,14 @@ class TimeOptimal:
             "ipopt.constr_viol_tol": 1e-10,
         }
         self._solver = ca.nlpsol("timeopt", "ipopt", nlp, opts)
+        self._cache = cache
+        self._digest = ""
+        if cache is not None:
+            parts = [ca.__version__, sorted(opts.items()), self.problem, H, _source_digest()]
+            parts += [float(v).hex() for v in (case.a, case.b, case.Ts, case.u_bound,
+                                               *case.x0, case.target, case.band)]  # fmt: skip
+            text = json.dumps([*parts, case.model])
+            self._digest = hashlib.sha256(text.encode()).hexdigest()
 
     # ------------------------------------------------------------------ bounds and guesses
 
@@ -300,31 +335,53 @@ class TimeOptimal:
         lbx, ubx = self.bounds(n)
         x0 = np.concatenate([np.asarray(guess[0], float).ravel(), np.asarray(guess[1], float)])
         x0 = np.clip(x0, lbx, ubx)
-        t0 = time.perf_counter()
-        out = self._solver(x0=x0, lbx=lbx, ubx=ubx, lbg=0.0, ubg=0.0)
-        seconds = time.perf_counter() - t0
-        stats = self._solver.stats()
-        status = str(stats.get("return_status", "unknown"))
-        w = np.asarray(out["x"], dtype=float).ravel()
+        got = self._ipopt(x0, lbx, ubx)
+        w, status = got.w, got.status
         H = self.horizon
         x = w[: 2 * (H + 1)].reshape(H + 1, 2)
         u = w[2 * (H + 1) :]
-        ok = status in SUCCESS_STATUSES and bool(np.all(np.isfinite(w)))
+        finite = bool(np.all(np.isfinite(w)))
+        ok = status in SUCCESS_STATUSES and finite
         residual = self.check(n, x, u) if ok else float("nan")
         feasible = ok and residual <= self.check_tol
+        violation = (
+            _residual(self.case, self.problem, n, H, x, u, rolled=False) if finite else math.nan
+        )
         return Solve(
             problem=self.problem,
             n=int(n),
             horizon=H,
             status=status,
-            iterations=int(stats.get("iter_count", -1)),
-            seconds=seconds,
+            iterations=got.iterations,
+            seconds=got.seconds,
             residual=residual,
             feasible=feasible,
             start=start,
+            violation=violation,
             x=x if feasible else None,
             u=u if feasible else None,
         )
+
+    def _ipopt(self, x0: NDArray, lbx: NDArray, ubx: NDArray) -> Stored:
+        """IPOPT's point, status, iterations and wall time, from the cache where stored."""
+        key = solve_key(self._digest, lbx, ubx, x0) if self._cache is not None else ""
+        if self._cache is not None:
+            hit = self._cache.load(key, x0.size)
+            if hit is not None:
+                return hit
+        t0 = time.perf_counter()
+        out = self._solver(x0=x0, lbx=lbx, ubx=ubx, lbg=0.0, ubg=0.0)
+        seconds = time.perf_counter() - t0
+        stats = self._solver.stats()
+        got = Stored(
+            w=np.asarray(out["x"], dtype=float).ravel(),
+            status=str(stats.get("return_status", "unknown")),
+            iterations=int(stats.get("iter_count", -1)),
+            seconds=seconds,
+        )
+        if self._cache is not None:
+            self._cache.store(key, got)
+        return got
 
     def minimum(
         self,

@@ -1,0 +1,146 @@
+"""Region of attraction against the possible: which states of the ``roa`` grid some input
+with ``|u| <= U`` can bring upright (the swing law, or a feasible IPOPT solve); see
+:mod:`rwp.analyses.limits`."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from rwp import controllers
+from rwp.analyses.limits.config import LimitsConfig
+from rwp.analyses.limits.printed import wrapped as wrapped_angles
+from rwp.analyses.limits.solving import Solver, solve_rows
+from rwp.analyses.registry import AnalysisContext
+from rwp.limits.timeopt import Case, Minimum
+from rwp.model import Plant
+from rwp.sim import simulate
+
+
+def roa_possible(
+    cfg: LimitsConfig,
+    ctx: AnalysisContext,
+    solver: Solver,
+    solves: list,
+    summary: dict,
+    tables: dict,
+) -> None:
+    """States of the ``roa`` grid from which an upright equilibrium can be reached in time.
+
+    A state counts as *possible* when some input with ``|u| <= U`` brings the bar into the
+    roa capture box (``x1`` wrapped: upright after whole turns is upright) by sample
+    ``N - hold`` and keeps it there; certified either by the swing law run through
+    :func:`rwp.sim.simulate` (a feedback law with ``|u| <= U``), or, where that law
+    does not capture the state, by a feasible solve of the origin problem at
+    ``n = N - hold`` (target: the upright position nearest the swing law's end), started
+    from the swing law's trajectory, then from the linear guess. A state whose solves all
+    fail is *not shown possible*: ``Infeasible_Problem_Detected`` on every start counts as
+    impossible for the upper bound, any other failure leaves it unknown (counted possible
+    in the upper bound). The grid is odd-symmetric (eq. (4) and the swing law are odd), so
+    only one of each mirror pair is solved.
+    """
+    from rwp.analyses.roa import StabilityRule, classify
+
+    rc = cfg.roa
+    assert rc is not None
+    folder = ctx.results_root / rc.experiment
+    grid_path, area_path = folder / "grid.csv", folder / "basin_area.csv"
+    for path in (grid_path, area_path):
+        if not path.is_file():
+            raise FileNotFoundError(f"limits: roa: {path} missing (run {rc.experiment!r})")
+    grid = pd.read_csv(grid_path)
+    area = pd.read_csv(area_path)
+    area = area[np.isclose(area["u_bound"].astype(float), rc.u_bound)]
+    if area.empty:
+        raise ValueError(f"limits: roa: no u_bound = {rc.u_bound:g} in {area_path}")
+    n = int(area["n_samples"].iloc[0])
+    states = grid[["i_x1", "i_x2", "x1", "x2"]].drop_duplicates(["i_x1", "i_x2"])
+    states = states.sort_values(["i_x1", "i_x2"]).reset_index(drop=True)
+    x0 = states[["x1", "x2"]].to_numpy(float)
+    pl = cfg.printed.plant
+    plant = Plant(a=pl.a, b=pl.b, c=pl.c, Ts=pl.Ts)
+    d = controllers.get(rc.controller.law)
+    traj = simulate(
+        rc.controller.law,
+        x0,
+        n,
+        params=rc.controller.params,
+        options=d.resolve_options(rc.controller.options),
+        plant=plant,
+        u_bound=rc.u_bound,
+        backend="numpy",
+    )
+    rule = StabilityRule(
+        x1_tol_rad=rc.rule.x1_tol_rad, x2_tol_rad_s=rc.rule.x2_tol_rad_s, hold_s=rc.rule.hold_s
+    )
+    plain = classify(traj, rule)["stabilised"]
+    wrapped = classify(wrapped_angles(traj), rule)["stabilised"]
+    hold = int(np.rint(rc.rule.hold_s / pl.Ts))
+    status = np.array(["swing_law" if w else "" for w in wrapped], dtype=object)
+    possible = np.where(wrapped, True, None).astype(object)
+    if rc.nlp:
+        index = {(int(a), int(b)): i for i, (a, b) in enumerate(states[["i_x1", "i_x2"]].values)}
+        n1, n2 = int(states["i_x1"].max()), int(states["i_x2"].max())
+        done: dict[int, tuple[bool | None, str]] = {}
+        for i in np.flatnonzero(~wrapped):
+            ia, ib = int(states.at[i, "i_x1"]), int(states.at[i, "i_x2"])
+            mirror = index.get((n1 - ia, n2 - ib))
+            if mirror is not None and mirror in done and np.array_equal(x0[mirror], -x0[i]):
+                done[i] = done[mirror]
+                continue
+            end = traj.x1[i, -1]
+            turns = float(np.round(end / (2 * np.pi))) if np.isfinite(end) else 0.0
+            case = Case(pl.a, pl.b, pl.Ts, rc.u_bound, (x0[i, 0], x0[i, 1]), 2 * np.pi * turns)
+            nlp = solver.nlp(case, n - 1, "origin", max_iter=rc.max_iter)
+            guess = (np.stack([traj.x1[i], traj.x2[i]], axis=1), traj.u[i, :-1])
+            ok, tried = False, []
+            for name, g in (("swing", guess), ("linear", None)):
+                start = nlp.linear_guess(n - hold) if g is None else g
+                sv = nlp.solve(n - hold, start, start=name)
+                tried.append(sv)
+                if sv.feasible:
+                    ok = True
+                    break
+            label = f"roa x1={x0[i, 0]:.4f} x2={x0[i, 1]:.4f}"
+            solves += solve_rows(label, Minimum("origin", None, "feasibility", tuple(tried)))
+            if ok:
+                done[i] = (True, "solver_feasible")
+            elif all(t.status == "Infeasible_Problem_Detected" for t in tried):
+                done[i] = (False, "solver_infeasible")
+            else:
+                done[i] = (None, "solver_failed: " + "; ".join(t.status for t in tried))
+        for i, (value, why) in done.items():
+            possible[i], status[i] = value, why
+    table = states.assign(
+        swing_captured=plain,
+        swing_captured_wrapped=wrapped,
+        possible=possible,
+        how=status,
+    )
+    tables["roa_possible"] = table
+    n_states = len(table)
+    lower = float(np.mean([p is True for p in possible]))
+    upper = float(np.mean([p is not False for p in possible]))
+    rows = [
+        {"what": "possible, lower bound (certified states)", "fraction": lower},
+        {"what": "possible, upper bound (all but solver-infeasible states)", "fraction": upper},
+        {"what": f"{rc.controller.label} (roa rule, x1 to 0)", "fraction": float(plain.mean())},
+        {"what": f"{rc.controller.label} (x1 wrapped)", "fraction": float(wrapped.mean())},
+    ]
+    for _, r in area.iterrows():
+        rows.append({"what": f"{r['controller']} (roa rule, x1 to 0)", "fraction": r["fraction"]})
+    tables["roa_fractions"] = pd.DataFrame(rows).assign(
+        n_states=n_states, u_bound=rc.u_bound, horizon_s=n * pl.Ts
+    )
+    summary.update(
+        roa_u_bound=rc.u_bound,
+        roa_horizon_s=n * pl.Ts,
+        roa_n_states=n_states,
+        roa_possible_fraction_lower=lower,
+        roa_possible_fraction_upper=upper,
+        roa_swing_fraction=float(plain.mean()),
+        roa_swing_fraction_wrapped=float(wrapped.mean()),
+        roa_paper_law_fraction=float(area.loc[area["controller"] == "IOC", "fraction"].iloc[0])
+        if (area["controller"] == "IOC").any()
+        else None,
+    )
