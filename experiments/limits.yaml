@@ -33,9 +33,13 @@ description: >
   whole turns) by 1.9 s and holds it; certified by the swing law where it captures the
   state, else by a feasible time-optimal solve (started from the swing law's trajectory,
   then from a linear guess; one of each mirror pair). States whose solves fail at IPOPT's
-  iteration limit (80 here, which keeps this part near 20 s) stay unknown: the possible fraction is given as a lower and an upper
-  bound. The laws' fractions are the roa analysis's, under its rule (x1 regulated to 0,
-  not wrapped), so the comparison favours the possible.
+  iteration limit (80 here, which keeps this part near 20 s) stay unknown: the possible
+  fraction is given as a lower and an upper bound. The laws' fractions are the roa
+  analysis's, under the same rule: x1 wrapped (rule.wrap_x1, as in roa.yaml; a roa result
+  made under the other rule is refused). One
+  rule for both, and wrapped, because x1 is an angle: the bar at x1 = 2 pi n is upright,
+  and the possible set is necessarily counted that way (a swing-up passes over the top);
+  the swing law's fraction with x1 regulated to 0 is given beside it.
 depends_on: [fig2_bound85, fig2_reconstructed, fig2_x0_7p6deg, fig2_x0_ref8,
              fig3_bound85, fig3_reconstructed, fig3_x0_7p6deg, fig3_x0_ref8, roa]
 config:
@@ -65,7 +69,7 @@ config:
   roa:
     experiment: roa
     u_bound: 10.0
-    rule: {x1_tol_rad: 0.0175, x2_tol_rad_s: 0.1, hold_s: 0.1}
+    rule: {x1_tol_rad: 0.0175, x2_tol_rad_s: 0.1, hold_s: 0.1, wrap_x1: true}   # as roa.yaml
     nlp: true
     max_iter: 80
     controller:

@@ -36,6 +36,8 @@ config:
     x2: {min: -20.0, max: 20.0, num: 15}
   n_samples: 2000
   plant: {a: 78.4, b: 1.08, c: 198.0, Ts: 1.0e-3}
+  # wrap_x1: one rule with limits.yaml (roa.rule.wrap_x1): x1 is an angle, so the bar at
+  # x1 = 2 pi n is upright; the limits analysis refuses a roa result made otherwise.
   rule: {x1_tol_rad: 0.0175, x2_tol_rad_s: 0.1, hold_s: 0.1, wrap_x1: true}
   sensitivity_rel: 1.0e-12    # four perturbed runs per state find the sensitive ones
   symmetric: true

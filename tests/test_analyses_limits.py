@@ -196,6 +196,33 @@ def test_roa_possible_on_a_small_grid(tmp_path):
     assert summary["roa_paper_law_fraction"] == 0.5
 
 
+def test_roa_under_the_other_wrapping_rule_is_refused(tmp_path):
+    """One wrapping rule for the ROA: limits refuses a roa result made with the other."""
+    from rwp.analyses import AnalysisContext
+    from rwp.analyses.limits import roa_possible
+    from rwp.analyses.limits.solving import solver_of
+
+    roa = tmp_path / "roa"
+    roa.mkdir()
+    row = {"controller": "IOC", "i_x1": 0, "i_x2": 0, "x1": 0.05, "x2": 0.0, "u_bound": 10.0}
+    pd.DataFrame([row]).to_csv(roa / "grid.csv", index=False)
+    pd.DataFrame(
+        [{"controller": "IOC", "u_bound": 10.0, "fraction": 1.0, "n_samples": 300}]
+    ).to_csv(roa / "basin_area.csv", index=False)
+    (roa / "summary.json").write_text(json.dumps({"wrap_x1": False}))
+    cfg = LimitsConfig.model_validate(
+        CONFIG | {"roa": {"controller": {"label": "Swing", "law": "swing_ioc"}}}
+    )
+    assert cfg.roa is not None and cfg.roa.rule.wrap_x1 is True
+    ctx = AnalysisContext(tmp_path, tmp_path / "x.yaml")
+    with pytest.raises(ValueError, match="wrap_x1"):
+        roa_possible(cfg, ctx, solver_of(cfg.solver, ctx), [], {}, {})
+    (roa / "summary.json").write_text(json.dumps({"wrap_x1": True}))
+    summary: dict = {}
+    roa_possible(cfg, ctx, solver_of(cfg.solver, ctx), [], summary, {})
+    assert summary["roa_wrap_x1"] is True
+
+
 def test_a_swing_up_that_passes_the_horizontal_settles_by_the_band_alone():
     """From 76 deg at |u| <= 10 the swing law falls past horizontal (summarise: fell, never
     settled) and then stays upright: swing_settling measures that, on the wrapped angle."""

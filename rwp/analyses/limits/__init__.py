@@ -82,10 +82,13 @@ Printed setup: ``printed_x1_0_deg``, ``printed_u_bound``, ``printed_holding_limi
 ``|u| <= U``, settles in the run), and ``verdict_line`` (one sentence built from these).
 Per MPC setup ``<e>``: ``mpc_<e>_settling_s``, ``mpc_<e>_solve_ms_mean``,
 ``mpc_<e>_solve_ms_max``, ``mpc_<e>_ratio_to_band_limit``.
-With ``roa`` (:func:`_roa_possible`): ``roa_u_bound``, ``roa_horizon_s``, ``roa_n_states``,
-``roa_possible_fraction_lower``, ``roa_possible_fraction_upper``, ``roa_swing_fraction``
-(roa rule, ``x1`` to 0), ``roa_swing_fraction_wrapped``, ``roa_paper_law_fraction`` (IOC,
-from the roa analysis). Tables ``roa_possible.csv`` (``i_x1, i_x2, x1, x2,
+With ``roa`` (:func:`~rwp.analyses.limits.roa_possible.roa_possible`): ``roa_u_bound``,
+``roa_horizon_s``, ``roa_n_states``, ``roa_possible_fraction_lower``,
+``roa_possible_fraction_upper``, ``roa_wrap_x1`` (the one wrapping rule, shared with the
+roa analysis, whose result made under the other rule is refused),
+``roa_swing_fraction_wrapped`` and ``roa_swing_fraction_unwrapped`` (the swing law with
+``x1`` wrapped and with ``x1`` to 0), ``roa_paper_law_fraction`` (IOC, from the roa
+analysis, under the same rule). Tables ``roa_possible.csv`` (``i_x1, i_x2, x1, x2,
 swing_captured, swing_captured_wrapped, possible, how``) and ``roa_fractions.csv``
 (``what, fraction, n_states, u_bound, horizon_s``).
 

@@ -69,11 +69,16 @@ class MpcConfig(_Strict):
 
 
 class RoaRuleConfig(_Strict):
-    """The capture box of the ``roa`` analysis (``rwp.analyses.roa.StabilityRule``)."""
+    """The capture box of the ``roa`` analysis (``rwp.analyses.roa.StabilityRule``).
+
+    ``wrap_x1``: x1 tested wrapped (upright after whole turns is upright), the one rule of
+    the ``roa`` analysis too; the run refuses a roa result made under the other rule.
+    """
 
     x1_tol_rad: PositiveFinite = 0.0175
     x2_tol_rad_s: PositiveFinite = 0.1
     hold_s: PositiveFinite = 0.1
+    wrap_x1: bool = True
 
 
 class RoaPossibleConfig(_Strict):

@@ -4,6 +4,9 @@ with ``|u| <= U`` can bring upright (the swing law, or a feasible IPOPT solve); 
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
+
 import numpy as np
 import pandas as pd
 
@@ -54,6 +57,7 @@ def roa_possible(
     if area.empty:
         raise ValueError(f"limits: roa: no u_bound = {rc.u_bound:g} in {area_path}")
     n = int(area["n_samples"].iloc[0])
+    _same_wrapping(folder / "summary.json", rc.rule.wrap_x1)
     states = grid[["i_x1", "i_x2", "x1", "x2"]].drop_duplicates(["i_x1", "i_x2"])
     states = states.sort_values(["i_x1", "i_x2"]).reset_index(drop=True)
     x0 = states[["x1", "x2"]].to_numpy(float)
@@ -75,6 +79,8 @@ def roa_possible(
     )
     plain = classify(traj, rule)["stabilised"]
     wrapped = classify(wrapped_angles(traj), rule)["stabilised"]
+    ruled = wrapped if rc.rule.wrap_x1 else plain
+    how = "x1 wrapped" if rc.rule.wrap_x1 else "x1 to 0"
     hold = int(np.rint(rc.rule.hold_s / pl.Ts))
     status = np.array(["swing_law" if w else "" for w in wrapped], dtype=object)
     possible = np.where(wrapped, True, None).astype(object)
@@ -124,11 +130,11 @@ def roa_possible(
     rows = [
         {"what": "possible, lower bound (certified states)", "fraction": lower},
         {"what": "possible, upper bound (all but solver-infeasible states)", "fraction": upper},
-        {"what": f"{rc.controller.label} (roa rule, x1 to 0)", "fraction": float(plain.mean())},
-        {"what": f"{rc.controller.label} (x1 wrapped)", "fraction": float(wrapped.mean())},
+        {"what": f"{rc.controller.label} (roa rule, {how})", "fraction": float(ruled.mean())},
+        {"what": f"{rc.controller.label} (x1 to 0, not wrapped)", "fraction": float(plain.mean())},
     ]
     for _, r in area.iterrows():
-        rows.append({"what": f"{r['controller']} (roa rule, x1 to 0)", "fraction": r["fraction"]})
+        rows.append({"what": f"{r['controller']} (roa rule, {how})", "fraction": r["fraction"]})
     tables["roa_fractions"] = pd.DataFrame(rows).assign(
         n_states=n_states, u_bound=rc.u_bound, horizon_s=n * pl.Ts
     )
@@ -138,9 +144,26 @@ def roa_possible(
         roa_n_states=n_states,
         roa_possible_fraction_lower=lower,
         roa_possible_fraction_upper=upper,
-        roa_swing_fraction=float(plain.mean()),
+        roa_wrap_x1=rc.rule.wrap_x1,
+        roa_swing_fraction_unwrapped=float(plain.mean()),
         roa_swing_fraction_wrapped=float(wrapped.mean()),
         roa_paper_law_fraction=float(area.loc[area["controller"] == "IOC", "fraction"].iloc[0])
         if (area["controller"] == "IOC").any()
         else None,
     )
+
+
+def _same_wrapping(summary_path: Path, wrap_x1: bool) -> None:
+    """Refuse a roa result made under the other wrapping rule (its ``summary.json``)."""
+    if not summary_path.is_file() or summary_path.is_symlink():
+        return
+    try:
+        theirs = json.loads(summary_path.read_text(encoding="utf-8")).get("wrap_x1")
+    except (OSError, ValueError, AttributeError):
+        return
+    if theirs is not None and bool(theirs) != wrap_x1:
+        raise ValueError(
+            f"limits: roa.rule.wrap_x1 is {str(wrap_x1).lower()} but {summary_path} was made "
+            f"with wrap_x1 {str(bool(theirs)).lower()}; use one wrapping rule"
+        )
+
