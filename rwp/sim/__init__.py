@@ -30,7 +30,7 @@ from rwp import paper
 from rwp.jit import HAVE_NUMBA
 from rwp.metrics import Band, summarise
 from rwp.model import DIVERGENCE_THRESHOLD, Plant
-from rwp.sim import euler_numpy, stream
+from rwp.sim import chunked, euler_numpy, stream
 from rwp.sim.batch import Batch, Trajectories, prepare
 
 METHODS = ("euler", "zoh", "continuous")
@@ -95,8 +95,8 @@ def _trajectories_numba(batch: Batch) -> dict[str, Any]:
     out: dict[str, Any] = {s: np.empty((n, N)) for s in ("x1", "x2", "u", "wheel_speed")}
     div_at = np.empty(n, dtype=np.int64)
     driver = trajectory_driver(batch)
-    driver(batch.x0, batch.P, batch.K, batch.threshold,
-           out["x1"], out["x2"], out["u"], out["wheel_speed"], div_at)  # fmt: skip
+    chunked.trajectories(driver, batch.x0, batch.P, batch.K, batch.threshold,
+                         out["x1"], out["x2"], out["u"], out["wheel_speed"], div_at)  # fmt: skip
     out["diverged_at"] = div_at
     return out
 

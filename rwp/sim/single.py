@@ -32,7 +32,7 @@ from numpy.typing import ArrayLike, NDArray
 from rwp import controllers
 from rwp.controllers.registry import N_P
 from rwp.model import Plant
-from rwp.sim import euler_numpy
+from rwp.sim import chunked, euler_numpy
 from rwp.sim.batch import (
     K_TS,
     K_U,
@@ -114,7 +114,7 @@ def compiled_run(driver: Any, x0: NDArray, P: NDArray, K: NDArray, threshold: fl
     n, N = x0.shape[0], n_samples
     x1, x2, u, w = np.empty((n, N)), np.empty((n, N)), np.empty((n, N)), np.empty((n, N))
     div_at = np.empty(n, dtype=np.int64)
-    driver(x0, P, K, threshold, x1, x2, u, w, div_at)
+    chunked.trajectories(driver, x0, P, K, threshold, x1, x2, u, w, div_at)
     return Trajectories(x1, x2, u, w, K[:, K_TS].copy(), K[:, K_U].copy(), div_at >= 0,
                         div_at.astype(int))  # fmt: skip
 

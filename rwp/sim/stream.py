@@ -15,7 +15,7 @@ from numpy.typing import NDArray
 
 from rwp import metrics
 from rwp.metrics import Band, summarise
-from rwp.sim import euler_numpy
+from rwp.sim import chunked, euler_numpy
 from rwp.sim.batch import Batch, Trajectories
 
 #: ``rwp.metrics`` defaults that ``summarise`` applies (the bar "fell" beyond this |x1|, and
@@ -92,8 +92,9 @@ def metrics_numba(batch: Batch, bands: Sequence[Band], x2_band: Band | None) -> 
     mode2, value2 = _band_code(x2_band)
     d = drivers(batch.law)
     kernel = d.metrics_serial if batch.n_runs * N < k.SERIAL_BELOW else d.metrics
-    f, i, lasts = kernel(batch.x0, batch.P, batch.K, W.reshape(len(bands), -1),
-                         batch.threshold, N, mode2, value2, FELL_LIMIT, AT_BOUND_RTOL)  # fmt: skip
+    f, i, lasts = chunked.metrics(kernel, batch.x0, batch.P, batch.K, W.reshape(len(bands), -1),
+                                  batch.threshold, N, mode2, value2, FELL_LIMIT,
+                                  AT_BOUND_RTOL)  # fmt: skip
     past = np.maximum(f[k.F_PAST], 0.0)
     with np.errstate(invalid="ignore"):
         ise, iae = f[k.F_ISE] * Ts, f[k.F_IAE] * Ts
