@@ -72,6 +72,11 @@ METRIC_COLUMNS = (
 )
 
 
+#: The names of the objectives of the optimisation (:data:`OBJECTIVES`).
+ObjectiveName = Literal["ise", "settling_time"]
+OBJECTIVE_NAMES: tuple[ObjectiveName, ...] = ("ise", "settling_time")
+
+
 @dataclass(frozen=True)
 class Objective:
     """A cost on the metrics of a run: ``column`` where ``feasible``, else ``inf``."""
@@ -160,8 +165,8 @@ class GainsConfig(_Strict):
     """Config of the ``gains`` analysis (law ``ioc``, eq. (33))."""
 
     cases: Annotated[list[Case], Field(min_length=1)]
-    objectives: Annotated[list[Literal["ise", "settling_time"]], Field(min_length=1)] = Field(
-        default_factory=lambda: ["ise", "settling_time"]
+    objectives: Annotated[list[ObjectiveName], Field(min_length=1)] = Field(
+        default_factory=lambda: list(OBJECTIVE_NAMES)
     )
     f_variant: Literal["paper", "appendix"] = "paper"
     paper_gains: Gains = Gains()
@@ -522,17 +527,17 @@ def run(
 ) -> AnalysisOutput:
     """The ``gains`` analysis: landscape, optima, their metrics, the landscape figure."""
     landscape = landscape_grid(config, ctx.executor, simulate_fn)
-    optima = {
+    optima: dict[tuple[str, str], Optimum] = {
         (case.label, name): optimise(config, case, name, landscape, simulate_fn)
         for case in config.cases
         for name in config.objectives
     }
     table = optimum_table(config, landscape, optima, simulate_fn)
-    summary: dict = {"cases": {}}
+    summary: dict[str, Any] = {"cases": {}}
     for case in config.cases:
         x1_0, _ = case.x0()
         sel = landscape[landscape["case"] == case.label]
-        entry = {
+        entry: dict[str, Any] = {
             "x1_0_deg": math.degrees(x1_0),
             "u_bound": None if math.isinf(case.bound()) else case.bound(),
             "a_sin_x1_0": gravity_term(x1_0, config.plant),

@@ -44,7 +44,7 @@ class AnalysisDef:
 
     name: str
     config_model: type[BaseModel]
-    run: Callable[[BaseModel, AnalysisContext], AnalysisOutput]
+    run: Callable[[Any, AnalysisContext], AnalysisOutput]
     description: str = ""
     #: Files the analysis reads besides its spec, relative to the spec's folder (for
     #: example ``claims.yaml``); their hashes enter the result cache key.

@@ -331,13 +331,14 @@ def run_ts_study(cfg: TsStudyConfig, ctx: AnalysisContext) -> AnalysisOutput:
             n = n_for(cfg.horizon_s, ts)
             rx1 = ref.x1[ref_row[(ci, ts)], :n]
             rows[i]["max_abs_dx1_vs_continuous"] = _max_abs(
-                _common(eu_a.x1[i, :n], ts, coarse, n_common), cx1
+                _common(_known(eu_a).x1[i, :n], ts, coarse, n_common), cx1
             )
             rows[i]["ref_max_abs_dx1_vs_continuous"] = _max_abs(
                 _common(rx1, ts, coarse, n_common), cx1
             )
     errors = pd.DataFrame(rows)
-    order_rows, summary = [], {"reference_rtol": cfg.rtol, "reference_atol": cfg.atol}
+    order_rows: list[dict[str, Any]] = []
+    summary: dict[str, Any] = {"reference_rtol": cfg.rtol, "reference_atol": cfg.atol}
     for case in cfg.cases:
         for mode in MODES:
             sub = errors[(errors["case"] == case.name) & (errors["mode"] == mode)]
@@ -380,6 +381,12 @@ def run_ts_study(cfg: TsStudyConfig, ctx: AnalysisContext) -> AnalysisOutput:
         summary=summary,
         captions=captions,
     )
+
+
+def _known(traj: Trajectories | None) -> Trajectories:
+    """``traj``, which the caller has set (the first Euler batch)."""
+    assert traj is not None
+    return traj
 
 
 def _json_float(value: float) -> float | None:

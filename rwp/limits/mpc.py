@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -91,7 +92,7 @@ class Mpc:
             X[0, M] ** 2 + X[1, M] ** 2
         )
         nlp = {"x": ca.vertcat(ca.vec(X), ca.vec(V)), "f": f, "g": g, "p": P}
-        opts = {
+        opts: dict[str, Any] = {
             "print_time": False,
             "ipopt.print_level": 0,
             "ipopt.sb": "yes",
@@ -117,8 +118,8 @@ class Mpc:
         seconds, status = [], []
         k, diverged_at = 0, -1
         while k < n_samples and diverged_at < 0:
-            args = {"x0": guess, "lbx": self._lbx, "ubx": self._ubx, "lbg": 0.0, "ubg": 0.0}
-            args["p"] = x[k]
+            args: dict[str, Any] = {"x0": guess, "lbx": self._lbx, "ubx": self._ubx}
+            args.update(lbg=0.0, ubg=0.0, p=x[k])
             if lam_g is not None:
                 args["lam_g0"] = lam_g
             t0 = time.perf_counter()

@@ -46,6 +46,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -206,6 +207,15 @@ def _residual(
     return max(parts)
 
 
+#: A named way to make a starting point ``(x, u)`` for a solve.
+Start = tuple[str, Callable[[], tuple[NDArray, NDArray]]]
+
+
+def _same(guess: tuple[NDArray, NDArray]) -> tuple[NDArray, NDArray]:
+    """The given starting point itself."""
+    return guess
+
+
 @functools.cache
 def _source_digest() -> str:
     """SHA-256 of the sources that build the NLP (this module, the model's equations)."""
@@ -263,7 +273,7 @@ class TimeOptimal:
             "f": ca.sumsqr(U) / (H * case.u_bound**2),
             "g": ca.vec(ca.vertcat(g1, g2)),
         }
-        opts = {
+        opts: dict[str, Any] = {
             "print_time": False,
             "ipopt.print_level": 0,
             "ipopt.sb": "yes",
@@ -275,7 +285,8 @@ class TimeOptimal:
         self._cache = cache
         self._digest = ""
         if cache is not None:
-            parts = [ca.__version__, sorted(opts.items()), self.problem, H, _source_digest()]
+            version = str(getattr(ca, "__version__", ""))
+            parts = [version, sorted(opts.items()), self.problem, H, _source_digest()]
             parts += [float(v).hex() for v in (case.a, case.b, case.Ts, case.u_bound,
                                                *case.x0, case.target, case.band)]  # fmt: skip
             text = json.dumps([*parts, case.model])
@@ -405,7 +416,7 @@ class TimeOptimal:
         if self._trivial():
             return Minimum(self.problem, 0, "trivial", ())
 
-        def attempt(n: int, starts: list[tuple[str, Callable[[], tuple[NDArray, NDArray]]]]):
+        def attempt(n: int, starts: list[Start]) -> Solve | None:
             for name, make in starts:
                 s = self.solve(n, make(), start=name)
                 solves.append(s)
@@ -416,8 +427,9 @@ class TimeOptimal:
         tops = [hi] if hi == self.horizon else [hi, self.horizon]
         best = None
         for top in tops:
-            linear = ("linear", lambda n=top: self.linear_guess(n))
-            starts = [linear] if first_guess is None else [("given", lambda: first_guess), linear]
+            starts: list[Start] = [("linear", functools.partial(self.linear_guess, top))]
+            if first_guess is not None:
+                starts.insert(0, ("given", functools.partial(_same, first_guess)))
             best = attempt(top, starts)
             if best is not None:
                 break
@@ -428,7 +440,7 @@ class TimeOptimal:
                 mid = max((lo + best.n) // 2, int(math.ceil(max_shrink * best.n)))
                 mid = min(mid, best.n - 1)
                 ref = best
-                s = attempt(mid, [("stretched", lambda m=mid, r=ref: self.resampled_guess(r, m))])
+                s = attempt(mid, [("stretched", functools.partial(self.resampled_guess, ref, mid))])
                 if s is None:
                     lo = mid
                 else:
@@ -438,9 +450,9 @@ class TimeOptimal:
             if below <= 0:
                 break
             tried = {s.start for s in solves if s.n == below}
-            retry = [("linear", lambda m=below: self.linear_guess(m))]
+            retry: list[Start] = [("linear", functools.partial(self.linear_guess, below))]
             if "stretched" not in tried:
-                retry.insert(0, ("stretched", lambda m=below, r=best: self.resampled_guess(r, m)))
+                retry.insert(0, ("stretched", functools.partial(self.resampled_guess, best, below)))
             again = attempt(below, retry)
             if again is None:
                 break

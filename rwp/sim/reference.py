@@ -58,6 +58,7 @@ from rwp.model import DIVERGENCE_THRESHOLD, saturate, wheel_step
 from rwp.model import rhs as plant_rhs
 from rwp.sim.batch import K_A, K_B, K_C, K_TS, K_U, K_W0, Batch, Trajectories, prepare
 
+zoh_kernel: Any
 try:  # the compiled DOP853 needs numba; without it scipy's solver is stepped
     from rwp.sim import zoh_kernel
 except ImportError:  # pragma: no cover - exercised only where numba is missing
@@ -97,7 +98,7 @@ def make_control(
     return control_of(definition.kernel, P)
 
 
-def control_of(kernel: Callable[..., float], P: NDArray) -> Control:
+def control_of(kernel: Callable[..., Any], P: NDArray) -> Control:
     """``control(idx, x1, x2)``: the Python source of a scalar law on the runs ``idx`` of a
     batch whose constants are ``P`` ``(runs, k)``."""
     law = python(kernel)
@@ -246,7 +247,7 @@ def _use_compiled(integrator: str, method: str, rtol: float) -> bool:
     usable = zoh_kernel is not None and method == "DOP853"
     if integrator == "compiled" and not usable:
         raise ValueError("integrator 'compiled' needs numba and method 'DOP853'")
-    return usable and rtol >= 100 * np.finfo(float).eps
+    return bool(usable and rtol >= 100 * np.finfo(float).eps)
 
 
 def _one_by_one(x1, x2, u, a, b, Ts, rtol, atol, method, integrator):

@@ -142,7 +142,7 @@ def run_limits(cfg: LimitsConfig, ctx: AnalysisContext) -> AnalysisOutput:
     import casadi
 
     summary: dict[str, Any] = {
-        "solver": f"casadi {casadi.__version__} / ipopt",
+        "solver": f"casadi {getattr(casadi, '__version__', '')} / ipopt",
         "band_definition": (
             "fewest samples after which |x1| stays in the experiment's settling band to the "
             "run's last sample, at rest there (held for ever), over all inputs |u| <= U"

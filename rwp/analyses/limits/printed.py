@@ -186,7 +186,9 @@ def printed(
         ("u", "u"),
         ("wheel_speed", "wheel speed (rad/s)"),
     )
-    curves = [("swing law (energy pumping + eq. (33))", swing_sig, "-", None)]
+    curves: list[tuple[str, dict[str, NDArray], str, str | None]] = [
+        ("swing law (energy pumping + eq. (33))", swing_sig, "-", None)
+    ]
     for name, m, style in (("origin", origin, "--"), ("band", bandm, ":")):
         s = sig_of(m)
         if s is not None:

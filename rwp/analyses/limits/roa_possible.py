@@ -83,12 +83,12 @@ def roa_possible(
     how = "x1 wrapped" if rc.rule.wrap_x1 else "x1 to 0"
     hold = int(np.rint(rc.rule.hold_s / pl.Ts))
     status = np.array(["swing_law" if w else "" for w in wrapped], dtype=object)
-    possible = np.where(wrapped, True, None).astype(object)
+    possible = np.array([True if w else None for w in wrapped], dtype=object)
     if rc.nlp:
         index = {(int(a), int(b)): i for i, (a, b) in enumerate(states[["i_x1", "i_x2"]].values)}
         n1, n2 = int(states["i_x1"].max()), int(states["i_x2"].max())
         done: dict[int, tuple[bool | None, str]] = {}
-        for i in np.flatnonzero(~wrapped):
+        for i in map(int, np.flatnonzero(~wrapped)):
             ia, ib = int(states.at[i, "i_x1"]), int(states.at[i, "i_x2"])
             mirror = index.get((n1 - ia, n2 - ib))
             if mirror is not None and mirror in done and np.array_equal(x0[mirror], -x0[i]):
