@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -15,22 +14,12 @@ from pydantic import ValidationError
 from rwp.analyses import gains, registry
 from rwp.metrics import summarise
 from rwp.runs.executors import SerialExecutor
+from tests.analysis_helpers import ThreadExecutor
 from tests.numpy_sim import simulate
 
 ROOT = Path(__file__).resolve().parents[1]
 SPEC = yaml.safe_load((ROOT / "experiments" / "gain_optimisation.yaml").read_text())
 A, B = 78.4, 1.08
-
-
-class ThreadExecutor:
-    """In-process executor: chunks on threads, submitted in reverse, results reordered."""
-
-    def map(self, fn, items):
-        items = list(items)
-        with ThreadPoolExecutor(max_workers=3) as pool:
-            futures = [pool.submit(fn, item) for item in reversed(items)]
-            results = [f.result() for f in futures]
-        return results[::-1]
 
 
 def config(**over) -> gains.GainsConfig:

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -16,26 +15,11 @@ from rwp import sim
 from rwp.analyses import registry, roa
 from rwp.runs.executors import SerialExecutor
 from rwp.sim.batch import Trajectories
+from tests.analysis_helpers import IDA, IOC, LQR, LYAP, ThreadExecutor
 from tests.numpy_sim import simulate
 
 ROOT = Path(__file__).resolve().parents[1]
 A, B = 78.4, 1.08
-
-IOC = {"label": "IOC", "law": "ioc", "params": {"q21": 32.0e6, "q22": 1.2e6}}
-LQR = {"label": "LQR", "law": "lqr"}
-LYAP = {"label": "Lyapunov", "law": "lyapunov", "options": {"scaling": "ref8"}}
-IDA = {"label": "IDA-PBC", "law": "idapbc", "options": {"scaling": "ref8"}}
-
-
-class ThreadExecutor:
-    """An in-process executor that runs chunks on threads, out of order, then reorders."""
-
-    def map(self, fn, items):
-        items = list(items)
-        with ThreadPoolExecutor(max_workers=3) as pool:
-            futures = [pool.submit(fn, item) for item in reversed(items)]
-            results = [f.result() for f in futures]
-        return results[::-1]
 
 
 def small_config(**over) -> roa.RoaConfig:

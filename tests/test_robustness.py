@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -16,24 +15,11 @@ from rwp.analyses import registry, roa, robustness
 from rwp.metrics import summarise
 from rwp.runs.executors import SerialExecutor
 from rwp.sim import simulate
+from tests.analysis_helpers import IOC, LQR, LYAP, ThreadExecutor
 
 ROOT = Path(__file__).resolve().parents[1]
 SPEC = yaml.safe_load((ROOT / "experiments" / "robustness.yaml").read_text())
 A, B = 78.4, 1.08
-IOC = {"label": "IOC", "law": "ioc", "params": {"q21": 32.0e6, "q22": 1.2e6}}
-LQR = {"label": "LQR", "law": "lqr"}
-LYAP = {"label": "Lyapunov", "law": "lyapunov", "options": {"scaling": "ref8"}}
-
-
-class ThreadExecutor:
-    """In-process executor: chunks on threads, submitted in reverse, results reordered."""
-
-    def map(self, fn, items):
-        items = list(items)
-        with ThreadPoolExecutor(max_workers=3) as pool:
-            futures = [pool.submit(fn, item) for item in reversed(items)]
-            results = [f.result() for f in futures]
-        return results[::-1]
 
 
 def config(**over) -> robustness.RobustnessConfig:

@@ -342,7 +342,24 @@ def check_controllers(entries: Sequence[ControllerSpec]) -> None:
         definition.resolve_params(c.params, 1)
 
 
-class RoaConfig(_Strict):
+class LawSetConfig(_Strict):
+    """The fields every analysis of a set of laws run in batches shares (``roa``,
+    ``robustness``): the laws (checked against the registry), the chunk size of the batches
+    and the Bryson's-rule inputs the LQR weights must follow
+    (:mod:`rwp.analyses.lqr_weights`, checked by each analysis's own validator)."""
+
+    controllers: Annotated[list[ControllerSpec], Field(min_length=1)]
+    chunk_size: Annotated[int, Field(ge=1)] = 4096
+    lqr_weights: BrysonWeights = BrysonWeights()
+
+    @field_validator("controllers")
+    @classmethod
+    def _controllers_known(cls, value: list[ControllerSpec]) -> list[ControllerSpec]:
+        check_controllers(value)
+        return value
+
+
+class RoaConfig(LawSetConfig):
     """Config of the ``roa`` analysis.
 
     ``u_bounds`` entries are positive numbers or ``null`` (unsaturated). With ``symmetric``
@@ -351,7 +368,6 @@ class RoaConfig(_Strict):
     ``x0``; this needs a grid symmetric about the origin.
     """
 
-    controllers: Annotated[list[ControllerSpec], Field(min_length=1)]
     u_bounds: Annotated[list[PositiveFloat | None], Field(min_length=1)]
     grid: GridSpec = GridSpec()
     n_samples: Annotated[int, Field(ge=2, le=1_000_000)] = 2000
@@ -361,15 +377,6 @@ class RoaConfig(_Strict):
     #: Relative size of the perturbations that find sensitive states (None: not searched).
     sensitivity_rel: Annotated[float, Field(gt=0, lt=1e-3)] | None = 1e-12
     horizon_checkpoints_s: list[PositiveFloat] = Field(default_factory=lambda: [0.5, 1.0, 1.5])
-    chunk_size: Annotated[int, Field(ge=1)] = 4096
-    #: Bryson's-rule inputs the LQR weights must follow (:mod:`rwp.analyses.lqr_weights`).
-    lqr_weights: BrysonWeights = BrysonWeights()
-
-    @field_validator("controllers")
-    @classmethod
-    def _controllers_known(cls, value: list[ControllerSpec]) -> list[ControllerSpec]:
-        check_controllers(value)
-        return value
 
     @model_validator(mode="after")
     def _consistent(self) -> RoaConfig:

@@ -39,13 +39,13 @@ import pandas as pd
 from numpy.typing import NDArray
 from pydantic import Field, field_validator, model_validator
 
-from rwp.analyses.lqr_weights import BrysonWeights, check_lqr_weights, lqr_summary
+from rwp.analyses.lqr_weights import check_lqr_weights, lqr_summary
 from rwp.analyses.registry import AnalysisContext, AnalysisDef, AnalysisOutput, register
 from rwp.analyses.roa import (
+    LawSetConfig,
     SimulateFn,
     StabilityRule,
     _Strict,
-    check_controllers,
     classify,
     make_batch,
     run_batches,
@@ -55,7 +55,7 @@ from rwp.model import gravity_term, holding_limit
 from rwp.runs.executors import Executor
 from rwp.sim import simulate
 from rwp.sim.batch import Trajectories
-from rwp.spec.schema import BandSpec, ControllerSpec, InitialState, PlantSpec, PositiveFloat
+from rwp.spec.schema import BandSpec, InitialState, PlantSpec, PositiveFloat
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -99,10 +99,9 @@ class Start(_Strict):
     fraction: Annotated[float, Field(gt=0, le=1)] = 0.5
 
 
-class RobustnessConfig(_Strict):
+class RobustnessConfig(LawSetConfig):
     """Config of the ``robustness`` analysis; ``plant`` holds the nominal (design) values."""
 
-    controllers: Annotated[list[ControllerSpec], Field(min_length=1)]
     initial_state: InitialState
     start: Start = Start()
     u_bound: PositiveFloat | None = 10.0
@@ -112,15 +111,6 @@ class RobustnessConfig(_Strict):
     rule: StabilityRule = StabilityRule()
     band: BandSpec = BandSpec()
     x2_band: BandSpec = BandSpec()
-    chunk_size: Annotated[int, Field(ge=1)] = 4096
-    #: Bryson's-rule inputs the LQR weights must follow (:mod:`rwp.analyses.lqr_weights`).
-    lqr_weights: BrysonWeights = BrysonWeights()
-
-    @field_validator("controllers")
-    @classmethod
-    def _controllers_known(cls, value: list[ControllerSpec]) -> list[ControllerSpec]:
-        check_controllers(value)
-        return value
 
     @model_validator(mode="after")
     def _start_and_lqr(self) -> RobustnessConfig:
