@@ -20,3 +20,13 @@ class ThreadExecutor:
             futures = [pool.submit(fn, item) for item in reversed(items)]
             results = [f.result() for f in futures]
         return results[::-1]
+
+
+def assert_same_output(a, b) -> None:
+    """Two AnalysisOutputs with equal tables (frame by frame) and equal summaries."""
+    import pandas as pd
+
+    assert set(a.tables) == set(b.tables)
+    for key in a.tables:
+        pd.testing.assert_frame_equal(a.tables[key], b.tables[key])
+    assert a.summary == b.summary

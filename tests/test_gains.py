@@ -6,7 +6,6 @@ import math
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 import pytest
 import yaml
 from pydantic import ValidationError
@@ -14,7 +13,7 @@ from pydantic import ValidationError
 from rwp.analyses import gains, registry
 from rwp.metrics import summarise
 from rwp.runs.executors import SerialExecutor
-from tests.analysis_helpers import ThreadExecutor
+from tests.analysis_helpers import ThreadExecutor, assert_same_output
 from tests.numpy_sim import simulate
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -130,9 +129,7 @@ def test_executor_equivalence_serial_vs_threads():
     )
     serial = gains.run(cfg, ctx(SerialExecutor()))
     threaded = gains.run(cfg, ctx(ThreadExecutor()))
-    for key in serial.tables:
-        pd.testing.assert_frame_equal(serial.tables[key], threaded.tables[key])
-    assert serial.summary == threaded.summary
+    assert_same_output(serial, threaded)
 
 
 def test_figure_and_captions():

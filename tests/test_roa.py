@@ -15,7 +15,7 @@ from rwp import sim
 from rwp.analyses import registry, roa
 from rwp.runs.executors import SerialExecutor
 from rwp.sim.batch import Trajectories
-from tests.analysis_helpers import IDA, IOC, LQR, LYAP, ThreadExecutor
+from tests.analysis_helpers import IDA, IOC, LQR, LYAP, ThreadExecutor, assert_same_output
 from tests.numpy_sim import simulate
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -192,9 +192,7 @@ def test_executor_equivalence_serial_vs_threads():
     cfg = small_config()
     serial = roa.run(cfg, ctx(SerialExecutor()))
     threaded = roa.run(cfg, ctx(ThreadExecutor()))
-    for key in serial.tables:
-        pd.testing.assert_frame_equal(serial.tables[key], threaded.tables[key])
-    assert serial.summary == threaded.summary
+    assert_same_output(serial, threaded)
 
 
 def test_injected_simulator_is_used():

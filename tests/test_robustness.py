@@ -15,7 +15,7 @@ from rwp.analyses import registry, roa, robustness
 from rwp.metrics import summarise
 from rwp.runs.executors import SerialExecutor
 from rwp.sim import simulate
-from tests.analysis_helpers import IOC, LQR, LYAP, ThreadExecutor
+from tests.analysis_helpers import IOC, LQR, LYAP, ThreadExecutor, assert_same_output
 
 ROOT = Path(__file__).resolve().parents[1]
 SPEC = yaml.safe_load((ROOT / "experiments" / "robustness.yaml").read_text())
@@ -149,9 +149,7 @@ def test_executor_equivalence_serial_vs_threads():
     cfg = config(chunk_size=6, n_samples=500)
     serial = robustness.run(cfg, ctx(SerialExecutor()))
     threaded = robustness.run(cfg, ctx(ThreadExecutor()))
-    for key in serial.tables:
-        pd.testing.assert_frame_equal(serial.tables[key], threaded.tables[key])
-    assert serial.summary == threaded.summary
+    assert_same_output(serial, threaded)
 
 
 def test_spec_file_validates():
