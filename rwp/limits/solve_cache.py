@@ -13,7 +13,8 @@ that computed it.
 The folder is one rwp made (``<results>/.cache/ipopt``, see :func:`open_cache`). Nothing
 is followed: a folder or file that is a symbolic link, or a file that is not regular, too
 large or not as written, is treated as absent (the solve is recomputed and stored again).
-The cache is an optimisation only: a failed read or write never fails a run.
+The cache is an optimisation only: a failed read or write never fails a run. Entries of
+older code stay until the folder is deleted (a run of ``limits`` stores about 10 MB).
 
 Written here because no library caches CasADi solves; ``joblib.Memory`` would pickle.
 """
