@@ -8,5 +8,8 @@ answers the solver is tested against. The analysis ``limits`` (``rwp.analyses.li
 puts every law of the Fig. 2 and Fig. 3 setups against these limits and handles the
 printed setup (76 deg, ``|u| <= 10``) with a swing-up law (``rwp.controllers.swing``).
 
-CasADi is imported by ``rwp.limits.timeopt`` only, so importing this package is cheap.
+The NLPs are built from the model's own equations (``rwp.limits.symbolic``: eq. (4) of
+``rwp.model`` on CasADi symbols), and their solves are cached by the digest of their inputs
+(``rwp.limits.solve_cache``). CasADi is imported by ``rwp.limits.timeopt`` only, so
+importing this package is cheap.
 """
