@@ -15,10 +15,20 @@ import functools
 from collections.abc import Callable, Iterator
 from typing import Any, TypeVar
 
+#: Pixels per inch of every figure file.
+DPI = 110
+#: Font size in points of the smallest text of a report figure (legends, annotations): at
+#: :data:`DPI` 8 pt are 12 px, so text stays at least 9 px down to 75 % of a figure's width.
+TEXT_PT = 8.0
+#: Width in pixels of the report's text column at a 1400 px window: a figure at most this
+#: wide (:data:`MAX_WIDTH_INCHES`) is shown at its full pixel width.
+REPORT_COLUMN_PX = 1100
+MAX_WIDTH_INCHES = REPORT_COLUMN_PX / DPI
+
 #: rcParams of rwp's figures, on top of Matplotlib's built-in defaults.
 RC: dict[str, Any] = {
-    "figure.dpi": 110,
-    "savefig.dpi": 110,
+    "figure.dpi": DPI,
+    "savefig.dpi": DPI,
     "svg.hashsalt": "rwp",
     "svg.fonttype": "none",
 }

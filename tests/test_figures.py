@@ -1,34 +1,30 @@
-"""Figures in the paper's form: panels, one curve per run, reference dashed, fell marked,
-y-limits that a diverged run does not set, side-by-side columns in setup order wrapped at
-four setups per row, deterministic files."""
+"""Figures of one experiment in the paper's form: panels, one curve per run, the
+continuous reference dashed for every run or for none, fell marked, y-limits that a
+diverged run does not set, deterministic files. The report's figures across setups are
+tested in test_figure_kinds.py."""
 
 from __future__ import annotations
 
-import json
-import shutil
 from types import SimpleNamespace
 
 import numpy as np
 import pandas as pd
 import pytest
 from matplotlib.figure import Figure
-from test_report_tree import copy_of_tree, expand_runs, simulate_experiment
+from test_report_tree import expand_runs, simulate_experiment
 
 from rwp.report.figures import (
-    MAX_COLUMNS,
     OFF_AXES_NOTE,
+    REFERENCE_ALL,
+    REFERENCE_NONE,
     Y_PAD,
     Curve,
-    comparison_figures,
-    comparison_layout,
-    comparisons,
     experiment_captions,
     experiment_figures,
     figure_bytes,
     off_axes_note,
     y_range,
 )
-from rwp.runs.tables import read_metrics, read_trajectories
 
 IOC = [("IOC", "ioc", {"q22": 1.2e6}, {"f_variant": "paper"})]
 FIG3 = [
@@ -96,7 +92,7 @@ def test_fig2_legend_in_units_of_1e6_and_reference_entry(fig2_case):
     metrics, traj = fig2_case
     legend = experiment_figures(_spec("fig2"), metrics, traj)["fig2"].get_axes()[0].get_legend()
     labels = [t.get_text() for t in legend.get_texts()]
-    assert labels[:3] == ["5", "20", "35"] and labels[-1] == "continuous reference"
+    assert labels[:3] == ["5", "20", "35"] and labels[-1].replace("\n", " ") == REFERENCE_ALL
     assert labels[3].startswith("settling band ±")
     assert "×10⁶" in legend.get_title().get_text()  # q21 in units of 10^6
 
@@ -137,7 +133,8 @@ def test_fig3_one_x1_curve_per_controller_labelled_by_controller():
     assert len(solid) == 3 and len(dashed) == 3
     labels = _labels(ax.get_legend())
     # controllers sorted by label; law parameters that only differ between laws are omitted
-    assert labels == ["IDA-PBC", "IOC", "Lyapunov", "continuous reference"]
+    assert labels[:3] == ["IDA-PBC", "IOC", "Lyapunov"]
+    assert labels[3].replace("\n", " ") == REFERENCE_ALL
     by_label = dict(zip(metrics["controller"], metrics["run_id"], strict=True))
     for line, label in zip(solid, labels, strict=False):
         expected = traj.loc[traj.run_id == by_label[label], "x1"].to_numpy()
@@ -207,42 +204,6 @@ def test_figure_files_are_deterministic(fig2_case):
     assert figure_bytes(first, "png").startswith(b"\x89PNG")
 
 
-@pytest.fixture(scope="module")
-def tree(tmp_path_factory):
-    return copy_of_tree(tmp_path_factory, tmp_path_factory.mktemp("cmp"))
-
-
-def test_comparison_has_one_column_per_setup_in_setup_order(tree):
-    results, _ = tree
-    figs = comparison_figures(results)
-    assert set(figs) == {"fig2_comparison", "fig3_comparison"}
-    fig2 = figs["fig2_comparison"]
-    assert len(fig2.get_axes()) == 3 * 2  # three panels for each of the two fig2 setups
-    top = [ax for ax in fig2.get_axes() if ax.get_title().count("\n") >= 1]
-    assert [ax.get_title().split("\n")[0] for ax in top] == [
-        "Fig2 as printed [as_printed]",
-        "Fig2 small angle [reading]",
-    ]
-    assert "x1(0) = 0.12 rad as in ref. [8]" in top[1].get_title()
-    fig3 = figs["fig3_comparison"]
-    assert len(fig3.get_axes()) == 2
-    titles = [ax.get_title().split("\n")[0] for ax in fig3.get_axes()]
-    assert titles == ["Fig3 as printed [as_printed]", "Fig3 reconstructed [reconstructed]"]
-
-
-def test_comparison_curves_come_from_each_experiments_trajectories(tree):
-    results, _ = tree
-    fig3 = {c.key: c for c in comparisons(results)}["fig3_comparison"]
-    assert fig3.experiments == ("fig3_as_printed", "fig3_reconstructed")
-    traj = read_trajectories(results / "fig3_reconstructed")
-    metrics = read_metrics(results / "fig3_reconstructed")
-    solid, dashed = _curves(fig3.figure.get_axes()[1])
-    assert len(solid) == len(metrics) and dashed == []
-    ioc = int(metrics.loc[metrics.controller == "IOC", "run_id"].iloc[0])
-    np.testing.assert_array_equal(solid[0].get_ydata(), traj.loc[traj.run_id == ioc, "x1"])
-    assert "[reconstructed]" in fig3.caption
-
-
 def _curve(values, *, diverged=False, ref=None, label="r"):
     values = np.asarray(values, dtype=float)
     signals = {"x1": values}
@@ -293,45 +254,20 @@ def test_a_diverged_run_does_not_squash_the_others_in_the_figure():
     assert labels[-1].replace("\n", " ") == f"↕ {OFF_AXES_NOTE}"  # ... and the legend says so
 
 
-def test_comparison_layout_wraps_at_four_setups_per_row():
-    one_row = comparison_layout([3, 5], 3)
-    assert (one_row.rows, one_row.columns) == (1, 2)
-    layout = comparison_layout([3, 4, 3, 3, 6, 2, 3], 3)
-    assert (layout.rows, layout.columns) == (2, MAX_COLUMNS) == (2, 4)
-    assert len(layout.rects) == 7 and all(len(r) == 3 for r in layout.rects)
-    lefts = [round(r[0][0], 9) for r in layout.rects]
-    assert lefts[:4] == sorted(set(lefts)) and lefts[4:] == lefts[:3]
-    for setup in layout.rects:  # three panels stacked top to bottom, inside the figure
-        bottoms = [rect[1] for rect in setup]
-        assert bottoms == sorted(bottoms, reverse=True)
-        assert all(0 < rect[0] and rect[0] + rect[2] < 1 for rect in setup)
-        assert all(0 < rect[1] and rect[1] + rect[3] < 1 for rect in setup)
-    # the second row of setups lies wholly below the first
-    assert max(r[0][1] + r[0][3] for r in layout.rects[4:]) < min(
-        r[-1][1] for r in layout.rects[:4]
-    )
-    # a longer column title gives its row more room, not the other row
-    taller = comparison_layout([3, 4, 3, 3, 9, 2, 3], 3)
-    assert taller.size[1] > layout.size[1]
-    assert taller.size[0] == layout.size[0]
+def test_a_reference_some_runs_lack_is_drawn_for_none_and_the_legend_says_so(fig2_case):
+    metrics, traj = fig2_case
+    traj = traj.copy()
+    traj.loc[traj.run_id == 1, ["x1_ref", "x2_ref", "u_ref", "wheel_speed_ref"]] = np.nan
+    fig = experiment_figures(_spec("fig2"), metrics, traj)["fig2"]
+    for ax in fig.get_axes():
+        solid, dashed = _curves(ax)
+        assert len(solid) == 3 and dashed == []  # none, though two runs have one
+    labels = [t.get_text().replace("\n", " ") for t in fig.get_axes()[0].get_legend().get_texts()]
+    assert labels[-1] == f"{REFERENCE_NONE}: only 2 of 3 runs have one"
 
 
-def test_comparison_of_six_setups_has_two_rows(tree, tmp_path):
-    results, _ = tree
-    copy = tmp_path / "results"
-    (copy).mkdir()
-    for i in range(6):
-        folder = copy / f"fig3_copy{i}"
-        shutil.copytree(results / "fig3_reconstructed", folder)
-        manifest = json.loads((folder / "manifest.json").read_text())
-        manifest.update(name=folder.name, title=f"Copy {i}")
-        (folder / "manifest.json").write_text(json.dumps(manifest))
-    (fig3,) = [c for c in comparisons(copy) if c.key == "fig3_comparison"]
-    axes = fig3.figure.get_axes()
-    assert len(axes) == 6
-    rows = sorted({round(ax.get_position().y0, 6) for ax in axes}, reverse=True)
-    columns = sorted({round(ax.get_position().x0, 6) for ax in axes})
-    assert len(rows) == 2 and len(columns) == 4
-    assert [ax.get_title().split(" [")[0] for ax in axes] == [f"Copy {i}" for i in range(6)]
-    assert fig3.title == "Fig. 3 across setups"
-    assert "at most 4 setups per row" in fig3.caption
+def test_no_reference_at_all_gives_no_legend_entry():
+    metrics, traj = _data(IOC, [5e6, 20e6], np.degrees(0.12), with_ref=False)
+    fig = experiment_figures(_spec("fig2"), metrics, traj)["fig2"]
+    labels = " ".join(t.get_text() for t in fig.get_axes()[0].get_legend().get_texts())
+    assert "reference" not in labels

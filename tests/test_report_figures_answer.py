@@ -20,6 +20,7 @@ from rwp.report.figures import (
     honest_title,
     key_comparison,
     published_times,
+    registry,
 )
 from rwp.report.render import render_report
 
@@ -152,7 +153,7 @@ def test_a_cached_report_draws_nothing_until_an_input_changes(
     def no_drawing(*args, **kwargs):
         raise AssertionError("a figure was drawn")
 
-    monkeypatch.setattr(figures, "comparison", no_drawing)
+    monkeypatch.setattr(registry, "comparison", no_drawing)
     render_report(results, experiments)  # every figure from the cache
     assert {p.name: p.read_bytes() for p in (results / "figures").iterdir()} == before
     metrics = results / "fig3_reconstructed" / "metrics.csv"

@@ -1,0 +1,82 @@
+"""Figure files: the one figure-writing policy of rwp (deterministic PNG and SVG bytes,
+atomic writes) and the compacted PNG the HTML page embeds."""
+
+from __future__ import annotations
+
+import io
+import os
+import tempfile
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import matplotlib as mpl
+from matplotlib.figure import Figure
+
+PNG_METADATA: dict[str, Any] = {"Software": None}
+FILE_MODE = 0o644
+SVG_METADATA: dict[str, Any] = {"Date": None}
+DETERMINISTIC_RC = {"svg.hashsalt": "rwp", "svg.fonttype": "none"}
+
+
+def figure_bytes(fig: Figure, fmt: str) -> bytes:
+    """Render ``fig`` as ``png`` or ``svg`` bytes, deterministically: the one figure-writing
+    policy of rwp (per-experiment figures through the runner and the report's own figures).
+
+    SVG ids use a fixed hash salt, text stays text and no date is written; PNG carries no
+    software stamp. Identical figures give identical bytes.
+    """
+    metadata = {"png": PNG_METADATA, "svg": SVG_METADATA}[fmt]
+    buffer = io.BytesIO()
+    with mpl.rc_context(DETERMINISTIC_RC):
+        fig.savefig(buffer, format=fmt, metadata=metadata)
+    return buffer.getvalue()
+
+
+def write_bytes_atomic(path: Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` through a temporary file in the same folder and a rename."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as handle:
+            handle.write(data)
+        os.chmod(tmp, FILE_MODE)  # mkstemp creates 0600; results are for everyone to read
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def figure_files(fig: Figure, formats: Sequence[str] = ("png",)) -> dict[str, bytes]:
+    """``{format: bytes}`` of ``fig`` for each of ``formats`` (see :func:`figure_bytes`)."""
+    return {fmt: figure_bytes(fig, fmt) for fmt in formats}
+
+
+def save_figure(fig: Figure, directory: Path, stem: str) -> tuple[Path, Path]:
+    """Write ``<directory>/<stem>.png`` and ``.svg`` atomically; returns both paths."""
+    paths = []
+    for fmt, data in figure_files(fig, ("png", "svg")).items():
+        path = Path(directory) / f"{stem}.{fmt}"
+        write_bytes_atomic(path, data)
+        paths.append(path)
+    return paths[0], paths[1]
+
+
+def compact_png(data: bytes, max_width: int = 1400) -> bytes:
+    """A smaller PNG of the same figure for embedding in the HTML page: at most
+    ``max_width`` pixels wide and reduced to a 256-colour palette (Pillow, deterministic).
+
+    Line plots on a white ground lose nothing visible; the page stays under its size limit.
+    """
+    from PIL import Image as PILImage
+
+    with PILImage.open(io.BytesIO(data)) as image:
+        image = image.convert("RGB")
+        if image.width > max_width:
+            height = round(image.height * max_width / image.width)
+            image = image.resize((max_width, height), PILImage.Resampling.LANCZOS)
+        image = image.quantize(colors=256, method=PILImage.Quantize.FASTOCTREE, dither=0)
+        out = io.BytesIO()
+        image.save(out, format="PNG", compress_level=9)
+    return out.getvalue()

@@ -1,0 +1,160 @@
+"""The profile of each unknown the reconstruction search identifies: the best score over
+the other unknowns against the unknown's value (``results/search/profiles.csv``:
+``parameter, value, best_score, max_score, ties``), one panel per parameter, with the
+identified interval and how it is bounded (``identifiability.csv``: ``parameter, unit, lo,
+hi, best, closed, bound``) where that file is present. No file, no figure."""
+
+from __future__ import annotations
+
+import textwrap
+from collections.abc import Collection, Sequence
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
+
+from rwp.report.figures.base import Comparison
+from rwp.report.figures.curves import as_bool
+from rwp.style import MAX_WIDTH_INCHES, TEXT_PT
+
+KEY = "profiles"
+SEARCH_DIR = "search"
+PROFILES_FILE = "profiles.csv"
+IDENTIFIABILITY_FILE = "identifiability.csv"
+REQUIRED = ("parameter", "value", "best_score", "max_score", "ties")
+#: Panels per row, and inches per row of panels.
+COLUMNS, ROW_INCHES = 2, 2.7
+INTERVAL_STYLE = {"color": "tab:green", "alpha": 0.18, "lw": 0}
+
+
+def _interval(ident: pd.DataFrame | None, parameter: str) -> pd.Series | None:
+    if ident is None or "parameter" not in ident.columns:
+        return None
+    rows = ident[ident["parameter"].astype(str) == parameter]
+    return rows.iloc[0] if len(rows) else None
+
+
+def _number(value: object) -> float:
+    number = pd.to_numeric(pd.Series([value]), errors="coerce").iloc[0]
+    return float(number)
+
+
+def _panel(ax: Axes, rows: pd.DataFrame, parameter: str, interval: pd.Series | None) -> None:
+    values = pd.to_numeric(rows["value"], errors="coerce")
+    numeric = bool(values.notna().all())
+    if numeric:
+        order = np.argsort(values.to_numpy(dtype=float), kind="stable")
+        rows = rows.iloc[order]
+        x = values.to_numpy(dtype=float)[order]
+    else:
+        x = np.arange(len(rows), dtype=float)
+        ax.set_xticks(x, rows["value"].astype(str).tolist())
+    score = pd.to_numeric(rows["best_score"], errors="coerce").to_numpy(dtype=float)
+    top = float(pd.to_numeric(rows["max_score"], errors="coerce").max())
+    ties = as_bool(rows["ties"])
+    ax.plot(x, score, "-", color="tab:blue", lw=1.2, marker="o", ms=3, label="best score")
+    ax.plot(x[ties], score[ties], "o", color="tab:red", ms=5, label="tied at the best")
+    if np.isfinite(top):
+        ax.axhline(top, color="0.4", lw=0.9, ls="--", label=f"most possible ({top:g})")
+    unit = ""
+    if interval is not None and numeric:
+        lo, hi = _number(interval.get("lo")), _number(interval.get("hi"))
+        unit = str(interval.get("unit", "") or "")
+        if np.isfinite(lo) and np.isfinite(hi):
+            bound = str(interval.get("bound", "") or "")
+            ax.axvspan(
+                lo, hi, label=f"identified: {lo:.3g} to {hi:.3g} ({bound})", **INTERVAL_STYLE
+            )
+        best = _number(interval.get("best"))
+        if np.isfinite(best):
+            ax.axvline(best, color="tab:green", lw=1.2, label=f"best value {best:.3g}")
+    ax.set_title(parameter + (f" [{unit}]" if unit and unit != "nan" else ""), fontsize=TEXT_PT + 2)
+    ax.set_xlabel(parameter)
+    ax.set_ylabel("best score")
+    ax.grid(True, lw=0.4, alpha=0.6)
+    if np.isfinite(top):
+        ax.set_ylim(min(0.0, float(np.nanmin(score)) if score.size else 0.0), top * 1.08 + 0.5)
+    handles, labels = ax.get_legend_handles_labels()
+    ax.legend(
+        handles,
+        [textwrap.fill(t, 24) for t in labels],
+        fontsize=TEXT_PT,
+        loc="upper left",
+        bbox_to_anchor=(1.02, 1.0),
+        frameon=False,
+    )
+
+
+def read_profiles(results_root: Path) -> tuple[pd.DataFrame, pd.DataFrame | None] | None:
+    """``profiles.csv`` (and ``identifiability.csv`` or None), or None where the profiles
+    are absent or lack a column of :data:`REQUIRED`."""
+    folder = Path(results_root) / SEARCH_DIR
+    path = folder / PROFILES_FILE
+    if not path.is_file():
+        return None
+    profiles = pd.read_csv(path)
+    if profiles.empty or any(c not in profiles.columns for c in REQUIRED):
+        return None
+    ident_path = folder / IDENTIFIABILITY_FILE
+    ident = pd.read_csv(ident_path) if ident_path.is_file() else None
+    return profiles, ident
+
+
+def profiles_figure(
+    results_root: Path,
+    experiments_dir: Path | None = None,
+    names: Collection[str] | None = None,
+) -> Comparison | None:
+    """One panel per parameter of ``profiles.csv``, in file order (None without it)."""
+    read = read_profiles(results_root)
+    if read is None:
+        return None
+    profiles, ident = read
+    parameters = list(dict.fromkeys(profiles["parameter"].astype(str)))
+    rows = -(-len(parameters) // COLUMNS)
+    height = 0.55 + rows * ROW_INCHES
+    fig = Figure(figsize=(MAX_WIDTH_INCHES, height))
+    pw, gap, left = 2.45, 2.55, 0.65
+    for i, parameter in enumerate(parameters):
+        r, c = divmod(i, COLUMNS)
+        ax = fig.add_axes(
+            (
+                (left + c * (pw + gap)) / MAX_WIDTH_INCHES,
+                (height - 0.45 - (r + 1) * ROW_INCHES + 0.55) / height,
+                pw / MAX_WIDTH_INCHES,
+                (ROW_INCHES - 0.95) / height,
+            )
+        )
+        mine = profiles[profiles["parameter"].astype(str) == parameter]
+        _panel(ax, mine, parameter, _interval(ident, parameter))
+    title = "What the search pins down: the profile of each unknown"
+    fig.suptitle(title, fontsize=TEXT_PT + 3, y=1 - 0.06 / height)
+    caption = (
+        "Per unknown of the reconstruction search (results/search/profiles.csv): the best "
+        "score over every other unknown against its value; red: values tied at the best "
+        "score; dashed: the most observables there are."
+        + (
+            " Shaded: the identified interval and what bounds it (identifiability.csv)."
+            if ident is not None
+            else ""
+        )
+        + " A flat top means the data do not pin the unknown down there."
+    )
+    return Comparison(KEY, fig, caption, ("search",), title)
+
+
+def inputs(
+    results_root: Path, experiments_dir: Path | None, names: Collection[str] | None
+) -> Sequence[Path]:
+    """The files :func:`profiles_figure` reads."""
+    folder = Path(results_root) / SEARCH_DIR
+    return [folder / PROFILES_FILE, folder / IDENTIFIABILITY_FILE]
+
+
+def needs(
+    results_root: Path, experiments_dir: Path | None, names: Collection[str] | None
+) -> Sequence[Path]:
+    """The file without which there is no figure."""
+    return [Path(results_root) / SEARCH_DIR / PROFILES_FILE]
