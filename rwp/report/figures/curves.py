@@ -45,9 +45,9 @@ VARYING_COLUMNS = (
 #: Legends with more entries than this are left off (the caption says how many runs).
 MAX_LEGEND_ENTRIES = 16
 #: Legend labels are wrapped at this many characters.
-LEGEND_WIDTH = 28
+LEGEND_WIDTH = 26
 #: Width in inches kept right of a single experiment's axes for its legend.
-LEGEND_MARGIN = 2.0
+LEGEND_MARGIN = 2.3
 
 #: Largest |y| shown per signal, with its label: beyond it a curve leaves the axes even if it
 #: did not diverge (x1: a full turn of the bar; the falls of Fig. 2 stay within it).

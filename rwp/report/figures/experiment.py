@@ -54,7 +54,7 @@ def _fig2(
     band: float | None = None,
 ) -> Figure:
     fig = Figure(figsize=(8.5, 8.0))
-    axes = grid_axes(fig, 3, 1, top=0.75, right=LEGEND_MARGIN)[:, 0]
+    axes = grid_axes(fig, 3, 1, top=0.95, right=LEGEND_MARGIN)[:, 0]
     drawn = [
         draw_panel(
             ax,

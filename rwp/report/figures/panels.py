@@ -178,7 +178,7 @@ def draw_panel(
     if limits is not None:
         ax.set_ylim(limits.lo, limits.hi)
         note, off = off_axes_note(curves, limits.off_axes, signal), limits.off_axes
-    ax.set_title(title, fontsize=TEXT_PT, y=1.0)  # fixed position: no per-draw placement
+    ax.set_title(title, fontsize=TEXT_PT + 1, y=1.0)  # fixed position: no per-draw placement
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
     ax.grid(True, lw=0.4, alpha=0.6)

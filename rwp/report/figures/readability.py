@@ -60,7 +60,7 @@ def _legends(fig: Figure) -> list[Legend]:
 
 def _spans_axes(line: Line2D) -> bool:
     """A reference line across the whole axes (axhline/axvline): not data to keep free."""
-    return any(line.get_transform().contains_branch_seperately(line.axes.transAxes))
+    return not all(line.get_transform().contains_branch_seperately(line.axes.transData))
 
 
 def _inside(points: np.ndarray, box: Bbox) -> np.ndarray:
@@ -108,7 +108,7 @@ def legend_covers_data(fig: Figure) -> list[str]:
                 break
             hit = False
             for points in _points(ax):
-                if points.size and box.contains_points(points).any():
+                if points.size and _inside(points, box).size:
                     hit = True
                     break
             if hit:
