@@ -13,7 +13,7 @@ from __future__ import annotations
 import contextlib
 import functools
 from collections.abc import Callable, Iterator
-from typing import Any, TypeVar
+from typing import Any, TypeVar, cast
 
 #: Pixels per inch of every figure file.
 DPI = 110
@@ -44,7 +44,7 @@ def context() -> Iterator[None]:
 
     with matplotlib.rc_context():
         matplotlib.rcdefaults()  # keeps the backend
-        matplotlib.rcParams.update(RC)
+        cast(Any, matplotlib.rcParams).update(RC)
         yield
 
 

@@ -146,7 +146,7 @@ LAW_STYLES: dict[str, dict[str, Any]] = {
     "lqr": {"lw": 1.2, "ls": ":", "color": "0.35"},
 }
 #: Settling band shading.
-BAND_STYLE = {"color": "tab:green", "alpha": 0.14, "lw": 0}
+BAND_STYLE: dict[str, Any] = {"color": "tab:green", "alpha": 0.14, "lw": 0}
 #: Words of a figure title that say the values are the paper's, and the paper's printed
 #: initial angle and input bound (Appendix 1, line 6; Section 4) they stand for.
 AS_PRINTED_WORDS = ("as printed",)

@@ -8,7 +8,7 @@ import os
 import tempfile
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import matplotlib as mpl
 from matplotlib.figure import Figure
@@ -28,7 +28,7 @@ def figure_bytes(fig: Figure, fmt: str) -> bytes:
     """
     metadata = {"png": PNG_METADATA, "svg": SVG_METADATA}[fmt]
     buffer = io.BytesIO()
-    with mpl.rc_context(DETERMINISTIC_RC):
+    with mpl.rc_context(cast(Any, DETERMINISTIC_RC)):
         fig.savefig(buffer, format=fmt, metadata=metadata)
     return buffer.getvalue()
 
@@ -71,12 +71,14 @@ def compact_png(data: bytes, max_width: int = 1400) -> bytes:
     """
     from PIL import Image as PILImage
 
-    with PILImage.open(io.BytesIO(data)) as image:
-        image = image.convert("RGB")
+    with PILImage.open(io.BytesIO(data)) as opened:
+        image = opened.convert("RGB")
         if image.width > max_width:
             height = round(image.height * max_width / image.width)
             image = image.resize((max_width, height), PILImage.Resampling.LANCZOS)
-        image = image.quantize(colors=256, method=PILImage.Quantize.FASTOCTREE, dither=0)
+        palette = image.quantize(
+            colors=256, method=PILImage.Quantize.FASTOCTREE, dither=PILImage.Dither.NONE
+        )
         out = io.BytesIO()
-        image.save(out, format="PNG", compress_level=9)
+        palette.save(out, format="PNG", compress_level=9)
     return out.getvalue()

@@ -7,6 +7,7 @@ from __future__ import annotations
 import textwrap
 from collections.abc import Collection, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -40,7 +41,7 @@ KEY_FIGURE_KEY = "key_fig3"
 #: Width and height in inches: the report's column wide, legends under the panels.
 KEY_FIGURE_SIZE = (MAX_WIDTH_INCHES, 6.1)
 #: Marker of the NMPC baseline's settling time (its trajectory is not stored).
-MPC_STYLE = {"marker": "v", "ms": 8, "color": "black", "ls": "none"}
+MPC_STYLE: dict[str, Any] = {"marker": "v", "ms": 8, "color": "black", "ls": "none"}
 #: Panel titles are wrapped at this many characters (two lines at most).
 PANEL_TITLE_WIDTH = 58
 #: The legend's word on the continuous reference of this figure (drawn for no law).
@@ -112,11 +113,8 @@ def _key_panel(
         ax.axhspan(-band, band, label=f"settling band ±{band:.3g} rad", **BAND_STYLE)
     for i, curve in enumerate(curves):
         value = settle.get(curve.run_id)
-        measured = (
-            f"settles {value * 1e3:.0f} ms"
-            if is_number(value) and np.isfinite(value)
-            else "does not settle"
-        )
+        seconds = float(value) if value is not None and is_number(value) else float("nan")
+        measured = f"settles {seconds * 1e3:.0f} ms" if np.isfinite(seconds) else "does not settle"
         ax.plot(
             curve.k * ts * 1e3,
             curve.signals["x1"],

@@ -6,7 +6,7 @@ from __future__ import annotations
 import textwrap
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, cast
 
 import matplotlib as mpl
 import numpy as np
@@ -174,7 +174,7 @@ def draw_panel(
     if band is not None and signal == "x1":
         ax.axhspan(-band, band, label=f"settling band ±{band:.3g} rad", **BAND_STYLE)
     limits = y_range(curves, signal, bounds)
-    note, off = "", ()
+    note, off = "", cast(tuple[int, ...], ())
     if limits is not None:
         ax.set_ylim(limits.lo, limits.hi)
         note, off = off_axes_note(curves, limits.off_axes, signal), limits.off_axes

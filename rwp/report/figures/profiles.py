@@ -9,6 +9,7 @@ from __future__ import annotations
 import textwrap
 from collections.abc import Collection, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -26,7 +27,7 @@ IDENTIFIABILITY_FILE = "identifiability.csv"
 REQUIRED = ("parameter", "value", "best_score", "max_score", "ties")
 #: Panels per row, and inches per row of panels.
 COLUMNS, ROW_INCHES = 2, 2.7
-INTERVAL_STYLE = {"color": "tab:green", "alpha": 0.18, "lw": 0}
+INTERVAL_STYLE: dict[str, Any] = {"color": "tab:green", "alpha": 0.18, "lw": 0}
 
 
 def _interval(ident: pd.DataFrame | None, parameter: str) -> pd.Series | None:

@@ -60,7 +60,10 @@ def _legends(fig: Figure) -> list[Legend]:
 
 def _spans_axes(line: Line2D) -> bool:
     """A reference line across the whole axes (axhline/axvline): not data to keep free."""
-    return not all(line.get_transform().contains_branch_seperately(line.axes.transData))
+    axes = line.axes
+    if axes is None:
+        return False
+    return not all(line.get_transform().contains_branch_seperately(axes.transData))
 
 
 def _inside(points: np.ndarray, box: Bbox) -> np.ndarray:
@@ -139,7 +142,7 @@ def texts_off_figure(fig: Figure, tolerance: float = 1.0) -> list[str]:
 
 def _hidden_ticks(fig: Figure) -> set[int]:
     """Ids of the tick labels outside their axis's view (kept by matplotlib, not drawn)."""
-    hidden = set()
+    hidden: set[int] = set()
     for ax in fig.get_axes():
         for axis in (ax.xaxis, ax.yaxis):
             lo, hi = sorted(axis.get_view_interval())
@@ -164,7 +167,7 @@ def smallest_text_px(fig: Figure, column_px: int = REPORT_COLUMN_PX) -> float:
     """The smallest font size among the figure's visible texts, in pixels at the size the
     report shows the figure (:func:`shown_scale`)."""
     _drawn(fig)
-    sizes = [t.get_fontsize() for t in _texts(fig)]
+    sizes = [float(t.get_fontsize()) for t in _texts(fig)]
     if not sizes:
         return float("inf")
     return min(sizes) * fig.dpi / 72.0 * shown_scale(fig, column_px)
@@ -176,6 +179,6 @@ def shaded_spans(ax: Axes) -> list[tuple[float, float]]:
     for patch in ax.patches:
         if isinstance(patch, Rectangle) or patch.__class__.__name__ == "Polygon":
             path = patch.get_path().transformed(patch.get_patch_transform())
-            xs = path.vertices[:, 0]
+            xs = np.asarray(path.vertices, dtype=float)[:, 0]
             spans.append((float(xs.min()), float(xs.max())))
     return spans
