@@ -9,7 +9,10 @@ from collections.abc import Callable, Collection, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import pandas as pd
 from matplotlib.figure import Figure
+
+from rwp.report.results import Experiment
 
 
 @dataclass(frozen=True)
@@ -79,3 +82,27 @@ class FigureKind:
     inputs: Inputs = no_inputs
     after_claims: bool = False
     needs: Inputs = no_inputs
+
+
+def rebuild_sentence(experiments: Sequence[Experiment]) -> str:
+    """The caption's closing sentence: the specs of ``experiments`` and the command that
+    rebuilds one ("" when none names its spec)."""
+    specs = [str(e.manifest.get("spec_file") or "") for e in experiments]
+    specs = [s for s in specs if s]
+    if not specs:
+        return ""
+    return (
+        f" Specs: {', '.join(specs)}; rebuild one with rwp run <spec>, e.g. "
+        f"rwp run {specs[0]}, then rwp report."
+    )
+
+
+def horizon_ms(frames: Sequence[pd.DataFrame], default: float = 1000.0) -> float:
+    """The longest horizon of the runs of ``frames`` (metrics.csv ``n_samples`` times
+    ``Ts``) in milliseconds; ``default`` for a frame without those columns."""
+    return max(
+        float(m["n_samples"].iloc[0]) * float(m["Ts"].iloc[0]) * 1e3
+        if {"n_samples", "Ts"} <= set(m.columns)
+        else default
+        for m in frames
+    )

@@ -20,9 +20,10 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
-from rwp.report.figures.base import Comparison
+from rwp.report.figures.base import Comparison, horizon_ms, rebuild_sentence
 from rwp.report.figures.curves import Q21_UNIT, as_bool, sweep_column
 from rwp.report.figures.fig3 import setup_name
+from rwp.report.figures.panels import figure_title
 from rwp.report.figures.published import PUBLISHED_STYLE, PublishedTime, published_times
 from rwp.report.results import Experiment, load_experiments
 from rwp.style import MAX_WIDTH_INCHES, TEXT_PT
@@ -108,12 +109,7 @@ def fig2_comparison(
         rows.append((exp, _sweep(metrics)))
     if not rows:
         return None
-    horizon = max(
-        float(m["n_samples"].iloc[0]) * float(m["Ts"].iloc[0]) * 1e3
-        if {"n_samples", "Ts"} <= set(m.columns)
-        else 1000.0
-        for _, m in rows
-    )
+    horizon = horizon_ms([m for _, m in rows])
     ncol = 3
     legend_rows = -(-len(rows) // ncol)
     height = HEIGHT + LEGEND_ROW * legend_rows
@@ -149,9 +145,7 @@ def fig2_comparison(
         frameon=False,
     )
     title = "Fig. 2: what q₂₁ does to the IOC law, per setup"
-    fig.suptitle(title, fontsize=TEXT_PT + 3, y=1 - 0.08 / height)
-    specs = [str(e.manifest.get("spec_file") or "") for e, _ in rows]
-    specs = [s for s in specs if s]
+    figure_title(fig, title)
     caption = (
         "For every Fig. 2 setup that sweeps q21 (one line each), against q21 in units of 1e6: "
         "(a) the settling time of x1, (b) its overshoot, (c) the settling time of x2, read "
@@ -159,11 +153,6 @@ def fig2_comparison(
         "runs that do not settle within the horizon. Dash-dotted: the times the paper prints "
         "(experiments/claims.yaml). Each setup's traces are its own Fig. 2 figure."
         + (f" Left out (not a q21 sweep): {', '.join(left_out)}." if left_out else "")
-        + (
-            f" Specs: {', '.join(specs)}; rebuild one with rwp run <spec>, e.g. "
-            f"rwp run {specs[0]}, then rwp report."
-            if specs
-            else ""
-        )
+        + rebuild_sentence([e for e, _ in rows])
     )
     return Comparison(KEY, fig, caption, tuple(e.name for e, _ in rows), title)

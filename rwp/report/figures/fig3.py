@@ -20,9 +20,10 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
-from rwp.report.figures.base import Comparison
+from rwp.report.figures.base import Comparison, horizon_ms, rebuild_sentence
 from rwp.report.figures.baselines import MPC_NAME, Baseline, baselines
 from rwp.report.figures.curves import as_bool, honest_title
+from rwp.report.figures.panels import figure_title, legend_right
 from rwp.report.figures.published import (
     PUBLISHED_STYLE,
     legend_text,
@@ -130,12 +131,7 @@ def fig3_comparison(
     if not rows:
         return None
     base = baselines(root)
-    horizon = max(
-        float(m["n_samples"].iloc[0]) * float(m["Ts"].iloc[0]) * 1e3
-        if {"n_samples", "Ts"} <= set(m.columns)
-        else 1000.0
-        for _, m in rows
-    )
+    horizon = horizon_ms([m for _, m in rows])
     never = horizon * 1.2
     height = 1.4 + ROW_HEIGHT * len(rows)
     fig = Figure(figsize=(MAX_WIDTH_INCHES, max(height, 3.2)))
@@ -172,19 +168,10 @@ def fig3_comparison(
         Line2D([], [], **PUBLISHED_STYLE),
     ]
     labels += ["hollow: does not settle within the horizon", legend_text(published)]
-    ax.legend(
-        handles,
-        [textwrap.fill(t, 30) for t in labels],
-        fontsize=TEXT_PT,
-        loc="upper left",
-        bbox_to_anchor=(1.02, 1.0),
-        framealpha=0.85,
-    )
+    legend_right(ax, handles, labels, 30)
     title = "Fig. 3: how fast each law settles, per setup"
-    fig.suptitle(title, fontsize=TEXT_PT + 3, y=1 - 0.08 / fig_h)
+    figure_title(fig, title)
     times = "; ".join(f"{m.seconds * 1e3:.0f} ms ({m.where})" for m in published)
-    specs = [str(e.manifest.get("spec_file") or "") for e, _ in rows]
-    specs = [s for s in specs if s]
     caption = (
         "Settling time of each law in each Fig. 3 setup (metrics.csv settling_time_s; a "
         "marker per law, each law in a sub-row of its own so that equal times stay apart). "
@@ -193,11 +180,6 @@ def fig3_comparison(
         "fastest entry into the settling band any input |u| ≤ U allows (results/limits/, "
         "for the setups the limits analysis ran; elsewhere not computed). Dash-dotted "
         f"verticals: the times the paper prints ({times or 'claims.yaml not available'})."
-        + (
-            f" Specs: {', '.join(specs)}; rebuild one with rwp run <spec>, e.g. "
-            f"rwp run {specs[0]}, then rwp report."
-            if specs
-            else ""
-        )
+        + rebuild_sentence([e for e, _ in rows])
     )
     return Comparison(KEY, fig, caption, tuple(e.name for e, _ in rows), title)

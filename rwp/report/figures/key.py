@@ -25,7 +25,7 @@ from rwp.report.figures.curves import (
     honest_title,
     is_number,
 )
-from rwp.report.figures.panels import curve_style, grid_axes, two_lines, y_range
+from rwp.report.figures.panels import curve_style, figure_title, grid_axes, two_lines, y_range
 from rwp.report.figures.published import (
     LAW_NAMES,
     PUBLISHED_STYLE,
@@ -202,7 +202,7 @@ def key_comparison(
         assert metrics is not None and traj is not None
         _key_panel(ax, exp, metrics, traj, published, claims, base.get(exp.name))
     title = "Fig. 3 as printed (left) and its best reconstruction (right)"
-    fig.suptitle(title, fontsize=TEXT_PT + 3, y=1 - 0.1 / KEY_FIGURE_SIZE[1])
+    figure_title(fig, title)
     marks = "; ".join(
         f"{m.seconds * 1e3:.0f} ms for {', '.join(LAW_NAMES.get(x, x) for x in m.laws)} ({m.where})"
         for m in published

@@ -234,6 +234,26 @@ def legend(
     )
 
 
+def figure_title(fig: Figure, title: str, inches: float = 0.08) -> None:
+    """The figure's title, ``inches`` below its top edge (a fixed place)."""
+    fig.suptitle(title, fontsize=TEXT_PT + 3, y=1 - inches / fig.get_size_inches()[1])
+
+
+def legend_right(
+    ax: Axes, handles: Sequence[Any], labels: Sequence[str], width: int, *, frame: bool = True
+) -> None:
+    """A legend right of ``ax`` (outside the data), its labels wrapped at ``width``."""
+    ax.legend(
+        handles,
+        [textwrap.fill(t, width) for t in labels],
+        fontsize=TEXT_PT,
+        loc="upper left",
+        bbox_to_anchor=(1.02, 1.0),
+        framealpha=0.85,
+        frameon=frame,
+    )
+
+
 def grid_axes(
     fig: Figure,
     rows: int,

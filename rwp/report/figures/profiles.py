@@ -6,7 +6,6 @@ hi, best, closed, bound``) where that file is present. No file, no figure."""
 
 from __future__ import annotations
 
-import textwrap
 from collections.abc import Collection, Sequence
 from pathlib import Path
 from typing import Any
@@ -18,6 +17,7 @@ from matplotlib.figure import Figure
 
 from rwp.report.figures.base import Comparison
 from rwp.report.figures.curves import as_bool
+from rwp.report.figures.panels import figure_title, legend_right
 from rwp.style import MAX_WIDTH_INCHES, TEXT_PT
 
 KEY = "profiles"
@@ -78,14 +78,7 @@ def _panel(ax: Axes, rows: pd.DataFrame, parameter: str, interval: pd.Series | N
     if np.isfinite(top):
         ax.set_ylim(min(0.0, float(np.nanmin(score)) if score.size else 0.0), top * 1.08 + 0.5)
     handles, labels = ax.get_legend_handles_labels()
-    ax.legend(
-        handles,
-        [textwrap.fill(t, 24) for t in labels],
-        fontsize=TEXT_PT,
-        loc="upper left",
-        bbox_to_anchor=(1.02, 1.0),
-        frameon=False,
-    )
+    legend_right(ax, handles, labels, 24, frame=False)
 
 
 def read_profiles(results_root: Path) -> tuple[pd.DataFrame, pd.DataFrame | None] | None:
@@ -131,7 +124,7 @@ def profiles_figure(
         mine = profiles[profiles["parameter"].astype(str) == parameter]
         _panel(ax, mine, parameter, _interval(ident, parameter))
     title = "What the search pins down: the profile of each unknown"
-    fig.suptitle(title, fontsize=TEXT_PT + 3, y=1 - 0.06 / height)
+    figure_title(fig, title)
     caption = (
         "Per unknown of the reconstruction search (results/search/profiles.csv): the best "
         "score over every other unknown against its value; red: values tied at the best "
