@@ -270,3 +270,28 @@ def test_an_experiments_figures_read_too(tree):
                 assert_reads(fig)
                 checked += 1
     assert checked >= 4
+
+
+# --- one setup of the limits analysis ----------------------------------------------------
+
+
+def test_limits_figure_draws_each_law_beside_the_time_optimal_inputs():
+    from rwp.report.figures.limits import limits_figure
+
+    t = np.arange(200) * 1e-3
+    decay = {"x1": np.exp(-t / 0.05), "x2": -np.exp(-t / 0.05) / 0.05, "u": -np.ones(200)}
+    slower = {k: 1.2 * v for k, v in decay.items()}
+    with context():
+        fig = limits_figure(
+            "fig3_x",
+            t,
+            {"time-optimal (band)": decay, "time-optimal (origin)": decay},
+            [("IOC", slower), ("NMPC", decay)],
+        )
+        assert_reads(fig)
+    x1, x2, u = fig.get_axes()
+    lines = {ln.get_label(): ln for ln in x1.get_lines()}
+    np.testing.assert_array_equal(lines["IOC"].get_ydata(), slower["x1"])
+    assert lines["time-optimal (band)"].get_linestyle() == "-"
+    assert lines["time-optimal (origin)"].get_linestyle() == "--"
+    assert [t.get_text() for t in x1.get_legend().get_texts()][:2] == ["IOC", "NMPC"]

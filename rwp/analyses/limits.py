@@ -340,22 +340,9 @@ def _none(value: Any) -> Any:
 def _fig_setup(
     experiment: str, t: NDArray, optimal: dict[str, dict[str, NDArray]], laws: list
 ) -> Figure:
-    from matplotlib.figure import Figure
+    from rwp.report.figures.limits import limits_figure
 
-    fig = Figure(figsize=(7.0, 6.4), layout="constrained")
-    axes = fig.subplots(3, 1, sharex=True)
-    names = (("x1", "x1 (rad)"), ("x2", "x2 (rad/s)"), ("u", "u"))
-    for ax, (key, ylabel) in zip(axes, names, strict=True):
-        for label, traj in laws:
-            ax.plot(t[: traj[key].size], traj[key], lw=0.9, alpha=0.8, label=label)
-        for label, sig in optimal.items():
-            style = "-" if label.startswith("time-optimal (band") else "--"
-            ax.plot(t[: sig[key].size], sig[key], style, color="k", lw=1.4, label=label)
-        ax.set_ylabel(ylabel)
-    axes[-1].set_xlabel("t (s)")
-    axes[0].set_title(f"{experiment}: laws against the time-optimal input, |u| <= U")
-    axes[0].legend(fontsize=6, ncol=2)
-    return fig
+    return limits_figure(experiment, t, optimal, laws)
 
 
 def _run_mpc(

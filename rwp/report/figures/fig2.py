@@ -29,6 +29,8 @@ from rwp.report.results import Experiment, load_experiments
 from rwp.style import MAX_WIDTH_INCHES, TEXT_PT
 
 KEY = "fig2_comparison"
+#: The figure's short name (the report's alt text).
+ALT = "Fig. 2 across setups"
 #: Panels: metrics column, panel title, y label, whether it is a time (ms, with a band for
 #: runs that do not settle).
 PANELS = (
@@ -155,4 +157,4 @@ def fig2_comparison(
         + (f" Left out (not a q21 sweep): {', '.join(left_out)}." if left_out else "")
         + rebuild_sentence([e for e, _ in rows])
     )
-    return Comparison(KEY, fig, caption, tuple(e.name for e, _ in rows), title)
+    return Comparison(KEY, fig, caption, tuple(e.name for e, _ in rows), ALT)

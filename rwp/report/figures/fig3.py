@@ -34,6 +34,8 @@ from rwp.report.results import Experiment, load_experiments
 from rwp.style import MAX_WIDTH_INCHES, TEXT_PT
 
 KEY = "fig3_comparison"
+#: The figure's short name (the report's alt text).
+ALT = "Fig. 3 across setups"
 #: Marker per law (by the ``law`` column) and for the baselines of the limits analysis.
 LAW_MARKERS: dict[str, dict[str, object]] = {
     "ioc": {"marker": "o", "color": "tab:orange"},
@@ -182,4 +184,4 @@ def fig3_comparison(
         f"verticals: the times the paper prints ({times or 'claims.yaml not available'})."
         + rebuild_sentence([e for e, _ in rows])
     )
-    return Comparison(KEY, fig, caption, tuple(e.name for e, _ in rows), title)
+    return Comparison(KEY, fig, caption, tuple(e.name for e, _ in rows), ALT)
