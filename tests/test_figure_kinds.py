@@ -295,3 +295,18 @@ def test_limits_figure_draws_each_law_beside_the_time_optimal_inputs():
     assert lines["time-optimal (band)"].get_linestyle() == "-"
     assert lines["time-optimal (origin)"].get_linestyle() == "--"
     assert [t.get_text() for t in x1.get_legend().get_texts()][:2] == ["IOC", "NMPC"]
+
+
+def test_each_parameter_has_a_profile_figure_of_its_own(tree):
+    from rwp.report.figures.profiles import profile_figures
+
+    results, _ = tree
+    assert profile_figures(results) == []
+    _write_profiles(results, with_intervals=True)
+    with context():
+        figs = profile_figures(results)
+        for comp in figs:
+            assert_reads(comp.figure)
+    assert [c.key for c in figs] == ["profile_x1_0_deg", "profile_U", "profile_f_variant"]
+    (ax,) = figs[0].figure.get_axes()
+    assert readability.shaded_spans(ax) == [(74.0, 76.0)]

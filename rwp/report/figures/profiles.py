@@ -27,6 +27,8 @@ IDENTIFIABILITY_FILE = "identifiability.csv"
 REQUIRED = ("parameter", "value", "best_score", "max_score", "ties")
 #: Panels per row, and inches per row of panels.
 COLUMNS, ROW_INCHES = 2, 2.7
+#: Key prefix and panel width in inches of a parameter's figure of its own.
+KEY_ONE, PW_ALONE = "profile", 4.0
 INTERVAL_STYLE: dict[str, Any] = {"color": "tab:green", "alpha": 0.18, "lw": 0}
 
 
@@ -96,6 +98,28 @@ def read_profiles(results_root: Path) -> tuple[pd.DataFrame, pd.DataFrame | None
     return profiles, ident
 
 
+def _caption(ident: pd.DataFrame | None, what: str) -> str:
+    return (
+        f"{what} (results/search/profiles.csv): the best score over every other unknown "
+        "against its value; red: values tied at the best score; dashed: the most "
+        "observables there are."
+        + (
+            " Shaded: the identified interval and what bounds it (identifiability.csv)."
+            if ident is not None
+            else ""
+        )
+        + " A flat top means the data do not pin the unknown down there."
+    )
+
+
+def _parameters(profiles: pd.DataFrame) -> list[str]:
+    return list(dict.fromkeys(profiles["parameter"].astype(str)))
+
+
+def _mine(profiles: pd.DataFrame, parameter: str) -> pd.DataFrame:
+    return profiles[profiles["parameter"].astype(str) == parameter]
+
+
 def profiles_figure(
     results_root: Path,
     experiments_dir: Path | None = None,
@@ -106,7 +130,7 @@ def profiles_figure(
     if read is None:
         return None
     profiles, ident = read
-    parameters = list(dict.fromkeys(profiles["parameter"].astype(str)))
+    parameters = _parameters(profiles)
     rows = -(-len(parameters) // COLUMNS)
     height = 0.55 + rows * ROW_INCHES
     fig = Figure(figsize=(MAX_WIDTH_INCHES, height))
@@ -121,22 +145,29 @@ def profiles_figure(
                 (ROW_INCHES - 0.95) / height,
             )
         )
-        mine = profiles[profiles["parameter"].astype(str) == parameter]
-        _panel(ax, mine, parameter, _interval(ident, parameter))
+        _panel(ax, _mine(profiles, parameter), parameter, _interval(ident, parameter))
     title = "What the search pins down: the profile of each unknown"
     figure_title(fig, title)
-    caption = (
-        "Per unknown of the reconstruction search (results/search/profiles.csv): the best "
-        "score over every other unknown against its value; red: values tied at the best "
-        "score; dashed: the most observables there are."
-        + (
-            " Shaded: the identified interval and what bounds it (identifiability.csv)."
-            if ident is not None
-            else ""
-        )
-        + " A flat top means the data do not pin the unknown down there."
-    )
-    return Comparison(KEY, fig, caption, ("search",), title)
+    return Comparison(KEY, fig, _caption(ident, "Per unknown of the search"), ("search",), title)
+
+
+def profile_figures(results_root: Path) -> list[Comparison]:
+    """A figure of its own per parameter of ``profiles.csv`` (key ``profile_<parameter>``),
+    for pages that show one unknown at a time; empty without the file."""
+    read = read_profiles(results_root)
+    if read is None:
+        return []
+    profiles, ident = read
+    out = []
+    for parameter in _parameters(profiles):
+        fig = Figure(figsize=(PW_ALONE + 3.0, ROW_INCHES + 0.4))
+        width, height = fig.get_size_inches()
+        ax = fig.add_axes((0.75 / width, 0.55 / height, PW_ALONE / width, 1 - 1.05 / height))
+        _panel(ax, _mine(profiles, parameter), parameter, _interval(ident, parameter))
+        title = f"Profile of {parameter}"
+        caption = _caption(ident, f"The profile of {parameter}")
+        out.append(Comparison(f"{KEY_ONE}_{parameter}", fig, caption, ("search",), title))
+    return out
 
 
 def inputs(
