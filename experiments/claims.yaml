@@ -191,6 +191,13 @@ claims:
     compare: {op: approx, value: 0.110, abs: 0.010}
     unit: s
     note_chattering: true
+    applies_when:
+      - where: {law: lyapunov, diverged: false}
+        rows: any
+        otherwise: "The premise fails: the Lyapunov law eq. (34) diverges in this experiment (its state grows without bound), so there are no regulating comparators for the IOC to be faster than."
+      - where: {law: idapbc, diverged: false}
+        rows: any
+        otherwise: "The premise fails: the IDA-PBC law eq. (35) diverges in this experiment (its state grows without bound), so there are no regulating comparators for the IOC to be faster than."
     tolerance_note: "A count without 'about': +-10 samples, the printing precision of 470 and 360 ms."
 
   - id: fig3_ioc_faster
@@ -208,6 +215,13 @@ claims:
     compare: {op: gt, value: 0.0}
     unit: s
     note_chattering: true
+    applies_when:
+      - where: {law: lyapunov, diverged: false}
+        rows: any
+        otherwise: "The premise fails: the Lyapunov law eq. (34) diverges in this experiment (its state grows without bound), so there are no regulating comparators for the IOC to be faster than."
+      - where: {law: idapbc, diverged: false}
+        rows: any
+        otherwise: "The premise fails: the IDA-PBC law eq. (35) diverges in this experiment (its state grows without bound), so there are no regulating comparators for the IOC to be faster than."
     tolerance_note: "Qualitative: any positive margin; an IOC that does not settle fails."
 
   # ------------------------------------------------------------------ Appendix 1
@@ -542,6 +556,65 @@ claims:
         otherwise: "No run of the paper's laws settles in this experiment, so there is no settled run whose final wheel speed could be judged."
     tolerance_note: "'tends to zero' within one run: the final speed at most 5 % of its peak."
 
+  # ------------------------------------------------------------------ The lemmas, measured
+  # Rows that measure each lemma's own statement on the run where it can hold: the
+  # unsaturated printed setup (76 deg, no bound), with the symmetric Q that gives the same
+  # law eq. (33) (results/theory/, rwp/analyses/theory_checks.py and lemma3.py). Added after
+  # the claims above, with their tolerances (Lemma 3: 1 % of V(x0); Lemma 2: exact).
+  - id: lemma3_gap_unsaturated
+    where:
+      section: "Section 3.3, Lemma 3"
+      quote: "the optimal solution for the functional cost is F* = V(x0)"
+    statement: "On the unsaturated run with the symmetric Q, the cost eq. (24) is V(x0): the gap F - V(x0) = sum beta^2 is zero (measured: sum beta^2 / V(x0))."
+    source: {kind: summary, analysis: theory_checks, key: lemma3_sum_beta_sq_over_V0_printed_unsat_qsym}
+    compare: {op: approx, value: 0.0, abs: 0.01}
+    unit: "of V(x0)"
+    setups: [reading]
+    tolerance_note: "Equality at 1 % of V(x0), as lemma3_cost_equals_v0; F = V(x0) + sum beta^2 on this converged run."
+
+  - id: lemma3_kappa_star_unsaturated
+    where:
+      section: "Section 3.3, Lemma 3, eqs. (28)-(31)"
+      quote: "which confirms control function initially defined in (11) as an optimal control law since it minimizes the functional cost (24)"
+    statement: "On the unsaturated run with the symmetric Q, the cost of u = kappa beta is smallest at kappa* = 1."
+    source: {kind: summary, analysis: theory_checks, key: kappa_min_printed_unsat_qsym}
+    compare: {op: approx, value: 1.0, abs: 0.05}
+    setups: [reading]
+    tolerance_note: "|kappa* - 1| <= 0.05: five steps of the 0.01 kappa grid, as lemma3_beta_minimises_cost."
+
+  - id: lemma2_unsaturated_symmetric_q
+    where:
+      section: "Section 3.2, Lemma 2, eq. (23)"
+      quote: "Delta V = 1/2 (f~^T Q f~ - x^T Q x) - ||w||^2 < 0"
+    statement: "On the unsaturated run with the symmetric Q, V decreases at every step (measured: the fraction of steps where Delta V >= 0)."
+    source: {kind: summary, analysis: theory_checks, key: lemma2_frac_dV_nonneg_printed_unsat_qsym}
+    compare: {op: eq, value: 0.0}
+    setups: [reading]
+    tolerance_note: "Exact: the fraction of steps with Delta V >= 0 must be zero."
+
+  - id: lemma2_unsaturated_printed_q
+    where:
+      section: "Section 3.2, Lemma 2, eq. (23)"
+      quote: "Delta V = 1/2 (f~^T Q f~ - x^T Q x) - ||w||^2 < 0"
+    statement: "On the unsaturated run with the printed Q, V decreases at every step (measured: the fraction of steps where Delta V >= 0, inequality (12) failing)."
+    source: {kind: summary, analysis: theory_checks, key: lemma2_frac_dV_nonneg_printed_unsat_printed}
+    compare: {op: eq, value: 0.0}
+    setups: [reading]
+    tolerance_note: "Exact: the fraction of steps with Delta V >= 0 must be zero."
+
+  - id: stability_basin_share
+    where:
+      section: "Section 3.2 (Lemma 2)"
+      quote: "the system (7) is globally asymptotically stable in x_k = 0"
+    statement: "At |u| <= 10 the IOC eq. (33) brings upright every state of the region-of-attraction grid that some admissible law can bring upright (measured: its basin over the certified possible set, an upper bound of the share)."
+    source: {kind: table, analysis: limits, table: roa_fractions}
+    measure:
+      select: {column: fraction, where: {what: "IOC (roa rule, x1 to 0)"}, aggregate: only}
+      divide_by: {column: fraction, where: {what: "possible, lower bound (certified states)"}, aggregate: only}
+    compare: {op: ge, value: 1.0}
+    setups: [as_printed]
+    tolerance_note: "Exact: global (within what the bound allows) means the whole possible set. The possible set is known between its certified lower bound and the states no solver found infeasible; dividing by the lower bound gives the share's upper bound, the reading most favourable to the paper. The IOC brings no further state upright by a full turn (results/roa/basin_area.csv: n_upright_by_wrap), so the wrapping rule does not change its count."
+
   # ------------------------------------------------------------------ Limits (beyond the paper)
   - id: printed_setup_upright_possible
     where:
@@ -551,4 +624,5 @@ claims:
     source: {kind: summary, analysis: limits, key: printed_upright_by_admissible_controller}
     compare: {op: eq, value: true}
     setups: [as_printed]
+    beyond_paper: true
     tolerance_note: "Exact: the swing law's run settles in its band (2 % of 76 deg) or it does not; the bar cannot be held at 76 deg (holding limit 7.9 deg), only swung up."

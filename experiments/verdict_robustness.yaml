@@ -1,17 +1,22 @@
 kind: analysis
 analysis: verdict_robustness
-title: "Robustness of each verdict under perturbations of arbitrary choices"
+title: "Robustness of each verdict under perturbations of arbitrary choices and of the printed parameters"
 description: >-
   Every claim x simulation experiment of the Fig. 2, Fig. 3 and Appendix specs is evaluated
   again with one arbitrary choice changed at a time: the continuous-time reference instead
   of the Euler model Eq. (4); the settling band halved and doubled; the other band kind
-  (2 % of |x1(0)| <-> 0.01 rad); Ts halved, plant and controller re-discretised (Eq. (33)
-  depends on Ts) with N doubled so the horizon in seconds is the same; N doubled. A verdict
-  that changes under one of them is fragile (results/claims.csv: robustness, flipped_by).
-  These six were chosen from the choices the paper leaves open or that this replication
-  made, before looking at which verdicts they flip. The last two, the initial angle of the
-  reconstructed setups 1 deg up and down (the search's grid step), were added after a
-  first look, to show how far the reconstruction's angle can be trusted.
+  (2 % of |x1(0)| <-> 0.01 rad); N doubled. A verdict that changes under one of them is
+  fragile (results/claims.csv: robustness, flipped_by). These were chosen from the choices
+  the paper leaves open or that this replication made, before looking at which verdicts
+  they flip. The initial angle of the reconstructed setups 1 deg up and down (the search's
+  grid step) was added after a first look, to show how far the reconstruction's angle can
+  be trusted. Apart from them (family printed, results/claims.csv: printed_ts_sensitive),
+  the paper's own printed parameters: Ts halved (declared with the first choices, before any
+  result was seen) and, added after it showed that Ts matters, Ts divided by ten, plant and controller re-discretised (Eq.
+  (33) depends on Ts) with N scaled so the horizon in seconds is the same; and the printed
+  gain scaling 1/(Ts b) of the comparators Eqs. (34)-(35) swapped for ref. [8]'s 1/b (and
+  back, in the ref. [8] reading). A verdict that flips there hangs on a value the paper
+  prints, not on a choice of this replication.
 depends_on:
   - appendix
   - fig2_as_printed
@@ -47,10 +52,6 @@ config:
       kind: band_kind
       values: {relative: 0.02, absolute: 0.01}
       description: "the other band kind: 0.01 rad instead of 2 % of |x1(0)|, or 2 % instead of 0.01 rad"
-    - name: ts_halved
-      kind: ts_scale
-      factor: 0.5
-      description: "Ts halved (0.5 ms), plant and controller re-discretised, N doubled (same horizon in seconds)"
     - name: n_doubled
       kind: n_scale
       factor: 2.0
@@ -65,3 +66,20 @@ config:
       shift_deg: -1.0
       experiments: ["*_reconstructed"]
       description: "reconstructed setups only: the initial angle 1 deg smaller (the search's grid step)"
+    # The paper's printed parameters (family printed), reported apart from the choices above.
+    - name: ts_halved
+      kind: ts_scale
+      factor: 0.5
+      family: printed
+      description: "Ts halved (0.5 ms), plant and controller re-discretised, N doubled (same horizon in seconds)"
+    - name: ts_tenth
+      kind: ts_scale
+      factor: 0.1
+      family: printed
+      description: "Ts divided by ten (0.1 ms), plant and controller re-discretised, N times ten (same horizon in seconds)"
+    - name: gain_scaling_other
+      kind: scaling
+      scaling: other
+      family: printed
+      experiments: ["fig3_*"]
+      description: "the comparators' printed gain scaling 1/(Ts b) swapped for ref. [8]'s 1/b (1/(Ts b) in the ref. [8] reading)"

@@ -118,15 +118,11 @@ def print_metrics_tables(outcomes: Sequence[Any], max_rows: int = 20) -> None:
 
 
 def claims_summary(claims: Any) -> str:
-    """Counts of verdicts per setup, and in total, of a claims table."""
-    lines = ["claims summary (verdicts per setup):"]
-    table = claims.groupby(["setup", "verdict"]).size().unstack(fill_value=0)
-    for setup, row in table.iterrows():
-        counts = ", ".join(f"{int(row[v])} {v}" for v in table.columns if row[v])
-        lines.append(f"  {setup}: {counts}")
-    totals = claims["verdict"].value_counts()
-    lines.append("  total: " + ", ".join(f"{int(n)} {v}" for v, n in totals.items()))
-    return "\n".join(lines)
+    """Counts of verdicts per setup, and in total, of a claims table (claims beyond the
+    paper counted apart: :func:`rwp.claims.summary.claims_summary`)."""
+    from rwp.claims.summary import claims_summary as summary
+
+    return summary(claims)
 
 
 def _check(
@@ -328,7 +324,7 @@ def cmd_check(args: argparse.Namespace) -> int:
     start = time.perf_counter()
     outcome = run_gate(args.out, args.experiments, expected, update_expected=args.update_expected)
     _note_other_folders(Path(args.out), [e.name for e in outcome.experiments])
-    _progress(f"claims checked in {time.perf_counter() - start:.1f} s: {args.out}/claims.csv")
+    _progress(f"claims checked in {time.perf_counter() - start:.1f} s (compared in memory)")
     if args.update_expected:
         if outcome.updated:
             _progress(f"expected file written: {expected}")

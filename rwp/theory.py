@@ -260,7 +260,8 @@ def smallest_violating_radius(
     """
     radii = np.asarray(radii, dtype=float)
     th = np.linspace(0.0, 2 * np.pi, n_angles, endpoint=False)
-    x = radii[:, None, None] * np.stack([np.cos(th), np.sin(th)], axis=-1)[None]
+    circle = np.exp(1j * th)  # the unit circle; no plant equation is written here
+    x = radii[:, None, None] * np.stack([circle.real, circle.imag], axis=-1)[None]
     margin = rwp_ineq12_margin(x, Q, model, f_variant)
     frac = np.mean(margin > 0, axis=1)
     hit = radii[frac > 0]

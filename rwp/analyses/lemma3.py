@@ -374,12 +374,13 @@ def run_lemma3(
         x0 = np.broadcast_to(np.array(by_name[name].x0_rad()), (len(kappas), 2))
         for qn, Q in Qs.items():
             xs, us = iterate(x0, n, model, kappa_law(kappas, Q))
-            t = cost_terms(xs, us, Q, model, weight="u")
-            conv = np.isfinite(t["VN"]) & (np.abs(t["VN"]) <= cfg.converged_tol * np.abs(t["V0"]))
-            F = np.where(conv, t["F"], np.nan)
-            v0 = float(t["V0"][0])
+            terms = cost_terms(xs, us, Q, model, weight="u")
+            small = np.abs(terms["VN"]) <= cfg.converged_tol * np.abs(terms["V0"])
+            conv = np.isfinite(terms["VN"]) & small
+            F = np.where(conv, terms["F"], np.nan)
+            v0 = float(terms["V0"][0])
             curves[(name, qn)] = F / v0
-            for k, c, f_, vn in zip(kappas, conv, F, t["VN"], strict=True):
+            for k, c, f_, vn in zip(kappas, conv, F, terms["VN"], strict=True):
                 k_rows.append({"setup": name, "Q": qn, "kappa": float(k), "converged": bool(c),
                                "F": float(f_), "F_over_V0": float(f_) / v0,
                                "VN_over_V0": float(vn) / v0})  # fmt: skip

@@ -163,8 +163,9 @@ def _q11_for(q21: float, q22: float, model: dict[str, float]) -> float:
     return interval["best"] if np.isfinite(interval["best"]) else 2.0 * interval["pd_bound"]
 
 
-def run_theory_checks(cfg: TheoryConfig, ctx: AnalysisContext) -> AnalysisOutput:
+def run_theory_checks(cfg: BaseModel, ctx: AnalysisContext) -> AnalysisOutput:
     """Evaluate the checks of the module docstring; see there for tables and summary keys."""
+    assert isinstance(cfg, TheoryConfig)  # the registry validated it with config_model
     del ctx
     pl = cfg.plant
     model = {"a": pl.a, "b": pl.b, "Ts": pl.Ts}

@@ -1,15 +1,20 @@
 """The ``verdict_robustness`` analysis: each claim x simulation experiment re-evaluated under
 the perturbations its spec declares (``rwp.claims.robustness``).
 
-Tables: ``verdicts.csv`` (one row per claim x experiment x perturbation: measured value,
-verdict, margin, reason). Summary: how many base verdicts were assessed, how many are robust
-and fragile, and each fragile one with the perturbations that flip it. ``rwp check`` reads the
-table into the ``robustness`` and ``flipped_by`` columns of ``claims.csv``.
+Tables: ``verdicts.csv`` (one row per claim x experiment x perturbation: its family, measured
+value, verdict, margin, reason). Summary: how many base verdicts were assessed, how many are
+robust and fragile under the arbitrary choices, each fragile one with the perturbations that
+flip it, and apart from them the verdicts that flip under the paper's own printed parameters
+(family ``printed``: Ts/2, Ts/10, the printed gain scaling). ``rwp check`` reads the table into
+the ``robustness``, ``flipped_by`` and ``printed_ts_sensitive`` columns of ``claims.csv``.
 """
 
 from __future__ import annotations
 
+from pydantic import BaseModel
+
 from rwp.analyses.registry import AnalysisContext, AnalysisDef, AnalysisOutput, register
+from rwp.claims.evaluate import discover_specs, evaluate, format_value, load_claims
 from rwp.claims.robustness import (
     ANALYSIS,
     TABLE,
@@ -19,10 +24,10 @@ from rwp.claims.robustness import (
 )
 
 
-def run(cfg: RobustnessConfig, ctx: AnalysisContext) -> AnalysisOutput:
-    """Evaluate the claims on every perturbed experiment; summarise robust and fragile rows."""
-    from rwp.claims.evaluate import discover_specs, evaluate, format_value, load_claims
-
+def run(cfg: BaseModel, ctx: AnalysisContext) -> AnalysisOutput:
+    """Evaluate the claims on every perturbed experiment; summarise robust and fragile rows
+    (arbitrary choices) and, apart, the rows sensitive to the printed parameters."""
+    assert isinstance(cfg, RobustnessConfig)  # the registry validated it with config_model
     experiments_dir = ctx.spec_path.parent
     table = perturbed_verdicts(cfg, experiments_dir, ctx.results_root)
     stems = sorted(set(table["experiment"]))
@@ -34,6 +39,22 @@ def run(cfg: RobustnessConfig, ctx: AnalysisContext) -> AnalysisOutput:
     marks = robustness_columns(base, table, order)
     assessed = marks["robustness"] != ""
     fragile = base[marks["robustness"] == "fragile"].assign(flipped_by=marks["flipped_by"])
+    printed_names = [p.name for p in cfg.perturbations if p.family == "printed"]
+    sensitive = base[marks["printed_ts_sensitive"] == "True"]
+    printed_flips = []
+    for r in sensitive.itertuples():
+        rows = table[
+            (table["claim_id"] == r.claim_id)
+            & (table["setup"] == r.setup)
+            & (table["experiment"] == r.experiment)
+            & (table["family"] == "printed")
+            & (table["verdict"] != r.verdict)
+        ]
+        names = sorted(set(rows["perturbation"]), key=order.index)
+        printed_flips.append({
+            "claim_id": r.claim_id, "experiment": r.experiment, "verdict": r.verdict,
+            "flipped_by": names,
+        })  # fmt: skip
     summary = {
         "perturbations": [p.model_dump() for p in cfg.perturbations],
         "n_assessed": int(assessed.sum()),
@@ -48,8 +69,14 @@ def run(cfg: RobustnessConfig, ctx: AnalysisContext) -> AnalysisOutput:
             }
             for r in fragile.itertuples()
         ],  # fmt: skip
+        "printed_perturbations": printed_names,
+        "n_printed_assessed": int((marks["printed_ts_sensitive"] != "").sum()),
+        "n_printed_sensitive": int(len(sensitive)),
+        "printed_sensitive": printed_flips,
         "flips_per_perturbation": {
-            name: int(sum(name in f.split(";") for f in marks["flipped_by"])) for name in order
+            name: int(sum(name in f.split(";") for f in marks["flipped_by"]))
+            + sum(name in f["flipped_by"] for f in printed_flips)
+            for name in order
         },
     }
     out = table.copy()

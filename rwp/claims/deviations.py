@@ -17,11 +17,12 @@ from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import pandas as pd
-import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from rwp.claims.evaluate import NOT_SPECS, ClaimsError, one_line_validation
-from rwp.spec.safe_yaml import load_yaml_file
+from rwp.claims.reduce import SelectionError, describe_where, reduce_selection
+from rwp.claims.schema import Selection, known_columns, unknown_column
+from rwp.claims.types import ClaimsError, load_model
+from rwp.replication import NOT_SPECS
 
 DEVIATIONS_FILE = "deviations.yaml"
 Text = Annotated[str, Field(min_length=1)]
@@ -47,8 +48,6 @@ class MeasuredRef(BaseModel):
 
     @model_validator(mode="after")
     def _known(self) -> MeasuredRef:
-        from rwp.claims.schema import Selection, known_columns, unknown_column
-
         Selection(column=self.column, where=self.where)  # the where format of the claims
         known = known_columns("metrics") or frozenset()
         for name in [self.column, *self.where]:
@@ -88,7 +87,7 @@ class DeviationsFile(BaseModel):
 
 
 def load_deviations(path: Path | str, experiments_dir: Path | str | None = None) -> DeviationsFile:
-    """Load and validate the register; :class:`~rwp.claims.evaluate.ClaimsError` on failure.
+    """Load and validate the register; :class:`~rwp.claims.types.ClaimsError` on failure.
 
     Parameters
     ----------
@@ -98,18 +97,7 @@ def load_deviations(path: Path | str, experiments_dir: Path | str | None = None)
         If given, every ``experiment`` must be the stem of a spec in this folder.
     """
     path = Path(path)
-    try:
-        data = load_yaml_file(path, ClaimsError)
-    except OSError as exc:
-        raise ClaimsError(f"{path}: cannot read: {exc.strerror}") from None
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" line {mark.line + 1}" if mark is not None else ""
-        raise ClaimsError(f"{path}:{where} invalid YAML") from None
-    try:
-        register = DeviationsFile.model_validate(data)
-    except ValidationError as exc:
-        raise ClaimsError(one_line_validation(path, exc)) from None
+    register = load_model(path, DeviationsFile)
     if experiments_dir is not None:
         stems = {p.stem for p in Path(experiments_dir).glob("*.yaml") if p.name not in NOT_SPECS}
         for i, dev in enumerate(register.deviations):
@@ -127,9 +115,6 @@ def load_deviations(path: Path | str, experiments_dir: Path | str | None = None)
 def measured_table(register: DeviationsFile, results_root: Path | str) -> pd.DataFrame:
     """Every ``measured`` value of the register, read from ``results_root`` (columns
     :data:`MEASURED_COLUMNS`; ``value`` empty, NaN, where the result is missing)."""
-    from rwp.claims.reduce import SelectionError, describe_where, reduce_selection
-    from rwp.claims.schema import Selection
-
     rows = []
     for dev in register.deviations:
         for ref in dev.measured:

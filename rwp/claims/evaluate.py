@@ -44,19 +44,20 @@ import fnmatch
 import json
 import math
 from collections.abc import Iterator, Mapping
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pandas as pd
 import yaml
-from pydantic import ValidationError
 
+from rwp.claims.deviations import MEASURED_FILE, load_deviations, measured_table
+from rwp.claims.marks import ANALYSIS, TABLE, robustness_columns
 from rwp.claims.reduce import (
     MissingColumn,
     SelectionError,
     condition_mask,
+    edge_slack,
     pair_difference,
     passes,
     reduce_measure,
@@ -64,38 +65,33 @@ from rwp.claims.reduce import (
     selection_values,
 )
 from rwp.claims.schema import Claim, ClaimsFile, unknown_column
+from rwp.claims.types import (
+    BASE_COLUMNS,
+    CLAIMS_FILE,
+    COLUMNS,
+    VERDICTS,
+    ClaimsError,
+    SpecInfo,
+    load_model,
+    one_line_validation,
+)
 from rwp.replication import NOT_SPECS  # the data files of the folder, manifest included
 from rwp.runs import tables
 from rwp.spec.load import SpecLoader, load_merged_data
-from rwp.spec.safe_yaml import load_yaml_file
 
-#: The columns every claims table has had (the golden file compares these).
-BASE_COLUMNS = ["claim_id", "setup", "experiment", "published", "measured", "verdict", "reason"]
-#: The columns of ``claims.csv`` (see the module docs).
-COLUMNS = [*BASE_COLUMNS, "margin", "robustness", "flipped_by", "discriminating"]
-VERDICTS = ("reproduced", "not reproduced", "not applicable")
-CLAIMS_FILE = "claims.yaml"
+__all__ = [
+    "BASE_COLUMNS",
+    "CLAIMS_FILE",
+    "COLUMNS",
+    "VERDICTS",
+    "ClaimsError",
+    "SpecInfo",
+    "check",
+    "evaluate",
+    "load_claims",
+    "one_line_validation",
+]
 
-
-class ClaimsError(Exception):
-    """A claims file or spec file that cannot be read; the message is one line."""
-
-
-@dataclass(frozen=True)
-class SpecInfo:
-    """What the claims check needs to know of one experiment spec."""
-
-    stem: str
-    kind: str
-    setup: str | None
-    figure: str
-    analysis: str | None
-
-
-def one_line_validation(path: Path, exc: ValidationError) -> str:
-    first = exc.errors()[0]
-    loc = ".".join(str(p) for p in first["loc"]) or "(top level)"
-    return f"{path}: {loc}: {first['msg']}"
 
 
 def load_yaml(text: str) -> Any:
@@ -103,21 +99,9 @@ def load_yaml(text: str) -> Any:
     return yaml.load(text, Loader=SpecLoader)  # noqa: S506 - SpecLoader is a SafeLoader
 
 
-def load_claims(path: Path) -> ClaimsFile:
+def load_claims(path: Path | str) -> ClaimsFile:
     """Load and validate a claims file (safe loader); :class:`ClaimsError` on failure."""
-    path = Path(path)
-    try:
-        data = load_yaml_file(path, ClaimsError)
-    except OSError as exc:
-        raise ClaimsError(f"{path}: cannot read: {exc.strerror}") from None
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" line {mark.line + 1}" if mark is not None else ""
-        raise ClaimsError(f"{path}:{where} invalid YAML") from None
-    try:
-        return ClaimsFile.model_validate(data)
-    except ValidationError as exc:
-        raise ClaimsError(one_line_validation(path, exc)) from None
+    return load_model(path, ClaimsFile)
 
 
 def discover_specs(experiments_dir: Path) -> list[SpecInfo]:
@@ -248,6 +232,7 @@ def _header(path: Path) -> list[str]:
 
 def _pair_value(claim: Claim, rows: pd.DataFrame) -> tuple[float, int, int]:
     """Measured value, runs and fallen runs of a ``pair`` measure on trajectory rows."""
+    assert claim.measure is not None and claim.measure.pair is not None  # checked by Claim
     pair = claim.measure.pair
     signals, n_fell = [], 0
     for side in (pair.left, pair.right):
@@ -273,6 +258,8 @@ def measured_value(
 ) -> tuple[Any, int, int]:
     """``(value, n, n_fell)`` of a non-summary claim on one experiment folder."""
     rows = _load_rows(claim, folder, files)
+    if claim.measure is None:
+        raise SelectionError("a summary claim has no rows to reduce")
     if claim.measure.pair is not None:
         return _pair_value(claim, rows)
     out = reduce_measure(rows, claim.measure)
@@ -350,14 +337,42 @@ def margin(claim: Claim, value: Any) -> float:
     if not math.isfinite(m) or scale == 0:
         return math.nan
     if c.op == "approx":
-        return (tol - abs(m - v)) / scale
-    if c.op in ("le", "lt"):
-        return (v + tol - m) / scale
-    return (m - (v - tol)) / scale
+        distance = tol - abs(m - v)
+    elif c.op in ("le", "lt"):
+        distance = v + tol - m
+    else:
+        distance = m - (v - tol)
+    if abs(distance) <= edge_slack(c):  # on the edge (inclusive, see rwp.claims.reduce)
+        return 0.0
+    return distance / scale
+
+
+def fallen_reason(n: int, n_fell: int, n_diverged: int = 0) -> str:
+    """Why a run whose bar fell (or that diverged) decides a claim: plain sentences.
+
+    A diverged run (the state grew past every bound, NaN samples after it) is said to
+    diverge, not to fall; ``n_diverged`` of the ``n_fell`` did.
+    """
+    runs = "the selected run" if n == 1 else f"{n_fell} of the {n} selected runs"
+    if n_diverged >= n_fell > 0:
+        return (
+            f"The state diverged (grew without bound) in {runs}, so there is no regulated "
+            "response to compare with the claim."
+        )
+    also = f" ({n_diverged} of them diverged)" if n_diverged > 0 else ""
+    return (
+        f"The bar fell (passed horizontal) in {runs}{also}, so there is no regulated "
+        "response to compare with the claim."
+    )
 
 
 def verdict(
-    claim: Claim, value: Any, n: int = 1, n_fell: int = 0, n_samples: int | None = None
+    claim: Claim,
+    value: Any,
+    n: int = 1,
+    n_fell: int = 0,
+    n_samples: int | None = None,
+    n_diverged: int = 0,
 ) -> tuple[str, str]:
     """The verdict and its reason (plain sentences) for one measured value."""
     unit = f" {claim.unit}" if claim.unit else ""
@@ -365,11 +380,7 @@ def verdict(
     if shown and not isinstance(value, bool | np.bool_) and math.isfinite(float(value)):
         shown = f"{float(value):.4g}"
     if claim.fallen_runs == "fail" and n_fell > 0:
-        runs = "the selected run" if n == 1 else f"{n_fell} of the {n} selected runs"
-        return "not reproduced", (
-            f"The bar fell (passed horizontal) in {runs}, so there is no regulated response "
-            "to compare with the claim."
-        )
+        return "not reproduced", fallen_reason(n, n_fell, n_diverged)
     if not shown:
         return "not applicable", "There is no measured value: every selected value is missing."
     ok = bool(passes(np.array([value], dtype=object), claim.compare)[0])
@@ -415,6 +426,8 @@ def chattering_note(claim: Claim, metrics: pd.DataFrame) -> str:
     if not claim.note_chattering or not needed <= set(metrics.columns):
         return ""
     picked = _selected(claim, metrics)
+    if "diverged" in picked.columns:  # a diverged run is unbounded, not a relay
+        picked = picked[~_truthy(picked["diverged"])]
     if picked.empty:
         return ""
     limit = CHATTER_SWITCHES_PER_SAMPLE / pd.to_numeric(picked["Ts"], errors="coerce")
@@ -428,6 +441,11 @@ def chattering_note(claim: Claim, metrics: pd.DataFrame) -> str:
     if not parts:
         return ""
     return " " + "; ".join(parts) + ": a relay, not a smooth response, is judged here."
+
+
+def _truthy(series: pd.Series) -> pd.Series:
+    """A column of booleans (or their text) as booleans; anything else False."""
+    return series.map(lambda v: v is True or v is np.True_ or v == "True").astype(bool)
 
 
 def _selected(claim: Claim, metrics: pd.DataFrame) -> pd.DataFrame:
@@ -488,6 +506,8 @@ def _row(
         "margin": margin_,
         "robustness": "",
         "flipped_by": "",
+        "printed_ts_sensitive": "",
+        "beyond_paper": claim.beyond_paper,
         "discriminating": "",
     }
 
@@ -511,8 +531,15 @@ def judge(
     n_samples = None
     if metrics is not None and "n_samples" in metrics.columns and len(metrics):
         n_samples = int(pd.to_numeric(metrics["n_samples"], errors="coerce").max())
-    verdict_, reason = verdict(claim, value, n, n_fell, n_samples)
     fell_decided = claim.fallen_runs == "fail" and n_fell > 0
+    n_diverged = 0
+    if fell_decided and metrics is not None:
+        picked = _selected(claim, metrics)
+        if "diverged" in picked.columns:
+            n_diverged = int(_truthy(picked["diverged"]).sum())
+        if claim.measure is not None and claim.measure.pair is not None:
+            value = None  # a fallen run has no overlap: no measured value
+    verdict_, reason = verdict(claim, value, n, n_fell, n_samples, n_diverged)
     m = math.nan if fell_decided or verdict_ == "not applicable" else margin(claim, value)
     if metrics is not None and verdict_ != "not applicable":
         reason += chattering_note(claim, metrics) + horizon_note(claim, metrics)
@@ -549,10 +576,11 @@ def _evaluate_analysis_claim(
     claim: Claim, matched: list[SpecInfo], results_root: Path, files: ResultFiles
 ) -> Iterator[dict[str, Any]]:
     src = claim.source
+    entries: list[tuple[str, str, str]]
     if src.keys is not None:
         entries = [(k.setup, k.key, k.label) for k in src.keys]
     else:
-        entries = [(claim.setups[0], src.key, "")]
+        entries = [(claim.setups[0], src.key or "", "")]
     for setup, key, label in entries:
         if not matched:
             yield _row(
@@ -614,19 +642,15 @@ def evaluate(
     df["discriminating"] = discriminating(df) if len(df) else pd.Series(dtype=bool)
     perturbed = _perturbed_table(specs, Path(results_root))
     if perturbed is not None and len(df):
-        from rwp.claims.robustness import robustness_columns
-
         order = list(dict.fromkeys(perturbed["perturbation"]))
         marks = robustness_columns(df.fillna({"experiment": ""}), perturbed, order)
-        df["robustness"] = marks["robustness"]
-        df["flipped_by"] = marks["flipped_by"]
+        for column in marks.columns:
+            df[column] = marks[column]
     return df
 
 
 def _perturbed_table(specs: list[SpecInfo], results_root: Path) -> pd.DataFrame | None:
     """The verdicts under perturbation (``rwp.claims.robustness``), where that analysis ran."""
-    from rwp.claims.robustness import ANALYSIS, TABLE
-
     for spec in specs:
         path = results_root / spec.stem / f"{TABLE}.csv"
         if spec.kind == "analysis" and spec.analysis == ANALYSIS and path.is_file():
@@ -636,13 +660,18 @@ def _perturbed_table(specs: list[SpecInfo], results_root: Path) -> pd.DataFrame 
 
 # ----------------------------------------------------------------------------- writing
 
+#: Text columns written as they are (missing: empty).
+TEXT_COLUMNS = (
+    "robustness", "flipped_by", "printed_ts_sensitive", "beyond_paper", "discriminating",
+)  # fmt: skip
+
 
 def to_csv_text(df: pd.DataFrame) -> str:
     """The claims table as CSV text, values formatted by :func:`format_value`."""
     out = df.reindex(columns=COLUMNS).copy()
     out["measured"] = [format_value(v) for v in df["measured"]]
     out["margin"] = [format_value(v) for v in out["margin"]]
-    out = out.fillna({c: "" for c in ("robustness", "flipped_by", "discriminating")})
+    out = out.fillna({c: "" for c in TEXT_COLUMNS})
     return out.to_csv(index=False, lineterminator="\n")
 
 
@@ -679,8 +708,6 @@ def check(
     write_atomic(to_csv_text(df), Path(results_root) / "claims.csv")
     register_path = experiments_dir / "deviations.yaml"
     if register_path.is_file():  # the register's measured values, read from the results
-        from rwp.claims.deviations import MEASURED_FILE, load_deviations, measured_table
-
         table = measured_table(load_deviations(register_path), results_root)
         table["value"] = [format_value(v) for v in table["value"]]
         write_atomic(
@@ -690,7 +717,7 @@ def check(
 
 
 def write_golden(df: pd.DataFrame, path: Path | str) -> None:
-    """Write the claims table as the golden file the CI check compares against."""
+    """Write the claims table as the expected file the claims gate compares against."""
     write_atomic(to_csv_text(df), Path(path))
 
 
@@ -714,13 +741,19 @@ def read_claims_csv(path: Path | str) -> pd.DataFrame:
     return df[COLUMNS]
 
 
+#: The columns compared as text, exactly (missing in an older file: empty).
+MARK_COLUMNS = ("robustness", "flipped_by", "printed_ts_sensitive", "beyond_paper")
+
+
 def golden_differences(
     df: pd.DataFrame, golden: pd.DataFrame, rtol: float = 1e-6, atol: float = 1e-9
 ) -> list[str]:
-    """Differences between a claims table and the golden one, one line each.
+    """Differences between a claims table and the expected one, one line each.
 
-    Rows are matched on ``(claim_id, setup, experiment)``; verdicts must be equal, measured
-    values equal within ``rtol``/``atol`` (booleans and ``inf`` exactly).
+    Rows are matched on ``(claim_id, setup, experiment)``; verdicts and the marks
+    (:data:`MARK_COLUMNS`) must be equal, measured values equal within ``rtol``/``atol``
+    (booleans and ``inf`` exactly: "did not settle" is not a time), margins within
+    ``atol + rtol max(1, |margin|)`` (a margin is in units of the claim's tolerance).
     """
     key = ["claim_id", "setup", "experiment"]
 
@@ -731,15 +764,37 @@ def golden_differences(
         }
 
     now, then = index(df), index(golden)
-    out = [f"{k}: new row, not in the golden file" for k in now if k not in then]
-    out += [f"{k}: in the golden file, missing now" for k in then if k not in now]
+    out = [f"{k}: new row, not in the expected file" for k in now if k not in then]
+    out += [f"{k}: in the expected file, missing now" for k in then if k not in now]
     for k in now.keys() & then.keys():
         a, b = now[k], then[k]
         if a["verdict"] != b["verdict"]:
-            out.append(f"{k}: verdict {a['verdict']!r}, golden {b['verdict']!r}")
+            out.append(f"{k}: verdict {a['verdict']!r}, expected {b['verdict']!r}")
         if not _close(a["measured"], b["measured"], rtol, atol):
-            out.append(f"{k}: measured {a['measured']!r}, golden {b['measured']!r}")
+            out.append(f"{k}: measured {a['measured']!r}, expected {b['measured']!r}")
+        ma, mb = a.get("margin", math.nan), b.get("margin", math.nan)
+        if not _close(ma, mb, rtol, atol + rtol * max(1.0, _magnitude(mb))):
+            out.append(f"{k}: margin {ma!r}, expected {mb!r}")
+        for column in MARK_COLUMNS:
+            x, y = _mark(a.get(column)), _mark(b.get(column))
+            if x != y:
+                out.append(f"{k}: {column} {x!r}, expected {y!r}")
     return sorted(out)
+
+
+def _mark(value: Any) -> str:
+    """A text column's value as written (None and NaN: empty)."""
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return ""
+    return str(bool(value)) if isinstance(value, bool | np.bool_) else str(value)
+
+
+def _magnitude(value: Any) -> float:
+    try:
+        number = abs(float(value))
+    except (TypeError, ValueError):
+        return 0.0
+    return number if math.isfinite(number) else 0.0
 
 
 def _close(a: Any, b: Any, rtol: float, atol: float) -> bool:

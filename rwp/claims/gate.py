@@ -6,7 +6,13 @@ of now (the result cache's key, :func:`rwp.runs.cache.cache_key`; else *stale*).
 of ``claims.yaml`` are then evaluated on exactly those experiments and compared, row by row,
 with the expected file (``tests/golden/claims_golden.csv``): the published value and the
 verdict exactly, the measured value within :mod:`rwp.claims.tolerances`. Every difference
-is one line naming the claim, the setup and the experiment.
+is one line naming the claim, the setup and the experiment. The gate writes nothing in the
+tree: the claims table is compared in memory (``rwp reproduce`` writes
+``results/claims.csv``); only ``--update-expected`` writes, the expected file.
+
+Every row of the expected file must be there now (a claim or a setup deleted from
+``claims.yaml`` fails), and every replication experiment must be current whether or not a
+claim reads it.
 
 The outcome is grouped in :class:`Case` s, one per claim × setup (a JUnit test case each,
 :func:`junit_xml`). Exit status (:data:`EXIT_OK`, :data:`EXIT_FAILED`,
@@ -223,8 +229,9 @@ def row_failures(
     now: pd.DataFrame, expected: pd.DataFrame, problems: dict[str, ExperimentState]
 ) -> list[str]:
     """One line per difference between the rows of one case and the expected rows: the
-    verdict, the measured value (:func:`~rwp.claims.golden_differences` at the claim's
-    tolerance), the published value, a row added or gone, results stale or missing."""
+    verdict, the measured value and the margin (:func:`~rwp.claims.golden_differences` at
+    the claim's tolerance), the robustness marks, the published value, a row added or
+    gone, results stale or missing."""
     now_rows, then_rows = _rows(now), _rows(expected)
     lines = []
     for key in sorted(now_rows.keys() | then_rows.keys()):
@@ -280,7 +287,7 @@ def run_gate(
     expected_path: Path | str | None = None,
     *,
     update_expected: bool = False,
-    write: bool = True,
+    write: bool = False,
 ) -> GateOutcome:
     """Check the replication's results against the expected claims file.
 
@@ -296,12 +303,13 @@ def run_gate(
         Write the claims table as the new expected file, then compare with it; only where
         every experiment is current (:attr:`GateOutcome.updated` says whether it was).
     write : bool
-        Write ``<results_root>/claims.csv`` (``False``: only compare).
+        Also write ``<results_root>/claims.csv`` (default ``False``: the gate compares the
+        table in memory and writes nothing in the tree; ``rwp reproduce`` writes it).
 
     Returns
     -------
     GateOutcome
-        The outcome; ``<results_root>/claims.csv`` holds the replication's claims table.
+        The outcome, with the replication's claims table.
 
     Raises
     ------

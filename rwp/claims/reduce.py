@@ -101,7 +101,7 @@ def selection_values(rows: pd.DataFrame, selection: Selection) -> pd.Series:
         if selection.column not in rows.columns:
             raise MissingColumn(selection.column)
         return rows[selection.column]
-    parsed = parse(selection.expr)
+    parsed = parse(selection.expr or "")
     missing = [c for c in parsed.columns if c not in rows.columns]
     if missing:
         raise MissingColumn(missing[0])
@@ -162,16 +162,19 @@ def reduce_selection(
 
 
 def reduce_measure(frame: pd.DataFrame, measure: Measure, by: Sequence[str] = ()) -> pd.DataFrame:
-    """The measured value of a ``select`` (optionally ``minus``) measure, per group.
+    """The measured value of a ``select`` (optionally ``minus`` or ``divide_by``) measure,
+    per group.
 
-    ``minus`` is matched on the group columns both sides share and broadcast over the rest.
+    The second selection is matched on the group columns both sides share and broadcast
+    over the rest. A ratio over zero is NaN (no measured value).
     """
     if measure.select is None:
         raise SelectionError("a pair measure needs trajectories (see pair_difference)")
     left = reduce_selection(frame, measure.select, by)
-    if measure.minus is None:
+    other = measure.minus if measure.minus is not None else measure.divide_by
+    if other is None:
         return left
-    right = reduce_selection(frame, measure.minus, by)
+    right = reduce_selection(frame, other, by)
     common = [k for k in left.columns if k in right.columns and k not in ("value", "n", "n_fell")]
     merged = (
         left.merge(right, on=common, suffixes=("_l", "_r"))
@@ -183,10 +186,14 @@ def reduce_measure(frame: pd.DataFrame, measure: Measure, by: Sequence[str] = ()
         for c in merged.columns
         if c not in {"value_l", "value_r", "n_l", "n_r", "n_fell_l", "n_fell_r"}
     ]
-    with np.errstate(invalid="ignore"):
-        diff = merged["value_l"].to_numpy(float) - merged["value_r"].to_numpy(float)
+    a, b = merged["value_l"].to_numpy(float), merged["value_r"].to_numpy(float)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        if measure.minus is not None:
+            value = a - b
+        else:
+            value = np.where(b != 0, a / np.where(b != 0, b, 1.0), np.nan)
     out = merged[keys].copy()
-    out["value"] = diff
+    out["value"] = value
     out["n"] = merged["n_l"] + merged["n_r"]
     out["n_fell"] = merged["n_fell_l"] + merged["n_fell_r"]
     return out.reset_index(drop=True)
@@ -221,8 +228,24 @@ def _to_bool(x: Any) -> bool | None:
     return None
 
 
+#: The edge of a comparison is inclusive up to this relative slack (of the larger of the
+#: published value and the tolerance): ``0.36`` is inside "0.4 +- 10 %" although
+#: ``abs(0.36 - 0.4)`` is ``0.040000000000000036`` in floating point. Measured times are
+#: whole samples (at least 1e-5 s apart), so the slack never admits a sample past an edge.
+EDGE_RTOL = 1e-9
+
+
+def edge_slack(comparison: Comparison) -> float:
+    """The absolute slack :data:`EDGE_RTOL` gives a comparison's edge."""
+    if isinstance(comparison.value, bool):
+        return 0.0
+    return EDGE_RTOL * max(abs(float(comparison.value)), comparison.tolerance)
+
+
 def passes(values: ArrayLike, comparison: Comparison) -> NDArray:
-    """Whether each measured value meets the comparison (see :class:`Comparison`).
+    """Whether each measured value meets the comparison (see :class:`Comparison`), the edge
+    included (:data:`EDGE_RTOL`: a value on the edge up to floating-point rounding passes;
+    ``lt``/``gt`` stay strict where there is no tolerance).
 
     NaN never passes; ``inf`` fails where ``require_finite`` is set.
     """
@@ -233,6 +256,8 @@ def passes(values: ArrayLike, comparison: Comparison) -> NDArray:
     v = np.asarray(values, dtype=float)
     target = float(comparison.value)
     tol = comparison.tolerance
+    if tol > 0 or comparison.op in ("approx", "le", "ge", "eq"):
+        tol += edge_slack(comparison)
     with np.errstate(invalid="ignore"):
         result = {
             "approx": np.abs(v - target) <= tol,

@@ -26,8 +26,14 @@ each one of these kinds:
 ``x1_0_shift``
     The initial angle plus ``shift_deg`` degrees (for a reconstructed setup, whose angle
     was picked on a grid of that step).
+``scaling``
+    The comparators' gain scaling (eqs. (34)-(35): the printed ``1/(Ts b)`` or ref. [8]'s
+    ``1/b``) set to ``scaling`` in every run that has one (``other``: each run's other one).
 
-A perturbation may be limited to some experiments (``experiments``: stem globs).
+A perturbation may be limited to some experiments (``experiments``: stem globs). Each
+belongs to a ``family``: ``arbitrary`` (a choice of this replication: the ``robustness`` and
+``flipped_by`` columns) or ``printed`` (one of the paper's printed parameters, Ts/2, Ts/10,
+the printed gain scaling: the ``printed_ts_sensitive`` column), see :mod:`rwp.claims.marks`.
 
 The runs are those of each experiment's ``metrics.csv`` (so a reconstructed setup keeps its
 overrides); they are simulated again with the runner's own code (``rwp.runs.simulation``,
@@ -41,9 +47,7 @@ from __future__ import annotations
 
 import fnmatch
 import io
-import math
 import tempfile
-from collections.abc import Sequence
 from pathlib import Path
 from typing import Annotated, Literal
 
@@ -51,17 +55,33 @@ import numpy as np
 import pandas as pd
 from pydantic import BaseModel, ConfigDict, Field, PositiveFloat, model_validator
 
+from rwp.claims.evaluate import (
+    ResultFiles,
+    discover_specs,
+    evaluate,
+    load_claims,
+    matching_specs,
+    trajectories_file,
+)
+from rwp.claims.marks import ANALYSIS, FAMILIES, TABLE, robustness_columns
 from rwp.metrics import SUMMARY_COLUMNS, Band, summarise
 from rwp.runs.horizon import HORIZON_COLUMNS
 from rwp.runs.tables import csv_text
 
-#: The table an analysis writes and ``rwp check`` reads.
-TABLE = "verdicts"
-#: The analysis name in the registry.
-ANALYSIS = "verdict_robustness"
+__all__ = [
+    "ANALYSIS",
+    "FAMILIES",
+    "TABLE",
+    "TABLE_COLUMNS",
+    "Perturbation",
+    "RobustnessConfig",
+    "perturbed_verdicts",
+    "robustness_columns",
+]
+
 TABLE_COLUMNS = (
-    "claim_id", "setup", "experiment", "perturbation", "measured", "verdict", "margin",
-    "reason",
+    "claim_id", "setup", "experiment", "perturbation", "family", "measured", "verdict",
+    "margin", "reason",
 )  # fmt: skip
 
 
@@ -73,11 +93,17 @@ class Perturbation(_Strict):
     """One declared change of an arbitrary choice (see the module docs)."""
 
     name: Annotated[str, Field(pattern=r"^[a-z][a-z0-9_]*$")]
-    kind: Literal["reference", "band_scale", "band_kind", "ts_scale", "n_scale", "x1_0_shift"]
+    kind: Literal[
+        "reference", "band_scale", "band_kind", "ts_scale", "n_scale", "x1_0_shift", "scaling"
+    ]
     description: Annotated[str, Field(min_length=1, max_length=300)]
+    #: ``arbitrary`` (a choice of this replication) or ``printed`` (a parameter the paper
+    #: prints: Ts, the gain scaling), reported apart (:mod:`rwp.claims.marks`).
+    family: Literal["arbitrary", "printed"] = "arbitrary"
     factor: PositiveFloat | None = None
     values: dict[Literal["relative", "absolute"], PositiveFloat] | None = None
     shift_deg: Annotated[float, Field(ge=-10.0, le=10.0)] | None = None
+    scaling: Literal["printed", "ref8", "other"] | None = None
     experiments: list[str] | None = None
 
     @model_validator(mode="after")
@@ -89,6 +115,8 @@ class Perturbation(_Strict):
             raise ValueError(f"{self.kind}: values (relative, absolute) only for band_kind")
         if (self.kind == "x1_0_shift") != (self.shift_deg is not None):
             raise ValueError(f"{self.kind}: shift_deg only (and always) for x1_0_shift")
+        if (self.kind == "scaling") != (self.scaling is not None):
+            raise ValueError(f"{self.kind}: scaling only (and always) for kind scaling")
         if self.kind == "band_kind" and set(self.values or {}) != {"relative", "absolute"}:
             raise ValueError("band_kind: values needs both relative and absolute")
         if self.kind in ("ts_scale", "n_scale") and self.factor is not None:
@@ -149,6 +177,14 @@ def _resimulate(spec, runs: pd.DataFrame, p: Perturbation, keep_trajectories: bo
         n = max(2, round(n / p.factor))
     elif p.kind == "n_scale":
         n = max(2, round(n * p.factor))
+    elif p.kind == "scaling" and "scaling" in runs.columns:
+        scaled = runs["scaling"].notna() & (runs["scaling"].astype(str) != "")
+        runs["scaling"] = runs["scaling"].astype(object)
+        if p.scaling == "other":
+            swap = {"printed": "ref8", "ref8": "printed"}
+            runs.loc[scaled, "scaling"] = runs.loc[scaled, "scaling"].map(swap)
+        else:
+            runs.loc[scaled, "scaling"] = p.scaling
     elif p.kind == "x1_0_shift":
         runs["x1_0_deg"] = runs["x1_0_deg"].astype(float) + float(p.shift_deg or 0.0)
         runs["x1_0_rad"] = np.radians(runs["x1_0_deg"].to_numpy(float))
@@ -214,14 +250,6 @@ def perturbed_verdicts(
         Columns :data:`TABLE_COLUMNS`; experiments whose results are missing, and the
         reference perturbation where trajectories carry no reference, give no rows.
     """
-    from rwp.claims.evaluate import (
-        ResultFiles,
-        discover_specs,
-        evaluate,
-        load_claims,
-        matching_specs,
-        trajectories_file,
-    )
     from rwp.spec.load import load_spec
     from rwp.spec.schema import SimulationSpec
 
@@ -274,38 +302,8 @@ def perturbed_verdicts(
             table = evaluate(claims, done, root, ResultFiles(held))
             table = table[table["experiment"].isin([i.stem for i in done])].copy()
             table["perturbation"] = p.name
+            table["family"] = p.family
             frames.append(table)
     if not frames:
         return pd.DataFrame(columns=list(TABLE_COLUMNS))
     return pd.concat(frames, ignore_index=True)[list(TABLE_COLUMNS)]
-
-
-# ----------------------------------------------------------------------------- columns
-
-
-def robustness_columns(
-    base: pd.DataFrame, perturbed: pd.DataFrame, order: Sequence[str]
-) -> pd.DataFrame:
-    """``robustness`` and ``flipped_by`` for each row of the claims table ``base``.
-
-    A row is ``fragile`` where a perturbation gives another verdict (``not applicable``
-    included), ``robust`` where every perturbation assessed gives the same, and empty
-    where it was not assessed (no perturbed row, or a ``not applicable`` base row).
-    ``flipped_by`` lists the flipping perturbations in the declaration ``order``.
-    """
-    key = ["claim_id", "setup", "experiment"]
-    rank = {name: i for i, name in enumerate(order)}
-    grouped = {k: g for k, g in perturbed.groupby(key, sort=False)}
-    robustness, flipped = [], []
-    for row in base.itertuples(index=False):
-        k = (row.claim_id, row.setup, row.experiment)
-        g = grouped.get(k)
-        if g is None or row.verdict == "not applicable":
-            robustness.append("")
-            flipped.append("")
-            continue
-        names = sorted(set(g.loc[g["verdict"] != row.verdict, "perturbation"]),
-                       key=lambda n: rank.get(n, math.inf))  # fmt: skip
-        robustness.append("fragile" if names else "robust")
-        flipped.append(";".join(names))
-    return pd.DataFrame({"robustness": robustness, "flipped_by": flipped}, index=base.index)

@@ -26,8 +26,12 @@ from pydantic import BaseModel, ConfigDict, Field, StrictBool, model_validator
 
 from rwp.claims.expr import ExprError, parse
 
+#: A filter value that equality compares with: text, a finite number or a boolean.
+Scalar = str | bool | int | float
+
 SETUPS = ("as_printed", "reading", "reconstructed")
 Setup = Literal["as_printed", "reading", "reconstructed"]
+_SETUPS: tuple[Setup, ...] = ("as_printed", "reading", "reconstructed")
 
 #: Row-filter operators: ``{column: value}`` means ``eq``; ``{column: {op: value}}`` otherwise.
 FILTER_OPS = ("eq", "ne", "lt", "le", "gt", "ge", "in", "not_in", "finite")
@@ -70,18 +74,48 @@ class Selection(_Strict):
         if (self.column is None) == (self.expr is None):
             raise ValueError("give exactly one of column or expr")
         for column, cond in self.where.items():
-            if isinstance(cond, dict):
-                if len(cond) != 1 or next(iter(cond)) not in FILTER_OPS:
-                    raise ValueError(
-                        f"where.{column}: expected {{op: value}} with op in {list(FILTER_OPS)}"
-                    )
-                op, value = next(iter(cond.items()))
-                if op in ("in", "not_in") and not isinstance(value, list):
-                    raise ValueError(f"where.{column}.{op}: expected a list")
-                numeric = isinstance(value, int | float) and not isinstance(value, bool)
-                if op in ("lt", "le", "gt", "ge") and not numeric:
-                    raise ValueError(f"where.{column}.{op}: expected a number, got {value!r}")
+            check_condition(column, cond)
         return self
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool)
+
+
+def _check_scalar(place: str, value: Any) -> None:
+    """A value equality can compare with: text, a boolean or a finite number."""
+    if isinstance(value, str | bool):
+        return
+    if _is_number(value) and math.isfinite(value):
+        return
+    raise ValueError(f"{place}: expected text, a boolean or a finite number, got {value!r}")
+
+
+def check_condition(column: str, cond: Any) -> None:
+    """Refuse a ``where`` condition the evaluation could not use (one line naming it):
+    ``{op: value}`` with ``op`` in :data:`FILTER_OPS`, ``lt``/``le``/``gt``/``ge`` a finite
+    number, ``in``/``not_in`` a non-empty list of scalars, ``finite`` a boolean, equality a
+    scalar."""
+    if not isinstance(cond, dict):
+        _check_scalar(f"where.{column}", cond)
+        return
+    if len(cond) != 1 or next(iter(cond)) not in FILTER_OPS:
+        raise ValueError(f"where.{column}: expected {{op: value}} with op in {list(FILTER_OPS)}")
+    op, value = next(iter(cond.items()))
+    place = f"where.{column}.{op}"
+    if op in ("in", "not_in"):
+        if not isinstance(value, list) or not value:
+            raise ValueError(f"{place}: expected a non-empty list")
+        for item in value:
+            _check_scalar(place, item)
+    elif op in ("lt", "le", "gt", "ge"):
+        if not (_is_number(value) and math.isfinite(value)):
+            raise ValueError(f"{place}: expected a finite number, got {value!r}")
+    elif op == "finite":
+        if not isinstance(value, bool):
+            raise ValueError(f"{place}: expected true or false, got {value!r}")
+    else:
+        _check_scalar(place, value)
 
 
 class Premise(_Strict):
@@ -113,22 +147,27 @@ class Pair(_Strict):
 
 
 class Measure(_Strict):
-    """How the measured value is reduced: one selection, a difference of two, or a pair.
+    """How the measured value is reduced: one selection, a difference or a ratio of two, or
+    a pair.
 
     ``select`` alone gives its aggregate; with ``minus`` the difference
-    ``select - minus``; ``pair`` gives :class:`Pair`'s largest difference.
+    ``select - minus``; with ``divide_by`` the ratio ``select / divide_by``; ``pair``
+    gives :class:`Pair`'s largest difference.
     """
 
     select: Selection | None = None
     minus: Selection | None = None
+    divide_by: Selection | None = None
     pair: Pair | None = None
 
     @model_validator(mode="after")
     def _one_kind(self) -> Measure:
         if (self.select is None) == (self.pair is None):
             raise ValueError("give exactly one of select or pair")
-        if self.minus is not None and self.select is None:
-            raise ValueError("minus needs select")
+        if (self.minus is not None or self.divide_by is not None) and self.select is None:
+            raise ValueError("minus and divide_by need select")
+        if self.minus is not None and self.divide_by is not None:
+            raise ValueError("give at most one of minus or divide_by")
         return self
 
 
@@ -194,6 +233,8 @@ class Comparison(_Strict):
             raise ValueError("approx needs abs or rel")
         if isinstance(self.value, bool) and self.op != "eq":
             raise ValueError("a boolean value needs op eq")
+        if not isinstance(self.value, bool) and not math.isfinite(self.value):
+            raise ValueError(f"value must be finite, got {self.value!r}")
         return self
 
     @property
@@ -213,13 +254,16 @@ class Claim(_Strict):
     compare: Comparison
     unit: str = ""
     tolerance_note: Text
-    setups: list[Setup] = Field(default_factory=lambda: list(SETUPS), min_length=1)
+    setups: list[Setup] = Field(default_factory=lambda: list(_SETUPS), min_length=1)
     fallen_runs: Literal["fail", "ignore"] = "fail"
     applies_when: list[Premise] = Field(default_factory=list)
     #: True: the reason says when a selected law chatters (``u_sign_changes_per_s`` at
     #: least ``rwp.claims.evaluate.CHATTER_SWITCHES_PER_SAMPLE / Ts``): a relay's settling
     #: time or overlap is judged there, not a smooth response.
     note_chattering: StrictBool = False
+    #: True: a statement the paper does not make (a question this replication asks); its
+    #: rows carry ``beyond_paper`` and are counted apart from the paper's claims.
+    beyond_paper: StrictBool = False
 
     @model_validator(mode="after")
     def _measure_matches_source(self) -> Claim:
@@ -248,7 +292,11 @@ class Claim(_Strict):
         m = self.measure
         if m is None:
             return []
-        found = [("measure.select", m.select), ("measure.minus", m.minus)]
+        found = [
+            ("measure.select", m.select),
+            ("measure.minus", m.minus),
+            ("measure.divide_by", m.divide_by),
+        ]
         if m.pair is not None:
             found += [("measure.pair.left", m.pair.left), ("measure.pair.right", m.pair.right)]
         return [(place, sel) for place, sel in found if sel is not None]
