@@ -343,3 +343,16 @@ def test_discovered_specs_leave_out_the_data_files_and_the_replication_manifest(
     stems = {s.stem for s in discover_specs(experiments)}
     assert not stems & {"claims", "deviations", "replication"}
     assert {"appendix", "fig3_as_printed", "verdict_robustness"} <= stems
+
+
+def test_fallen_comparators_have_no_measured_overlap(fig3_results):
+    """At 76 deg and |u| <= 10 both comparators fall: their curves are not 'overlapping'
+    (0 would pass '<= 0.01'); the measured field is empty, the verdict is the bar's."""
+    _, res, df = fig3_results
+    r = row(df, "fig3_comparators_overlap", "fig3_as_printed")
+    assert r.verdict == "not reproduced" and "fell" in r.reason
+    assert r.measured is None or r.measured != r.measured
+    assert r.margin != r.margin
+    text = (res / "claims.csv").read_text().splitlines()
+    line = next(x for x in text if x.startswith("fig3_comparators_overlap,as_printed,"))
+    assert ",,not reproduced," in line  # empty measured field in the file

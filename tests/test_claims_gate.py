@@ -66,18 +66,41 @@ def spec_text(name: str, setup: str = "reading", x1: float = 0.12) -> str:
     return SPEC.format(name=name, setup=setup, reading=reading, x1=x1)
 
 
+#: A replication experiment that no claim reads (no figure: the claims select fig2).
+UNCLAIMED = """\
+title: "gate test, no claim reads it"
+setup: reading
+reading: "x1(0) = 0.05 rad"
+n_samples: 200
+initial_state: {x1: 0.05, unit: rad}
+controllers:
+  - {label: IOC, law: ioc}
+"""
+
+
+def tree_files(root: Path) -> dict[str, tuple[bytes, int]]:
+    """Every file under ``root``: its bytes and modification time."""
+    return {
+        str(p.relative_to(root)): (p.read_bytes(), p.stat().st_mtime_ns)
+        for p in sorted(root.rglob("*"))
+        if p.is_file()
+    }
+
+
 @pytest.fixture(scope="module")
 def built(tmp_path_factory) -> Path:
-    """A passing replication (two experiments, two claims) with its expected file."""
+    """A passing replication (three experiments, one read by no claim; two claims) with its
+    expected file."""
     root = tmp_path_factory.mktemp("gate")
     exp = root / "experiments"
     exp.mkdir()
     (exp / "claims.yaml").write_text(CLAIMS)
-    (exp / "replication.yaml").write_text("replication: [fig2_a, fig2_b]\n")
+    (exp / "replication.yaml").write_text("replication: [fig2_a, fig2_b, quiet]\n")
     (exp / "fig2_a.yaml").write_text(spec_text("a", "as_printed", 0.12))
     (exp / "fig2_b.yaml").write_text(spec_text("b", "reading", 0.10))
+    (exp / "quiet.yaml").write_text(UNCLAIMED)
     results = root / "results"
-    specs = [str(exp / "fig2_a.yaml"), str(exp / "fig2_b.yaml")]
+    specs = [str(exp / "fig2_a.yaml"), str(exp / "fig2_b.yaml"), str(exp / "quiet.yaml")]
     assert cli.main(["run", *specs, "--out", str(results), "--jobs", "1"]) == 0
     code = cli.main(
         ["check", "--out", str(results), "--experiments", str(exp), "--update-expected"]
@@ -106,7 +129,7 @@ def test_passing_tree_exits_0_and_prints_the_summary_last(tree, capsys):
     code, lines, _ = check(tree, capsys)
     assert code == EXIT_OK
     assert lines[-1].startswith("rwp check passed: 4 of 4 claim x setup cases")
-    assert "2 current, 0 stale, 0 missing" in lines[-1]
+    assert "3 current, 0 stale, 0 missing" in lines[-1]
 
 
 def test_flipped_verdict_exits_1_naming_the_row(tree, capsys):
@@ -119,7 +142,7 @@ def test_flipped_verdict_exits_1_naming_the_row(tree, capsys):
     code, lines, _ = check(tree, capsys)
     assert code == EXIT_FAILED
     failing = [line for line in lines if line.startswith("no_overshoot [")]
-    assert len(failing) == 1 and f"golden {flipped!r}" in failing[0]
+    assert len(failing) == 1 and f"expected {flipped!r}" in failing[0]
     assert lines[-1].startswith("rwp check FAILED: 3 of 4")
 
 
@@ -164,7 +187,7 @@ def test_code_changed_is_stale(tree):
 
     specs = replication_specs(tree / "experiments")
     states = experiment_states(specs, tree / "results", code="0" * 64)
-    assert [s.state for s in states] == ["stale", "stale"]
+    assert [s.state for s in states] == ["stale", "stale", "stale"]
     assert all(s.reason.startswith("code changed") for s in states)
 
 
@@ -173,7 +196,7 @@ def test_missing_experiment_fails(tree, capsys):
     code, lines, _ = check(tree, capsys)
     assert code == EXIT_FAILED
     assert lines[0].startswith("experiment fig2_a: missing: no results in")
-    assert "1 current, 0 stale, 1 missing" in lines[-1]
+    assert "2 current, 0 stale, 1 missing" in lines[-1]
 
 
 def test_out_not_found_exits_2_and_creates_nothing(tree, tmp_path, capsys):
@@ -211,8 +234,8 @@ def test_leftover_folder_is_not_checked(tree, capsys):
     (tree / "experiments" / "fig2_old.yaml").write_text(spec_text("old", "reading", 0.11))
     code, lines, _ = check(tree, capsys)
     assert code == EXIT_OK
-    claims = pd.read_csv(tree / "results" / "claims.csv")
-    assert "fig2_old" not in set(claims["experiment"])
+    outcome = run_gate(tree / "results", tree / "experiments")
+    assert "fig2_old" not in set(outcome.table["experiment"])
 
 
 def test_update_expected_refused_on_stale_results(tree, capsys):
@@ -244,7 +267,7 @@ def test_junit_one_case_per_claim_and_setup_with_reasons(tree, capsys):
     failed = {c.get("name"): c.find("failure") for c in claim_cases}
     failed = {name: f for name, f in failed.items() if f is not None}
     assert set(failed) == {"fastest[as_printed]", "fastest[reading]"}
-    assert "golden 'flipped'" in failed["fastest[reading]"].text
+    assert "expected 'flipped'" in failed["fastest[reading]"].text
     assert suite.get("failures") == "2" and suite.get("tests") == str(len(cases))
 
 
@@ -284,3 +307,129 @@ def test_committed_results_pass_the_gate(capsys):
         pytest.skip("no committed results/: run `make reproduce`, then `make golden`")
     outcome = run_gate(REPO / "results", REPO / "experiments", write=False)
     assert outcome.passed, "\n".join(outcome.lines()[:20])
+
+
+# ---------------------------------------------------------------- a gate without blind spots
+
+
+def test_check_writes_nothing_in_the_tree(tree, capsys):
+    """``rwp check``, passing or failing, leaves every file of the tree as it was (no
+    results/claims.csv written: the table is compared in memory)."""
+    before = tree_files(tree)
+    assert check(tree, capsys)[0] == EXIT_OK
+    assert tree_files(tree) == before
+    expected = tree / "tests" / "golden" / "claims_golden.csv"
+    golden = read_claims_csv(expected)
+    golden.loc[golden.index[0], "verdict"] = "not reproduced"
+    golden.to_csv(expected, index=False)
+    before = tree_files(tree)
+    assert check(tree, capsys)[0] == EXIT_FAILED
+    assert tree_files(tree) == before
+    assert not (tree / "results" / "claims.csv").exists()
+
+
+def test_stale_experiment_that_no_claim_reads_fails(tree, capsys):
+    spec = tree / "experiments" / "quiet.yaml"
+    spec.write_text(spec.read_text().replace("n_samples: 200", "n_samples: 300"))
+    code, lines, _ = check(tree, capsys)
+    assert code == EXIT_FAILED
+    assert lines[0].startswith("experiment quiet: stale: spec changed")
+    assert "2 current, 1 stale, 0 missing" in lines[-1]
+
+
+def test_missing_experiment_that_no_claim_reads_fails(tree, capsys):
+    shutil.rmtree(tree / "results" / "quiet")
+    code, lines, _ = check(tree, capsys)
+    assert code == EXIT_FAILED
+    assert lines[0].startswith("experiment quiet: missing")
+
+
+def test_claim_deleted_from_claims_yaml_fails(tree, capsys):
+    claims = tree / "experiments" / "claims.yaml"
+    text = claims.read_text()
+    claims.write_text(text[: text.index("  - id: no_overshoot")])
+    code, lines, _ = check(tree, capsys)
+    assert code == EXIT_FAILED
+    gone = [line for line in lines if line.startswith("no_overshoot [")]
+    assert len(gone) == 2 and all("in the expected file, missing now" in x for x in gone)
+
+
+def test_setup_deleted_from_claims_yaml_fails(tree, capsys):
+    claims = tree / "experiments" / "claims.yaml"
+    text = claims.read_text()
+    at = text.index("  - id: no_overshoot")
+    claims.write_text(text[:at] + text[at:].replace("[as_printed, reading]", "[reading]", 1))
+    code, lines, _ = check(tree, capsys)
+    assert code == EXIT_FAILED
+    assert any(line.startswith("no_overshoot [as_printed] fig2_a: in the expected") for line in lines)
+    assert not any(line.startswith("no_overshoot [reading]") for line in lines)
+
+
+def test_inf_against_a_finite_time_fails_with_the_same_verdict(tree, capsys):
+    """'Did not settle' (inf) is not a time: it differs from any finite value, although the
+    verdict is the same."""
+    expected = tree / "tests" / "golden" / "claims_golden.csv"
+    golden = read_claims_csv(expected)
+    row = golden.index[(golden.claim_id == "fastest") & (golden.experiment == "fig2_b")][0]
+    golden.loc[row, "measured"] = float("inf")
+    golden.to_csv(expected, index=False)
+    code, lines, _ = check(tree, capsys)
+    assert code == EXIT_FAILED
+    assert any("fastest [reading] fig2_b: measured" in line and "inf" in line for line in lines)
+    from rwp.claims import golden_differences
+
+    now = read_claims_csv(expected)
+    back = now.copy()
+    back.loc[row, "measured"] = 0.361
+    assert len(golden_differences(now, back)) == 1  # inf now, finite expected
+    assert golden_differences(now, now) == []
+
+
+def test_margin_of_the_wrong_size_fails(tree, capsys):
+    expected = tree / "tests" / "golden" / "claims_golden.csv"
+    golden = read_claims_csv(expected)
+    row = golden.index[(golden.claim_id == "fastest") & (golden.experiment == "fig2_b")][0]
+    value = golden.loc[row, "margin"]
+    assert 0 < value < 1
+    golden.loc[row, "margin"] = value * (1 + 1e-9)  # rounding: passes
+    golden.to_csv(expected, index=False)
+    assert check(tree, capsys)[0] == EXIT_OK
+    golden.loc[row, "margin"] = 2 * value
+    golden.to_csv(expected, index=False)
+    code, lines, _ = check(tree, capsys)
+    assert code == EXIT_FAILED
+    assert any(line.startswith("fastest [reading] fig2_b: margin") for line in lines)
+    golden.loc[row, "margin"] = float("nan")  # a margin where none is expected, or back
+    golden.to_csv(expected, index=False)
+    assert check(tree, capsys)[0] == EXIT_FAILED
+
+
+@pytest.mark.parametrize(
+    ("column", "value"),
+    [("robustness", "fragile"), ("flipped_by", "band_halved"), ("printed_ts_sensitive", "True"),
+     ("beyond_paper", "True")],
+)  # fmt: skip
+def test_robustness_and_group_marks_are_compared(tree, capsys, column, value):
+    expected = tree / "tests" / "golden" / "claims_golden.csv"
+    golden = read_claims_csv(expected)
+    row = golden.index[(golden.claim_id == "fastest") & (golden.experiment == "fig2_b")][0]
+    golden[column] = golden[column].astype(object)
+    golden.loc[row, column] = value
+    golden.to_csv(expected, index=False)
+    code, lines, _ = check(tree, capsys)
+    assert code == EXIT_FAILED
+    assert any(line.startswith(f"fastest [reading] fig2_b: {column}") for line in lines)
+
+
+def test_gate_output_says_expected_never_golden(tree, capsys):
+    expected = tree / "tests" / "golden" / "claims_golden.csv"
+    golden = read_claims_csv(expected)
+    golden.loc[golden.index[0], "verdict"] = "not reproduced"
+    golden.loc[golden.index[1], "measured"] = 9.0
+    golden.to_csv(expected.parent / "other.csv", index=False)
+    expected.unlink()
+    code, lines, err = check(tree, capsys, "--expected", str(expected.parent / "other.csv"))
+    assert code == EXIT_FAILED
+    failing = [line for line in lines if line.startswith(("fastest [", "no_overshoot ["))]
+    assert failing and all("expected" in line for line in failing)
+    assert "golden" not in "\n".join(failing + [err]).replace("tests/golden", "")

@@ -388,3 +388,25 @@ def test_relay_switching_every_sample():
     assert metrics.sign_changes_per_s(u, TS)[0] == pytest.approx((n - 1) / (n * TS))
     smooth = np.linspace(5.0, -5.0, n)[None, :]
     assert metrics.sign_changes_per_s(smooth, TS)[0] == pytest.approx(1 / (n * TS))
+
+
+def test_overshoot_is_scaled_by_x1_0_not_by_the_peak():
+    """A run pushed away from upright first (peak 0.5 rad from x1(0) = 0.1 rad) that then
+    passes zero by 0.05 rad overshoots 50 % of |x1(0)|, not 10 % of its peak."""
+    x = np.array([[0.1, 0.3, 0.5, 0.2, -0.05, -0.01, 0.0]])
+    assert overshoot_pct(x)[0] == pytest.approx(50.0)
+    assert overshoot_pct(-x)[0] == pytest.approx(50.0)
+
+
+def test_settling_samples_is_the_whole_sample_count():
+    """settling_samples is k for a run that settles at sample k, also where k Ts / Ts is
+    a hair below k in floating point (floor would give k - 1; the limits' ratios use it)."""
+    k = next(k for k in range(1, 40_000) if np.floor((k * TS) / TS) != k)
+    n = k + 50
+    x1 = np.zeros((1, n))
+    x1[0, 0] = 1.0
+    x1[0, 1:k] = 0.5  # outside the 2 % band up to sample k - 1
+    traj = _traj(x1, np.array([False]))
+    cols = summarise(traj, Band(), Band())
+    assert cols["settling_samples"][0] == k
+    assert cols["settling_time_s"][0] == pytest.approx(k * TS)
