@@ -26,6 +26,8 @@ class AnalysisOutput:
     figures: dict[str, Any] = field(default_factory=dict)
     summary: dict[str, Any] = field(default_factory=dict)
     captions: dict[str, str] = field(default_factory=dict)
+    #: Further JSON files beside summary.json, ``{stem: data}`` (written as ``stem.json``).
+    documents: dict[str, dict[str, Any]] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)

@@ -35,10 +35,14 @@ import numpy as np
 import pandas as pd
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from rwp.analyses import identifiability as ident
+from rwp.analyses.best_guess import best_guess
+from rwp.analyses.identifiability import IdentifiabilityConfig
 from rwp.analyses.registry import AnalysisContext, AnalysisDef, AnalysisOutput, register
-from rwp.analyses.search_region import observable_groups, region_summary
+from rwp.analyses.search_region import observable_groups, observable_score, region_summary
 from rwp.claims.evaluate import load_claims
-from rwp.claims.reduce import SelectionError, pair_difference, passes, reduce_measure
+from rwp.analyses.search_samples import claim_passes
+from rwp.claims.reduce import SelectionError, pair_difference, reduce_measure
 from rwp.claims.schema import Claim
 from rwp.metrics import Band
 from rwp.model import Plant
@@ -90,6 +94,8 @@ class SearchConfig(_Strict):
     observables: list[list[str]] = Field(default_factory=list)
     top: Annotated[int, Field(ge=1)] = 200
     chunk_size: Annotated[int, Field(ge=1)] = 50_000
+    #: Stages beyond the main grid (other b, other a, x1(0) up to 180 deg); None: none.
+    identifiability: IdentifiabilityConfig | None = None
 
     @model_validator(mode="after")
     def _positive_bounds(self) -> SearchConfig:
@@ -243,12 +249,13 @@ def _to_grid(result: pd.DataFrame, column: str, shape: tuple[int, ...], fill: An
 
 def score_claim(
     claim: Claim, ioc: pd.DataFrame, fig3: pd.DataFrame, overlap: dict[str, np.ndarray],
-    shape: tuple[int, ...],
+    shape: tuple[int, ...], Ts: float,
 ) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
     """Pass flags and measured values of one claim at every grid point.
 
     ``ioc`` holds the IOC runs (Fig. 2 claims), ``fig3`` the IOC and comparator runs
-    (Fig. 3 claims), ``overlap`` the pair measure of the comparators' x1 curves.
+    (Fig. 3 claims), ``overlap`` the pair measure of the comparators' x1 curves. Times are
+    compared in whole samples of ``Ts`` (:mod:`rwp.analyses.search_samples`).
     """
     figure = claim.source.figure or []
     if claim.measure.pair is not None:
@@ -259,8 +266,8 @@ def score_claim(
     else:
         result = reduce_measure(fig3, claim.measure, FIG3_KEYS)
     value = pd.to_numeric(result["value"], errors="coerce").astype(float)
-    ok = passes(result["value"].to_numpy(object) if isinstance(claim.compare.value, bool)
-                else value.to_numpy(), claim.compare)  # fmt: skip
+    ok = claim_passes(claim, result["value"].to_numpy(object)
+                      if isinstance(claim.compare.value, bool) else value.to_numpy(), Ts)  # fmt: skip
     if claim.fallen_runs == "fail":
         ok &= result["n_fell"].to_numpy() == 0
     result = result.assign(_ok=ok, _value=value.to_numpy())
@@ -346,10 +353,24 @@ def _map_figure(grid: Grid, best: np.ndarray, n_claims: int, plant: Plant) -> Fi
     return fig
 
 
-def run(cfg: SearchConfig, ctx: AnalysisContext) -> AnalysisOutput:
-    """Simulate the grid, score every point against the claims, rank the points."""
-    claims = search_claims(load_claims(ctx.spec_path.parent / "claims.yaml").claims, cfg.claims)
-    grid = build_grid(cfg)
+@dataclass(frozen=True)
+class Scored:
+    """Every claim scored at every point of one grid (arrays of the grid's shape)."""
+
+    flags: dict[str, np.ndarray]
+    values: dict[str, np.ndarray]
+    fits: dict[str, np.ndarray]
+    skipped: dict[str, str]
+    score_claims: np.ndarray
+    fit: np.ndarray
+    #: The comparator runs (Lyapunov, IDA-PBC) x bands, for their switching evidence.
+    comparators: pd.DataFrame
+
+
+def score_points(
+    cfg: SearchConfig, grid: Grid, claims: list[Claim], ctx: AnalysisContext
+) -> Scored:
+    """Simulate one grid (at ``cfg.plant``) and score every claim at every point."""
     ioc, comps, overlap = simulate_grid(ctx, cfg, grid)
     fig3 = pd.concat([ioc, comps], ignore_index=True)
     shape = grid.shape
@@ -358,7 +379,7 @@ def run(cfg: SearchConfig, ctx: AnalysisContext) -> AnalysisOutput:
     flags, values, skipped, fits = {}, {}, {}, {}
     for claim in claims:
         try:
-            ok, val = score_claim(claim, ioc, fig3, overlap, shape)
+            ok, val = score_claim(claim, ioc, fig3, overlap, shape, cfg.plant.Ts)
         except SelectionError as exc:
             skipped[claim.id] = str(exc)
             continue
@@ -368,6 +389,16 @@ def run(cfg: SearchConfig, ctx: AnalysisContext) -> AnalysisOutput:
             fits[claim.id] = _fit(claim, val)
             fit = fit + fits[claim.id]
     fit = fit / max(len(fits), 1)
+    return Scored(flags, values, fits, skipped, score_claims, fit, comps)
+
+
+def run(cfg: SearchConfig, ctx: AnalysisContext) -> AnalysisOutput:
+    """Simulate the grid, score every point against the claims, rank the points."""
+    claims = search_claims(load_claims(ctx.spec_path.parent / "claims.yaml").claims, cfg.claims)
+    grid = build_grid(cfg)
+    scored = score_points(cfg, grid, claims, ctx)
+    flags, values, fits, skipped = scored.flags, scored.values, scored.fits, scored.skipped
+    score_claims, fit, shape = scored.score_claims, scored.fit, grid.shape
     printed = _printed_point(grid)
     region, ties, tie_fig, score, order = region_summary(
         cfg, grid, setup_columns, claims, flags, fits, printed
@@ -417,10 +448,91 @@ def run(cfg: SearchConfig, ctx: AnalysisContext) -> AnalysisOutput:
         "search_map": _map_figure(grid, best_map, region["scoring"]["n_observables"], plant),
         "tie_map": tie_fig,
     }
+    tables = {"ranked": table, "map": map_table, "ties": ties}
+    documents = {"region": region_document(region)}
+    if cfg.identifiability is not None:
+        more = identify(cfg, claims, ctx, grid, score, fit)
+        tables.update(more["tables"])
+        figures.update(more["figures"])
+        captions.update(more["captions"])
+        summary["identifiability"] = more["summary"]
+        documents["best_guess"] = more["best_guess"]
     return AnalysisOutput(
-        tables={"ranked": table, "map": map_table, "ties": ties}, figures=figures,
-        summary=summary, captions=captions,
+        tables=tables, figures=figures, summary=summary, captions=captions,
+        documents=documents,
     )  # fmt: skip
+
+
+def region_document(region: dict[str, Any]) -> dict[str, Any]:
+    """region.json: the joint tie set beside the per-figure ones (main grid)."""
+    joint = region["joint"]
+    ranges = {k: v for k, v in joint["ranges"].items() if k != "u_bound_unsaturated_in_ties"}
+    return {
+        "joint_points": int(joint["n_ties"]),
+        "fig2_points": int(region["fig2"]["n_ties"]),
+        "fig3_points": int(region["fig3"]["n_ties"]),
+        "observables": int(joint["n_observables"]),
+        "best_score": int(joint["best_score"]),
+        "u_bound_unsaturated_in_ties": bool(joint["ranges"]["u_bound_unsaturated_in_ties"]),
+        "ranges": ranges,
+    }
+
+
+def identify(
+    cfg: SearchConfig, claims: list[Claim], ctx: AnalysisContext, grid: Grid,
+    score: np.ndarray, fit: np.ndarray,
+) -> dict[str, Any]:  # fmt: skip
+    """The staged search over b, a and x1(0) to the physical domain
+    (:mod:`rwp.analyses.identifiability`) and the best guess
+    (:mod:`rwp.analyses.best_guess`)."""
+    icfg = cfg.identifiability
+    assert icfg is not None
+    a0, b0 = cfg.plant.a, cfg.plant.b
+    groups = observable_groups([c.id for c in claims], cfg.observables)
+    everything = np.arange(int(np.prod(grid.shape)))
+    main = ident.points_frame(setup_columns(grid, everything), score,
+                              np.broadcast_to(fit, grid.shape), a0, b0, "main")  # fmt: skip
+
+    def score_stage(stage: ident.Stage) -> pd.DataFrame:
+        plant = cfg.plant.model_copy(update={"a": stage.a, "b": stage.b})
+        scfg = cfg.model_copy(update={"plant": plant})
+        sgrid = Grid(stage.x1_0_deg, stage.u_bound, grid.f_variant, grid.scaling, grid.q21,
+                     grid.bands)  # fmt: skip
+        scored = score_points(scfg, sgrid, claims, ctx)
+        groups_here = [[c for c in g if c in scored.flags] for g in groups]
+        s = np.broadcast_to(observable_score(scored.flags, [g for g in groups_here if g]),
+                            sgrid.shape)  # fmt: skip
+        return ident.points_frame(setup_columns(sgrid, np.arange(s.size)), s,
+                                  np.broadcast_to(scored.fit, sgrid.shape), stage.a, stage.b,
+                                  stage.name)  # fmt: skip
+
+    frames, records = ident.run_stages(icfg, a0, b0, main, score_stage)
+    n_obs = len(groups)
+    profile = ident.profiles(frames, n_obs)
+    ties = ident.tie_points(frames)
+    best = ties.iloc[0]
+    intervals = ident.intervals(profile, {p: float(best[p]) for p in ident.PARAMETERS})
+    guess = best_guess(cfg, intervals, ties)
+    top = int(ties["score"].iloc[0])
+    return {
+        "tables": {"identifiability": intervals, "profiles": profile, "tie_points": ties},
+        "figures": {"identifiability_profiles": ident.profile_figure(profile)},
+        "captions": {
+            "identifiability": "Per unknown: the range of its values among the setups tied "
+                               f"at the best score ({top} of {n_obs} observables) over every "
+                               "stage, whether the range closes, and what bounds it.",
+            "profiles": "Per unknown and value: the best score over the other unknowns.",
+            "tie_points": "Every setup tied at the best score over all stages, best fit "
+                          "first; found after the fact.",
+        },  # fmt: skip
+        "summary": {
+            "best_score": top, "n_observables": n_obs, "n_tie_points": int(len(ties)),
+            "stages": records,
+            "n_points": int(sum(len(f) for f in frames)),
+            "b_limit": ident.B_LIMIT,
+        },  # fmt: skip
+        "best_guess": guess,
+    }
 
 
 def _nearest(values: np.ndarray, target: float) -> int:

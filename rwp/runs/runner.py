@@ -447,6 +447,9 @@ def _run_analysis(
     except (TypeError, ValueError) as exc:
         raise RunError(f"analysis {spec.analysis!r}: summary: {exc}") from None
     staging.write_text("summary.json", summary)
+    for key in sorted(getattr(output, "documents", {})):
+        _check_key(key, "document")
+        staging.write_text(f"{key}.json", json_text(output.documents[key]))
     captions = {k: output.captions.get(k, k) for k in output.figures}
     figures = save_figures(staging, output.figures, captions, _figure_formats(spec))
     manifest.update(_manifest(item, tables, figures))

@@ -1,0 +1,358 @@
+"""What the Fig. 2 and Fig. 3 claims identify: b U, not b and U apart; profiles and intervals.
+
+The exact invariance
+--------------------
+The bar obeys the Euler model eq. (4), ``x1' = x1 + Ts x2``, ``x2' = x2 + Ts a sin x1 -
+Ts b u`` with ``u = sat_U(beta(x))`` (Appendix 1, lines 18-22). Since ``b > 0``,
+``b sat_U(beta) = sat_{bU}(b beta)``: the bar sees only ``v = b u``, bounded by ``b U``.
+
+- The comparators, eq. (34) ``b beta = (1/Ts) (k1 x1 + k2 x2 + 2 a sin x1)`` and eq. (35)
+  ``b beta = (1/Ts) (-j1 alpha x1 + r2 x2 + a sin x1)`` (printed scaling 1/(Ts b); the
+  factor 1/Ts drops with ref. [8]'s 1/b), do not depend on b at all: their closed loops
+  depend on (b, U) through ``b U`` alone, exactly.
+- The IOC, eq. (33): ``b beta = kappa(b) (q21/q22 f1 + f2)`` with ``f1 = x1 + t1 x2``,
+  ``f2 = x2 + Ts a sin x1`` (eq. (6); ``t1 = Ts a`` in Appendix 1) and
+
+      kappa(b) = Ts b^2 q22 / (1 + q22 (Ts b)^2 / 2).
+
+  Its closed loop depends on (b, U, q21, q22) through ``(b U, kappa, q21/q22)``: it is
+  exactly invariant under ``(b, U, q21, q22) -> (lam b, U/lam, q21/lam^2, q22/lam^2)``. At
+  the printed q22 = 12e5, b acts only through ``kappa(b)``, which rises from 0 to its limit
+  ``2/Ts`` as b grows (kappa(1.08) = 0.41 of it); the largest b of the search
+  (:data:`B_LIMIT`) is within 1e-7 of that limit, the end of b's domain.
+- ``a`` enters the plant and every law with no such invariance (Ts is fixed), and ``c``
+  acts on the wheel alone (``w' = w + Ts c u = w + Ts (c/b) v``): the readings of one
+  ``b U`` differ in the wheel speed and in |u| (:mod:`rwp.analyses.best_guess`).
+
+So the data can pin down ``b U`` and (through the IOC) ``kappa``; b is free wherever
+kappa's effect is below what the claims resolve. :func:`closed_loop_gains` gives these
+coordinates; tests check the invariance on simulated runs.
+
+The staged search
+-----------------
+The main grid of the search (x1(0), U, f, scaling, q21, band at the printed a and b) is
+joined by stages, coarse to fine: the printed a and b at x1(0) up to the physical domain
+(x1(0) < 180 deg), and coarse (x1(0), b U) grids at other b (printed a) and other a
+(printed b; the b U axis scaled by ``a / a_printed``, where the holding limit
+``asin(b U / a)`` sits). The b and a lists are extended outward (x2, /2) while their
+outermost value still ties. A point's score is the joint score of
+:mod:`rwp.analyses.search_region`; the profile of a parameter is the best score over all
+points at each of its values (the others free); the tie set is every point at the best
+score of all stages.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Annotated, Any
+
+import numpy as np
+import pandas as pd
+from pydantic import BaseModel, ConfigDict, Field
+
+from rwp.spec.schema import StepRange
+
+Positive = Annotated[float, Field(gt=0, allow_inf_nan=False)]
+#: The largest b of the search: kappa(b) within 1e-7 of its limit 2/Ts (the end of b's
+#: physical domain, b -> infinity, for the IOC at the printed q22; the comparators do not
+#: see b).
+B_LIMIT = 1.0e4
+#: x1(0) < 180 deg: the bar starts above the lower vertical.
+X1_DOMAIN_DEG = 180.0
+#: Numeric parameters profiled, in the order of identifiability.csv.
+PARAMETERS = ("x1_0_deg", "b_times_U", "U", "b", "a", "q21")
+UNITS = {"x1_0_deg": "deg", "b_times_U": "rad/s^2", "U": "1", "b": "rad/s^2 per unit of u",
+         "a": "(rad/s)^2", "q21": "s/rad^2"}  # fmt: skip
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class IdentifiabilityConfig(_Strict):
+    """The stages beyond the main grid (``config.identifiability`` of search.yaml)."""
+
+    #: Plant b of the b stages (printed a); :data:`B_LIMIT` is always added.
+    b: list[Positive] = Field(min_length=1)
+    #: Plant a of the a stages (printed b).
+    a: list[Positive] = Field(min_length=1)
+    #: Coarse x1(0) axis of the b and a stages (deg).
+    x1_0_deg: StepRange
+    #: Coarse b U axis of the b and a stages, at the printed a (scaled by a / a_printed).
+    b_times_u: StepRange
+    #: x1(0) beyond the main grid at the printed a and b, up to the physical domain (deg).
+    domain_x1_0_deg: StepRange
+    #: How often the b and a lists may be extended outward while their ends tie.
+    extend: Annotated[int, Field(ge=0, le=10)] = 3
+
+
+def kappa(b: Any, q22: Any, Ts: float) -> Any:
+    """The IOC's gain on ``b u``: ``Ts b^2 q22 / (1 + q22 (Ts b)^2 / 2)`` (eq. (33))."""
+    b = np.asarray(b, dtype=float)
+    return Ts * b * b * q22 / (1.0 + 0.5 * q22 * (Ts * b) ** 2)
+
+
+def closed_loop_gains(b: Any, U: Any, q21: Any, q22: Any, Ts: float) -> tuple[Any, Any, Any]:
+    """What the bar sees of (b, U, q21, q22): ``(b U, kappa q21 / q22, kappa)``.
+
+    The IOC's ``b u`` is ``sat_{bU}(K1 f1 + K2 f2)`` with ``K1 = kappa q21/q22`` and
+    ``K2 = kappa`` (see the module docstring); equal triples give equal bar trajectories.
+    """
+    k = kappa(b, q22, Ts)
+    return np.asarray(b) * np.asarray(U), k * np.asarray(q21) / np.asarray(q22), k
+
+
+@dataclass(frozen=True)
+class Stage:
+    """One grid of the staged search: the plant's a and b, the x1(0) and U axes."""
+
+    name: str
+    a: float
+    b: float
+    x1_0_deg: np.ndarray
+    u_bound: np.ndarray
+
+
+#: ``score_stage(stage) -> frame`` (the caller simulates and scores the grid of a stage).
+ScoreStage = Callable[[Stage], pd.DataFrame]
+
+
+def _axis(r: StepRange) -> np.ndarray:
+    return np.array(r.values(), dtype=float)
+
+
+def stages(cfg: IdentifiabilityConfig, a0: float, b0: float) -> list[Stage]:
+    """The stages beyond the main grid: the domain stage, then b and a stages."""
+    x1, bu = _axis(cfg.x1_0_deg), _axis(cfg.b_times_u)
+    dom = _axis(cfg.domain_x1_0_deg)
+    dom = dom[dom < X1_DOMAIN_DEG]
+    out = [Stage("domain", a0, b0, dom, np.append(bu / b0, math.inf))]
+    out += [b_stage(cfg, a0, b, x1, bu) for b in sorted({*cfg.b, B_LIMIT}) if b != b0]
+    out += [a_stage(cfg, a0, b0, a, x1, bu) for a in sorted(set(cfg.a)) if a != a0]
+    return out
+
+
+def b_stage(cfg, a0: float, b: float, x1: np.ndarray, bu: np.ndarray) -> Stage:
+    """A stage at plant b (printed a): U = b U / b."""
+    return Stage(f"b={b:g}", a0, b, x1, bu / b)
+
+
+def a_stage(cfg, a0: float, b0: float, a: float, x1: np.ndarray, bu: np.ndarray) -> Stage:
+    """A stage at plant a (printed b): the b U axis scaled by a / a0."""
+    return Stage(f"a={a:g}", a, b0, x1, bu * (a / a0) / b0)
+
+
+def profiles(points: Sequence[pd.DataFrame], n_observables: int) -> pd.DataFrame:
+    """Best score per value of each parameter over every point (the others free).
+
+    Columns: parameter, value, best_score, max_score (the number of observables), ties
+    (best_score equals the best of all points).
+    """
+    rows = []
+    for p in PARAMETERS:
+        parts = [f.groupby(p, sort=True)["score"].max() for f in points]
+        best = pd.concat(parts).groupby(level=0).max()
+        rows.append(pd.DataFrame({"parameter": p, "value": best.index.to_numpy(float),
+                                  "best_score": best.to_numpy(int)}))  # fmt: skip
+    out = pd.concat(rows, ignore_index=True)
+    top = int(out["best_score"].max())
+    out["max_score"] = n_observables
+    out["ties"] = out["best_score"] == top
+    return out
+
+
+def domain_end(parameter: str, side: str, value: float) -> bool:
+    """Whether ``value`` is an end of the parameter's physical domain on ``side``."""
+    if parameter in ("U", "b_times_U") and side == "hi":
+        return not math.isfinite(value)  # unsaturated: no bound at all
+    if parameter == "b" and side == "hi":
+        return value >= B_LIMIT
+    if parameter == "x1_0_deg" and side == "hi":
+        return value >= X1_DOMAIN_DEG - 1.0 - 1e-9
+    return False
+
+
+def intervals(profile: pd.DataFrame, best: dict[str, float]) -> pd.DataFrame:
+    """identifiability.csv: per parameter the tied values' range, closed or not, and why.
+
+    ``closed``: a value below ``lo`` and one above ``hi`` were scored and score less.
+    ``bound``: "closed", "physical domain" (an open side at the end of the domain: x1(0)
+    at 179 deg, b at :data:`B_LIMIT`, U unbounded) or "grid edge".
+    """
+    rows = []
+    for p in PARAMETERS:
+        prof = profile[profile["parameter"] == p].sort_values("value")
+        values, ties = prof["value"].to_numpy(float), prof["ties"].to_numpy(bool)
+        if not ties.any():
+            continue
+        lo, hi = float(values[ties].min()), float(values[ties].max())
+        below, above = bool((values < lo).any()), bool((values > hi).any())
+        closed = below and above
+        ends = [s for s, v, ok in (("lo", lo, below), ("hi", hi, above)) if not ok]
+        if closed:
+            bound = "closed"
+        elif all(domain_end(p, s, v) for s, v in (("lo", lo), ("hi", hi)) if s in ends):
+            bound = "physical domain"
+        else:
+            bound = "grid edge"
+        gaps = int(((values >= lo) & (values <= hi) & ~ties).sum())
+        note = _note(p, lo, hi, bound, ends, gaps)
+        rows.append({"parameter": p, "unit": UNITS[p], "lo": lo, "hi": hi,
+                     "best": best.get(p), "closed": closed, "bound": bound,
+                     "note": note})  # fmt: skip
+    return pd.DataFrame(rows, columns=["parameter", "unit", "lo", "hi", "best", "closed",
+                                       "bound", "note"])  # fmt: skip
+
+
+def _note(p: str, lo: float, hi: float, bound: str, ends: list[str], gaps: int) -> str:
+    span = f"{lo:g} to {hi:g}" if math.isfinite(hi) else f"{lo:g} to unbounded"
+    gap = f", with {gaps} untied values inside" if gaps else ""
+    if bound == "closed":
+        return f"Tied from {span}{gap}; the values scored on both sides score less."
+    side = " and ".join({"lo": "below", "hi": "above"}[s] for s in ends)
+    if bound == "physical domain":
+        return f"Tied from {span}{gap}; open {side}, where the physical domain ends."
+    return f"Tied from {span}{gap}; open {side} at the end of the grid searched."
+
+
+def tie_points(points: Sequence[pd.DataFrame]) -> pd.DataFrame:
+    """Every point at the best score of all stages, best fit first."""
+    top = max(int(f["score"].max()) for f in points)
+    ties = pd.concat([f[f["score"] == top] for f in points], ignore_index=True)
+    return ties.sort_values(["fit", "stage"], kind="stable").reset_index(drop=True)
+
+
+def edge_ties(frame: pd.DataFrame, stage: Stage) -> dict[str, bool]:
+    """Whether a stage's own best points touch the ends of its x1(0) and U axes
+    (other than the ends of the physical domain)."""
+    top = frame[frame["score"] == frame["score"].max()]
+    x1, U = stage.x1_0_deg, stage.u_bound[np.isfinite(stage.u_bound)]
+    return {
+        "x1_lo": bool((top["x1_0_deg"] <= x1.min()).any()) and x1.min() > 1.0,
+        "x1_hi": bool((top["x1_0_deg"] >= x1.max()).any()) and x1.max() < X1_DOMAIN_DEG - 1,
+        "U_lo": bool((top["U"] <= U.min()).any()) if U.size else False,
+        "U_hi": bool((top["U"] >= U.max()).any()) if U.size else False,
+    }
+
+
+def widen(stage: Stage, edges: dict[str, bool]) -> Stage:
+    """The stage with its axes extended by a quarter of their span where ties touch them."""
+    x1, U = stage.x1_0_deg, stage.u_bound
+    fin = U[np.isfinite(U)]
+    dx, du = (x1[1] - x1[0]) if x1.size > 1 else 4.0, (fin[1] - fin[0]) if fin.size > 1 else 1.0
+    n_x, n_u = max(1, x1.size // 4), max(1, fin.size // 4)
+    if edges["x1_lo"]:
+        x1 = np.concatenate([x1[0] - dx * np.arange(n_x, 0, -1), x1])
+        x1 = x1[x1 > 0]
+    if edges["x1_hi"]:
+        x1 = np.concatenate([x1, x1[-1] + dx * np.arange(1, n_x + 1)])
+        x1 = x1[x1 < X1_DOMAIN_DEG]
+    if edges["U_lo"]:
+        fin = np.concatenate([fin[0] - du * np.arange(n_u, 0, -1), fin])
+        fin = fin[fin > 0]
+    if edges["U_hi"]:
+        fin = np.concatenate([fin, fin[-1] + du * np.arange(1, n_u + 1)])
+    U = np.concatenate([fin, U[~np.isfinite(U)]])
+    return Stage(stage.name, stage.a, stage.b, x1, U)
+
+
+def run_stages(
+    cfg: IdentifiabilityConfig, a0: float, b0: float, main: pd.DataFrame,
+    score_stage: ScoreStage,
+) -> tuple[list[pd.DataFrame], list[dict[str, Any]]]:  # fmt: skip
+    """Score every stage (widening a stage whose ties touch its axes, and extending the b
+    and a lists while their outermost values tie); returns the point frames (the main
+    grid's first) and one record per stage (name, a, b, axes, runs, edges left open)."""
+    x1, bu = _axis(cfg.x1_0_deg), _axis(cfg.b_times_u)
+    frames, records = [main], []
+    done: set[str] = set()
+
+    def score(stage: Stage) -> None:
+        frame = score_stage(stage)
+        for _ in range(2):
+            edges = edge_ties(frame, stage) if stage.name != "domain" else {}
+            if not any(edges.values()):
+                break
+            stage = widen(stage, edges)
+            frame = score_stage(stage)
+        edges = edge_ties(frame, stage) if stage.name != "domain" else {}
+        frames.append(frame)
+        done.add(stage.name)
+        records.append({
+            "stage": stage.name, "a": stage.a, "b": stage.b,
+            "x1_0_deg": [float(stage.x1_0_deg.min()), float(stage.x1_0_deg.max())],
+            "n_x1_0": int(stage.x1_0_deg.size), "n_u_bound": int(stage.u_bound.size),
+            "best_score": int(frame["score"].max()),
+            "open_edges": sorted(k for k, v in edges.items() if v),
+        })  # fmt: skip
+
+    for stage in stages(cfg, a0, b0):
+        score(stage)
+    for _ in range(cfg.extend):
+        prof = profiles(frames, 0)
+        added = False
+        for p, make in (("b", lambda v: b_stage(cfg, a0, v, x1, bu)),
+                        ("a", lambda v: a_stage(cfg, a0, b0, v, x1, bu))):  # fmt: skip
+            rows = prof[prof["parameter"] == p].sort_values("value")
+            lo, hi = rows.iloc[0], rows.iloc[-1]
+            if bool(lo["ties"]):
+                new = make(float(lo["value"]) / 2)
+                if new.name not in done:
+                    score(new)
+                    added = True
+            if bool(hi["ties"]) and not (p == "b" and hi["value"] >= B_LIMIT):
+                new = make(float(hi["value"]) * 2)
+                if new.name not in done:
+                    score(new)
+                    added = True
+        if not added:
+            break
+    return frames, records
+
+
+def points_frame(
+    columns: dict[str, np.ndarray], score: np.ndarray, fit: np.ndarray, a: float, b: float,
+    stage: str,
+) -> pd.DataFrame:  # fmt: skip
+    """One stage's points, long form: ``columns`` are the ``setup_*`` columns of every
+    point (flat order), ``score`` and ``fit`` the joint score and fit arrays."""
+    U = np.asarray(columns["setup_u_bound"], dtype=float)
+    return pd.DataFrame({
+        "x1_0_deg": columns["setup_x1_0_deg"], "b_times_U": b * U, "U": U,
+        "b": np.full(U.shape, b), "a": np.full(U.shape, a),
+        "q21": columns["setup_fig3_q21"], "f_variant": columns["setup_f_variant"],
+        "scaling": columns["setup_scaling"],
+        "band": [f"{k} {v:g}" for k, v in zip(columns["setup_band_kind"],
+                                             columns["setup_band_value"], strict=True)],
+        "score": np.asarray(score).ravel(), "fit": np.asarray(fit).ravel(), "stage": stage,
+    })  # fmt: skip
+
+
+def profile_figure(profile: pd.DataFrame):
+    """The profile of each parameter: best score against its value (others free)."""
+    from matplotlib.figure import Figure
+
+    params = [p for p in PARAMETERS if (profile["parameter"] == p).any()]
+    fig = Figure(figsize=(9.0, 5.6))
+    fig.subplots_adjust(left=0.07, right=0.98, bottom=0.1, top=0.9, hspace=0.55, wspace=0.3)
+    top = int(profile["best_score"].max())
+    for i, p in enumerate(params):
+        ax = fig.add_subplot(2, 3, i + 1)
+        rows = profile[profile["parameter"] == p].sort_values("value")
+        v = rows["value"].to_numpy(float)
+        finite = np.isfinite(v)
+        ax.plot(v[finite], rows["best_score"].to_numpy()[finite], ".-", color="0.2", lw=1)
+        tied = rows["ties"].to_numpy(bool) & finite
+        ax.plot(v[tied], rows["best_score"].to_numpy()[tied], "o", ms=4, color="tab:red")
+        if p in ("b", "a", "q21", "b_times_U", "U"):
+            ax.set_xscale("log")
+        ax.axhline(top, color="tab:red", lw=0.6, ls=":")
+        ax.set_title(f"{p} [{UNITS[p]}]", fontsize=9)
+        ax.tick_params(labelsize=8)
+        if i % 3 == 0:
+            ax.set_ylabel("best score", fontsize=8)
+    fig.suptitle(f"Profiles: best score over the other parameters (red: tied at {top})",
+                 fontsize=10)  # fmt: skip
+    return fig

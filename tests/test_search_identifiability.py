@@ -1,0 +1,120 @@
+"""Identifiability of the search (rwp.analyses.identifiability): the exact invariance of the
+closed loops in b and U, and the profile and interval logic on small frames."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from rwp.analyses import identifiability as ident
+from tests.numpy_sim import simulate
+
+TS = 1e-3
+X0 = [[math.radians(40.0), 0.0]]
+PLANT = {"a": 78.4, "c": 198.0, "Ts": TS}
+
+
+def _bar(law, b, U, n=1000, **kw):
+    tr = simulate(law, X0, n, plant={**PLANT, "b": b}, u_bound=U, **kw)
+    return tr.x1[0], tr.x2[0], tr.u[0]
+
+
+@pytest.mark.parametrize("law", ["lyapunov", "idapbc"])
+def test_comparators_see_only_b_times_u(law):
+    """Eqs. (34)-(35): b beta does not depend on b, so (b, U) and (lam b, U/lam) give the
+    same bar (ref. [8]'s 1/b scaling, smooth; the printed 1/(Ts b) chatters, so over a
+    short horizon), and u scales by 1/lam."""
+    lam = 8.0
+    for scaling, n in (("ref8", 1000), ("printed", 40)):
+        x1, x2, u = _bar(law, 1.08, 80.0, n, options={"scaling": scaling})
+        y1, y2, v = _bar(law, 1.08 * lam, 80.0 / lam, n, options={"scaling": scaling})
+        assert np.allclose(x1, y1, rtol=1e-9, atol=1e-12)
+        assert np.allclose(x2, y2, rtol=1e-9, atol=1e-9)
+        assert np.allclose(u, lam * v, rtol=1e-9, atol=1e-9)
+
+
+def test_ioc_invariant_with_q_rescaled_and_not_without():
+    """Eq. (33): (b, U, q21, q22) -> (lam b, U/lam, q21/lam^2, q22/lam^2) leaves the bar
+    unchanged; at fixed q the gain kappa(b) changes and so does the bar."""
+    lam, q21, q22 = 5.0, 30e6, 1.2e6
+    x1, x2, _ = _bar("ioc", 1.08, 80.0, params={"q21": q21, "q22": q22})
+    y1, y2, _ = _bar("ioc", 1.08 * lam, 80.0 / lam,
+                     params={"q21": q21 / lam**2, "q22": q22 / lam**2})  # fmt: skip
+    assert np.allclose(x1, y1, rtol=1e-8, atol=1e-10)
+    assert np.allclose(x2, y2, rtol=1e-8, atol=1e-8)
+    g0 = ident.closed_loop_gains(1.08, 80.0, q21, q22, TS)
+    g1 = ident.closed_loop_gains(1.08 * lam, 80.0 / lam, q21 / lam**2, q22 / lam**2, TS)
+    assert np.allclose(g0, g1, rtol=1e-12)
+    z1, _, _ = _bar("ioc", 1.08 * lam, 80.0 / lam, params={"q21": q21, "q22": q22})
+    assert np.abs(z1 - x1).max() > 1e-3
+
+
+def test_kappa_rises_to_its_limit():
+    q22 = 1.2e6
+    limit = 2.0 / TS
+    k = ident.kappa(np.array([0.27, 1.08, 9.0, ident.B_LIMIT]), q22, TS)
+    assert (np.diff(k) > 0).all()
+    r = 0.5 * q22 * (TS * 1.08) ** 2  # 0.7: kappa(1.08) is 41 % of the limit
+    assert k[1] / limit == pytest.approx(r / (1 + r), rel=1e-12)
+    assert abs(k[-1] / limit - 1) < 1e-7
+
+
+def _frame(x1, score, b=1.08, stage="s"):
+    n = len(x1)
+    return pd.DataFrame({"x1_0_deg": x1, "b_times_U": 81.0, "U": 75.0, "b": b, "a": 78.4,
+                         "q21": 30e6, "f_variant": "paper", "scaling": "printed",
+                         "band": "relative 0.02", "score": score,
+                         "fit": np.linspace(0, 1, n), "stage": stage})  # fmt: skip
+
+
+def test_profile_interval_closes_and_reports_gaps():
+    f = _frame([10.0, 20.0, 30.0, 40.0, 50.0], [3, 5, 4, 5, 2])
+    prof = ident.profiles([f], 6)
+    x = prof[prof["parameter"] == "x1_0_deg"]
+    assert x["best_score"].tolist() == [3, 5, 4, 5, 2]
+    assert x["ties"].tolist() == [False, True, False, True, False]
+    assert (prof["max_score"] == 6).all()
+    iv = ident.intervals(prof, {"x1_0_deg": 20.0}).set_index("parameter")
+    assert (iv.loc["x1_0_deg", "lo"], iv.loc["x1_0_deg", "hi"]) == (20.0, 40.0)
+    assert bool(iv.loc["x1_0_deg", "closed"]) and iv.loc["x1_0_deg", "bound"] == "closed"
+    assert "1 untied values inside" in iv.loc["x1_0_deg", "note"]
+    # b has one value only: open on both sides, at the grid's edge
+    assert iv.loc["b", "bound"] == "grid edge" and not bool(iv.loc["b", "closed"])
+
+
+def test_profile_max_over_the_others_and_domain_ends():
+    """Two stages: the profile takes the best over both; a tie at b's limit or at 179 deg
+    ends at the physical domain, a tie at the last value scored elsewhere at the grid."""
+    lo_b = _frame([100.0, 179.0], [1, 4], b=1.08, stage="one")
+    hi_b = _frame([100.0, 179.0], [4, 2], b=ident.B_LIMIT, stage="two")
+    prof = ident.profiles([lo_b, hi_b], 5)
+    iv = ident.intervals(prof, {}).set_index("parameter")
+    assert prof[prof["parameter"] == "x1_0_deg"]["best_score"].tolist() == [4, 4]
+    assert iv.loc["x1_0_deg", "bound"] == "grid edge"  # open below at 100 deg
+    assert iv.loc["b", "lo"] == 1.08 and iv.loc["b", "bound"] == "grid edge"
+    only_hi = ident.intervals(ident.profiles([_frame([179.0], [1], stage="a"),
+                                              _frame([179.0], [4], b=ident.B_LIMIT)], 5),
+                              {}).set_index("parameter")  # fmt: skip
+    assert only_hi.loc["b", "bound"] == "physical domain"
+    assert (only_hi.loc["b", "lo"], only_hi.loc["b", "hi"]) == (ident.B_LIMIT, ident.B_LIMIT)
+    ties = ident.tie_points([lo_b, hi_b])
+    assert len(ties) == 2 and (ties["score"] == 4).all()
+    assert ties["fit"].is_monotonic_increasing
+
+
+def test_stages_cover_the_domain_and_the_b_limit():
+    cfg = ident.IdentifiabilityConfig(
+        b=[0.54, 1.08, 2.16], a=[39.2, 78.4],
+        x1_0_deg={"start": 30.0, "stop": 90.0, "step": 30.0},
+        b_times_u={"start": 43.2, "stop": 86.4, "step": 43.2},
+        domain_x1_0_deg={"start": 100.0, "stop": 190.0, "step": 40.0},
+    )  # fmt: skip
+    st = {s.name: s for s in ident.stages(cfg, 78.4, 1.08)}
+    assert set(st) == {"domain", "b=0.54", "b=2.16", "b=10000", "a=39.2"}
+    assert st["domain"].x1_0_deg.tolist() == [100.0, 140.0, 180.0][:2]  # below 180 deg
+    assert math.isinf(st["domain"].u_bound[-1])
+    assert np.allclose(st["b=2.16"].u_bound * 2.16, [43.2, 86.4])
+    assert np.allclose(st["a=39.2"].u_bound * 1.08, [21.6, 43.2])  # scaled by a / a0
