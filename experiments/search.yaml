@@ -26,7 +26,7 @@ depends_on: []
 config:
   x1_0_deg: {start: 1.0, stop: 100.0, step: 1.0}
   x1_0_rad_extra: [0.12]                      # ref. [8]'s initial angle
-  u_bound: {start: 10.0, stop: 120.0, step: 5.0}
+  u_bound: {start: 10.0, stop: 110.0, step: 5.0}
   include_unbounded: true
   f_variant: [paper, appendix]
   scaling: [printed, ref8]
@@ -59,9 +59,9 @@ config:
   top: 200
   chunk_size: 50000
   identifiability:                            # stages beyond the main grid (coarse)
-    b: [0.27, 0.54, 2.16, 4.32, 8.64, 17.28]  # plant b at the printed a (1e4 = b -> inf added)
-    a: [39.2, 58.8, 98.0, 117.6, 156.8]       # plant a at the printed b
-    x1_0_deg: {start: 34.0, stop: 106.0, step: 4.0}
+    b: [0.27, 2.16, 8.64]                     # plant b (1e4 = b -> inf added)
+    a: [39.2, 58.8, 98.0, 156.8]               # plant a
+    x1_0_deg: {start: 34.0, stop: 106.0, step: 6.0}
     b_times_u: {start: 43.2, stop: 129.6, step: 10.8}   # b U; U = 40 ... 120 at b = 1.08
     domain_x1_0_deg: {start: 103.0, stop: 179.0, step: 4.0}   # printed a, b; x1(0) < 180 deg
     extend: 3

@@ -105,16 +105,54 @@ def test_profile_max_over_the_others_and_domain_ends():
     assert ties["fit"].is_monotonic_increasing
 
 
-def test_stages_cover_the_domain_and_the_b_limit():
+def test_stages_cover_the_domain_and_scale_b_u_with_a():
     cfg = ident.IdentifiabilityConfig(
-        b=[0.54, 1.08, 2.16], a=[39.2, 78.4],
+        b=[0.54, 2.16], a=[39.2],
         x1_0_deg={"start": 30.0, "stop": 90.0, "step": 30.0},
         b_times_u={"start": 43.2, "stop": 86.4, "step": 43.2},
         domain_x1_0_deg={"start": 100.0, "stop": 190.0, "step": 40.0},
     )  # fmt: skip
-    st = {s.name: s for s in ident.stages(cfg, 78.4, 1.08)}
-    assert set(st) == {"domain", "b=0.54", "b=2.16", "b=10000", "a=39.2"}
-    assert st["domain"].x1_0_deg.tolist() == [100.0, 140.0, 180.0][:2]  # below 180 deg
-    assert math.isinf(st["domain"].u_bound[-1])
-    assert np.allclose(st["b=2.16"].u_bound * 2.16, [43.2, 86.4])
-    assert np.allclose(st["a=39.2"].u_bound * 1.08, [21.6, 43.2])  # scaled by a / a0
+    dom = ident.domain_stage(cfg, 78.4, 1.08)
+    assert dom.x1_0_deg.tolist() == [100.0, 140.0]  # below 180 deg
+    assert math.isinf(dom.u_bound[-1])
+    st = ident.ab_stage(cfg, 78.4, 78.4, 2.16)
+    assert np.allclose(st.u_bound * 2.16, [43.2, 86.4])
+    st = ident.ab_stage(cfg, 78.4, 39.2, 1.08)
+    assert np.allclose(st.u_bound * 1.08, [21.6, 43.2])  # scaled by a / a0
+
+
+def test_run_stages_extends_b_and_a_while_their_ends_tie():
+    """A made-up score that ties wherever a <= 78.4: the a list is extended downward
+    ``extend`` times and stays open there; b is scored up to its limit."""
+    cfg = ident.IdentifiabilityConfig(
+        b=[0.54], a=[39.2, 156.8], extend=2,
+        x1_0_deg={"start": 30.0, "stop": 90.0, "step": 30.0},
+        b_times_u={"start": 43.2, "stop": 86.4, "step": 43.2},
+        domain_x1_0_deg={"start": 100.0, "stop": 140.0, "step": 40.0},
+    )  # fmt: skip
+
+    def score_stages(batch):
+        return [score_stage(stage) for stage in batch]
+
+    def score_stage(stage):
+        n = stage.x1_0_deg.size
+        f = _frame(stage.x1_0_deg, np.full(n, 3 if stage.a <= 78.4 else 1), b=stage.b,
+                   stage=stage.name)  # fmt: skip
+        f["a"] = stage.a
+        f["score"] = np.where(f["x1_0_deg"] == 60.0, f["score"], 0)  # ties inside the box
+        return f
+
+    main = _frame([30.0, 60.0, 90.0], [0, 3, 0], stage="main")
+    frames, records = ident.run_stages(cfg, 78.4, 1.08, main, score_stages)
+    prof = ident.profiles(frames, 5)
+    a = prof[prof["parameter"] == "a"].set_index("value")
+    assert sorted(a.index) == [9.8, 19.6, 39.2, 78.4, 156.8]
+    assert a.loc[156.8, "ties"] == False and a.loc[9.8, "ties"] == True  # noqa: E712
+    assert ident.B_LIMIT in set(prof[prof["parameter"] == "b"]["value"])
+    iv = ident.intervals(prof, {}).set_index("parameter")
+    assert iv.loc["a", "bound"] == "grid edge" and iv.loc["a", "lo"] == 9.8
+    assert iv.loc["b", "bound"] == "grid edge"  # open below at 0.135, at the domain above
+    assert iv.loc["b", "lo"] == 0.135 and iv.loc["b", "hi"] == ident.B_LIMIT
+    assert "below at the grid's end and open above where the physical domain ends" in (
+        iv.loc["b", "note"])
+    assert {r["stage"] for r in records} >= {"domain", "a=9.8 b=1.08", "a=78.4 b=10000"}

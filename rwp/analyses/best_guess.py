@@ -88,19 +88,49 @@ def reading(cfg, point: pd.Series, name: str, statement: str, b: float, U: float
 
 
 def relay_rates(cfg, ties: pd.DataFrame) -> pd.DataFrame:
-    """Sign changes per second of both comparators (printed scaling) at every distinct
-    (x1(0), U, a, b) of the tie set."""
-    pts = ties[ties["scaling"] == "printed"].drop_duplicates(["x1_0_deg", "U", "a", "b"])
+    """Sign changes per second and time at the bound of both comparators (printed scaling)
+    at every distinct (x1(0), U, a, b) of the tie set (one batch per law)."""
+    pts = ties.drop_duplicates(["x1_0_deg", "U", "a", "b"])
+    x0 = np.stack([np.radians(pts["x1_0_deg"].to_numpy(float)), np.zeros(len(pts))], axis=1)
+    plant = {**cfg.plant.model_dump(), "a": pts["a"].to_numpy(float),
+             "b": pts["b"].to_numpy(float)}  # fmt: skip
     rows = []
-    for _, p in pts.iterrows():
-        for r in runs_of(cfg, p, float(p["b"]), float(p["U"]))[-2:]:
-            rows.append({"law": r["law"], "rate": r["u_sign_changes_per_s"],
-                         "frac_at_bound": r["frac_at_bound"]})  # fmt: skip
-    return pd.DataFrame(rows, columns=["law", "rate", "frac_at_bound"])
+    for law, params in (("lyapunov", cfg.lyapunov), ("idapbc", cfg.idapbc)):
+        m = simulate(law, x0, cfg.n_samples, output="metrics", params=dict(params),
+                     options={"scaling": "printed"}, plant=plant,
+                     u_bound=pts["U"].to_numpy(float), bands=(Band(),),
+                     x2_band=Band())[0]  # fmt: skip
+        rows.append(pd.DataFrame({"law": law, "rate": m["u_sign_changes_per_s"],
+                                  "frac_at_bound": m["frac_at_bound"]}))  # fmt: skip
+    return pd.concat(rows, ignore_index=True)
 
 
-def best_guess(cfg, ident: pd.DataFrame, ties: pd.DataFrame) -> dict[str, Any]:
-    """best_guess.json from the identified intervals and the tie set (best fit first)."""
+def a_point(cfg, free: dict[str, pd.DataFrame], at_a0: dict[str, pd.DataFrame]) -> dict:
+    """The printed a against a free a: which scores more, stated, not adopted silently."""
+    a0 = cfg.plant.a
+    top, top0 = int(free["ties"]["score"].iloc[0]), int(at_a0["ties"]["score"].iloc[0])
+    lo, hi = _interval(free["intervals"], "a")
+    if top > top0:
+        statement = (f"a as printed, {a0:g}: this guess keeps it, although a free a of {lo:g}"
+                     f" to {hi:g} reproduces {top - top0} more of the observables.")
+    else:
+        statement = f"a as printed, {a0:g}: a free a does not reproduce more."
+    return {
+        "name": "a", "statement": statement, "value": a0, "lo": lo, "hi": hi,
+        "unit": "(rad/s)^2",
+        "evidence": (f"The best score is {top} of the observables with a free "
+                     f"({lo:g} to {hi:g}) and {top0} at the printed a; Section 4 prints a "
+                     "as reported in ref. [8]."),
+    }  # fmt: skip
+
+
+def best_guess(
+    cfg, ident: pd.DataFrame, ties: pd.DataFrame, free: dict[str, pd.DataFrame] | None = None,
+    at_a0: dict[str, pd.DataFrame] | None = None,
+) -> dict[str, Any]:  # fmt: skip
+    """best_guess.json from the identified intervals and the tie set (best fit first) at the
+    printed a; ``free`` and ``at_a0`` (the identified sets with a free and at the printed a)
+    add the statement on a."""
     best = ties.iloc[0]
     points = []
     qs = sorted(float(q) for q in ties["q21"].unique())
@@ -172,5 +202,7 @@ def best_guess(cfg, ident: pd.DataFrame, ties: pd.DataFrame) -> dict[str, Any]:
         "evidence": (f"{ties['x1_0_deg'].nunique()} distinct x1(0) values tie, "
                      f"{lo:g} to {hi:g} deg; the best fit is at {x1:g} deg."),
     })  # fmt: skip
+    if free is not None and at_a0 is not None:
+        points.append(a_point(cfg, free, at_a0))
     return {"found_after_the_fact": True, "note": NOTE,
             "points": [{k: _plain(v) for k, v in p.items()} for p in points]}  # fmt: skip

@@ -115,33 +115,26 @@ class Stage:
     u_bound: np.ndarray
 
 
-#: ``score_stage(stage) -> frame`` (the caller simulates and scores the grid of a stage).
-ScoreStage = Callable[[Stage], pd.DataFrame]
+#: ``score_stages(stages) -> frames`` (the caller simulates and scores the stages' grids,
+#: one frame per stage, in order).
+ScoreStages = Callable[[list[Stage]], list[pd.DataFrame]]
 
 
 def _axis(r: StepRange) -> np.ndarray:
     return np.array(r.values(), dtype=float)
 
 
-def stages(cfg: IdentifiabilityConfig, a0: float, b0: float) -> list[Stage]:
-    """The stages beyond the main grid: the domain stage, then b and a stages."""
-    x1, bu = _axis(cfg.x1_0_deg), _axis(cfg.b_times_u)
+def domain_stage(cfg: IdentifiabilityConfig, a0: float, b0: float) -> Stage:
+    """The printed a and b at x1(0) beyond the main grid, up to the physical domain."""
     dom = _axis(cfg.domain_x1_0_deg)
-    dom = dom[dom < X1_DOMAIN_DEG]
-    out = [Stage("domain", a0, b0, dom, np.append(bu / b0, math.inf))]
-    out += [b_stage(cfg, a0, b, x1, bu) for b in sorted({*cfg.b, B_LIMIT}) if b != b0]
-    out += [a_stage(cfg, a0, b0, a, x1, bu) for a in sorted(set(cfg.a)) if a != a0]
-    return out
+    return Stage("domain", a0, b0, dom[dom < X1_DOMAIN_DEG],
+                 np.append(_axis(cfg.b_times_u) / b0, math.inf))  # fmt: skip
 
 
-def b_stage(cfg, a0: float, b: float, x1: np.ndarray, bu: np.ndarray) -> Stage:
-    """A stage at plant b (printed a): U = b U / b."""
-    return Stage(f"b={b:g}", a0, b, x1, bu / b)
-
-
-def a_stage(cfg, a0: float, b0: float, a: float, x1: np.ndarray, bu: np.ndarray) -> Stage:
-    """A stage at plant a (printed b): the b U axis scaled by a / a0."""
-    return Stage(f"a={a:g}", a, b0, x1, bu * (a / a0) / b0)
+def ab_stage(cfg: IdentifiabilityConfig, a0: float, a: float, b: float) -> Stage:
+    """A coarse stage at plant (a, b): U = b U / b, the b U axis scaled by ``a / a0``."""
+    bu = _axis(cfg.b_times_u) * (a / a0)
+    return Stage(f"a={a:g} b={b:g}", float(a), float(b), _axis(cfg.x1_0_deg), bu / b)
 
 
 def profiles(points: Sequence[pd.DataFrame], n_observables: int) -> pd.DataFrame:
@@ -211,10 +204,13 @@ def _note(p: str, lo: float, hi: float, bound: str, ends: list[str], gaps: int) 
     gap = f", with {gaps} untied values inside" if gaps else ""
     if bound == "closed":
         return f"Tied from {span}{gap}; the values scored on both sides score less."
-    side = " and ".join({"lo": "below", "hi": "above"}[s] for s in ends)
-    if bound == "physical domain":
-        return f"Tied from {span}{gap}; open {side}, where the physical domain ends."
-    return f"Tied from {span}{gap}; open {side} at the end of the grid searched."
+    sides = []
+    for s, v in (("lo", lo), ("hi", hi)):
+        if s in ends:
+            word = {"lo": "below", "hi": "above"}[s]
+            why = "where the physical domain ends" if domain_end(p, s, v) else "at the grid's end"
+            sides.append(f"open {word} {why}")
+    return f"Tied from {span}{gap}; " + " and ".join(sides) + "."
 
 
 def tie_points(points: Sequence[pd.DataFrame]) -> pd.DataFrame:
@@ -222,6 +218,14 @@ def tie_points(points: Sequence[pd.DataFrame]) -> pd.DataFrame:
     top = max(int(f["score"].max()) for f in points)
     ties = pd.concat([f[f["score"] == top] for f in points], ignore_index=True)
     return ties.sort_values(["fit", "stage"], kind="stable").reset_index(drop=True)
+
+
+def identified(frames: Sequence[pd.DataFrame], n_observables: int) -> dict[str, pd.DataFrame]:
+    """Profiles, tie points and intervals of a set of point frames (best fit first)."""
+    profile = profiles(frames, n_observables)
+    ties = tie_points(frames)
+    best = {p: float(ties.iloc[0][p]) for p in PARAMETERS}
+    return {"profile": profile, "ties": ties, "intervals": intervals(profile, best)}
 
 
 def edge_ties(frame: pd.DataFrame, stage: Stage) -> dict[str, bool]:
@@ -258,70 +262,91 @@ def widen(stage: Stage, edges: dict[str, bool]) -> Stage:
     return Stage(stage.name, stage.a, stage.b, x1, U)
 
 
+def _best(frames: Sequence[pd.DataFrame]) -> pd.Series:
+    """The best point of all frames: score descending, fit ascending."""
+    tops = [f.sort_values(["score", "fit"], ascending=[False, True], kind="stable").iloc[0]
+            for f in frames]  # fmt: skip
+    return sorted(tops, key=lambda r: (-int(r["score"]), float(r["fit"])))[0]
+
+
 def run_stages(
     cfg: IdentifiabilityConfig, a0: float, b0: float, main: pd.DataFrame,
-    score_stage: ScoreStage,
+    score_stages: ScoreStages,
 ) -> tuple[list[pd.DataFrame], list[dict[str, Any]]]:  # fmt: skip
-    """Score every stage (widening a stage whose ties touch its axes, and extending the b
-    and a lists while their outermost values tie); returns the point frames (the main
-    grid's first) and one record per stage (name, a, b, axes, runs, edges left open)."""
-    x1, bu = _axis(cfg.x1_0_deg), _axis(cfg.b_times_u)
+    """Score the stages coordinate by coordinate: the domain stage, then in rounds the b
+    list (with :data:`B_LIMIT`) at the best point's a and the a list at its b, widening a
+    stage once where its own best points touch its axes, and extending the b and a lists
+    outward (/2, x2, at most ``cfg.extend`` times each side) while their ends tie. Stops
+    when a round adds no stage. Each round's stages are scored in one batch. Returns the
+    point frames (the main grid's first) and one record per stage."""
     frames, records = [main], []
-    done: set[str] = set()
+    done: set[str] = {f"a={a0:g} b={b0:g}"}  # the main grid
+    b_list, a_list = sorted({*cfg.b, b0, B_LIMIT}), sorted({*cfg.a, a0})
+    grown = {"b_lo": 0, "b_hi": 0, "a_lo": 0, "a_hi": 0}
 
-    def score(stage: Stage) -> None:
-        frame = score_stage(stage)
-        for _ in range(2):
-            edges = edge_ties(frame, stage) if stage.name != "domain" else {}
-            if not any(edges.values()):
-                break
-            stage = widen(stage, edges)
-            frame = score_stage(stage)
-        edges = edge_ties(frame, stage) if stage.name != "domain" else {}
-        frames.append(frame)
-        done.add(stage.name)
-        records.append({
-            "stage": stage.name, "a": stage.a, "b": stage.b,
-            "x1_0_deg": [float(stage.x1_0_deg.min()), float(stage.x1_0_deg.max())],
-            "n_x1_0": int(stage.x1_0_deg.size), "n_u_bound": int(stage.u_bound.size),
-            "best_score": int(frame["score"].max()),
-            "open_edges": sorted(k for k, v in edges.items() if v),
-        })  # fmt: skip
+    def score(batch: list[Stage]) -> bool:
+        batch = [st for st in batch if st.name not in done]
+        batch = list({st.name: st for st in batch}.values())
+        if not batch:
+            return False
+        got = score_stages(batch)
+        pairs = enumerate(zip(batch, got, strict=True))
+        wide = {i: widen(st, edge_ties(f, st)) for i, (st, f) in pairs
+                if st.name != "domain" and any(edge_ties(f, st).values())}  # fmt: skip
+        if wide:
+            again = score_stages(list(wide.values()))
+            for (i, st), f in zip(wide.items(), again, strict=True):
+                batch[i], got[i] = st, f
+        for st, frame in zip(batch, got, strict=True):
+            edges = edge_ties(frame, st) if st.name != "domain" else {}
+            frames.append(frame)
+            done.add(st.name)
+            fin = st.u_bound[np.isfinite(st.u_bound)]
+            records.append({
+                "stage": st.name, "a": st.a, "b": st.b,
+                "x1_0_deg": [float(st.x1_0_deg.min()), float(st.x1_0_deg.max())],
+                "u_bound": [float(fin.min()), float(fin.max())],
+                "n_x1_0": int(st.x1_0_deg.size), "n_u_bound": int(st.u_bound.size),
+                "best_score": int(frame["score"].max()),
+                "open_edges": sorted(k for k, v in edges.items() if v),
+            })  # fmt: skip
+        return True
 
-    for stage in stages(cfg, a0, b0):
-        score(stage)
-    for _ in range(cfg.extend):
+    score([domain_stage(cfg, a0, b0)])
+    for _ in range(4 * cfg.extend + 2):
+        best = _best(frames)
+        a_star, b_star = float(best["a"]), float(best["b"])
+        batch = [ab_stage(cfg, a0, a_star, b) for b in b_list if b != b_star]
+        batch += [ab_stage(cfg, a0, a, b_star) for a in a_list if a != a_star]
+        added = score(batch)
         prof = profiles(frames, 0)
-        added = False
-        for p, make in (("b", lambda v: b_stage(cfg, a0, v, x1, bu)),
-                        ("a", lambda v: a_stage(cfg, a0, b0, v, x1, bu))):  # fmt: skip
+        for p, values in (("b", b_list), ("a", a_list)):
             rows = prof[prof["parameter"] == p].sort_values("value")
-            lo, hi = rows.iloc[0], rows.iloc[-1]
-            if bool(lo["ties"]):
-                new = make(float(lo["value"]) / 2)
-                if new.name not in done:
-                    score(new)
-                    added = True
-            if bool(hi["ties"]) and not (p == "b" and hi["value"] >= B_LIMIT):
-                new = make(float(hi["value"]) * 2)
-                if new.name not in done:
-                    score(new)
-                    added = True
+            if bool(rows["ties"].iloc[0]) and grown[f"{p}_lo"] < cfg.extend:
+                values.insert(0, float(rows["value"].iloc[0]) / 2)
+                grown[f"{p}_lo"] += 1
+                added = True
+            top = float(rows["value"].iloc[-1])
+            if (bool(rows["ties"].iloc[-1]) and grown[f"{p}_hi"] < cfg.extend
+                    and not (p == "b" and top >= B_LIMIT)):  # fmt: skip
+                values.append(top * 2)
+                grown[f"{p}_hi"] += 1
+                added = True
         if not added:
             break
     return frames, records
 
 
 def points_frame(
-    columns: dict[str, np.ndarray], score: np.ndarray, fit: np.ndarray, a: float, b: float,
-    stage: str,
+    columns: dict[str, np.ndarray], score: np.ndarray, fit: np.ndarray, a: Any, b: Any,
+    stage: Any,
 ) -> pd.DataFrame:  # fmt: skip
     """One stage's points, long form: ``columns`` are the ``setup_*`` columns of every
     point (flat order), ``score`` and ``fit`` the joint score and fit arrays."""
     U = np.asarray(columns["setup_u_bound"], dtype=float)
     return pd.DataFrame({
         "x1_0_deg": columns["setup_x1_0_deg"], "b_times_U": b * U, "U": U,
-        "b": np.full(U.shape, b), "a": np.full(U.shape, a),
+        "b": np.broadcast_to(b, U.shape), "a": np.broadcast_to(a, U.shape),
         "q21": columns["setup_fig3_q21"], "f_variant": columns["setup_f_variant"],
         "scaling": columns["setup_scaling"],
         "band": [f"{k} {v:g}" for k, v in zip(columns["setup_band_kind"],
@@ -330,29 +355,38 @@ def points_frame(
     })  # fmt: skip
 
 
-def profile_figure(profile: pd.DataFrame):
-    """The profile of each parameter: best score against its value (others free)."""
+def profile_figure(profile: pd.DataFrame, at_a0: pd.DataFrame | None = None, a0: float = 0.0):
+    """The profile of each parameter: best score against its value (others free; dashed:
+    at the printed a)."""
     from matplotlib.figure import Figure
 
     params = [p for p in PARAMETERS if (profile["parameter"] == p).any()]
     fig = Figure(figsize=(9.0, 5.6))
-    fig.subplots_adjust(left=0.07, right=0.98, bottom=0.1, top=0.9, hspace=0.55, wspace=0.3)
+    fig.subplots_adjust(left=0.07, right=0.98, bottom=0.1, top=0.88, hspace=0.55, wspace=0.3)
     top = int(profile["best_score"].max())
     for i, p in enumerate(params):
         ax = fig.add_subplot(2, 3, i + 1)
-        rows = profile[profile["parameter"] == p].sort_values("value")
-        v = rows["value"].to_numpy(float)
-        finite = np.isfinite(v)
-        ax.plot(v[finite], rows["best_score"].to_numpy()[finite], ".-", color="0.2", lw=1)
-        tied = rows["ties"].to_numpy(bool) & finite
-        ax.plot(v[tied], rows["best_score"].to_numpy()[tied], "o", ms=4, color="tab:red")
-        if p in ("b", "a", "q21", "b_times_U", "U"):
+        for prof, style, label in ((profile, "-", "others free"),
+                                   (at_a0, "--", f"a = {a0:g}")):  # fmt: skip
+            if prof is None:
+                continue
+            rows = prof[prof["parameter"] == p].sort_values("value")
+            v = rows["value"].to_numpy(float)
+            ok = np.isfinite(v)
+            ax.plot(v[ok], rows["best_score"].to_numpy()[ok], style, marker=".", ms=3,
+                    color="0.2" if style == "-" else "tab:blue", lw=1, label=label)  # fmt: skip
+            tied = rows["ties"].to_numpy(bool) & ok
+            ax.plot(v[tied], rows["best_score"].to_numpy()[tied], "o", ms=4,
+                    mfc="none" if style == "--" else "tab:red", color="tab:red")  # fmt: skip
+        if p in ("b", "a", "b_times_U", "U"):
             ax.set_xscale("log")
         ax.axhline(top, color="tab:red", lw=0.6, ls=":")
         ax.set_title(f"{p} [{UNITS[p]}]", fontsize=9)
         ax.tick_params(labelsize=8)
+        if i == 0:
+            ax.legend(fontsize=7, loc="lower right")
         if i % 3 == 0:
             ax.set_ylabel("best score", fontsize=8)
-    fig.suptitle(f"Profiles: best score over the other parameters (red: tied at {top})",
+    fig.suptitle("Best score against each unknown, the others free (red: tied at the best)",
                  fontsize=10)  # fmt: skip
     return fig

@@ -40,8 +40,8 @@ from rwp.analyses.best_guess import best_guess
 from rwp.analyses.identifiability import IdentifiabilityConfig
 from rwp.analyses.registry import AnalysisContext, AnalysisDef, AnalysisOutput, register
 from rwp.analyses.search_region import observable_groups, observable_score, region_summary
-from rwp.claims.evaluate import load_claims
 from rwp.analyses.search_samples import claim_passes
+from rwp.claims.evaluate import load_claims
 from rwp.claims.reduce import SelectionError, pair_difference, reduce_measure
 from rwp.claims.schema import Claim
 from rwp.metrics import Band
@@ -114,6 +114,21 @@ class Grid:
     scaling: tuple[str, ...]
     q21: np.ndarray
     bands: tuple[Band, ...]
+    #: Stacked stages (:mod:`rwp.analyses.identifiability`): per x1(0) index, the plant's
+    #: a and b, and the U values (``u_table[ix, ib]``); None: the config's plant, ``u_bound``.
+    a_of: np.ndarray | None = None
+    b_of: np.ndarray | None = None
+    u_table: np.ndarray | None = None
+
+    def bound(self, ix: np.ndarray, ib: np.ndarray) -> np.ndarray:
+        """The bound U of grid indices ``(ix, ib)``."""
+        return self.u_bound[ib] if self.u_table is None else self.u_table[ix, ib]
+
+    def plant(self, cfg_plant: dict[str, float], ix: np.ndarray) -> dict[str, Any]:
+        """The plant constants of runs at x1(0) indices ``ix`` (per run where stacked)."""
+        if self.a_of is None or self.b_of is None:
+            return dict(cfg_plant)
+        return {**cfg_plant, "a": self.a_of[ix], "b": self.b_of[ix]}
 
     @property
     def shape(self) -> tuple[int, ...]:
@@ -164,13 +179,14 @@ def _runs(
     ix, ib = codes["ix"], codes["ib"]
     n = len(ix)
     x0 = np.stack([np.radians(grid.x1_0_deg[ix]), np.zeros(n)], axis=1)
-    bound = grid.u_bound[ib]
-    plant = cfg.plant.model_dump()
+    bound = grid.bound(ix, ib)
+    plant = grid.plant(cfg.plant.model_dump(), ix)
     x2_band = Band(cfg.x2_band.kind, cfg.x2_band.value)
     tasks = [
         {"law": law, "x0": x0[s], "n_samples": cfg.n_samples, "options": options,
          "params": {k: (v[s] if isinstance(v, np.ndarray) else v) for k, v in params.items()},
-         "plant": plant, "u_bound": bound[s], "bands": grid.bands, "x2_band": x2_band}
+         "plant": {k: (v[s] if isinstance(v, np.ndarray) else v) for k, v in plant.items()},
+         "u_bound": bound[s], "bands": grid.bands, "x2_band": x2_band}
         for s in chunks(n, cfg.chunk_size)
     ]  # fmt: skip
     results = ctx.executor.map(_metrics_task, tasks)
@@ -266,8 +282,8 @@ def score_claim(
     else:
         result = reduce_measure(fig3, claim.measure, FIG3_KEYS)
     value = pd.to_numeric(result["value"], errors="coerce").astype(float)
-    ok = claim_passes(claim, result["value"].to_numpy(object)
-                      if isinstance(claim.compare.value, bool) else value.to_numpy(), Ts)  # fmt: skip
+    raw = result["value"].to_numpy(object)
+    ok = claim_passes(claim, raw if isinstance(claim.compare.value, bool) else value.to_numpy(), Ts)
     if claim.fallen_runs == "fail":
         ok &= result["n_fell"].to_numpy() == 0
     result = result.assign(_ok=ok, _value=value.to_numpy())
@@ -301,7 +317,7 @@ def setup_columns(grid: Grid, flat: np.ndarray) -> dict[str, np.ndarray]:
     bands = grid.bands
     return {
         "setup_x1_0_deg": grid.x1_0_deg[idx[0]],
-        "setup_u_bound": grid.u_bound[idx[1]],
+        "setup_u_bound": grid.bound(idx[0], idx[1]),
         "setup_f_variant": np.array(grid.f_variant)[idx[2]],
         "setup_scaling": np.array(grid.scaling)[idx[3]],
         "setup_fig3_q21": grid.q21[idx[4]],
@@ -493,41 +509,67 @@ def identify(
     main = ident.points_frame(setup_columns(grid, everything), score,
                               np.broadcast_to(fit, grid.shape), a0, b0, "main")  # fmt: skip
 
-    def score_stage(stage: ident.Stage) -> pd.DataFrame:
-        plant = cfg.plant.model_copy(update={"a": stage.a, "b": stage.b})
-        scfg = cfg.model_copy(update={"plant": plant})
-        sgrid = Grid(stage.x1_0_deg, stage.u_bound, grid.f_variant, grid.scaling, grid.q21,
-                     grid.bands)  # fmt: skip
-        scored = score_points(scfg, sgrid, claims, ctx)
-        groups_here = [[c for c in g if c in scored.flags] for g in groups]
-        s = np.broadcast_to(observable_score(scored.flags, [g for g in groups_here if g]),
-                            sgrid.shape)  # fmt: skip
-        return ident.points_frame(setup_columns(sgrid, np.arange(s.size)), s,
-                                  np.broadcast_to(scored.fit, sgrid.shape), stage.a, stage.b,
-                                  stage.name)  # fmt: skip
+    # coarse to fine: the stages keep the f variants that reach the main grid's best score
+    f_best = main.groupby("f_variant")["score"].max()
+    variants = tuple(v for v in grid.f_variant if f_best.get(v) == f_best.max())
 
-    frames, records = ident.run_stages(icfg, a0, b0, main, score_stage)
+    def score_stages(batch: list[ident.Stage]) -> list[pd.DataFrame]:
+        """Score stages in one stacked grid (one simulation and scoring pass)."""
+        n_u = max(len(st.u_bound) for st in batch)
+        x1 = np.concatenate([st.x1_0_deg for st in batch])
+        which = np.concatenate([np.full(len(st.x1_0_deg), i) for i, st in enumerate(batch)])
+        table = np.stack([np.pad(batch[i].u_bound, (0, n_u - len(batch[i].u_bound)), "edge")
+                          for i in which])  # fmt: skip
+        a_of = np.array([batch[i].a for i in which])
+        b_of = np.array([batch[i].b for i in which])
+        sgrid = Grid(x1, table[0], variants, grid.scaling, grid.q21, grid.bands, a_of, b_of,
+                     table)  # fmt: skip
+        scored = score_points(cfg, sgrid, claims, ctx)
+        kept = [[c for c in g if c in scored.flags] for g in groups]
+        score = np.broadcast_to(observable_score(scored.flags, [g for g in kept if g]),
+                                sgrid.shape)  # fmt: skip
+        flat = np.arange(score.size)
+        ix, ib = np.unravel_index(flat, sgrid.shape)[:2]
+        frame = ident.points_frame(setup_columns(sgrid, flat), score,
+                                   np.broadcast_to(scored.fit, sgrid.shape), a_of[ix], b_of[ix],
+                                   np.array([batch[i].name for i in which])[ix])  # fmt: skip
+        own = ib < np.array([len(batch[i].u_bound) for i in which])[ix]
+        return [frame[(which[ix] == i) & own].reset_index(drop=True) for i in range(len(batch))]
+
+    frames, records = ident.run_stages(icfg, a0, b0, main, score_stages)
     n_obs = len(groups)
-    profile = ident.profiles(frames, n_obs)
-    ties = ident.tie_points(frames)
-    best = ties.iloc[0]
-    intervals = ident.intervals(profile, {p: float(best[p]) for p in ident.PARAMETERS})
-    guess = best_guess(cfg, intervals, ties)
-    top = int(ties["score"].iloc[0])
+    out = ident.identified(frames, n_obs)
+    at_a0 = ident.identified([f[f["a"] == a0] for f in frames if (f["a"] == a0).any()], n_obs)
+    at_a0["intervals"] = at_a0["intervals"][at_a0["intervals"]["parameter"] != "a"]
+    guess = best_guess(cfg, at_a0["intervals"], at_a0["ties"], out, at_a0)
+    top, top0 = int(out["ties"]["score"].iloc[0]), int(at_a0["ties"]["score"].iloc[0])
     return {
-        "tables": {"identifiability": intervals, "profiles": profile, "tie_points": ties},
-        "figures": {"identifiability_profiles": ident.profile_figure(profile)},
+        "tables": {"identifiability": out["intervals"], "profiles": out["profile"],
+                   "tie_points": out["ties"],
+                   "identifiability_printed_a": at_a0["intervals"],
+                   "profiles_printed_a": at_a0["profile"]},  # fmt: skip
+        "figures": {"identifiability_profiles":
+                    ident.profile_figure(out["profile"], at_a0["profile"], a0)},  # fmt: skip
         "captions": {
             "identifiability": "Per unknown: the range of its values among the setups tied "
                                f"at the best score ({top} of {n_obs} observables) over every "
                                "stage, whether the range closes, and what bounds it.",
+            "identifiability_printed_a": "As identifiability, over the setups at the printed "
+                                         f"a = {a0:g} (best score {top0} of {n_obs}).",
             "profiles": "Per unknown and value: the best score over the other unknowns.",
+            "profiles_printed_a": f"As profiles, at the printed a = {a0:g}.",
             "tie_points": "Every setup tied at the best score over all stages, best fit "
                           "first; found after the fact.",
+            "identifiability_profiles": "Best score against each unknown, the others free "
+                                        f"(solid), and at the printed a = {a0:g} (dashed).",
         },  # fmt: skip
         "summary": {
-            "best_score": top, "n_observables": n_obs, "n_tie_points": int(len(ties)),
+            "best_score": top, "best_score_printed_a": top0, "n_observables": n_obs,
+            "n_tie_points": int(len(out["ties"])),
+            "n_tie_points_printed_a": int(len(at_a0["ties"])),
             "stages": records,
+            "f_variant_best_scores": {k: int(v) for k, v in f_best.items()},
+            "stage_f_variants": list(variants),
             "n_points": int(sum(len(f) for f in frames)),
             "b_limit": ident.B_LIMIT,
         },  # fmt: skip
