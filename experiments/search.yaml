@@ -24,7 +24,7 @@ description: >
   (about 9 times the default cost).
 depends_on: []
 config:
-  x1_0_deg: {start: 1.0, stop: 100.0, step: 1.0}
+  x1_0_deg: {start: 1.0, stop: 96.0, step: 1.0}
   x1_0_rad_extra: [0.12]                      # ref. [8]'s initial angle
   u_bound: {start: 10.0, stop: 110.0, step: 5.0}
   include_unbounded: true
@@ -61,7 +61,7 @@ config:
   identifiability:                            # stages beyond the main grid (coarse)
     b: [0.27, 2.16, 8.64]                     # plant b (1e4 = b -> inf added)
     a: [39.2, 58.8, 98.0, 156.8]               # plant a
-    x1_0_deg: {start: 34.0, stop: 106.0, step: 6.0}
+    x1_0_deg: {start: 34.0, stop: 106.0, step: 8.0}
     b_times_u: {start: 43.2, stop: 129.6, step: 10.8}   # b U; U = 40 ... 120 at b = 1.08
     domain_x1_0_deg: {start: 103.0, stop: 179.0, step: 4.0}   # printed a, b; x1(0) < 180 deg
     extend: 3

@@ -86,6 +86,9 @@ class IdentifiabilityConfig(_Strict):
     domain_x1_0_deg: StepRange
     #: How often the b and a lists may be extended outward while their ends tie.
     extend: Annotated[int, Field(ge=0, le=10)] = 3
+    #: Last, a fine stage at the best point's (a, b): x1(0) in 1 deg steps and b U in a
+    #: quarter of its coarse step, one coarse step either side of the best point.
+    refine: bool = True
 
 
 def kappa(b: Any, q22: Any, Ts: float) -> Any:
@@ -137,14 +140,16 @@ def ab_stage(cfg: IdentifiabilityConfig, a0: float, a: float, b: float) -> Stage
     return Stage(f"a={a:g} b={b:g}", float(a), float(b), _axis(cfg.x1_0_deg), bu / b)
 
 
-def profiles(points: Sequence[pd.DataFrame], n_observables: int) -> pd.DataFrame:
+def profiles(
+    points: Sequence[pd.DataFrame], n_observables: int, parameters: Sequence[str] = PARAMETERS
+) -> pd.DataFrame:
     """Best score per value of each parameter over every point (the others free).
 
     Columns: parameter, value, best_score, max_score (the number of observables), ties
     (best_score equals the best of all points).
     """
     rows = []
-    for p in PARAMETERS:
+    for p in parameters:
         parts = [f.groupby(p, sort=True)["score"].max() for f in points]
         best = pd.concat(parts).groupby(level=0).max()
         rows.append(pd.DataFrame({"parameter": p, "value": best.index.to_numpy(float),
@@ -217,6 +222,7 @@ def tie_points(points: Sequence[pd.DataFrame]) -> pd.DataFrame:
     """Every point at the best score of all stages, best fit first."""
     top = max(int(f["score"].max()) for f in points)
     ties = pd.concat([f[f["score"] == top] for f in points], ignore_index=True)
+    ties = ties.drop_duplicates([*PARAMETERS, "f_variant", "scaling", "band"])
     return ties.sort_values(["fit", "stage"], kind="stable").reset_index(drop=True)
 
 
@@ -262,6 +268,16 @@ def widen(stage: Stage, edges: dict[str, bool]) -> Stage:
     return Stage(stage.name, stage.a, stage.b, x1, U)
 
 
+def fine_stage(cfg: IdentifiabilityConfig, best: pd.Series) -> Stage:
+    """A fine stage around the best point (see ``IdentifiabilityConfig.refine``)."""
+    dx, du = cfg.x1_0_deg.step, cfg.b_times_u.step
+    x1 = float(best["x1_0_deg"]) + np.arange(-dx, dx + 0.5, 1.0)
+    bu = float(best["b_times_U"]) + np.arange(-4, 5) * du / 4
+    a, b = float(best["a"]), float(best["b"])
+    return Stage(f"fine a={a:g} b={b:g}", a, b, x1[(x1 > 0) & (x1 < X1_DOMAIN_DEG)],
+                 bu[bu > 0] / b)  # fmt: skip
+
+
 def _best(frames: Sequence[pd.DataFrame]) -> pd.Series:
     """The best point of all frames: score descending, fit ascending."""
     tops = [f.sort_values(["score", "fit"], ascending=[False, True], kind="stable").iloc[0]
@@ -284,23 +300,25 @@ def run_stages(
     b_list, a_list = sorted({*cfg.b, b0, B_LIMIT}), sorted({*cfg.a, a0})
     grown = {"b_lo": 0, "b_hi": 0, "a_lo": 0, "a_hi": 0}
 
+    pending: list[Stage] = []  # stages to score again, widened
+
     def score(batch: list[Stage]) -> bool:
+        """Score new stages and the widened ones in one batch; queue those whose best
+        points touch their axes for the next batch, widened (once)."""
         batch = [st for st in batch if st.name not in done]
-        batch = list({st.name: st for st in batch}.values())
+        batch = list({st.name: st for st in batch}.values()) + pending
         if not batch:
             return False
         got = score_stages(batch)
-        pairs = enumerate(zip(batch, got, strict=True))
-        wide = {i: widen(st, edge_ties(f, st)) for i, (st, f) in pairs
-                if st.name != "domain" and any(edge_ties(f, st).values())}  # fmt: skip
-        if wide:
-            again = score_stages(list(wide.values()))
-            for (i, st), f in zip(wide.items(), again, strict=True):
-                batch[i], got[i] = st, f
+        again = {id(st) for st in pending}
+        pending.clear()
         for st, frame in zip(batch, got, strict=True):
             edges = edge_ties(frame, st) if st.name != "domain" else {}
-            frames.append(frame)
             done.add(st.name)
+            frames.append(frame)  # the widened stage's points repeat these (dropped in ties)
+            if any(edges.values()) and id(st) not in again:
+                pending.append(widen(st, edges))
+                continue
             fin = st.u_bound[np.isfinite(st.u_bound)]
             records.append({
                 "stage": st.name, "a": st.a, "b": st.b,
@@ -312,14 +330,15 @@ def run_stages(
             })  # fmt: skip
         return True
 
-    score([domain_stage(cfg, a0, b0)])
+    first = [domain_stage(cfg, a0, b0)]
     for _ in range(4 * cfg.extend + 2):
         best = _best(frames)
         a_star, b_star = float(best["a"]), float(best["b"])
-        batch = [ab_stage(cfg, a0, a_star, b) for b in b_list if b != b_star]
+        batch = first + [ab_stage(cfg, a0, a_star, b) for b in b_list if b != b_star]
         batch += [ab_stage(cfg, a0, a, b_star) for a in a_list if a != a_star]
+        first = []
         added = score(batch)
-        prof = profiles(frames, 0)
+        prof = profiles(frames, 0, ("b", "a"))
         for p, values in (("b", b_list), ("a", a_list)):
             rows = prof[prof["parameter"] == p].sort_values("value")
             if bool(rows["ties"].iloc[0]) and grown[f"{p}_lo"] < cfg.extend:
@@ -332,8 +351,12 @@ def run_stages(
                 values.append(top * 2)
                 grown[f"{p}_hi"] += 1
                 added = True
-        if not added:
+        if not added and not pending:
             break
+    if cfg.refine:
+        score([fine_stage(cfg, _best(frames))])
+    while pending:
+        score([])
     return frames, records
 
 

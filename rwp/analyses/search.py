@@ -570,7 +570,7 @@ def identify(
             "stages": records,
             "f_variant_best_scores": {k: int(v) for k, v in f_best.items()},
             "stage_f_variants": list(variants),
-            "n_points": int(sum(len(f) for f in frames)),
+            "n_points_scored": int(sum(len(f) for f in frames)),
             "b_limit": ident.B_LIMIT,
         },  # fmt: skip
         "best_guess": guess,
