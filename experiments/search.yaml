@@ -13,15 +13,23 @@ description: >
   Scoring: a grid point scores the number of observables it reproduces. The claims
   fig3_ioc_370ms ("about 370 ms") and fig3_ioc_360ms_conclusion ("about 360 ms", the
   conclusions) read the same IOC settling time of Fig. 3 off one curve: they are one
-  observable (config.observables) and count once, as reproduced when both are. Ties are
-  broken by the fit (mean |measured - published| / tolerance over the approx claims, capped
-  at 10; smaller first), then by grid order. ranked.csv also keeps score_claims (every claim
-  counted). The tie set (all points at the best score) is reported as a region, with the
-  best setup for Fig. 2 alone, Fig. 3 alone and both, in summary.json under "region".
-  The default grid (1 deg steps in x1(0), steps of 5 in U) keeps make reproduce within its
-  time budget. A finer setting resolving 0.5 deg is
-  x1_0_deg: {start: 0.5, stop: 80.0, step: 0.5}, u_bound: {start: 5.0, stop: 100.0, step: 1.0}
-  (about 9 times the default cost).
+  observable (config.observables) and count once, as reproduced when both are. Times are
+  compared in whole samples (360 samples reproduce "about 400 samples +- 10 %"; a value at
+  a tolerance edge passes). Ties are broken by the fit (mean |measured - published| /
+  tolerance over the approx claims, capped at 10; smaller first), then by grid order.
+  ranked.csv also keeps score_claims (every claim counted). The tie set (all points at the
+  best score) is reported as a region, with the best setup for Fig. 2 alone, Fig. 3 alone
+  and both, in summary.json under "region" and, as counts and ranges, in region.json.
+  Identifiability (config.identifiability): the bar sees only b u, so the comparators see
+  (b, U) only through b U and the IOC through b U and its gain kappa(b) (exact; see
+  rwp/analyses/identifiability.py). Beyond the main grid (x1(0) to 96 deg, U to 110, at the
+  printed a and b) the search scores coarse stages: x1(0) up to 179 deg, other b (up to
+  b = 1e4, where kappa reaches its limit 2/Ts) and other a, in rounds at the best point's a
+  and b, extending the b and a lists while their ends tie, then a fine stage around the
+  best point. identifiability.csv gives each unknown's tied range and whether it closes;
+  profiles.csv the best score against each value (the others free); tie_points.csv the tie
+  set; the *_printed_a files the same at the printed a; best_guess.json the stated best
+  guess, found after the fact.
 depends_on: []
 config:
   x1_0_deg: {start: 1.0, stop: 96.0, step: 1.0}

@@ -156,3 +156,55 @@ def test_run_stages_extends_b_and_a_while_their_ends_tie():
     assert "below at the grid's end and open above where the physical domain ends" in (
         iv.loc["b", "note"])
     assert {r["stage"] for r in records} >= {"domain", "a=9.8 b=1.08", "a=78.4 b=10000"}
+
+
+IDENT = {
+    "b": [2.16], "a": [39.2], "extend": 1,
+    "x1_0_deg": {"start": 5.0, "stop": 6.0, "step": 1.0},
+    "b_times_u": {"start": 10.8, "stop": 21.6, "step": 10.8},
+    "domain_x1_0_deg": {"start": 170.0, "stop": 179.0, "step": 9.0},
+}
+
+
+@pytest.fixture(scope="module")
+def small(tmp_path_factory):
+    from test_search import CONFIG, run_search
+
+    return run_search(tmp_path_factory.mktemp("ident"), {**CONFIG, "identifiability": IDENT})
+
+
+def test_region_document_is_the_joint_set_beside_the_figures(small):
+    doc, region = small.documents["region"], small.summary["region"]
+    assert doc["joint_points"] == region["joint"]["n_ties"] == len(small.tables["ties"])
+    assert (doc["fig2_points"], doc["fig3_points"]) == (region["fig2"]["n_ties"],
+                                                        region["fig3"]["n_ties"])  # fmt: skip
+    assert doc["observables"] == region["scoring"]["n_observables"]
+    assert doc["ranges"]["x1_0_deg"] == region["joint"]["ranges"]["x1_0_deg"]
+
+
+def test_identifiability_tables_and_best_guess(small):
+    iv = small.tables["identifiability"]
+    assert list(iv.columns) == ["parameter", "unit", "lo", "hi", "best", "closed", "bound",
+                                "note"]  # fmt: skip
+    assert set(iv["bound"]) <= {"closed", "physical domain", "grid edge"}
+    assert (iv["lo"] <= iv["hi"]).all()
+    prof = small.tables["profiles"]
+    assert list(prof.columns) == ["parameter", "value", "best_score", "max_score", "ties"]
+    ties = small.tables["tie_points"]
+    top = int(prof["best_score"].max())
+    assert (ties["score"] == top).all() and prof["ties"].sum() >= len(set(iv["parameter"]))
+    # the stages reached b's limit and 179 deg
+    assert ident.B_LIMIT in set(prof[prof["parameter"] == "b"]["value"])
+    assert 179.0 in set(prof[prof["parameter"] == "x1_0_deg"]["value"])
+    guess = small.documents["best_guess"]
+    assert guess["found_after_the_fact"] is True
+    names = [p["name"] for p in guess["points"]]
+    assert names[0] == "q21" and "x1_0_deg" in names and names[-1] == "a"
+    for p in guess["points"]:
+        assert p["statement"] and p["evidence"]
+    bu = [p for p in guess["points"] if p["name"] == "b_times_U"]
+    for p in bu:
+        first, second = p["readings"]
+        assert first["b"] * first["u_bound"] == pytest.approx(p["value"])
+        assert second["b"] * second["u_bound"] == pytest.approx(p["value"])
+        assert second["u_bound"] == 10.0 and second["u_over_printed_bound"] <= 1.0 + 1e-12

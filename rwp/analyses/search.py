@@ -22,7 +22,22 @@ by closeness to the published numbers (mean of ``|measured - published| / tolera
 the ``approx`` claims, capped at 10), then by grid order. The best set as a region, the
 per-figure bests and the plausibility of the best setup are in ``summary.json`` under
 ``region`` (keys: :mod:`rwp.analyses.search_region`). The winners are found after the
-fact: they are not what the authors ran.
+fact: they are not what the authors ran. Times are compared in whole samples
+(:mod:`rwp.analyses.search_samples`).
+
+Files beside ``ranked.csv``, ``map.csv``, ``ties.csv`` and ``summary.json``:
+
+- ``region.json``: ``joint_points``, ``fig2_points``, ``fig3_points`` (grid points of the
+  main grid tied at the best joint, Fig. 2 and Fig. 3 score), ``observables``,
+  ``best_score``, ``u_bound_unsaturated_in_ties`` and ``ranges`` (over the joint tie set:
+  ``x1_0_deg``, ``u_bound`` as [lo, hi]; ``band``, ``fig3_q21``, ``f_variant``,
+  ``scaling`` as sorted lists);
+- with ``config.identifiability`` (:mod:`rwp.analyses.identifiability`):
+  ``identifiability.csv`` (parameter, unit, lo, hi, best, closed, bound, note),
+  ``profiles.csv`` (parameter, value, best_score, max_score, ties), ``tie_points.csv``
+  (x1_0_deg, b_times_U, U, b, a, q21, f_variant, scaling, band, score, fit, stage),
+  the same two tables at the printed a (``*_printed_a.csv``), the figure
+  ``identifiability_profiles`` and ``best_guess.json`` (:mod:`rwp.analyses.best_guess`).
 """
 
 from __future__ import annotations
