@@ -22,7 +22,22 @@ by closeness to the published numbers (mean of ``|measured - published| / tolera
 the ``approx`` claims, capped at 10), then by grid order. The best set as a region, the
 per-figure bests and the plausibility of the best setup are in ``summary.json`` under
 ``region`` (keys: :mod:`rwp.analyses.search_region`). The winners are found after the
-fact: they are not what the authors ran.
+fact: they are not what the authors ran. Times are compared in whole samples
+(:mod:`rwp.analyses.search_samples`).
+
+Files beside ``ranked.csv``, ``map.csv``, ``ties.csv`` and ``summary.json``:
+
+- ``region.json``: ``joint_points``, ``fig2_points``, ``fig3_points`` (grid points of the
+  main grid tied at the best joint, Fig. 2 and Fig. 3 score), ``observables``,
+  ``best_score``, ``u_bound_unsaturated_in_ties`` and ``ranges`` (over the joint tie set:
+  ``x1_0_deg``, ``u_bound`` as [lo, hi]; ``band``, ``fig3_q21``, ``f_variant``,
+  ``scaling`` as sorted lists);
+- with ``config.identifiability`` (:mod:`rwp.analyses.identifiability`):
+  ``identifiability.csv`` (parameter, unit, lo, hi, best, closed, bound, note),
+  ``profiles.csv`` (parameter, value, best_score, max_score, ties), ``tie_points.csv``
+  (x1_0_deg, b_times_U, U, b, a, q21, f_variant, scaling, band, score, fit, stage),
+  the same two tables at the printed a (``*_printed_a.csv``), the figure
+  ``identifiability_profiles`` and ``best_guess.json`` (:mod:`rwp.analyses.best_guess`).
 """
 
 from __future__ import annotations
@@ -35,10 +50,14 @@ import numpy as np
 import pandas as pd
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from rwp.analyses import identifiability as ident
+from rwp.analyses.best_guess import best_guess
+from rwp.analyses.identifiability import IdentifiabilityConfig
 from rwp.analyses.registry import AnalysisContext, AnalysisDef, AnalysisOutput, register
-from rwp.analyses.search_region import observable_groups, region_summary
+from rwp.analyses.search_region import observable_groups, observable_score, region_summary
+from rwp.analyses.search_samples import claim_passes
 from rwp.claims.evaluate import load_claims
-from rwp.claims.reduce import SelectionError, pair_difference, passes, reduce_measure
+from rwp.claims.reduce import SelectionError, pair_difference, reduce_measure
 from rwp.claims.schema import Claim
 from rwp.metrics import Band
 from rwp.model import Plant
@@ -90,6 +109,8 @@ class SearchConfig(_Strict):
     observables: list[list[str]] = Field(default_factory=list)
     top: Annotated[int, Field(ge=1)] = 200
     chunk_size: Annotated[int, Field(ge=1)] = 50_000
+    #: Stages beyond the main grid (other b, other a, x1(0) up to 180 deg); None: none.
+    identifiability: IdentifiabilityConfig | None = None
 
     @model_validator(mode="after")
     def _positive_bounds(self) -> SearchConfig:
@@ -108,6 +129,21 @@ class Grid:
     scaling: tuple[str, ...]
     q21: np.ndarray
     bands: tuple[Band, ...]
+    #: Stacked stages (:mod:`rwp.analyses.identifiability`): per x1(0) index, the plant's
+    #: a and b, and the U values (``u_table[ix, ib]``); None: the config's plant, ``u_bound``.
+    a_of: np.ndarray | None = None
+    b_of: np.ndarray | None = None
+    u_table: np.ndarray | None = None
+
+    def bound(self, ix: np.ndarray, ib: np.ndarray) -> np.ndarray:
+        """The bound U of grid indices ``(ix, ib)``."""
+        return self.u_bound[ib] if self.u_table is None else self.u_table[ix, ib]
+
+    def plant(self, cfg_plant: dict[str, float], ix: np.ndarray) -> dict[str, Any]:
+        """The plant constants of runs at x1(0) indices ``ix`` (per run where stacked)."""
+        if self.a_of is None or self.b_of is None:
+            return dict(cfg_plant)
+        return {**cfg_plant, "a": self.a_of[ix], "b": self.b_of[ix]}
 
     @property
     def shape(self) -> tuple[int, ...]:
@@ -158,13 +194,14 @@ def _runs(
     ix, ib = codes["ix"], codes["ib"]
     n = len(ix)
     x0 = np.stack([np.radians(grid.x1_0_deg[ix]), np.zeros(n)], axis=1)
-    bound = grid.u_bound[ib]
-    plant = cfg.plant.model_dump()
+    bound = grid.bound(ix, ib)
+    plant = grid.plant(cfg.plant.model_dump(), ix)
     x2_band = Band(cfg.x2_band.kind, cfg.x2_band.value)
     tasks = [
         {"law": law, "x0": x0[s], "n_samples": cfg.n_samples, "options": options,
          "params": {k: (v[s] if isinstance(v, np.ndarray) else v) for k, v in params.items()},
-         "plant": plant, "u_bound": bound[s], "bands": grid.bands, "x2_band": x2_band}
+         "plant": {k: (v[s] if isinstance(v, np.ndarray) else v) for k, v in plant.items()},
+         "u_bound": bound[s], "bands": grid.bands, "x2_band": x2_band}
         for s in chunks(n, cfg.chunk_size)
     ]  # fmt: skip
     results = ctx.executor.map(_metrics_task, tasks)
@@ -243,12 +280,13 @@ def _to_grid(result: pd.DataFrame, column: str, shape: tuple[int, ...], fill: An
 
 def score_claim(
     claim: Claim, ioc: pd.DataFrame, fig3: pd.DataFrame, overlap: dict[str, np.ndarray],
-    shape: tuple[int, ...],
+    shape: tuple[int, ...], Ts: float,
 ) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
     """Pass flags and measured values of one claim at every grid point.
 
     ``ioc`` holds the IOC runs (Fig. 2 claims), ``fig3`` the IOC and comparator runs
-    (Fig. 3 claims), ``overlap`` the pair measure of the comparators' x1 curves.
+    (Fig. 3 claims), ``overlap`` the pair measure of the comparators' x1 curves. Times are
+    compared in whole samples of ``Ts`` (:mod:`rwp.analyses.search_samples`).
     """
     figure = claim.source.figure or []
     if claim.measure.pair is not None:
@@ -259,8 +297,8 @@ def score_claim(
     else:
         result = reduce_measure(fig3, claim.measure, FIG3_KEYS)
     value = pd.to_numeric(result["value"], errors="coerce").astype(float)
-    ok = passes(result["value"].to_numpy(object) if isinstance(claim.compare.value, bool)
-                else value.to_numpy(), claim.compare)  # fmt: skip
+    raw = result["value"].to_numpy(object)
+    ok = claim_passes(claim, raw if isinstance(claim.compare.value, bool) else value.to_numpy(), Ts)
     if claim.fallen_runs == "fail":
         ok &= result["n_fell"].to_numpy() == 0
     result = result.assign(_ok=ok, _value=value.to_numpy())
@@ -294,7 +332,7 @@ def setup_columns(grid: Grid, flat: np.ndarray) -> dict[str, np.ndarray]:
     bands = grid.bands
     return {
         "setup_x1_0_deg": grid.x1_0_deg[idx[0]],
-        "setup_u_bound": grid.u_bound[idx[1]],
+        "setup_u_bound": grid.bound(idx[0], idx[1]),
         "setup_f_variant": np.array(grid.f_variant)[idx[2]],
         "setup_scaling": np.array(grid.scaling)[idx[3]],
         "setup_fig3_q21": grid.q21[idx[4]],
@@ -346,10 +384,24 @@ def _map_figure(grid: Grid, best: np.ndarray, n_claims: int, plant: Plant) -> Fi
     return fig
 
 
-def run(cfg: SearchConfig, ctx: AnalysisContext) -> AnalysisOutput:
-    """Simulate the grid, score every point against the claims, rank the points."""
-    claims = search_claims(load_claims(ctx.spec_path.parent / "claims.yaml").claims, cfg.claims)
-    grid = build_grid(cfg)
+@dataclass(frozen=True)
+class Scored:
+    """Every claim scored at every point of one grid (arrays of the grid's shape)."""
+
+    flags: dict[str, np.ndarray]
+    values: dict[str, np.ndarray]
+    fits: dict[str, np.ndarray]
+    skipped: dict[str, str]
+    score_claims: np.ndarray
+    fit: np.ndarray
+    #: The comparator runs (Lyapunov, IDA-PBC) x bands, for their switching evidence.
+    comparators: pd.DataFrame
+
+
+def score_points(
+    cfg: SearchConfig, grid: Grid, claims: list[Claim], ctx: AnalysisContext
+) -> Scored:
+    """Simulate one grid (at ``cfg.plant``) and score every claim at every point."""
     ioc, comps, overlap = simulate_grid(ctx, cfg, grid)
     fig3 = pd.concat([ioc, comps], ignore_index=True)
     shape = grid.shape
@@ -358,7 +410,7 @@ def run(cfg: SearchConfig, ctx: AnalysisContext) -> AnalysisOutput:
     flags, values, skipped, fits = {}, {}, {}, {}
     for claim in claims:
         try:
-            ok, val = score_claim(claim, ioc, fig3, overlap, shape)
+            ok, val = score_claim(claim, ioc, fig3, overlap, shape, cfg.plant.Ts)
         except SelectionError as exc:
             skipped[claim.id] = str(exc)
             continue
@@ -368,6 +420,16 @@ def run(cfg: SearchConfig, ctx: AnalysisContext) -> AnalysisOutput:
             fits[claim.id] = _fit(claim, val)
             fit = fit + fits[claim.id]
     fit = fit / max(len(fits), 1)
+    return Scored(flags, values, fits, skipped, score_claims, fit, comps)
+
+
+def run(cfg: SearchConfig, ctx: AnalysisContext) -> AnalysisOutput:
+    """Simulate the grid, score every point against the claims, rank the points."""
+    claims = search_claims(load_claims(ctx.spec_path.parent / "claims.yaml").claims, cfg.claims)
+    grid = build_grid(cfg)
+    scored = score_points(cfg, grid, claims, ctx)
+    flags, values, fits, skipped = scored.flags, scored.values, scored.fits, scored.skipped
+    score_claims, fit, shape = scored.score_claims, scored.fit, grid.shape
     printed = _printed_point(grid)
     region, ties, tie_fig, score, order = region_summary(
         cfg, grid, setup_columns, claims, flags, fits, printed
@@ -417,10 +479,117 @@ def run(cfg: SearchConfig, ctx: AnalysisContext) -> AnalysisOutput:
         "search_map": _map_figure(grid, best_map, region["scoring"]["n_observables"], plant),
         "tie_map": tie_fig,
     }
+    tables = {"ranked": table, "map": map_table, "ties": ties}
+    documents = {"region": region_document(region)}
+    if cfg.identifiability is not None:
+        more = identify(cfg, claims, ctx, grid, score, fit)
+        tables.update(more["tables"])
+        figures.update(more["figures"])
+        captions.update(more["captions"])
+        summary["identifiability"] = more["summary"]
+        documents["best_guess"] = more["best_guess"]
     return AnalysisOutput(
-        tables={"ranked": table, "map": map_table, "ties": ties}, figures=figures,
-        summary=summary, captions=captions,
+        tables=tables, figures=figures, summary=summary, captions=captions,
+        documents=documents,
     )  # fmt: skip
+
+
+def region_document(region: dict[str, Any]) -> dict[str, Any]:
+    """region.json: the joint tie set beside the per-figure ones (main grid)."""
+    joint = region["joint"]
+    ranges = {k: v for k, v in joint["ranges"].items() if k != "u_bound_unsaturated_in_ties"}
+    return {
+        "joint_points": int(joint["n_ties"]),
+        "fig2_points": int(region["fig2"]["n_ties"]),
+        "fig3_points": int(region["fig3"]["n_ties"]),
+        "observables": int(joint["n_observables"]),
+        "best_score": int(joint["best_score"]),
+        "u_bound_unsaturated_in_ties": bool(joint["ranges"]["u_bound_unsaturated_in_ties"]),
+        "ranges": ranges,
+    }
+
+
+def identify(
+    cfg: SearchConfig, claims: list[Claim], ctx: AnalysisContext, grid: Grid,
+    score: np.ndarray, fit: np.ndarray,
+) -> dict[str, Any]:  # fmt: skip
+    """The staged search over b, a and x1(0) to the physical domain
+    (:mod:`rwp.analyses.identifiability`) and the best guess
+    (:mod:`rwp.analyses.best_guess`)."""
+    icfg = cfg.identifiability
+    assert icfg is not None
+    a0, b0 = cfg.plant.a, cfg.plant.b
+    groups = observable_groups([c.id for c in claims], cfg.observables)
+    everything = np.arange(int(np.prod(grid.shape)))
+    main = ident.points_frame(setup_columns(grid, everything), score,
+                              np.broadcast_to(fit, grid.shape), a0, b0, "main")  # fmt: skip
+
+    # coarse to fine: the stages keep the f variants that reach the main grid's best score
+    f_best = main.groupby("f_variant")["score"].max()
+    variants = tuple(v for v in grid.f_variant if f_best.get(v) == f_best.max())
+
+    def score_stages(batch: list[ident.Stage]) -> list[pd.DataFrame]:
+        """Score stages in one stacked grid (one simulation and scoring pass)."""
+        n_u = max(len(st.u_bound) for st in batch)
+        x1 = np.concatenate([st.x1_0_deg for st in batch])
+        which = np.concatenate([np.full(len(st.x1_0_deg), i) for i, st in enumerate(batch)])
+        table = np.stack([np.pad(batch[i].u_bound, (0, n_u - len(batch[i].u_bound)), "edge")
+                          for i in which])  # fmt: skip
+        a_of = np.array([batch[i].a for i in which])
+        b_of = np.array([batch[i].b for i in which])
+        sgrid = Grid(x1, table[0], variants, grid.scaling, grid.q21, grid.bands, a_of, b_of,
+                     table)  # fmt: skip
+        scored = score_points(cfg, sgrid, claims, ctx)
+        kept = [[c for c in g if c in scored.flags] for g in groups]
+        score = np.broadcast_to(observable_score(scored.flags, [g for g in kept if g]),
+                                sgrid.shape)  # fmt: skip
+        flat = np.arange(score.size)
+        ix, ib = np.unravel_index(flat, sgrid.shape)[:2]
+        frame = ident.points_frame(setup_columns(sgrid, flat), score,
+                                   np.broadcast_to(scored.fit, sgrid.shape), a_of[ix], b_of[ix],
+                                   np.array([batch[i].name for i in which])[ix])  # fmt: skip
+        own = ib < np.array([len(batch[i].u_bound) for i in which])[ix]
+        return [frame[(which[ix] == i) & own].reset_index(drop=True) for i in range(len(batch))]
+
+    frames, records = ident.run_stages(icfg, a0, b0, main, score_stages)
+    n_obs = len(groups)
+    out = ident.identified(frames, n_obs)
+    at_a0 = ident.identified([f[f["a"] == a0] for f in frames if (f["a"] == a0).any()], n_obs)
+    at_a0["intervals"] = at_a0["intervals"][at_a0["intervals"]["parameter"] != "a"]
+    guess = best_guess(cfg, at_a0["intervals"], at_a0["ties"], out, at_a0)
+    top, top0 = int(out["ties"]["score"].iloc[0]), int(at_a0["ties"]["score"].iloc[0])
+    return {
+        "tables": {"identifiability": out["intervals"], "profiles": out["profile"],
+                   "tie_points": out["ties"],
+                   "identifiability_printed_a": at_a0["intervals"],
+                   "profiles_printed_a": at_a0["profile"]},  # fmt: skip
+        "figures": {"identifiability_profiles":
+                    ident.profile_figure(out["profile"], at_a0["profile"], a0)},  # fmt: skip
+        "captions": {
+            "identifiability": "Per unknown: the range of its values among the setups tied "
+                               f"at the best score ({top} of {n_obs} observables) over every "
+                               "stage, whether the range closes, and what bounds it.",
+            "identifiability_printed_a": "As identifiability, over the setups at the printed "
+                                         f"a = {a0:g} (best score {top0} of {n_obs}).",
+            "profiles": "Per unknown and value: the best score over the other unknowns.",
+            "profiles_printed_a": f"As profiles, at the printed a = {a0:g}.",
+            "tie_points": "Every setup tied at the best score over all stages, best fit "
+                          "first; found after the fact.",
+            "identifiability_profiles": "Best score against each unknown, the others free "
+                                        f"(solid), and at the printed a = {a0:g} (dashed).",
+        },  # fmt: skip
+        "summary": {
+            "best_score": top, "best_score_printed_a": top0, "n_observables": n_obs,
+            "n_tie_points": int(len(out["ties"])),
+            "n_tie_points_printed_a": int(len(at_a0["ties"])),
+            "stages": records,
+            "f_variant_best_scores": {k: int(v) for k, v in f_best.items()},
+            "stage_f_variants": list(variants),
+            "n_points_scored": int(sum(len(f) for f in frames)),
+            "b_limit": ident.B_LIMIT,
+        },  # fmt: skip
+        "best_guess": guess,
+    }
 
 
 def _nearest(values: np.ndarray, target: float) -> int:
