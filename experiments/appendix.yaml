@@ -16,7 +16,7 @@ u_bound: 10.0
 controllers:
   - label: IOC (Appendix 1)
     law: ioc_general
-    params: {q11: 12.0e3, q12: 2.0e4, q21: 32.0e6, q22: 12.0e5}
+    params: {q11: 1.2e+4, q12: 2.0e+4, q21: 3.2e+7, q22: 1.2e+6}
     options: {f_variant: appendix}
 metrics:
   band: {kind: relative, value: 0.02}

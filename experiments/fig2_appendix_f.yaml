@@ -11,6 +11,6 @@ description: >-
 controllers:
   - label: IOC
     law: ioc
-    params: {q22: 12.0e5}
+    params: {q22: 1.2e+6}
     options: {f_variant: appendix}
 figure: {kind: fig2, title: "Fig. 2, the appendix's f (line 12)"}

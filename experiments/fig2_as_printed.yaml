@@ -13,10 +13,10 @@ u_bound: 10.0
 controllers:
   - label: IOC
     law: ioc
-    params: {q22: 12.0e5}
+    params: {q22: 1.2e+6}
     options: {f_variant: paper}
 sweep:
-  q21: [5.0e6, 10.0e6, 15.0e6, 20.0e6, 25.0e6, 30.0e6, 32.0e6, 35.0e6, 40.0e6]
+  q21: [5.0e+6, 1.0e+7, 1.5e+7, 2.0e+7, 2.5e+7, 3.0e+7, 3.2e+7, 3.5e+7, 4.0e+7]
 metrics:
   band: {kind: relative, value: 0.02}
   x2_band: {kind: relative, value: 0.02}

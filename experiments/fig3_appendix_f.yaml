@@ -14,7 +14,7 @@ description: >-
 controllers:
   - label: IOC
     law: ioc
-    params: {q21: 32.0e6, q22: 12.0e5}
+    params: {q21: 3.2e+7, q22: 1.2e+6}
     options: {f_variant: appendix}
   - label: Lyapunov
     law: lyapunov

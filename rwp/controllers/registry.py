@@ -1,4 +1,4 @@
-"""Law registry: each law is registered by name with its parameters, units and options.
+"""Law registry: each law is registered by name with its parameters, units, domains and options.
 
 A law is written once as a scalar function ``u = kernel(x1, x2, P)`` (``rwp.jit.scalar``:
 compiled by numba, and callable on numpy arrays through ``rwp.jit.python``), where ``P`` is
@@ -11,8 +11,9 @@ there, so that the per-sample cost stays a few multiply-adds and one ``sin``.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -24,6 +25,89 @@ from rwp.jit import python
 N_P = 8
 
 Params = Mapping[str, NDArray]
+
+#: Largest magnitude of a weight or gain: far beyond any law's useful range (the paper's
+#: largest, q21 = 3.2e7, times Ts b = 1.08e-3 stays near 3.5e4) and far below the float64
+#: range, so products with states and Ts stay finite.
+MAX_GAIN = 1.0e15
+
+
+@dataclass(frozen=True)
+class Domain:
+    """The values a numeric parameter may take: ``low .. high``, each end open or closed.
+
+    Parameters
+    ----------
+    low, high : float
+        The ends of the interval (finite).
+    low_open, high_open : bool
+        Whether the end itself is excluded.
+    why : str
+        The reason for the interval, shown in the error of a value outside it.
+    """
+
+    low: float = -MAX_GAIN
+    high: float = MAX_GAIN
+    low_open: bool = False
+    high_open: bool = False
+    why: str = ""
+
+    def contains(self, value: float) -> bool:
+        """Whether the finite number ``value`` lies in the interval."""
+        if not math.isfinite(value):
+            return False
+        above = value > self.low if self.low_open else value >= self.low
+        below = value < self.high if self.high_open else value <= self.high
+        return above and below
+
+    def describe(self) -> str:
+        """The interval in the usual notation, e.g. ``(0, 1e+15]``."""
+        return (
+            f"{'(' if self.low_open else '['}{self.low:g}, "
+            f"{self.high:g}{')' if self.high_open else ']'}"
+        )
+
+    def problem(self, name: str, value: float) -> str | None:
+        """Why ``value`` cannot be parameter ``name``, or None."""
+        if self.contains(value):
+            return None
+        why = f" ({self.why})" if self.why else ""
+        return f"{name} = {value!r} is outside its domain {self.describe()}{why}"
+
+    def json_schema(self) -> dict[str, float | str]:
+        """The interval as JSON Schema keywords of a number."""
+        out: dict[str, float | str] = {"type": "number"}
+        out["exclusiveMinimum" if self.low_open else "minimum"] = self.low
+        out["exclusiveMaximum" if self.high_open else "maximum"] = self.high
+        return out
+
+
+#: A finite weight or gain of any sign.
+ANY = Domain(why="a finite weight or gain")
+#: Q's diagonal entry q22 of Eqs. (8)-(11), (33): ``Q = Q^T > 0`` needs ``q22 > 0``, which keeps
+#: Eq. (33)'s denominator ``1 + q22 (Ts b)^2 / 2`` above 1.
+Q22 = Domain(0.0, MAX_GAIN, low_open=True, why="Q > 0 of Eq. (8) needs q22 > 0")
+
+#: Domains of the laws' parameters, beside their units (law -> parameter -> domain);
+#: :func:`register` gives a law without its own domains the ones listed here.
+PARAM_DOMAINS: dict[str, dict[str, Domain]] = {
+    "ioc": {"q21": ANY, "q22": Q22},
+    "ioc_general": {"q11": ANY, "q12": ANY, "q21": ANY, "q22": Q22},
+    "lyapunov": {"k1": ANY, "k2": ANY},
+    "idapbc": {"j1": ANY, "alpha": ANY, "r2": ANY},
+    "lqr": {
+        "q1": Domain(0.0, 1.0e12, low_open=True, why="the LQR state weight Q > 0"),
+        "q2": Domain(0.0, 1.0e12, why="the LQR state weight Q > 0 needs q2 >= 0"),
+        "r": Domain(1.0e-9, 1.0e12, why="the LQR input weight R > 0 (dlqr)"),
+    },
+    "swing_ioc": {
+        "k_energy": Domain(0.0, 1.0e6, why="an energy-pumping gain, >= 0"),
+        "theta_catch": Domain(0.0, math.pi, low_open=True, why="a catch angle within half a turn"),
+        "omega_catch": Domain(0.0, 1.0e4, low_open=True, why="a catch rate > 0"),
+        "q21": ANY,
+        "q22": Q22,
+    },
+}
 Law = Callable[..., NDArray]
 Prepare = Callable[..., tuple[NDArray, ...]]
 
@@ -49,6 +133,9 @@ class ControllerDef:
         Categorical options: name -> allowed values; the first value is the default.
     equation : str
         Where the law stands in the paper, e.g. ``"Eq. (33)"``.
+    domains : dict
+        The values each numeric parameter may take (:class:`Domain`), checked when a spec
+        is validated; by default :data:`PARAM_DOMAINS`, else a finite number (:data:`ANY`).
     """
 
     name: str
@@ -59,6 +146,15 @@ class ControllerDef:
     options: dict[str, tuple[str, ...]] = field(default_factory=dict)
     equation: str = ""
     description: str = ""
+    domains: dict[str, Domain] = field(default_factory=dict)
+
+    def domain(self, name: str) -> Domain:
+        """The domain of parameter ``name`` (:data:`ANY` where none is declared)."""
+        return self.domains.get(name, ANY)
+
+    def param_problem(self, name: str, value: float) -> str | None:
+        """Why ``value`` cannot be this law's parameter ``name``, or None."""
+        return self.domain(name).problem(name, value)
 
     def pack(self, p: Params, model: Params, options: Mapping[str, str]) -> NDArray:
         """``P`` of every run, shape ``(..., N_P)`` (C-contiguous float64, zero-padded)."""
@@ -123,6 +219,8 @@ def register(definition: ControllerDef) -> ControllerDef:
     """Add a law to the registry (module import time only); refuses duplicate names."""
     if definition.name in _REGISTRY:
         raise ValueError(f"controller {definition.name!r} is already registered")
+    if not definition.domains and definition.name in PARAM_DOMAINS:
+        definition = replace(definition, domains=dict(PARAM_DOMAINS[definition.name]))
     _REGISTRY[definition.name] = definition
     return definition
 

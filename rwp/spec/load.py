@@ -6,14 +6,17 @@ that fails validation — raises :class:`SpecError`, whose message is one line:
 ``<file>: <field path> (line N): <message>``, the line given wherever the YAML has one.
 
 A spec may state only how it differs from another: ``extends: fig3_as_printed.yaml`` (a
-spec file in the same folder) plus the changed fields. The two are deep-merged
-(:func:`deep_merge`: mappings field by field, anything else — lists, numbers, text —
-replaced whole), a chain of at most :data:`MAX_EXTENDS` files is followed, and only the
-merged spec is validated (:func:`load_merged`).
+spec file in the same folder) or ``extends: fig3_as_printed`` (that spec beside this one,
+else the replication's spec of that name, from anywhere) plus the changed fields. The two
+are deep-merged (:func:`deep_merge`: mappings field by field, the ``controllers`` list by
+label, anything else — other lists, numbers, text — replaced whole), a chain of at most
+:data:`MAX_EXTENDS` files is followed, and only the merged spec is validated
+(:func:`load_merged`). A name with a folder in it (``../x.yaml``, ``/etc/x``) is refused.
 """
 
 from __future__ import annotations
 
+import re
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -21,8 +24,21 @@ from typing import Any
 import yaml
 from pydantic import ValidationError
 
-from rwp.spec.safe_yaml import SafeLoader12, SpecError, parse_yaml_text, preview, read_text_file
-from rwp.spec.schema import SPEC_ADAPTER, AnalysisSpec, SimulationSpec, SpecFieldError
+from rwp.spec.safe_yaml import (
+    SafeLoader12,
+    SpecError,
+    load_yaml_file,
+    parse_yaml_text,
+    preview,
+    read_text_file,
+)
+from rwp.spec.schema import (
+    SPEC_ADAPTER,
+    AnalysisSpec,
+    SimulationSpec,
+    SpecFieldError,
+    did_you_mean,
+)
 
 __all__ = [
     "SpecError",
@@ -43,17 +59,95 @@ SpecLoader = SafeLoader12
 #: Longest chain of ``extends`` (a spec extending one that extends another ...).
 MAX_EXTENDS = 8
 EXTENDS = "extends"
+#: The list merged by label under ``extends`` (a reading states only the controller it
+#: changes).
+BY_LABEL = "controllers"
+#: The replication's experiments folder, where ``extends: <stem>`` finds a replication spec
+#: from anywhere (the checkout this package is in).
+REPLICATION_DIR = Path(__file__).resolve().parents[2] / "experiments"
+#: The manifest listing the replication's stems (see :mod:`rwp.replication`).
+MANIFEST = "replication.yaml"
+_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_-]*$")
 
 
-def deep_merge(base: Any, override: Any) -> Any:
-    """``override`` on top of ``base``: mappings merged key by key (recursively); any other
+def merge_by_label(base: list[Any], override: list[Any]) -> list[Any]:
+    """Controllers of ``override`` on those of ``base``: an entry whose ``label`` is a base
+    entry's is deep-merged onto it (in the base's place), any other is appended."""
+    merged = list(base)
+    where = {
+        c.get("label"): i for i, c in enumerate(base) if isinstance(c, dict) and "label" in c
+    }
+    for entry in override:
+        label = entry.get("label") if isinstance(entry, dict) else None
+        if label is not None and label in where:
+            merged[where[label]] = deep_merge(merged[where[label]], entry)
+        else:
+            merged.append(entry)
+    return merged
+
+
+def deep_merge(base: Any, override: Any, top: bool = True) -> Any:
+    """``override`` on top of ``base``: mappings merged key by key (recursively); the
+    top-level ``controllers`` lists merged by label (:func:`merge_by_label`); any other
     value (a list, a number, text, null) of ``override`` replaces the base's whole."""
     if isinstance(base, dict) and isinstance(override, dict):
         merged = dict(base)
         for key, value in override.items():
-            merged[key] = deep_merge(base[key], value) if key in base else value
+            if key not in base:
+                merged[key] = value
+            elif top and key == BY_LABEL and isinstance(base[key], list) and isinstance(
+                value, list
+            ):
+                merged[key] = merge_by_label(base[key], value)
+            else:
+                merged[key] = deep_merge(base[key], value, top=False)
         return merged
     return override
+
+
+def replication_stems(folder: Path = REPLICATION_DIR) -> list[str]:
+    """The stems the replication's manifest lists (none where it cannot be read)."""
+    try:
+        data = load_yaml_file(folder / MANIFEST)
+    except SpecError:
+        return []
+    names = data.get("replication") if isinstance(data, dict) else None
+    return [n for n in names if isinstance(n, str)] if isinstance(names, list) else []
+
+
+def resolve_extends(spec: Path, target: Any, line: int | None) -> Path:
+    """The file ``extends: target`` of ``spec`` names.
+
+    ``name.yaml`` is the spec file of that name beside ``spec``; a bare ``name`` is that
+    file where it exists, else the replication's spec ``name`` (:data:`REPLICATION_DIR`,
+    listed in its manifest). Anything with a folder, a leading dot or another suffix is
+    refused, as is a symbolic link.
+
+    Raises
+    ------
+    SpecError
+        One line naming ``spec`` and ``extends``.
+    """
+    stem = target[:-5] if isinstance(target, str) and target.endswith(".yaml") else target
+    if not isinstance(stem, str) or not _NAME.match(stem):
+        raise SpecError(
+            spec,
+            EXTENDS,
+            "must name a spec file in the same folder (fig3_as_printed.yaml) or a "
+            f"replication spec (fig3_as_printed), not a path; got {preview(target)}",
+            line,
+        )
+    beside = spec.parent / f"{stem}.yaml"
+    stems = replication_stems()
+    if beside.is_symlink():
+        raise SpecError(spec, EXTENDS, f"{beside.name} is a symbolic link; not read", line)
+    if beside.is_file():
+        return beside
+    if target == stem and stem in stems:
+        return REPLICATION_DIR / f"{stem}.yaml"
+    where = "beside this spec" + ("" if target != stem else " nor in the replication")
+    hint = did_you_mean(stem, [p.stem for p in spec.parent.glob("*.yaml")] + stems)
+    raise SpecError(spec, EXTENDS, f"{target} not found {where}{hint}", line)
 
 
 def load_merged(path: Path | str) -> tuple[Any, yaml.Node | None, list[Path]]:
@@ -76,27 +170,12 @@ def load_merged(path: Path | str) -> tuple[Any, yaml.Node | None, list[Path]]:
     while isinstance(current_data, dict) and EXTENDS in current_data:
         target = current_data[EXTENDS]
         line = _node_line(current_root, (EXTENDS,))
-        if (
-            not isinstance(target, str)
-            or Path(target).name != target
-            or not target.endswith(".yaml")
-            or target.startswith(".")
-        ):
-            raise SpecError(
-                current,
-                EXTENDS,
-                f"must name a spec file in the same folder, like fig3_as_printed.yaml; got "
-                f"{preview(target)}",
-                line,
-            )
-        base = current.parent / target
+        base = resolve_extends(current, target, line)
         if base.resolve() in {p.resolve() for p in [path, *chain]}:
             names = " -> ".join(p.name for p in [path, *chain, base])
             raise SpecError(current, EXTENDS, f"extends itself: {names}", line)
         if len(chain) >= MAX_EXTENDS:
             raise SpecError(path, EXTENDS, f"a chain of more than {MAX_EXTENDS} extends", line)
-        if not base.is_file():
-            raise SpecError(current, EXTENDS, f"{target} not found beside this spec", line)
         chain.append(base)
         current = base
         current_data, current_root = parse_yaml(read_text_file(base), base)
@@ -157,10 +236,14 @@ def _short(value: Any, limit: int = 60) -> str:
     return preview(value, limit)
 
 
-def _message(error: dict[str, Any]) -> str:
+def _message(error: dict[str, Any], loc: tuple[Any, ...] = ()) -> str:
     kind = error.get("type", "")
     if kind == "extra_forbidden":
-        return "unknown field (see `rwp schema` for the allowed ones)"
+        from rwp.spec.json_schema import keys_at
+        from rwp.spec.schema import json_schema
+
+        hint = did_you_mean(loc[-1], keys_at(json_schema(), loc[:-1])) if loc else ""
+        return f"unknown field{hint} (see `rwp schema` for the allowed ones)"
     if kind == "missing":
         return "field required"
     message = str(error.get("msg", "invalid"))
@@ -196,7 +279,7 @@ def validate_spec(data: Any, path: Path | str, root: yaml.Node | None = None):
         first = errors[0]
         loc = _clean_loc(tuple(first["loc"]))
         field = format_loc(loc) or ("kind" if first.get("type") == "spec_kind" else "spec")
-        message = _message(first)
+        message = _message(first, loc)
         if len(errors) > 1:
             message += f" (and {len(errors) - 1} more)"
         raise SpecError(path, field, message, _node_line(root, loc)) from None

@@ -15,13 +15,16 @@ field path; :func:`rwp.spec.load.load_spec` turns both kinds of failure into one
 
 from __future__ import annotations
 
+import difflib
 import itertools
 import math
+import re
 from collections.abc import Iterator, Mapping
 from typing import Annotated, Any, Literal
 
 import numpy as np
 from pydantic import (
+    AfterValidator,
     BaseModel,
     ConfigDict,
     Discriminator,
@@ -52,9 +55,91 @@ MAX_TEXT = 10_000
 #: Largest initial angle magnitude: one turn (the pendulum's state is an angle).
 MAX_ANGLE = {"deg": 360.0, "rad": 2 * math.pi}
 
-Name = Annotated[str, Strict(), Field(min_length=1, max_length=MAX_LINE, pattern=r"^\S(.*\S)?$")]
-OneLine = Annotated[str, Strict(), Field(max_length=MAX_LINE, pattern=r"^[^\n\r]*$")]
-Text = Annotated[str, Strict(), Field(max_length=MAX_TEXT)]
+#: Characters no text of a spec may hold: C0 and C1 controls and DEL (a terminal acts on
+#: them; a figure cannot draw them). A description may break lines (newline, tab).
+_CONTROL = "\u0000-\u001f\u007f-\u009f"
+_CONTROL_RE = re.compile(f"[{_CONTROL}]")
+_TEXT_CONTROL_RE = re.compile("[\u0000-\u0008\u000b-\u001f\u007f-\u009f]")
+
+
+def _renders(text: str) -> str:
+    """Refuse text a figure cannot draw: an even number of unescaped ``$`` makes matplotlib
+    read it as mathtext, which must then parse (``\\$`` writes a dollar sign)."""
+    if "$" not in text:
+        return text
+    from matplotlib import cbook
+    from matplotlib.mathtext import MathTextParser
+
+    if cbook.is_math_text(text):
+        try:
+            MathTextParser("path").parse(text)
+        except (ValueError, RuntimeError, KeyError, IndexError) as exc:
+            reason = " ".join(str(exc).split())[:80]
+            raise ValueError(
+                f"does not render in a figure (matplotlib reads $...$ as math: {reason}); "
+                "write \\$ for a dollar sign"
+            ) from None
+    return text
+
+
+def _one_line(text: str) -> str:
+    match = _CONTROL_RE.search(text)
+    if match:
+        raise ValueError(
+            f"contains the control character U+{ord(match.group()):04X} at position "
+            f"{match.start()}; text must be printable"
+        )
+    return _renders(text)
+
+
+def _name(text: str) -> str:
+    if not text or text != text.strip():
+        raise ValueError("must be non-empty, without leading or trailing spaces")
+    return _one_line(text)
+
+
+def _text(text: str) -> str:
+    match = _TEXT_CONTROL_RE.search(text)
+    if match:
+        raise ValueError(
+            f"contains the control character U+{ord(match.group()):04X} at position "
+            f"{match.start()}; text must be printable (newlines and tabs allowed)"
+        )
+    return text
+
+
+_NAME_PATTERN = f"^[^\\s{_CONTROL}]([^{_CONTROL}]*[^\\s{_CONTROL}])?$"
+_LINE_PATTERN = f"^[^{_CONTROL}]*$"
+
+Name = Annotated[
+    str,
+    Strict(),
+    Field(min_length=1, max_length=MAX_LINE),
+    AfterValidator(_name),
+    WithJsonSchema(
+        {"type": "string", "minLength": 1, "maxLength": MAX_LINE, "pattern": _NAME_PATTERN}
+    ),
+]
+OneLine = Annotated[
+    str,
+    Strict(),
+    Field(max_length=MAX_LINE),
+    AfterValidator(_one_line),
+    WithJsonSchema({"type": "string", "maxLength": MAX_LINE, "pattern": _LINE_PATTERN}),
+]
+Text = Annotated[
+    str,
+    Strict(),
+    Field(max_length=MAX_TEXT),
+    AfterValidator(_text),
+    WithJsonSchema(
+        {
+            "type": "string",
+            "maxLength": MAX_TEXT,
+            "pattern": "^[^\\u0000-\\u0008\\u000b-\\u001f\\u007f-\\u009f]*$",
+        }
+    ),
+]
 Stem = Annotated[str, Strict(), Field(pattern=r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")]
 
 
@@ -78,13 +163,48 @@ class _Strict(BaseModel):
 # ----------------------------------------------------------------------------- plant, state
 
 
-class PlantSpec(_Strict):
-    """Plant constants of eq. (2) and the sampling time of eq. (3); defaults are the paper's."""
+#: Physically sensible ranges of the plant constants of eq. (2) and of the sampling time of
+#: eq. (3), ``(low, high]``: a, b, c positive and at most about 100 times the paper's (a =
+#: 78.4, b = 1.08, c = 198, in 1/s^2 and the input's units); Ts from 0.1 us to 0.1 s (the
+#: Euler model eq. (4) no longer follows eq. (2) once Ts sqrt(a) nears 1, 0.11 s here).
+PLANT_RANGES: dict[str, tuple[float, float]] = {
+    "a": (0.0, 1.0e4),
+    "b": (0.0, 1.0e3),
+    "c": (0.0, 1.0e5),
+    "Ts": (1.0e-7, 0.1),
+}
+#: Ranges of the other run-wide sweep/override keys, ``(low, high]``.
+GLOBAL_RANGES: dict[str, tuple[float, float]] = {
+    **PLANT_RANGES,
+    "u_bound": (0.0, 1.0e6),
+    "band_value": (0.0, 1.0),
+}
 
-    a: PositiveFloat = PAPER_A
-    b: PositiveFloat = PAPER_B
-    c: PositiveFloat = PAPER_C
-    Ts: PositiveFloat = PAPER_TS
+
+def _bounded(key: str) -> Any:
+    low, high = GLOBAL_RANGES[key]
+    return Annotated[float, Strict(), Field(allow_inf_nan=False, gt=low, le=high)]
+
+
+def range_problem(key: str, value: float) -> str | None:
+    """Why ``value`` is outside the range of the run-wide key ``key``, or None."""
+    if key not in GLOBAL_RANGES:
+        return None
+    low, high = GLOBAL_RANGES[key]
+    if not low < value <= high:
+        return f"{key} = {value!r} is outside ({low:g}, {high:g}]"
+    return None
+
+
+class PlantSpec(_Strict):
+    """Plant constants of eq. (2) and the sampling time of eq. (3); defaults are the paper's.
+
+    Each lies in its :data:`PLANT_RANGES`."""
+
+    a: _bounded("a") = PAPER_A  # type: ignore[valid-type]
+    b: _bounded("b") = PAPER_B  # type: ignore[valid-type]
+    c: _bounded("c") = PAPER_C  # type: ignore[valid-type]
+    Ts: _bounded("Ts") = PAPER_TS  # type: ignore[valid-type]
 
 
 class InitialState(_Strict):
@@ -236,7 +356,7 @@ class BandSpec(_Strict):
     """A settling band (``rwp.metrics.Band``): relative to a reference magnitude, or in rad."""
 
     kind: Literal["relative", "absolute"] = "relative"
-    value: PositiveFloat = 0.02
+    value: _bounded("band_value") = 0.02  # type: ignore[valid-type]
 
 
 class MetricsSpec(_Strict):
@@ -315,10 +435,26 @@ def key_applies(key: str, law: str) -> bool:
     return key in definition.defaults or key in definition.options
 
 
+def did_you_mean(word: str, candidates: Any) -> str:
+    """`` (did you mean 'x'?)`` for the closest of ``candidates`` (difflib), else ``""``."""
+    if not isinstance(word, str):
+        return ""
+    close = difflib.get_close_matches(word, [str(c) for c in candidates], n=1, cutoff=0.6)
+    return f" (did you mean {close[0]!r}?)" if close else ""
+
+
 def check_key_values(key: str, values: list[Any], laws: list[str]) -> str | None:
-    """Message if ``values`` are not valid for ``key`` on the given laws, else None."""
+    """Message if ``values`` are not valid for ``key`` on the given laws, else None.
+
+    Values must be of the key's kind (numbers, or option strings), lie in the range of a
+    run-wide key (:data:`GLOBAL_RANGES`) and in the domain of a law's parameter (the
+    registry's ``domains``) on every law of ``laws`` that has it.
+    """
     if key not in vocabulary():
-        return f"unknown key {key!r}; allowed: {', '.join(vocabulary())}"
+        return (
+            f"unknown key {key!r}{did_you_mean(key, vocabulary())}; "
+            f"allowed: {', '.join(vocabulary())}"
+        )
     if key not in GLOBAL_KEYS and not any(key_applies(key, law) for law in laws):
         return f"no controller of this spec has {key!r}"
     if key in option_names():
@@ -339,6 +475,50 @@ def check_key_values(key: str, values: list[Any], laws: list[str]) -> str | None
             return f"values must be finite, got {value!r}"
         if key in POSITIVE_KEYS and value <= 0:
             return f"values must be positive, got {value!r}"
+        problem = range_problem(key, value)
+        if problem:
+            return problem
+        for law in laws:
+            definition = controllers.get(law) if law in controllers.names() else None
+            if definition is not None and key in definition.defaults:
+                problem = definition.param_problem(key, value)
+                if problem:
+                    return f"{problem} for law {law!r}"
+    return None
+
+
+def controller_problem(c: ControllerSpec) -> tuple[tuple[str, ...], str] | None:
+    """The first problem of a controller against the law registry, or None: the law is
+    registered, each parameter is the law's and lies in its domain, each option is the
+    law's and takes an allowed value. Returns ``(field path within the controller, message)``
+    (for analyses whose configs hold controllers, too)."""
+    if c.law not in controllers.names():
+        return ("law",), (
+            f"unknown law {c.law!r}{did_you_mean(c.law, controllers.names())}; "
+            f"known: {', '.join(controllers.names())}"
+        )
+    definition = controllers.get(c.law)
+    for key, value in c.params.items():
+        if key not in definition.defaults:
+            return ("params", key), (
+                f"law {c.law!r} has no parameter {key!r}{did_you_mean(key, definition.defaults)}; "
+                f"allowed: {', '.join(definition.defaults) or 'none'}"
+            )
+        problem = definition.param_problem(key, value)
+        if problem:
+            return ("params", key), problem
+    for key, value in c.options.items():
+        allowed = definition.options.get(key)
+        if allowed is None:
+            return ("options", key), (
+                f"law {c.law!r} has no option {key!r}{did_you_mean(key, definition.options)}; "
+                f"allowed: {', '.join(definition.options) or 'none'}"
+            )
+        if value not in allowed:
+            return ("options", key), (
+                f"{value!r} not allowed{did_you_mean(value, allowed)}; "
+                f"allowed: {', '.join(allowed)}"
+            )
     return None
 
 
@@ -357,7 +537,7 @@ class SimulationSpec(_Strict):
     plant: PlantSpec = Field(default_factory=PlantSpec)
     n_samples: Annotated[int, Strict(), Field(ge=2, le=MAX_SAMPLES)] = 1000
     initial_state: InitialState
-    u_bound: PositiveFloat | None = 10.0
+    u_bound: _bounded("u_bound") | None = 10.0  # type: ignore[valid-type]
     controllers: Annotated[list[ControllerSpec], Field(min_length=1)]
     sweep: dict[Name, SweepValues] = Field(default_factory=dict)
     metrics: MetricsSpec = Field(default_factory=MetricsSpec)
@@ -397,7 +577,8 @@ class SimulationSpec(_Strict):
                 if key not in vocabulary():
                     raise SpecFieldError(
                         ("reconstructed_from", "apply", key),
-                        f"unknown key {key!r}; allowed: {', '.join(vocabulary())}",
+                        f"unknown key {key!r}{did_you_mean(key, vocabulary())}; "
+                        f"allowed: {', '.join(vocabulary())}",
                     )
                 if key not in GLOBAL_KEYS and not any(key_applies(key, law) for law in laws):
                     raise SpecFieldError(
@@ -416,32 +597,9 @@ class SimulationSpec(_Strict):
             if c.label in seen:
                 raise SpecFieldError(("controllers", i, "label"), f"duplicate label {c.label!r}")
             seen.add(c.label)
-            if c.law not in controllers.names():
-                raise SpecFieldError(
-                    ("controllers", i, "law"),
-                    f"unknown law {c.law!r}; known: {', '.join(controllers.names())}",
-                )
-            definition = controllers.get(c.law)
-            for key in c.params:
-                if key not in definition.defaults:
-                    raise SpecFieldError(
-                        ("controllers", i, "params", key),
-                        f"law {c.law!r} has no parameter {key!r}; "
-                        f"allowed: {', '.join(definition.defaults) or 'none'}",
-                    )
-            for key, value in c.options.items():
-                allowed = definition.options.get(key)
-                if allowed is None:
-                    raise SpecFieldError(
-                        ("controllers", i, "options", key),
-                        f"law {c.law!r} has no option {key!r}; "
-                        f"allowed: {', '.join(definition.options) or 'none'}",
-                    )
-                if value not in allowed:
-                    raise SpecFieldError(
-                        ("controllers", i, "options", key),
-                        f"{value!r} not allowed; allowed: {', '.join(allowed)}",
-                    )
+            problem = controller_problem(c)
+            if problem is not None:
+                raise SpecFieldError(("controllers", i, *problem[0]), problem[1])
 
     def grid_keys(self, controller: ControllerSpec) -> list[str]:
         """Sweep keys that act on this controller, in spec order."""
@@ -495,7 +653,9 @@ class AnalysisSpec(_Strict):
         if self.analysis not in analyses.names():
             raise SpecFieldError(
                 ("analysis",),
-                f"unknown analysis {self.analysis!r}; known: {', '.join(analyses.names())}",
+                f"unknown analysis {self.analysis!r}"
+                f"{did_you_mean(self.analysis, analyses.names())}; "
+                f"known: {', '.join(analyses.names())}",
             )
         model = analyses.get(self.analysis).config_model
         try:
@@ -504,8 +664,20 @@ class AnalysisSpec(_Strict):
             first = exc.errors()[0]
             message = str(first["msg"]).removeprefix("Value error, ")
             if first.get("type") == "extra_forbidden":
-                message = "unknown field"
+                message = "unknown field" + did_you_mean(
+                    first["loc"][-1], _fields_at(model, tuple(first["loc"][:-1]))
+                )
             raise SpecFieldError(("config", *first["loc"]), message) from None
+
+
+def _fields_at(model: type[BaseModel], loc: tuple[Any, ...]) -> list[str]:
+    """The field names of ``model`` (or of its sub-model at ``loc``)."""
+    from rwp.spec.json_schema import keys_at
+
+    try:
+        return keys_at(model.model_json_schema(), loc)
+    except Exception:  # noqa: BLE001 - a model without a JSON Schema gets no suggestion
+        return []
 
 
 def _kind(value: Any) -> str | None:
@@ -530,13 +702,7 @@ SPEC_ADAPTER: TypeAdapter[SimulationSpec | AnalysisSpec] = TypeAdapter(Spec)
 
 
 def json_schema() -> dict[str, Any]:
-    """The JSON Schema of a spec file (both kinds)."""
-    schema = SPEC_ADAPTER.json_schema()
-    schema["title"] = "rwp experiment spec"
-    schema["description"] = (
-        "A YAML file in experiments/: kind 'simulation' (default) or 'analysis'. "
-        f"Sweep/override keys: {', '.join(vocabulary())}. Grid limit: {MAX_RUNS} runs. "
-        "A spec may instead give 'extends: <spec file of the same folder>' and only the "
-        "fields it changes; the deep-merged spec must then match this schema."
-    )
-    return schema
+    """The JSON Schema of a spec file, both kinds and ``extends`` (:mod:`rwp.spec.json_schema`)."""
+    from rwp.spec.json_schema import spec_json_schema
+
+    return spec_json_schema()
