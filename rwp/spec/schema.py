@@ -39,6 +39,7 @@ from pydantic import (
 )
 
 from rwp import controllers
+from rwp.controllers.registry import Domain
 from rwp.model import PAPER_A, PAPER_B, PAPER_C, PAPER_TS
 
 #: Largest number of runs a simulation spec may expand to (all controllers, full grid).
@@ -164,36 +165,33 @@ class _Strict(BaseModel):
 
 
 #: Physically sensible ranges of the plant constants of eq. (2) and of the sampling time of
-#: eq. (3), ``(low, high]``: a, b, c positive and at most about 100 times the paper's (a =
-#: 78.4, b = 1.08, c = 198, in 1/s^2 and the input's units); Ts from 0.1 us to 0.1 s (the
-#: Euler model eq. (4) no longer follows eq. (2) once Ts sqrt(a) nears 1, 0.11 s here).
-PLANT_RANGES: dict[str, tuple[float, float]] = {
-    "a": (0.0, 1.0e4),
-    "b": (0.0, 1.0e3),
-    "c": (0.0, 1.0e5),
-    "Ts": (1.0e-7, 0.1),
+#: eq. (3): a, b, c from about 1/100 of the paper's (a = 78.4 1/s^2, b = 1.08, c = 198) to
+#: about 100 times; Ts from 1 us to 0.1 s (the Euler model eq. (4) no longer follows eq. (2)
+#: once Ts sqrt(a) nears 1, 0.11 s here).
+PLANT_RANGES: dict[str, Domain] = {
+    "a": Domain(1.0e-2, 1.0e4, why="the gravity term a = m g l / J, 1/s^2"),
+    "b": Domain(1.0e-3, 1.0e3, why="the input gain b"),
+    "c": Domain(1.0e-3, 1.0e5, why="the wheel's input gain c"),
+    "Ts": Domain(1.0e-6, 0.1, why="a sampling time from 1 us to 0.1 s"),
 }
-#: Ranges of the other run-wide sweep/override keys, ``(low, high]``.
-GLOBAL_RANGES: dict[str, tuple[float, float]] = {
+#: Ranges of every run-wide sweep/override key with a number.
+GLOBAL_RANGES: dict[str, Domain] = {
     **PLANT_RANGES,
-    "u_bound": (0.0, 1.0e6),
-    "band_value": (0.0, 1.0),
+    "u_bound": Domain(0.0, 1.0e6, low_open=True, why="a bound |u| <= U with U > 0"),
+    "band_value": Domain(0.0, 1.0, low_open=True, why="a settling band > 0"),
 }
 
 
 def _bounded(key: str) -> Any:
-    low, high = GLOBAL_RANGES[key]
-    return Annotated[float, Strict(), Field(allow_inf_nan=False, gt=low, le=high)]
+    d = GLOBAL_RANGES[key]
+    low = {"gt": d.low} if d.low_open else {"ge": d.low}
+    return Annotated[float, Strict(), Field(allow_inf_nan=False, le=d.high, **low)]
 
 
 def range_problem(key: str, value: float) -> str | None:
     """Why ``value`` is outside the range of the run-wide key ``key``, or None."""
-    if key not in GLOBAL_RANGES:
-        return None
-    low, high = GLOBAL_RANGES[key]
-    if not low < value <= high:
-        return f"{key} = {value!r} is outside ({low:g}, {high:g}]"
-    return None
+    domain = GLOBAL_RANGES.get(key)
+    return None if domain is None else domain.problem(key, value)
 
 
 class PlantSpec(_Strict):
@@ -439,8 +437,9 @@ def did_you_mean(word: str, candidates: Any) -> str:
     """`` (did you mean 'x'?)`` for the closest of ``candidates`` (difflib), else ``""``."""
     if not isinstance(word, str):
         return ""
-    close = difflib.get_close_matches(word, [str(c) for c in candidates], n=1, cutoff=0.6)
-    return f" (did you mean {close[0]!r}?)" if close else ""
+    by_lower = {str(c).lower(): str(c) for c in candidates if str(c) != word}
+    close = difflib.get_close_matches(word.lower(), list(by_lower), n=1, cutoff=0.6)
+    return f" (did you mean {by_lower[close[0]]!r}?)" if close else ""
 
 
 def check_key_values(key: str, values: list[Any], laws: list[str]) -> str | None:
@@ -522,6 +521,32 @@ def controller_problem(c: ControllerSpec) -> tuple[tuple[str, ...], str] | None:
     return None
 
 
+def _lqr_problem(params: Mapping[str, float], plant: Mapping[str, float]) -> str | None:
+    """Whether the LQR gain (``control.dlqr``, :func:`rwp.controllers.lqr.lqr_gain`) exists
+    and is finite for these weights on this plant: weights far apart (q/r beyond about
+    1e10 for a weak input) leave the Riccati equation without a computable solution."""
+    import warnings
+
+    from rwp.controllers.lqr import lqr_gain
+
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            gain = lqr_gain(plant["a"], plant["b"], plant["Ts"], params["q1"], params["q2"],
+                            params["r"])  # fmt: skip
+    except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
+        reason = " ".join(str(exc).split())[:100]
+        return f"the LQR gain cannot be computed for these weights and plant ({reason})"
+    if not np.all(np.isfinite(gain)):
+        return "the LQR gain is not finite for these weights and plant"
+    return None
+
+
+#: Checks of a law's design beyond its parameters' domains: law -> check(params, plant)
+#: giving a message, or None (run once per distinct parameters and plant of the grid).
+LAW_CHECKS: dict[str, Any] = {"lqr": _lqr_problem}
+
+
 # ----------------------------------------------------------------------------- the specs
 
 
@@ -589,7 +614,29 @@ class SimulationSpec(_Strict):
             raise SpecFieldError(
                 ("sweep",), f"the grid expands to {total} runs, above the limit of {MAX_RUNS}"
             )
+        self._check_law_constants()
         return self
+
+    def _check_law_constants(self) -> None:
+        """Run each law's design check (:data:`LAW_CHECKS`) once per distinct set of its
+        parameters and plant constants over the grid."""
+        for i, c in enumerate(self.controllers):
+            check = LAW_CHECKS.get(c.law)
+            if check is None:
+                continue
+            definition = controllers.get(c.law)
+            seen: set[tuple[float, ...]] = set()
+            for point in self.grid(c):
+                params = {**definition.defaults, **c.params}
+                params.update({k: v for k, v in point.items() if k in definition.defaults})
+                plant = {k: point.get(k, getattr(self.plant, k)) for k in ("a", "b", "Ts")}
+                key = (*params.values(), *plant.values())
+                if key in seen:
+                    continue
+                seen.add(key)
+                message = check(params, plant)
+                if message:
+                    raise SpecFieldError(("controllers", i, "params"), message)
 
     def _check_controllers(self) -> None:
         seen: set[str] = set()
