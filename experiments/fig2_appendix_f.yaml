@@ -8,9 +8,6 @@ description: >-
   ... 40e6 (the nine values include the appendix's 32e6), on the Euler model Eq. (4) with a
   = 78.4, b = 1.08, Ts = 1 ms, N = 1000 samples (Appendix 1). Appendix 1, line 12 writes
   the first row of f as Ts*a*x2 + x1 where Eq. (6) has Ts*x2 + x1.
-controllers:
-  - label: IOC
-    law: ioc
-    params: {q22: 1.2e+6}
-    options: {f_variant: appendix}
+controllers:   # merged by label onto fig2_as_printed's: only what changes
+  - {label: IOC, options: {f_variant: appendix}}
 figure: {kind: fig2, title: "Fig. 2, the appendix's f (line 12)"}

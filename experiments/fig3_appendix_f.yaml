@@ -11,20 +11,6 @@ description: >-
   IOC law uses f, the comparators are as printed. The LQR (q1 = 1e4, q2 = 1e2, r = 1, its
   default weights) is a baseline not in the paper: u = -K x with K from dlqr on the Euler
   model Eq. (4) linearised at the origin.
-controllers:
-  - label: IOC
-    law: ioc
-    params: {q21: 3.2e+7, q22: 1.2e+6}
-    options: {f_variant: appendix}
-  - label: Lyapunov
-    law: lyapunov
-    params: {k1: 3500.0, k2: 135.0}
-    options: {scaling: printed}
-  - label: IDA-PBC
-    law: idapbc
-    params: {j1: -1.0, alpha: 3500.0, r2: 135.0}
-    options: {scaling: printed}
-  - label: LQR
-    law: lqr
-    params: {q1: 1.0e+4, q2: 1.0e+2, r: 1.0}
+controllers:   # merged by label onto fig3_as_printed's: only what changes
+  - {label: IOC, options: {f_variant: appendix}}
 figure: {kind: fig3, title: "Fig. 3, the appendix's f (line 12)"}

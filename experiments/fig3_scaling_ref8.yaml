@@ -10,20 +10,7 @@ description: >-
   designs the Lyapunov law in continuous time, u = (1/b)(k1 x1 + k2 x2 + 2 a sin x1), with
   no Ts. The LQR (q1 = 1e4, q2 = 1e2, r = 1, its default weights) is a baseline not in the
   paper: u = -K x with K from dlqr on the Euler model Eq. (4) linearised at the origin.
-controllers:
-  - label: IOC
-    law: ioc
-    params: {q21: 3.2e+7, q22: 1.2e+6}
-    options: {f_variant: paper}
-  - label: Lyapunov
-    law: lyapunov
-    params: {k1: 3500.0, k2: 135.0}
-    options: {scaling: ref8}
-  - label: IDA-PBC
-    law: idapbc
-    params: {j1: -1.0, alpha: 3500.0, r2: 135.0}
-    options: {scaling: ref8}
-  - label: LQR
-    law: lqr
-    params: {q1: 1.0e+4, q2: 1.0e+2, r: 1.0}
+controllers:   # merged by label onto fig3_as_printed's: only what changes
+  - {label: Lyapunov, options: {scaling: ref8}}
+  - {label: IDA-PBC, options: {scaling: ref8}}
 figure: {kind: fig3, title: "Fig. 3, comparators scaled by 1/b (ref. [8])"}

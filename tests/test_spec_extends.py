@@ -131,3 +131,97 @@ def test_the_committed_readings_extend_their_as_printed_spec():
         spec = load_spec(path)
         assert spec.setup in ("reading", "reconstructed")
         assert stems[path.stem].figure == path.stem[:4]  # inherited where not restated
+
+
+def test_controllers_merge_by_label():
+    base = {"controllers": [{"label": "A", "law": "ioc", "params": {"q21": 1.0, "q22": 2.0}},
+                            {"label": "B", "law": "lqr"}]}  # fmt: skip
+    leaf = {"controllers": [{"label": "A", "params": {"q22": 3.0}}, {"label": "C", "law": "lqr"}]}
+    assert deep_merge(base, leaf)["controllers"] == [
+        {"label": "A", "law": "ioc", "params": {"q21": 1.0, "q22": 3.0}},
+        {"label": "B", "law": "lqr"},
+        {"label": "C", "law": "lqr"},
+    ]
+    assert base["controllers"][0]["params"] == {"q21": 1.0, "q22": 2.0}  # not modified
+    nested = {"config": {"controllers": [{"label": "A", "law": "ioc"}]}}
+    assert deep_merge(nested, {"config": {"controllers": [{"label": "B"}]}}) == {
+        "config": {"controllers": [{"label": "B"}]}  # only the spec's own list merges by label
+    }
+
+
+IOC = {"label": "IOC", "law": "ioc", "params": {"q21": 3.2e7, "q22": 1.2e6}}
+LYAPUNOV = {"label": "Lyapunov", "law": "lyapunov", "params": {"k1": 3500.0, "k2": 135.0}}
+IDAPBC = {"label": "IDA-PBC", "law": "idapbc",
+          "params": {"j1": -1.0, "alpha": 3500.0, "r2": 135.0}}  # fmt: skip
+LQR = {"label": "LQR", "law": "lqr", "params": {"q1": 1.0e4, "q2": 1.0e2, "r": 1.0},
+       "options": {}}  # fmt: skip
+#: The controllers the readings repeated in full before they stated only their change.
+RESOLVED = {
+    "fig2_appendix_f": [{**IOC, "params": {"q22": 1.2e6}, "options": {"f_variant": "appendix"}}],
+    "fig3_appendix_f": [
+        {**IOC, "options": {"f_variant": "appendix"}},
+        {**LYAPUNOV, "options": {"scaling": "printed"}},
+        {**IDAPBC, "options": {"scaling": "printed"}},
+        LQR,
+    ],
+    "fig3_scaling_ref8": [
+        {**IOC, "options": {"f_variant": "paper"}},
+        {**LYAPUNOV, "options": {"scaling": "ref8"}},
+        {**IDAPBC, "options": {"scaling": "ref8"}},
+        LQR,
+    ],
+}
+
+
+@pytest.mark.parametrize("stem", list(RESOLVED))
+def test_a_committed_reading_states_only_the_controllers_it_changes(stem):
+    path = EXPERIMENTS / f"{stem}.yaml"
+    text = path.read_text(encoding="utf-8")
+    assert "law:" not in text and "params:" not in text
+    spec = load_spec(path)
+    assert [c.model_dump() for c in spec.controllers] == RESOLVED[stem]
+
+
+def test_a_spec_anywhere_extends_a_replication_spec(tmp_path):
+    leaf = write(tmp_path / "mine", "leaf.yaml",
+                 'extends: fig3_as_printed\nsetup: exploration\nu_bound: 85.0\n'
+                 "controllers:\n  - {label: IOC, params: {q21: 3.0e+7}}\n")  # fmt: skip
+    spec = load_spec(leaf)
+    printed = load_spec(EXPERIMENTS / "fig3_as_printed.yaml")
+    assert spec.u_bound == 85.0 and spec.setup == "exploration"
+    assert spec.controllers[0].params == {"q21": 3.0e7, "q22": 1.2e6}
+    assert spec.controllers[1:] == printed.controllers[1:]
+    assert spec.plant == printed.plant and spec.sweep == printed.sweep
+
+
+def test_a_spec_beside_comes_before_the_replication_one(tmp_path):
+    write(tmp_path, "fig3_as_printed.yaml", BASE)
+    leaf = write(tmp_path, "leaf.yaml", "extends: fig3_as_printed\n")
+    assert load_spec(leaf).title == "base"
+
+
+@pytest.mark.parametrize(
+    ("target", "needle"),
+    [
+        ("fig3_as_printd", "not found beside this spec nor in the replication "
+                           "(did you mean 'fig3_as_printed'?)"),  # fmt: skip
+        ("claims", "not found beside this spec nor in the replication"),
+        ("fig3_as_printed.yaml", "fig3_as_printed.yaml not found beside this spec"),
+        ("../experiments/fig3_as_printed", "not a path"),
+        ("experiments/fig3_as_printed.yaml", "not a path"),
+        (str(EXPERIMENTS / "fig3_as_printed.yaml"), "not a path"),
+        (".hidden", "not a path"),
+    ],
+)
+def test_extends_outside_the_folder_only_by_a_replication_stem(tmp_path, target, needle):
+    leaf = write(tmp_path, "leaf.yaml", f"extends: {target}\n")
+    with pytest.raises(SpecError, match="leaf.yaml: extends") as info:
+        load_spec(leaf)
+    assert needle in str(info.value) and "\n" not in str(info.value)
+
+
+def test_a_linked_base_is_refused(tmp_path):
+    (tmp_path / "base.yaml").symlink_to(EXPERIMENTS / "fig3_as_printed.yaml")
+    leaf = write(tmp_path, "leaf.yaml", "extends: base.yaml\n")
+    with pytest.raises(SpecError, match="base.yaml is a symbolic link"):
+        load_spec(leaf)
