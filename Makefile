@@ -37,9 +37,11 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_simulator.py
 	$(BIN)/python benchmarks/bench_outputs.py --dask
 
+# Notebooks are jupytext pairs (notebooks/jupytext.toml): --sync takes the cells from the
+# file saved last (.py or .ipynb) and keeps the outputs of the .ipynb, so edits survive.
 notebooks: $(STAMP)
-	$(BIN)/jupytext --to ipynb notebooks/*.py
-	@echo "Notebooks built in notebooks/. Open them with: make lab"
+	$(BIN)/jupytext --sync notebooks/[0-9][0-9]_*.py
+	@echo "Notebooks in step in notebooks/ (.py source, .ipynb with outputs). Open them with: make lab"
 
 golden: $(STAMP)
 	$(BIN)/rwp check --out results --update-expected
@@ -50,8 +52,15 @@ check: $(STAMP)
 	@mkdir -p $(dir $(CHECK_JUNIT))
 	$(BIN)/rwp check --out results --junit-xml $(CHECK_JUNIT)
 
+# JupyterLab refuses to start as root unless told; containers often run as root, so
+# --allow-root is passed only when the user id is 0. LAB_ARGS adds options (e.g. --ip=0.0.0.0
+# --no-browser to reach a container's lab from its host).
+LAB_UID  ?= $(shell id -u)
+LAB_ARGS ?=
+LAB_FLAGS = $(if $(filter 0,$(LAB_UID)),--allow-root) $(LAB_ARGS)
 lab: notebooks
-	$(BIN)/jupyter lab notebooks/
+	@echo "Starting JupyterLab on notebooks/; open the http://...:8888/lab?token=... URL it prints below (Ctrl-C stops it)."
+	$(BIN)/jupyter lab $(strip $(LAB_FLAGS) notebooks/)
 
 # Recompile requirements.lock (exact versions and hashes) from requirements.in, keeping the
 # versions of the current lock where requirements.in allows; uv runs from a throwaway venv.

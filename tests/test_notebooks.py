@@ -7,10 +7,17 @@ virtual environment): a ``python3`` kernelspec naming ``sys.executable`` is writ
 temporary folder put first on ``JUPYTER_PATH``, so a user-level kernelspec of another
 Python cannot take its place. The executed notebook is written to a temporary folder, never
 into the repository. A cell that raises fails the test.
+
+``make lab``: its command lines (``make -n``) pass ``--allow-root`` only for uid 0 and sync
+the jupytext pairs (``jupytext --sync``) instead of regenerating the ``.ipynb``; that sync,
+run twice on a copy, keeps an edited cell of either file and the outputs.
 """
 
 from __future__ import annotations
 
+import os
+import shutil
+import subprocess
 import sys
 from pathlib import Path
 
@@ -92,3 +99,74 @@ def test_notebook_executes(path: Path, tmp_path: Path) -> None:
         assert notes, "03_results printed no note about the missing results"
     else:
         assert _outputs(nb, mime="image/png"), f"{path.name} showed no figure"
+
+
+# ----------------------------------------------------------------------------- make lab
+
+MAKE = shutil.which("make")
+
+
+def _make_lines(target: str, *args: str) -> list[str]:
+    """The command lines ``make`` would run for ``target`` (the venv taken as built)."""
+    done = subprocess.run(
+        [MAKE, "-n", "-o", ".venv/.installed-stamp", target, *args],
+        cwd=ROOT, capture_output=True, text=True, timeout=60, check=True,
+    )  # fmt: skip
+    return done.stdout.splitlines()
+
+
+@pytest.mark.skipif(MAKE is None, reason="make not installed")
+def test_make_lab_allows_root_only_as_root_and_syncs_instead_of_regenerating() -> None:
+    as_root = _make_lines("lab", "LAB_UID=0")
+    as_user = _make_lines("lab", "LAB_UID=1000")
+    (lab_root,) = [line for line in as_root if " lab " in line and "jupyter" in line]
+    (lab_user,) = [line for line in as_user if " lab " in line and "jupyter" in line]
+    assert "--allow-root" in lab_root.split() and "--allow-root" not in lab_user.split()
+    assert any("URL" in line for line in as_root)
+    (sync,) = [line for line in as_root if "jupytext" in line]
+    assert "--sync" in sync.split() and "--to" not in sync.split()
+    assert _make_lines("lab")  # the uid of this user, whatever it is
+
+
+def _sync_command(folder: Path) -> list[str]:
+    """The Makefile's jupytext command, on the notebooks of ``folder``, with this venv's
+    jupytext."""
+    (line,) = [line for line in _make_lines("notebooks") if "jupytext" in line]
+    words = line.split()
+    words[0] = str(Path(sys.executable).with_name("jupytext"))
+    return [w.replace("notebooks/", f"{folder}/") for w in words]
+
+
+def _sync(folder: Path) -> None:
+    command = _sync_command(folder)
+    expanded = [*command[:-1], *map(str, sorted(folder.glob(Path(command[-1]).name)))]
+    subprocess.run(expanded, capture_output=True, text=True, timeout=120, check=True)
+
+
+def _touch_later(path: Path, than: Path) -> None:
+    later = than.stat().st_mtime + 10
+    os.utime(path, (later, later))
+
+
+@pytest.mark.skipif(MAKE is None, reason="make not installed")
+def test_an_edit_in_either_file_and_the_outputs_survive_a_second_make_lab(tmp_path: Path) -> None:
+    source = ROOT / "notebooks" / "03_results.py"
+    shutil.copy(source, tmp_path / source.name)
+    shutil.copy(ROOT / "notebooks" / "jupytext.toml", tmp_path / "jupytext.toml")
+    py, ipynb = tmp_path / source.name, tmp_path / f"{source.stem}.ipynb"
+    _sync(tmp_path)  # the first make lab: the .ipynb made from the .py
+    nb = nbformat.read(ipynb, as_version=4)
+    code = next(i for i, c in enumerate(nb.cells) if c.cell_type == "code")
+    nb.cells[code].outputs = [nbformat.v4.new_output("stream", text="kept output\n")]
+    nb.cells.append(nbformat.v4.new_markdown_cell("An edit made in JupyterLab."))
+    nbformat.write(nb, ipynb)
+    _touch_later(ipynb, py)
+    _sync(tmp_path)  # the .ipynb was saved last: its edit reaches the .py
+    assert "An edit made in JupyterLab." in py.read_text(encoding="utf-8")
+    py.write_text(py.read_text(encoding="utf-8") + "\n# %%\nedited_in_the_py = 1\n")
+    _touch_later(py, ipynb)
+    _sync(tmp_path)  # the .py was saved last: its edit reaches the .ipynb, outputs kept
+    nb = nbformat.read(ipynb, as_version=4)
+    assert nb.cells[-1].source == "edited_in_the_py = 1"
+    assert nb.cells[code].outputs[0]["text"] == "kept output\n"
+    assert any("An edit made in JupyterLab." in c.source for c in nb.cells)
