@@ -167,3 +167,10 @@ def test_numbers_read_the_same_in_yaml_1_1_and_1_2(path):
 def test_the_number_scan_finds_a_yaml_1_2_only_float():
     found = _differences("q: [12.0e3, 1.2e+4, 12000.0]\n")
     assert found == [(1, "12.0e3", "tag:yaml.org,2002:float")]
+
+
+def test_rwp_schema_prints_this_schema(schema, capsys):
+    from rwp import cli
+
+    assert cli.main(["schema"]) == 0
+    assert json.loads(capsys.readouterr().out) == schema

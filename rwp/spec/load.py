@@ -17,7 +17,7 @@ label, anything else — other lists, numbers, text — replaced whole), a chain
 from __future__ import annotations
 
 import re
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -236,7 +236,7 @@ def _short(value: Any, limit: int = 60) -> str:
     return preview(value, limit)
 
 
-def _message(error: dict[str, Any], loc: tuple[Any, ...] = ()) -> str:
+def _message(error: Mapping[str, Any], loc: tuple[Any, ...] = ()) -> str:
     kind = error.get("type", "")
     if kind == "extra_forbidden":
         from rwp.spec.json_schema import keys_at

@@ -184,8 +184,9 @@ GLOBAL_RANGES: dict[str, Domain] = {
 
 def _bounded(key: str) -> Any:
     d = GLOBAL_RANGES[key]
-    low = {"gt": d.low} if d.low_open else {"ge": d.low}
-    return Annotated[float, Strict(), Field(allow_inf_nan=False, le=d.high, **low)]
+    if d.low_open:
+        return Annotated[float, Strict(), Field(allow_inf_nan=False, gt=d.low, le=d.high)]
+    return Annotated[float, Strict(), Field(allow_inf_nan=False, ge=d.low, le=d.high)]
 
 
 def range_problem(key: str, value: float) -> str | None:
@@ -433,7 +434,7 @@ def key_applies(key: str, law: str) -> bool:
     return key in definition.defaults or key in definition.options
 
 
-def did_you_mean(word: str, candidates: Any) -> str:
+def did_you_mean(word: object, candidates: Any) -> str:
     """`` (did you mean 'x'?)`` for the closest of ``candidates`` (difflib), else ``""``."""
     if not isinstance(word, str):
         return ""
@@ -506,16 +507,16 @@ def controller_problem(c: ControllerSpec) -> tuple[tuple[str, ...], str] | None:
         problem = definition.param_problem(key, value)
         if problem:
             return ("params", key), problem
-    for key, value in c.options.items():
+    for key, choice in c.options.items():
         allowed = definition.options.get(key)
         if allowed is None:
             return ("options", key), (
                 f"law {c.law!r} has no option {key!r}{did_you_mean(key, definition.options)}; "
                 f"allowed: {', '.join(definition.options) or 'none'}"
             )
-        if value not in allowed:
+        if choice not in allowed:
             return ("options", key), (
-                f"{value!r} not allowed{did_you_mean(value, allowed)}; "
+                f"{choice!r} not allowed{did_you_mean(choice, allowed)}; "
                 f"allowed: {', '.join(allowed)}"
             )
     return None
