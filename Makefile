@@ -60,7 +60,7 @@ LAB_ARGS ?=
 LAB_FLAGS = $(if $(filter 0,$(LAB_UID)),--allow-root) $(LAB_ARGS)
 lab: notebooks
 	@echo "Starting JupyterLab on notebooks/; open the http://...:8888/lab?token=... URL it prints below (Ctrl-C stops it)."
-	$(BIN)/jupyter lab $(strip $(LAB_FLAGS) notebooks/)
+	$(BIN)/jupyter lab notebooks/ $(strip $(LAB_FLAGS))
 
 # Recompile requirements.lock (exact versions and hashes) from requirements.in, keeping the
 # versions of the current lock where requirements.in allows; uv runs from a throwaway venv.

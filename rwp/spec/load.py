@@ -138,13 +138,16 @@ def resolve_extends(spec: Path, target: Any, line: int | None) -> Path:
             line,
         )
     beside = spec.parent / f"{stem}.yaml"
-    stems = replication_stems()
     if beside.is_symlink():
         raise SpecError(spec, EXTENDS, f"{beside.name} is a symbolic link; not read", line)
     if beside.is_file():
         return beside
+    stems = replication_stems()
     if target == stem and stem in stems:
-        return REPLICATION_DIR / f"{stem}.yaml"
+        base = REPLICATION_DIR / f"{stem}.yaml"
+        if base.is_symlink():
+            raise SpecError(spec, EXTENDS, f"{base} is a symbolic link; not read", line)
+        return base
     where = "beside this spec" + ("" if target != stem else " nor in the replication")
     hint = did_you_mean(stem, [p.stem for p in spec.parent.glob("*.yaml")] + stems)
     raise SpecError(spec, EXTENDS, f"{target} not found {where}{hint}", line)
