@@ -1,11 +1,13 @@
 """The report as a list of plain blocks, rendered to Markdown and HTML by separate modules.
 
 Every cell is already a string here (see :mod:`rwp.report.formatting`), so both renderers
-print the same numbers.
+print the same numbers. Links name Markdown pages (``claims.md``); the HTML renderer points
+them to the HTML page written beside each (``claims.html``).
 """
 
 from __future__ import annotations
 
+import posixpath
 import re
 from dataclasses import dataclass
 
@@ -26,6 +28,13 @@ class Paragraph:
 
     text: str
     style: str = "text"
+
+
+@dataclass(frozen=True)
+class Summary:
+    """The few sentences a person reads first, before the verdict box."""
+
+    sentences: tuple[str, ...]
 
 
 @dataclass(frozen=True)
@@ -57,6 +66,7 @@ class Table:
     cell_classes: tuple[tuple[str, ...], ...] = ()
     cell_titles: tuple[tuple[str, ...], ...] = ()
     header_titles: tuple[str, ...] = ()
+    sortable: bool = False
 
 
 @dataclass(frozen=True)
@@ -86,9 +96,36 @@ class Links:
     inline: bool = False
 
 
-Block = Heading | Paragraph | Image | Table | Fields | VerdictBox | Links
+@dataclass(frozen=True)
+class Collapsed:
+    """Blocks shown folded under a one-line ``summary`` (HTML ``<details>``; in Markdown
+    the summary is a bold line before them)."""
+
+    summary: str
+    blocks: tuple[Block, ...]
+
+
+Block = Heading | Paragraph | Summary | Image | Table | Fields | VerdictBox | Links | Collapsed
+
+#: Header of the verdict box (the same in both renderers).
+VERDICT_HEADER = ("Published result", "Verdict as printed", "Measured cause", "What reproduces it")
+VERDICT_MARKS = {"reproduced": "✓", "not reproduced": "✗", "not applicable": "–"}
+
+
+def verdict_text(verdict: object) -> str:
+    """A verdict with its mark, e.g. ``✗ not reproduced``."""
+    text = "" if verdict is None else str(verdict)
+    mark = VERDICT_MARKS.get(text)
+    return f"{mark} {text}" if mark else text
 
 
 def slug(text: str) -> str:
     """An HTML id made of ``[a-z0-9-]`` from any text."""
     return re.sub(r"[^a-z0-9]+", "-", text.lower()).strip("-") or "section"
+
+
+def relative(path: str, base: str) -> str:
+    """``path`` (relative to the results root) as seen from the folder ``base``."""
+    if path.startswith("#") or not base:
+        return path
+    return posixpath.relpath(path, base)

@@ -2,24 +2,11 @@
 
 from __future__ import annotations
 
-import posixpath
 import re
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from typing import Any
 
-from rwp.report.document import (
-    Block,
-    Fields,
-    Heading,
-    Image,
-    Links,
-    Paragraph,
-    Table,
-    VerdictBox,
-)
-
-#: Header of the verdict box (the same in HTML).
-VERDICT_HEADER = ("Published result", "Verdict as printed", "Measured cause", "What reproduces it")
-VERDICT_MARKS = {"reproduced": "✓", "not reproduced": "✗", "not applicable": "–"}
+from rwp.report import document as doc
 
 _SPECIAL = re.compile(r"([\\`*\[\]<>])")
 _EDGE_UNDERSCORE = re.compile(r"(?<![A-Za-z0-9])_|_(?![A-Za-z0-9])")
@@ -44,74 +31,73 @@ def _cell(text: str) -> str:
     return escape(text).replace("|", "\\|")
 
 
-def _table(table: Table) -> list[str]:
-    lines = []
-    if table.caption:
-        lines += [f"*{_cell(table.caption)}*", ""]
-    lines.append("| " + " | ".join(_cell(h) for h in table.header) + " |")
+def _row(cells: Sequence[str]) -> str:
+    return "| " + " | ".join(cells) + " |"
+
+
+def _table(table: doc.Table, base: str) -> list[str]:
+    lines = [f"*{_cell(table.caption)}*", ""] if table.caption else []
+    lines.append(_row([_cell(h) for h in table.header]))
     lines.append("|" + "|".join("---" for _ in table.header) + "|")
     if table.groups:
-        cells = [cell for label, span in table.groups for cell in [label] + [""] * (span - 1)]
-        lines.append("| " + " | ".join(_cell(c) for c in cells) + " |")
-    lines += ["| " + " | ".join(_cell(c) for c in row) + " |" for row in table.rows]
-    return lines
+        lines.append(_row([_cell(c) for g, span in table.groups for c in [g] + [""] * (span - 1)]))
+    return lines + [_row([_cell(c) for c in row]) for row in table.rows]
 
 
-def relative(path: str, base: str) -> str:
-    """``path`` (relative to the results root) as seen from the folder ``base``."""
-    if path.startswith("#") or not base:
-        return path
-    return posixpath.relpath(path, base)
-
-
-def verdict_text(verdict: str) -> str:
-    """A verdict with its mark, e.g. ``✗ not reproduced``."""
-    mark = VERDICT_MARKS.get(verdict)
-    return f"{mark} {verdict}" if mark else verdict
-
-
-def _verdict_box(box: VerdictBox) -> list[str]:
-    lines = []
-    lines.append("| " + " | ".join(VERDICT_HEADER) + " |")
-    lines.append("|" + "|".join("---" for _ in VERDICT_HEADER) + "|")
+def _verdict_box(box: doc.VerdictBox, base: str) -> list[str]:
+    lines = [
+        _row(list(doc.VERDICT_HEADER)),
+        "|" + "|".join("---" for _ in doc.VERDICT_HEADER) + "|",
+    ]
     for label, _anchor, verdict, cause, reproduces in box.rows:
-        cells = (f"**{_cell(label)}**", f"**{_cell(verdict_text(verdict))}**")
-        lines.append("| " + " | ".join(cells + (_cell(cause), _cell(reproduces))) + " |")
-    if box.caption:
-        lines += ["", f"*{_cell(box.caption)}*"]
-    return lines
+        cells = [f"**{_cell(label)}**", f"**{_cell(doc.verdict_text(verdict))}**"]
+        lines.append(_row(cells + [_cell(cause), _cell(reproduces)]))
+    return lines + (["", f"*{_cell(box.caption)}*"] if box.caption else [])
 
 
-def _block(block: Block, base: str = "") -> list[str]:
-    if isinstance(block, Heading):
-        return ["#" * block.level + " " + escape(block.text)]
-    if isinstance(block, Paragraph):
-        text = escape(block.text)
-        if block.style == "missing":
-            return [f"> **{text}**"]
-        if block.style == "note":
-            return [f"*{text}*"]
-        return [text]
-    if isinstance(block, Image):
-        caption = escape(block.caption)
-        alt = escape(block.alt) if block.alt else caption
-        return [f"![{alt}]({relative(block.path, base)})", "", f"*{caption}*"]
-    if isinstance(block, Table):
-        return _table(block)
-    if isinstance(block, Fields):
-        return [f"- **{escape(name)}**: {escape(value)}" for name, value in block.items]
-    if isinstance(block, VerdictBox):
-        return _verdict_box(block)
-    if isinstance(block, Links):
-        links = [f"[{escape(text)}]({relative(path, base)})" for text, path in block.items]
-        if block.inline:
-            return [" ".join(filter(None, [escape(block.intro), " · ".join(links)]))]
-        head = [escape(block.intro), ""] if block.intro else []
-        return head + [f"- [{escape(text)}]({relative(path, base)})" for text, path in block.items]
-    raise TypeError(f"unknown block {type(block).__name__}")
+def _paragraph(block: doc.Paragraph, base: str) -> list[str]:
+    text = escape(block.text)
+    return [{"missing": f"> **{text}**", "note": f"*{text}*"}.get(block.style, text)]
 
 
-def to_markdown(blocks: Sequence[Block], base: str = "") -> str:
+def _image(block: doc.Image, base: str) -> list[str]:
+    alt = escape(block.alt or block.caption)
+    return [f"![{alt}]({doc.relative(block.path, base)})", "", f"*{escape(block.caption)}*"]
+
+
+def _links(block: doc.Links, base: str) -> list[str]:
+    links = [f"[{escape(text)}]({doc.relative(path, base)})" for text, path in block.items]
+    if block.inline:
+        return [" ".join(filter(None, [escape(block.intro), " · ".join(links)]))]
+    return ([escape(block.intro), ""] if block.intro else []) + [f"- {link}" for link in links]
+
+
+def _collapsed(block: doc.Collapsed, base: str) -> list[str]:
+    return [f"**{escape(block.summary)}**", "", to_markdown(block.blocks, base).rstrip()]
+
+
+#: One renderer per block type.
+RENDERERS: dict[type, Callable[[Any, str], list[str]]] = {
+    doc.Heading: lambda b, base: ["#" * b.level + " " + escape(b.text)],
+    doc.Paragraph: _paragraph,
+    doc.Summary: lambda b, base: [escape(" ".join(b.sentences))],
+    doc.Image: _image,
+    doc.Table: _table,
+    doc.Fields: lambda b, base: [f"- **{escape(k)}**: {escape(v)}" for k, v in b.items],
+    doc.VerdictBox: _verdict_box,
+    doc.Links: _links,
+    doc.Collapsed: _collapsed,
+}
+
+
+def _block(block: doc.Block, base: str = "") -> list[str]:
+    render = RENDERERS.get(type(block))
+    if render is None:
+        raise TypeError(f"unknown block {type(block).__name__}")
+    return render(block, base)
+
+
+def to_markdown(blocks: Sequence[doc.Block], base: str = "") -> str:
     """A document as Markdown text, blocks separated by blank lines; links and images are
     written relative to ``base``, the document's folder inside the results root."""
     return "\n\n".join("\n".join(_block(b, base)) for b in blocks) + "\n"

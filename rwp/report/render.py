@@ -1,5 +1,10 @@
 """Write the report: ``results/REPORT.md``, ``results/report.html`` and ``results/figures/``.
 
+Every page is written twice, as Markdown and as HTML beside it (``claims.md`` and
+``claims.html``, ``figures/<experiment>.md`` and ``.html``), so the links of report.html
+resolve to files shipped with it. report.html embeds its figures; the other HTML pages link
+theirs (the experiments' PNG files in the results tree).
+
 Everything is read and rendered in memory first; only then are the files written, each
 through a temporary file and a rename, so a malformed input (:class:`ReportInputError`)
 leaves the previous report untouched. Identical result files give identical report files.
@@ -53,6 +58,8 @@ MARKDOWN_NAME = "REPORT.md"
 HTML_NAME = "report.html"
 CLAIMS_NAME = "claims.md"
 PROVENANCE_NAME = "provenance.md"
+#: The HTML twin of each Markdown page (report.html for REPORT.md).
+TWINS = {MARKDOWN_NAME: HTML_NAME}
 FIGURES_DIR = "figures"
 TITLE = "rwp replication report"
 
@@ -150,6 +157,11 @@ class PendingComparisons:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+def html_twin(rel: str) -> str:
+    """The HTML page written beside the Markdown page ``rel``."""
+    return TWINS.get(rel, rel[: -len(".md")] + ".html")
 
 
 def start_comparisons(
@@ -257,15 +269,20 @@ def render_report(
         cache_record_path(root, comp.key).relative_to(root).as_posix(): cache_record(comp)
         for comp in comps
     }
-    # the page embeds the report's figures (compacted) and the full claims table
-    page = report + build_claims_document(inputs)[2:]
+    # report.html embeds the report's figures (compacted), each linked to its full file
     images = {}
-    for block in page:
+    for block in report:
         if isinstance(block, Image):
             data = comparison_files.get(block.path) or (root / block.path).read_bytes()
             images[block.path] = compact_png(data)
     texts = {
         rel: to_markdown(blocks, base).encode("utf-8") for rel, (blocks, base) in documents.items()
+    }
+    pages = {
+        html_twin(rel): to_html(
+            blocks, images if rel == MARKDOWN_NAME else {}, TITLE, base, rel == MARKDOWN_NAME
+        ).encode("utf-8")
+        for rel, (blocks, base) in documents.items()
     }
     for rel, (blocks, _) in documents.items():
         for block in blocks:
@@ -273,7 +290,6 @@ def render_report(
                 block.path in comparison_files or (root / block.path).is_file()
             ):
                 raise ReportInputError(f"{root / rel}: figure {block.path} not found")
-    html = to_html(page, images, TITLE).encode("utf-8")
 
     figures_dir = root / FIGURES_DIR
     written = {**comparison_files, **records}
@@ -284,17 +300,18 @@ def render_report(
         keys = tuple(COMPARISON_KEYS.values())
         for stale in sorted(figures_dir.iterdir()):
             ours = stale.name.startswith(keys) and stale.suffix in (".png", ".svg", ".json")
-            page = stale.suffix == ".md"  # experiment pages: the report's only Markdown here
+            # experiment pages: the report's only Markdown and HTML here
+            page = stale.suffix in (".md", ".html")
             rel = f"{FIGURES_DIR}/{stale.name}"
-            if (ours and rel not in written) or (page and rel not in texts):
+            if (ours and rel not in written) or (page and rel not in texts and rel not in pages):
                 stale.unlink()
-    for rel, data in texts.items():
-        if rel != MARKDOWN_NAME:
+    for rel, data in {**texts, **pages}.items():
+        if rel not in (MARKDOWN_NAME, HTML_NAME):
             write_bytes_atomic(root / rel, data)
     md_path, html_path = root / MARKDOWN_NAME, root / HTML_NAME
     write_bytes_atomic(md_path, texts[MARKDOWN_NAME])
-    write_bytes_atomic(html_path, html)
-    outputs = {HTML_NAME, *texts, *written}
+    write_bytes_atomic(html_path, pages[HTML_NAME])
+    outputs = {*pages, *texts, *written}
     for folder in derived.REPORT_FOLDERS:  # with any file of another's left there
         outputs.update(derived.folder_files(root, folder))
     outputs.discard(derived.REPORT_RECORD)

@@ -20,8 +20,11 @@ from typing import Any
 
 import pandas as pd
 
+from rwp.report.document import Block, VerdictBox
 from rwp.report.formatting import format_value
+from rwp.report.names import setup_title
 from rwp.report.results import Experiment, read_csv, read_json
+from rwp.report.sections.common import Inputs, beyond_paper, missing_note
 
 CLAIMS_FILE = "claims.csv"
 #: ReScience verdict words, and the verdict of a result with no claim on the as-printed setup.
@@ -84,6 +87,7 @@ class Fact:
     row: int | None = None
     key: tuple[str | int, ...] = ()
     where: tuple[tuple[str, tuple[str, ...]], ...] = ()
+    unit: str | None = None
 
 
 @dataclass(frozen=True)
@@ -101,8 +105,11 @@ class Reader:
     """Reads the values of the verdict box from a results tree and records each as a
     :class:`Fact` (see :meth:`take`)."""
 
-    def __init__(self, root: Path, claims: pd.DataFrame | None) -> None:
+    def __init__(
+        self, root: Path, claims: pd.DataFrame | None, titles: Mapping[str, str] | None = None
+    ) -> None:
         self.root = Path(root)
+        self.titles = dict(titles or {})
         self._json: dict[str, Any] = {}
         self.claims = claims
         self.facts: list[Fact] = []
@@ -121,12 +128,13 @@ class Reader:
             self._frames[source] = read_csv(self.root / source)
         return self._frames[source]
 
-    def cell(self, source: str, row: int, column: str) -> str:
-        """The cell ``column`` of row ``row`` of ``source``, formatted."""
+    def cell(self, source: str, row: int, column: str, unit: str | None = None) -> str:
+        """The cell ``column`` of row ``row`` of ``source``, formatted (in ``unit``, e.g.
+        ``%`` for a fraction, where given)."""
         frame = self._frame(source)
         assert frame is not None
-        text = format_value(parsed(frame[column].iloc[row]), column)
-        self.facts.append(Fact(text, source, column, row))
+        text = format_value(parsed(frame[column].iloc[row]), column, unit)
+        self.facts.append(Fact(text, source, column, row, unit=unit))
         return text
 
     def count(self, source: str, **where: Sequence[str]) -> str:
@@ -156,16 +164,21 @@ class Reader:
                 return None
         return data
 
-    def json(self, source: str, *key: str | int) -> str | None:
-        """The value at ``key`` of the JSON file ``source``, formatted; None if absent (or
-        null)."""
+    def json(self, source: str, *key: str | int, unit: str | None = None) -> str | None:
+        """The value at ``key`` of the JSON file ``source``, formatted (in ``unit`` where
+        given); None if absent (or null)."""
         data = self.value(source, *key)
         if data is None:
             return None
         column = next((str(k) for k in reversed(key) if isinstance(k, str)), "")
-        text = format_value(data, column)
-        self.facts.append(Fact(text, source, key=tuple(key)))
+        text = format_value(data, column, unit)
+        self.facts.append(Fact(text, source, key=tuple(key), unit=unit))
         return text
+
+    def title(self, experiment: str) -> str:
+        """An experiment by its short title (:func:`rwp.report.names.setup_title`)."""
+        title = self.titles.get(experiment.split(":", 1)[0])
+        return setup_title(title) if title else experiment
 
 
 def parsed(value: Any) -> Any:
@@ -181,9 +194,13 @@ def parsed(value: Any) -> Any:
 # --- helpers over claims.csv --------------------------------------------------------------
 
 
-def _rows(claims: pd.DataFrame, result: Published, setups: Sequence[str] | None = None):
+def _rows(
+    claims: pd.DataFrame, result: Published, setups: Sequence[str] | None = None
+) -> pd.DataFrame:
+    """The rows of ``result``'s claims (the paper's own: claims beyond the paper are
+    counted apart), on the given setups where given."""
     ids = claims["claim_id"].astype(str)
-    mask = ids.map(result.owns)
+    mask = ids.map(result.owns) & ~beyond_paper(claims)
     if setups is not None:
         mask &= claims["setup"].astype(str).isin(setups)
     return claims[mask]
@@ -221,28 +238,71 @@ def _simulation_experiments(
 # --- causes -------------------------------------------------------------------------------
 
 #: Measured causes of analyses' results: (claim id, sentence with ``{m}`` for the measured
-#: value of its as-printed row), used where that row is not reproduced.
-CAUSES: dict[str, tuple[tuple[str, str], ...]] = {
+#: value of its as-printed row, unit of ``{m}``), used where that row is not reproduced.
+CAUSES: dict[str, tuple[tuple[str, str, str], ...]] = {
     "lemma1": (
-        ("q_printed_symmetric", "the printed Q is not symmetric"),
+        ("q_printed_symmetric", "the printed Q is not symmetric", ""),
         (
             "q_printed_positive_definite",
             "the smallest eigenvalue of its symmetric part is {m}, so V is indefinite",
+            "",
         ),
-        ("ineq12_holds", "inequality (12) fails on a fraction {m} of the checked grid"),
+        ("ineq12_holds", "inequality (12) fails on {m} of the checked grid", "%"),
     ),
-    "lemma2": (
-        ("lemma2_v_decreases", "V = ½xᵀQx rises on a fraction {m} of the steps (printed Q)"),
+    "lemma2": (("lemma2_v_decreases", "V = ½xᵀQx rises on {m} of the steps (printed Q)", "%"),),
+    "lemma3": (
+        ("lemma3_cost_equals_v0", "the accumulated cost is {m} times V(x₀) (printed Q)", ""),
     ),
-    "lemma3": (("lemma3_cost_equals_v0", "the accumulated cost is {m} times V(x₀) (printed Q)"),),
     "stability": (
         (
             "gas_ioc_region",
-            "the IOC stabilises a fraction {m} of the region-of-attraction grid at the "
-            "printed bound",
+            "the IOC stabilises {m} of the region-of-attraction grid at the printed bound",
+            "%",
         ),
     ),
 }
+#: Rows that measure the lemma itself (claims.csv, where computed): (claim id, sentence with
+#: ``{m}``, unit). Where any is present they stand for the result instead of
+#: :data:`CAUSES`, whose numbers come from the falling, saturated printed run.
+MEASURES: dict[str, tuple[tuple[str, str, str], ...]] = {
+    "lemma2": (
+        (
+            "lemma2_unsaturated_symmetric_q",
+            "on the unsaturated run, inequality (12) fails on {m} of the steps with the "
+            "symmetric Q",
+            "%",
+        ),
+        ("lemma2_unsaturated_printed_q", "and on {m} with the printed Q", "%"),
+    ),
+    "lemma3": (
+        (
+            "lemma3_gap_unsaturated",
+            "on the unsaturated run with the symmetric Q the cost is V(x₀) + Σβ², the gap "
+            "Σβ²/V(x₀) being {m}",
+            "",
+        ),
+    ),
+    "stability": (
+        (
+            "stability_basin_share",
+            "the IOC's basin is {m} of the states any admissible law can bring upright",
+            "%",
+        ),
+    ),
+}
+
+
+def _measured(read: Reader, result: Published) -> list[str]:
+    """The sentences of :data:`MEASURES` whose claims are in claims.csv."""
+    claims = read.claims
+    assert claims is not None
+    ids = claims["claim_id"].astype(str)
+    parts = []
+    for claim_id, sentence, unit in MEASURES.get(result.key, ()):
+        rows = claims.index[ids == claim_id]
+        if len(rows):
+            parts.append(sentence.format(m=read.cell(CLAIMS_FILE, int(rows[0]), "measured", unit)))
+    return parts
 
 
 def _holding_cause(read: Reader, experiment: str) -> str | None:
@@ -261,8 +321,8 @@ def _holding_cause(read: Reader, experiment: str) -> str | None:
     if abs(x0) <= limit:
         return f"the bar fell in {fell} of {total} runs of {experiment}"
     return (
-        f"x₁(0) = {read.cell(source, 0, 'x1_0_deg')}° lies beyond the holding limit "
-        f"asin(b·U/a) = {read.cell(source, 0, 'holding_limit_deg')}° at |u| ≤ "
+        f"x₁(0) = {read.cell(source, 0, 'x1_0_deg')} lies beyond the holding limit "
+        f"asin(b·U/a) = {read.cell(source, 0, 'holding_limit_deg')} at |u| ≤ "
         f"{read.cell(source, 0, 'u_bound')}: the bar fell in {fell} of {total} runs"
     )
 
@@ -270,11 +330,11 @@ def _holding_cause(read: Reader, experiment: str) -> str | None:
 def _cause(read: Reader, result: Published, experiments: Mapping[str, Experiment]) -> str:
     claims = read.claims
     assert claims is not None
-    parts = []
-    for claim_id, sentence in CAUSES.get(result.key, ()):
+    parts = _measured(read, result)
+    for claim_id, sentence, unit in () if parts else CAUSES.get(result.key, ()):
         row = _first_failing(claims, result, claim_id)
         if row is not None:
-            parts.append(sentence.format(m=read.cell(CLAIMS_FILE, row, "measured")))
+            parts.append(sentence.format(m=read.cell(CLAIMS_FILE, row, "measured", unit)))
     if not parts:
         sims = _simulation_experiments(claims, result, experiments)
         held = _holding_cause(read, sims[0]) if sims else None
@@ -324,10 +384,12 @@ def _experiment_scores(claims: pd.DataFrame, result: Published) -> list[tuple[st
 def _score_text(read: Reader, result: Published, experiment: str) -> str:
     claims = read.claims
     assert claims is not None
-    ids = sorted({str(c) for c in claims["claim_id"] if result.owns(str(c))})
+    ids = sorted(set(_rows(claims, result)["claim_id"].astype(str)))
     ok = read.count(CLAIMS_FILE, claim_id=ids, experiment=[experiment], verdict=[REPRODUCED])
     total = read.count(CLAIMS_FILE, claim_id=ids, experiment=[experiment])
-    text = f"{experiment} reproduces {ok} of {total} claims"
+    title = read.title(experiment)
+    who = "the reconstruction" if title == "reconstructed" else title
+    text = f"{who} reproduces {ok} of {total} claims"
     if "robustness" in claims.columns:
         mine = claims[claims["claim_id"].astype(str).isin(ids)]
         mine = mine[mine["experiment"].astype(str) == experiment]
@@ -344,38 +406,113 @@ def _score_text(read: Reader, result: Published, experiment: str) -> str:
 
 
 SEARCH = "search/summary.json"
+#: The joint region of the search (both figures at once), where the search writes it.
+REGION = "search/region.json"
+#: How a parameter of the region reads: (name before the range, unit after it).
+RANGE_NAMES = {
+    "x1_0_deg": ("x₁(0)", "°"),
+    "u_bound": ("|u| ≤", ""),
+    "U": ("|u| ≤", ""),
+    "b_times_U": ("b·U", ""),
+    "b": ("b", ""),
+    "a": ("a", ""),
+    "q21": ("q21", ""),
+    "fig3_q21": ("q21 in Fig. 3", ""),
+}
+
+
+def _points(n: str) -> str:
+    return f"{n} grid point{'' if n == '1' else 's'}"
+
+
+def _ranges(read: Reader, source: str, *base: str) -> list[str]:
+    """``x₁(0) 44–80°``, ``|u| ≤ 55–85``: the numeric ranges of a region (one value where
+    the ends meet), in :data:`RANGE_NAMES` order."""
+    ranges = read.value(source, *base)
+    if not isinstance(ranges, Mapping):
+        return []
+    out = []
+    for param, (name, unit) in RANGE_NAMES.items():
+        pair = ranges.get(param)
+        if not (isinstance(pair, list) and len(pair) == 2):
+            continue
+        if not all(isinstance(v, int | float) and not isinstance(v, bool) for v in pair):
+            continue
+        lo = read.json(source, *base, param, 0, unit="")
+        if pair[0] == pair[1]:
+            out.append(f"{name} {lo}{unit}")
+        else:
+            hi = read.json(source, *base, param, 1, unit="")
+            out.append(f"{name} {lo}–{hi}{unit}")
+    return out
+
+
+def joint_region(read: Reader) -> str:
+    """The search's joint region (both figures at once; the one the reconstruction comes
+    from): ``search/region.json`` where written, else ``region.joint`` of
+    ``search/summary.json``; "" where neither is."""
+    if read.value(REGION) is not None:
+        n = read.json(REGION, "joint_points")
+        of = read.json(REGION, "observables")
+        if n is None:
+            return ""
+        text = f"{_points(n)} tie for the best score over the {of} observables of both figures"
+        ranges = _ranges(read, REGION, "ranges")
+        return text + (": " + ", ".join(ranges) if ranges else "")
+    base = ("region", "joint")
+    if read.value(SEARCH, *base) is None:
+        return ""
+    n = read.json(SEARCH, *base, "n_ties")
+    score = read.json(SEARCH, *base, "best_score")
+    of = read.json(SEARCH, *base, "n_observables")
+    if n is None or score is None or of is None:
+        return ""
+    text = f"{_points(n)} reproduce {score} of the {of} observables of both figures"
+    ranges = _ranges(read, SEARCH, *base, "ranges")
+    return text + (": " + ", ".join(ranges) if ranges else "")
+
+
+def _figure_alone(read: Reader, figure: str) -> str:
+    """How many grid points reproduce ``figure`` alone at its best (``fig2_points`` of
+    region.json, or ``region.<figure>`` of summary.json); "" where not written."""
+    if read.value(REGION) is not None:
+        n = read.json(REGION, f"{figure}_points")
+        return f"{_points(n)} tie for {figure.replace('fig', 'Fig. ')} alone" if n else ""
+    base = ("region", figure)
+    if read.value(SEARCH, *base) is None:
+        return ""
+    n = read.json(SEARCH, *base, "n_ties")
+    score = read.json(SEARCH, *base, "best_score")
+    of = read.json(SEARCH, *base, "n_observables")
+    if n is None or score is None or of is None:
+        return ""
+    return f"{figure.replace('fig', 'Fig. ')} alone: {_points(n)} reproduce {score} of its {of}"
 
 
 def _search_region(read: Reader, figure: str) -> str:
-    """The search's tie set for ``figure`` as a region (``region`` of search/summary.json):
-    how many grid points share the best score and the ranges of x₁(0) and of the bound;
-    "" where the search did not write a region."""
-    src, base = SEARCH, ("region", figure)
-    if read.value(src, *base) is None:
+    """The joint region, said once per box, and why the reconstruction's count of claims
+    differs from the region's count of observables."""
+    region = joint_region(read)
+    if not region:
         return ""
-    ties = read.json(src, *base, "n_ties")
-    score = read.json(src, *base, "best_score")
-    of = read.json(src, *base, "n_observables")
-    parts = [f"{ties} grid points reproduce {score} of {of} observables"]
-    lo, hi = (read.json(src, *base, "ranges", "x1_0_deg", i) for i in (0, 1))
-    if lo is not None and hi is not None:
-        parts.append(f"x₁(0) {lo}–{hi}°")
-    ulo, uhi = (read.json(src, *base, "ranges", "u_bound", i) for i in (0, 1))
-    if ulo is not None and uhi is not None:
-        unsat = read.value(src, *base, "ranges", "u_bound_unsaturated_in_ties")
-        parts.append(f"|u| ≤ {ulo}–{uhi}" + (" or unbounded" if unsat else ""))
-    text = "search region, found after the fact: " + ", ".join(parts)
-    if not read.search_stated:
-        peak = read.json(src, "region", "plausibility", "max_peak_abs_u")
-        bound = read.json(src, "region", "plausibility", "printed_bound")
-        rpm = read.json(src, "region", "plausibility", "max_abs_final_wheel_speed_rpm")
-        if peak is not None and bound is not None:
-            extra = f"; the best setup for both figures drives |u| up to {peak} (printed: {bound})"
-            if rpm is not None:
-                extra += f" and leaves the wheel at {rpm} rpm"
-            text += extra
-        read.search_stated = True
-    return text
+    alone = _figure_alone(read, figure)
+    why = (
+        "the reconstruction is one point of the joint region, the best for both figures at "
+        "once, so it may miss a claim one figure alone would keep; an observable is one "
+        "measured quantity, and the claims on it count once"
+    )
+    if read.search_stated:
+        return "; ".join(p for p in (alone, why) if p)
+    read.search_stated = True
+    text = "joint search region, found after the fact: " + region
+    peak = read.json(SEARCH, "region", "plausibility", "max_peak_abs_u", unit="")
+    bound = read.json(SEARCH, "region", "plausibility", "printed_bound", unit="")
+    rpm = read.json(SEARCH, "region", "plausibility", "max_abs_final_wheel_speed_rpm")
+    if peak is not None and bound is not None:
+        text += f"; its best setup drives |u| up to {peak} (printed: {bound})"
+        if rpm is not None:
+            text += f" and leaves the wheel at {rpm}"
+    return "; ".join(p for p in (text, alone, why) if p)
 
 
 def _search_setup(read: Reader) -> str:
@@ -385,7 +522,7 @@ def _search_setup(read: Reader) -> str:
         return " (found after the fact)"
     src = SEARCH
     parts = []
-    x0 = read.json(src, "rank1_setup", "setup_x1_0_deg")
+    x0 = read.json(src, "rank1_setup", "setup_x1_0_deg", unit="")
     if x0 is not None:
         parts.append(f"x₁(0) = {x0}°")
     bound = read.json(src, "rank1_setup", "setup_u_bound")
@@ -427,7 +564,7 @@ def _theory_reproduces(read: Reader, result: Published) -> str:
     """The symmetric equivalent Q's checks (claims ending ``_qsym``) and the rest."""
     claims = read.claims
     assert claims is not None
-    ids = [str(c) for c in claims["claim_id"] if result.owns(str(c))]
+    ids = [str(c) for c in _rows(claims, result)["claim_id"]]
     sym = sorted({c for c in ids if c.endswith("_qsym") or c.startswith("q_sym")})
     if not sym:
         return "no other setup evaluated."
@@ -442,8 +579,10 @@ def verdict_lines(
     """One :class:`VerdictLine` per result of :data:`PUBLISHED` that claims.csv evaluates."""
     if claims is None or claims.empty:
         return []
-    read = Reader(results_root, claims.reset_index(drop=True))
     by_name = {e.name: e for e in experiments}
+    read = Reader(
+        results_root, claims.reset_index(drop=True), {e.name: e.title for e in experiments}
+    )
     lines = []
     for result in PUBLISHED:
         if _rows(read.claims, result).empty:
@@ -458,77 +597,96 @@ def verdict_lines(
     return lines
 
 
-# --- physical limits (beyond the paper) ---------------------------------------------------
+# --- lines apart: claims beyond the paper, verdicts sensitive to the printed Ts ------------
 
-LIMITS = "limits/summary.json"
-LIMITS_RESULT = Published("limits", "Physical limits (beyond the paper)", ())
-#: Verdict words of the limits line: the printed start is possible only by a swing-up (a
-#: time-optimal manoeuvre was found) or not at all (none found up to the horizon).
-SWING_UP_ONLY, NOT_POSSIBLE = "possible only by a swing-up", "not possible"
+BEYOND_RESULT = Published("beyond", "Claims beyond the paper (counted apart)", ())
+PRINTED_TS_RESULT = Published("printed-ts", "The paper's own Ts and gain scaling", ())
+#: Values of a boolean column of claims.csv as read back as text.
+TRUE, FALSE = ("True", "true", "1"), ("False", "false", "0")
 
 
-def limits_line(results_root: Path) -> VerdictLine | None:
-    """The line on the physical limits, from ``results/limits/summary.json`` (the limits
-    analysis): the fastest possible settling against the paper's law, the states that can be
-    brought upright against those the paper's law brings, and whether the printed start
-    (76°, |u| ≤ 10) can be made upright, and with what. None without that file."""
-    read = Reader(results_root, None)
-    src = LIMITS
-    if read.value(src) is None:
+def beyond_line(results_root: Path, claims: pd.DataFrame | None) -> VerdictLine | None:
+    """The claims that are not the paper's own (``beyond_paper``), counted apart from every
+    total of the box; None where claims.csv has no such claim."""
+    if claims is None or "beyond_paper" not in claims.columns:
         return None
-    cause = []
-    exp = read.value(src, "headline_experiment")
-    law = read.value(src, "headline_controller")
-    limit = read.json(src, "headline_band_limit_s")
-    settle = read.json(src, "headline_settling_s")
-    ratio = read.json(src, "headline_ratio_to_band_limit")
-    if exp and limit is not None:
-        text = f"fastest possible entry into the settling band in {exp}: {limit} s"
-        if settle is not None and law:
-            text += f"; the paper's {law} takes {settle} s"
-            text += f" ({ratio} times the limit)" if ratio is not None else ""
-        cause.append(text)
-    lower = read.json(src, "roa_possible_fraction_lower")
-    paper = read.json(src, "roa_paper_law_fraction")
-    roa_bound = read.json(src, "roa_u_bound")
-    if lower is not None and paper is not None:
-        at = f" at |u| ≤ {roa_bound}" if roa_bound is not None else ""
-        cause.append(
-            f"of the region-of-attraction grid{at}, at least a fraction {lower} can be brought "
-            f"upright, the paper's law brings {paper}"
-        )
-    x0 = read.json(src, "printed_x1_0_deg")
-    bound = read.json(src, "printed_u_bound")
-    hold = read.json(src, "printed_holding_limit_deg")
-    parts = []
-    if x0 is not None and bound is not None:
-        head = f"x₁(0) = {x0}° with |u| ≤ {bound}"
-        if hold is not None:
-            head += f": beyond the holding limit {hold}°, the bar cannot be held still"
-        parts.append(head)
-    best = read.json(src, "printed_band_limit_s")
-    if best is not None:
-        text = f"a minimum-time swing-up enters the band in {best} s"
-        swing_deg = read.json(src, "printed_optimal_max_abs_x1_deg")
-        text += f" (through the hanging position, |x₁| up to {swing_deg}°)" if swing_deg else ""
-        parts.append(text)
-    upright = read.value(src, "printed_upright_by_admissible_controller")
-    if upright:
-        swing = read.json(src, "printed_swing_settling_s")
-        rpm = read.json(src, "printed_swing_peak_wheel_speed_rpm")
-        text = "a swing-up law (energy pumping, then eq. (33)) settles"
-        text += f" in {swing} s" if swing is not None else ""
-        text += f" with the wheel peaking at {rpm} rpm" if rpm is not None else ""
-        parts.append(text)
-    elif upright is not None:
-        parts.append("the swing-up feedback law tried did not settle in its run")
-    if not cause and not parts:
+    read = Reader(results_root, claims.reset_index(drop=True))
+    apart = read.claims[beyond_paper(read.claims)] if read.claims is not None else None
+    if apart is None or apart.empty:
         return None
-    verdict = SWING_UP_ONLY if best is not None or upright else NOT_POSSIBLE
+    n = read.count(CLAIMS_FILE, beyond_paper=TRUE)
+    ok = read.count(CLAIMS_FILE, beyond_paper=TRUE, verdict=[REPRODUCED])
+    ids = ", ".join(dict.fromkeys(apart["claim_id"].astype(str)))
     return VerdictLine(
-        LIMITS_RESULT,
-        verdict,
-        ("; ".join(cause) + ".") if cause else "no law measured against the limit.",
-        ("; ".join(parts) + ".") if parts else "",
+        BEYOND_RESULT,
+        "counted apart",
+        f"{n} evaluations of claims the paper does not make ({ids}); none of them is in the "
+        "totals above.",
+        f"{ok} of them reproduced.",
         read.take(),
     )
+
+
+def printed_ts_line(results_root: Path, claims: pd.DataFrame | None) -> VerdictLine | None:
+    """How many verdicts flip at the paper's own printed parameters (Ts/2, Ts/10, the
+    printed gain scaling; column ``printed_ts_sensitive``), apart from the replication's
+    arbitrary choices; None without that column."""
+    if claims is None or "printed_ts_sensitive" not in claims.columns:
+        return None
+    read = Reader(results_root, claims.reset_index(drop=True))
+    tested = read.count(CLAIMS_FILE, printed_ts_sensitive=TRUE + FALSE)
+    if tested == "0":
+        return None
+    flips = read.count(CLAIMS_FILE, printed_ts_sensitive=TRUE)
+    return VerdictLine(
+        PRINTED_TS_RESULT,
+        "sensitive" if flips != "0" else "insensitive",
+        f"{flips} of {tested} verdicts tested flip at the paper's printed parameters changed "
+        "as Ts/2, Ts/10 or the printed gain scaling (claims.csv printed_ts_sensitive).",
+        "These are the paper's own parameters, apart from the replication's arbitrary "
+        "choices (the fragile marks).",
+        read.take(),
+    )
+
+
+VERDICT_NOTE = (
+    "Verdict as printed: on the paper's own numbers (x₁(0), |u| bound, gains and equations as "
+    "printed); reproduced only if every claim of the result holds there. Every number in this "
+    "box is read from the result files (claims.csv, the experiments' metrics.csv, the "
+    "analyses' summary.json, search/); each result's section below compares published and "
+    "measured per setup."
+)
+
+
+def verdict_section(
+    inputs: Inputs,
+    lines: Sequence[VerdictLine] | None = None,
+    limits: VerdictLine | None = None,
+) -> list[Block]:
+    """The verdict box: the published results' lines, the limits line and the lines apart
+    (:func:`beyond_line`, :func:`printed_ts_line`)."""
+    if lines is None:
+        lines = verdict_lines(inputs.results_root, inputs.claims, inputs.experiments)
+    extra = [
+        line
+        for line in (
+            limits,
+            printed_ts_line(inputs.results_root, inputs.claims),
+            beyond_line(inputs.results_root, inputs.claims),
+        )
+        if line is not None
+    ]
+    if not lines and not extra:
+        return [missing_note("results/claims.csv (written by rwp check): no verdict to show")]
+    apart = (BEYOND_RESULT.key, PRINTED_TS_RESULT.key)  # no section of their own
+    rows = tuple(
+        (
+            line.result.label,
+            "" if line.result.key in apart else line.result.anchor,
+            line.verdict,
+            line.cause,
+            line.reproduces,
+        )
+        for line in [*lines, *extra]
+    )
+    return [VerdictBox(rows, VERDICT_NOTE)]

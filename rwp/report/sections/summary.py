@@ -1,0 +1,201 @@
+"""The summary a person reads in 30 seconds, before the verdict box.
+
+Three to five sentences: does the paper replicate as printed, what reproduces the figures
+and what that requires, which theory claims fail and why, what lies beyond the paper. Every
+number is a :class:`~rwp.report.sections.verdict.Fact` read from a result file (as in the
+verdict box), so a test can trace each one back; a sentence whose file is absent is left out.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+from rwp.report.document import Block, Summary
+from rwp.report.names import typeset
+from rwp.report.results import read_csv
+from rwp.report.sections.common import Inputs, titles_of
+from rwp.report.sections.verdict import (
+    NOT_REPRODUCED,
+    Fact,
+    Reader,
+    VerdictLine,
+    joint_region,
+)
+
+LIMITS = "limits/summary.json"
+IDENTIFIABILITY = "search/identifiability.csv"
+BEST_GUESS = "search/best_guess.json"
+#: Results about the theory, whose failures the summary names.
+THEORY = ("lemma1", "lemma2", "lemma3", "stability")
+#: Where the printed setup's runs are, by result: (result key, how the sentence names it).
+PRINTED_RUNS = (("fig2", "Fig. 2"), ("fig3", "Fig. 3"), ("appendix", "the appendix"))
+
+
+@dataclass(frozen=True)
+class SummaryText:
+    """The summary's sentences and the facts their numbers are read from."""
+
+    sentences: tuple[str, ...]
+    facts: tuple[Fact, ...]
+
+
+def _as_printed(read: Reader, inputs: Inputs, lines: Sequence[VerdictLine]) -> str:
+    """Does the paper replicate as printed."""
+    src = LIMITS
+    x0 = read.json(src, "printed_x1_0_deg", unit="")
+    hold = read.json(src, "printed_holding_limit_deg", unit="")
+    bound = read.json(src, "printed_u_bound", unit="")
+    failing = [line for line in lines if line.verdict == NOT_REPRODUCED]
+    if not lines:
+        return ""
+    head = (
+        "As printed, the paper does not replicate"
+        if failing
+        else "As printed, every published result evaluated holds"
+    )
+    if x0 is not None and hold is not None and bound is not None:
+        head += f": x₁(0) = {x0}° lies beyond the {hold}° that |u| ≤ {bound} can hold upright"
+    falls = []
+    by_setup = {e.name: e for e in inputs.experiments if e.setup == "as_printed"}
+    for name, exp in by_setup.items():
+        source = f"{name}/metrics.csv"
+        metrics = read_csv(exp.path / "metrics.csv")
+        if metrics is None or "fell" not in metrics.columns or metrics.empty:
+            continue
+        fell = read.count(source, fell=["True"])
+        total = read.count(source)
+        falls.append((fell, total, typeset(exp.title)))
+    if falls and all(f == t for f, t, _ in falls):
+        runs = ", ".join(f"{t} of {t} in {name}" for _, t, name in falls)
+        head += f", and the bar falls in every run of the printed setups ({runs})"
+    elif falls:
+        runs = ", ".join(f"{f} of {t} in {name}" for f, t, name in falls)
+        head += f"; the bar falls in {runs}"
+    return head + "."
+
+
+def _identified(read: Reader) -> str:
+    """The identified ranges (search/identifiability.csv), where written."""
+    frame = read._frame(IDENTIFIABILITY)
+    if frame is None or frame.empty or "parameter" not in frame.columns:
+        return ""
+    parts = []
+    for i, param in enumerate(frame["parameter"].astype(str)):
+        lo = read.cell(IDENTIFIABILITY, i, "lo", unit="")
+        hi = read.cell(IDENTIFIABILITY, i, "hi", unit="")
+        unit = read.cell(IDENTIFIABILITY, i, "unit", unit="") if "unit" in frame.columns else ""
+        unit = "" if unit == "—" else unit
+        bound = read.cell(IDENTIFIABILITY, i, "bound") if "bound" in frame.columns else ""
+        span = lo if lo == hi else f"{lo}–{hi}"
+        text = f"{param} {span}{'°' if unit in ('deg', '°') else (' ' + unit if unit else '')}"
+        parts.append(text + (f" ({bound})" if bound and bound != "—" else ""))
+    return "the search identifies " + ", ".join(parts) if parts else ""
+
+
+def _best_guess(read: Reader) -> str:
+    """The stated best guess (search/best_guess.json), where written."""
+    points = read.value(BEST_GUESS, "points")
+    if not isinstance(points, list) or not points:
+        return ""
+    parts = []
+    for i, point in enumerate(points):
+        if not isinstance(point, dict) or not point.get("statement"):
+            continue
+        parts.append(str(point["statement"]).rstrip("."))
+        for key in ("value", "lo", "hi"):
+            if isinstance(point.get(key), int | float):
+                read.json(BEST_GUESS, "points", i, key)  # its numbers, traced
+    return "best guess, found after the fact: " + "; ".join(parts) if parts else ""
+
+
+def _figures(read: Reader, lines: Sequence[VerdictLine]) -> str:
+    """What reproduces the figures, and what that requires."""
+    region = joint_region(read)
+    if not region:
+        return ""
+    text = f"The figures are reproduced only after the fact, in the search's joint region: {region}"
+    peak = read.json("search/summary.json", "region", "plausibility", "max_peak_abs_u", unit="")
+    bound = read.json("search/summary.json", "region", "plausibility", "printed_bound", unit="")
+    if peak is not None and bound is not None:
+        text += f"; that needs |u| up to {peak} against the printed {bound}"
+        rpm = read.json(
+            "search/summary.json", "region", "plausibility", "max_abs_final_wheel_speed_rpm"
+        )
+        text += f", the wheel ending at {rpm}" if rpm is not None else ""
+    extra = [p for p in (_identified(read), _best_guess(read)) if p]
+    return text + ("; " + "; ".join(extra) if extra else "") + "."
+
+
+def _theory(lines: Sequence[VerdictLine]) -> tuple[str, tuple[Fact, ...]]:
+    """Which theory claims fail, and why (the first measured cause of each)."""
+    failing = [
+        line for line in lines if line.result.key in THEORY and line.verdict == NOT_REPRODUCED
+    ]
+    if not failing:
+        return "", ()
+    parts = [
+        f"{line.result.label.split(':')[0]}, {line.cause.split('; ')[0].rstrip('.')}"
+        for line in failing
+    ]
+    facts = tuple(f for line in failing for f in line.facts)
+    return "The theory fails as printed: " + "; ".join(parts) + ".", facts
+
+
+def _beyond(read: Reader) -> str:
+    """What lies beyond the paper: the time-optimal limits and the swing-up."""
+    src = LIMITS
+    if read.value(src) is None:
+        return ""
+    parts = []
+    limit = read.json(src, "headline_band_limit_s")
+    settle = read.json(src, "headline_settling_s")
+    law = read.value(src, "headline_controller")
+    if limit is not None and settle is not None and law:
+        parts.append(
+            f"no law can settle faster than {limit} where the paper's {law} takes {settle}"
+        )
+    best = read.json(src, "printed_band_limit_s")
+    swing = (
+        read.json(src, "printed_swing_settling_s")
+        if read.value(src, "printed_upright_by_admissible_controller")
+        else None
+    )
+    if best is not None:
+        text = f"from the printed start only a swing-up works, in {best} at best"
+        text += f" and {swing} with a swing-up law" if swing is not None else ""
+        parts.append(text)
+    return ("Beyond the paper: " + "; ".join(parts) + ".") if parts else ""
+
+
+def summary_text(
+    inputs: Inputs, lines: Sequence[VerdictLine], limits: VerdictLine | None = None
+) -> SummaryText:
+    """The summary's sentences and their facts (see the module docstring)."""
+    read = Reader(inputs.results_root, inputs.claims, titles_of(inputs))
+    sentences = []
+    for build in (
+        lambda: _as_printed(read, inputs, lines),
+        lambda: _figures(read, lines),
+    ):
+        text = build()
+        if text:
+            sentences.append(text)
+    facts = list(read.take())
+    theory, theory_facts = _theory(lines)
+    if theory:
+        sentences.append(theory)
+        facts += theory_facts
+    beyond = _beyond(read)
+    if beyond:
+        sentences.append(beyond)
+    facts += read.take()
+    return SummaryText(tuple(sentences), tuple(facts))
+
+
+def summary_section(
+    inputs: Inputs, lines: Sequence[VerdictLine], limits: VerdictLine | None = None
+) -> list[Block]:
+    """The summary block (nothing where no sentence can be said)."""
+    text = summary_text(inputs, lines, limits)
+    return [Summary(text.sentences)] if text.sentences else []
