@@ -14,20 +14,24 @@ from rwp.report.formatting import MISSING, format_number, format_value, frame_ta
 @pytest.mark.parametrize(
     ("value", "column", "text"),
     [
-        (0.6220000001, "settling_time_s", "0.622"),
+        (0.6220000001, "settling_time_s", "622 ms"),
         (math.inf, "settling_time_s", "did not settle"),
         (math.inf, "ref_settling_time_s", "did not settle"),
         (math.inf, "x2_settling_time_s", "did not settle"),
         (math.inf, "ref_d_settling_time_s", "n/a"),
         (math.inf, "u_bound", "none"),
         (10.0, "u_bound", "10"),
-        (math.inf, "final_wheel_speed", "inf"),
-        (-math.inf, "x", "-inf"),
-        (32e6, "q21", "3.2e+07"),
-        (np.int64(5_000_000), "q21", "5e+06"),
+        (math.inf, "final_wheel_speed", "∞"),
+        (-math.inf, "x", "−∞"),
+        (32e6, "q21", "3.2 × 10⁷"),
+        (np.int64(5_000_000), "q21", "5 × 10⁶"),
         (np.int64(622), "settling_samples", "622"),
         (7, "run_id", "7"),
-        (75.99999, "x1_0_deg", "76"),
+        (75.99999, "x1_0_deg", "76°"),
+        (54753.2, "peak_rpm", "54,750 rpm"),
+        (0.37, "settling_time_s", "370 ms"),
+        (1130, "samples", "1,130"),
+        (-1.542e7, "x", "−1.54 × 10⁷"),
         (np.True_, "fell", "yes"),
         (False, "diverged", "no"),
         (math.nan, "q21", MISSING),
@@ -51,4 +55,10 @@ def test_frame_table_keeps_present_columns_in_order_and_caps_rows():
     )
     table = frame_table(frame, ["fell", "missing", "settling_time_s"], max_rows=2)
     assert table.header == ("fell", "settling_time_s")
-    assert table.rows == (("no", "0.4"), ("yes", "did not settle"))
+    assert table.rows == (("no", "400 ms"), ("yes", "did not settle"))
+
+
+def test_fractions_print_as_percentages_with_three_figures():
+    assert format_number(0.009524, unit="%") == "0.952 %"
+    assert format_number(0.2839, unit="%") == "28.4 %"
+    assert format_number(7.917964427747021, unit="") == "7.92"

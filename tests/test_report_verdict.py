@@ -1,6 +1,6 @@
 """The verdict box: verdicts as printed, and every number in it traced to a result file.
 
-Each number of a line is a :class:`rwp.report.verdict.Fact`; the test reads it back from its
+Each number of a line is a :class:`rwp.report.sections.verdict.Fact`; the test reads it back from its
 file independently of the reader (pandas / json here) and then checks that, with the facts
 taken out, no digit is left in the line's text except in fixed labels (``Fig. 3``,
 ``eq. (33)``, ``x₁(0)``): a number typed into a sentence fails it.
@@ -18,23 +18,24 @@ import pytest
 from test_report_tree import copy_of_tree
 
 from rwp.report.formatting import format_value
+from rwp.report.names import setup_title, typeset
 from rwp.report.render import render_report
+from rwp.report.sections.limits import limits_line
 from rwp.report.results import load_claims, load_experiments
-from rwp.report.verdict import (
+from rwp.report.sections.verdict import (
     NOT_APPLICABLE,
     NOT_EVALUATED,
     NOT_REPRODUCED,
     PUBLISHED,
     REPRODUCED,
     Fact,
-    limits_line,
     verdict_as_printed,
     verdict_lines,
 )
 
 REPO_RESULTS = Path(__file__).resolve().parents[1] / "results"
 #: Fixed labels that hold digits but no measured number.
-LABELS = re.compile(r"x[₁₂]\(0\)|x₀|eq\. \(\d+\)|inequality \(\d+\)|Fig\. \d|Lemma \d|ref\. \[\d\]")
+LABELS = re.compile(r"q21|x[₁₂]\(0\)|x₀|eq\. \(\d+\)|inequality \(\d+\)|Fig\. \d|Lemma \d|ref\. \[\d\]")
 
 
 def _number(text: str):
@@ -51,10 +52,11 @@ def trace(root: Path, fact: Fact) -> str:
         value = json.loads(path.read_text())
         for part in fact.key:
             value = value[part]
-        return format_value(value, next(k for k in reversed(fact.key) if isinstance(k, str)))
+        column = next((k for k in reversed(fact.key) if isinstance(k, str)), "")
+        return format_value(value, column, fact.unit)
     frame = pd.read_csv(path)
     if fact.row is not None:
-        return format_value(_number(frame[fact.column].iloc[fact.row]), fact.column)
+        return format_value(_number(frame[fact.column].iloc[fact.row]), fact.column, fact.unit)
     mask = pd.Series(True, index=frame.index)
     for column, values in fact.where:
         mask &= frame[column].astype(str).isin(values)
@@ -65,7 +67,11 @@ def untraced_digits(text: str, facts: tuple[Fact, ...], names: tuple[str, ...] =
     """``text`` without its facts' texts, the names of experiments and claims (``names``,
     e.g. ``fig2_bound85``) and fixed labels; what is left must hold no digit."""
     for name in sorted(names, key=len, reverse=True):
-        text = re.sub(rf"\b{re.escape(name)}\b", "", text)
+        if re.fullmatch(r"\w+", name):
+            text = re.sub(rf"\b{re.escape(name)}\b", "", text)
+        else:  # a title: "|u| ≤ 85"
+            text = text.replace(name, "")
+    text = LABELS.sub("", text)
     for fact in sorted(facts, key=lambda f: -len(f.text)):
         text = text.replace(fact.text, "")
     return re.sub(r"[^0-9]", "", LABELS.sub("", text))
@@ -87,6 +93,8 @@ def _check_traced(root: Path) -> int:
     names = tuple(p.parent.name for p in root.glob("*/manifest.json")) + tuple(
         claims["claim_id"].astype(str).unique()
     )
+    titles = [json.loads(p.read_text())["title"] for p in root.glob("*/manifest.json")]
+    names += tuple(setup_title(t) for t in titles) + tuple(typeset(t) for t in titles)
     checked = 0
     for line in lines:
         for fact in line.facts:
@@ -132,7 +140,7 @@ def test_the_fig3_line_of_the_tree(tree):
     line = next(ln for ln in _lines(results) if ln.result.key == "fig3")
     assert line.verdict == NOT_REPRODUCED
     assert "x₁(0) = 76° lies beyond the holding limit" in line.cause
-    assert "fig3_reconstructed reproduces 1 of 1 claims" in line.reproduces
+    assert "reproduces 1 of 1 claims" in line.reproduces
 
 
 def _claims(*rows):
@@ -174,11 +182,12 @@ def test_the_box_comes_first_in_both_renderings(tree, tmp_path):
     md_path, html_path = render_report(copy, experiments)
     md, html = md_path.read_text(), html_path.read_text()
     blocks = [b for b in md.split("\n\n") if b.strip()]
-    assert blocks[0].startswith("# ")  # title, the paper, then the box
-    assert blocks[2].startswith("| Published result | Verdict as printed | Measured cause |")
-    assert "| **Fig. 3: IOC against Lyapunov and IDA-PBC** | **✗ not reproduced** |" in blocks[2]
+    assert blocks[0].startswith("# ")  # title, the paper, the summary, then the box
+    assert blocks[2].startswith("As printed, the paper does not replicate")
+    assert blocks[3].startswith("| Published result | Verdict as printed | Measured cause |")
+    assert "| **Fig. 3: IOC against Lyapunov and IDA-PBC** | **✗ not reproduced** |" in blocks[3]
     body = html[html.index("<body>") :]
-    assert body.index('class="verdict-box"') < min(
+    assert body.index('class="summary"') < body.index('class="verdict-box"') < min(
         body.index(tag) for tag in ("<h2", "<table", "<nav", "<figure")
     )
 
@@ -196,20 +205,26 @@ def test_fragile_and_same_everywhere_claims_are_flagged(tree, tmp_path):
     md = render_report(copy, experiments)[0].read_text()
     section = md[md.index("## Fig. 3") :]
     section = section[: section.index("\n## ")]
-    assert "| fig3_ioc_370ms | 370 ms | ✗ inf | ✓ 0.371 ⚠ |" in section
+    assert "| 370 ms | ✗ ∞ | ✓ 0.371 ⚠ |" in section  # claims by their statements
     assert "⚠ Fragile: 1 of 2 verdicts flip" in section
     lemma = md[md.index("## Lemma 1") :]
-    assert "| q_printed_symmetric ° |" in lemma
+    assert re.search(r"\| [^|]* ° \|", lemma)  # the non-discriminating mark
     full = (copy / "claims.md").read_text()
     assert "| margin | robustness | flipped_by | reason |" in full
     fig3 = next(ln for ln in _lines(copy) if ln.result.key == "fig3")
-    assert "fig3_reconstructed reproduces 1 of 1 claims, 1 of them fragile" in fig3.reproduces
+    assert "reproduces 1 of 1 claims, 1 of them fragile" in fig3.reproduces
     assert _check_traced(copy) > 0
 
 
 REGION = {
     "rank1_setup": {"setup_x1_0_deg": 75.0, "setup_u_bound": 85.0},
     "region": {
+        "joint": {
+            "best_score": 11,
+            "n_observables": 13,
+            "n_ties": 40,
+            "ranges": {"x1_0_deg": [79.0, 79.0], "u_bound": [80.0, 85.0]},
+        },
         "fig3": {
             "best_score": 8,
             "n_observables": 9,
@@ -272,28 +287,29 @@ def test_the_search_region_and_the_limits_line_are_read_and_traced(tree, tmp_pat
     copy = _with_analyses(results, tmp_path)
     fig3 = next(ln for ln in _lines(copy) if ln.result.key == "fig3")
     assert (
-        "search region, found after the fact: 72 grid points reproduce 8 of 9 observables, "
-        "x₁(0) 70–80°, |u| ≤ 80–90; the best setup for both figures drives |u| up to 85 "
-        "(printed: 10) and leaves the wheel at 3.605e+04 rpm" in fig3.reproduces
-    )
+        "joint search region, found after the fact: 40 grid points reproduce 11 of the 13 "
+        "observables of both figures: x₁(0) 79°, |u| ≤ 80–85; its best setup drives |u| up "
+        "to 85 (printed: 10) and leaves the wheel at 36,050 rpm" in fig3.reproduces
+    )  # the joint region, not the figure's own; one value where the ends meet
+    assert "Fig. 3 alone: 72 grid points reproduce 8 of its 9" in fig3.reproduces
     line = limits_line(copy)
     assert line is not None and line.verdict == "possible only by a swing-up"
-    assert "fig3_x0_7p6deg: 0.331 s; the paper's IOC takes 0.468 s (1.414 times" in line.cause
-    assert "beyond the holding limit 7.918°" in line.reproduces
-    assert "at |u| ≤ 10, at least a fraction 0.9048 can be brought upright" in line.cause
-    assert "the paper's law brings 0.009524" in line.cause
-    assert "(through the hanging position, |x₁| up to 295.6°)" in line.reproduces
-    assert "settles in 1.351 s with the wheel peaking at 4.123e+04 rpm" in line.reproduces
+    assert "fig3_x0_7p6deg: 331 ms; the paper's IOC takes 468 ms (1.41 times" in line.cause
+    assert "beyond the holding limit 7.92°" in line.reproduces
+    assert "at |u| ≤ 10, at least 90.5 % can be brought upright" in line.cause
+    assert "the paper's law brings 0.952 %" in line.cause
+    assert "(through the hanging position, |x₁| up to 296°)" in line.reproduces
+    assert "settles in 1.35 s with the wheel peaking at 41,230 rpm" in line.reproduces
     names = ("fig3_x0_7p6deg",)
     for fact in line.facts:
         assert trace(copy, fact) == fact.text
     assert untraced_digits(f"{line.cause} {line.reproduces}", line.facts, names) == ""
     assert _check_traced(copy) > 0
     md = render_report(copy, experiments)[0].read_text()
-    box = md.split("\n\n")[2]
+    box = md.split("\n\n")[3]
     assert "| **Physical limits (beyond the paper)** | **possible only by a swing-up** |" in box
     section = md[md.index("## Physical limits") :]
-    assert "| fig3_x0_7p6deg | 10 | 0.331 | 1.414 | 1.4 | did not settle |" in section
+    assert "| 10 | 331 ms | 1.41 | 1.4 | did not settle |" in section
 
 
 def test_no_limits_files_no_limits_line(tree):

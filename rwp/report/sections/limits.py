@@ -134,13 +134,13 @@ def limits_section(inputs: Inputs) -> list[Block]:
                 (
                     setup_name(inputs, str(rec.experiment), short=False),
                     format_value(getattr(rec, "u_bound", None), "u_bound"),
-                    format_value(getattr(rec, "band_limit_s", None)),
+                    format_value(getattr(rec, "band_limit_s", None), "band_limit_s"),
                     *cells,
                 )
             )
         blocks.append(
             Table(
-                ("setup", "u_bound", "fastest possible [s]", *(f"{law} ×" for law in laws)),
+                ("setup", "u_bound", "fastest possible", *(f"{law} ×" for law in laws)),
                 tuple(rows)[: MAX_COLUMNS * 3],
                 caption="Time-optimal entry into the settling band (limits/limits.csv) and each "
                 "law's settling time as a multiple of it (limits/ratios.csv; the best run of a "
