@@ -1,16 +1,20 @@
-"""``report.html`` opened in headless Chromium at a desktop and a phone size: the verdict box
-is inside the first viewport, every figure loads and fits the width, wide tables scroll in
-their box (the page itself does not scroll sideways), the full claims table is there, and
-the page stays under its weight limit.
+"""``report.html`` opened in headless Chromium and measured whole at a desktop and a phone
+size: the summary then the verdict box on the first screen; at 1400 px the page at most
+20,000 px tall, no table scrolling sideways, no row taller than 300 px, every figure loaded
+and shown at 70 % of its pixel width or linked to its full file; at 390 px no sideways
+scroll of the page; every link resolving to an anchor or to a file shipped beside the page
+(and uploaded by CI); the full claims list on claims.html. Full-page screenshots at both
+widths go to build/ (CI artifacts).
 
-The report is shown in a frame of the viewport's size inside a probe page whose script,
+The page is shown in a frame of the viewport's size inside a probe page whose script,
 after load, writes into the probe what it measured; the probe is read back with
-``--dump-dom``. Without Chromium the test is skipped
-locally and fails when ``CI`` is set (CI installs Debian's ``chromium``).
+``--dump-dom``. Without Chromium the test is skipped locally and fails when ``CI`` is set
+(CI installs Debian's ``chromium``).
 """
 
 from __future__ import annotations
 
+import fnmatch
 import html
 import json
 import os
@@ -30,40 +34,58 @@ PAGE_LIMIT = 2_000_000
 #: Viewports checked: a desktop window and a phone.
 VIEWPORTS = ((1400, 900), (390, 844))
 
-#: The report is shown in a frame of exactly the viewport's size (a browser window's size
-#: includes its frame and has a minimum width), and measured from the page around it.
+#: The page is shown in a frame of exactly the viewport's size (a browser window's size
+#: includes its frame and has a minimum width), loaded from its own folder (so its relative
+#: links resolve there), and measured whole from the page around it.
 PROBE = """<!DOCTYPE html>
 <html><head><meta charset="utf-8"><style>body {{ margin: 0; }} iframe {{ border: 0; }}</style>
 </head><body>
-<iframe id="report" width="{width}" height="{height}" srcdoc="{page}"></iframe>
+<iframe id="report" width="{width}" height="{height}" src="{src}"></iframe>
 <script>
 document.getElementById("report").addEventListener("load", () => {{
   const doc = document.getElementById("report").contentDocument;
   const win = document.getElementById("report").contentWindow;
   const images = Array.from(doc.images);
+  const tables = Array.from(doc.querySelectorAll("table"));
   const box = doc.querySelector(".verdict-box");
   const rect = box ? box.getBoundingClientRect() : null;
+  const summary = doc.querySelector(".summary");
   const out = document.createElement("pre");
   out.id = "rwp-check";
   out.textContent = JSON.stringify({{
     width: win.innerWidth,
     height: win.innerHeight,
     page_width: doc.documentElement.scrollWidth,
+    page_height: doc.documentElement.scrollHeight,
     box_top: rect ? rect.top : null,
     box_bottom: rect ? rect.bottom : null,
+    summary_bottom: summary ? summary.getBoundingClientRect().bottom : null,
     box_lines: doc.querySelectorAll(".verdict-box .vline:not(.vhead)").length,
     images: images.length,
     broken: images.filter((img) => !(img.complete && img.naturalWidth > 0)).length,
-    image_widths: images.map((img) => img.getBoundingClientRect().width),
+    image_shown: images.map((img) => [img.naturalWidth, img.getBoundingClientRect().width,
+      img.closest("a") ? img.closest("a").getAttribute("href") : ""]),
+    wide_tables: tables.filter((t) => t.getBoundingClientRect().width >
+      t.parentElement.clientWidth + 1).map((t) => t.caption ? t.caption.textContent : ""),
+    tallest_row: Math.max(0, ...Array.from(doc.querySelectorAll("tr"))
+      .map((r) => r.getBoundingClientRect().height)),
+    links: Array.from(doc.querySelectorAll("a[href]")).map((a) => a.getAttribute("href")),
+    ids: Array.from(doc.querySelectorAll("[id]")).map((e) => e.id),
     claims_rows: doc.querySelectorAll("table.claims tbody tr").length,
-    claims_header: Array.from(doc.querySelectorAll("table.claims thead th"))
-      .map((th) => th.textContent),
   }});
   document.body.appendChild(out);
 }});
 </script>
 </body></html>
 """
+
+#: Page limits at the desktop width (issue: a report a person reads).
+MAX_PAGE_HEIGHT = 20_000
+MAX_ROW_HEIGHT = 300
+#: A figure is shown at least this share of its pixel width, or linked to its full size.
+MIN_SHOWN = 0.7
+#: Where the full-page screenshots go (uploaded by CI as artifacts).
+SCREENSHOTS = Path(__file__).resolve().parents[1] / "build"
 
 FLAGS = (
     "--headless=new",
@@ -93,13 +115,13 @@ def _chromium() -> str:
 
 def measure(chromium: str, page: Path, size: tuple[int, int], profile: Path) -> dict:
     """Open ``page`` in a frame of ``size`` (:data:`PROBE`) and return what it measured."""
-    probe = page.with_name(f"probe-{size[0]}.html")
-    text = html.escape(page.read_text(), quote=True)
-    probe.write_text(PROBE.format(width=size[0], height=size[1], page=text))
+    probe = page.with_name(f"probe-{page.stem}-{size[0]}.html")
+    probe.write_text(PROBE.format(width=size[0], height=size[1], src=html.escape(page.name)))
     completed = subprocess.run(
         [
             chromium,
             *FLAGS,
+            "--allow-file-access-from-files",
             f"--window-size={size[0] + 100},{size[1] + 300}",
             f"--user-data-dir={profile}",
             "--virtual-time-budget=10000",
@@ -111,11 +133,31 @@ def measure(chromium: str, page: Path, size: tuple[int, int], profile: Path) -> 
         timeout=180,
         check=False,
     )
+    probe.unlink()
     match = re.search(r'<pre id="rwp-check">(.*?)</pre>', completed.stdout, re.DOTALL)
     assert match, (
         f"no check output; chromium exit {completed.returncode}: {completed.stderr[-500:]}"
     )
     return json.loads(html.unescape(match.group(1)))
+
+
+def screenshot(chromium: str, page: Path, width: int, height: int, out: Path, profile: Path):
+    """A full-page screenshot of ``page`` at ``width`` (the window as tall as the page)."""
+    out.parent.mkdir(parents=True, exist_ok=True)
+    subprocess.run(
+        [
+            chromium,
+            *FLAGS,
+            f"--window-size={width},{height}",
+            f"--user-data-dir={profile}",
+            "--virtual-time-budget=10000",
+            f"--screenshot={out}",
+            page.as_uri(),
+        ],
+        capture_output=True,
+        timeout=180,
+        check=False,
+    )
 
 
 @pytest.fixture(scope="module")
@@ -127,38 +169,97 @@ def page(tmp_path_factory):
     checks = {
         size: measure(chromium, html_path, size, root / f"profile-{size[0]}") for size in VIEWPORTS
     }
-    return results, md_path, html_path, checks
+    claims_page = measure(chromium, results / "claims.html", VIEWPORTS[0], root / "profile-claims")
+    for (width, _), check in checks.items():
+        screenshot(
+            chromium,
+            html_path,
+            width,
+            min(check["page_height"], 3 * MAX_PAGE_HEIGHT),
+            SCREENSHOTS / f"report-{width}.png",
+            root / f"profile-shot-{width}",
+        )
+    return results, md_path, html_path, checks, claims_page
 
 
 @pytest.mark.parametrize("size", VIEWPORTS)
-def test_verdict_box_is_in_the_first_viewport(page, size):
-    _, _, _, checks = page
-    check = checks[size]
+def test_summary_then_verdict_box_in_the_first_viewport(page, size):
+    check = page[3][size]
     assert (check["width"], check["height"]) == size
     assert check["box_lines"] > 0
-    assert 0 <= check["box_top"] < check["height"] / 2  # it starts in the upper half
-    if size[0] >= 1000:
-        assert check["box_bottom"] <= check["height"]  # all of it on a desktop screen
+    assert check["summary_bottom"] is not None and check["summary_bottom"] <= check["box_top"]
+    assert 0 <= check["box_top"] < check["height"]  # the box starts on the first screen
 
 
 @pytest.mark.parametrize("size", VIEWPORTS)
-def test_every_figure_loads_and_fits_the_width(page, size):
-    _, md_path, _, checks = page
+def test_every_figure_loads_and_fits_or_links_its_full_size(page, size):
+    results, md_path, html_path, checks, _ = page
     check = checks[size]
     images = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", md_path.read_text())
     assert check["images"] == len(images) > 0
     assert check["broken"] == 0
-    assert all(0 < w <= check["width"] for w in check["image_widths"])
-    assert check["page_width"] <= check["width"]  # wide tables scroll inside their box
+    for natural, shown, link in check["image_shown"]:
+        assert 0 < shown <= check["width"]
+        if size == VIEWPORTS[0] and shown < MIN_SHOWN * natural:
+            assert link and (html_path.parent / link).is_file(), (natural, shown, link)
+    assert all(link and (html_path.parent / link).is_file() for *_, link in check["image_shown"])
 
 
-def test_full_claims_table_and_page_weight(page):
-    results, _, html_path, checks = page
-    check = checks[VIEWPORTS[0]]
+def test_the_whole_page_fits_at_desktop_width(page):
+    check = page[3][VIEWPORTS[0]]
+    assert check["page_height"] <= MAX_PAGE_HEIGHT
+    assert check["page_width"] <= check["width"]
+    assert check["wide_tables"] == []  # no table scrolls sideways
+    assert check["tallest_row"] <= MAX_ROW_HEIGHT
+
+
+def test_the_page_does_not_scroll_sideways_on_a_phone(page):
+    check = page[3][VIEWPORTS[1]]
+    assert check["page_width"] <= check["width"]
+
+
+def test_every_link_resolves_where_the_report_is_read(page):
+    results, _, html_path, checks, claims_page = page
+    for check, where in ((checks[VIEWPORTS[0]], html_path), (claims_page, results / "claims.html")):
+        assert check["links"]
+        for link in check["links"]:
+            target, _, anchor = link.partition("#")
+            if not target:
+                assert anchor in check["ids"], link
+                continue
+            assert not target.endswith(".md"), link  # Markdown pages are not shipped
+            assert "://" not in target, link  # nothing off the results tree
+            assert (where.parent / target).resolve().is_file(), link
+
+
+def test_ci_uploads_what_the_links_need(page):
+    results, _, _, checks, _ = page
+    workflow = (
+        Path(__file__).resolve().parents[1] / ".github" / "workflows" / "ci.yml"
+    ).read_text()
+    globs = re.findall(r"^\s+results/(\S+)$", workflow, re.MULTILINE)
+    for link in checks[VIEWPORTS[0]]["links"]:
+        target = link.partition("#")[0]
+        if target:
+            assert any(fnmatch.fnmatch(target, g) for g in globs), target
+    assert "build/report-*.png" in workflow
+
+
+def test_screenshots_of_the_whole_page_are_saved(page):
+    for width, _ in VIEWPORTS:
+        shot = SCREENSHOTS / f"report-{width}.png"
+        assert shot.is_file() and shot.stat().st_size > 0
+
+
+def test_full_claims_list_on_its_page_sortable_one_line_per_row(page):
+    results, _, html_path, _, claims_page = page
     claims = pd.read_csv(results / "claims.csv")
-    assert check["claims_rows"] == len(claims)
-    assert check["claims_header"][:2] == ["claim_id", "setup"]
-    assert "verdict" in check["claims_header"]
+    assert claims_page["claims_rows"] == len(claims)
+    assert claims_page["wide_tables"] == []
+    assert claims_page["tallest_row"] <= MAX_ROW_HEIGHT
+    text = (results / "claims.html").read_text()
+    assert 'class="claims sortable"' in text and "<script>" in text
+    assert "http" not in text.split("<script>", 1)[1]  # the script loads nothing
     assert html_path.stat().st_size <= PAGE_LIMIT
 
 

@@ -15,16 +15,23 @@ jobs:
       - uses: actions/setup-python@v5
         with:
           python-version: ${{ matrix.python-version }}
-      - name: make test
-        run: make test
+      - name: make test (with Chromium for the report's browser test)
+        run: .ci/run
       - name: make check
         run: make check
-      - name: keep the report and the claims gate's JUnit report
+      - name: keep the report with the files its links need, its screenshots and the claims gate's JUnit report
         if: always()
         uses: actions/upload-artifact@v4
         with:
           name: rwp-py${{ matrix.python-version }}
           path: |
             results/report.html
+            results/claims.html
+            results/provenance.html
+            results/claims.csv
+            results/figures/*.html
+            results/figures/*.png
+            results/*/*.png
             build/claims-junit.xml
+            build/report-*.png
           if-no-files-found: warn
