@@ -35,7 +35,9 @@ from rwp.report.sections.verdict import (
 
 REPO_RESULTS = Path(__file__).resolve().parents[1] / "results"
 #: Fixed labels that hold digits but no measured number.
-LABELS = re.compile(r"q21|x[₁₂]\(0\)|x₀|eq\. \(\d+\)|inequality \(\d+\)|Fig\. \d|Lemma \d|ref\. \[\d\]")
+LABELS = re.compile(
+    r"q21|x[₁₂]\(0\)|x₀|eq\. \(\d+\)|inequality \(\d+\)|Fig\. \d|Lemma \d|ref\. \[\d\]"
+)
 
 
 def _number(text: str):
@@ -65,16 +67,21 @@ def trace(root: Path, fact: Fact) -> str:
 
 def untraced_digits(text: str, facts: tuple[Fact, ...], names: tuple[str, ...] = ()) -> str:
     """``text`` without its facts' texts, the names of experiments and claims (``names``,
-    e.g. ``fig2_bound85``) and fixed labels; what is left must hold no digit."""
+    e.g. ``fig2_bound85``) and fixed labels; what is left must hold no digit. Long facts
+    (a sentence of a file) go first, short ones (a count) last, so a count never eats a
+    digit of a label such as ``q21``."""
+    ordered = sorted(facts, key=lambda f: -len(f.text))
+    for fact in (f for f in ordered if len(f.text) > 12):
+        text = text.replace(fact.text, "")
     for name in sorted(names, key=len, reverse=True):
         if re.fullmatch(r"\w+", name):
             text = re.sub(rf"\b{re.escape(name)}\b", "", text)
         else:  # a title: "|u| ≤ 85"
             text = text.replace(name, "")
     text = LABELS.sub("", text)
-    for fact in sorted(facts, key=lambda f: -len(f.text)):
+    for fact in ordered:
         text = text.replace(fact.text, "")
-    return re.sub(r"[^0-9]", "", LABELS.sub("", text))
+    return re.sub(r"[^0-9]", "", text)
 
 
 def _lines(root: Path):
@@ -187,8 +194,10 @@ def test_the_box_comes_first_in_both_renderings(tree, tmp_path):
     assert blocks[3].startswith("| Published result | Verdict as printed | Measured cause |")
     assert "| **Fig. 3: IOC against Lyapunov and IDA-PBC** | **✗ not reproduced** |" in blocks[3]
     body = html[html.index("<body>") :]
-    assert body.index('class="summary"') < body.index('class="verdict-box"') < min(
-        body.index(tag) for tag in ("<h2", "<table", "<nav", "<figure")
+    assert (
+        body.index('class="summary"')
+        < body.index('class="verdict-box"')
+        < min(body.index(tag) for tag in ("<h2", "<table", "<nav", "<figure"))
     )
 
 

@@ -17,6 +17,7 @@ from rwp.report.results import read_csv
 from rwp.report.sections.common import Inputs, titles_of
 from rwp.report.sections.verdict import (
     NOT_REPRODUCED,
+    RANGE_NAMES,
     Fact,
     Reader,
     VerdictLine,
@@ -88,25 +89,25 @@ def _identified(read: Reader) -> str:
         unit = "" if unit == "—" else unit
         bound = read.cell(IDENTIFIABILITY, i, "bound") if "bound" in frame.columns else ""
         span = lo if lo == hi else f"{lo}–{hi}"
-        text = f"{param} {span}{'°' if unit in ('deg', '°') else (' ' + unit if unit else '')}"
+        known = RANGE_NAMES.get(param)
+        name = known[0] if known else read.cell(IDENTIFIABILITY, i, "parameter")
+        text = f"{name} {span}{'°' if unit in ('deg', '°') else (' ' + unit if unit else '')}"
         parts.append(text + (f" ({bound})" if bound and bound != "—" else ""))
     return "the search identifies " + ", ".join(parts) if parts else ""
 
 
 def _best_guess(read: Reader) -> str:
-    """The stated best guess (search/best_guess.json), where written."""
+    """The stated best guess (search/best_guess.json), where written: its points'
+    statements, each a sentence of the file."""
     points = read.value(BEST_GUESS, "points")
     if not isinstance(points, list) or not points:
         return ""
     parts = []
     for i, point in enumerate(points):
-        if not isinstance(point, dict) or not point.get("statement"):
-            continue
-        parts.append(str(point["statement"]).rstrip("."))
-        for key in ("value", "lo", "hi"):
-            if isinstance(point.get(key), int | float):
-                read.json(BEST_GUESS, "points", i, key)  # its numbers, traced
-    return "best guess, found after the fact: " + "; ".join(parts) if parts else ""
+        if isinstance(point, dict) and isinstance(point.get("statement"), str):
+            parts.append(read.json(BEST_GUESS, "points", i, "statement") or "")
+    parts = [p if p.endswith(".") else p + "." for p in parts if p]
+    return "Best guess, found after the fact: " + " ".join(parts) if parts else ""
 
 
 def _figures(read: Reader, lines: Sequence[VerdictLine]) -> str:
@@ -123,8 +124,10 @@ def _figures(read: Reader, lines: Sequence[VerdictLine]) -> str:
             "search/summary.json", "region", "plausibility", "max_abs_final_wheel_speed_rpm"
         )
         text += f", the wheel ending at {rpm}" if rpm is not None else ""
-    extra = [p for p in (_identified(read), _best_guess(read)) if p]
-    return text + ("; " + "; ".join(extra) if extra else "") + "."
+    identified = _identified(read)
+    text += f"; {identified}." if identified else "."
+    guess = _best_guess(read)
+    return f"{text} {guess}" if guess else text
 
 
 def _theory(lines: Sequence[VerdictLine]) -> tuple[str, tuple[Fact, ...]]:
