@@ -155,19 +155,26 @@ def _tree_with_claims_yaml(tmp_path_factory, tmp_path):
 def test_claims_file_shows_the_matrix_first(tmp_path_factory, tmp_path):
     results, experiments, statement = _tree_with_claims_yaml(tmp_path_factory, tmp_path)
     _, html_path = render_report(results, experiments)
-    md, html = unescape((results / "claims.md").read_text()), html_path.read_text()
+    md, html = unescape((results / "claims.md").read_text()), (results / "claims.html").read_text()
     headings = re.findall(r"^## (.*)$", md, re.MULTILINE)
-    assert headings[:3] == ["Which setup reproduces which claim", "Claims", "Deviations register"]
+    assert headings == [
+        "Which setup reproduces which claim",
+        "Every claim",
+        "Terms",
+        "Deviations register",
+    ]
     section = _section(md, "## Which setup reproduces which claim")
     lines = [ln for ln in section.splitlines() if ln.startswith("|")]
-    assert lines[0] == ("| claim | statement | fig3_as_printed | fig3_reconstructed | ts_study |")
-    assert lines[2] == "|  |  | printed | reconstructed | analyses |"
-    assert lines[3] == f"| fig3_ioc_370ms | {statement} | ✗ | ✓ |  |"
-    assert lines[4] == "| q_printed_symmetric | — |  |  | – |"
+    # claims by their statements (the id where none), setups by their titles where these
+    # name a figure ("Fig. 3 · ..."), else by their names
+    assert lines[0] == "| claim | fig3_as_printed | fig3_reconstructed | ts_study |"
+    assert lines[2] == "|  | printed | reconstructed | analyses |"
+    assert lines[3] == f"| {statement} | ✗ | ✓ |  |"
+    assert lines[4] == "| q_printed_symmetric |  |  | – |"
     assert "✓ reproduced · ✗ not reproduced · – not applicable · blank: not evaluated" in section
     assert "As printed (1 experiment): of 1 evaluations, 0 reproduced, 1 not reproduced;" in section
     # HTML: group headings over the columns, cells coloured by verdict with the reason on hover
-    assert '<tr class="groups"><th colspan="2"></th><th>printed</th>' in html
+    assert '<tr class="groups"><th></th><th>printed</th>' in html
     assert (
         '<td class="verdict-reproduced" title="fig3_reconstructed: reproduced — within 10 %">✓</td>'
         in html

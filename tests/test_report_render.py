@@ -14,8 +14,10 @@ import pytest
 from test_report_tree import copy_of_tree
 
 from rwp.report.figures import compact_png
+from rwp.report.formatting import format_value
 from rwp.report.render import render_report, start_comparisons
 from rwp.report.results import ReportInputError
+from rwp.report.sections.verdict import parsed
 
 LINK = re.compile(r"(?<!\\)\]\(([^)]+)\)")
 IMAGE = re.compile(r"!\[[^\]]*\]\(([^)]+)\)")
@@ -138,7 +140,11 @@ def test_files_section_links_every_experiment_with_its_title(rendered):
     section = _section(md, "## Full tables and files")
     for manifest in results.glob("*/manifest.json"):
         data = json.loads(manifest.read_text())
-        assert f"[{data['name']}: {data['title']}](figures/{data['name']}.md)" in section
+        assert f"[{data['title']}](figures/{data['name']}.md)" in section  # by its title
+    html = (results / "report.html").read_text()
+    for manifest in results.glob("*/manifest.json"):  # the HTML page links the HTML twin
+        assert f'href="figures/{manifest.parent.name}.html"' in html
+        assert (results / "figures" / f"{manifest.parent.name}.html").is_file()
     readme = _doc(results, "figures/fig3_reconstructed.md")
     assert "Description of fig3_reconstructed." in readme
     assert SETUP_READING in readme
@@ -156,8 +162,9 @@ def test_metrics_tables_carry_the_numbers_of_metrics_csv(rendered):
         cells = [c.strip() for c in row.strip("|").split("|")]
         assert run.controller in cells
         st = run.settling_time_s
-        assert (f"{st:.4g}" if st != float("inf") else "did not settle") in cells
-        assert f"{run.overshoot_pct:.4g}" in cells
+        assert format_value(st, "settling_time_s") in cells
+        assert (st == float("inf")) == ("did not settle" in cells)
+        assert format_value(run.overshoot_pct, "overshoot_pct") in cells
         assert ("yes" if run.fell else "no") in cells
     # the runs that fell at 76 deg never settle, and say so
     printed = _doc(results, "figures/fig2_as_printed.md")
@@ -174,20 +181,23 @@ def test_metrics_only_experiment_has_a_table_and_no_figure(rendered):
 def test_claims_table_is_claims_csv_coloured_by_verdict(rendered):
     results, _, _, html = rendered
     claims = pd.read_csv(results / "claims.csv")
-    section = _section(_doc(results, "claims.md"), "## Claims")
-    for _, claim in claims.iterrows():
-        row = next(
-            ln
-            for ln in section.splitlines()
-            if ln.startswith(f"| {claim.claim_id} | {claim.setup} |")
-        )
-        for value in (claim.published, str(claim.measured), claim.verdict, claim.reason):
+    section = _section(_doc(results, "claims.md"), "## Every claim")
+    rows = [ln for ln in section.splitlines() if ln.startswith("| ") and "---" not in ln][1:]
+    rows = [r for r in rows if not r.startswith("| ✓") and not r.startswith("| ✗")]
+    rows = rows[-len(claims) :]  # after the counts: one line per row of claims.csv
+    assert len(rows) == len(claims)
+    for row, (_, claim) in zip(rows, claims.iterrows(), strict=True):
+        for value in (claim.published, claim.verdict, claim.reason):
             assert str(value) in row
-    # the page holds the full claims table
+        assert format_value(parsed(claim.measured)) in row
+    # the claims page holds the full claims table, by statements, ids as hover texts
+    html = (results / "claims.html").read_text()
+    for claim_id in claims["claim_id"]:
+        assert f'title="{claim_id}"' in html
     assert html.count('<tr class="verdict-reproduced">') == 1
     assert '<tr class="verdict-not-reproduced">' in html
     assert '<tr class="verdict-not-applicable">' in html
-    assert 'table class="claims"' in html
+    assert 'table class="claims sortable"' in html
 
 
 def test_claims_decided_by_an_experiment_are_shown_next_to_it(rendered):
@@ -199,8 +209,9 @@ def test_claims_decided_by_an_experiment_are_shown_next_to_it(rendered):
 def test_result_sections_compare_published_and_measured_per_setup(rendered):
     _, _, md, _ = rendered
     section = _section(md, "## Fig. 3: IOC against Lyapunov and IDA-PBC")
-    assert "| claim | published | fig3_as_printed | fig3_reconstructed |" in section
-    assert "| fig3_ioc_370ms | 370 ms | ✗ inf | ✓ 0.371 |" in section
+    # setups as columns by their titles, claims as rows by their statements
+    assert "| claim | published | Fig3 as printed | Fig3 reconstructed |" in section
+    assert "| 370 ms | ✗ ∞ | ✓ 0.371 |" in section
     assert "Verdict as printed: not reproduced." in section
 
 
@@ -218,7 +229,7 @@ def test_deviations_register_renders_every_key(rendered):
         "note",
     ]
     assert "fxk(1) = Ts a x2 + x1 \\| typo" in section  # a pipe in a cell is escaped
-    assert "an extra key" in html
+    assert "an extra key" in (results / "claims.html").read_text()
     compact = _section(md, "## Deviations found")
     assert "| id | where | effect | experiment |" in compact
 
@@ -239,7 +250,7 @@ def test_analysis_tables_figures_and_summary(rendered):
     assert "![Discretisation study: order](../ts_study/order.png)\n\n*Error against Ts." in section
     assert "Spec: experiments/ts_study.yaml; rebuild: rwp run experiments/ts_study.yaml." in section
     table = pd.read_csv(results / "ts_study" / "order.csv")
-    assert f"| {table.Ts[1]:.4g} | {table.max_abs_dx1[1]:.4g} | 1 |" in section
+    assert f"| {format_value(table.Ts[1])} | {format_value(table.max_abs_dx1[1])} | 1 |" in section
     assert "| observed_order | 1 |" in section
 
 
@@ -297,7 +308,7 @@ def test_missing_optional_inputs_render_as_not_available(tmp_path_factory, tmp_p
     md = unescape(render_report(results, experiments)[0].read_text())
     claims_md = _doc(results, "claims.md")
     assert "Not available: results/claims.csv has not been written" in _section(
-        claims_md, "## Claims"
+        claims_md, "## Every claim"
     )
     assert "Not available: experiments/deviations.yaml does not exist" in claims_md
     assert "Not available: results/claims.csv (written by rwp check): no verdict" in md
@@ -349,7 +360,7 @@ def test_markdown_parses_with_text_kept_literal_and_images_resolving(rendered):
     assert "Uses Ts*a*x2 + x1, &lt;b&gt;not markup&lt;/b&gt;, _under_ and [8]." in readme
     assert "<b>not markup</b>" not in readme
     claims = parser.render((results / "claims.md").read_text())
-    assert "<th>claim_id</th>" in claims
+    assert "<th>claim</th>" in claims and "<th>setup</th>" in claims
 
 
 def test_the_report_writes_nothing_into_experiment_folders(tmp_path_factory, tmp_path):
@@ -359,7 +370,15 @@ def test_the_report_writes_nothing_into_experiment_folders(tmp_path_factory, tmp
     render_report(results, experiments)
     assert {f: sorted(p.name for p in f.iterdir()) for f in folders} == before
     top = sorted(p.name for p in results.iterdir() if p.is_file())
-    assert top == ["REPORT.md", "claims.csv", "claims.md", "provenance.md", "report.html"]
+    assert top == [
+        "REPORT.md",
+        "claims.csv",
+        "claims.html",
+        "claims.md",
+        "provenance.html",
+        "provenance.md",
+        "report.html",
+    ]
 
 
 def test_only_the_named_experiments_are_reported(tmp_path_factory, tmp_path):

@@ -47,7 +47,8 @@ def test_report_html_is_light_and_starts_with_the_verdict(committed):
     assert html_path.stat().st_size <= MAX_HTML_BYTES
     page = html_path.read_text()
     assert page.index('class="verdict-box"') < page.index("<h2")
-    assert md.split("\n\n")[2].startswith("| Published result |")
+    assert page.index('class="summary"') < page.index('class="verdict-box"')
+    assert md.split("\n\n")[3].startswith("| Published result |")
 
 
 def test_table_widths_counts_columns():

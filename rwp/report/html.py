@@ -50,12 +50,12 @@ td.verdict-not-applicable { background: #e2e2e2; color: #555; }
 table.result { table-layout: fixed; width: 100%; }
 table.result td:first-child, table.result th:first-child { width: 28%; }
 table.result td:nth-child(2), table.result th:nth-child(2) { width: 9%; }
-table.claims-matrix td + td + td { text-align: center; font-weight: 600; }
-table.claims-matrix tr.columns th + th + th { writing-mode: vertical-rl;
-  transform: rotate(180deg); font-weight: 500; max-height: 14em; }
+table.claims-matrix td + td { text-align: center; font-weight: 600; }
+table.claims-matrix tr.columns th + th { writing-mode: vertical-rl;
+  transform: rotate(180deg); font-weight: 500; max-height: 16em; }
 table.claims-matrix tr.groups th { text-align: center; }
 table.claims-matrix { font-size: 0.72em; }
-table.claims-matrix td:nth-child(2) { min-width: 14em; max-width: 22em; }
+table.claims-matrix td:first-child { min-width: 18em; max-width: 26em; }
 table.claims, table.claims-of-experiment { table-layout: fixed; width: 100%; font-size: 0.8em; }
 table.claims td, table.claims-of-experiment td { line-height: 1.3; }
 table.claims th:first-child, table.claims-of-experiment th:first-child { width: 22%; }

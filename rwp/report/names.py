@@ -58,3 +58,15 @@ def claim_title(claim_id: str, statements: Mapping[str, str] | None) -> str:
     """A claim as people read it: its statement (typeset), or the id where none is known."""
     statement = (statements or {}).get(claim_id, "")
     return typeset(statement) if statement else claim_id
+
+
+def column_title(name: str, titles: Mapping[str, str]) -> str:
+    """A narrow column heading for experiment ``name``: its figure and short title
+    (``Fig. 2 · |u| ≤ 85``) for a simulation of a figure, else the name itself
+    (``theory: unsaturated`` for a case of an analysis)."""
+    base, _, case = name.partition(":")
+    title = titles.get(base, "")
+    figure = FIGURE_PREFIX.match(title)
+    if title and figure and figure.group(1):
+        return f"{figure.group(1)} · {setup_title(title)}"
+    return f"{base}: {case.replace('_', ' ')}" if case else base

@@ -15,6 +15,7 @@ from rwp.report.sections.common import (
     setup_name,
     verdict_class,
 )
+from rwp.report.sections.verdict import parsed
 
 # --- claims -------------------------------------------------------------------------------
 
@@ -44,7 +45,9 @@ def claims_table(
     for rec in claims.itertuples(index=False):
         row = rec._asdict()
         cells = [
-            verdict_text(format_value(row[c])) if c == "verdict" else format_value(row[c], c)
+            verdict_text(format_value(row[c]))
+            if c == "verdict"
+            else format_value(parsed(row[c]), "" if c == "measured" else c)
             for c in columns
         ]
         rows.append(

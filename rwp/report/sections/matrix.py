@@ -8,11 +8,13 @@ from dataclasses import dataclass
 import pandas as pd
 
 from rwp.report.document import Block, Heading, Paragraph, Table
-from rwp.report.formatting import MISSING, format_value
+from rwp.report.formatting import format_value
+from rwp.report.names import column_title, typeset
 from rwp.report.sections.common import (
     Inputs,
     mark,
     missing_note,
+    setup_name,
     verdict_class,
 )
 
@@ -189,26 +191,26 @@ def matrix_section(inputs: Inputs) -> list[Block]:
     rows, classes, hover = [], [], []
     for cid, statement in matrix.claims:
         verdicts = [matrix.verdicts.get((cid, exp)) for exp in matrix.columns]
-        rows.append((cid, statement or MISSING, *(mark(v) for v in verdicts)))
-        classes.append(("", "", *(verdict_class(v) if v else "" for v in verdicts)))
+        rows.append((typeset(statement) if statement else cid, *(mark(v) for v in verdicts)))
+        classes.append(("", *(verdict_class(v) if v else "" for v in verdicts)))
         hover.append(
             (
-                "",
-                "",
+                cid,
                 *(
                     f"{exp}: {v} — {matrix.reasons.get((cid, exp), '')}" if v else ""
                     for exp, v in zip(matrix.columns, verdicts, strict=True)
                 ),
             )
         )
-    header_titles = ("", "", *(titles.get(exp.split(":", 1)[0], exp) for exp in matrix.columns))
+    header_titles = ("", *(f"{setup_name(inputs, e, short=False)} ({e})" for e in matrix.columns))
     blocks.append(
         Table(
-            ("claim", "statement", *matrix.columns),
+            ("claim", *(column_title(e, titles) for e in matrix.columns)),
             tuple(rows),
-            caption="Verdict per claim (rows) and experiment (columns), from results/claims.csv.",
+            caption="Verdict per claim (rows) and setup (columns), from results/claims.csv; "
+            "hover a claim for its id, a heading for its setup, a cell for its reason.",
             css_class="claims-matrix",
-            groups=(("", 2), *((headings[k], n) for k, n in matrix.groups)),
+            groups=(("", 1), *((headings[k], n) for k, n in matrix.groups)),
             cell_classes=tuple(classes),
             cell_titles=tuple(hover),
             header_titles=header_titles,
