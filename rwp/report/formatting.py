@@ -95,7 +95,9 @@ def with_unit(value: float, unit: str) -> str:
     return f"{plain(value)} {unit}" if unit else plain(value)
 
 
-def format_number(value: float, column: str = "", unit: str | None = None) -> str:
+def format_number(
+    value: float | numbers.Real | np.bool_, column: str = "", unit: str | None = None
+) -> str:
     """Format a real number by the rules of this module, given its column name; ``unit``
     (where given) instead of the unit of the column's name; ``unit=""``: a bare number."""
     if isinstance(value, bool | np.bool_):

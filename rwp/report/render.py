@@ -127,7 +127,7 @@ class PendingComparisons:
 
         Call it once this run's ``claims.csv`` is written: the figures drawn from it
         (:data:`rwp.report.figures.AFTER_CLAIMS`) are looked up and drawn here."""
-        done = []
+        done: list[RenderedComparison | None] = []
         for kind in COMPARISON_KINDS:
             cached = self._cached[kind]
             if kind in AFTER_CLAIMS:
@@ -249,7 +249,7 @@ def render_report(
         comparison_dir=FIGURES_DIR,
         statements=statements,
     )
-    comps = inputs.comparisons
+    comps = tuple(rendered)  # the rendered figures (inputs.comparisons holds them too)
     report = build_report(inputs)
     documents: dict[str, tuple[list, str]] = {
         MARKDOWN_NAME: (report, ""),

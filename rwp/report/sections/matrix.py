@@ -124,11 +124,11 @@ def claims_matrix(
         return (group_rank[group_of[exp]], rank.get(base, len(rank)), exp)
 
     columns = tuple(sorted(setups, key=column_key))
-    groups = []
-    for key, _, _ in MATRIX_GROUPS:
-        span = sum(1 for exp in columns if group_of[exp] == key)
+    groups: list[tuple[str, int]] = []
+    for group, _, _ in MATRIX_GROUPS:
+        span = sum(1 for exp in columns if group_of[exp] == group)
         if span:
-            groups.append((key, span))
+            groups.append((group, span))
     listed = list(statements) + [cid for cid in dict.fromkeys(ids) if cid not in statements]
     rows = tuple((cid, statements.get(cid, "")) for cid in listed)
     return ClaimsMatrix(rows, columns, tuple(groups), verdicts, reasons)
