@@ -17,7 +17,7 @@ from rwp.report.figures import compact_png
 from rwp.report.formatting import format_value
 from rwp.report.render import render_report, start_comparisons
 from rwp.report.results import ReportInputError
-from rwp.report.sections.verdict import parsed
+from rwp.report.sections.reader import parsed
 
 LINK = re.compile(r"(?<!\\)\]\(([^)]+)\)")
 IMAGE = re.compile(r"!\[[^\]]*\]\(([^)]+)\)")

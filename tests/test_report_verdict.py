@@ -1,6 +1,6 @@
 """The verdict box: verdicts as printed, and every number in it traced to a result file.
 
-Each number of a line is a :class:`rwp.report.sections.verdict.Fact`; the test reads it back from
+Each number of a line is a :class:`rwp.report.sections.reader.Fact`; the test reads it back from
 file independently of the reader (pandas / json here) and then checks that, with the facts
 taken out, no digit is left in the line's text except in fixed labels (``Fig. 3``,
 ``eq. (33)``, ``x₁(0)``): a number typed into a sentence fails it.
@@ -22,13 +22,13 @@ from rwp.report.names import setup_title, typeset
 from rwp.report.render import render_report
 from rwp.report.results import load_claims, load_experiments
 from rwp.report.sections.limits import limits_line
+from rwp.report.sections.reader import Fact
 from rwp.report.sections.verdict import (
     NOT_APPLICABLE,
     NOT_EVALUATED,
     NOT_REPRODUCED,
     PUBLISHED,
     REPRODUCED,
-    Fact,
     verdict_as_printed,
     verdict_lines,
 )

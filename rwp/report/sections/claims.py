@@ -15,7 +15,7 @@ from rwp.report.sections.common import (
     setup_name,
     verdict_class,
 )
-from rwp.report.sections.verdict import parsed
+from rwp.report.sections.reader import parsed
 
 # --- claims -------------------------------------------------------------------------------
 

@@ -18,7 +18,8 @@ from rwp.report.sections.common import (
     setup_name,
     titles_of,
 )
-from rwp.report.sections.verdict import Published, Reader, VerdictLine
+from rwp.report.sections.reader import Reader
+from rwp.report.sections.verdict import Published, VerdictLine
 
 LIMITS = "limits/summary.json"
 LIMITS_RESULT = Published("limits", "Physical limits (beyond the paper)", ())

@@ -25,7 +25,8 @@ from rwp.report.sections.common import (
     setup_name,
     verdict_class,
 )
-from rwp.report.sections.verdict import PUBLISHED, Published, VerdictLine, parsed, verdict_lines
+from rwp.report.sections.reader import parsed
+from rwp.report.sections.verdict import PUBLISHED, Published, VerdictLine, verdict_lines
 
 #: Figures drawn from several experiments shown in a result's section, by result key.
 SECTION_FIGURES = {"fig2": "fig2_comparison", "fig3": "fig3_comparison"}

@@ -15,14 +15,9 @@ from rwp.report.document import Block, Summary
 from rwp.report.names import typeset
 from rwp.report.results import read_csv
 from rwp.report.sections.common import Inputs, titles_of
-from rwp.report.sections.verdict import (
-    NOT_REPRODUCED,
-    RANGE_NAMES,
-    Fact,
-    Reader,
-    VerdictLine,
-    joint_region,
-)
+from rwp.report.sections.reader import Fact, Reader
+from rwp.report.sections.search import RANGE_NAMES, joint_region
+from rwp.report.sections.verdict import NOT_REPRODUCED, VerdictLine
 
 LIMITS = "limits/summary.json"
 IDENTIFIABILITY = "search/identifiability.csv"

@@ -16,17 +16,15 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
 
 import pandas as pd
 
 from rwp.report.document import Block, VerdictBox
-from rwp.report.formatting import format_value
-from rwp.report.names import setup_title
-from rwp.report.results import Experiment, read_csv, read_json
+from rwp.report.results import Experiment
 from rwp.report.sections.common import Inputs, beyond_paper, missing_note
+from rwp.report.sections.reader import CLAIMS_FILE, Fact, Reader
+from rwp.report.sections.search import search_region, search_setup
 
-CLAIMS_FILE = "claims.csv"
 #: ReScience verdict words, and the verdict of a result with no claim on the as-printed setup.
 REPRODUCED, NOT_REPRODUCED, NOT_APPLICABLE = "reproduced", "not reproduced", "not applicable"
 NOT_EVALUATED = "not evaluated"
@@ -61,36 +59,6 @@ PUBLISHED = (
 
 
 @dataclass(frozen=True)
-class Fact:
-    """One number (or short measured text) of the verdict box and where it was read.
-
-    Attributes
-    ----------
-    text : str
-        As printed in the box (:func:`rwp.report.formatting.format_value`).
-    source : str
-        File relative to the results root, e.g. ``claims.csv``, ``roa/summary.json``.
-    column : str
-        CSV column (a cell or a count), or "" for JSON.
-    row : int or None
-        CSV row (0-based, header excluded) of a cell; None for a count or JSON.
-    key : tuple of str or int
-        JSON key path, mapping keys and list indices (JSON facts only).
-    where : tuple of (str, tuple of str)
-        For a count: rows of ``source`` whose ``column`` values (as text) are in the given
-        sets; ``text`` is the number of such rows.
-    """
-
-    text: str
-    source: str
-    column: str = ""
-    row: int | None = None
-    key: tuple[str | int, ...] = ()
-    where: tuple[tuple[str, tuple[str, ...]], ...] = ()
-    unit: str | None = None
-
-
-@dataclass(frozen=True)
 class VerdictLine:
     """One line of the verdict box."""
 
@@ -99,96 +67,6 @@ class VerdictLine:
     cause: str
     reproduces: str
     facts: tuple[Fact, ...] = field(default=(), repr=False)
-
-
-class Reader:
-    """Reads the values of the verdict box from a results tree and records each as a
-    :class:`Fact` (see :meth:`take`)."""
-
-    def __init__(
-        self, root: Path, claims: pd.DataFrame | None, titles: Mapping[str, str] | None = None
-    ) -> None:
-        self.root = Path(root)
-        self.titles = dict(titles or {})
-        self._json: dict[str, Any] = {}
-        self.claims = claims
-        self.facts: list[Fact] = []
-        self._frames: dict[str, pd.DataFrame | None] = {}
-        self.search_stated = False  # the search's setup is spelled out once per box
-
-    def take(self) -> tuple[Fact, ...]:
-        """The facts read since the last call."""
-        out, self.facts = tuple(self.facts), []
-        return out
-
-    def _frame(self, source: str) -> pd.DataFrame | None:
-        if source == CLAIMS_FILE:
-            return self.claims
-        if source not in self._frames:
-            self._frames[source] = read_csv(self.root / source)
-        return self._frames[source]
-
-    def cell(self, source: str, row: int, column: str, unit: str | None = None) -> str:
-        """The cell ``column`` of row ``row`` of ``source``, formatted (in ``unit``, e.g.
-        ``%`` for a fraction, where given)."""
-        frame = self._frame(source)
-        assert frame is not None
-        text = format_value(parsed(frame[column].iloc[row]), column, unit)
-        self.facts.append(Fact(text, source, column, row, unit=unit))
-        return text
-
-    def count(self, source: str, **where: Sequence[str]) -> str:
-        """The number of rows of ``source`` whose columns take one of the given values."""
-        frame = self._frame(source)
-        assert frame is not None
-        mask = pd.Series(True, index=frame.index)
-        for column, values in where.items():
-            mask &= frame[column].astype(str).isin([str(v) for v in values])
-        text = str(int(mask.sum()))
-        pairs = tuple((c, tuple(str(v) for v in vs)) for c, vs in where.items())
-        self.facts.append(Fact(text, source, pairs[0][0] if pairs else "", None, (), pairs))
-        return text
-
-    def value(self, source: str, *key: str | int) -> Any:
-        """The raw value at ``key`` (mapping keys, list indices) of the JSON file ``source``;
-        None if absent. Not a fact: use :meth:`json` for a value the box prints."""
-        if source not in self._json:
-            self._json[source] = read_json(self.root / source, required=False)
-        data: Any = self._json[source]
-        for part in key:
-            if isinstance(part, int) and isinstance(data, list) and -len(data) <= part < len(data):
-                data = data[part]
-            elif isinstance(part, str) and isinstance(data, Mapping) and part in data:
-                data = data[part]
-            else:
-                return None
-        return data
-
-    def json(self, source: str, *key: str | int, unit: str | None = None) -> str | None:
-        """The value at ``key`` of the JSON file ``source``, formatted (in ``unit`` where
-        given); None if absent (or null)."""
-        data = self.value(source, *key)
-        if data is None:
-            return None
-        column = next((str(k) for k in reversed(key) if isinstance(k, str)), "")
-        text = format_value(data, column, unit)
-        self.facts.append(Fact(text, source, key=tuple(key), unit=unit))
-        return text
-
-    def title(self, experiment: str) -> str:
-        """An experiment by its short title (:func:`rwp.report.names.setup_title`)."""
-        title = self.titles.get(experiment.split(":", 1)[0])
-        return setup_title(title) if title else experiment
-
-
-def parsed(value: Any) -> Any:
-    """A cell read as text (a mixed column of claims.csv) as the number it spells, if any."""
-    if isinstance(value, str):
-        try:
-            return float(value)
-        except ValueError:
-            return value
-    return value
 
 
 # --- helpers over claims.csv --------------------------------------------------------------
@@ -405,141 +283,6 @@ def _score_text(read: Reader, result: Published, experiment: str) -> str:
     return text
 
 
-SEARCH = "search/summary.json"
-#: The joint region of the search (both figures at once), where the search writes it.
-REGION = "search/region.json"
-#: How a parameter of the region reads: (name before the range, unit after it).
-RANGE_NAMES = {
-    "x1_0_deg": ("x₁(0)", "°"),
-    "u_bound": ("|u| ≤", ""),
-    "U": ("|u| ≤", ""),
-    "b_times_U": ("b·U", ""),
-    "b": ("b", ""),
-    "a": ("a", ""),
-    "q21": ("q21", ""),
-    "fig3_q21": ("q21 in Fig. 3", ""),
-}
-
-
-def _points(n: str) -> str:
-    return f"{n} grid point{'' if n == '1' else 's'}"
-
-
-def _ranges(read: Reader, source: str, *base: str) -> list[str]:
-    """``x₁(0) 44–80°``, ``|u| ≤ 55–85``: the numeric ranges of a region (one value where
-    the ends meet), in :data:`RANGE_NAMES` order."""
-    ranges = read.value(source, *base)
-    if not isinstance(ranges, Mapping):
-        return []
-    out = []
-    for param, (name, unit) in RANGE_NAMES.items():
-        pair = ranges.get(param)
-        if not (isinstance(pair, list) and len(pair) == 2):
-            continue
-        if not all(isinstance(v, int | float) and not isinstance(v, bool) for v in pair):
-            continue
-        lo = read.json(source, *base, param, 0, unit="")
-        if pair[0] == pair[1]:
-            out.append(f"{name} {lo}{unit}")
-        else:
-            hi = read.json(source, *base, param, 1, unit="")
-            out.append(f"{name} {lo}–{hi}{unit}")
-    return out
-
-
-def joint_region(read: Reader) -> str:
-    """The search's joint region (both figures at once; the one the reconstruction comes
-    from): ``search/region.json`` where written, else ``region.joint`` of
-    ``search/summary.json``; "" where neither is."""
-    if read.value(REGION) is not None:
-        n = read.json(REGION, "joint_points")
-        of = read.json(REGION, "observables")
-        if n is None:
-            return ""
-        text = f"{_points(n)} tie for the best score over the {of} observables of both figures"
-        ranges = _ranges(read, REGION, "ranges")
-        return text + (": " + ", ".join(ranges) if ranges else "")
-    base = ("region", "joint")
-    if read.value(SEARCH, *base) is None:
-        return ""
-    n = read.json(SEARCH, *base, "n_ties")
-    score = read.json(SEARCH, *base, "best_score")
-    of = read.json(SEARCH, *base, "n_observables")
-    if n is None or score is None or of is None:
-        return ""
-    text = f"{_points(n)} reproduce {score} of the {of} observables of both figures"
-    ranges = _ranges(read, SEARCH, *base, "ranges")
-    return text + (": " + ", ".join(ranges) if ranges else "")
-
-
-def _figure_alone(read: Reader, figure: str) -> str:
-    """How many grid points reproduce ``figure`` alone at its best (``fig2_points`` of
-    region.json, or ``region.<figure>`` of summary.json); "" where not written."""
-    if read.value(REGION) is not None:
-        n = read.json(REGION, f"{figure}_points")
-        return f"{_points(n)} tie for {figure.replace('fig', 'Fig. ')} alone" if n else ""
-    base = ("region", figure)
-    if read.value(SEARCH, *base) is None:
-        return ""
-    n = read.json(SEARCH, *base, "n_ties")
-    score = read.json(SEARCH, *base, "best_score")
-    of = read.json(SEARCH, *base, "n_observables")
-    if n is None or score is None or of is None:
-        return ""
-    return f"{figure.replace('fig', 'Fig. ')} alone: {_points(n)} reproduce {score} of its {of}"
-
-
-def _search_region(read: Reader, figure: str) -> str:
-    """The joint region, said once per box, and why the reconstruction's count of claims
-    differs from the region's count of observables."""
-    region = joint_region(read)
-    if not region:
-        return ""
-    alone = _figure_alone(read, figure)
-    why = (
-        "the reconstruction is one point of the joint region, the best for both figures at "
-        "once, so it may miss a claim one figure alone would keep; an observable is one "
-        "measured quantity, and the claims on it count once"
-    )
-    if read.search_stated:
-        return "; ".join(p for p in (alone, why) if p)
-    read.search_stated = True
-    text = "joint search region, found after the fact: " + region
-    peak = read.json(SEARCH, "region", "plausibility", "max_peak_abs_u", unit="")
-    bound = read.json(SEARCH, "region", "plausibility", "printed_bound", unit="")
-    rpm = read.json(SEARCH, "region", "plausibility", "max_abs_final_wheel_speed_rpm")
-    if peak is not None and bound is not None:
-        text += f"; its best setup drives |u| up to {peak} (printed: {bound})"
-        if rpm is not None:
-            text += f" and leaves the wheel at {rpm}"
-    return "; ".join(p for p in (text, alone, why) if p)
-
-
-def _search_setup(read: Reader) -> str:
-    """The search's best setup, from ``search/summary.json`` ("" if absent); after its first
-    mention in the box, only the caveat."""
-    if read.search_stated:
-        return " (found after the fact)"
-    src = SEARCH
-    parts = []
-    x0 = read.json(src, "rank1_setup", "setup_x1_0_deg", unit="")
-    if x0 is not None:
-        parts.append(f"x₁(0) = {x0}°")
-    bound = read.json(src, "rank1_setup", "setup_u_bound")
-    if bound is not None:
-        parts.append(f"|u| ≤ {bound}")
-    band = read.json(src, "rank1_setup", "setup_band_value")
-    if band is not None:
-        kind = read.json(src, "rank1_setup", "setup_band_kind")
-        parts.append(f"band {band}" + (f" ({kind})" if kind else ""))
-    if not parts:
-        return ""
-    read.search_stated = True
-    ties = read.json(src, "n_points_with_best_score")
-    tie = f"; one of {ties} grid points with the same score" if ties is not None else ""
-    return f" (found after the fact by the search: {', '.join(parts)}{tie})"
-
-
 def _reproduces(read: Reader, result: Published) -> str:
     claims = read.claims
     assert claims is not None
@@ -554,8 +297,8 @@ def _reproduces(read: Reader, result: Published) -> str:
     if readings:
         parts.append("best reading: " + _score_text(read, result, readings[0][0]))
     if recon:
-        region = _search_region(read, result.key) if result.key in ("fig2", "fig3") else ""
-        where = f" ({region})" if region else _search_setup(read)
+        region = search_region(read, result.key) if result.key in ("fig2", "fig3") else ""
+        where = f" ({region})" if region else search_setup(read)
         parts.append("reconstructed: " + _score_text(read, result, recon[0][0]) + where)
     return "; ".join(parts) + "."
 
