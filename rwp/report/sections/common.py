@@ -69,18 +69,6 @@ REFERENCE_COLUMNS = (
     "ref_max_abs_dx1",
     "ref_max_abs_dx2",
 )
-CLAIM_COLUMNS = (
-    "claim_id",
-    "setup",
-    "experiment",
-    "published",
-    "measured",
-    "verdict",
-    "margin",
-    "robustness",
-    "flipped_by",
-    "reason",
-)
 DEVIATION_KEYS = ("id", "where", "paper_says", "other_says", "effect", "experiment")
 PROVENANCE_KEYS = ("spec_file", "spec_sha256", "code_hash", "rwp_version", "python")
 

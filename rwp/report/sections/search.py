@@ -50,6 +50,18 @@ def _ranges(read: Reader, source: str, *base: str) -> list[str]:
     return out
 
 
+def _counts(read: Reader, region: str) -> tuple[str, str, str] | None:
+    """``(ties, best score, observables)`` of ``region.<region>`` of search/summary.json,
+    formatted; None where absent."""
+    base = ("region", region)
+    if read.value(SEARCH, *base) is None:
+        return None
+    n = read.json(SEARCH, *base, "n_ties")
+    score = read.json(SEARCH, *base, "best_score")
+    of = read.json(SEARCH, *base, "n_observables")
+    return None if n is None or score is None or of is None else (n, score, of)
+
+
 def joint_region(read: Reader) -> str:
     """The search's joint region (both figures at once; the one the reconstruction comes
     from): ``search/region.json`` where written, else ``region.joint`` of
@@ -62,16 +74,12 @@ def joint_region(read: Reader) -> str:
         text = f"{_points(n)} tie for the best score over the {of} observables of both figures"
         ranges = _ranges(read, REGION, "ranges")
         return text + (": " + ", ".join(ranges) if ranges else "")
-    base = ("region", "joint")
-    if read.value(SEARCH, *base) is None:
+    counts = _counts(read, "joint")
+    if counts is None:
         return ""
-    n = read.json(SEARCH, *base, "n_ties")
-    score = read.json(SEARCH, *base, "best_score")
-    of = read.json(SEARCH, *base, "n_observables")
-    if n is None or score is None or of is None:
-        return ""
+    n, score, of = counts
     text = f"{_points(n)} reproduce {score} of the {of} observables of both figures"
-    ranges = _ranges(read, SEARCH, *base, "ranges")
+    ranges = _ranges(read, SEARCH, "region", "joint", "ranges")
     return text + (": " + ", ".join(ranges) if ranges else "")
 
 
@@ -81,14 +89,10 @@ def _figure_alone(read: Reader, figure: str) -> str:
     if read.value(REGION) is not None:
         n = read.json(REGION, f"{figure}_points")
         return f"{_points(n)} tie for {figure.replace('fig', 'Fig. ')} alone" if n else ""
-    base = ("region", figure)
-    if read.value(SEARCH, *base) is None:
+    counts = _counts(read, figure)
+    if counts is None:
         return ""
-    n = read.json(SEARCH, *base, "n_ties")
-    score = read.json(SEARCH, *base, "best_score")
-    of = read.json(SEARCH, *base, "n_observables")
-    if n is None or score is None or of is None:
-        return ""
+    n, score, of = counts
     return f"{figure.replace('fig', 'Fig. ')} alone: {_points(n)} reproduce {score} of its {of}"
 
 
