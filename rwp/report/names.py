@@ -28,6 +28,11 @@ FIGURE_PREFIX = re.compile(r"^(Fig\. \d|Appendix \d),?\s*(reading:\s*)?")
 REMARK = re.compile(r"\s*\((found after the fact[^)]*)\)")
 
 
+def names_figure(title: str) -> bool:
+    """Whether a title starts with its figure (``Fig. 2, reading: ...``)."""
+    return FIGURE_PREFIX.match(title) is not None
+
+
 def typeset(text: str) -> str:
     """``|u| <= 85`` → ``|u| ≤ 85``, ``7.6 deg`` → ``7.6°``, ``x1(0)`` → ``x₁(0)``."""
     for pattern, symbol in SYMBOLS:

@@ -11,7 +11,7 @@ import pandas as pd
 
 from rwp.report.document import Block, Heading, Image, Links, Paragraph, Table
 from rwp.report.formatting import format_value
-from rwp.report.names import setup_title
+from rwp.report.names import column_title, names_figure, setup_title
 from rwp.report.results import setup_rank
 from rwp.report.sections.common import (
     CLAIMS_PAGE,
@@ -23,6 +23,7 @@ from rwp.report.sections.common import (
     experiment_page,
     mark,
     setup_name,
+    titles_of,
     verdict_class,
 )
 from rwp.report.sections.reader import parsed
@@ -121,6 +122,7 @@ def result_tables(inputs: Inputs, result: Published) -> list[Table]:
         f"applicable; {FRAGILE_MARK} fragile; {SAME_EVERYWHERE_MARK} non-discriminating), one "
         "row of claims.csv per cell; hover a cell for its reason, a heading for its setup."
     )
+    heads = dict(zip(exps, _headings(inputs, exps), strict=True))
     tables = []
     for start in range(0, len(exps), SETUP_COLUMNS):
         part = exps[start : start + SETUP_COLUMNS]
@@ -154,7 +156,7 @@ def result_tables(inputs: Inputs, result: Published) -> list[Table]:
                     ),
                 )
             )
-        header = ("claim", "published", *(setup_name(inputs, e) for e in part))
+        header = ("claim", "published", *(heads[e] for e in part))
         titles = ("", "", *(f"{setup_name(inputs, e, short=False)} ({e})" for e in part))
         tables.append(
             Table(
@@ -169,6 +171,22 @@ def result_tables(inputs: Inputs, result: Published) -> list[Table]:
         )
         caption = f"{result.label}, continued."
     return tables
+
+
+def _headings(inputs: Inputs, names: Sequence[str]) -> list[str]:
+    """Column headings of setups: the short title within a figure (``|u| ≤ 85``), the
+    figure and the short title where short ones would repeat (``Fig. 2 · as printed``
+    beside ``Fig. 3 · as printed``), an analysis's case by its name (``theory: unsat``)."""
+    titles = titles_of(inputs)
+    short = [
+        setup_name(inputs, n)
+        if names_figure(titles.get(n.split(":")[0], ""))
+        else column_title(n, titles)
+        for n in names
+    ]
+    if len(set(short)) < len(short):
+        return [column_title(n, titles) for n in names]
+    return short
 
 
 def key_figure_section(inputs: Inputs) -> list[Block]:
