@@ -59,6 +59,7 @@ document.getElementById("report").addEventListener("load", () => {{
     page_height: doc.documentElement.scrollHeight,
     box_top: rect ? rect.top : null,
     box_bottom: rect ? rect.bottom : null,
+    summary_top: summary ? summary.getBoundingClientRect().top : null,
     summary_bottom: summary ? summary.getBoundingClientRect().bottom : null,
     box_lines: doc.querySelectorAll(".verdict-box .vline:not(.vhead)").length,
     images: images.length,
@@ -85,7 +86,8 @@ MAX_ROW_HEIGHT = 300
 #: A figure is shown at least this share of its pixel width, or linked to its full size.
 MIN_SHOWN = 0.7
 #: Where the full-page screenshots go (uploaded by CI as artifacts).
-SCREENSHOTS = Path(__file__).resolve().parents[1] / "build"
+REPO = Path(__file__).resolve().parents[1]
+SCREENSHOTS = REPO / "build"
 
 FLAGS = (
     "--headless=new",
@@ -160,11 +162,22 @@ def screenshot(chromium: str, page: Path, width: int, height: int, out: Path, pr
     )
 
 
-@pytest.fixture(scope="module")
-def page(tmp_path_factory):
+#: The pages checked: the small tree of the tests, and the replication's own results (the
+#: committed results/ copied and its report rendered by this code), where present.
+TREES = ("tree", "replication")
+
+
+@pytest.fixture(scope="module", params=TREES)
+def page(request, tmp_path_factory):
     chromium = _chromium()
-    root = tmp_path_factory.mktemp("browser")
-    results, experiments = copy_of_tree(tmp_path_factory, root)
+    root = tmp_path_factory.mktemp(f"browser-{request.param}")
+    if request.param == "tree":
+        results, experiments = copy_of_tree(tmp_path_factory, root)
+    else:
+        if not (REPO / "results" / "claims.csv").is_file():
+            pytest.skip("no committed results")
+        results, experiments = root / "results", REPO / "experiments"
+        shutil.copytree(REPO / "results", results, ignore=shutil.ignore_patterns("*.log"))
     md_path, html_path = render_report(results, experiments)
     checks = {
         size: measure(chromium, html_path, size, root / f"profile-{size[0]}") for size in VIEWPORTS
@@ -176,10 +189,10 @@ def page(tmp_path_factory):
             html_path,
             width,
             min(check["page_height"], 3 * MAX_PAGE_HEIGHT),
-            SCREENSHOTS / f"report-{width}.png",
+            SCREENSHOTS / f"report-{request.param}-{width}.png",
             root / f"profile-shot-{width}",
         )
-    return results, md_path, html_path, checks, claims_page
+    return results, md_path, html_path, checks, claims_page, request.param
 
 
 @pytest.mark.parametrize("size", VIEWPORTS)
@@ -187,13 +200,16 @@ def test_summary_then_verdict_box_in_the_first_viewport(page, size):
     check = page[3][size]
     assert (check["width"], check["height"]) == size
     assert check["box_lines"] > 0
-    assert check["summary_bottom"] is not None and check["summary_bottom"] <= check["box_top"]
-    assert 0 <= check["box_top"] < check["height"]  # the box starts on the first screen
+    assert check["summary_bottom"] is not None
+    assert 0 <= check["summary_top"] < check["height"] / 2  # the summary on the first screen
+    assert 0 <= check["box_top"] - check["summary_bottom"] < 40  # the box right after it
+    if size[0] >= 1000:
+        assert check["box_top"] < check["height"] / 2  # on a desktop, high on the first screen
 
 
 @pytest.mark.parametrize("size", VIEWPORTS)
 def test_every_figure_loads_and_fits_or_links_its_full_size(page, size):
-    results, md_path, html_path, checks, _ = page
+    results, md_path, html_path, checks, *_ = page
     check = checks[size]
     images = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", md_path.read_text())
     assert check["images"] == len(images) > 0
@@ -219,7 +235,7 @@ def test_the_page_does_not_scroll_sideways_on_a_phone(page):
 
 
 def test_every_link_resolves_where_the_report_is_read(page):
-    results, _, html_path, checks, claims_page = page
+    results, _, html_path, checks, claims_page, _ = page
     for check, where in ((checks[VIEWPORTS[0]], html_path), (claims_page, results / "claims.html")):
         assert check["links"]
         for link in check["links"]:
@@ -233,7 +249,7 @@ def test_every_link_resolves_where_the_report_is_read(page):
 
 
 def test_ci_uploads_what_the_links_need(page):
-    results, _, _, checks, _ = page
+    results, _, _, checks, *_ = page
     workflow = (
         Path(__file__).resolve().parents[1] / ".github" / "workflows" / "ci.yml"
     ).read_text()
@@ -247,12 +263,12 @@ def test_ci_uploads_what_the_links_need(page):
 
 def test_screenshots_of_the_whole_page_are_saved(page):
     for width, _ in VIEWPORTS:
-        shot = SCREENSHOTS / f"report-{width}.png"
+        shot = SCREENSHOTS / f"report-{page[-1]}-{width}.png"
         assert shot.is_file() and shot.stat().st_size > 0
 
 
 def test_full_claims_list_on_its_page_sortable_one_line_per_row(page):
-    results, _, html_path, _, claims_page = page
+    results, _, html_path, _, claims_page, _ = page
     claims = pd.read_csv(results / "claims.csv")
     assert claims_page["claims_rows"] == len(claims)
     assert claims_page["wide_tables"] == []

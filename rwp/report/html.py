@@ -80,6 +80,7 @@ dl.fields dt { font-weight: 600; } dl.fields dd { margin: 0; }
 @media (max-width: 760px) {
   body { margin: 0.5em auto; padding: 0 0.6em; }
   h1 { font-size: 1.2em; margin: 0.3em 0; }
+  .summary { font-size: 0.95em; padding: 0.4em 0.6em; }
   .vline { grid-template-columns: 1fr auto; font-size: 0.85em; }
   .vline .vcause, .vline .vrepro { grid-column: 1 / -1; }
   .vline .vcause::before { content: "Cause: "; font-weight: 600; }

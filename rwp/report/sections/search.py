@@ -20,7 +20,6 @@ RANGE_NAMES = {
     "b": ("b", ""),
     "a": ("a", ""),
     "q21": ("q21", ""),
-    "fig3_q21": ("q21 in Fig. 3", ""),
 }
 
 
@@ -104,9 +103,9 @@ def search_region(read: Reader, figure: str) -> str:
         return ""
     alone = _figure_alone(read, figure)
     why = (
-        "the reconstruction is one point of the joint region, the best for both figures at "
-        "once, so it may miss a claim one figure alone would keep; an observable is one "
-        "measured quantity, and the claims on it count once"
+        "the reconstruction is the joint region's best point for both figures at once, so "
+        "it may miss a claim one figure alone keeps; the claims on one measured quantity "
+        "count as one observable"
     )
     if read.search_stated:
         return "; ".join(p for p in (alone, why) if p)
