@@ -324,3 +324,80 @@ def test_the_search_region_and_the_limits_line_are_read_and_traced(tree, tmp_pat
 def test_no_limits_files_no_limits_line(tree):
     results, _ = tree
     assert limits_line(results) is None
+
+
+def _claims_with_interface_columns(tmp_path: Path, extra_beyond: bool) -> Path:
+    """The committed claims.csv with the columns and rows the claims room adds (interfaces
+    item 2): ``beyond_paper``, ``printed_ts_sensitive`` and the rows that measure the lemmas
+    themselves."""
+    root = tmp_path / "results"
+    root.mkdir(parents=True)
+    claims = pd.read_csv(REPO_RESULTS / "claims.csv", dtype={"measured": str})
+    claims["beyond_paper"] = claims["claim_id"] == "printed_setup_upright_possible"
+    claims["printed_ts_sensitive"] = ""
+    claims.loc[claims.index[:2], "printed_ts_sensitive"] = "True"
+    claims.loc[claims.index[2:5], "printed_ts_sensitive"] = "False"
+    rows = [
+        ("lemma3_gap_unsaturated", "0.874", REPRODUCED),
+        ("lemma2_unsaturated_symmetric_q", "0.0", REPRODUCED),
+        ("lemma2_unsaturated_printed_q", "0.004", NOT_REPRODUCED),
+        ("stability_basin_share", "0.0105", NOT_REPRODUCED),
+    ]
+    if extra_beyond:  # a claim of Fig. 3's group that is not the paper's own
+        rows.append(("fig3_beyond_extra", "1.0", REPRODUCED))
+    extra = pd.DataFrame(
+        [
+            {
+                "claim_id": cid,
+                "setup": "as_printed",
+                "experiment": "theory",
+                "published": "x",
+                "measured": m,
+                "verdict": v,
+                "reason": "r",
+                "beyond_paper": cid == "fig3_beyond_extra",
+                "printed_ts_sensitive": "",
+            }
+            for cid, m, v in rows
+        ]
+    )
+    pd.concat([claims, extra], ignore_index=True).to_csv(root / "claims.csv", index=False)
+    return root
+
+
+def test_the_box_uses_the_claims_rooms_columns_and_lemma_rows(tmp_path):
+    if not (REPO_RESULTS / "claims.csv").is_file():
+        pytest.skip("no committed results")
+    from rwp.report.sections.verdict import beyond_line, printed_ts_line
+
+    root = _claims_with_interface_columns(tmp_path / "a", extra_beyond=True)
+    plain = _claims_with_interface_columns(tmp_path / "b", extra_beyond=False)
+    lines = {ln.result.key: ln for ln in verdict_lines(root, load_claims(root), [])}
+    # the rows that measure the lemma stand for it, not the falling printed run
+    assert "the gap Σβ²/V(x₀) being 0.874" in lines["lemma3"].cause
+    assert "× 10⁸" not in lines["lemma3"].cause
+    assert "fails on 0 % of the steps with the symmetric Q" in lines["lemma2"].cause
+    assert "and on 0.4 % with the printed Q" in lines["lemma2"].cause
+    assert "the IOC's basin is 1.05 % of the states any admissible law" in lines["stability"].cause
+    # a claim beyond the paper counts in no total of its group, and has its own line
+    others = {ln.result.key: ln for ln in verdict_lines(plain, load_claims(plain), [])}
+    assert lines["fig3"].reproduces == others["fig3"].reproduces
+    claims = load_claims(root)
+    beyond = beyond_line(root, claims)
+    assert beyond is not None and beyond.verdict == "counted apart"
+    n = int(pd.read_csv(root / "claims.csv")["beyond_paper"].sum())
+    assert beyond.cause.startswith(f"{n} evaluations of claims the paper does not make")
+    assert "fig3_beyond_extra" in beyond.cause
+    ts = printed_ts_line(root, claims)
+    assert ts is not None and ts.cause.startswith("2 of 5 verdicts tested flip")
+    for line in (*lines.values(), beyond, ts):
+        for fact in line.facts:
+            assert trace(root, fact) == fact.text, fact
+
+
+def test_without_the_new_columns_no_lines_apart(tree):
+    from rwp.report.sections.verdict import beyond_line, printed_ts_line
+
+    results, _ = tree
+    claims = load_claims(results)
+    assert beyond_line(results, claims) is None and printed_ts_line(results, claims) is None
