@@ -349,8 +349,8 @@ def _claims_with_interface_columns(tmp_path: Path, extra_beyond: bool) -> Path:
         [
             {
                 "claim_id": cid,
-                "setup": "as_printed",
-                "experiment": "theory",
+                "setup": "reconstructed" if cid == "fig3_beyond_extra" else "as_printed",
+                "experiment": "fig3_reconstructed" if cid == "fig3_beyond_extra" else "theory",
                 "published": "x",
                 "measured": m,
                 "verdict": v,
