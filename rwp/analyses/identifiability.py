@@ -382,6 +382,7 @@ def profile_figure(profile: pd.DataFrame, at_a0: pd.DataFrame | None = None, a0:
     """The profile of each parameter: best score against its value (others free; dashed:
     at the printed a)."""
     from matplotlib.figure import Figure
+    from matplotlib.ticker import NullFormatter
 
     params = [p for p in PARAMETERS if (profile["parameter"] == p).any()]
     fig = Figure(figsize=(9.0, 5.6))
@@ -403,6 +404,7 @@ def profile_figure(profile: pd.DataFrame, at_a0: pd.DataFrame | None = None, a0:
                     mfc="none" if style == "--" else "tab:red", color="tab:red")  # fmt: skip
         if p in ("b", "a", "b_times_U", "U"):
             ax.set_xscale("log")
+            ax.xaxis.set_minor_formatter(NullFormatter())
         ax.axhline(top, color="tab:red", lw=0.6, ls=":")
         ax.set_title(f"{p} [{UNITS[p]}]", fontsize=9)
         ax.tick_params(labelsize=8)
