@@ -153,13 +153,17 @@ def test_run_stages_extends_b_and_a_while_their_ends_tie():
     assert iv.loc["a", "bound"] == "grid edge" and iv.loc["a", "lo"] == 9.8
     assert iv.loc["b", "bound"] == "grid edge"  # open below at 0.135, at the domain above
     assert iv.loc["b", "lo"] == 0.135 and iv.loc["b", "hi"] == ident.B_LIMIT
-    assert "below at the grid's end and open above where the physical domain ends" in (
-        iv.loc["b", "note"])
+    assert (
+        "below at the grid's end and open above where the physical domain ends"
+        in (iv.loc["b", "note"])
+    )
     assert {r["stage"] for r in records} >= {"domain", "a=9.8 b=1.08", "a=78.4 b=10000"}
 
 
 IDENT = {
-    "b": [2.16], "a": [39.2], "extend": 1,
+    "b": [2.16],
+    "a": [39.2],
+    "extend": 1,
     "x1_0_deg": {"start": 5.0, "stop": 6.0, "step": 1.0},
     "b_times_u": {"start": 10.8, "stop": 21.6, "step": 10.8},
     "domain_x1_0_deg": {"start": 170.0, "stop": 179.0, "step": 9.0},

@@ -111,8 +111,10 @@ def a_point(cfg, free: dict[str, pd.DataFrame], at_a0: dict[str, pd.DataFrame]) 
     top, top0 = int(free["ties"]["score"].iloc[0]), int(at_a0["ties"]["score"].iloc[0])
     lo, hi = _interval(free["intervals"], "a")
     if top > top0:
-        statement = (f"a as printed, {a0:g}: this guess keeps it, although a free a of {lo:g}"
-                     f" to {hi:g} reproduces {top - top0} more of the observables.")
+        statement = (
+            f"a as printed, {a0:g}: this guess keeps it, although a free a of {lo:g}"
+            f" to {hi:g} reproduces {top - top0} more of the observables."
+        )
     else:
         statement = f"a as printed, {a0:g}: a free a does not reproduce more."
     return {
