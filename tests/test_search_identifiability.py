@@ -125,7 +125,7 @@ def test_run_stages_extends_b_and_a_while_their_ends_tie():
     """A made-up score that ties wherever a <= 78.4: the a list is extended downward
     ``extend`` times and stays open there; b is scored up to its limit."""
     cfg = ident.IdentifiabilityConfig(
-        b=[0.54], a=[39.2, 156.8], extend=2,
+        b=[0.54], a=[39.2, 156.8], extend=2, refine=False,
         x1_0_deg={"start": 30.0, "stop": 90.0, "step": 30.0},
         b_times_u={"start": 43.2, "stop": 86.4, "step": 43.2},
         domain_x1_0_deg={"start": 100.0, "stop": 140.0, "step": 40.0},
@@ -212,3 +212,19 @@ def test_identifiability_tables_and_best_guess(small):
         assert first["b"] * first["u_bound"] == pytest.approx(p["value"])
         assert second["b"] * second["u_bound"] == pytest.approx(p["value"])
         assert second["u_bound"] == 10.0 and second["u_over_printed_bound"] <= 1.0 + 1e-12
+
+
+def test_fine_stage_scales_b_u_with_a():
+    cfg = ident.IdentifiabilityConfig(
+        b=[2.16], a=[39.2],
+        x1_0_deg={"start": 34.0, "stop": 106.0, "step": 8.0},
+        b_times_u={"start": 43.2, "stop": 129.6, "step": 10.8},
+        domain_x1_0_deg={"start": 103.0, "stop": 179.0, "step": 4.0},
+    )  # fmt: skip
+    best = pd.Series({"x1_0_deg": 80.0, "b_times_U": 86.4, "a": 78.4, "b": 2.0})
+    st = ident.fine_stage(cfg, best)
+    assert st.x1_0_deg.tolist() == list(np.arange(72.0, 89.0))
+    assert np.allclose(st.u_bound * 2.0, 86.4 + np.arange(-4, 5) * 2.7)
+    half = ident.fine_stage(cfg, best, 0.5)
+    assert (half.a, half.b) == (39.2, 2.0)
+    assert np.allclose(half.u_bound, st.u_bound * 0.5)

@@ -86,8 +86,9 @@ class IdentifiabilityConfig(_Strict):
     domain_x1_0_deg: StepRange
     #: How often the b and a lists may be extended outward while their ends tie.
     extend: Annotated[int, Field(ge=0, le=10)] = 3
-    #: Last, a fine stage at the best point's (a, b): x1(0) in 1 deg steps and b U in a
-    #: quarter of its coarse step, one coarse step either side of the best point.
+    #: Last, fine stages at the best point's b and a (and a x 0.8, 0.9, 1.1, 1.2): x1(0)
+    #: in 1 deg steps and b U in a quarter of its coarse step, one coarse step either side
+    #: of the best point.
     refine: bool = True
 
 
@@ -268,12 +269,17 @@ def widen(stage: Stage, edges: dict[str, bool]) -> Stage:
     return Stage(stage.name, stage.a, stage.b, x1, U)
 
 
-def fine_stage(cfg: IdentifiabilityConfig, best: pd.Series) -> Stage:
-    """A fine stage around the best point (see ``IdentifiabilityConfig.refine``)."""
+#: The fine stages' a, as factors of the best point's a (a resolved to 10 %).
+FINE_A = (0.8, 0.9, 1.0, 1.1, 1.2)
+
+
+def fine_stage(cfg: IdentifiabilityConfig, best: pd.Series, factor: float = 1.0) -> Stage:
+    """A fine stage around the best point (see ``IdentifiabilityConfig.refine``), at the
+    best point's b and ``factor`` times its a (the b U axis scaled with a)."""
     dx, du = cfg.x1_0_deg.step, cfg.b_times_u.step
     x1 = float(best["x1_0_deg"]) + np.arange(-dx, dx + 0.5, 1.0)
-    bu = float(best["b_times_U"]) + np.arange(-4, 5) * du / 4
-    a, b = float(best["a"]), float(best["b"])
+    bu = (float(best["b_times_U"]) + np.arange(-4, 5) * du / 4) * factor
+    a, b = float(best["a"]) * factor, float(best["b"])
     return Stage(f"fine a={a:g} b={b:g}", a, b, x1[(x1 > 0) & (x1 < X1_DOMAIN_DEG)],
                  bu[bu > 0] / b)  # fmt: skip
 
@@ -354,7 +360,8 @@ def run_stages(
         if not added and not pending:
             break
     if cfg.refine:
-        score([fine_stage(cfg, _best(frames))])
+        best = _best(frames)
+        score([fine_stage(cfg, best, f) for f in FINE_A])
     while pending:
         score([])
     return frames, records
