@@ -86,7 +86,7 @@ class IdentifiabilityConfig(_Strict):
     domain_x1_0_deg: StepRange
     #: How often the b and a lists may be extended outward while their ends tie.
     extend: Annotated[int, Field(ge=0, le=10)] = 3
-    #: Last, fine stages at the best point's b and a (and a x 0.8, 0.9, 1.1, 1.2): x1(0)
+    #: Last, fine stages at the best point's b and a (and a x 0.9, 1.1): x1(0)
     #: in 1 deg steps and b U in a quarter of its coarse step, one coarse step either side
     #: of the best point.
     refine: bool = True
@@ -270,7 +270,7 @@ def widen(stage: Stage, edges: dict[str, bool]) -> Stage:
 
 
 #: The fine stages' a, as factors of the best point's a (a resolved to 10 %).
-FINE_A = (0.8, 0.9, 1.0, 1.1, 1.2)
+FINE_A = (0.9, 1.0, 1.1)
 
 
 def fine_stage(cfg: IdentifiabilityConfig, best: pd.Series, factor: float = 1.0) -> Stage:
