@@ -15,7 +15,6 @@ import sys
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
-import pandas as pd
 import pytest
 
 from rwp import cli
@@ -361,7 +360,8 @@ def test_setup_deleted_from_claims_yaml_fails(tree, capsys):
     claims.write_text(text[:at] + text[at:].replace("[as_printed, reading]", "[reading]", 1))
     code, lines, _ = check(tree, capsys)
     assert code == EXIT_FAILED
-    assert any(line.startswith("no_overshoot [as_printed] fig2_a: in the expected") for line in lines)
+    gone = "no_overshoot [as_printed] fig2_a: in the expected"
+    assert any(line.startswith(gone) for line in lines)
     assert not any(line.startswith("no_overshoot [reading]") for line in lines)
 
 

@@ -120,3 +120,127 @@ def test_schema_refuses_bad_claims():
     ):
         with pytest.raises(ValidationError):
             Claim.model_validate({**base, **bad})
+
+
+# ---------------------------------------------------------------- every operator at its edge
+
+EDGE = pd.DataFrame(
+    {
+        "x": [1.0, 2.0, 3.0, np.inf, np.nan],
+        "s": ["a", "b", "c", "a", "b"],
+        "flag": ["True", "False", True, False, "True"],
+    }
+)
+
+
+@pytest.mark.parametrize(
+    ("column", "cond", "expected"),
+    [
+        ("x", {"lt": 2.0}, [1, 0, 0, 0, 0]),
+        ("x", {"le": 2.0}, [1, 1, 0, 0, 0]),
+        ("x", {"gt": 2.0}, [0, 0, 1, 1, 0]),
+        ("x", {"ge": 2.0}, [0, 1, 1, 1, 0]),
+        ("x", {"finite": True}, [1, 1, 1, 0, 0]),
+        ("x", {"finite": False}, [0, 0, 0, 1, 1]),
+        ("x", 2.0, [0, 1, 0, 0, 0]),
+        ("x", {"eq": 3.0}, [0, 0, 1, 0, 0]),
+        ("x", {"ne": 3.0}, [1, 1, 0, 1, 1]),
+        ("s", {"in": ["a", "c"]}, [1, 0, 1, 1, 0]),
+        ("s", {"not_in": ["a", "c"]}, [0, 1, 0, 0, 1]),
+        ("s", "b", [0, 1, 0, 0, 1]),
+        ("flag", True, [1, 0, 1, 0, 1]),
+        ("flag", False, [0, 1, 0, 1, 0]),
+    ],
+)  # fmt: skip
+def test_every_filter_operator_at_its_edge(column, cond, expected):
+    from rwp.claims.reduce import condition_mask, select_rows
+
+    assert condition_mask(EDGE, column, cond).astype(int).tolist() == expected
+    assert select_rows(EDGE, {column: cond}).index.tolist() == [
+        i for i, e in enumerate(expected) if e
+    ]
+
+
+def test_a_missing_column_is_named():
+    from rwp.claims.reduce import MissingColumn, condition_mask
+
+    with pytest.raises(MissingColumn) as info:
+        condition_mask(EDGE, "nope", 1.0)
+    assert info.value.column == "nope" and "'nope'" in str(info.value)
+
+
+@pytest.mark.parametrize(
+    ("op", "kw", "values", "expected"),
+    [
+        ("lt", {}, [0.39, 0.4, 0.41], [1, 0, 0]),
+        ("lt", {"abs": 0.1}, [0.49, 0.5, 0.51], [1, 1, 0]),
+        ("le", {"abs": 0.1}, [0.5, 0.500001], [1, 0]),
+        ("gt", {"abs": 0.1}, [0.31, 0.3, 0.29], [1, 1, 0]),
+        ("ge", {}, [0.4, 0.39999], [1, 0]),
+        ("eq", {}, [0.4, 0.4000001, np.nan], [1, 0, 0]),
+        ("eq", {"abs": 0.01}, [0.41, 0.411], [1, 0]),
+        ("approx", {"abs": 0.05}, [0.35, 0.45, 0.3499, 0.4501], [1, 1, 0, 0]),
+    ],
+)  # fmt: skip
+def test_every_comparison_at_its_edge(op, kw, values, expected):
+    c = Comparison(op=op, value=0.4, **kw)
+    assert passes(np.array(values), c).astype(int).tolist() == expected
+    assert passes(np.array([np.nan]), c).tolist() == [False]
+
+
+def test_boolean_comparisons_read_text_numbers_and_numpy_booleans():
+    c = Comparison(op="eq", value=True)
+    values = np.array([True, np.True_, "True", 1, 1.0, False, "False", 0, "yes", None, 2],
+                      dtype=object)  # fmt: skip
+    assert passes(values, c).tolist() == [True] * 5 + [False] * 6
+    c = Comparison(op="eq", value=False)
+    assert passes(values, c).tolist() == [False] * 5 + [True] * 3 + [False] * 3
+    assert passes([[True, False]], Comparison(op="eq", value=True)).shape == (1, 2)
+
+
+def test_edge_slack_is_relative_to_the_larger_of_value_and_tolerance():
+    from rwp.claims.reduce import EDGE_RTOL, edge_slack
+
+    assert edge_slack(Comparison(op="approx", value=0.4, rel=0.1)) == pytest.approx(
+        EDGE_RTOL * 0.4
+    )
+    assert edge_slack(Comparison(op="approx", value=0.0, abs=2.0)) == pytest.approx(
+        EDGE_RTOL * 2.0
+    )
+    assert edge_slack(Comparison(op="eq", value=True)) == 0.0
+    assert EDGE_RTOL * 1.0 < 1e-5  # far below one sample of the finest Ts (1e-5 s)
+
+
+def test_describe_where_reads_as_text():
+    from rwp.claims.reduce import describe_where
+
+    text = describe_where({"law": "ioc", "q21": {"lt": 3e7}, "x": {"ne": 1}, "s": {"in": [1]},
+                           "t": 0.5, "u": {"ge": 2.5}})  # fmt: skip
+    assert text == "law=ioc, q21<3e+07, x!=1, s in [1], t=0.5, u>=2.5"
+    assert describe_where({}) == "all rows"
+    assert describe_where({"a": {"le": 1.25}, "b": {"gt": 2}, "c": {"eq": "k"}}) == (
+        "a<=1.25, b>2, c=k"
+    )
+
+
+def test_ratio_and_difference_keep_counts_and_fallen_runs():
+    frame = pd.DataFrame({"law": ["a", "b", "b"], "v": [6.0, 3.0, 2.0],
+                          "fell": [True, False, False]})  # fmt: skip
+    ratio = Measure.model_validate({
+        "select": {"column": "v", "where": {"law": "a"}},
+        "divide_by": {"column": "v", "where": {"law": "b"}, "aggregate": "max"},
+    })  # fmt: skip
+    out = reduce_measure(frame, ratio)
+    assert out["value"].tolist() == [2.0] and out["n"].tolist() == [3]
+    assert out["n_fell"].tolist() == [1]
+    minus = Measure.model_validate({
+        "select": {"column": "v", "where": {"law": "a"}},
+        "minus": {"column": "v", "where": {"law": "b"}, "aggregate": "min"},
+    })  # fmt: skip
+    assert reduce_measure(frame, minus)["value"].tolist() == [4.0]
+    with pytest.raises(ValidationError):
+        Measure.model_validate({"select": {"column": "v"}, "minus": {"column": "v"},
+                                "divide_by": {"column": "v"}})  # fmt: skip
+    with pytest.raises(ValidationError):
+        Measure.model_validate({"divide_by": {"column": "v"},
+                                "pair": {"left": {"column": "x"}, "right": {"column": "x"}}})

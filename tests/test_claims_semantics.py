@@ -240,8 +240,8 @@ BAD = [
     ("where: {law: ioc}, aggregate: min}", "where: {law: [ioc]}, aggregate: min}", "where.law"),
     ("where: {law: ioc}, aggregate: min}", "where: {law: ioc, q21: {lt: .nan}}, aggregate: min}",
      "where.q21.lt"),
-    ("where: {law: ioc}, aggregate: min}", "where: {law: ioc, x1_0_rad: {finite: 1}}, aggregate: min}",
-     "where.x1_0_rad.finite"),
+    ("where: {law: ioc}, aggregate: min}",
+     "where: {law: ioc, x1_0_rad: {finite: 1}}, aggregate: min}", "where.x1_0_rad.finite"),
     ("where: {law: ioc}, aggregate: min}", "where: {law: {in: [ioc, {a: 1}]}}, aggregate: min}",
      "where.law.in"),
 ]  # fmt: skip
@@ -302,3 +302,36 @@ def test_claims_modules_import_no_circle():
         if module not in state:
             visit(module, [])
     assert not _imports(folder / "types.py", "rwp.claims")  # the shared module imports none
+
+
+def test_flipped_by_follows_the_declaration_order_and_counts_not_applicable():
+    base = pd.DataFrame([
+        {"claim_id": "a", "setup": "reading", "experiment": "e", "verdict": "reproduced"},
+        {"claim_id": "a", "setup": "reading", "experiment": "f", "verdict": "reproduced"},
+    ])  # fmt: skip
+    flips = [("zeta", "not reproduced"), ("alpha", "not applicable"), ("mid", "reproduced")]
+    perturbed = pd.DataFrame([
+        {"claim_id": "a", "setup": "reading", "experiment": "e", "perturbation": p,
+         "family": "arbitrary", "verdict": v} for p, v in flips
+    ])  # fmt: skip
+    marks = robustness_columns(base, perturbed, ["zeta", "mid", "alpha"])
+    assert marks.loc[0].tolist() == ["fragile", "zeta;alpha", ""]
+    assert marks.loc[1].tolist() == ["", "", ""]  # not assessed
+    marks = robustness_columns(base, perturbed, ["alpha", "zeta"])
+    assert marks.loc[0, "flipped_by"] == "alpha;zeta"
+    assert marks.index.tolist() == base.index.tolist()
+
+
+def test_summary_reads_beyond_paper_as_written_in_the_file():
+    table = pd.DataFrame({
+        "setup": ["as_printed", "reading", "reading"],
+        "verdict": ["reproduced", "reproduced", "not applicable"],
+        "beyond_paper": ["True", "False", "False"],
+    })  # fmt: skip
+    text = claims_summary(table)
+    assert text.splitlines()[0] == "claims summary (verdicts per setup):"
+    assert "  reading: 1 not applicable, 1 reproduced" in text.splitlines()
+    assert "  total: 1 reproduced, 1 not applicable" in text.splitlines()
+    assert text.splitlines()[-1] == "  beyond the paper (counted apart): 1 reproduced"
+    plain = claims_summary(table.drop(columns="beyond_paper"))
+    assert "beyond the paper" not in plain and "total: 2 reproduced, 1 not applicable" in plain
