@@ -14,7 +14,9 @@ what those models check in code, wherever JSON Schema can say it:
   controllers merge by label).
 
 What JSON Schema cannot say (a sweep value in a law parameter's domain, rules across
-fields, the merged spec of ``extends``) only the loader checks; its errors are one line.
+fields, the merged spec of ``extends``, a computable LQR gain) only the loader checks; its
+errors are one line. One difference of meaning: JSON Schema counts ``1000.0`` as an integer,
+the loader (strict) asks for ``1000`` where a count is meant.
 """
 
 from __future__ import annotations
