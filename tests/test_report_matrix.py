@@ -165,9 +165,9 @@ def test_claims_file_shows_the_matrix_first(tmp_path_factory, tmp_path):
     ]
     section = _section(md, "## Which setup reproduces which claim")
     lines = [ln for ln in section.splitlines() if ln.startswith("|")]
-    # claims by their statements (the id where none), setups by their titles where these
-    # name a figure ("Fig. 3 · ..."), else by their names
-    assert lines[0] == "| claim | fig3_as_printed | fig3_reconstructed | ts_study |"
+    # claims by their statements (the id where none), setups by their titles (with their
+    # figure where they name one, "Fig. 3 · ...")
+    assert lines[0] == "| claim | Fig3 as printed | Fig3 reconstructed | Discretisation study |"
     assert lines[2] == "|  | printed | reconstructed | analyses |"
     assert lines[3] == f"| {statement} | ✗ | ✓ |  |"
     assert lines[4] == "| q_printed_symmetric |  |  | – |"

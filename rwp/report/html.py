@@ -60,7 +60,8 @@ table.claims, table.claims-of-experiment { table-layout: fixed; width: 100%; fon
 table.claims td, table.claims-of-experiment td { line-height: 1.3; }
 table.claims th:first-child, table.claims-of-experiment th:first-child { width: 22%; }
 table.claims th:nth-child(2), table.claims-of-experiment th:nth-child(2) { width: 12%; }
-table.claims th:last-child, table.claims-of-experiment th:last-child { width: 30%; }
+table.claims th:nth-child(5), table.claims-of-experiment th:nth-child(5) { width: 9%; }
+table.claims th:last-child, table.claims-of-experiment th:last-child { width: 28%; }
 table.sortable th { cursor: pointer; }
 input.filter { margin: 0.3em 0; padding: 0.2em 0.4em; width: 22em; max-width: 100%; }
 .verdict-box { border: 2px solid #444; border-radius: 6px; padding: 0.4em 0.8em;

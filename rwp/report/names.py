@@ -67,11 +67,13 @@ def claim_title(claim_id: str, statements: Mapping[str, str] | None) -> str:
 
 def column_title(name: str, titles: Mapping[str, str]) -> str:
     """A narrow column heading for experiment ``name``: its figure and short title
-    (``Fig. 2 · |u| ≤ 85``) for a simulation of a figure, else the name itself
-    (``theory: unsaturated`` for a case of an analysis)."""
+    (``Fig. 2 · |u| ≤ 85``) for a simulation of a figure, a case of an analysis by its
+    name (``theory: unsaturated``), else the title (the name where none is known)."""
     base, _, case = name.partition(":")
     title = titles.get(base, "")
     figure = FIGURE_PREFIX.match(title)
-    if title and figure and figure.group(1):
+    if figure is not None:
         return f"{figure.group(1)} · {setup_title(title)}"
-    return f"{base}: {case.replace('_', ' ')}" if case else base
+    if case:
+        return f"{base}: {case.replace('_', ' ')}"
+    return typeset(title) if title else base

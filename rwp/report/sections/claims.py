@@ -6,6 +6,7 @@ import pandas as pd
 
 from rwp.report.document import Block, Heading, Table, verdict_text
 from rwp.report.formatting import format_value
+from rwp.report.names import column_title
 from rwp.report.results import setup_rank
 from rwp.report.sections.common import (
     Inputs,
@@ -13,6 +14,7 @@ from rwp.report.sections.common import (
     claim_name,
     missing_note,
     setup_name,
+    titles_of,
     verdict_class,
 )
 from rwp.report.sections.reader import parsed
@@ -41,7 +43,8 @@ def claims_table(
     (wrapping); sortable and filterable in HTML."""
     columns = [c for c in SHOWN_COLUMNS if c in claims.columns]
     header = ("claim", "setup", *columns, "reason")
-    rows, titles = [], []
+    rows, tips = [], []
+    titles = titles_of(inputs)
     for rec in claims.itertuples(index=False):
         row = rec._asdict()
         cells = [
@@ -53,19 +56,20 @@ def claims_table(
         rows.append(
             (
                 claim_name(inputs, str(row["claim_id"])),
-                setup_name(inputs, str(row["experiment"]) or str(row["setup"]), short=False),
+                column_title(str(row["experiment"]), titles) if row["experiment"] else row["setup"],
                 *cells,
                 format_value(row["reason"]),
             )
         )
-        titles.append((str(row["claim_id"]), str(row["experiment"]), *([""] * len(columns)), ""))
+        hover = f"{setup_name(inputs, str(row['experiment']), short=False)} ({row['experiment']})"
+        tips.append((str(row["claim_id"]), hover, *([""] * len(columns)), ""))
     return Table(
         header,
         tuple(rows),
         caption=caption,
         row_classes=tuple(verdict_class(v) for v in claims["verdict"]),
         css_class=css_class,
-        cell_titles=tuple(titles),
+        cell_titles=tuple(tips),
         sortable=True,
     )
 
