@@ -124,8 +124,10 @@ def result_tables(inputs: Inputs, result: Published) -> list[Table]:
     )
     heads = dict(zip(exps, _headings(inputs, exps), strict=True))
     tables = []
-    for start in range(0, len(exps), SETUP_COLUMNS):
-        part = exps[start : start + SETUP_COLUMNS]
+    parts = -(-len(exps) // SETUP_COLUMNS)  # as few tables as fit, of even widths
+    width = -(-len(exps) // parts)
+    for start in range(0, len(exps), width):
+        part = exps[start : start + width]
         rows, classes, hover = [], [], []
         for cid in ids:
             cells = [at.get((cid, e)) for e in part]
