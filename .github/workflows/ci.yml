@@ -15,8 +15,8 @@ jobs:
       - uses: actions/setup-python@v5
         with:
           python-version: ${{ matrix.python-version }}
-      - name: make test (with Chromium for the report's browser test)
-        run: .ci/run
+      - name: make test
+        run: make test
       - name: make check
         run: make check
       - name: keep the report with the files its links need, its screenshots and the claims gate's JUnit report
