@@ -205,3 +205,24 @@ def test_a_malformed_claims_yaml_names_the_file(tmp_path_factory, tmp_path):
         render_report(results, experiments)
     assert not (results / "REPORT.md").exists()
     assert load_claim_statements(tmp_path / "nowhere") is None
+
+
+def test_claims_beyond_the_paper_are_counted_apart(tmp_path_factory, tmp_path):
+    results, experiments, _ = _tree_with_claims_yaml(tmp_path_factory, tmp_path)
+    claims = pd.read_csv(results / "claims.csv")
+    claims["beyond_paper"] = [i == 0 for i in range(len(claims))]
+    claims.to_csv(results / "claims.csv", index=False)
+    render_report(results, experiments)
+    section = _section(
+        unescape((results / "claims.md").read_text()), "## Which setup reproduces which claim"
+    )
+    verdict = str(claims.loc[0, "verdict"])
+    ok = 1 if verdict == "reproduced" else 0
+    assert (
+        f"Beyond the paper, counted apart from the totals above: 1 evaluations, {ok} reproduced."
+        in section
+    )
+    total = sum(int(m) for m in re.findall(r"of (\d+) evaluations", section))
+    assert total == len(claims) - 1  # the group sentences count the paper's own rows only
+    counts = _section(unescape((results / "claims.md").read_text()), "## Every claim")
+    assert "beyond the paper" in counts.splitlines()[2] or "beyond the paper" in counts

@@ -12,6 +12,7 @@ from rwp.report.formatting import format_value
 from rwp.report.names import column_title, typeset
 from rwp.report.sections.common import (
     Inputs,
+    beyond_paper,
     mark,
     missing_note,
     setup_name,
@@ -217,5 +218,20 @@ def matrix_section(inputs: Inputs) -> list[Block]:
         )
     )
     blocks.append(Paragraph(MATRIX_LEGEND, style="note"))
-    blocks += [Paragraph(text) for text in matrix_sentences(matrix)]
+    apart = beyond_paper(inputs.claims)
+    if apart.any():  # the paper's own claims counted, those beyond it apart
+        own = claims_matrix(
+            inputs.claims[~apart], inputs.statements, kinds, [e.name for e in inputs.experiments]
+        )
+        blocks += [Paragraph(text) for text in matrix_sentences(own)]
+        n = int(apart.sum())
+        ok = int((inputs.claims.loc[apart, "verdict"].astype(str) == "reproduced").sum())
+        blocks.append(
+            Paragraph(
+                f"Beyond the paper, counted apart from the totals above: {n} evaluations, "
+                f"{ok} reproduced."
+            )
+        )
+    else:
+        blocks += [Paragraph(text) for text in matrix_sentences(matrix)]
     return blocks
