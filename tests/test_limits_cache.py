@@ -61,6 +61,9 @@ def test_a_repeated_solve_comes_from_the_cache_bit_for_bit(tmp_path):
     assert len(m1.solves) == len(m2.solves)
     for a, b in zip(m1.solves, m2.solves, strict=True):
         _same(a, b)
+    third = _nlp(cache)
+    third.minimum()
+    assert third._built is None  # all from the cache: no NLP built
     # without the cache the same solves are recomputed to the same values
     plain = _nlp(None).minimum()
     for a, b in zip(m1.solves, plain.solves, strict=True):

@@ -264,16 +264,7 @@ class TimeOptimal:
         import casadi as ca  # here, not at module import: it costs ~0.2 s of start-up
 
         H = self.horizon
-        X = ca.SX.sym("X", 2, H + 1)
-        U = ca.SX.sym("U", 1, H)
-        f1, f2 = symbolic.step(case.model, X[0, :H], X[1, :H], U, case.Ts, case.a, case.b)
-        g1, g2 = X[0, 1:] - f1, X[1, 1:] - f2
-        nlp = {
-            "x": ca.vertcat(ca.vec(X), ca.vec(U)),
-            "f": ca.sumsqr(U) / (H * case.u_bound**2),
-            "g": ca.vec(ca.vertcat(g1, g2)),
-        }
-        opts: dict[str, Any] = {
+        self._opts: dict[str, Any] = {
             "print_time": False,
             "ipopt.print_level": 0,
             "ipopt.sb": "yes",
@@ -281,16 +272,40 @@ class TimeOptimal:
             "ipopt.tol": 1e-10,
             "ipopt.constr_viol_tol": 1e-10,
         }
-        self._solver = ca.nlpsol("timeopt", "ipopt", nlp, opts)
+        self._built: Any = None  # the CasADi solver, built at the first solve not cached
         self._cache = cache
         self._digest = ""
         if cache is not None:
             version = str(getattr(ca, "__version__", ""))
-            parts = [version, sorted(opts.items()), self.problem, H, _source_digest()]
+            parts = [version, sorted(self._opts.items()), self.problem, H, _source_digest()]
             parts += [float(v).hex() for v in (case.a, case.b, case.Ts, case.u_bound,
                                                *case.x0, case.target, case.band)]  # fmt: skip
             text = json.dumps([*parts, case.model])
             self._digest = hashlib.sha256(text.encode()).hexdigest()
+
+    @property
+    def _solver(self) -> Any:
+        """IPOPT on the multiple-shooting NLP (built once, when first needed: a run whose
+        solves all come from the cache builds none)."""
+        if self._built is None:
+            import casadi as ca
+
+            case, H = self.case, self.horizon
+            X = ca.SX.sym("X", 2, H + 1)
+            U = ca.SX.sym("U", 1, H)
+            f1, f2 = symbolic.step(case.model, X[0, :H], X[1, :H], U, case.Ts, case.a, case.b)
+            g1, g2 = X[0, 1:] - f1, X[1, 1:] - f2
+            nlp = {
+                "x": ca.vertcat(ca.vec(X), ca.vec(U)),
+                "f": ca.sumsqr(U) / (H * case.u_bound**2),
+                "g": ca.vec(ca.vertcat(g1, g2)),
+            }
+            self._built = ca.nlpsol("timeopt", "ipopt", nlp, self._opts)
+        return self._built
+
+    @_solver.setter
+    def _solver(self, solver: Any) -> None:
+        self._built = solver
 
     # ------------------------------------------------------------------ bounds and guesses
 
