@@ -369,9 +369,9 @@ def cmd_laws(args: argparse.Namespace) -> int:
 
 
 def cmd_schema(args: argparse.Namespace) -> int:
-    from rwp.spec.schema import json_schema
+    from rwp.spec.json_schema import spec_json_schema
 
-    print(json.dumps(json_schema(), indent=2))
+    print(json.dumps(spec_json_schema(), indent=2))
     return 0
 
 

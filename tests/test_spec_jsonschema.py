@@ -17,9 +17,9 @@ import yaml
 
 from rwp.replication import MANIFEST, experiment_specs
 from rwp.spec.json_schema import DIALECT, SCHEMA_ID
+from rwp.spec.json_schema import spec_json_schema as json_schema
 from rwp.spec.load import SpecError, load_spec
 from rwp.spec.safe_yaml import SafeLoader12, load_yaml_file
-from rwp.spec.schema import json_schema
 
 EXPERIMENTS = Path(__file__).resolve().parents[1] / "experiments"
 SPECS = experiment_specs(EXPERIMENTS)

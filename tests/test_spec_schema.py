@@ -11,13 +11,13 @@ from pydantic import BaseModel, ConfigDict, ValidationError
 from rwp import analyses
 from rwp.analyses import AnalysisDef, AnalysisOutput
 from rwp.model import PAPER_A, PAPER_B, PAPER_C, PAPER_TS
+from rwp.spec.json_schema import spec_json_schema as json_schema
 from rwp.spec.schema import (
     MAX_RUNS,
     SPEC_ADAPTER,
     AnalysisSpec,
     SimulationSpec,
     SpecFieldError,
-    json_schema,
     vocabulary,
 )
 

@@ -41,43 +41,6 @@ _REF = "#/$defs/{model}"
 PARTIAL = "Partial"
 
 
-def keys_at(schema: Mapping[str, Any], loc: tuple[Any, ...]) -> list[str]:
-    """The field names a JSON Schema allows in the mapping at ``loc`` (for "did you mean"):
-    references, ``anyOf``/``oneOf``/``allOf`` and ``if``/``then``/``else`` are followed."""
-    defs = schema.get("$defs", {})
-
-    def alternatives(node: Any, depth: int = 0) -> list[Mapping[str, Any]]:
-        while isinstance(node, Mapping) and "$ref" in node and depth < 20:
-            node = defs.get(str(node["$ref"]).rsplit("/", 1)[-1], {})
-            depth += 1
-        if not isinstance(node, Mapping) or depth >= 20:
-            return []
-        out = [node]
-        for key in ("anyOf", "oneOf", "allOf"):
-            for sub in node.get(key, []):
-                out += alternatives(sub, depth + 1)
-        for key in ("then", "else"):
-            if key in node:
-                out += alternatives(node[key], depth + 1)
-        return out
-
-    nodes: list[Any] = [schema]
-    for part in loc:
-        following = []
-        for node in nodes:
-            for alt in alternatives(node):
-                if isinstance(part, int) and isinstance(alt.get("items"), Mapping):
-                    following.append(alt["items"])
-                elif isinstance(part, str) and part in alt.get("properties", {}):
-                    following.append(alt["properties"][part])
-                elif isinstance(part, str) and isinstance(alt.get("additionalProperties"), Mapping):
-                    following.append(alt["additionalProperties"])
-        nodes = following
-    found = {k for node in nodes for alt in alternatives(node) for k in alt.get("properties", {})}
-    return sorted(found)
-
-
-
 def _refs(node: Any, rename: Mapping[str, str]) -> Any:
     """``node`` with every ``$ref`` to a renamed definition rewritten."""
     if isinstance(node, dict):

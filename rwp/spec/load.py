@@ -242,10 +242,10 @@ def _short(value: Any, limit: int = 60) -> str:
 def _message(error: Mapping[str, Any], loc: tuple[Any, ...] = ()) -> str:
     kind = error.get("type", "")
     if kind == "extra_forbidden":
-        from rwp.spec.json_schema import keys_at
-        from rwp.spec.schema import json_schema
+        from rwp.spec.json_schema import spec_json_schema
+        from rwp.spec.schema_keys import keys_at
 
-        hint = did_you_mean(loc[-1], keys_at(json_schema(), loc[:-1])) if loc else ""
+        hint = did_you_mean(loc[-1], keys_at(spec_json_schema(), loc[:-1])) if loc else ""
         return f"unknown field{hint} (see `rwp schema` for the allowed ones)"
     if kind == "missing":
         return "field required"

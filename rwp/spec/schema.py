@@ -720,7 +720,7 @@ class AnalysisSpec(_Strict):
 
 def _fields_at(model: type[BaseModel], loc: tuple[Any, ...]) -> list[str]:
     """The field names of ``model`` (or of its sub-model at ``loc``)."""
-    from rwp.spec.json_schema import keys_at
+    from rwp.spec.schema_keys import keys_at
 
     try:
         return keys_at(model.model_json_schema(), loc)
@@ -747,10 +747,3 @@ Spec = Annotated[
 ]
 
 SPEC_ADAPTER: TypeAdapter[SimulationSpec | AnalysisSpec] = TypeAdapter(Spec)
-
-
-def json_schema() -> dict[str, Any]:
-    """The JSON Schema of a spec file, both kinds and ``extends`` (:mod:`rwp.spec.json_schema`)."""
-    from rwp.spec.json_schema import spec_json_schema
-
-    return spec_json_schema()
