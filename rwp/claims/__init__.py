@@ -6,11 +6,11 @@ from rwp.claims.evaluate import (
     VERDICTS,
     ClaimsError,
     check,
-    golden_differences,
     load_claims,
     read_claims_csv,
     write_golden,
 )
+from rwp.claims.expected import golden_differences
 
 __all__ = [
     "COLUMNS",

@@ -37,12 +37,12 @@ from rwp.claims.evaluate import (
     check,
     discover_specs,
     evaluate,
-    golden_differences,
     load_claims,
     read_claims_csv,
     to_csv_text,
     write_atomic,
 )
+from rwp.claims.expected import golden_differences
 from rwp.claims.tolerances import FRESH_ATOL, rtol_for
 from rwp.replication import MANIFEST, replication_specs
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import pandas as pd
 
-from rwp.claims.evaluate import golden_differences
+from rwp.claims.expected import golden_differences
 
 #: Values recomputed from the committed CSVs (written with "%.10g") agree to the last printed
 #: digit; the tolerance only absorbs platform rounding.
