@@ -126,7 +126,7 @@ def runner(law: Any, n_samples: int, *, backend: str = "auto", **setup: Any) -> 
     ``options``, ``plant``, ``design``, ``u_bound``, ``wheel_speed0``,
     ``divergence_threshold``), each a scalar.
     """
-    from rwp.sim import resolve_backend
+    from rwp.sim.backends import resolve_backend
 
     compiled = resolve_backend(backend) == "numba"
     batch = prepare(law, [[0.0, 0.0]], n_samples, **setup)
@@ -210,7 +210,7 @@ class Setup:
 def validated_setup(key: tuple) -> Setup:
     """The :class:`Setup` of a memo key (see :func:`memo_trajectories`); raises
     :func:`rwp.sim.batch.prepare`'s errors (which are not memoised)."""
-    from rwp.sim import auto_backend, resolve_backend, trajectory_driver
+    from rwp.sim.backends import auto_backend, resolve_backend, trajectory_driver
 
     name, ident, n_samples, runs, params, options, plant, design, u_bound, w0, thr, backend = key
     definition = controllers.get(name)
