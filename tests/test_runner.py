@@ -14,7 +14,7 @@ from pydantic import BaseModel, ConfigDict
 from rwp import analyses
 from rwp.analyses import AnalysisDef, AnalysisOutput
 from rwp.metrics import Band, summarise
-from rwp.runs import runner
+from rwp.runs import parallel, runner
 from rwp.runs.expand import expand, holding_limit_deg
 from rwp.runs.runner import RunError, plan, run_specs
 from rwp.runs.tables import METRIC_COLUMNS, metrics_columns, read_metrics, read_trajectories
@@ -391,7 +391,7 @@ def test_current_experiments_are_kept_without_a_worker_and_dependents_follow(tmp
         raise AssertionError("a worker pool was started")
 
     with monkeypatch.context() as patch:
-        patch.setattr(runner.concurrent.futures, "ProcessPoolExecutor", no_pool)
+        patch.setattr(parallel.concurrent.futures, "ProcessPoolExecutor", no_pool)
         assert [o.status for o in run_specs(specs, out, jobs=2)] == ["cached"] * 3
     specs[0].write_text(specs[0].read_text().replace("n_samples: 60", "n_samples: 61"))
     assert [o.status for o in run_specs(specs, out, jobs=2)] == ["ran", "cached", "ran"]

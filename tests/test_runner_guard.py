@@ -18,7 +18,7 @@ from pathlib import Path
 import pytest
 
 from rwp import cli
-from rwp.runs import runner, store
+from rwp.runs import execute, parallel, runner, store
 from rwp.runs.runner import plan, preflight, run_specs
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -381,7 +381,7 @@ def test_a_forked_worker_can_compile_a_kernel():
     with concurrent.futures.ProcessPoolExecutor(
         1,
         mp_context=multiprocessing.get_context("fork"),
-        initializer=runner._init_worker,
+        initializer=parallel._init_worker,
         initargs=(max(1, numba.config.NUMBA_NUM_THREADS - 1),),
     ) as pool:
         assert pool.submit(_compile_in_worker, 1.5).result(timeout=120) == 3.0
@@ -394,7 +394,7 @@ def test_a_failed_write_is_one_line_naming_the_folder_and_the_file(tmp_path, mon
     def full_disk(*_args, **_kwargs):
         raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), "metrics.csv")
 
-    monkeypatch.setattr(runner, "_write_experiment", full_disk)
+    monkeypatch.setattr(execute, "_write_experiment", full_disk)
     spec = write_spec(tmp_path / "exp")
     code, err = run_cli("run", str(spec), "--out", str(tmp_path / "O"))
     assert code == 2

@@ -279,7 +279,7 @@ def test_workers_end_when_the_parent_is_killed(tmp_path):
 def test_a_worker_told_to_stop_or_orphaned_takes_no_further_experiment(tmp_path):
     """A SIGTERM that lands between two experiments (inside the pool's own code) must not
     let the worker start the next one it was handed."""
-    from rwp.runs import runner
+    from rwp.runs import parallel, runner
 
     spec = tmp_path / "exp" / "small.yaml"
     spec.parent.mkdir()
@@ -289,9 +289,9 @@ def test_a_worker_told_to_stop_or_orphaned_takes_no_further_experiment(tmp_path)
     for state in ({"stop": True}, {"parent": 1}):
         pid = os.fork()
         if pid == 0:
-            runner._WORKER_STATE.update(state)
+            parallel._WORKER_STATE.update(state)
             try:
-                runner._run_in_worker(item, out, True, None)
+                parallel._run_in_worker(item, out, True, None)
             finally:
                 os._exit(0)
         _, status = os.waitpid(pid, 0)

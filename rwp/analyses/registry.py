@@ -16,6 +16,7 @@ import pandas as pd
 from pydantic import BaseModel
 
 from rwp.runs.executors import Executor, SerialExecutor
+from rwp.runs.progress import BarFactory, no_progress
 
 
 @dataclass(frozen=True)
@@ -31,11 +32,13 @@ class AnalysisOutput:
 @dataclass(frozen=True)
 class AnalysisContext:
     """Where an analysis runs: the results root (to read other experiments), its spec file,
-    and the executor for chunked batch work."""
+    and the executor for chunked batch work; ``progress(total, label)`` gives ``advance(n)``
+    for a long step's progress bar (``rwp.runs.progress``; a no-op by default)."""
 
     results_root: Path
     spec_path: Path
     executor: Executor = field(default_factory=SerialExecutor)
+    progress: BarFactory = no_progress
 
 
 @dataclass(frozen=True)

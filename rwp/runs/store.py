@@ -85,22 +85,103 @@ def reserved_name(name: str) -> bool:
     return name.casefold() in {n.casefold() for n in RESERVED_NAMES}
 
 
-def sha256_of(path: Path) -> str:
+def open_regular(path: Path | str) -> int:
+    """A read-only descriptor of ``path``, which must be a regular file, not a symbolic link.
+
+    Opened with ``O_NOFOLLOW`` (a link is refused, not followed) and ``O_NONBLOCK`` (a named
+    pipe or a device does not block the open), then checked with ``fstat``: what is opened is
+    what is checked, so the file cannot be swapped in between.
+
+    Raises
+    ------
+    OSError
+        ``ELOOP`` for a symbolic link, ``EINVAL`` ("not a regular file") for anything else
+        that is not a regular file, or the error of the open.
+    """
+    fd = os.open(path, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK | os.O_CLOEXEC)
+    try:
+        if not stat.S_ISREG(os.fstat(fd).st_mode):
+            raise OSError(errno.EINVAL, "not a regular file", str(path))
+        os.set_blocking(fd, True)
+    except BaseException:
+        os.close(fd)
+        raise
+    return fd
+
+
+def read_bytes_regular(path: Path | str) -> bytes:
+    """The bytes of ``path``, a regular file and not a symbolic link (:func:`open_regular`)."""
+    with os.fdopen(open_regular(path), "rb") as handle:
+        return handle.read()
+
+
+def sha256_of(path: Path | str) -> str:
+    """SHA-256 of the regular file ``path`` (a link, a pipe or a device: OSError)."""
     digest = hashlib.sha256()
-    with open(path, "rb") as handle:
+    with os.fdopen(open_regular(path), "rb") as handle:
         for block in iter(lambda: handle.read(1 << 20), b""):
             digest.update(block)
     return digest.hexdigest()
 
 
+def inside(root: Path | str, relative: object) -> Path | None:
+    """``<root>/<relative>`` if ``relative`` is a relative name that stays inside ``root``
+    (no absolute path, no ``..``, no symbolic link on the way), else None."""
+    if not isinstance(relative, str) or not relative or "\0" in relative:
+        return None
+    rel = Path(relative)
+    if rel.is_absolute() or ".." in rel.parts or relative.startswith("~"):
+        return None
+    base = Path(root)
+    target = base / rel
+    here = base
+    for part in rel.parts[:-1]:
+        here = here / part
+        if os.path.islink(here):
+            return None
+    try:
+        if not target.resolve().is_relative_to(base.resolve()):
+            return None
+    except (OSError, RuntimeError):
+        return None
+    return target
+
+
+def digested_file(folder: Path | str, name: str) -> Path:
+    """The file ``name`` of the experiment folder ``folder``, if it is one of the outputs its
+    ``manifest.json`` digests and it still has that digest: what a report may embed.
+
+    Raises
+    ------
+    RunError
+        ``name`` is not a relative name inside the folder, is not among the digested
+        outputs, is not a regular file (a link, a pipe) or changed since it was written.
+    """
+    folder = Path(folder)
+    manifest = read_manifest(folder)
+    files = manifest.get("files") if manifest is not None else None
+    path = inside(folder, name)
+    if path is None or not isinstance(files, dict) or name not in files:
+        raise RunError(
+            f"{folder / str(name)}: not among the digested outputs of {folder}/manifest.json; "
+            "run the experiment again"
+        )
+    try:
+        actual = sha256_of(path)
+    except OSError as exc:
+        raise RunError(f"{path}: cannot be read ({exc.strerror or exc})") from None
+    if actual != files[name]:
+        raise RunError(f"{path}: changed since it was written; run the experiment again")
+    return path
+
+
 def read_manifest(folder: Path) -> dict | None:
-    """The folder's ``manifest.json`` as a dict, or None if missing or unreadable."""
+    """The folder's ``manifest.json`` as a dict, or None if missing, not a regular file or
+    unreadable."""
     path = Path(folder) / "manifest.json"
     try:
-        if not stat.S_ISREG(os.lstat(path).st_mode):
-            return None
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError):
+        data = json.loads(read_bytes_regular(path).decode("utf-8"))
+    except (OSError, ValueError, RecursionError):
         return None
     return data if isinstance(data, dict) else None
 
@@ -230,6 +311,9 @@ def swap_in(staged: Path, final: Path) -> None:
         shutil.rmtree(staged)  # now holds the previous results
         return
     old = final.parent / CACHE_DIR / _OLD / _token(final.name)
+    problem = cache_problem(final.parent)
+    if problem:
+        raise RunError(problem)
     old.parent.mkdir(parents=True, exist_ok=True)
     os.rename(final, old)
     os.rename(staged, final)
@@ -248,23 +332,61 @@ def _alive(pid: int) -> bool:
     return True
 
 
+def cache_problem(root: Path | str) -> str | None:
+    """Why ``<root>/.cache`` (or its ``staging``, ``old`` or ``lock``) cannot be used: a
+    symbolic link, or not a folder (a regular file for the lock); None if it can (or is
+    absent). A link there would make rwp write, move or delete outside the results folder."""
+    cache = Path(root) / CACHE_DIR
+    for path, folder in ((cache, True), (cache / _STAGING, True), (cache / _OLD, True),
+                         (cache / "lock", False)):  # fmt: skip
+        try:
+            mode = os.lstat(path).st_mode
+        except FileNotFoundError:
+            continue
+        except OSError as exc:
+            return f"{path}: cannot inspect: {exc.strerror or exc}"
+        if stat.S_ISLNK(mode):
+            return f"{path}: is a symbolic link; remove it (rwp makes its cache folder itself)"
+        if folder and not stat.S_ISDIR(mode):
+            return f"{path}: is not a folder; remove it (rwp makes its cache folder itself)"
+        if not folder and not stat.S_ISREG(mode):
+            return f"{path}: is not a regular file; remove it (rwp makes its lock itself)"
+    return None
+
+
 def recover(root: Path | str) -> None:
-    """Undo what an interrupted run left under ``<root>/.cache/`` (see module docs)."""
+    """Undo what an interrupted run left under ``<root>/.cache/`` (see module docs); a cache
+    folder that is not rwp's own (:func:`cache_problem`) is refused, not followed.
+
+    Raises
+    ------
+    RunError
+        :func:`cache_problem`.
+    """
     root = Path(root)
+    problem = cache_problem(root)
+    if problem:
+        raise RunError(problem)
     old_dir = root / CACHE_DIR / _OLD
     for entry in sorted(old_dir.glob("*")) if old_dir.is_dir() else []:
         match = _ENTRY.match(entry.name)
-        if match is None or _alive(int(match["pid"])):
+        if match is None or entry.is_symlink() or _alive(int(match["pid"])):
             continue
         target = root / match["name"]
-        if not target.exists():
+        if not valid_name(match["name"]) or reserved_name(match["name"]):
+            continue
+        if not os.path.lexists(target):
             os.rename(entry, target)
         else:
             shutil.rmtree(entry, ignore_errors=True)
     staging_dir = root / CACHE_DIR / _STAGING
     for entry in sorted(staging_dir.glob("*")) if staging_dir.is_dir() else []:
         match = _ENTRY.match(entry.name)
-        if match is not None and not _alive(int(match["pid"])):
+        if match is None or _alive(int(match["pid"])):
+            continue
+        if entry.is_symlink():
+            entry.unlink()  # the link only, never what it names
+        else:
             shutil.rmtree(entry, ignore_errors=True)
 
 
@@ -285,6 +407,9 @@ class Staging:
         self.committed = False
 
     def __enter__(self) -> Staging:
+        problem = cache_problem(self.root)
+        if problem:
+            raise RunError(problem)
         self.dir.mkdir(parents=True)
         return self
 
@@ -339,8 +464,26 @@ class OutputLock:
         self._fd: int | None = None
 
     def __enter__(self) -> OutputLock:
+        root = self.path.parent.parent
+        problem = cache_problem(root)
+        if problem:
+            raise RunError(problem)
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        fd = os.open(self.path, os.O_RDWR | os.O_CREAT, FILE_MODE)
+        problem = cache_problem(root)  # made by another process meanwhile
+        if problem:
+            raise RunError(problem)
+        # O_NOFOLLOW: a link planted at the lock's name is refused, never truncated
+        try:
+            fd = os.open(
+                self.path, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW | os.O_CLOEXEC, FILE_MODE
+            )
+        except OSError as exc:
+            if exc.errno == errno.ELOOP:
+                raise RunError(f"{self.path}: is a symbolic link; remove it") from None
+            raise
+        if not stat.S_ISREG(os.fstat(fd).st_mode):
+            os.close(fd)
+            raise RunError(f"{self.path}: is not a regular file; remove it")
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
@@ -354,6 +497,10 @@ class OutputLock:
         os.write(fd, str(os.getpid()).encode("ascii"))
         self._fd = fd
         return self
+
+    def descriptors(self) -> tuple[int, ...]:
+        """The descriptor that holds the lock (for a forked worker to close)."""
+        return () if self._fd is None else (self._fd,)
 
     def __exit__(self, *exc: object) -> None:
         if self._fd is not None:

@@ -111,10 +111,12 @@ def write_simulation(
     with_reference: bool,
     metrics_path: Path,
     trajectories_path: Path | None,
+    advance: Callable[[int], None] | None = None,
 ) -> Streamed:
     """Simulate every run of ``spec`` and write its tables block by block (module docs).
 
-    ``trajectories_path`` None: no trajectories file (the spec keeps none).
+    ``trajectories_path`` None: no trajectories file (the spec keeps none); ``advance``:
+    called with the number of runs of each block written (a progress bar).
     """
     size = chunk_size(spec.n_samples)
     n_blocks = -(-spec.n_runs() // size)
@@ -151,6 +153,8 @@ def write_simulation(
             if signals is not None:
                 _write_signals(signals, block, results)
             n_runs += len(block)
+            if advance is not None:
+                advance(len(block))
             seconds_sim += sum(r.seconds_simulate for r in results)
             seconds_ref += sum(r.seconds_reference for r in results)
     return Streamed(n_runs, n_chunks, seconds_sim, seconds_ref, tuple(notes))

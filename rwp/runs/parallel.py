@@ -1,0 +1,324 @@
+"""Stage 3 of a run, parallel: the planned experiments on worker processes, the signals and
+the budgets.
+
+:func:`preflight` checks, before anything is written, that the results folder can be
+written and that no experiment exceeds its memory or sample budget (``rwp.runs.budget``);
+:func:`run_planned` then runs the experiments that are not current, serially or in ``jobs``
+worker processes, each one through :func:`rwp.runs.execute.run_experiment`. SIGTERM acts as
+SIGINT (the staging folder is removed, the process ends with 130, or 143 for SIGTERM);
+forked workers close the results folder's lock, die with their parent and stop at a signal.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
+import contextlib
+import multiprocessing
+import os
+import signal
+import sys
+import threading
+from collections.abc import Iterator, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+from rwp.runs import progress as progress_bars
+from rwp.runs.execute import (
+    Outcome,
+    Progress,
+    announce,
+    current_outcomes,
+    optional_module,
+    run_experiment,
+)
+from rwp.runs.executors import Executor, SerialExecutor, die_with_parent
+from rwp.runs.plan import Planned
+from rwp.runs.progress import BarFactory, no_progress
+from rwp.runs.provenance import Environment
+from rwp.spec.schema import SimulationSpec
+
+
+def _run_in_worker(
+    item: Planned,
+    out: Path,
+    force: bool,
+    executor: Executor | None,
+    env: Environment | None = None,
+    show_progress: bool = False,
+) -> Outcome:
+    """Worker-process entry point of :func:`_run_parallel` (module level, so picklable).
+
+    An interruption (SIGINT, or SIGTERM from the parent or from the parent's death) unwinds
+    the staging folder and then ends the process, rather than taking the next experiment.
+    The signal may also arrive between two experiments, where the pool's own code catches
+    it; so a worker whose parent is gone, or that was told to stop, ends here instead of
+    starting the experiment it was handed.
+    """
+    if _WORKER_STATE.get("stop") or os.getppid() != _WORKER_STATE.get("parent", os.getppid()):
+        os._exit(130)
+    try:
+        bars = progress_bars.bars(terminal=False) if show_progress else no_progress
+        return run_experiment(item, out, force=force, executor=executor, env=env, bars=bars)
+    except KeyboardInterrupt:
+        os._exit(130)
+
+
+#: Per worker process (set by :func:`_init_worker`): its parent's pid and whether a SIGTERM
+#: or SIGINT came; read by :func:`_run_in_worker`. Empty in the main process.
+_WORKER_STATE: dict[str, int | bool] = {}
+
+
+def _worker_interrupt(signum: int, frame: Any) -> None:
+    """A worker's SIGTERM/SIGINT handler: remember it, then unwind as SIGINT does."""
+    _WORKER_STATE["stop"] = True
+    raise KeyboardInterrupt(f"signal {signum}")
+
+
+def start_method() -> str:
+    """How worker processes start: ``fork`` where it is safe, else ``spawn``.
+
+    A forked worker inherits the modules this process has imported (numpy, scipy,
+    matplotlib, the controllers), which a spawned one imports again (about 1.5 s each).
+    Forking is safe only while this process runs a single thread and has not started
+    numba's thread pool (GNU OpenMP, one of its threading layers, does not survive a fork).
+    """
+    if "fork" not in multiprocessing.get_all_start_methods() or threading.active_count() > 1:
+        return "spawn"
+    numba_parallel = sys.modules.get("numba.np.ufunc.parallel")
+    if numba_parallel is not None and getattr(numba_parallel, "_is_initialized", True):
+        return "spawn"
+    return "fork"
+
+
+def _init_worker(threads: int, inherited: Sequence[int] = ()) -> None:
+    """Set up a worker process of :func:`_run_parallel` to use ``threads`` threads.
+
+    A forked worker first closes ``inherited``, the descriptors of its parent it must not
+    keep (the results folder's lock: a worker left behind would otherwise hold it), and is
+    killed at once when its parent ends (a compiled call cannot be interrupted, and the
+    next run removes the staging folder of a process that is gone: ``rwp.runs.store``).
+
+    The workers already run side by side on the cores, so each one's compiled kernels get
+    ``threads`` threads (the cores divided among the workers), and idle OpenMP threads sleep
+    instead of spinning (a spinning thread takes the core the other worker needs).
+    """
+    for fd in inherited:
+        with contextlib.suppress(OSError):
+            os.close(fd)
+    _WORKER_STATE["parent"] = os.getppid()
+    signal.signal(signal.SIGTERM, _worker_interrupt)
+    signal.signal(signal.SIGINT, _worker_interrupt)
+    die_with_parent(signal.SIGKILL)
+    os.environ["OMP_WAIT_POLICY"] = "PASSIVE"
+    numba = sys.modules.get("numba")
+    if numba is not None:  # imported before the fork: its thread count was read already
+        # The pool is not launched yet (see start_method); size it as the environment now
+        # says, or numba's next configuration reload (at a compilation) refuses the change.
+        numba.config.NUMBA_NUM_THREADS = min(threads, numba.config.NUMBA_NUM_THREADS)
+        os.environ["NUMBA_NUM_THREADS"] = str(numba.config.NUMBA_NUM_THREADS)
+        numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+
+
+def _usable_cores() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        return os.cpu_count() or 1
+
+
+def _priority(planned: Sequence[Planned]) -> list[Planned]:
+    """The submission order of :func:`_run_parallel`: likely-longest experiments first.
+
+    Experiments that others depend on come first (their dependents wait for them), then
+    analyses (each one many simulations), then simulation specs, each group in plan order;
+    starting the long ones first keeps both workers busy to the end.
+    """
+    needed = {d for item in planned for d in item.dependencies()}
+
+    def key(indexed: tuple[int, Planned]) -> tuple[bool, bool, int]:
+        i, item = indexed
+        return (item.name not in needed, isinstance(item.spec, SimulationSpec), i)
+
+    return [item for _, item in sorted(enumerate(planned), key=key)]
+
+
+def _run_parallel(
+    planned: list[Planned],
+    out: Path,
+    *,
+    force: bool,
+    executor: Executor | None,
+    progress: Progress | None,
+    jobs: int,
+    env: Environment | None = None,
+    done: Mapping[str, Outcome] | None = None,
+    inherited: Sequence[int] = (),
+    bars: BarFactory | None = None,
+) -> list[Outcome]:
+    """Run independent experiments in ``jobs`` processes, each after its dependencies.
+
+    Every experiment is computed exactly as in a serial run (same code, same chunks), in a
+    worker process (:func:`start_method`), so the results do not depend on ``jobs``.
+    Ready experiments are submitted in :func:`_priority` order. ``done``: outcomes already
+    known (experiments found current), not run again. ``inherited``: descriptors a forked
+    worker closes (:func:`_init_worker`).
+    """
+    done = dict(done or {})
+    todo = [item for item in planned if item.name not in done]
+    names = {item.name for item in todo}
+    order = _priority(todo)
+    waiting = {item.name: {d for d in item.dependencies() if d in names} for item in todo}
+    by_name = {item.name: item for item in todo}
+    number: dict[str, int] = {}
+    n = len(planned)
+    method = start_method()
+    if method == "fork":
+        _preload()
+    context = multiprocessing.get_context(method)
+    threads = max(1, _usable_cores() // jobs)
+    with concurrent.futures.ProcessPoolExecutor(
+        max_workers=jobs,
+        mp_context=context,
+        initializer=_init_worker,
+        initargs=(threads, tuple(inherited) if method == "fork" else ()),
+    ) as pool:
+        running: dict[concurrent.futures.Future[Outcome], str] = {}
+
+        def submit_ready() -> None:
+            for item in order:
+                name = item.name
+                if name in done or name in running.values() or waiting[name] - set(done):
+                    continue
+                number[name] = len(done) + len(running) + 1  # the same at start and finish
+                if progress is not None:
+                    progress(f"[{number[name]}/{n}] {name} ...")
+                future = pool.submit(
+                    _run_in_worker, by_name[name], out, force, executor, env, bars is not None
+                )
+                running[future] = name
+
+        submit_ready()
+        try:
+            while running:
+                finished, _ = concurrent.futures.wait(
+                    running, return_when=concurrent.futures.FIRST_COMPLETED
+                )
+                for future in finished:
+                    name = running.pop(future)
+                    done[name] = future.result()
+                    announce(progress, number[name], n, done[name])
+                submit_ready()
+        except BaseException:
+            for future in running:
+                future.cancel()
+            _stop_workers(pool)
+            raise
+    return [done[item.name] for item in planned]
+
+
+#: Modules an experiment's run imports (simulation, tables, figures, the analyses' own
+#: dependencies): imported once before the workers are forked, so that each forked worker
+#: inherits them instead of importing them again. Only speed depends on this list.
+WORKER_MODULES = (
+    "pandas",
+    "matplotlib.pyplot",
+    "control",  # the LQR gains of the baselines
+    "rwp.runs.streaming",
+    "rwp.runs.tables",
+    "rwp.report.figures",
+    "rwp.analyses",
+)
+
+
+def _preload(modules: Sequence[str] = WORKER_MODULES) -> None:
+    """Import ``modules`` (those that are installed) in this process before it forks."""
+    for name in modules:
+        optional_module(name)
+
+
+def _stop_workers(pool: concurrent.futures.ProcessPoolExecutor) -> None:
+    """Send SIGTERM to the pool's workers (each cleans its staging folder and exits)."""
+    for process in list(getattr(pool, "_processes", {}).values()):
+        if process.is_alive():
+            process.terminate()
+    pool.shutdown(wait=False, cancel_futures=True)
+
+
+class Interrupted(KeyboardInterrupt):
+    """A signal (SIGTERM) that acts as SIGINT: unwinds, removing the staging folder; the
+    command then exits with 128 + :attr:`signum`."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(f"signal {signum}")
+        self.signum = signum
+
+
+def _interrupt(signum: int, frame: Any) -> None:
+    """SIGTERM handler: act as SIGINT does (unwind, clean the staging folder, exit 143)."""
+    raise Interrupted(signum)
+
+
+@contextlib.contextmanager
+def sigterm_as_interrupt() -> Iterator[None]:
+    """Within: SIGTERM raises KeyboardInterrupt (main thread only; elsewhere unchanged)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGTERM, _interrupt)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def run_planned(
+    planned: list[Planned],
+    out: Path,
+    *,
+    force: bool,
+    executor: Executor | None,
+    progress: Progress | None,
+    jobs: int,
+    env: Environment | None = None,
+    inherited: Sequence[int] = (),
+    bars: BarFactory | None = None,
+) -> list[Outcome]:
+    """Run the experiments of ``planned`` that are not current (all where ``force``).
+
+    The current ones are found first (:func:`rwp.runs.execute.current_outcomes`); the others
+    run in plan order, or in ``jobs`` worker processes (:func:`_run_parallel`; with the
+    serial executor only: a Dask executor parallelises within an experiment).
+    """
+    done = {} if force else current_outcomes(planned, out, env)
+    n = len(planned)
+    for i, item in enumerate((item for item in planned if item.name in done), 1):
+        announce(progress, i, n, done[item.name])
+    todo = [item for item in planned if item.name not in done]
+    serial = isinstance(executor or SerialExecutor(), SerialExecutor)
+    if todo and jobs > 1 and len(planned) > 1 and serial:
+        return _run_parallel(
+            planned,
+            out,
+            force=force,
+            executor=executor,
+            progress=progress,
+            jobs=jobs,
+            env=env,
+            done=done,
+            inherited=inherited,
+            bars=bars,
+        )
+    for i, item in enumerate(todo, len(done) + 1):
+        if progress is not None:
+            progress(f"[{i}/{n}] {item.name} ...")
+        done[item.name] = run_experiment(
+            item,
+            out,
+            force=force,
+            executor=executor,
+            progress=progress,
+            env=env,
+            bars=bars or no_progress,
+        )
+        announce(progress, i, n, done[item.name])
+    return [done[item.name] for item in planned]
