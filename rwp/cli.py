@@ -18,383 +18,34 @@ and exits with status 2, writing nothing for the experiment concerned.
 from __future__ import annotations
 
 import argparse
-import json
+import contextlib
+import errno
 import os
+import signal
 import sys
-import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
-from rwp.replication import NOT_SPEC_KEYS, NOT_SPECS, experiment_specs  # noqa: F401
-
-EXIT_OK = 0
-EXIT_FAILED = 1
-EXIT_BAD_INPUT = 2
-EXIT_INTERRUPTED = 130
-CHECK_EXIT_CODES = """exit status:
-  0  every claim x setup as expected, every replication experiment current
-  1  a verdict flipped, a measured value left its tolerance, a published value changed,
-     a row appeared or went, or an experiment is stale (spec, code, inputs or packages
-     changed since it was computed) or missing; one line per row says which
-  2  the check could not run: --out not found (nothing is created), no expected file,
-     a malformed spec, claims, manifest or expected file"""
-
-
-def default_jobs() -> int:
-    """Worker processes for independent experiments: the usable cores, at most 2."""
-    try:
-        cores = len(os.sched_getaffinity(0))
-    except AttributeError:  # pragma: no cover - not Linux
-        cores = os.cpu_count() or 1
-    return max(1, min(2, cores))
-
-
-def _progress(message: str) -> None:
-    print(f"rwp: {message}", file=sys.stderr, flush=True)
-
-
-#: Exception types meaning "bad input" (exit 2): the module that defines each, its name.
-BAD_INPUT = (
-    ("rwp.spec.safe_yaml", "SpecError"),
-    ("rwp.runs.store", "RunError"),
-    ("rwp.claims.evaluate", "ClaimsError"),
-    ("rwp.claims.gate", "GateError"),
-    ("rwp.replication", "ReplicationError"),
-    ("rwp.report.results", "ReportInputError"),
+from rwp.commands import (  # noqa: F401 - claims_summary, experiment_specs re-exported
+    CHECK_EXIT_CODES,
+    EXIT_BAD_INPUT,
+    EXIT_FAILED,
+    EXIT_INTERRUPTED,
+    EXIT_OK,
+    claims_summary,
+    cmd_check,
+    cmd_laws,
+    cmd_report,
+    cmd_reproduce,
+    cmd_run,
+    cmd_schema,
+    cmd_version,
+    cmd_warm,
+    default_jobs,
+    did_you_mean,
 )
-
-
-def _bad_input_errors() -> tuple[type[BaseException], ...]:
-    """Exception types meaning "bad input" (exit 2) among the modules imported so far (an
-    exception can only come from an imported module; none is imported for this)."""
-    found = []
-    for module, name in BAD_INPUT:
-        error = getattr(sys.modules.get(module), name, None)
-        if isinstance(error, type) and issubclass(error, BaseException):
-            found.append(error)
-    return tuple(found)
-
-
-def _executor(args: argparse.Namespace):
-    from rwp.runs.executors import make_executor
-
-    return make_executor(args.executor, args.scheduler)
-
-
-def _run(specs: Sequence[Path], args: argparse.Namespace, env: Any | None = None) -> list[Any]:
-    from rwp.runs.runner import run_specs
-
-    start = time.perf_counter()
-    budget = args.memory_budget
-    outcomes = run_specs(
-        specs,
-        args.out,
-        force=args.force,
-        executor=_executor(args),
-        progress=_progress,
-        jobs=args.jobs,
-        memory_budget=None if budget is None else int(budget * 2**30),
-        env=env,
-    )
-    ran = sum(o.status == "ran" for o in outcomes)
-    _progress(
-        f"{ran} experiment(s) run, {len(outcomes) - ran} current and kept, "
-        f"in {time.perf_counter() - start:.1f} s; results in {args.out}/"
-    )
-    return outcomes
-
-
-def print_metrics_tables(outcomes: Sequence[Any], max_rows: int = 20) -> None:
-    """The compact metrics table (settling, overshoot, fell) of each simulation run."""
-    from rwp.explore import format_table, metrics_table, read_metrics
-
-    for outcome in outcomes:
-        metrics = read_metrics(outcome.folder)
-        if metrics is None:
-            continue
-        print(f"{outcome.name} ({outcome.folder}/):")
-        print(format_table(metrics_table(metrics), max_rows=max_rows))
-
-
-def claims_summary(claims: Any) -> str:
-    """Counts of verdicts per setup, and in total, of a claims table."""
-    lines = ["claims summary (verdicts per setup):"]
-    table = claims.groupby(["setup", "verdict"]).size().unstack(fill_value=0)
-    for setup, row in table.iterrows():
-        counts = ", ".join(f"{int(row[v])} {v}" for v in table.columns if row[v])
-        lines.append(f"  {setup}: {counts}")
-    totals = claims["verdict"].value_counts()
-    lines.append("  total: " + ", ".join(f"{int(n)} {v}" for v, n in totals.items()))
-    return "\n".join(lines)
-
-
-def _check(
-    args: argparse.Namespace,
-    *,
-    optional: bool = False,
-    key: Any | None = None,
-    digest: str | None = None,
-) -> str | None:
-    """Run the claims check, unless its files are current (:mod:`rwp.runs.derived`: same
-    inputs, outputs unchanged); its summary (:func:`claims_summary`), or None where it
-    could not run. ``key``: :func:`rwp.runs.derived.environment_key` and ``digest``:
-    :func:`rwp.runs.derived.claims_digest`, if taken already."""
-    experiments, out = Path(args.experiments), Path(args.out)
-    if optional and not (experiments / "claims.yaml").is_file():
-        _progress(f"{args.experiments}/claims.yaml not found; claims check skipped")
-        return None
-    from rwp.runs import derived
-
-    start = time.perf_counter()
-    key = key if key is not None else derived.environment_key()
-    if digest is None:
-        digest = derived.claims_digest(out, experiments, env=key)
-    record = derived.current_record(out, derived.CLAIMS_RECORD, digest)
-    if record is not None and isinstance(record.get("summary"), str):
-        _progress(f"claims current (inputs unchanged), kept: {args.out}/claims.csv")
-        return record["summary"]
-    from rwp.claims.deviations import MEASURED_FILE
-    from rwp.claims.gate import evaluate_replication
-
-    table = evaluate_replication(out, experiments, write=True)
-    summary = claims_summary(table)
-    outputs = [name for name in ("claims.csv", MEASURED_FILE) if (out / name).is_file()]
-    derived.write_record(
-        out,
-        derived.CLAIMS_RECORD,
-        digest,
-        outputs,
-        summary=summary,
-        claims_files=derived.claims_files_digest(experiments, env=key),
-    )
-    _progress(f"claims checked in {time.perf_counter() - start:.1f} s: {args.out}/claims.csv")
-    return summary
-
-
-def _render_module() -> Any | None:
-    """``rwp.report.render``, or None (with a note) where it is not installed."""
-    try:
-        from rwp.report import render
-    except ModuleNotFoundError as exc:
-        if exc.name not in ("rwp.report", "rwp.report.render"):
-            raise
-        _progress("report not available (rwp.report.render is not installed); skipped")
-        return None
-    return render
-
-
-def _formats(args: argparse.Namespace) -> tuple[str, ...]:
-    return ("png", "svg") if getattr(args, "svg", False) else ("png",)
-
-
-def _report_current(args: argparse.Namespace, key: Any | None = None) -> bool:
-    """Whether the report's files are current (:mod:`rwp.runs.derived`)."""
-    from rwp.replication import listed_names
-    from rwp.runs import derived
-
-    out, experiments = Path(args.out), Path(args.experiments)
-    names = listed_names(experiments)
-    digest = derived.report_digest(out, experiments, formats=_formats(args), names=names, env=key)
-    record = derived.current_record(out, derived.REPORT_RECORD, digest, derived.REPORT_FOLDERS)
-    return record is not None
-
-
-def _report(
-    args: argparse.Namespace,
-    pending: Any | None = None,
-    key: Any | None = None,
-    current: bool | None = None,
-) -> bool:
-    """Write the report, unless its files are current; ``pending``: its side-by-side
-    figures, started earlier; ``key``: :func:`rwp.runs.derived.environment_key`;
-    ``current``: :func:`_report_current`, if found already."""
-    if args.out is None:
-        args.out = "results"
-    if current if current is not None else _report_current(args, key):
-        _progress(f"report current (inputs unchanged), kept: {args.out}/")
-        return True
-    render = _render_module()
-    if render is None:
-        return False
-    start = time.perf_counter()
-    rendered = pending.result() if pending is not None else None
-    written = render.render_report(
-        Path(args.out), Path(args.experiments), rendered=rendered, formats=_formats(args), env=key
-    )
-    names = ", ".join(str(p) for p in written)
-    _progress(f"report written in {time.perf_counter() - start:.1f} s: {names}")
-    return True
-
-
-def cmd_run(args: argparse.Namespace) -> int:
-    from rwp.replication import default_out
-
-    specs = [Path(p) for p in args.specs]
-    if args.out is None:
-        args.out = str(default_out(specs))
-        if args.out != "results":
-            _progress(
-                f"not a replication spec (experiments/replication.yaml): writing to "
-                f"{args.out}/ (git-ignored; --out to choose)"
-            )
-    print_metrics_tables(_run(specs, args))
-    return 0
-
-
-def _validate_claims_inputs(experiments: Path, out: Path, key: Any) -> None:
-    """Load ``claims.yaml`` and ``deviations.yaml`` (where present) before anything runs, so a
-    bad one stops ``reproduce`` before the first result is written; not where the claims
-    check's record in ``out`` shows that these same files loaded with this same code."""
-    from rwp.runs import derived
-
-    record = derived.read_record(out, derived.CLAIMS_RECORD)
-    if record is not None and record.get("claims_files") == derived.claims_files_digest(
-        experiments, env=key
-    ):
-        return
-    try:
-        from rwp.claims import load_claims
-        from rwp.claims.deviations import load_deviations
-    except ModuleNotFoundError:  # pragma: no cover - without the claims package
-        return
-    if (experiments / "claims.yaml").is_file():
-        load_claims(experiments / "claims.yaml")
-    if (experiments / "deviations.yaml").is_file():
-        load_deviations(experiments / "deviations.yaml")
-
-
-def cmd_reproduce(args: argparse.Namespace) -> int:
-    """Run the replication's experiments, the claims check and the report; each stage keeps
-    its files where their inputs are unchanged (the experiments: ``rwp.runs.cache``; the
-    claims and the report: ``rwp.runs.derived``), so a second call imports and draws
-    nothing it does not need."""
-    from rwp.replication import MANIFEST, listed_names, split_specs
-    from rwp.runs import derived
-    from rwp.runs.provenance import environment
-
-    experiments, out = Path(args.experiments), Path(args.out)
-    specs, others = split_specs(experiments)
-    if not specs:
-        print(f"rwp: {args.experiments}: no experiment specs found", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    env = environment()  # once for every experiment, the claims and the report
-    key = derived.environment_key(env)
-    _validate_claims_inputs(experiments, out, key)
-    for path in others:
-        _progress(f"{path}: not listed in {MANIFEST}, not part of the replication; not run")
-    _run(specs, args, env)  # every spec is validated before anything runs
-    _note_other_folders(out, [p.stem for p in specs])
-    pending, report, current = None, True, None
-    digest = derived.claims_digest(out, experiments, env=key)
-    if (experiments / "claims.yaml").is_file() and derived.current_record(
-        out, derived.CLAIMS_RECORD, digest
-    ):  # the report's inputs are final: see whether it is current too
-        current = _report_current(args, key)
-    if not current:
-        render = _render_module()
-        report = render is not None
-        # The report's side-by-side figures render in worker processes during the check.
-        if render is not None:
-            pending = render.start_comparisons(
-                out, args.jobs, experiments, _formats(args), names=listed_names(experiments)
-            )
-    try:
-        summary = _check(args, optional=True, key=key, digest=digest)  # claims.csv first
-        if report:
-            _report(args, pending, key, current)
-    finally:
-        if pending is not None:
-            pending.close()
-    if summary is None:
-        _progress("no claims summary: the claims check did not run")
-    else:
-        print(summary)
-    return 0
-
-
-def _note_other_folders(out: Path, names: Sequence[str]) -> None:
-    from rwp.replication import MANIFEST, other_folders
-
-    for folder in other_folders(out, names):
-        _progress(f"{folder}/: not in {MANIFEST}; left out of the report and the claims check")
-
-
-def cmd_check(args: argparse.Namespace) -> int:
-    """The claims gate (:mod:`rwp.claims.gate`): reasons, then the summary, printed last."""
-    from rwp.claims.gate import default_expected, run_gate, write_junit
-
-    expected = Path(args.expected) if args.expected else default_expected(args.experiments)
-    start = time.perf_counter()
-    outcome = run_gate(args.out, args.experiments, expected, update_expected=args.update_expected)
-    _note_other_folders(Path(args.out), [e.name for e in outcome.experiments])
-    _progress(f"claims checked in {time.perf_counter() - start:.1f} s: {args.out}/claims.csv")
-    if args.update_expected:
-        if outcome.updated:
-            _progress(f"expected file written: {expected}")
-        else:
-            _progress(f"expected file NOT written ({expected}): results are stale or missing")
-    for line in outcome.lines():
-        print(line)
-    if args.junit_xml:
-        write_junit(outcome, args.junit_xml)
-        _progress(f"JUnit report written: {args.junit_xml}")
-    print(claims_summary(outcome.table))
-    print(outcome.summary())
-    if args.update_expected and not outcome.updated:
-        return EXIT_FAILED
-    return outcome.exit_code
-
-
-def cmd_report(args: argparse.Namespace) -> int:
-    if args.target is None:
-        return 0 if _report(args) else EXIT_BAD_INPUT
-    from rwp.report.single import render_single
-
-    written = render_single(Path(args.target), Path(args.out) if args.out else None)
-    _progress("report written: " + ", ".join(str(p) for p in written))
-    return 0
-
-
-def cmd_laws(args: argparse.Namespace) -> int:
-    """Each registered law: name, equation, description, parameters (default, unit), options."""
-    from rwp import controllers
-
-    for name in controllers.names():
-        law = controllers.get(name)
-        units = getattr(law, "units", {}) or {}
-        print(f"{name}: {law.equation or '(not in the paper)'}  {law.description}".rstrip())
-        for param, default in law.defaults.items():
-            unit = units.get(param, "")
-            print(f"    {param} = {default:g}" + (f"  [{unit}]" if unit else ""))
-        for option, allowed in law.options.items():
-            print(f"    {option}: {' | '.join(allowed)} (default {allowed[0]})")
-    return 0
-
-
-def cmd_schema(args: argparse.Namespace) -> int:
-    from rwp.spec.schema import json_schema
-
-    print(json.dumps(json_schema(), indent=2))
-    return 0
-
-
-def cmd_warm(args: argparse.Namespace) -> int:
-    from rwp.sim.warm import warm
-
-    start = time.perf_counter()
-    if warm():
-        _progress(f"compiled kernels ready in {time.perf_counter() - start:.1f} s (cached)")
-    else:
-        _progress("numba is not installed: the numpy simulators are used; nothing to compile")
-    return 0
-
-
-def cmd_version(args: argparse.Namespace) -> int:
-    from rwp import __version__
-
-    print(__version__)
-    return 0
+from rwp.replication import NOT_SPEC_KEYS, NOT_SPECS, experiment_specs  # noqa: F401
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -440,6 +91,14 @@ def build_parser() -> argparse.ArgumentParser:
             metavar="GIB",
             help="refuse an experiment estimated to need more memory (GiB; default: half "
             "the machine's memory, at most 8)",
+        )
+        p.add_argument(
+            "--sample-budget",
+            type=_positive_int,
+            default=None,
+            metavar="N",
+            help="refuse an experiment that may simulate more samples (its runs times the "
+            "decided horizon over Ts; default: 2e10)",
         )
 
     commands: dict[str, tuple[Callable[[argparse.Namespace], int], str]] = {
@@ -521,21 +180,179 @@ def _version() -> str:
     return __version__
 
 
-def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+#: Exception types meaning "bad input" (exit 2): the module that defines each, its name.
+BAD_INPUT = (
+    ("rwp.spec.safe_yaml", "SpecError"),
+    ("rwp.runs.store", "RunError"),
+    ("rwp.runs.tables", "ResultFileError"),
+    ("rwp.claims.evaluate", "ClaimsError"),
+    ("rwp.claims.gate", "GateError"),
+    ("rwp.replication", "ReplicationError"),
+    ("rwp.report.results", "ReportInputError"),
+)
+
+
+def _bad_input_errors() -> tuple[type[BaseException], ...]:
+    """Exception types meaning "bad input" (exit 2) among the modules imported so far (an
+    exception can only come from an imported module; none is imported for this)."""
+    found = []
+    for module, name in BAD_INPUT:
+        error = getattr(sys.modules.get(module), name, None)
+        if isinstance(error, type) and issubclass(error, BaseException):
+            found.append(error)
+    return tuple(found)
+
+
+#: Errors of a numba cache that cannot be loaded (a corrupt index or data file); recognised
+#: by the module the exception comes from.
+_NUMBA_CACHE_MODULE = "numba/core/caching.py"
+#: ``errno`` values of a write that failed for want of room (exit 1: the run failed).
+_NO_ROOM = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EFBIG})
+
+
+def _one_line(text: str) -> str:
+    """``text`` as one line of printable characters."""
+    return "".join(c if c.isprintable() else "?" for c in " ".join(str(text).split()))
+
+
+def _from_numba_cache(exc: BaseException) -> bool:
+    """Whether ``exc`` was raised while numba loaded a cached compiled function."""
+    tb = exc.__traceback__
+    while tb is not None:
+        if tb.tb_frame.f_code.co_filename.replace("\\", "/").endswith(_NUMBA_CACHE_MODULE):
+            return True
+        tb = tb.tb_next
+    return False
+
+
+def clear_compiled_cache() -> int:
+    """Remove numba's cache files of rwp's own functions (``*.nbi``, ``*.nbc`` in the
+    package's ``__pycache__`` folders, or under ``NUMBA_CACHE_DIR``); how many were removed."""
+    import rwp
+
+    package = Path(rwp.__file__).resolve().parent
+    roots = [package]
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        roots.append(Path(os.environ["NUMBA_CACHE_DIR"]))
+    removed = 0
+    for root in roots:
+        for pattern in ("*.nbi", "*.nbc"):
+            for path in root.rglob(pattern):
+                if (
+                    path.is_file()
+                    and not path.is_symlink()
+                    and (root != package or "__pycache__" in path.parts)
+                ):
+                    path.unlink(missing_ok=True)
+                    removed += 1
+    return removed
+
+
+def _failure(exc: BaseException) -> tuple[str, int] | None:
+    """The one-line message and exit status of an expected failure, None for a bug."""
+    if isinstance(exc, _bad_input_errors()):  # looked up now: what was imported
+        return _one_line(str(exc)), EXIT_BAD_INPUT
+    if isinstance(exc, OSError):
+        where = f"{exc.filename}: " if exc.filename else ""
+        reason = exc.strerror or str(exc) or type(exc).__name__
+        if exc.errno in _NO_ROOM:
+            return _one_line(f"rwp: {where}no room left to write: {reason}"), EXIT_FAILED
+        return _one_line(f"rwp: {where}{reason}"), EXIT_BAD_INPUT
+    if isinstance(exc, UnicodeError):
+        return _one_line(f"rwp: a file is not valid UTF-8 text: {exc}"), EXIT_BAD_INPUT
+    if isinstance(exc, RecursionError):
+        return "rwp: an input file is nested too deeply to read", EXIT_BAD_INPUT
+    if isinstance(exc, MemoryError):
+        return "rwp: out of memory; use fewer runs or samples", EXIT_FAILED
+    return None
+
+
+def _quiet_output() -> None:
+    """Make stdout and stderr replace a character the terminal cannot encode (not fail)."""
+    for stream in (sys.stdout, sys.stderr):
+        reconfigure = getattr(stream, "reconfigure", None)
+        if reconfigure is not None:
+            with contextlib.suppress(ValueError, OSError):
+                reconfigure(errors="replace")
+
+
+def _positive_int(text: str) -> int:
+    """An argument that is a positive whole number (``2e10`` accepted)."""
     try:
-        return args.func(args)
-    except Exception as exc:
-        if not isinstance(exc, _bad_input_errors()):  # looked up now: what was imported
-            raise
-        print(" ".join(str(exc).split()), file=sys.stderr)
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not (value >= 1 and value == int(value)):
+        raise argparse.ArgumentTypeError(f"not a positive whole number: {text!r}")
+    return int(value)
+
+
+def _unknown_command(parser: argparse.ArgumentParser, argv: Sequence[str]) -> str | None:
+    """One line for an unknown command, with the closest known one (difflib); None if the
+    first argument is a known command or an option."""
+    if not argv or argv[0].startswith("-"):
+        return None
+    known = [name for action in parser._subparsers._group_actions for name in action.choices]  # type: ignore[union-attr]
+    if argv[0] in known:
+        return None
+    return _one_line(
+        f"rwp: unknown command {argv[0]!r}{did_you_mean(argv[0], known)} "
+        f"(commands: {', '.join(known)})"
+    )
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Parse the arguments, run the command, and turn every failure into one line.
+
+    Exit 0 on success, 1 for a run that failed (or a gate that found a change), 2 for bad
+    input, 130 for SIGINT and 143 for SIGTERM. A numba cache that cannot be loaded is
+    cleared and the command run once more (it then compiles). A failure that is none of
+    these (a bug) is one line too; ``RWP_TRACEBACK=1`` shows its traceback.
+    """
+    _quiet_output()
+    parser = build_parser()
+    unknown = _unknown_command(parser, sys.argv[1:] if argv is None else argv)
+    if unknown:
+        print(unknown, file=sys.stderr)
         return EXIT_BAD_INPUT
-    except KeyboardInterrupt:
-        print(
-            "rwp: interrupted; results written before kept, the current one left as it was",
-            file=sys.stderr,
-        )
-        return EXIT_INTERRUPTED
+    args = parser.parse_args(argv)
+    retried = False
+    while True:
+        try:
+            return int(args.func(args))
+        except KeyboardInterrupt as exc:
+            signum = int(getattr(exc, "signum", signal.SIGINT))
+            print(
+                "rwp: interrupted; results written before kept, the current one left as it was",
+                file=sys.stderr,
+            )
+            return EXIT_INTERRUPTED if signum == signal.SIGINT else 128 + signum
+        except SystemExit:
+            raise
+        except Exception as exc:
+            if _from_numba_cache(exc) and not retried:
+                retried = True
+                n = clear_compiled_cache()
+                print(
+                    f"rwp: numba's cache of the compiled drivers could not be read "
+                    f"({type(exc).__name__}); removed {n} cache file(s), compiling again",
+                    file=sys.stderr,
+                )
+                continue
+            failure = _failure(exc)
+            if failure is None:
+                if os.environ.get("RWP_TRACEBACK"):
+                    raise
+                failure = (
+                    _one_line(
+                        f"rwp: internal error: {type(exc).__name__}: {exc} "
+                        "(RWP_TRACEBACK=1 shows where)"
+                    ),
+                    EXIT_FAILED,
+                )
+            message, code = failure
+            print(message, file=sys.stderr)
+            return code
 
 
 if __name__ == "__main__":

@@ -214,9 +214,9 @@ def test_sigkill_mid_write_keeps_previous_results_and_a_rerun_completes(tmp_path
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
-def test_sigint_and_sigterm_mid_write_exit_130_and_clean_up(tmp_path, sig):
+def test_sigint_and_sigterm_mid_write_exit_130_or_143_and_clean_up(tmp_path, sig):
     _, _, code, err = _interrupt(tmp_path, sig)
-    assert code == 130
+    assert code == 128 + sig  # 130 for SIGINT, 143 for SIGTERM
     assert b"interrupted" in err
     assert list((tmp_path / "results" / store.CACHE_DIR / "staging").iterdir()) == []
 

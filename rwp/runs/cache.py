@@ -19,7 +19,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from rwp.runs.store import read_manifest, sha256_of
+from rwp.runs.store import inside, read_bytes_regular, read_manifest, sha256_of
 
 #: Fields of ``provenance.json`` that must match for a cached result to be reused.
 KEY_FIELDS = ("spec_sha256", "spec", "code_hash", "inputs", "output_formats", "packages")
@@ -42,18 +42,18 @@ def cache_status(folder: Path, provenance: Mapping[str, Any]) -> tuple[bool, str
     if manifest is None:
         return False, None
     try:
-        stored = json.loads((folder / "provenance.json").read_text(encoding="utf-8"))
-    except (OSError, ValueError):
-        return False, "provenance.json unreadable"
+        stored = json.loads(read_bytes_regular(folder / "provenance.json").decode("utf-8"))
+    except (OSError, ValueError, RecursionError):
+        return False, "provenance.json unreadable (or not a regular file)"
     if not isinstance(stored, dict) or cache_key(stored) != cache_key(provenance):
         return False, None
     files = manifest.get("files")
     if not isinstance(files, dict) or not files:
         return False, "manifest.json lists no file digests (written by an older rwp)"
     for relative, digest in sorted(files.items()):
-        path = folder / str(relative)
-        if ".." in Path(str(relative)).parts:
-            return False, f"manifest.json lists {relative!r} outside the folder"
+        path = inside(folder, relative)
+        if path is None:
+            return False, f"manifest.json lists {relative!r}, not a relative name in the folder"
         try:
             actual = sha256_of(path)
         except FileNotFoundError:

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 import platform
 from collections.abc import Collection, Iterable, Mapping, Sequence
 from pathlib import Path
@@ -29,7 +30,7 @@ from typing import Any
 
 from rwp.replication import NOT_SPECS
 from rwp.runs import provenance
-from rwp.runs.store import sha256_of, write_text_atomic
+from rwp.runs.store import inside, read_bytes_regular, sha256_of, write_text_atomic
 
 #: The claims check's record, relative to the results folder.
 CLAIMS_RECORD = "claims.inputs.json"
@@ -48,13 +49,16 @@ NOT_INPUTS = frozenset({"run.log"})
 def _files(folder: Path, skip: Collection[str] = ()) -> list[Path]:
     """Every file under ``folder`` (recursively, sorted), except those named in ``skip``
     and byte-code caches."""
-    if not folder.is_dir():
+    if folder.is_symlink() or not folder.is_dir():
         return []
-    return sorted(
-        p
-        for p in folder.rglob("*")
-        if p.is_file() and p.name not in skip and "__pycache__" not in p.parts
-    )
+    found = []
+    for base, dirs, files in os.walk(folder):  # does not follow links to folders
+        if "__pycache__" in Path(base).parts:
+            continue
+        here = Path(base)
+        found += [here / name for name in files if name not in skip]
+        found += [here / name for name in dirs if (here / name).is_symlink()]
+    return sorted(found)
 
 
 def _add_file(digest: Any, label: str, path: Path) -> None:
@@ -63,6 +67,8 @@ def _add_file(digest: Any, label: str, path: Path) -> None:
         content = sha256_of(path)
     except FileNotFoundError:
         content = "absent"
+    except OSError as exc:  # a link, a pipe, a device: never read, but counted
+        content = f"unreadable {exc.errno}"
     digest.update(f"{label}\0{content}\n".encode())
 
 
@@ -190,8 +196,8 @@ def read_record(results_root: Path, record: str) -> dict[str, Any] | None:
     """The record ``record`` (relative to ``results_root``) as written by
     :func:`write_record`, or None where it is missing or unreadable."""
     try:
-        data = json.loads((Path(results_root) / record).read_text(encoding="utf-8"))
-    except (OSError, ValueError):
+        data = json.loads(read_bytes_regular(Path(results_root) / record).decode("utf-8"))
+    except (OSError, ValueError, RecursionError):
         return None
     return data if isinstance(data, dict) else None
 
@@ -213,8 +219,8 @@ def current_record(
     if not isinstance(outputs, dict) or not outputs:
         return None
     for rel, expected in outputs.items():
-        path = root / str(rel)
-        if ".." in Path(str(rel)).parts:
+        path = inside(root, rel)
+        if path is None:
             return None
         try:
             if sha256_of(path) != expected:

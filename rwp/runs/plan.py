@@ -11,8 +11,11 @@ with the stored one. Nothing here writes a file.
 
 from __future__ import annotations
 
+import difflib
 import graphlib
+import io
 import math
+import os
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -21,7 +24,13 @@ from typing import Any
 import numpy as np
 
 from rwp.runs import store
-from rwp.runs.provenance import Environment, build_provenance, display_path, sha256_file
+from rwp.runs.provenance import (
+    Environment,
+    build_provenance,
+    display_path,
+    sha256_bytes,
+    sha256_file,
+)
 from rwp.spec.load import SpecError, load_merged, validate_spec
 from rwp.spec.schema import AnalysisSpec, SimulationSpec, check_key_values, option_names
 
@@ -44,6 +53,17 @@ class Planned:
         if isinstance(self.spec, SimulationSpec) and self.spec.reconstructed_from is not None:
             deps.append(self.spec.reconstructed_from.experiment)
         return list(dict.fromkeys(deps))
+
+
+def _closest_spec(path: Path) -> str:
+    """``"; did you mean X?"`` for the spec file nearest to the missing ``path`` (difflib),
+    among the ``*.yaml`` beside it (or in ``experiments/``), or ""."""
+    folder = path.parent if path.parent.is_dir() else Path("experiments")
+    if not folder.is_dir():
+        return ""
+    known = {p.name: p for p in sorted(folder.glob("*.yaml"))}
+    close = difflib.get_close_matches(path.name, list(known), n=1, cutoff=0.6)
+    return f"; did you mean {known[close[0]].as_posix()}?" if close else ""
 
 
 def plan(paths: Sequence[Path | str]) -> list[Planned]:
@@ -81,6 +101,8 @@ def plan(paths: Sequence[Path | str]) -> list[Planned]:
                 f"the experiment name {name!r} is reserved for the report, the claims or "
                 "the cache in a results folder; rename the spec",
             )
+        if not os.path.lexists(path):
+            raise SpecError(path, "", f"file not found{_closest_spec(path)}")
         data, root, bases = load_merged(path)
         item = Planned(name, path, validate_spec(data, path, root), tuple(bases))
         loaded[name] = item
@@ -133,6 +155,19 @@ def _column_value(key: str, column: str, raw: Any, unit: str) -> Any:
     return raw
 
 
+def result_digest(out: Path, relative: str) -> str | None:
+    """SHA-256 of the result file ``<out>/<relative>``; None where it is absent or is not a
+    regular file rwp could have written (a link, a pipe): then no stored provenance matches
+    and the experiment is computed again."""
+    path = store.inside(out, relative)
+    if path is None:
+        return None
+    try:
+        return store.sha256_of(path)
+    except OSError:
+        return None
+
+
 def reconstructed_table(source: Any) -> str:
     """The table a ``reconstructed_from`` entry reads, relative to the output folder."""
     return f"{source.experiment}/ranked.csv"
@@ -156,13 +191,20 @@ def reconstructed_overrides(item: Planned, out: Path) -> tuple[dict[str, Any], s
     relative = reconstructed_table(source)
     table_path = out / relative
     where = f"{display_path(item.path)}: reconstructed_from"
-    if not table_path.is_file():
+    if not os.path.lexists(table_path):
         raise RunError(
             f"{where}: {display_path(table_path)} not found (run the "
             f"{source.experiment!r} experiment first)"
         )
     try:
-        table = pd.read_csv(table_path)
+        data = store.read_bytes_regular(table_path)
+    except OSError as exc:
+        raise RunError(
+            f"{where}: {display_path(table_path)} unreadable ({exc.strerror or exc}; rwp "
+            "reads only regular files it wrote)"
+        ) from None
+    try:
+        table = pd.read_csv(io.BytesIO(data))
     except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
         raise RunError(
             f"{where}: {display_path(table_path)} unreadable: "
@@ -190,7 +232,7 @@ def reconstructed_overrides(item: Planned, out: Path) -> tuple[dict[str, Any], s
         if message:
             raise RunError(f"{where}.apply.{key}: column {column!r}: {message}")
         overrides[key] = value
-    return overrides, relative, sha256_file(table_path)
+    return overrides, relative, sha256_bytes(data)
 
 
 def dependency_inputs(item: Planned, out: Path) -> dict[str, str | None]:
@@ -199,8 +241,7 @@ def dependency_inputs(item: Planned, out: Path) -> dict[str, str | None]:
     the spec's folder), so that changing one of them re-runs the experiment."""
     inputs: dict[str, str | None] = {}
     for dep in item.spec.depends_on:
-        path = out / dep / "provenance.json"
-        inputs[f"{dep}/provenance.json"] = sha256_file(path) if path.is_file() else None
+        inputs[f"{dep}/provenance.json"] = result_digest(out, f"{dep}/provenance.json")
     if isinstance(item.spec, AnalysisSpec):
         from rwp.analyses import get as get_analysis
 
@@ -241,7 +282,7 @@ def expected_provenance(
             overrides, relative, digest = reconstructed_overrides(item, out)
         else:
             relative = reconstructed_table(spec.reconstructed_from)
-            digest = sha256_file(out / relative) if (out / relative).is_file() else None
+            digest = result_digest(out, relative)
         inputs[relative] = digest
     provenance = build_provenance(
         item.name,

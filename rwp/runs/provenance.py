@@ -9,9 +9,12 @@ run's wall times go to ``run.log``), so an unchanged rerun writes it byte for by
 
 from __future__ import annotations
 
+import errno
 import hashlib
 import importlib.metadata
+import os
 import platform
+import stat
 import subprocess
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -48,7 +51,14 @@ def sha256_bytes(data: bytes) -> str:
 
 
 def sha256_file(path: Path | str) -> str:
-    return sha256_bytes(Path(path).read_bytes())
+    """SHA-256 of a spec or data file of the experiments folder: a regular file (a named
+    pipe or a device is refused with OSError, never read until it ends)."""
+    fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | os.O_CLOEXEC)
+    with os.fdopen(fd, "rb") as handle:
+        if not stat.S_ISREG(os.fstat(fd).st_mode):
+            raise OSError(errno.EINVAL, "not a regular file", str(path))
+        os.set_blocking(fd, True)
+        return sha256_bytes(handle.read())
 
 
 def code_hash(package_dir: Path = PACKAGE_DIR) -> str:

@@ -18,7 +18,7 @@ their stages.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from rwp.runs import store
@@ -71,6 +71,7 @@ def run_specs(
     sample_budget: int | None = None,
     env: Environment | None = None,
     bars: BarFactory | None = None,
+    validated: Callable[[], None] | None = None,
 ) -> list[Outcome]:
     """Plan and run specs in dependency order (module docs).
 
@@ -83,11 +84,14 @@ def run_specs(
     executor only; a Dask executor parallelises within an experiment); they end when this
     process does. ``env``: the run's code hash, git state and package versions
     (:func:`rwp.runs.provenance.environment`, taken here if not given); ``bars``: the
-    progress bars of long steps (:func:`rwp.runs.progress.bars`; None: none).
+    progress bars of long steps (:func:`rwp.runs.progress.bars`; None: none);
+    ``validated``: called once every spec and output is checked, before anything is written.
     """
     planned = plan(paths)
     out = Path(out)
     preflight(planned, out, memory_budget, sample_budget)
+    if validated is not None:
+        validated()
     env = env if env is not None else environment()
     try:
         with sigterm_as_interrupt(), store.OutputLock(out) as lock:

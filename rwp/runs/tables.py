@@ -32,7 +32,7 @@ import pandas as pd
 from rwp import controllers
 from rwp.metrics import SUMMARY_COLUMNS
 from rwp.runs.horizon import HORIZON_COLUMNS
-from rwp.runs.store import FILE_MODE
+from rwp.runs.store import FILE_MODE, open_regular
 
 #: ``float_format`` of ``DataFrame.to_csv``: None writes each float in its shortest
 #: round-trip form (``repr``).
@@ -258,6 +258,33 @@ def _first_line(exc: BaseException) -> str:
     return str(exc).splitlines()[0] if str(exc) else type(exc).__name__
 
 
+def _regular(path: Path) -> None:
+    """Refuse (:class:`ResultFileError`) a result file that is a symbolic link, a named pipe,
+    a device or a folder: rwp reads only regular files it wrote."""
+    import stat
+
+    try:
+        mode = os.lstat(path).st_mode
+    except FileNotFoundError:
+        raise FileNotFoundError(f"{path}: file not found") from None
+    if stat.S_ISLNK(mode):
+        raise ResultFileError(f"{path}: is a symbolic link, not a result file rwp wrote")
+    if not stat.S_ISREG(mode):
+        raise ResultFileError(f"{path}: is not a regular file, not a result file rwp wrote")
+
+
+def _read_csv(path: Path) -> pd.DataFrame:
+    """A result CSV (a regular file, not a link: :func:`rwp.runs.store.open_regular`)."""
+    _regular(path)
+    try:
+        with open(open_regular(path), "rb") as handle:
+            return pd.read_csv(handle, keep_default_na=True, na_values=[""])
+    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
+        raise ResultFileError(f"{path}: unreadable CSV: {_first_line(exc)}") from None
+    except OSError as exc:
+        raise ResultFileError(f"{path}: unreadable: {exc.strerror or exc}") from None
+
+
 def read_metrics(folder: Path | str) -> pd.DataFrame:
     """``<folder>/metrics.csv`` as a frame: every float exactly as computed, ``inf`` as
     infinity, empty fields as NaN, ``True``/``False`` as booleans.
@@ -269,20 +296,14 @@ def read_metrics(folder: Path | str) -> pd.DataFrame:
     ResultFileError
         If it is unreadable.
     """
-    path = Path(folder) / METRICS_FILE
-    if not path.is_file():
-        raise FileNotFoundError(f"{path}: file not found")
-    try:
-        return pd.read_csv(path, keep_default_na=True, na_values=[""])
-    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
-        raise ResultFileError(f"{path}: unreadable CSV: {_first_line(exc)}") from None
+    return _read_csv(Path(folder) / METRICS_FILE)
 
 
 def trajectories_path(folder: Path | str) -> Path | None:
     """The trajectories file of an experiment folder (Parquet, or the older CSV), or None."""
     for name in (TRAJECTORIES_FILE, LEGACY_TRAJECTORIES_FILE):
         path = Path(folder) / name
-        if path.is_file():
+        if os.path.lexists(path):
             return path
     return None
 
@@ -311,10 +332,7 @@ def read_trajectories(
         raise FileNotFoundError(f"{Path(folder) / TRAJECTORIES_FILE}: file not found")
     wanted = None if columns is None else list(columns)
     if path.suffix == ".csv":
-        try:
-            frame = pd.read_csv(path, keep_default_na=True, na_values=[""])
-        except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
-            raise ResultFileError(f"{path}: unreadable CSV: {_first_line(exc)}") from None
+        frame = _read_csv(path)
         if run_ids is not None:
             frame = frame[frame["run_id"].isin(list(run_ids))].reset_index(drop=True)
         if wanted is not None:
@@ -327,6 +345,7 @@ def read_trajectories(
     import pyarrow.parquet as pq
 
     filters = None if run_ids is None else [("run_id", "in", [int(i) for i in run_ids])]
+    _regular(path)
     try:
         table = pq.read_table(path, columns=wanted, filters=filters)
     except (pa.ArrowInvalid, pa.ArrowKeyError, OSError) as exc:
