@@ -140,7 +140,7 @@ def experiment_states(
     of its inputs, the package versions), compared with :func:`rwp.runs.cache.is_current`.
     """
     from rwp.runs.cache import is_current
-    from rwp.runs.provenance import code_hash
+    from rwp.runs.provenance import code_hash, replication_mismatch
     from rwp.runs.runner import RunError, expected_provenance, plan
 
     code = code if code is not None else code_hash()
@@ -161,7 +161,8 @@ def experiment_states(
         if is_current(folder, expected):
             states.append(ExperimentState(item.name, "current"))
             continue
-        states.append(ExperimentState(item.name, "stale", _stale_reason(folder, expected)))
+        reason = replication_mismatch(folder, item.path) or _stale_reason(folder, expected)
+        states.append(ExperimentState(item.name, "stale", reason))
     return states
 
 

@@ -47,6 +47,8 @@ from rwp.report.sections import (
     experiment_page,
 )
 from rwp.runs import derived
+from rwp.runs.provenance import replication_problems
+from rwp.runs.store import embedded_file
 from rwp.style import styled
 
 MARKDOWN_NAME = "REPORT.md"
@@ -218,6 +220,9 @@ def render_report(
         raise ReportInputError(f"{root}: results folder not found")
     if names is None:  # the replication's experiments only
         names = listed_names(Path(experiments_dir))
+    foreign = replication_problems(root, Path(experiments_dir), names)  # not the replication's
+    if foreign:
+        raise ReportInputError(foreign[0])
     digest = derived.report_digest(
         root, Path(experiments_dir), formats=formats, names=names, env=env
     )
@@ -262,7 +267,7 @@ def render_report(
     images = {}
     for block in page:
         if isinstance(block, Image):
-            data = comparison_files.get(block.path) or (root / block.path).read_bytes()
+            data = comparison_files.get(block.path) or embedded_file(root, block.path).read_bytes()
             images[block.path] = compact_png(data)
     texts = {
         rel: to_markdown(blocks, base).encode("utf-8") for rel, (blocks, base) in documents.items()

@@ -12,6 +12,7 @@ from __future__ import annotations
 import errno
 import hashlib
 import importlib.metadata
+import json
 import os
 import platform
 import stat
@@ -178,3 +179,71 @@ def build_provenance(
         "platform": platform_info(),
         "packages": dict(env.packages) if env is not None else package_versions(),
     }
+
+
+def replication_mismatch(folder: Path | str, spec_path: Path | str) -> str | None:
+    """Why the results in ``folder`` are not those of the replication spec ``spec_path``, or
+    None where they may be (a stale result is the cache's and the gate's business).
+
+    The folder's ``provenance.json`` must name that spec file, or hold that spec's SHA-256
+    (an identical copy run from elsewhere is the same experiment), and must not be a user's
+    own experiment (``setup: exploration``). A user's spec that shares a replication
+    experiment's name and was run with ``--out results`` fails this: its folder is not the
+    replication.
+    """
+    folder, spec_path = Path(folder), Path(spec_path)
+    record = folder / "provenance.json"
+    try:
+        fd = os.open(record, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK | os.O_CLOEXEC)
+        with os.fdopen(fd, "rb") as handle:
+            if not stat.S_ISREG(os.fstat(fd).st_mode):
+                return f"{record}: not a regular file; run rwp reproduce"
+            stored = json.loads(handle.read().decode("utf-8"))
+    except FileNotFoundError:
+        return None  # no results: "missing", not someone else's
+    except (OSError, ValueError, RecursionError):
+        return f"{record}: unreadable; run rwp reproduce"
+    if not isinstance(stored, dict):
+        return f"{record}: not a provenance record; run rwp reproduce"
+    spec = stored.get("spec")
+    if isinstance(spec, dict) and spec.get("setup") == "exploration":
+        return (
+            f"{folder}/: made by a user's own experiment (setup: exploration), not by the "
+            f"replication spec {display_path(spec_path)}; run rwp reproduce"
+        )
+    try:
+        same_content = stored.get("spec_sha256") == sha256_file(spec_path)
+    except OSError:
+        same_content = False
+    named = stored.get("spec_file")
+    same_file = False
+    if isinstance(named, str) and named:
+        try:
+            same_file = Path(named).resolve() == spec_path.resolve()
+        except (OSError, RuntimeError, ValueError):
+            same_file = False
+    if same_content or same_file:
+        return None
+    return (
+        f"{folder}/: made from {named!r}, not from the replication spec "
+        f"{display_path(spec_path)}: a user's own spec of the same name; run rwp reproduce "
+        "(or run your spec with --out runs)"
+    )
+
+
+def replication_problems(
+    results_root: Path | str, experiments_dir: Path | str, names: Sequence[str] | None = None
+) -> list[str]:
+    """:func:`replication_mismatch` for each experiment of the replication (``names``, or
+    every ``*.yaml`` spec of ``experiments_dir``) that has results in ``results_root``."""
+    root, specs = Path(results_root), Path(experiments_dir)
+    stems = list(names) if names is not None else [p.stem for p in sorted(specs.glob("*.yaml"))]
+    problems = []
+    for name in stems:
+        spec = specs / f"{name}.yaml"
+        if not spec.is_file() or not (root / name).is_dir():
+            continue
+        problem = replication_mismatch(root / name, spec)
+        if problem:
+            problems.append(problem)
+    return problems

@@ -175,6 +175,31 @@ def digested_file(folder: Path | str, name: str) -> Path:
     return path
 
 
+def embedded_file(root: Path | str, relative: str) -> Path:
+    """A file of the results folder ``root`` that a report may embed: ``<experiment>/<name>``
+    among that experiment's digested outputs (:func:`digested_file`), or a regular file of
+    the report's own ``figures/`` folder. Nothing outside ``root`` (an absolute name, ``..``,
+    a symbolic link) is ever returned.
+
+    Raises
+    ------
+    RunError
+        Anything else (one line naming the file).
+    """
+    root = Path(root)
+    path = inside(root, relative)
+    parts = Path(relative).parts if isinstance(relative, str) else ()
+    if path is None or len(parts) < 2:
+        raise RunError(f"{root / str(relative)}: not a file of {root}; not embedded")
+    if parts[0] == "figures":
+        try:
+            os.close(open_regular(path))
+        except OSError as exc:
+            raise RunError(f"{path}: cannot be embedded ({exc.strerror or exc})") from None
+        return path
+    return digested_file(root / parts[0], Path(*parts[1:]).as_posix())
+
+
 def read_manifest(folder: Path) -> dict | None:
     """The folder's ``manifest.json`` as a dict, or None if missing, not a regular file or
     unreadable."""
