@@ -95,8 +95,9 @@ def test_a_linked_cache_folder_or_lock_is_refused_and_its_target_untouched(tmp_p
     assert not (out / "small").exists()
 
 
-def test_the_lock_is_opened_without_following_a_link(tmp_path):
+def test_the_lock_is_opened_without_following_a_link(tmp_path, monkeypatch):
     """Even past the check (a link made in between), the lock's open refuses a link."""
+    monkeypatch.setattr(store, "cache_problem", lambda root: None)  # the link comes later
     victim = tmp_path / "victim"
     victim.write_text("keep me")
     (tmp_path / store.CACHE_DIR).mkdir()
@@ -118,11 +119,13 @@ def test_a_manifest_entry_outside_the_folder_is_never_read_and_the_result_recomp
     assert [o.status for o in run_specs([spec], out)] == ["ran"]
     manifest_path = out / "small" / "manifest.json"
     clean = manifest_path.read_text()
-    for entry in ("/dev/zero", "../../outside.csv"):
+    outside = tmp_path / "outside.csv"
+    outside.write_text("not a result\n")
+    for entry in (str(outside), "../../outside.csv", "/dev/zero"):
         manifest = json.loads(clean)
-        manifest["files"][entry] = "0" * 64
+        manifest["files"][entry] = store.sha256_of(outside)  # its true digest
         manifest_path.write_text(json.dumps(manifest))
-        assert [o.status for o in run_specs([spec], out)] == ["ran"]
+        assert [o.status for o in run_specs([spec], out)] == ["ran"], entry
     metrics = out / "small" / "metrics.csv"
     metrics.unlink()
     os.mkfifo(metrics)
@@ -153,6 +156,10 @@ def test_only_digested_outputs_inside_the_folder_are_embedded(tmp_path):
         with pytest.raises(store.RunError):
             store.embedded_file(out, name)
     manifest = json.loads((out / "small" / "manifest.json").read_text())
+    manifest["files"]["../../private.png"] = store.sha256_of(private)  # listed, true digest
+    (out / "small" / "manifest.json").write_text(json.dumps(manifest))
+    with pytest.raises(store.RunError):
+        store.digested_file(out / "small", "../../private.png")
     (out / "small" / "fig.png").symlink_to(private)
     manifest["files"]["fig.png"] = store.sha256_of(private)
     (out / "small" / "manifest.json").write_text(json.dumps(manifest))
