@@ -106,18 +106,20 @@ def _check_key(key: str, what: str) -> None:
         )
 
 
-def _manifest(item: Planned, tables: list[dict[str, str]], figures: list[dict[str, str]]):
+def _manifest(
+    item: Planned, tables: list[dict[str, str]], figures: list[dict[str, str]]
+) -> dict[str, Any]:
     spec = item.spec
-    simulation = isinstance(spec, SimulationSpec)
+    sim = spec if isinstance(spec, SimulationSpec) else None
     return {
         "name": item.name,
         "title": spec.title,
         "kind": spec.kind,
-        "setup": spec.setup if simulation else None,
-        "reading": spec.reading if simulation else None,
+        "setup": sim.setup if sim is not None else None,
+        "reading": sim.reading if sim is not None else None,
         "description": spec.description,
         "spec_file": display_path(item.path),
-        "figure_kind": spec.figure.kind if simulation and spec.figure.kind != "none" else None,
+        "figure_kind": sim.figure.kind if sim is not None and sim.figure.kind != "none" else None,
         "tables": tables,
         "figures": figures,
     }

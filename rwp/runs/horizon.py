@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -57,7 +58,7 @@ def _long_metrics(
     numba is installed)."""
     from rwp import sim
 
-    kw = {"params": params, "options": options, "plant": plant, "u_bound": u_bound}
+    kw: dict[str, Any] = {"params": params, "options": options, "plant": plant, "u_bound": u_bound}
     return sim.simulate(law, x0, n_samples, output="metrics", bands=[band], x2_band=None, **kw)[0]
 
 

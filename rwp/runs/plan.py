@@ -278,6 +278,7 @@ def expected_provenance(
     inputs = dependency_inputs(item, out)
     spec = item.spec
     if isinstance(spec, SimulationSpec) and spec.reconstructed_from is not None:
+        digest: str | None
         if read_overrides:
             overrides, relative, digest = reconstructed_overrides(item, out)
         else:

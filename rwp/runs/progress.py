@@ -34,10 +34,14 @@ class BarFactory(Protocol):
     def __call__(self, total: int, label: str) -> contextlib.AbstractContextManager[Advance]: ...
 
 
+def _ignore(n: int = 1) -> None:
+    """An ``advance`` that reports nothing."""
+
+
 @contextlib.contextmanager
 def no_progress(total: int, label: str) -> Iterator[Advance]:
     """A bar factory that reports nothing."""
-    yield lambda n=1: None
+    yield _ignore
 
 
 def _clock(seconds: float) -> str:

@@ -18,6 +18,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -115,7 +116,9 @@ def _simulate_chunk(job: ChunkJob) -> tuple[Trajectories | None, dict[str, NDArr
     value of the chunk from one simulation, and no trajectories (``None``).
     """
     start = time.perf_counter()
-    kw = dict(params=job.params, options=job.options, plant=job.plant, u_bound=job.u_bound)
+    kw: dict[str, Any] = dict(
+        params=job.params, options=job.options, plant=job.plant, u_bound=job.u_bound
+    )
     x2_band = Band(*job.x2_band)
     traj = None
     if not job.keep_trajectories and job.reference is None:
@@ -166,6 +169,7 @@ def batch_reference(jobs: list[ChunkJob]) -> list[Trajectories]:
             for j, m in zip(jobs, sizes, strict=True)
         ]
     )
+    assert jobs[0].reference is not None
     rtol, atol = jobs[0].reference
     ref = reference.sampled_reference(
         reference.combine_controls(controls, np.repeat(np.arange(len(jobs)), sizes)),
@@ -204,8 +208,8 @@ def run_batch(jobs: list[ChunkJob]) -> list[ChunkResult]:
     seconds_per_run = 0.0
     if wanted:
         start = time.perf_counter()
-        for i, ref in zip(wanted, batch_reference([jobs[i] for i in wanted]), strict=True):
-            refs[i] = ref
+        for i, made in zip(wanted, batch_reference([jobs[i] for i in wanted]), strict=True):
+            refs[i] = made
         seconds_per_run = (time.perf_counter() - start) / sum(len(jobs[i].run_ids) for i in wanted)
     results = []
     for job, (traj, metrics, seconds_sim), ref in zip(jobs, simulated, refs, strict=True):
@@ -213,6 +217,7 @@ def run_batch(jobs: list[ChunkJob]) -> list[ChunkResult]:
         signals = {s: getattr(traj, s) for s in SIGNALS} if job.keep_trajectories else None
         seconds_ref = 0.0
         if ref is not None:
+            assert traj is not None
             metrics.update(_compare(job, traj, ref))
             if signals is not None:
                 signals.update({f"{s}_ref": getattr(ref, s) for s in SIGNALS})
