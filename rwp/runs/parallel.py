@@ -23,6 +23,7 @@ from pathlib import Path
 from typing import Any
 
 from rwp.runs import progress as progress_bars
+from rwp.runs.compile import laws_needed, prepare
 from rwp.runs.execute import (
     Outcome,
     Progress,
@@ -294,6 +295,8 @@ def run_planned(
     for i, item in enumerate((item for item in planned if item.name in done), 1):
         announce(progress, i, n, done[item.name])
     todo = [item for item in planned if item.name not in done]
+    if todo:  # compiled here once, before any worker is forked (a line per law compiled)
+        prepare(laws_needed(todo), progress)
     serial = isinstance(executor or SerialExecutor(), SerialExecutor)
     if todo and jobs > 1 and len(planned) > 1 and serial:
         return _run_parallel(

@@ -25,7 +25,6 @@ from __future__ import annotations
 import ctypes
 import errno
 import fcntl
-import hashlib
 import json
 import os
 import re
@@ -34,6 +33,13 @@ import shutil
 import stat
 from pathlib import Path
 from types import TracebackType
+
+from rwp.runs.paths_guard import (  # noqa: F401 - re-exported: the store's readers
+    inside,
+    open_regular,
+    read_bytes_regular,
+    sha256_of,
+)
 
 CACHE_DIR = ".cache"
 _STAGING = "staging"
@@ -63,8 +69,14 @@ RESERVED_NAMES = frozenset(
 )
 #: Files of an experiment folder whose manifest predates the ``files`` digests.
 _LEGACY_FILES = frozenset(
-    {"manifest.json", "provenance.json", "run.log", "summary.json", "metrics.csv",
-     "trajectories.csv"}  # fmt: skip
+    {
+        "manifest.json",
+        "provenance.json",
+        "run.log",
+        "summary.json",
+        "metrics.csv",
+        "trajectories.csv",
+    }  # fmt: skip
 )
 #: Files written into an experiment folder but not listed in the manifest's digests.
 UNLISTED = frozenset({"manifest.json", "run.log"})
@@ -83,68 +95,6 @@ def valid_name(name: str) -> bool:
 def reserved_name(name: str) -> bool:
     """Whether ``name`` is reserved at the top of a results folder (:data:`RESERVED_NAMES`)."""
     return name.casefold() in {n.casefold() for n in RESERVED_NAMES}
-
-
-def open_regular(path: Path | str) -> int:
-    """A read-only descriptor of ``path``, which must be a regular file, not a symbolic link.
-
-    Opened with ``O_NOFOLLOW`` (a link is refused, not followed) and ``O_NONBLOCK`` (a named
-    pipe or a device does not block the open), then checked with ``fstat``: what is opened is
-    what is checked, so the file cannot be swapped in between.
-
-    Raises
-    ------
-    OSError
-        ``ELOOP`` for a symbolic link, ``EINVAL`` ("not a regular file") for anything else
-        that is not a regular file, or the error of the open.
-    """
-    fd = os.open(path, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK | os.O_CLOEXEC)
-    try:
-        if not stat.S_ISREG(os.fstat(fd).st_mode):
-            raise OSError(errno.EINVAL, "not a regular file", str(path))
-        os.set_blocking(fd, True)
-    except BaseException:
-        os.close(fd)
-        raise
-    return fd
-
-
-def read_bytes_regular(path: Path | str) -> bytes:
-    """The bytes of ``path``, a regular file and not a symbolic link (:func:`open_regular`)."""
-    with os.fdopen(open_regular(path), "rb") as handle:
-        return handle.read()
-
-
-def sha256_of(path: Path | str) -> str:
-    """SHA-256 of the regular file ``path`` (a link, a pipe or a device: OSError)."""
-    digest = hashlib.sha256()
-    with os.fdopen(open_regular(path), "rb") as handle:
-        for block in iter(lambda: handle.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
-
-
-def inside(root: Path | str, relative: object) -> Path | None:
-    """``<root>/<relative>`` if ``relative`` is a relative name that stays inside ``root``
-    (no absolute path, no ``..``, no symbolic link on the way), else None."""
-    if not isinstance(relative, str) or not relative or "\0" in relative:
-        return None
-    rel = Path(relative)
-    if rel.is_absolute() or ".." in rel.parts or relative.startswith("~"):
-        return None
-    base = Path(root)
-    target = base / rel
-    here = base
-    for part in rel.parts[:-1]:
-        here = here / part
-        if os.path.islink(here):
-            return None
-    try:
-        if not target.resolve().is_relative_to(base.resolve()):
-            return None
-    except (OSError, RuntimeError):
-        return None
-    return target
 
 
 def digested_file(folder: Path | str, name: str) -> Path:

@@ -1,0 +1,85 @@
+"""Compile on demand, visibly: the compiled drivers of the laws a run needs, one line per law.
+
+numba compiles a law's driver the first time it is called and keeps it in its on-disk cache;
+nothing is compiled at install. Before the experiments of a run start, :func:`prepare` calls
+each needed law's serial drivers once on a tiny batch (in this process, so forked workers
+inherit them), and says so where that takes more than :data:`NOTICE_AFTER_S` seconds (a
+compilation; a cache load is silent). Drivers used only by large batches (the parallel ones)
+compile when first called, as before.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Callable, Iterable, Sequence
+
+from rwp.runs.plan import Planned
+from rwp.spec.schema import SimulationSpec
+
+#: Seconds a law's drivers take to load before a line says they are being compiled.
+NOTICE_AFTER_S = 1.0
+
+
+def laws_needed(planned: Sequence[Planned]) -> list[str]:
+    """The laws the experiments of ``planned`` simulate: a simulation's controllers, and
+    every registered law where an analysis is among them (analyses choose their own)."""
+    from rwp import controllers
+
+    if any(not isinstance(item.spec, SimulationSpec) for item in planned):
+        return list(controllers.names())
+    found = [c.law for item in planned for c in getattr(item.spec, "controllers", [])]
+    return list(dict.fromkeys(found))
+
+
+def _load(law: str) -> None:
+    """Call ``law``'s serial compiled drivers once (trajectories and metrics)."""
+    import numpy as np
+
+    from rwp import sim
+    from rwp.metrics import Band
+
+    x0 = np.array([[0.1, 0.0]])
+    sim.simulate(law, x0, 100, u_bound=10.0, backend="numba")
+    for x2_band in (Band(), None):
+        sim.simulate(law, x0, 100, output="metrics", u_bound=10.0, x2_band=x2_band,
+                     backend="numba")  # fmt: skip
+
+
+def prepare(
+    laws: Iterable[str],
+    say: Callable[[str], None] | None,
+    load: Callable[[str], None] = _load,
+) -> dict[str, float]:
+    """Compile (or load from numba's cache) each law's drivers; seconds per law.
+
+    Where a law takes longer than :data:`NOTICE_AFTER_S`, ``say`` gets
+    ``"compiling the <law> driver (first use; numba keeps it for later runs) ..."`` then
+    ``"<law> driver ready in <s> s"``. Without numba, nothing is done.
+    """
+    from rwp.jit import HAVE_NUMBA
+
+    if not HAVE_NUMBA:
+        return {}
+    seconds: dict[str, float] = {}
+    for law in laws:
+        noticed = threading.Event()
+
+        def notice(law: str = law, noticed: threading.Event = noticed) -> None:
+            noticed.set()
+            if say is not None:
+                say(f"compiling the {law} driver (first use; numba keeps it for later runs) ...")
+
+        timer = threading.Timer(NOTICE_AFTER_S, notice)
+        timer.daemon = True
+        start = time.perf_counter()
+        timer.start()
+        try:
+            load(law)
+        finally:
+            timer.cancel()
+            timer.join()
+        seconds[law] = time.perf_counter() - start
+        if noticed.is_set() and say is not None:
+            say(f"{law} driver ready in {seconds[law]:.1f} s")
+    return seconds
