@@ -185,9 +185,10 @@ def replication_mismatch(folder: Path | str, spec_path: Path | str) -> str | Non
     """Why the results in ``folder`` are not those of the replication spec ``spec_path``, or
     None where they may be (a stale result is the cache's and the gate's business).
 
-    The folder's ``provenance.json`` must name that spec file, or hold that spec's SHA-256
-    (an identical copy run from elsewhere is the same experiment), and must not be a user's
-    own experiment (``setup: exploration``). A user's spec that shares a replication
+    The folder's ``provenance.json`` must name that spec file (or the file of that folder
+    name and file name, in another copy of the checkout), or hold that spec's SHA-256 (an
+    identical copy run from elsewhere is the same experiment), and must not be a user's own
+    experiment (``setup: exploration``). A user's spec that shares a replication
     experiment's name and was run with ``--out results`` fails this: its folder is not the
     replication.
     """
@@ -219,9 +220,14 @@ def replication_mismatch(folder: Path | str, spec_path: Path | str) -> str | Non
     same_file = False
     if isinstance(named, str) and named:
         try:
-            same_file = Path(named).resolve() == spec_path.resolve()
+            stored_path, here = Path(named).resolve(), spec_path.resolve()
         except (OSError, RuntimeError, ValueError):
-            same_file = False
+            stored_path = here = None
+        # the same file, or the same place in another copy of the checkout (its folder and
+        # name: ``experiments/<name>.yaml``); an edited replication spec is only stale
+        same_file = stored_path is not None and (
+            stored_path == here or stored_path.parts[-2:] == here.parts[-2:]
+        )
     if same_content or same_file:
         return None
     return (
