@@ -222,10 +222,10 @@ def replication_mismatch(folder: Path | str, spec_path: Path | str) -> str | Non
         try:
             stored_path, here = Path(named).resolve(), spec_path.resolve()
         except (OSError, RuntimeError, ValueError):
-            stored_path = here = None
+            stored_path = here = Path()
         # the same file, or the same place in another copy of the checkout (its folder and
         # name: ``experiments/<name>.yaml``); an edited replication spec is only stale
-        same_file = stored_path is not None and (
+        same_file = stored_path != Path() and (
             stored_path == here or stored_path.parts[-2:] == here.parts[-2:]
         )
     if same_content or same_file:
