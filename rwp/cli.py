@@ -227,11 +227,18 @@ def _from_numba_cache(exc: BaseException) -> bool:
 
 def clear_compiled_cache() -> int:
     """Remove numba's cache files of rwp's own functions (``*.nbi``, ``*.nbc`` in the
-    package's ``__pycache__`` folders, or under ``NUMBA_CACHE_DIR``); how many were removed."""
+    package's ``__pycache__`` folders, in the per-law drivers' folder, or under
+    ``NUMBA_CACHE_DIR``); how many were removed."""
     import rwp
 
     package = Path(rwp.__file__).resolve().parent
     roots = [package]
+    try:  # the per-law driver modules and their numba cache (rwp.sim.per_law)
+        from rwp.sim.per_law import cache_folder
+
+        roots.append(cache_folder())
+    except ImportError:  # pragma: no cover - without the per-law drivers
+        pass
     if os.environ.get("NUMBA_CACHE_DIR"):
         roots.append(Path(os.environ["NUMBA_CACHE_DIR"]))
     removed = 0
