@@ -214,9 +214,9 @@ def test_sigkill_mid_write_keeps_previous_results_and_a_rerun_completes(tmp_path
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
-def test_sigint_and_sigterm_mid_write_exit_130_and_clean_up(tmp_path, sig):
+def test_sigint_and_sigterm_mid_write_exit_130_or_143_and_clean_up(tmp_path, sig):
     _, _, code, err = _interrupt(tmp_path, sig)
-    assert code == 130
+    assert code == 128 + sig  # 130 for SIGINT, 143 for SIGTERM
     assert b"interrupted" in err
     assert list((tmp_path / "results" / store.CACHE_DIR / "staging").iterdir()) == []
 
@@ -279,7 +279,7 @@ def test_workers_end_when_the_parent_is_killed(tmp_path):
 def test_a_worker_told_to_stop_or_orphaned_takes_no_further_experiment(tmp_path):
     """A SIGTERM that lands between two experiments (inside the pool's own code) must not
     let the worker start the next one it was handed."""
-    from rwp.runs import runner
+    from rwp.runs import parallel, runner
 
     spec = tmp_path / "exp" / "small.yaml"
     spec.parent.mkdir()
@@ -289,9 +289,9 @@ def test_a_worker_told_to_stop_or_orphaned_takes_no_further_experiment(tmp_path)
     for state in ({"stop": True}, {"parent": 1}):
         pid = os.fork()
         if pid == 0:
-            runner._WORKER_STATE.update(state)
+            parallel._WORKER_STATE.update(state)
             try:
-                runner._run_in_worker(item, out, True, None)
+                parallel._run_in_worker(item, out, True, None)
             finally:
                 os._exit(0)
         _, status = os.waitpid(pid, 0)

@@ -9,9 +9,13 @@ run's wall times go to ``run.log``), so an unchanged rerun writes it byte for by
 
 from __future__ import annotations
 
+import errno
 import hashlib
 import importlib.metadata
+import json
+import os
 import platform
+import stat
 import subprocess
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -48,7 +52,14 @@ def sha256_bytes(data: bytes) -> str:
 
 
 def sha256_file(path: Path | str) -> str:
-    return sha256_bytes(Path(path).read_bytes())
+    """SHA-256 of a spec or data file of the experiments folder: a regular file (a named
+    pipe or a device is refused with OSError, never read until it ends)."""
+    fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | os.O_CLOEXEC)
+    with os.fdopen(fd, "rb") as handle:
+        if not stat.S_ISREG(os.fstat(fd).st_mode):
+            raise OSError(errno.EINVAL, "not a regular file", str(path))
+        os.set_blocking(fd, True)
+        return sha256_bytes(handle.read())
 
 
 def code_hash(package_dir: Path = PACKAGE_DIR) -> str:
@@ -168,3 +179,77 @@ def build_provenance(
         "platform": platform_info(),
         "packages": dict(env.packages) if env is not None else package_versions(),
     }
+
+
+def replication_mismatch(folder: Path | str, spec_path: Path | str) -> str | None:
+    """Why the results in ``folder`` are not those of the replication spec ``spec_path``, or
+    None where they may be (a stale result is the cache's and the gate's business).
+
+    The folder's ``provenance.json`` must name that spec file (or the file of that folder
+    name and file name, in another copy of the checkout), or hold that spec's SHA-256 (an
+    identical copy run from elsewhere is the same experiment), and must not be a user's own
+    experiment (``setup: exploration``). A user's spec that shares a replication
+    experiment's name and was run with ``--out results`` fails this: its folder is not the
+    replication.
+    """
+    folder, spec_path = Path(folder), Path(spec_path)
+    record = folder / "provenance.json"
+    try:
+        fd = os.open(record, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK | os.O_CLOEXEC)
+        with os.fdopen(fd, "rb") as handle:
+            if not stat.S_ISREG(os.fstat(fd).st_mode):
+                return f"{record}: not a regular file; run rwp reproduce"
+            stored = json.loads(handle.read().decode("utf-8"))
+    except FileNotFoundError:
+        return None  # no results: "missing", not someone else's
+    except (OSError, ValueError, RecursionError):
+        return f"{record}: unreadable; run rwp reproduce"
+    if not isinstance(stored, dict):
+        return f"{record}: not a provenance record; run rwp reproduce"
+    spec = stored.get("spec")
+    if isinstance(spec, dict) and spec.get("setup") == "exploration":
+        return (
+            f"{folder}/: made by a user's own experiment (setup: exploration), not by the "
+            f"replication spec {display_path(spec_path)}; run rwp reproduce"
+        )
+    try:
+        same_content = stored.get("spec_sha256") == sha256_file(spec_path)
+    except OSError:
+        same_content = False
+    named = stored.get("spec_file")
+    same_file = False
+    if isinstance(named, str) and named:
+        try:
+            stored_path, here = Path(named).resolve(), spec_path.resolve()
+        except (OSError, RuntimeError, ValueError):
+            stored_path = here = Path()
+        # the same file, or the same place in another copy of the checkout (its folder and
+        # name: ``experiments/<name>.yaml``); an edited replication spec is only stale
+        same_file = stored_path != Path() and (
+            stored_path == here or stored_path.parts[-2:] == here.parts[-2:]
+        )
+    if same_content or same_file:
+        return None
+    return (
+        f"{folder}/: made from {named!r}, not from the replication spec "
+        f"{display_path(spec_path)}: a user's own spec of the same name; run rwp reproduce "
+        "(or run your spec with --out runs)"
+    )
+
+
+def replication_problems(
+    results_root: Path | str, experiments_dir: Path | str, names: Sequence[str] | None = None
+) -> list[str]:
+    """:func:`replication_mismatch` for each experiment of the replication (``names``, or
+    every ``*.yaml`` spec of ``experiments_dir``) that has results in ``results_root``."""
+    root, specs = Path(results_root), Path(experiments_dir)
+    stems = list(names) if names is not None else [p.stem for p in sorted(specs.glob("*.yaml"))]
+    problems = []
+    for name in stems:
+        spec = specs / f"{name}.yaml"
+        if not spec.is_file() or not (root / name).is_dir():
+            continue
+        problem = replication_mismatch(root / name, spec)
+        if problem:
+            problems.append(problem)
+    return problems

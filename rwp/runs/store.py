@@ -25,7 +25,6 @@ from __future__ import annotations
 import ctypes
 import errno
 import fcntl
-import hashlib
 import json
 import os
 import re
@@ -34,6 +33,13 @@ import shutil
 import stat
 from pathlib import Path
 from types import TracebackType
+
+from rwp.runs.paths_guard import (  # noqa: F401 - re-exported: the store's readers
+    inside,
+    open_regular,
+    read_bytes_regular,
+    sha256_of,
+)
 
 CACHE_DIR = ".cache"
 _STAGING = "staging"
@@ -63,8 +69,14 @@ RESERVED_NAMES = frozenset(
 )
 #: Files of an experiment folder whose manifest predates the ``files`` digests.
 _LEGACY_FILES = frozenset(
-    {"manifest.json", "provenance.json", "run.log", "summary.json", "metrics.csv",
-     "trajectories.csv"}  # fmt: skip
+    {
+        "manifest.json",
+        "provenance.json",
+        "run.log",
+        "summary.json",
+        "metrics.csv",
+        "trajectories.csv",
+    }  # fmt: skip
 )
 #: Files written into an experiment folder but not listed in the manifest's digests.
 UNLISTED = frozenset({"manifest.json", "run.log"})
@@ -85,22 +97,66 @@ def reserved_name(name: str) -> bool:
     return name.casefold() in {n.casefold() for n in RESERVED_NAMES}
 
 
-def sha256_of(path: Path) -> str:
-    digest = hashlib.sha256()
-    with open(path, "rb") as handle:
-        for block in iter(lambda: handle.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
+def digested_file(folder: Path | str, name: str) -> Path:
+    """The file ``name`` of the experiment folder ``folder``, if it is one of the outputs its
+    ``manifest.json`` digests and it still has that digest: what a report may embed.
+
+    Raises
+    ------
+    RunError
+        ``name`` is not a relative name inside the folder, is not among the digested
+        outputs, is not a regular file (a link, a pipe) or changed since it was written.
+    """
+    folder = Path(folder)
+    manifest = read_manifest(folder)
+    files = manifest.get("files") if manifest is not None else None
+    path = inside(folder, name)
+    if path is None or not isinstance(files, dict) or name not in files:
+        raise RunError(
+            f"{folder / str(name)}: not among the digested outputs of {folder}/manifest.json; "
+            "run the experiment again"
+        )
+    try:
+        actual = sha256_of(path)
+    except OSError as exc:
+        raise RunError(f"{path}: cannot be read ({exc.strerror or exc})") from None
+    if actual != files[name]:
+        raise RunError(f"{path}: changed since it was written; run the experiment again")
+    return path
+
+
+def embedded_file(root: Path | str, relative: str) -> Path:
+    """A file of the results folder ``root`` that a report may embed: ``<experiment>/<name>``
+    among that experiment's digested outputs (:func:`digested_file`), or a regular file of
+    the report's own ``figures/`` folder. Nothing outside ``root`` (an absolute name, ``..``,
+    a symbolic link) is ever returned.
+
+    Raises
+    ------
+    RunError
+        Anything else (one line naming the file).
+    """
+    root = Path(root)
+    path = inside(root, relative)
+    parts = Path(relative).parts if isinstance(relative, str) else ()
+    if path is None or len(parts) < 2:
+        raise RunError(f"{root / str(relative)}: not a file of {root}; not embedded")
+    if parts[0] == "figures":
+        try:
+            os.close(open_regular(path))
+        except OSError as exc:
+            raise RunError(f"{path}: cannot be embedded ({exc.strerror or exc})") from None
+        return path
+    return digested_file(root / parts[0], Path(*parts[1:]).as_posix())
 
 
 def read_manifest(folder: Path) -> dict | None:
-    """The folder's ``manifest.json`` as a dict, or None if missing or unreadable."""
+    """The folder's ``manifest.json`` as a dict, or None if missing, not a regular file or
+    unreadable."""
     path = Path(folder) / "manifest.json"
     try:
-        if not stat.S_ISREG(os.lstat(path).st_mode):
-            return None
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError):
+        data = json.loads(read_bytes_regular(path).decode("utf-8"))
+    except (OSError, ValueError, RecursionError):
         return None
     return data if isinstance(data, dict) else None
 
@@ -230,6 +286,9 @@ def swap_in(staged: Path, final: Path) -> None:
         shutil.rmtree(staged)  # now holds the previous results
         return
     old = final.parent / CACHE_DIR / _OLD / _token(final.name)
+    problem = cache_problem(final.parent)
+    if problem:
+        raise RunError(problem)
     old.parent.mkdir(parents=True, exist_ok=True)
     os.rename(final, old)
     os.rename(staged, final)
@@ -248,23 +307,61 @@ def _alive(pid: int) -> bool:
     return True
 
 
+def cache_problem(root: Path | str) -> str | None:
+    """Why ``<root>/.cache`` (or its ``staging``, ``old`` or ``lock``) cannot be used: a
+    symbolic link, or not a folder (a regular file for the lock); None if it can (or is
+    absent). A link there would make rwp write, move or delete outside the results folder."""
+    cache = Path(root) / CACHE_DIR
+    for path, folder in ((cache, True), (cache / _STAGING, True), (cache / _OLD, True),
+                         (cache / "lock", False)):  # fmt: skip
+        try:
+            mode = os.lstat(path).st_mode
+        except FileNotFoundError:
+            continue
+        except OSError as exc:
+            return f"{path}: cannot inspect: {exc.strerror or exc}"
+        if stat.S_ISLNK(mode):
+            return f"{path}: is a symbolic link; remove it (rwp makes its cache folder itself)"
+        if folder and not stat.S_ISDIR(mode):
+            return f"{path}: is not a folder; remove it (rwp makes its cache folder itself)"
+        if not folder and not stat.S_ISREG(mode):
+            return f"{path}: is not a regular file; remove it (rwp makes its lock itself)"
+    return None
+
+
 def recover(root: Path | str) -> None:
-    """Undo what an interrupted run left under ``<root>/.cache/`` (see module docs)."""
+    """Undo what an interrupted run left under ``<root>/.cache/`` (see module docs); a cache
+    folder that is not rwp's own (:func:`cache_problem`) is refused, not followed.
+
+    Raises
+    ------
+    RunError
+        :func:`cache_problem`.
+    """
     root = Path(root)
+    problem = cache_problem(root)
+    if problem:
+        raise RunError(problem)
     old_dir = root / CACHE_DIR / _OLD
     for entry in sorted(old_dir.glob("*")) if old_dir.is_dir() else []:
         match = _ENTRY.match(entry.name)
-        if match is None or _alive(int(match["pid"])):
+        if match is None or entry.is_symlink() or _alive(int(match["pid"])):
             continue
         target = root / match["name"]
-        if not target.exists():
+        if not valid_name(match["name"]) or reserved_name(match["name"]):
+            continue
+        if not os.path.lexists(target):
             os.rename(entry, target)
         else:
             shutil.rmtree(entry, ignore_errors=True)
     staging_dir = root / CACHE_DIR / _STAGING
     for entry in sorted(staging_dir.glob("*")) if staging_dir.is_dir() else []:
         match = _ENTRY.match(entry.name)
-        if match is not None and not _alive(int(match["pid"])):
+        if match is None or _alive(int(match["pid"])):
+            continue
+        if entry.is_symlink():
+            entry.unlink()  # the link only, never what it names
+        else:
             shutil.rmtree(entry, ignore_errors=True)
 
 
@@ -285,6 +382,9 @@ class Staging:
         self.committed = False
 
     def __enter__(self) -> Staging:
+        problem = cache_problem(self.root)
+        if problem:
+            raise RunError(problem)
         self.dir.mkdir(parents=True)
         return self
 
@@ -339,8 +439,26 @@ class OutputLock:
         self._fd: int | None = None
 
     def __enter__(self) -> OutputLock:
+        root = self.path.parent.parent
+        problem = cache_problem(root)
+        if problem:
+            raise RunError(problem)
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        fd = os.open(self.path, os.O_RDWR | os.O_CREAT, FILE_MODE)
+        problem = cache_problem(root)  # made by another process meanwhile
+        if problem:
+            raise RunError(problem)
+        # O_NOFOLLOW: a link planted at the lock's name is refused, never truncated
+        try:
+            fd = os.open(
+                self.path, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW | os.O_CLOEXEC, FILE_MODE
+            )
+        except OSError as exc:
+            if exc.errno == errno.ELOOP:
+                raise RunError(f"{self.path}: is a symbolic link; remove it") from None
+            raise
+        if not stat.S_ISREG(os.fstat(fd).st_mode):
+            os.close(fd)
+            raise RunError(f"{self.path}: is not a regular file; remove it")
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
@@ -354,6 +472,10 @@ class OutputLock:
         os.write(fd, str(os.getpid()).encode("ascii"))
         self._fd = fd
         return self
+
+    def descriptors(self) -> tuple[int, ...]:
+        """The descriptor that holds the lock (for a forked worker to close)."""
+        return () if self._fd is None else (self._fd,)
 
     def __exit__(self, *exc: object) -> None:
         if self._fd is not None:
