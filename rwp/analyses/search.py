@@ -242,13 +242,16 @@ def simulate_grid(
         frame, _ = _runs(ctx, cfg, grid, "ioc", params, {"f_variant": variant}, codes)
         ioc.append(frame)
     cx, cb = (a.ravel() for a in np.meshgrid(np.arange(nx), np.arange(nb), indexing="ij"))
-    comps, overlap = [], {"ix": [], "ib": [], "isc": [], "value": [], "n_fell": []}
+    comps: list[pd.DataFrame] = []
+    overlap: dict[str, list[Any]] = {"ix": [], "ib": [], "isc": [], "value": [], "n_fell": []}
     for jsc, scaling in enumerate(grid.scaling):
         codes = {"ix": cx, "ib": cb, "isc": np.full(cx.shape, jsc)}
-        curves = {}
-        for law, params in (("lyapunov", cfg.lyapunov), ("idapbc", cfg.idapbc)):
+        curves: dict[str, Any] = {}
+        comparators: list[tuple[str, Any]] = [("lyapunov", cfg.lyapunov), ("idapbc", cfg.idapbc)]
+        for law, params in comparators:
             frame, curves[law] = _runs(
-                ctx, cfg, grid, law, dict(params), {"scaling": scaling}, codes, x1_curves=True
+                ctx, cfg, grid, law, dict[str, Any](params), {"scaling": scaling}, codes,
+                x1_curves=True,
             )
             comps.append(frame)
         fell = [comps[-2]["fell"].to_numpy()[: len(cx)], comps[-1]["fell"].to_numpy()[: len(cx)]]
@@ -257,8 +260,8 @@ def simulate_grid(
         overlap["isc"].append(codes["isc"])
         overlap["value"].append(pair_difference(curves["lyapunov"], curves["idapbc"]))
         overlap["n_fell"].append(fell[0].astype(int) + fell[1].astype(int))
-    overlap = {k: np.concatenate(v) for k, v in overlap.items()}
-    return pd.concat(ioc, ignore_index=True), pd.concat(comps, ignore_index=True), overlap
+    pairs = {k: np.concatenate(v) for k, v in overlap.items()}
+    return pd.concat(ioc, ignore_index=True), pd.concat(comps, ignore_index=True), pairs
 
 
 # ----------------------------------------------------------------------------- scoring
@@ -289,13 +292,16 @@ def score_claim(
     compared in whole samples of ``Ts`` (:mod:`rwp.analyses.search_samples`).
     """
     figure = claim.source.figure or []
-    if claim.measure.pair is not None:
+    measure = claim.measure
+    if measure is None:
+        raise ValueError(f"claim {claim.id}: a searched claim needs a measure")
+    if measure.pair is not None:
         result = pd.DataFrame({k: v for k, v in overlap.items()})
         result["n"] = 2
     elif "fig2" in figure:
-        result = reduce_measure(ioc, claim.measure, FIG2_KEYS)
+        result = reduce_measure(ioc, measure, FIG2_KEYS)
     else:
-        result = reduce_measure(fig3, claim.measure, FIG3_KEYS)
+        result = reduce_measure(fig3, measure, FIG3_KEYS)
     value = pd.to_numeric(result["value"], errors="coerce").astype(float)
     raw = result["value"].to_numpy(object)
     ok = claim_passes(claim, raw if isinstance(claim.compare.value, bool) else value.to_numpy(), Ts)

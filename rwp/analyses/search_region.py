@@ -241,7 +241,7 @@ def region_summary(
     ties.insert(0, "rank", rank[flat_tie])
     ties = ties.sort_values("rank", kind="stable").reset_index(drop=True)
     ties["score"] = joint["best_score"]
-    region = {
+    region: dict[str, Any] = {
         "scoring": {
             "score": "number of observables reproduced; a group of claims on one observable "
             "counts once, as reproduced when all its claims are",

@@ -232,7 +232,7 @@ def render_report(
         raise ReportInputError(f"{root}: results folder not found")
     if names is None:  # the replication's experiments only
         names = listed_names(Path(experiments_dir))
-    foreign = replication_problems(root, Path(experiments_dir), names)  # not the replication's
+    foreign = replication_problems(root, Path(experiments_dir), list(names or ()))  # foreign
     if foreign:
         raise ReportInputError(foreign[0])
     digest = derived.report_digest(

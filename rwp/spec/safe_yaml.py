@@ -152,13 +152,16 @@ class SafeLoader12(yaml.SafeLoader):
                 None,
                 None,
                 f"a text of {len(event.value)} characters (at most {MAX_SCALAR_CHARS})",
-                event.start_mark,
+                event.start_mark,  # type: ignore[arg-type]  # the C loader's Mark
             )
         if isinstance(event, yaml.CollectionStartEvent):
             self._depth += 1
             if self._depth > MAX_DEPTH:
                 raise UnsafeYamlError(
-                    None, None, f"nested more than {MAX_DEPTH} levels deep", event.start_mark
+                    None,
+                    None,
+                    f"nested more than {MAX_DEPTH} levels deep",
+                    event.start_mark,  # type: ignore[arg-type]  # the C loader's Mark
                 )
             try:
                 return super().compose_node(parent, index)
