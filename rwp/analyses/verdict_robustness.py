@@ -29,7 +29,7 @@ def run(cfg: BaseModel, ctx: AnalysisContext) -> AnalysisOutput:
     (arbitrary choices) and, apart, the rows sensitive to the printed parameters."""
     assert isinstance(cfg, RobustnessConfig)  # the registry validated it with config_model
     experiments_dir = ctx.spec_path.parent
-    table = perturbed_verdicts(cfg, experiments_dir, ctx.results_root)
+    table = perturbed_verdicts(cfg, experiments_dir, ctx.results_root, ctx.progress)
     stems = sorted(set(table["experiment"]))
     claims = load_claims(experiments_dir / "claims.yaml")
     infos = [s for s in discover_specs(experiments_dir) if s.stem in stems]

@@ -66,6 +66,7 @@ from rwp.claims.evaluate import (
 from rwp.claims.marks import ANALYSIS, FAMILIES, TABLE, robustness_columns
 from rwp.metrics import SUMMARY_COLUMNS, Band, summarise
 from rwp.runs.horizon import HORIZON_COLUMNS
+from rwp.runs.progress import BarFactory, no_progress
 from rwp.runs.tables import csv_text
 
 __all__ = [
@@ -240,9 +241,13 @@ def _on_reference(spec, metrics: pd.DataFrame, traj: pd.DataFrame):
 
 
 def perturbed_verdicts(
-    cfg: RobustnessConfig, experiments_dir: Path, results_root: Path
+    cfg: RobustnessConfig,
+    experiments_dir: Path,
+    results_root: Path,
+    progress: BarFactory = no_progress,
 ) -> pd.DataFrame:
-    """The claims table of every simulation experiment under every perturbation.
+    """The claims table of every simulation experiment under every perturbation
+    (``progress``: a bar over the perturbations, :mod:`rwp.runs.progress`).
 
     Returns
     -------
@@ -265,8 +270,12 @@ def perturbed_verdicts(
     trajectory_claims = [c for c in claims.claims if c.source.kind == "trajectories"]
     reader = ResultFiles()  # the base results, each file read once
     frames = []
-    with tempfile.TemporaryDirectory(prefix="rwp-perturbed-") as tmp:
+    with (
+        tempfile.TemporaryDirectory(prefix="rwp-perturbed-") as tmp,
+        progress(len(cfg.perturbations), "verdict robustness (perturbations)") as advance,
+    ):
         for p in cfg.perturbations:
+            advance(1)
             root = Path(tmp) / p.name  # a name only: the frames stay in memory
             held: dict[Path, pd.DataFrame] = {}
             done = []

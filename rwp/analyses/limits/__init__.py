@@ -158,12 +158,16 @@ def run_limits(cfg: LimitsConfig, ctx: AnalysisContext) -> AnalysisOutput:
     if unknown:
         raise ValueError(f"limits: mpc.setups: {unknown} are not in setups")
     solver = solver_of(cfg.solver, ctx)
-    limit_rows, ratio_rows, mpc_rows = run_setups(
-        cfg, ctx, solver, solves, summary, figures, captions
-    )
-    printed(cfg, solver, solves, summary, tables, figures)
-    if cfg.roa is not None:
-        roa_possible(cfg, ctx, solver, solves, summary, tables)
+    steps = len(cfg.setups) + 1 + (cfg.roa is not None)
+    with ctx.progress(steps, "limits (setups, the printed setup, the basin)") as advance:
+        limit_rows, ratio_rows, mpc_rows = run_setups(
+            cfg, ctx, solver, solves, summary, figures, captions, advance
+        )
+        printed(cfg, solver, solves, summary, tables, figures)
+        advance(1)
+        if cfg.roa is not None:
+            roa_possible(cfg, ctx, solver, solves, summary, tables)
+            advance(1)
     captions["printed_swing"] = (
         "Printed setup: the swing law (energy pumping, then eq. (33)) against the "
         "minimum-time manoeuvre; grey line: the hanging position x1 = pi"

@@ -5,6 +5,7 @@ setup's case, each law's settling as a ratio to them, the NMPC baseline and the 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -137,15 +138,18 @@ def run_setups(
     summary: dict[str, Any],
     figures: dict[str, Any],
     captions: dict[str, str],
+    advance: Callable[[int], None] = lambda n: None,
 ) -> tuple[list[dict[str, Any]], list[dict[str, Any]], list[dict[str, Any]]]:
     """Per listed setup: its limits, each law's ratios, the NMPC, the figure; returns the
     rows of ``limits.csv``, ``ratios.csv`` and ``mpc.csv``. Setups sharing a case (the
-    Fig. 2 and Fig. 3 readings) share its solves."""
+    Fig. 2 and Fig. 3 readings) share its solves; ``advance(1)`` after each setup."""
     limit_rows: list[dict[str, Any]] = []
     ratio_rows: list[dict[str, Any]] = []
     mpc_rows: list[dict[str, Any]] = []
     cache: dict[tuple, tuple[Minimum, Minimum | None]] = {}
-    for experiment in cfg.setups:
+    for i, experiment in enumerate(cfg.setups):
+        if i:
+            advance(1)  # the previous setup is done
         metrics = read_metrics(ctx, experiment)
         first = metrics.iloc[0]
         if not math.isfinite(float(first["u_bound"])):
@@ -249,4 +253,5 @@ def run_setups(
             f"{experiment}: x1, x2, u of each law against the time-optimal inputs "
             "(solid: settling band, dashed: origin), |u| <= U, Euler model eq. (4)"
         )
+    advance(1 if cfg.setups else 0)
     return limit_rows, ratio_rows, mpc_rows

@@ -52,7 +52,7 @@ LAW_LABELS = {
     "idapbc": "IDA-PBC, Eq. (35)",
     "lqr": "LQR (baseline, not in the paper)",
     "mpc": f"{MPC_NAME} (baseline, not in the paper; limits/mpc.csv)",
-    "limit": "fastest possible, |u| ≤ U (limits/limits.csv)",
+    "limit": "fastest found, |u| ≤ U (limits/limits.csv)",
 }
 #: Rows per setup: each law a sub-row, so equal times stay apart.
 ROW_ORDER = ("ioc", "lyapunov", "idapbc", "lqr", "mpc", "limit")

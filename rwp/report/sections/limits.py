@@ -30,9 +30,9 @@ SWING_UP_ONLY, NOT_POSSIBLE = "possible only by a swing-up", "not possible"
 
 def limits_line(results_root: Path, titles: Mapping[str, str] | None = None) -> VerdictLine | None:
     """The line on the physical limits, from ``results/limits/summary.json`` (the limits
-    analysis): the fastest possible settling against the paper's law, the states that can be
-    brought upright against those the paper's law brings, and whether the printed start
-    (76°, |u| ≤ 10) can be made upright, and with what. None without that file."""
+    analysis): the fastest settling found (a local optimum, an upper bound) against the
+    paper's law, the states that can be brought upright against those the paper's law
+    brings, and whether the printed start (76°, |u| ≤ 10) can be made upright, and with what. None without that file."""
     read = Reader(results_root, None, titles)
     src = LIMITS
     if read.value(src) is None:
@@ -44,7 +44,8 @@ def limits_line(results_root: Path, titles: Mapping[str, str] | None = None) -> 
     settle = read.json(src, "headline_settling_s")
     ratio = read.json(src, "headline_ratio_to_band_limit")
     if exp and limit is not None:
-        text = f"fastest possible entry into the settling band in {read.title(str(exp))}: {limit}"
+        where = read.title(str(exp))
+        text = f"fastest entry into the settling band found (a local optimum) in {where}: {limit}"
         if settle is not None and law:
             text += f"; the paper's {law} takes {settle}"
             text += f" ({ratio} times the limit)" if ratio is not None else ""
@@ -141,7 +142,7 @@ def limits_section(inputs: Inputs) -> list[Block]:
             )
         blocks.append(
             Table(
-                ("setup", "u_bound", "fastest possible", *(f"{law} ×" for law in laws)),
+                ("setup", "u_bound", "fastest found", *(f"{law} ×" for law in laws)),
                 tuple(rows)[: MAX_COLUMNS * 3],
                 caption="Time-optimal entry into the settling band (limits/limits.csv) and each "
                 "law's settling time as a multiple of it (limits/ratios.csv; the best run of a "
