@@ -32,7 +32,8 @@ def limits_line(results_root: Path, titles: Mapping[str, str] | None = None) -> 
     """The line on the physical limits, from ``results/limits/summary.json`` (the limits
     analysis): the fastest settling found (a local optimum, an upper bound) against the
     paper's law, the states that can be brought upright against those the paper's law
-    brings, and whether the printed start (76°, |u| ≤ 10) can be made upright, and with what. None without that file."""
+    brings, and whether the printed start (76°, |u| ≤ 10) can be made upright, and with
+    what. None without that file."""
     read = Reader(results_root, None, titles)
     src = LIMITS
     if read.value(src) is None:
