@@ -185,8 +185,8 @@ if claims is not None:
 # %% [markdown]
 # ## The reconstructed setups and the figures across setups
 #
-# The reconstructed Fig. 2 and Fig. 3 (rank 1 of the ranked table), then Fig. 2 and Fig. 3
-# side by side over every setup (`results/figures/`), as the report shows them.
+# The reconstructed Fig. 2 and Fig. 3 (rank 1 of the ranked table), then one figure per
+# question across every setup (`results/figures/`), as the report shows them.
 
 # %%
 for name in ("fig2_reconstructed", "fig3_reconstructed"):
