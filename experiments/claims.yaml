@@ -34,7 +34,7 @@ claims:
     statement: "Every run with q21 < 30e6 approaches zero without overshoot (first-order-like)."
     source: {kind: metrics, figure: [fig2]}
     measure:
-      select: {column: overshoot_pct, where: {law: ioc, q21: {lt: 30.0e6}}, aggregate: max}
+      select: {column: overshoot_pct, where: {law: ioc, q21: {lt: 3.0e+7}}, aggregate: max}
     compare: {op: le, value: 1.0}
     unit: "%"
     tolerance_note: "No visible overshoot: at most 1 % of |x1(0)|, below a line width in Fig. 2(a)."
@@ -46,7 +46,7 @@ claims:
     statement: "Every run with q21 > 30e6 overshoots zero (second-order-like)."
     source: {kind: metrics, figure: [fig2]}
     measure:
-      select: {column: overshoot_pct, where: {law: ioc, q21: {gt: 30.0e6}}, aggregate: min}
+      select: {column: overshoot_pct, where: {law: ioc, q21: {gt: 3.0e+7}}, aggregate: min}
     compare: {op: gt, value: 1.0}
     unit: "%"
     tolerance_note: "A visible overshoot: more than 1 % of |x1(0)|, the same threshold as above."

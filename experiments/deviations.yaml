@@ -178,12 +178,12 @@ deviations:
     effect: "With the same plant, initial angle, bound and Q, the q21 = 32e6 run of Fig. 2 and the IOC run of Fig. 3 are one run, which cannot both overshoot and not: in every setup at most one of the two claims holds. The measured overshoots of that run in the Fig. 2 and Fig. 3 specs of one setup are listed with this entry (results/deviations_measured.csv); the reconstructed Fig. 3 escapes the conflict only by running a q21 other than the appendix's, also listed."
     experiment: fig2_bound85
     measured:
-      - {label: "Fig. 2 sweep, q21 = 32e6, |u| <= 85 at 76 deg: overshoot (%)", experiment: fig2_bound85, column: overshoot_pct, where: {law: ioc, q21: 32.0e6}}
+      - {label: "Fig. 2 sweep, q21 = 32e6, |u| <= 85 at 76 deg: overshoot (%)", experiment: fig2_bound85, column: overshoot_pct, where: {law: ioc, q21: 3.2e+7}}
       - {label: "Fig. 3 IOC, |u| <= 85 at 76 deg: overshoot (%)", experiment: fig3_bound85, column: overshoot_pct, where: {law: ioc}}
       - {label: "Fig. 3 IOC, |u| <= 85 at 76 deg: q21", experiment: fig3_bound85, column: q21, where: {law: ioc}}
-      - {label: "Fig. 2 sweep, q21 = 32e6, x1(0) = 7.6 deg: overshoot (%)", experiment: fig2_x0_7p6deg, column: overshoot_pct, where: {law: ioc, q21: 32.0e6}}
+      - {label: "Fig. 2 sweep, q21 = 32e6, x1(0) = 7.6 deg: overshoot (%)", experiment: fig2_x0_7p6deg, column: overshoot_pct, where: {law: ioc, q21: 3.2e+7}}
       - {label: "Fig. 3 IOC, x1(0) = 7.6 deg: overshoot (%)", experiment: fig3_x0_7p6deg, column: overshoot_pct, where: {law: ioc}}
-      - {label: "Fig. 2 reconstructed, q21 = 32e6: overshoot (%)", experiment: fig2_reconstructed, column: overshoot_pct, where: {law: ioc, q21: 32.0e6}}
+      - {label: "Fig. 2 reconstructed, q21 = 32e6: overshoot (%)", experiment: fig2_reconstructed, column: overshoot_pct, where: {law: ioc, q21: 3.2e+7}}
       - {label: "Fig. 3 reconstructed IOC: overshoot (%)", experiment: fig3_reconstructed, column: overshoot_pct, where: {law: ioc}}
       - {label: "Fig. 3 reconstructed IOC: q21", experiment: fig3_reconstructed, column: q21, where: {law: ioc}}
 

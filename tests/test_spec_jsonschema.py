@@ -15,7 +15,7 @@ import jsonschema
 import pytest
 import yaml
 
-from rwp.replication import MANIFEST, experiment_specs
+from rwp.replication import experiment_specs
 from rwp.spec.json_schema import DIALECT, SCHEMA_ID
 from rwp.spec.json_schema import spec_json_schema as json_schema
 from rwp.spec.load import SpecError, load_spec
@@ -156,7 +156,7 @@ def _differences(text: str) -> list:
             zip(old, new, strict=True) if tag_11 != tag_12]  # fmt: skip
 
 
-YAML_FILES = [*SPECS, EXPERIMENTS / MANIFEST]
+YAML_FILES = sorted(EXPERIMENTS.glob("*.yaml"))  # specs, the manifest, claims, deviations
 
 
 @pytest.mark.parametrize("path", YAML_FILES, ids=[p.name for p in YAML_FILES])
