@@ -609,7 +609,7 @@ claims:
     statement: "At |u| <= 10 the IOC eq. (33) brings upright every state of the region-of-attraction grid that some admissible law can bring upright (measured: its basin over the certified possible set, an upper bound of the share)."
     source: {kind: table, analysis: limits, table: roa_fractions}
     measure:
-      select: {column: fraction, where: {what: "IOC (roa rule, x1 to 0)"}, aggregate: only}
+      select: {column: fraction, where: {what: "IOC (roa rule, x1 wrapped)"}, aggregate: only}
       divide_by: {column: fraction, where: {what: "possible, lower bound (certified states)"}, aggregate: only}
     compare: {op: ge, value: 1.0}
     setups: [as_printed]

@@ -21,6 +21,13 @@ from rwp.report.sections.verdict import NOT_REPRODUCED, VerdictLine
 
 LIMITS = "limits/summary.json"
 IDENTIFIABILITY = "search/identifiability.csv"
+IDENTIFIABILITY_PRINTED_A = "search/identifiability_printed_a.csv"
+#: How the search says where a tied range ends.
+BOUND_WORDS = {
+    "closed": "closed",
+    "grid edge": "open at the grid's edge",
+    "physical domain": "up to the physical limit",
+}
 BEST_GUESS = "search/best_guess.json"
 #: Results about the theory, whose failures the summary names.
 THEORY = ("lemma1", "lemma2", "lemma3", "stability")
@@ -72,23 +79,38 @@ def _as_printed(read: Reader, inputs: Inputs, lines: Sequence[VerdictLine]) -> s
 
 
 def _identified(read: Reader) -> str:
-    """The identified ranges (search/identifiability.csv), where written."""
-    frame = read._frame(IDENTIFIABILITY)
+    """What the search pins down (search/identifiability_printed_a.csv, at the printed a,
+    else search/identifiability.csv), where written. ``U`` alone is left out: with b free
+    only the product b·U acts on the bar (its own row)."""
+    printed_a = read._frame(IDENTIFIABILITY_PRINTED_A) is not None
+    source = IDENTIFIABILITY_PRINTED_A if printed_a else IDENTIFIABILITY
+    frame = read._frame(source)
     if frame is None or frame.empty or "parameter" not in frame.columns:
         return ""
-    parts = []
+    fixed, free = [], []
     for i, param in enumerate(frame["parameter"].astype(str)):
-        lo = read.cell(IDENTIFIABILITY, i, "lo", unit="")
-        hi = read.cell(IDENTIFIABILITY, i, "hi", unit="")
-        unit = read.cell(IDENTIFIABILITY, i, "unit", unit="") if "unit" in frame.columns else ""
-        unit = "" if unit == "—" else unit
-        bound = read.cell(IDENTIFIABILITY, i, "bound") if "bound" in frame.columns else ""
+        if param == "U":
+            continue
+        lo = read.cell(source, i, "lo", unit="")
+        hi = read.cell(source, i, "hi", unit="")
+        unit = read.cell(source, i, "unit", unit="") if "unit" in frame.columns else ""
+        unit = "" if unit in ("—", "1") else unit
+        bound = str(frame["bound"].iloc[i]) if "bound" in frame.columns else ""
+        closed = str(frame["closed"].iloc[i]) == "True" if "closed" in frame.columns else True
         span = lo if lo == hi else f"{lo}–{hi}"
         known = RANGE_NAMES.get(param)
-        name = known[0] if known else read.cell(IDENTIFIABILITY, i, "parameter")
+        name = known[0] if known else read.cell(source, i, "parameter")
         text = f"{name} {span}{'°' if unit in ('deg', '°') else (' ' + unit if unit else '')}"
-        parts.append(text + (f" ({bound})" if bound and bound != "—" else ""))
-    return "the search identifies " + ", ".join(parts) if parts else ""
+        words = BOUND_WORDS.get(bound, bound)
+        if closed:
+            fixed.append(text + (f" ({words})" if words else ""))
+        else:
+            free.append(f"{name} ({span}, {words})" if words else f"{name} ({span})")
+    where = "at the printed a, " if source == IDENTIFIABILITY_PRINTED_A else ""
+    out = f"{where}the search pins down " + ", ".join(fixed) if fixed else ""
+    if free:
+        out += ("; " if out else "") + "it does not identify " + ", ".join(free)
+    return out
 
 
 def _best_guess(read: Reader) -> str:

@@ -363,8 +363,8 @@ def beyond_line(results_root: Path, claims: pd.DataFrame | None) -> VerdictLine 
     return VerdictLine(
         BEYOND_RESULT,
         "counted apart",
-        f"{n} evaluations of claims the paper does not make ({ids}); none of them is in the "
-        "totals above.",
+        f"{n} evaluation{'' if str(n) == '1' else 's'} of claims the paper does not make "
+        f"({ids}); none of them is in the totals above.",
         f"{ok} of them reproduced.",
         read.take(),
     )
