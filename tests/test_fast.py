@@ -362,6 +362,9 @@ def test_warm_compiles_the_kernels_the_simulators_call(monkeypatch):
             return _kernel(*args)
 
         monkeypatch.setattr(module, name, spy)
+    from rwp.sim import single
+
+    single.validated_setup.cache_clear()  # earlier tests' setups hold the drivers unspied
     assert warm() is True
     assert called == {(law, n) for law in modules for n in names} | {("zoh", "zoh_dop853")}
 

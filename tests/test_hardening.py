@@ -176,13 +176,13 @@ def test_only_digested_outputs_inside_the_folder_are_embedded(tmp_path):
 def test_a_tiny_ts_past_the_sample_budget_is_refused_up_front(tmp_path):
     """Runs that may be decided on the 20 s horizon at a tiny Ts are refused with one line
     before anything is written, quickly."""
-    text = SPEC.replace("n_samples: 40", "n_samples: 40\nplant: {Ts: 1.0e-7}")
+    text = SPEC.replace("n_samples: 40", "n_samples: 40\nplant: {Ts: 1.0e-6}")  # the least Ts
     spec = write_spec(tmp_path / "exp", text=text)
-    assert budget.sample_estimate(validate_spec(_load(spec), spec)) >= 2 * 2 * 10**8
+    assert budget.sample_estimate(validate_spec(_load(spec), spec)) >= 2 * 10**7
     out = tmp_path / "results"
     start = time.monotonic()
     code, err = run_cli("run", str(spec), "--out", str(out), "--jobs", "1",
-                        "--sample-budget", "1e8")  # fmt: skip
+                        "--sample-budget", "1e7")  # fmt: skip
     assert time.monotonic() - start < 15
     assert code == 2
     assert_one_line(err, "sample budget", "Ts")
