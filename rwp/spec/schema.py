@@ -83,14 +83,19 @@ def _renders(text: str) -> str:
     return text
 
 
-def _one_line(text: str) -> str:
-    match = _CONTROL_RE.search(text)
+def _printable(text: str, pattern: re.Pattern[str], allowed: str = "") -> str:
+    """``text``, or a ValueError naming its first character matched by ``pattern``."""
+    match = pattern.search(text)
     if match:
         raise ValueError(
             f"contains the control character U+{ord(match.group()):04X} at position "
-            f"{match.start()}; text must be printable"
+            f"{match.start()}; text must be printable{allowed}"
         )
-    return _renders(text)
+    return text
+
+
+def _one_line(text: str) -> str:
+    return _renders(_printable(text, _CONTROL_RE))
 
 
 def _name(text: str) -> str:
@@ -100,13 +105,7 @@ def _name(text: str) -> str:
 
 
 def _text(text: str) -> str:
-    match = _TEXT_CONTROL_RE.search(text)
-    if match:
-        raise ValueError(
-            f"contains the control character U+{ord(match.group()):04X} at position "
-            f"{match.start()}; text must be printable (newlines and tabs allowed)"
-        )
-    return text
+    return _printable(text, _TEXT_CONTROL_RE, " (newlines and tabs allowed)")
 
 
 _NAME_PATTERN = f"^[^\\s{_CONTROL}]([^{_CONTROL}]*[^\\s{_CONTROL}])?$"
