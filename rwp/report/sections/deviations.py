@@ -33,21 +33,17 @@ def _register(
 
 def deviations_section(inputs: Inputs) -> list[Block]:
     """The whole register, every key it has (the claims page)."""
-    return _register(
-        inputs,
-        Heading(2, "Deviations register", "deviations"),
-        None,
+    caption = (
         "Where the paper's equations, appendix, text and figures disagree, and the "
-        "experiment that shows the effect.",
+        "experiment that shows the effect."
     )
+    return _register(inputs, Heading(2, "Deviations register", "deviations"), None, caption)
 
 
 def deviations_summary(inputs: Inputs) -> list[Block]:
     """The register, compact: id, where, effect, experiment (the report)."""
-    return _register(
-        inputs,
-        Heading(2, "Deviations found", "deviations"),
-        SUMMARY_KEYS,
+    caption = (
         "Where the paper's equations, appendix, text and figures disagree "
-        "(experiments/deviations.yaml; every field on the claims page).",
+        "(experiments/deviations.yaml; every field on the claims page)."
     )
+    return _register(inputs, Heading(2, "Deviations found", "deviations"), SUMMARY_KEYS, caption)
