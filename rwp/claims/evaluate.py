@@ -512,6 +512,11 @@ def _row(
     }
 
 
+def _no_experiment(claim: Claim, setup: str, reason: str) -> dict[str, Any]:
+    """The row of a claim that no experiment measures: not applicable, for ``reason``."""
+    return _row(claim, setup, "", None, "not applicable", reason)
+
+
 def judge(
     claim: Claim, folder: Path, files: ResultFiles | None = None
 ) -> tuple[Any, str, str, float]:
@@ -560,14 +565,7 @@ def evaluate_claim(
         chosen = [s for s in matched if s.setup == setup]
         if not chosen:
             what = f"figure {'/'.join(claim.source.figure)}" if claim.source.figure else "it"
-            yield _row(
-                claim,
-                setup,
-                "",
-                None,
-                "not applicable",
-                f"No {setup} experiment matches {what}.",
-            )
+            yield _no_experiment(claim, setup, f"No {setup} experiment matches {what}.")
         for spec in chosen:
             yield _row(claim, setup, spec.stem, *judge(claim, results_root / spec.stem, files))
 
@@ -583,14 +581,7 @@ def _evaluate_analysis_claim(
         entries = [(claim.setups[0], src.key or "", "")]
     for setup, key, label in entries:
         if not matched:
-            yield _row(
-                claim,
-                setup,
-                "",
-                None,
-                "not applicable",
-                f"No experiment runs the analysis {src.analysis!r}.",
-            )
+            yield _no_experiment(claim, setup, f"No experiment runs the analysis {src.analysis!r}.")
             continue
         for spec in matched:
             folder = results_root / spec.stem
