@@ -22,6 +22,7 @@ import numpy as np
 import pandas as pd
 
 from rwp import paper
+from rwp.analyses.search_region import json_scalar
 from rwp.metrics import Band
 from rwp.sim import simulate
 
@@ -40,14 +41,6 @@ def _interval(ident: pd.DataFrame, parameter: str) -> tuple[float | None, float 
         return None, None
     lo, hi = float(row["lo"].iloc[0]), float(row["hi"].iloc[0])
     return lo, (hi if math.isfinite(hi) else None)
-
-
-def _plain(v: Any) -> Any:
-    if isinstance(v, np.generic):
-        v = v.item()
-    if isinstance(v, float) and not math.isfinite(v):
-        return None
-    return v
 
 
 def runs_of(cfg, point: pd.Series, b: float, U: float) -> list[dict[str, Any]]:
@@ -207,4 +200,4 @@ def best_guess(
     if free is not None and at_a0 is not None:
         points.append(a_point(cfg, free, at_a0))
     return {"found_after_the_fact": True, "note": NOTE,
-            "points": [{k: _plain(v) for k, v in p.items()} for p in points]}  # fmt: skip
+            "points": [{k: json_scalar(v) for k, v in p.items()} for p in points]}  # fmt: skip

@@ -97,7 +97,9 @@ def ranking(score: np.ndarray, fit: np.ndarray) -> np.ndarray:
     return np.lexsort((np.arange(s.size), f, -s))
 
 
-def _plain(v: Any) -> Any:
+def json_scalar(v: Any) -> Any:
+    """``v`` as a plain Python scalar for JSON: numpy scalars unwrapped, non-finite floats
+    (an ``inf`` bound, unsaturated) as ``None``."""
     if isinstance(v, np.generic):
         v = v.item()
     if isinstance(v, float) and not math.isfinite(v):
@@ -150,7 +152,7 @@ def best_of(
     order = ranking(score, fit)
     best = int(order[0])
     tie = score == score.ravel()[best]
-    setup = {k: _plain(v[0]) for k, v in setup_columns(grid, np.array([best])).items()}
+    setup = {k: json_scalar(v[0]) for k, v in setup_columns(grid, np.array([best])).items()}
     unused = {"fig2": ("setup_scaling", "setup_fig3_q21")}.get(figure or "", ())
     setup = {k: v for k, v in setup.items() if k not in unused}
     cells = np.unique(np.stack(np.nonzero(tie)[:2], axis=1), axis=0)
@@ -192,7 +194,7 @@ def plausibility(cfg, setup: Mapping[str, Any], printed_bound: float = 10.0) -> 
         peak_w, final_w = float(np.nanmax(np.abs(w))), float(w[-1])
         rows.append({
             "figure": figure, "law": law, "q21": params.get("q21") if law == "ioc" else None,
-            "peak_abs_u": peak_u, "u_bound": _plain(bound),
+            "peak_abs_u": peak_u, "u_bound": json_scalar(bound),
             "peak_over_printed_bound": peak_u / printed_bound,
             "peak_abs_wheel_speed_rad_s": peak_w, "final_wheel_speed_rad_s": final_w,
             "peak_abs_wheel_speed_rpm": peak_w * RPM_PER_RAD_S,
