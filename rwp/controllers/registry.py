@@ -14,11 +14,14 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, replace
+from typing import TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
 
 from rwp.jit import python
+
+_V = TypeVar("_V")
 
 #: Length of ``P``: the compiled drivers pass it to the law as a tuple of this many floats
 #: (a value, kept in registers, with no reference counting per sample).
@@ -171,15 +174,22 @@ class ControllerDef:
         P = np.moveaxis(self.pack(p, model, self.resolve_options(options)), -1, 0)
         return python(self.kernel)(x1, x2, P)
 
-    def resolve_options(self, options: Mapping[str, str] | None) -> dict[str, str]:
-        """Fill defaults and check every option against its allowed values."""
-        given = dict(options or {})
-        unknown = set(given) - set(self.options)
+    def _known(
+        self, given: Mapping[str, _V] | None, allowed: Mapping[str, object], what: str
+    ) -> dict[str, _V]:
+        """``given`` as a dict; a ValueError naming every key not in ``allowed``."""
+        out = dict(given or {})
+        unknown = set(out) - set(allowed)
         if unknown:
             raise ValueError(
-                f"controller {self.name!r}: unknown option(s) {sorted(unknown)}; "
-                f"allowed: {sorted(self.options)}"
+                f"controller {self.name!r}: unknown {what} {sorted(unknown)}; "
+                f"allowed: {sorted(allowed)}"
             )
+        return out
+
+    def resolve_options(self, options: Mapping[str, str] | None) -> dict[str, str]:
+        """Fill defaults and check every option against its allowed values."""
+        given = self._known(options, self.options, "option(s)")
         out = {}
         for key, allowed in self.options.items():
             value = given.get(key, allowed[0])
@@ -192,13 +202,7 @@ class ControllerDef:
 
     def resolve_params(self, params: Mapping[str, object] | None, batch: int) -> dict[str, NDArray]:
         """Fill defaults, refuse unknown names, broadcast every parameter to ``(batch,)``."""
-        given = dict(params or {})
-        unknown = set(given) - set(self.defaults)
-        if unknown:
-            raise ValueError(
-                f"controller {self.name!r}: unknown parameter(s) {sorted(unknown)}; "
-                f"allowed: {sorted(self.defaults)}"
-            )
+        given = self._known(params, self.defaults, "parameter(s)")
         out = {}
         for key, default in self.defaults.items():
             value = np.asarray(given.get(key, default), dtype=float)
