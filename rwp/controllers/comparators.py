@@ -7,11 +7,13 @@ from) uses ``1/b``. The option ``scaling`` selects ``"printed"`` (``1/(Ts b)``) 
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+
 import numpy as np
 from numpy.typing import NDArray
 
 from rwp import paper
-from rwp.controllers.registry import ControllerDef, Params, register
+from rwp.controllers.registry import ControllerDef, Law, Params, Prepare, register
 from rwp.jit import scalar
 
 SCALINGS = ("printed", "ref8")
@@ -66,28 +68,24 @@ def idapbc_law(x1: NDArray, x2: NDArray, p: Params, model: Params, scaling: str)
     return IDAPBC.law(x1, x2, p, model, scaling=scaling)
 
 
-LYAPUNOV = register(
-    ControllerDef(
-        name="lyapunov",
-        kernel=lyapunov34,
-        prepare=lyapunov_prepare,
-        defaults=dict(paper.LYAPUNOV_GAINS),
-        units={"k1": "rad/s^2 per rad", "k2": "rad/s^2 per rad/s"},
-        options={"scaling": SCALINGS},
-        equation="Eq. (34)",
-        description="Lyapunov-based control of ref. [8]",
-    )
-)
+def _comparator(
+    name: str, kernel: Law, prepare: Prepare, gains: Mapping[str, float],
+    units: dict[str, str], equation: str, description: str,
+) -> ControllerDef:
+    """Register a comparator: its gains as defaults and the shared option ``scaling``."""
+    return register(ControllerDef(
+        name=name, kernel=kernel, prepare=prepare, defaults=dict(gains), units=units,
+        options={"scaling": SCALINGS}, equation=equation, description=description,
+    ))  # fmt: skip
 
-IDAPBC = register(
-    ControllerDef(
-        name="idapbc",
-        kernel=idapbc35,
-        prepare=idapbc_prepare,
-        defaults=dict(paper.IDAPBC_GAINS),
-        units={"j1": "1", "alpha": "rad/s^2 per rad", "r2": "rad/s^2 per rad/s"},
-        options={"scaling": SCALINGS},
-        equation="Eq. (35)",
-        description="IDA-PBC of ref. [14]",
-    )
-)
+
+LYAPUNOV = _comparator(
+    "lyapunov", lyapunov34, lyapunov_prepare, paper.LYAPUNOV_GAINS,
+    {"k1": "rad/s^2 per rad", "k2": "rad/s^2 per rad/s"},
+    "Eq. (34)", "Lyapunov-based control of ref. [8]",
+)  # fmt: skip
+IDAPBC = _comparator(
+    "idapbc", idapbc35, idapbc_prepare, paper.IDAPBC_GAINS,
+    {"j1": "1", "alpha": "rad/s^2 per rad", "r2": "rad/s^2 per rad/s"},
+    "Eq. (35)", "IDA-PBC of ref. [14]",
+)  # fmt: skip
