@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -42,24 +41,6 @@ HORIZON_COLUMNS = (
     "decided_settling_time_s",
     "decided_horizon_s",
 )
-
-
-def _long_metrics(
-    law: str,
-    x0: NDArray,
-    n_samples: int,
-    params: Mapping[str, NDArray],
-    options: Mapping[str, str],
-    plant: Mapping[str, NDArray],
-    u_bound: NDArray,
-    band: Band,
-) -> dict[str, NDArray]:
-    """Metrics of ``n_samples``-sample runs, streamed (``rwp.sim.simulate``, compiled where
-    numba is installed)."""
-    from rwp import sim
-
-    kw: dict[str, Any] = {"params": params, "options": options, "plant": plant, "u_bound": u_bound}
-    return sim.simulate(law, x0, n_samples, output="metrics", bands=[band], x2_band=None, **kw)[0]
 
 
 def decide(
@@ -88,6 +69,8 @@ def decide(
     cap_s : float
         The longest horizon, in seconds.
     """
+    from rwp import sim
+
     outcome = np.asarray(metrics["outcome"], dtype=object)
     Ts = np.broadcast_to(np.asarray(plant["Ts"], dtype=float), outcome.shape)
     out = {
@@ -106,16 +89,19 @@ def decide(
         def per_run(v: NDArray, idx: NDArray = idx) -> NDArray:
             return np.broadcast_to(np.asarray(v, dtype=float), outcome.shape)[idx]
 
-        long = _long_metrics(
+        # the n_long-sample runs, streamed (compiled where numba is installed)
+        long = sim.simulate(
             law,
             np.asarray(x0, dtype=float)[idx],
             n_long,
-            {k: per_run(v) for k, v in params.items()},
-            options,
-            {k: per_run(v) for k, v in plant.items()},
-            per_run(u_bound),
-            Band(band_kind, value),
-        )
+            params={k: per_run(v) for k, v in params.items()},
+            options=options,
+            plant={k: per_run(v) for k, v in plant.items()},
+            u_bound=per_run(u_bound),
+            output="metrics",
+            bands=[Band(band_kind, value)],
+            x2_band=None,
+        )[0]
         out["horizon_extended"][idx] = True
         out["decided_outcome"][idx] = long["outcome"]
         out["decided_settled"][idx] = long["settled"]
