@@ -17,6 +17,8 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from rwp.runs.tables import RUN_SETUP_COLUMNS
+
 #: Columns of ``metrics.csv`` that say what a run was (shown only where they vary).
 RUN_COLUMNS = (
     "q21",
@@ -25,13 +27,7 @@ RUN_COLUMNS = (
     "k2",
     "scaling",
     "f_variant",
-    "x1_0_deg",
-    "x2_0",
-    "u_bound",
-    "a",
-    "b",
-    "c",
-    "Ts",
+    *RUN_SETUP_COLUMNS,
     "band_value",
 )
 #: The measured columns of the compact table (settling, overshoot, fell).

@@ -54,15 +54,11 @@ PARAM_ORDER = ("q21", "q22", "q11", "q12", "k1", "k2", "j1", "alpha", "r2", "q1"
 OPTION_ORDER = ("f_variant", "scaling")
 
 ID_COLUMNS = ("run_id", "experiment", "setup", "controller", "law")
+#: Columns that say what one run started from and ran on: x(0), the bound |u| <= U, the plant.
+RUN_SETUP_COLUMNS = ("x1_0_deg", "x2_0", "u_bound", "a", "b", "c", "Ts")
 SETUP_COLUMNS = (
     "x1_0_rad",
-    "x1_0_deg",
-    "x2_0",
-    "u_bound",
-    "a",
-    "b",
-    "c",
-    "Ts",
+    *RUN_SETUP_COLUMNS,
     "n_samples",
     "band_kind",
     "band_value",
