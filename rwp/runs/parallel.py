@@ -19,6 +19,7 @@ import signal
 import sys
 import threading
 from collections.abc import Iterator, Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -143,18 +144,23 @@ def _priority(planned: Sequence[Planned]) -> list[Planned]:
     return [item for _, item in sorted(enumerate(planned), key=key)]
 
 
+@dataclass(frozen=True)
+class RunSettings:
+    """How :func:`run_planned` runs experiments: ``force`` (re-run current ones too), the
+    ``executor`` within an experiment, ``progress`` lines, ``jobs`` worker processes, the
+    provenance ``env``, descriptors a forked worker closes (``inherited``) and ``bars``."""
+
+    force: bool = False
+    executor: Executor | None = None
+    progress: Progress | None = None
+    jobs: int = 1
+    env: Environment | None = None
+    inherited: Sequence[int] = ()
+    bars: BarFactory | None = None
+
+
 def _run_parallel(
-    planned: list[Planned],
-    out: Path,
-    *,
-    force: bool,
-    executor: Executor | None,
-    progress: Progress | None,
-    jobs: int,
-    env: Environment | None = None,
-    done: Mapping[str, Outcome] | None = None,
-    inherited: Sequence[int] = (),
-    bars: BarFactory | None = None,
+    planned: list[Planned], out: Path, how: RunSettings, done: Mapping[str, Outcome]
 ) -> list[Outcome]:
     """Run independent experiments in ``jobs`` processes, each after its dependencies.
 
@@ -164,7 +170,8 @@ def _run_parallel(
     known (experiments found current), not run again. ``inherited``: descriptors a forked
     worker closes (:func:`_init_worker`).
     """
-    done = dict(done or {})
+    progress, bars = how.progress, how.bars
+    done = dict(done)
     todo = [item for item in planned if item.name not in done]
     names = {item.name for item in todo}
     order = _priority(todo)
@@ -176,12 +183,12 @@ def _run_parallel(
     if method == "fork":
         _preload()
     context = multiprocessing.get_context(method)
-    threads = max(1, _usable_cores() // jobs)
+    threads = max(1, _usable_cores() // how.jobs)
     with concurrent.futures.ProcessPoolExecutor(
-        max_workers=jobs,
+        max_workers=how.jobs,
         mp_context=context,
         initializer=_init_worker,
-        initargs=(threads, tuple(inherited) if method == "fork" else ()),
+        initargs=(threads, tuple(how.inherited) if method == "fork" else ()),
     ) as pool:
         running: dict[concurrent.futures.Future[Outcome], str] = {}
 
@@ -194,8 +201,9 @@ def _run_parallel(
                 if progress is not None:
                     progress(f"[{number[name]}/{n}] {name} ...")
                 future = pool.submit(
-                    _run_in_worker, by_name[name], out, force, executor, env, bars is not None
-                )
+                    _run_in_worker, by_name[name], out, how.force, how.executor, how.env,
+                    bars is not None,
+                )  # fmt: skip
                 running[future] = name
 
         submit_ready()
@@ -272,24 +280,14 @@ def sigterm_as_interrupt() -> Iterator[None]:
         signal.signal(signal.SIGTERM, previous)
 
 
-def run_planned(
-    planned: list[Planned],
-    out: Path,
-    *,
-    force: bool,
-    executor: Executor | None,
-    progress: Progress | None,
-    jobs: int,
-    env: Environment | None = None,
-    inherited: Sequence[int] = (),
-    bars: BarFactory | None = None,
-) -> list[Outcome]:
+def run_planned(planned: list[Planned], out: Path, how: RunSettings) -> list[Outcome]:
     """Run the experiments of ``planned`` that are not current (all where ``force``).
 
     The current ones are found first (:func:`rwp.runs.execute.current_outcomes`); the others
     run in plan order, or in ``jobs`` worker processes (:func:`_run_parallel`; with the
     serial executor only: a Dask executor parallelises within an experiment).
     """
+    force, executor, progress, env = how.force, how.executor, how.progress, how.env
     done = {} if force else current_outcomes(planned, out, env)
     n = len(planned)
     for i, item in enumerate((item for item in planned if item.name in done), 1):
@@ -298,19 +296,8 @@ def run_planned(
     if todo:  # compiled here once, before any worker is forked (a line per law compiled)
         prepare(laws_needed(todo), progress)
     serial = isinstance(executor or SerialExecutor(), SerialExecutor)
-    if todo and jobs > 1 and len(planned) > 1 and serial:
-        return _run_parallel(
-            planned,
-            out,
-            force=force,
-            executor=executor,
-            progress=progress,
-            jobs=jobs,
-            env=env,
-            done=done,
-            inherited=inherited,
-            bars=bars,
-        )
+    if todo and how.jobs > 1 and len(planned) > 1 and serial:
+        return _run_parallel(planned, out, how, done)
     for i, item in enumerate(todo, len(done) + 1):
         if progress is not None:
             progress(f"[{i}/{n}] {item.name} ...")
@@ -321,7 +308,7 @@ def run_planned(
             executor=executor,
             progress=progress,
             env=env,
-            bars=bars or no_progress,
+            bars=how.bars or no_progress,
         )
         announce(progress, i, n, done[item.name])
     return [done[item.name] for item in planned]

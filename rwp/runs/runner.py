@@ -44,7 +44,12 @@ from rwp.runs.execute import (  # noqa: F401 - re-exported
     write_error,
 )
 from rwp.runs.executors import Executor
-from rwp.runs.parallel import run_planned, sigterm_as_interrupt, start_method  # noqa: F401
+from rwp.runs.parallel import (  # noqa: F401
+    RunSettings,
+    run_planned,
+    sigterm_as_interrupt,
+    start_method,
+)
 from rwp.runs.plan import (  # noqa: F401 - re-exported
     Planned,
     RunError,
@@ -95,16 +100,7 @@ def run_specs(
     env = env if env is not None else environment()
     try:
         with sigterm_as_interrupt(), store.OutputLock(out) as lock:
-            return run_planned(
-                planned,
-                out,
-                force=force,
-                executor=executor,
-                progress=progress,
-                jobs=jobs,
-                env=env,
-                inherited=lock.descriptors(),
-                bars=bars,
-            )
+            how = RunSettings(force, executor, progress, jobs, env, lock.descriptors(), bars)
+            return run_planned(planned, out, how)
     except OSError as exc:
         raise write_error(out, exc) from None
