@@ -36,6 +36,7 @@ from rwp.analyses.registry import AnalysisContext, AnalysisDef, AnalysisOutput, 
 from rwp.analyses.roa import (
     FiniteFloat,
     SimulateFn,
+    Span,
     _Strict,
     holding_limit,
     make_batch,
@@ -122,21 +123,10 @@ class Case(_Strict):
         return math.inf if self.u_bound is None else float(self.u_bound)
 
 
-class LogAxis(_Strict):
+class LogAxis(Span):
     """``num`` values of ``log10`` of a gain, evenly spaced from ``min`` to ``max``."""
 
-    min: FiniteFloat
-    max: FiniteFloat
     num: Annotated[int, Field(ge=2, le=1001)]
-
-    @model_validator(mode="after")
-    def _ordered(self) -> LogAxis:
-        if not self.max > self.min:
-            raise ValueError("max must be greater than min")
-        return self
-
-    def values(self) -> NDArray:
-        return np.linspace(self.min, self.max, self.num)
 
 
 class Landscape(_Strict):

@@ -62,7 +62,7 @@ import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, replace
 from functools import partial
-from typing import TYPE_CHECKING, Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any, Self
 
 import numpy as np
 import pandas as pd
@@ -300,21 +300,27 @@ def holding_limit(plant: PlantSpec, u_bound: float) -> tuple[float, bool]:
 # ----------------------------------------------------------------------------- config
 
 
-class Axis(_Strict):
-    """``num`` evenly spaced values from ``min`` to ``max`` (rad for x1, rad/s for x2)."""
+class Span(_Strict):
+    """``num`` evenly spaced values from ``min`` to ``max``; a subclass states ``num``'s range."""
 
     min: FiniteFloat
     max: FiniteFloat
-    num: Annotated[int, Field(ge=2, le=2001)]
+    num: Annotated[int, Field(ge=2)]
 
     @model_validator(mode="after")
-    def _ordered(self) -> Axis:
+    def _ordered(self) -> Self:
         if not self.max > self.min:
             raise ValueError("max must be greater than min")
         return self
 
     def values(self) -> NDArray:
         return np.linspace(self.min, self.max, self.num)
+
+
+class Axis(Span):
+    """``num`` evenly spaced values from ``min`` to ``max`` (rad for x1, rad/s for x2)."""
+
+    num: Annotated[int, Field(ge=2, le=2001)]
 
 
 class GridSpec(_Strict):
