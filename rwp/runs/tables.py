@@ -24,7 +24,7 @@ import math
 import os
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import IO, Any
+from typing import Any, Self
 
 import numpy as np
 import pandas as pd
@@ -150,7 +150,27 @@ def json_text(data: Any) -> str:
 # ----------------------------------------------------------------------------- streaming writers
 
 
-class MetricsWriter:
+class _BlockWriter:
+    """A file written block by block: closed once (then readable by all, ``FILE_MODE``),
+    also on leaving a ``with`` block."""
+
+    path: Path
+    _out: Any  # the open file or Parquet writer; None once closed
+
+    def close(self) -> None:
+        if self._out is not None:
+            self._out.close()
+            self._out = None
+            os.chmod(self.path, FILE_MODE)
+
+    def __enter__(self) -> Self:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+class MetricsWriter(_BlockWriter):
     """Write a CSV table block by block: the header, then each block's rows as they come.
 
     The text equals :func:`csv_text` of the blocks concatenated (every value is formatted on
@@ -160,27 +180,15 @@ class MetricsWriter:
     def __init__(self, path: Path | str, columns: Sequence[str]) -> None:
         self.path = Path(path)
         self.columns = list(columns)
-        self._handle: IO[str] | None = open(self.path, "w", encoding="utf-8", newline="")
-        self._handle.write(csv_text(pd.DataFrame(columns=self.columns)))
+        self._out = open(self.path, "w", encoding="utf-8", newline="")
+        self._out.write(csv_text(pd.DataFrame(columns=self.columns)))
         self.rows = 0
 
     def write(self, frame: pd.DataFrame) -> None:
         """Append the rows of ``frame`` (its columns in :attr:`columns` order)."""
-        assert self._handle is not None, "writer closed"
-        self._handle.write(csv_text(frame[self.columns], header=False))
+        assert self._out is not None, "writer closed"
+        self._out.write(csv_text(frame[self.columns], header=False))
         self.rows += len(frame)
-
-    def close(self) -> None:
-        if self._handle is not None:
-            self._handle.close()
-            self._handle = None
-            os.chmod(self.path, FILE_MODE)
-
-    def __enter__(self) -> MetricsWriter:
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.close()
 
 
 def trajectory_columns(with_reference: bool) -> list[str]:
@@ -188,7 +196,7 @@ def trajectory_columns(with_reference: bool) -> list[str]:
     return [*TRAJECTORY_COLUMNS, *(REFERENCE_TRAJECTORY_COLUMNS if with_reference else ())]
 
 
-class TrajectoryWriter:
+class TrajectoryWriter(_BlockWriter):
     """Write ``trajectories.parquet`` block by block (see module docs).
 
     Each :meth:`write` adds the samples of a block of runs as Parquet row groups; nothing of
@@ -206,15 +214,13 @@ class TrajectoryWriter:
         self.schema = pa.schema(
             [("run_id", pa.int64()), ("k", pa.int64())] + [(n, pa.float64()) for n in names[2:]]
         )
-        self._writer: Any = pq.ParquetWriter(
-            self.path, self.schema, compression=PARQUET_COMPRESSION
-        )
+        self._out = pq.ParquetWriter(self.path, self.schema, compression=PARQUET_COMPRESSION)
         self.rows = 0
 
     def write(self, run_ids: np.ndarray, Ts: np.ndarray, signals: Mapping[str, np.ndarray]) -> None:
         """Append runs ``run_ids`` (sampled every ``Ts[i]`` s); ``signals[name]`` has shape
         ``(runs, n_samples)`` for every signal column."""
-        assert self._writer is not None, "writer closed"
+        assert self._out is not None, "writer closed"
         run_ids = np.asarray(run_ids, dtype=np.int64)
         n_runs = len(run_ids)
         n_samples = int(np.shape(signals[self.signals[0]])[1]) if n_runs else 0
@@ -227,20 +233,8 @@ class TrajectoryWriter:
             *(np.ascontiguousarray(signals[n], dtype=np.float64).ravel() for n in self.signals),
         ]
         table = self._pa.Table.from_arrays([self._pa.array(a) for a in arrays], schema=self.schema)
-        self._writer.write_table(table)
+        self._out.write_table(table)
         self.rows += table.num_rows
-
-    def close(self) -> None:
-        if self._writer is not None:
-            self._writer.close()
-            self._writer = None
-            os.chmod(self.path, FILE_MODE)
-
-    def __enter__(self) -> TrajectoryWriter:
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.close()
 
 
 # ----------------------------------------------------------------------------- readers
