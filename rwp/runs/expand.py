@@ -24,22 +24,16 @@ from rwp.runs.tables import option_columns, param_columns
 from rwp.spec.schema import GLOBAL_KEYS, ControllerSpec, SimulationSpec, key_applies
 
 
-def _apply(
-    key: str,
-    value: Any,
-    law: str,
-    values: dict[str, Any],
-    params: dict[str, float],
-    options: dict[str, str],
-) -> None:
+def _routed(key: str, value: Any, law: str) -> tuple[str, Any] | None:
+    """Where an override or grid value of ``key`` goes in a run of ``law``: ``("values" |
+    "params" | "options", the value converted)``; None where ``key`` does not apply to it."""
     if not key_applies(key, law):
-        return
+        return None
     if key in GLOBAL_KEYS:
-        values[key] = math.inf if (key == "u_bound" and value is None) else value
-    elif key in controllers.get(law).defaults:
-        params[key] = float(value)
-    else:
-        options[key] = str(value)
+        return "values", math.inf if (key == "u_bound" and value is None) else value
+    if key in controllers.get(law).defaults:
+        return "params", float(value)
+    return "options", str(value)
 
 
 def holding_limit_deg(a: np.ndarray, b: np.ndarray, u_bound: np.ndarray) -> np.ndarray:
@@ -74,8 +68,11 @@ def _rows(
         values = _base_values(spec)
         params = {**definition.defaults, **controller.params}
         options = definition.resolve_options(controller.options)
+        parts: dict[str, dict[str, Any]] = {"values": values, "params": params, "options": options}
         for key, value in (*overrides.items(), *point.items()):
-            _apply(key, value, controller.law, values, params, options)
+            routed = _routed(key, value, controller.law)
+            if routed is not None:
+                parts[routed[0]][key] = routed[1]
         definition.resolve_options(options)  # re-check values set by overrides
         yield {
             "controller": controller.label,
