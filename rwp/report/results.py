@@ -9,7 +9,7 @@ so the report can say "not available".
 from __future__ import annotations
 
 import json
-from collections.abc import Collection, Mapping
+from collections.abc import Callable, Collection, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -101,23 +101,22 @@ class Experiment:
                 return kind
         return None
 
-    def metrics(self) -> pd.DataFrame | None:
-        """``metrics.csv`` as a frame (``rwp.runs.tables.read_metrics``), or None if absent."""
+    def _read(self, reader: Callable[[Path], pd.DataFrame]) -> pd.DataFrame | None:
+        """``reader(self.path)``, None if its file is absent; a bad file is a report error."""
         try:
-            return tables.read_metrics(self.path)
+            return reader(self.path)
         except FileNotFoundError:
             return None
         except tables.ResultFileError as exc:
             raise ReportInputError(str(exc)) from None
 
+    def metrics(self) -> pd.DataFrame | None:
+        """``metrics.csv`` as a frame (``rwp.runs.tables.read_metrics``), or None if absent."""
+        return self._read(tables.read_metrics)
+
     def trajectories(self) -> pd.DataFrame | None:
         """The trajectories as a frame (``rwp.runs.tables.read_trajectories``), or None."""
-        try:
-            return tables.read_trajectories(self.path)
-        except FileNotFoundError:
-            return None
-        except tables.ResultFileError as exc:
-            raise ReportInputError(str(exc)) from None
+        return self._read(tables.read_trajectories)
 
     def trajectories_path(self) -> Path | None:
         """The trajectories file of the folder (``trajectories.parquet`` or ``.csv``), or
