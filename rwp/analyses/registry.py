@@ -15,6 +15,7 @@ from typing import Any
 import pandas as pd
 from pydantic import BaseModel
 
+from rwp.registry import Registry
 from rwp.runs.executors import Executor, SerialExecutor
 from rwp.runs.progress import BarFactory, no_progress
 
@@ -56,25 +57,10 @@ class AnalysisDef:
     input_files: tuple[str, ...] = ()
 
 
-_REGISTRY: dict[str, AnalysisDef] = {}
-
-
-def register(definition: AnalysisDef) -> AnalysisDef:
-    """Add an analysis (at module import); refuses duplicate names."""
-    if definition.name in _REGISTRY:
-        raise ValueError(f"analysis {definition.name!r} is already registered")
-    _REGISTRY[definition.name] = definition
-    return definition
-
-
-def get(name: str) -> AnalysisDef:
-    """Look an analysis up by name, listing the known names on failure."""
-    try:
-        return _REGISTRY[name]
-    except KeyError:
-        raise KeyError(f"unknown analysis {name!r}; known: {sorted(_REGISTRY)}") from None
-
-
-def names() -> list[str]:
-    """Sorted names of all registered analyses."""
-    return sorted(_REGISTRY)
+_REGISTRY: Registry[AnalysisDef] = Registry("analysis")
+#: Add an analysis (at module import); refuses duplicate names.
+register = _REGISTRY.add
+#: Look an analysis up by name, listing the known names on failure.
+get = _REGISTRY.look_up
+#: Sorted names of all registered analyses.
+names = _REGISTRY.names

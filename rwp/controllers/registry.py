@@ -20,6 +20,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rwp.jit import python
+from rwp.registry import Registry
 
 _V = TypeVar("_V")
 
@@ -216,27 +217,17 @@ class ControllerDef:
         return out
 
 
-_REGISTRY: dict[str, ControllerDef] = {}
+_REGISTRY: Registry[ControllerDef] = Registry("controller")
 
 
 def register(definition: ControllerDef) -> ControllerDef:
     """Add a law to the registry (module import time only); refuses duplicate names."""
-    if definition.name in _REGISTRY:
-        raise ValueError(f"controller {definition.name!r} is already registered")
     if not definition.domains and definition.name in PARAM_DOMAINS:
         definition = replace(definition, domains=dict(PARAM_DOMAINS[definition.name]))
-    _REGISTRY[definition.name] = definition
-    return definition
+    return _REGISTRY.add(definition)
 
 
-def get(name: str) -> ControllerDef:
-    """Look a law up by name, with a clear error listing the known names."""
-    try:
-        return _REGISTRY[name]
-    except KeyError:
-        raise KeyError(f"unknown controller {name!r}; known: {sorted(_REGISTRY)}") from None
-
-
-def names() -> list[str]:
-    """Sorted names of all registered laws."""
-    return sorted(_REGISTRY)
+#: Look a law up by name, with a clear error listing the known names.
+get = _REGISTRY.look_up
+#: Sorted names of all registered laws.
+names = _REGISTRY.names
