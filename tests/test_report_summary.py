@@ -122,8 +122,8 @@ def test_the_search_rooms_files_are_quoted_where_present(tree, tmp_path):
     assert "107 grid points tie for the best score over the 13 observables" in figures
     assert "b·U 550–918" in figures
     assert "b·U 550–918 (closed)" in figures
-    assert "it does not identify x₁(0) (44–179, up to the physical limit)" in figures
-    assert "q21 = 30e6 in Fig. 3, not the appendix's 32e6" in figures
+    assert "leave x₁(0) (44–179, up to the physical limit) free" in figures
+    assert "q21 = 3 × 10⁷ in Fig. 3, not the appendix's (tied 2.5 × 10⁷ to 3 × 10⁷)" in figures
     md = render_report(copy, experiments)[0].read_text()
     assert figures.split(":")[0] in md
 

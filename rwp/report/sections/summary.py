@@ -16,7 +16,7 @@ from rwp.report.names import typeset
 from rwp.report.results import read_csv
 from rwp.report.sections.common import Inputs, titles_of
 from rwp.report.sections.reader import Fact, Reader
-from rwp.report.sections.search import RANGE_NAMES, joint_region
+from rwp.report.sections.search import RANGE_NAMES, REGION, joint_region
 from rwp.report.sections.verdict import NOT_REPRODUCED, VerdictLine
 
 LIMITS = "limits/summary.json"
@@ -89,7 +89,7 @@ def _identified(read: Reader) -> str:
         return ""
     fixed, free = [], []
     for i, param in enumerate(frame["parameter"].astype(str)):
-        if param == "U":
+        if param in ("U", "q21"):  # U: only b·U acts; q21: in the best guess
             continue
         lo = read.cell(source, i, "lo", unit="")
         hi = read.cell(source, i, "hi", unit="")
@@ -107,40 +107,78 @@ def _identified(read: Reader) -> str:
         else:
             free.append(f"{name} ({span}, {words})" if words else f"{name} ({span})")
     where = "at the printed a, " if source == IDENTIFIABILITY_PRINTED_A else ""
-    out = f"{where}the search pins down " + ", ".join(fixed) if fixed else ""
+    out = f"{where}the data confine " + ", ".join(fixed) if fixed else ""
     if free:
-        out += ("; " if out else "") + "it does not identify " + ", ".join(free)
+        out += (" and leave " if out else "the data leave ") + ", ".join(free) + " free"
     return out
 
 
-def _best_guess(read: Reader) -> str:
-    """The stated best guess (search/best_guess.json), where written: its points'
-    statements, each a sentence of the file."""
+def _point(read: Reader, name: str) -> int | None:
+    """The index of the best guess's point ``name`` (search/best_guess.json), or None."""
     points = read.value(BEST_GUESS, "points")
-    if not isinstance(points, list) or not points:
+    if not isinstance(points, list):
+        return None
+    return next(
+        (i for i, p in enumerate(points) if isinstance(p, dict) and p.get("name") == name), None
+    )
+
+
+def _guess_part(read: Reader, name: str) -> str:
+    """One point of the best guess, in a few words (values read from the file)."""
+    i = _point(read, name)
+    if i is None:
         return ""
-    parts = []
-    for i, point in enumerate(points):
-        if isinstance(point, dict) and isinstance(point.get("statement"), str):
-            parts.append(read.json(BEST_GUESS, "points", i, "statement") or "")
-    parts = [p if p.endswith(".") else p + "." for p in parts if p]
-    return "Best guess, found after the fact: " + " ".join(parts) if parts else ""
+    at = (BEST_GUESS, "points", i)
+    value = read.json(*at, "value", unit="")
+    if name == "q21":
+        lo, hi = read.json(*at, "lo", unit=""), read.json(*at, "hi", unit="")
+        return f"q21 = {value} in Fig. 3, not the appendix's (tied {lo} to {hi})"
+    if name == "comparator_relay":
+        return f"the comparators as relays ({value} sign changes per second)"
+    if name == "b_times_U":
+        readings = read.value(*at, "readings") or []
+        ways = []
+        for k in range(len(readings)):
+            u = read.json(*at, "readings", k, "u_bound", unit="")
+            b = read.json(*at, "readings", k, "b", unit="")
+            rpm = read.json(*at, "readings", k, "peak_wheel_speed_rpm")
+            ways.append(f"b = {b} with |u| ≤ {u} (wheel peak {rpm})")
+        return f"b·U = {value}" + (", read as " + " or ".join(ways) if ways else "")
+    if name == "x1_0_deg":
+        lo, hi = read.json(*at, "lo", unit=""), read.json(*at, "hi", unit="")
+        return f"x₁(0) anywhere in {lo}–{hi}°"
+    if name == "a":
+        return f"a as printed ({value})"
+    return ""
+
+
+#: The order in which the summary states the best guess's points.
+GUESS_ORDER = ("q21", "comparator_relay", "b_times_U", "x1_0_deg")
+
+
+def _best_guess(read: Reader) -> str:
+    """The stated best guess (search/best_guess.json), where written, one clause a point;
+    the evidence of each point is on the search's page."""
+    parts = [p for p in (_guess_part(read, name) for name in GUESS_ORDER) if p]
+    return "Best guess, found after the fact: " + "; ".join(parts) + "." if parts else ""
 
 
 def _figures(read: Reader, lines: Sequence[VerdictLine]) -> str:
     """What reproduces the figures, and what that requires."""
-    region = joint_region(read)
-    if not region:
-        return ""
-    text = f"The figures are reproduced only after the fact, in the search's joint region: {region}"
-    peak = read.json("search/summary.json", "region", "plausibility", "max_peak_abs_u", unit="")
-    bound = read.json("search/summary.json", "region", "plausibility", "printed_bound", unit="")
-    if peak is not None and bound is not None:
-        text += f"; that needs |u| up to {peak} against the printed {bound}"
-        rpm = read.json(
-            "search/summary.json", "region", "plausibility", "max_abs_final_wheel_speed_rpm"
+    n = read.json(REGION, "joint_points")
+    score, of = read.json(REGION, "best_score"), read.json(REGION, "observables")
+    if n is not None and score is not None and of is not None:
+        text = (
+            "The figures are reproduced only after the fact: "
+            f"{n} grid point{'' if n == '1' else 's'} of the search tie for the best score, "
+            f"{score} of the {of} observables of both figures"
         )
-        text += f", the wheel ending at {rpm}" if rpm is not None else ""
+    else:
+        region = joint_region(read)
+        if not region:
+            return ""
+        text = "The figures are reproduced only after the fact, in the search's joint region: "
+        text += region
     identified = _identified(read)
     text += f"; {identified}." if identified else "."
     guess = _best_guess(read)
@@ -154,12 +192,9 @@ def _theory(lines: Sequence[VerdictLine]) -> tuple[str, tuple[Fact, ...]]:
     ]
     if not failing:
         return "", ()
-    parts = [
-        f"{line.result.label.split(':')[0]}, {line.cause.split('; ')[0].rstrip('.')}"
-        for line in failing
-    ]
-    facts = tuple(f for line in failing for f in line.facts)
-    return "The theory fails as printed: " + "; ".join(parts) + ".", facts
+    names = [line.result.label.split(":")[0] for line in failing]
+    listed = ", ".join(names[:-1]) + " and " + names[-1] if len(names) > 1 else names[0]
+    return f"The theory fails as printed: {listed} (the box below gives each measured cause).", ()
 
 
 def _beyond(read: Reader) -> str:
@@ -173,7 +208,8 @@ def _beyond(read: Reader) -> str:
     law = read.value(src, "headline_controller")
     if limit is not None and settle is not None and law:
         parts.append(
-            f"no law can settle faster than {limit} where the paper's {law} takes {settle}"
+            f"the fastest settling found for any law within the bound is {limit}, where the "
+            f"paper's {law} takes {settle}"
         )
     best = read.json(src, "printed_band_limit_s")
     swing = (
