@@ -410,3 +410,90 @@ def test_settling_samples_is_the_whole_sample_count():
     cols = summarise(traj, Band(), Band())
     assert cols["settling_samples"][0] == k
     assert cols["settling_time_s"][0] == pytest.approx(k * TS)
+
+
+# ---------------------------------------------------------------- definitions on hand-made signals
+
+
+def test_a_sample_exactly_on_the_band_edge_is_inside():
+    # 2 % of |x1(0)| = 1 is 0.02: samples at +-0.02 are settled, 0.0201 is not
+    x = np.array([[1.0, 0.5, 0.02, -0.02], [1.0, 0.5, 0.0201, 0.0]])
+    np.testing.assert_array_equal(settling_index(x, [0.02, 0.02]), [2, 3])
+    np.testing.assert_allclose(settling_time(x, 0.5), [1.0, 1.5])
+
+
+def test_a_run_inside_the_band_from_the_start_settles_at_sample_0_beside_one_that_does_not():
+    x = np.array([[0.01, 0.0, -0.01], [0.01, 1.0, 1.0]])
+    np.testing.assert_array_equal(settling_index(x, [0.01, 0.01]), [0, -1])
+
+
+def test_overshoot_of_hand_made_signals():
+    # x1(0) = -2 approaches from below, swings to +0.5 past zero: 25 %; NaN samples ignored
+    x = np.array([[-2.0, -0.5, 0.5, np.nan], [3.0, 1.0, 0.0, 0.0], [0.0, 0.3, -0.3, 0.0]])
+    np.testing.assert_allclose(overshoot_pct(x), [25.0, 0.0, 0.0])
+
+
+def test_fraction_at_bound_counts_the_bound_itself_and_finite_samples_only():
+    u = np.array([[1.0, -1.0, 0.5, 0.0], [2.0, np.nan, np.nan, np.nan], [np.nan] * 4])
+    bound = np.array([1.0, 2.0, 1.0])
+    np.testing.assert_allclose(fraction_at_bound(u, bound, rtol=0.0), [0.5, 1.0, 0.0])
+    np.testing.assert_allclose(fraction_at_bound(u, [np.inf] * 3), [0.0, 0.0, 0.0])
+
+
+def test_final_abs_is_the_last_sample_or_inf():
+    np.testing.assert_array_equal(final_abs([[1.0, -0.25], [1.0, np.nan]]), [0.25, np.inf])
+
+
+def test_run_outcome_by_precedence_from_0_1_flags():
+    # flags as read back from a table (0/1 numbers), one run of each outcome
+    settled, fell_, diverged = [1, 1, 1, 0], [0, 1, 1, 0], [0, 0, 1, 0]
+    assert metrics.run_outcome(settled, fell_, diverged).tolist() == [
+        "settled", "fell", "diverged", "not settled within N",
+    ]  # fmt: skip
+
+
+def test_apply_outcome_on_a_diverged_run_that_did_not_fall():
+    columns = {
+        "settling_time_s": np.array([0.4, 0.4, 0.4]),
+        "x2_settling_time_s": np.array([0.5, 0.5, 0.5]),
+        "settling_samples": np.array([400, 400, 400]),
+        "settled": np.array([1, 1, 1]),
+        "overshoot_pct": np.array([3.0, 3.0, 3.0]),
+        "fell": np.array([0, 1, 0]),
+        "diverged": np.array([0, 0, 1]),
+    }
+    out = metrics.apply_outcome(columns)
+    np.testing.assert_array_equal(out["settling_time_s"], [0.4, np.inf, np.inf])
+    np.testing.assert_array_equal(out["x2_settling_time_s"], [0.5, np.inf, np.inf])
+    np.testing.assert_array_equal(out["overshoot_pct"], [3.0, np.nan, np.nan])
+    assert out["settling_samples"].tolist() == [400, -1, -1]
+    assert out["settling_samples"].dtype.kind == "i"  # whole samples, written as integers
+    assert out["settled"].tolist() == [True, False, False] and out["settled"].dtype == bool
+    assert out["outcome"].tolist() == ["settled", "fell", "diverged"]
+
+
+def test_summarise_uses_its_bands_and_the_run_sample_time():
+    n, Ts = 200, 0.01
+    t = np.arange(n) * Ts
+    x1 = np.exp(-t / 0.2)[None, :] * np.array([[0.1], [0.1]])
+    x1[1, -1] = 0.05  # leaves every band at the last sample: not settled, not fallen
+    x2 = -np.exp(-t / 0.2)[None, :] * np.array([[0.5], [0.5]])
+    u = np.where(np.arange(n) % 2 == 0, 1.0, -1.0)[None, :].repeat(2, axis=0)
+    traj = Trajectories(
+        x1=x1, x2=x2, u=u, wheel_speed=np.zeros_like(x1), Ts=np.full(2, Ts),
+        u_bound=np.full(2, 10.0), diverged=np.zeros(2, bool), diverged_at=np.full(2, -1),
+    )  # fmt: skip
+    band, x2_band = Band("relative", 0.05), Band("absolute", 0.05)
+    m = summarise(traj, band=band, x2_band=x2_band)
+    np.testing.assert_array_equal(m["settling_time_s"], [settling_time(x1, Ts, band)[0], np.inf])
+    assert m["settling_time_s"][0] != settling_time(x1, Ts)[0]  # not the default 2 % band
+    ref = np.max(np.abs(x2), axis=1)
+    np.testing.assert_array_equal(
+        m["x2_settling_time_s"], settling_time(x2, Ts, x2_band, reference=ref)
+    )
+    assert m["x2_settling_time_s"][0] != settling_time(x2, Ts, reference=ref)[0]
+    assert m["settling_samples"].tolist() == [round(m["settling_time_s"][0] / Ts), -1]
+    assert m["outcome"].tolist() == ["settled", "not settled within N"]
+    np.testing.assert_allclose(m["u_sign_changes_per_s"], (n - 1) / (n * Ts))
+    np.testing.assert_allclose(m["ise_x1"], Ts * np.sum(x1**2, axis=1))
+    np.testing.assert_allclose(m["iae_x1"], Ts * np.sum(np.abs(x1), axis=1))
