@@ -154,12 +154,6 @@ def test_a_ratio_over_zero_has_no_value_and_over_one_is_the_numerator():
         np.testing.assert_equal(reduce_measure(frame, m)["value"].to_numpy(), [expected])
 
 
-def test_a_pair_measure_is_refused_by_reduce_measure():
-    m = Measure.model_validate({"pair": {"left": {"column": "x1"}, "right": {"column": "x1"}}})
-    with pytest.raises(SelectionError, match="pair measure needs trajectories"):
-        reduce_measure(pd.DataFrame({"x1": [0.0]}), m)
-
-
 # --- pair_difference --------------------------------------------------------------------
 
 
@@ -377,3 +371,73 @@ def test_fresh_differences_use_each_claims_tolerance():
                                  golden)) == 1  # fmt: skip
     # rows only on one side are reported whichever tolerance they have
     assert len(fresh_differences(golden.iloc[:2], golden)) == 1
+
+
+# --- more one-line errors ---------------------------------------------------------------
+
+
+def test_a_pair_measure_error_says_what_it_needs():
+    m = Measure.model_validate({"pair": {"left": {"column": "x1"}, "right": {"column": "x1"}}})
+    with pytest.raises(SelectionError, match=r"^a pair measure needs trajectories \("):
+        reduce_measure(pd.DataFrame({"x1": [0.0]}), m)
+
+
+def test_boolean_comparison_of_numbers_beside_text():
+    # numbers beside text stay numbers (1.0 is True), not the text "1.0"
+    assert passes([1.0, "False", 0], Comparison(op="eq", value=True)).tolist() == [
+        True, False, False,
+    ]  # fmt: skip
+
+
+def test_a_premise_does_not_hide_an_unknown_column_of_the_measure():
+    premise = {"where": {"law": "ioc"}, "otherwise": "only the IOC law"}
+    bad = {"select": {"column": "setling_time_s"}}
+    with pytest.raises(ValueError, match=r"measure.select.column: unknown column 'setling"):
+        Claim.model_validate({**BASE_CLAIM, "measure": bad, "applies_when": [premise, premise]})
+    first_bad = [{"where": {"lw": "ioc"}, "otherwise": "x"}, premise]
+    good = {"select": {"column": "settling_time_s"}}
+    with pytest.raises(ValueError, match=r"applies_when.0.where: unknown column 'lw'"):
+        Claim.model_validate({**BASE_CLAIM, "measure": good, "applies_when": first_bad})
+
+
+def test_reference_metric_columns_are_known():
+    for kind in ("metrics", "trajectories"):
+        assert {"ref_settling_time_s", "ref_overshoot_pct"} <= known_columns(kind)
+    sel = {"select": {"column": "ref_settling_time_s"}}
+    Claim.model_validate({**BASE_CLAIM, "measure": sel})
+
+
+def test_unknown_column_suggests_at_most_three_names():
+    known = {f"settling_time_{c}" for c in "swxyz"}
+    text = unknown_column("settling_time", known)
+    assert text.count("'") == 2 * (1 + 3)
+
+
+def test_claims_file_get_names_the_unknown_id_and_the_known_ones():
+    from rwp.claims.schema import ClaimsFile
+
+    sel = {"select": {"column": "settling_time_s"}}
+    claims = ClaimsFile.model_validate({"claims": [{**BASE_CLAIM, "measure": sel}]})
+    assert claims.get("c").id == "c"
+    with pytest.raises(KeyError, match=r"unknown claim 'nope'; known: \['c'\]"):
+        claims.get("nope")
+
+
+def test_a_summary_of_beyond_paper_claims_only_says_none_for_the_paper():
+    from rwp.claims.summary import claims_summary
+
+    table = pd.DataFrame(
+        {"setup": ["reading"], "verdict": ["reproduced"], "beyond_paper": ["True"]}
+    )
+    lines = claims_summary(table).splitlines()
+    assert lines[1] == "  total: none"
+    assert lines[2] == "  beyond the paper (counted apart): 1 reproduced"
+
+
+def test_a_file_that_is_not_a_mapping_is_refused_at_the_top_level(tmp_path):
+    from rwp.claims.schema import ClaimsFile
+
+    path = tmp_path / "claims.yaml"
+    path.write_text("- a\n- b\n")
+    with pytest.raises(ClaimsError, match=r"claims.yaml: \(top level\): "):
+        load_model(path, ClaimsFile)
