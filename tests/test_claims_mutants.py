@@ -98,7 +98,9 @@ def test_boolean_aggregates_read_text_booleans_and_blanks_as_written():
     frame = pd.DataFrame({"ok": ["True", "True", "False"], "fell": ["False", np.nan, "True"]})
     for how, expected in (("all", False), ("any", True)):
         value = reduce_selection(frame, Selection(column="ok", aggregate=how))["value"][0]
-        assert bool(value) is expected
+        # a boolean, so that claims.csv says True/False and the expected-file check
+        # compares it exactly (a 1.0 would be a number there)
+        assert isinstance(value, bool | np.bool_) and bool(value) is expected
     top = Selection(column="ok", where={"ok": True}, aggregate="all")
     out = reduce_selection(frame, top)
     assert out["n"][0] == 2 and out["n_fell"][0] == 0 and bool(out["value"][0]) is True
@@ -441,3 +443,13 @@ def test_a_file_that_is_not_a_mapping_is_refused_at_the_top_level(tmp_path):
     path.write_text("- a\n- b\n")
     with pytest.raises(ClaimsError, match=r"claims.yaml: \(top level\): "):
         load_model(path, ClaimsFile)
+
+
+def test_an_approx_value_exactly_on_its_slackened_edge_passes_and_the_next_float_fails():
+    from rwp.claims.reduce import edge_slack
+
+    comparison = Comparison(op="approx", value=0.0, abs=0.25)
+    edge = comparison.tolerance + edge_slack(comparison)
+    assert passes([edge, -edge], comparison).tolist() == [True, True]
+    beyond = np.nextafter(edge, np.inf)
+    assert passes([beyond, -beyond], comparison).tolist() == [False, False]
