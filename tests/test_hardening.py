@@ -23,25 +23,14 @@ from rwp.runs import budget, parallel, store
 from rwp.runs.provenance import replication_mismatch, replication_problems
 from rwp.runs.runner import run_specs
 from rwp.spec.load import validate_spec
+from tests import spec_helpers
+from tests.spec_helpers import small_spec
 
-SPEC = """\
-title: "hardening test"
-setup: as_printed
-n_samples: 40
-initial_state: {x1: 0.12, unit: rad}
-controllers:
-  - {label: IOC, law: ioc}
-sweep:
-  q21: [2.0e+7, 3.0e+7]
-outputs: {trajectories: false}
-"""
+SPEC = small_spec("hardening test")
 
 
 def write_spec(folder: Path, name: str = "small", text: str = SPEC) -> Path:
-    folder.mkdir(parents=True, exist_ok=True)
-    path = folder / f"{name}.yaml"
-    path.write_text(text, encoding="utf-8")
-    return path
+    return spec_helpers.write_spec(folder, name, text)
 
 
 def run_cli(*argv: str) -> tuple[int, str]:

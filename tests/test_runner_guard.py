@@ -20,27 +20,16 @@ import pytest
 from rwp import cli
 from rwp.runs import execute, parallel, runner, store
 from rwp.runs.runner import plan, preflight, run_specs
+from tests import spec_helpers
+from tests.spec_helpers import small_spec
 
 ROOT = Path(__file__).resolve().parents[1]
 
-SPEC = """\
-title: "guard test"
-setup: as_printed
-n_samples: 40
-initial_state: {x1: 0.12, unit: rad}
-controllers:
-  - {label: IOC, law: ioc}
-sweep:
-  q21: [2.0e+7, 3.0e+7]
-outputs: {trajectories: false}
-"""
+SPEC = small_spec("guard test")
 
 
 def write_spec(folder: Path, name: str = "small", text: str = SPEC) -> Path:
-    folder.mkdir(parents=True, exist_ok=True)
-    path = folder / f"{name}.yaml"
-    path.write_text(text, encoding="utf-8")
-    return path
+    return spec_helpers.write_spec(folder, name, text)
 
 
 def tree(folder: Path) -> dict[str, bytes]:

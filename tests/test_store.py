@@ -15,18 +15,9 @@ from pathlib import Path
 import pytest
 
 from rwp.runs import store
+from tests.spec_helpers import small_spec
 
-SPEC = """\
-title: "store test"
-setup: as_printed
-n_samples: 40
-initial_state: {x1: 0.12, unit: rad}
-controllers:
-  - {label: IOC, law: ioc}
-sweep:
-  q21: [2.0e+7, 3.0e+7]
-outputs: {trajectories: false}
-"""
+SPEC = small_spec("store test")
 
 
 def tree(folder: Path) -> dict[str, bytes]:
