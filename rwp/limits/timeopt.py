@@ -227,6 +227,32 @@ def _source_digest() -> str:
     return h.hexdigest()
 
 
+@functools.lru_cache(maxsize=8)
+def built_nlp(
+    model: str, Ts: float, a: float, b: float, u_bound: float, H: int, opts: tuple
+) -> Any:
+    """IPOPT on the multiple-shooting NLP of eq. (4) over ``H`` steps, built once per
+    process for each (model, ``Ts``, ``a``, ``b``, ``U``, ``H``, options).
+
+    A pure function of its arguments: the built solver keeps no state between calls that
+    changes a later solve (each call starts IPOPT afresh from the given point and bounds),
+    so sharing it gives the same solves as building one per problem. Building one costs
+    about 0.1 s, as much as a solve; the cache keeps the last 8.
+    """
+    import casadi as ca  # here, not at module import: it costs ~0.2 s of start-up
+
+    X = ca.SX.sym("X", 2, H + 1)
+    U = ca.SX.sym("U", 1, H)
+    f1, f2 = symbolic.step(model, X[0, :H], X[1, :H], U, Ts, a, b)
+    g1, g2 = X[0, 1:] - f1, X[1, 1:] - f2
+    nlp = {
+        "x": ca.vertcat(ca.vec(X), ca.vec(U)),
+        "f": ca.sumsqr(U) / (H * u_bound**2),
+        "g": ca.vec(ca.vertcat(g1, g2)),
+    }
+    return ca.nlpsol("timeopt", "ipopt", nlp, dict(opts))
+
+
 class TimeOptimal:
     """The multiple-shooting NLP of one case over a fixed horizon ``H``, re-solved per ``n``.
 
@@ -285,22 +311,14 @@ class TimeOptimal:
 
     @property
     def _solver(self) -> Any:
-        """IPOPT on the multiple-shooting NLP (built once, when first needed: a run whose
-        solves all come from the cache builds none)."""
+        """IPOPT on the multiple-shooting NLP (built when first needed: a run whose solves
+        all come from the cache builds none). The NLP depends on the case only through its
+        model, plant, bound and horizon (x(0), the target and the band enter the bounds), so
+        cases alike in these share one built solver (:func:`built_nlp`)."""
         if self._built is None:
-            import casadi as ca
-
-            case, H = self.case, self.horizon
-            X = ca.SX.sym("X", 2, H + 1)
-            U = ca.SX.sym("U", 1, H)
-            f1, f2 = symbolic.step(case.model, X[0, :H], X[1, :H], U, case.Ts, case.a, case.b)
-            g1, g2 = X[0, 1:] - f1, X[1, 1:] - f2
-            nlp = {
-                "x": ca.vertcat(ca.vec(X), ca.vec(U)),
-                "f": ca.sumsqr(U) / (H * case.u_bound**2),
-                "g": ca.vec(ca.vertcat(g1, g2)),
-            }
-            self._built = ca.nlpsol("timeopt", "ipopt", nlp, self._opts)
+            c = self.case
+            key = (c.model, c.Ts, c.a, c.b, c.u_bound, self.horizon)
+            self._built = built_nlp(*key, tuple(sorted(self._opts.items())))
         return self._built
 
     @_solver.setter
