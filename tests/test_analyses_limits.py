@@ -159,12 +159,23 @@ def test_config_refuses_unknown_keys():
         LimitsConfig.model_validate(CONFIG | {"horizon": 5})
 
 
+def _roa_possible(cfg, ctx, solves, summary, tables):
+    """The basin part of ``limits`` alone: plan, its solves as jobs, assembly."""
+    from rwp.analyses.limits import roa_possible
+    from rwp.analyses.limits.jobs import run_jobs
+    from rwp.analyses.limits.roa_possible import plan_roa, roa_jobs
+    from rwp.analyses.limits.solving import solver_of
+
+    plan = plan_roa(cfg, ctx)
+    jobs = roa_jobs(cfg, plan, solver_of(cfg.solver, ctx))
+    solved = dict(zip(jobs, run_jobs(list(jobs.values()), ctx.jobs), strict=True))
+    roa_possible(cfg, plan, solved, solves, summary, tables)
+
+
 def test_roa_possible_on_a_small_grid(tmp_path):
     """Near-upright states are certified by the swing law; a mirror pair gets one answer;
     a state the law cannot bring up in time goes to the solver and is recorded."""
     from rwp.analyses import AnalysisContext
-    from rwp.analyses.limits import roa_possible
-    from rwp.analyses.limits.solving import solver_of
 
     roa = tmp_path / "roa"
     roa.mkdir()
@@ -184,7 +195,7 @@ def test_roa_possible_on_a_small_grid(tmp_path):
     )
     solves, summary, tables = [], {}, {}
     ctx = AnalysisContext(tmp_path, tmp_path / "x.yaml")
-    roa_possible(cfg, ctx, solver_of(cfg.solver, ctx), solves, summary, tables)
+    _roa_possible(cfg, ctx, solves, summary, tables)
     table = tables["roa_possible"]
     near = table[table["x1"].abs() < 0.1]
     assert near["swing_captured_wrapped"].all() and (near["how"] == "swing_law").all()
@@ -199,8 +210,6 @@ def test_roa_possible_on_a_small_grid(tmp_path):
 def test_roa_under_the_other_wrapping_rule_is_refused(tmp_path):
     """One wrapping rule for the ROA: limits refuses a roa result made with the other."""
     from rwp.analyses import AnalysisContext
-    from rwp.analyses.limits import roa_possible
-    from rwp.analyses.limits.solving import solver_of
 
     roa = tmp_path / "roa"
     roa.mkdir()
@@ -216,10 +225,10 @@ def test_roa_under_the_other_wrapping_rule_is_refused(tmp_path):
     assert cfg.roa is not None and cfg.roa.rule.wrap_x1 is True
     ctx = AnalysisContext(tmp_path, tmp_path / "x.yaml")
     with pytest.raises(ValueError, match="wrap_x1"):
-        roa_possible(cfg, ctx, solver_of(cfg.solver, ctx), [], {}, {})
+        _roa_possible(cfg, ctx, [], {}, {})
     (roa / "summary.json").write_text(json.dumps({"wrap_x1": True}))
     summary: dict = {}
-    roa_possible(cfg, ctx, solver_of(cfg.solver, ctx), [], summary, {})
+    _roa_possible(cfg, ctx, [], summary, {})
     assert summary["roa_wrap_x1"] is True
 
 

@@ -35,13 +35,17 @@ class AnalysisOutput:
 @dataclass(frozen=True)
 class AnalysisContext:
     """Where an analysis runs: the results root (to read other experiments), its spec file,
-    and the executor for chunked batch work; ``progress(total, label)`` gives ``advance(n)``
-    for a long step's progress bar (``rwp.runs.progress``; a no-op by default)."""
+    the executor for chunked batch work, and ``jobs``, the executor for independent long
+    jobs (seconds each, such as IPOPT solves: the runner gives a pool of local processes,
+    ``rwp.runs.executors.ProcessExecutor``); ``progress(total, label)`` gives
+    ``advance(n)`` for a long step's progress bar (``rwp.runs.progress``; a no-op by
+    default). Both executors return results in input order, as a serial run would."""
 
     results_root: Path
     spec_path: Path
     executor: Executor = field(default_factory=SerialExecutor)
     progress: BarFactory = no_progress
+    jobs: Executor = field(default_factory=SerialExecutor)
 
 
 @dataclass(frozen=True)

@@ -133,9 +133,18 @@ class DaskExecutor:
             for future in window:
                 future.cancel()
 
-    def map(self, fn: Callable[[Any], Any], items: Iterable[Any]) -> list[Any]:
+    def map(
+        self,
+        fn: Callable[[Any], Any],
+        items: Iterable[Any],
+        advance: Callable[[int], None] | None = None,
+    ) -> list[Any]:
         items = list(items)
         if len(items) < self.min_tasks:
-            return [fn(item) for item in items]
-        dask_client = self.client()
-        return dask_client.gather(dask_client.map(fn, items, pure=False))
+            out = [fn(item) for item in items]
+        else:
+            dask_client = self.client()
+            out = dask_client.gather(dask_client.map(fn, items, pure=False))
+        if advance is not None:
+            advance(len(items))
+        return out

@@ -23,7 +23,7 @@ from typing import Any
 from rwp import style
 from rwp.runs import store
 from rwp.runs.cache import cache_status
-from rwp.runs.executors import Executor, SerialExecutor
+from rwp.runs.executors import Executor, ProcessExecutor, SerialExecutor, usable_cores
 from rwp.runs.plan import Planned, RunError, Spec, expected_provenance
 from rwp.runs.progress import BarFactory, no_progress
 from rwp.runs.provenance import Environment, display_path
@@ -229,7 +229,8 @@ def _run_analysis(
     spec = item.spec
     assert isinstance(spec, AnalysisSpec)
     config = spec.parsed_config()
-    context = AnalysisContext(results_root=out, spec_path=item.path, executor=executor)
+    jobs = ProcessExecutor(usable_cores()) if isinstance(executor, SerialExecutor) else executor
+    context = AnalysisContext(results_root=out, spec_path=item.path, executor=executor, jobs=jobs)
     if hasattr(context, "progress"):
         context = dataclasses.replace(context, progress=_labelled(bars, item.name))
     start = time.perf_counter()

@@ -33,7 +33,13 @@ from rwp.runs.execute import (
     optional_module,
     run_experiment,
 )
-from rwp.runs.executors import Executor, SerialExecutor, die_with_parent
+from rwp.runs.executors import (
+    Executor,
+    SerialExecutor,
+    die_with_parent,
+    start_method,
+    usable_cores,
+)
 from rwp.runs.plan import Planned
 from rwp.runs.progress import BarFactory, no_progress
 from rwp.runs.provenance import Environment
@@ -76,22 +82,6 @@ def _worker_interrupt(signum: int, frame: Any) -> None:
     raise KeyboardInterrupt(f"signal {signum}")
 
 
-def start_method() -> str:
-    """How worker processes start: ``fork`` where it is safe, else ``spawn``.
-
-    A forked worker inherits the modules this process has imported (numpy, scipy,
-    matplotlib, the controllers), which a spawned one imports again (about 1.5 s each).
-    Forking is safe only while this process runs a single thread and has not started
-    numba's thread pool (GNU OpenMP, one of its threading layers, does not survive a fork).
-    """
-    if "fork" not in multiprocessing.get_all_start_methods() or threading.active_count() > 1:
-        return "spawn"
-    numba_parallel = sys.modules.get("numba.np.ufunc.parallel")
-    if numba_parallel is not None and getattr(numba_parallel, "_is_initialized", True):
-        return "spawn"
-    return "fork"
-
-
 def _init_worker(threads: int, inherited: Sequence[int] = ()) -> None:
     """Set up a worker process of :func:`_run_parallel` to use ``threads`` threads.
 
@@ -119,13 +109,6 @@ def _init_worker(threads: int, inherited: Sequence[int] = ()) -> None:
         numba.config.NUMBA_NUM_THREADS = min(threads, numba.config.NUMBA_NUM_THREADS)
         os.environ["NUMBA_NUM_THREADS"] = str(numba.config.NUMBA_NUM_THREADS)
         numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
-
-
-def _usable_cores() -> int:
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:  # pragma: no cover - not Linux
-        return os.cpu_count() or 1
 
 
 def _priority(planned: Sequence[Planned]) -> list[Planned]:
@@ -183,7 +166,7 @@ def _run_parallel(
     if method == "fork":
         _preload()
     context = multiprocessing.get_context(method)
-    threads = max(1, _usable_cores() // how.jobs)
+    threads = max(1, usable_cores() // how.jobs)
     with concurrent.futures.ProcessPoolExecutor(
         max_workers=how.jobs,
         mp_context=context,

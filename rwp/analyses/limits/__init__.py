@@ -94,12 +94,16 @@ swing_captured, swing_captured_wrapped, possible, how``) and ``roa_fractions.csv
 
 Cost: each distinct case is solved once per run (the Fig. 2 and Fig. 3 readings share
 cases); with ``max_iter`` bounding failed solves, about 2-4 s per case on a quiet machine.
+The solves of the setups, the NMPC runs, the printed setup and the basin states are
+independent jobs run side by side, a process per core (:mod:`~rwp.analyses.limits.jobs`);
+results do not depend on how many.
 Every IPOPT solve is cached by the digest of its inputs under ``<results>/.cache/ipopt``
 (:mod:`rwp.limits.solve_cache`), so a repeated run (``rwp reproduce --force``) returns the
 same solves without solving them again.
 
 Modules: :mod:`~rwp.analyses.limits.config` (the spec's config),
 :mod:`~rwp.analyses.limits.solving` (solves, their rows and evidence),
+:mod:`~rwp.analyses.limits.jobs` (the solves as jobs run side by side),
 :mod:`~rwp.analyses.limits.setups` (the listed setups), :mod:`~rwp.analyses.limits.printed`
 (the printed setup), :mod:`~rwp.analyses.limits.roa_possible` (the roa grid).
 """
@@ -121,9 +125,10 @@ from rwp.analyses.limits.config import (
     RoaRuleConfig,
     SolverConfig,
 )
-from rwp.analyses.limits.printed import printed, swing_settling
-from rwp.analyses.limits.roa_possible import roa_possible
-from rwp.analyses.limits.setups import run_setups
+from rwp.analyses.limits.jobs import run_jobs
+from rwp.analyses.limits.printed import plan_printed, printed, printed_job, swing_settling
+from rwp.analyses.limits.roa_possible import plan_roa, roa_jobs, roa_possible
+from rwp.analyses.limits.setups import plan_setups, run_setups, setup_jobs
 from rwp.analyses.limits.solving import LOCAL_OPTIMUM, none_if_nan, solve_case, solver_of
 from rwp.analyses.registry import AnalysisContext, AnalysisDef, AnalysisOutput, register
 
@@ -158,16 +163,27 @@ def run_limits(cfg: LimitsConfig, ctx: AnalysisContext) -> AnalysisOutput:
     if unknown:
         raise ValueError(f"limits: mpc.setups: {unknown} are not in setups")
     solver = solver_of(cfg.solver, ctx)
-    steps = len(cfg.setups) + 1 + (cfg.roa is not None)
-    with ctx.progress(steps, "limits (setups, the printed setup, the basin)") as advance:
-        limit_rows, ratio_rows, mpc_rows = run_setups(
-            cfg, ctx, solver, solves, summary, figures, captions, advance
-        )
-        printed(cfg, solver, solves, summary, tables, figures)
-        advance(1)
-        if cfg.roa is not None:
-            roa_possible(cfg, ctx, solver, solves, summary, tables)
-            advance(1)
+    # Plan every part, run all their solves as jobs side by side (the longest first), then
+    # assemble each part from its solves (rwp.analyses.limits.jobs).
+    planned = plan_setups(cfg, ctx)
+    printed_plan = plan_printed(cfg)
+    roa_plan = plan_roa(cfg, ctx) if cfg.roa is not None else None
+    case_jobs, mpc_jobs = setup_jobs(cfg, planned, solver)
+    state_jobs = roa_jobs(cfg, roa_plan, solver) if roa_plan is not None else {}
+    jobs = [printed_job(cfg, printed_plan, solver), *case_jobs.values(), *mpc_jobs.values()]
+    jobs += list(state_jobs.values())
+    with ctx.progress(len(jobs), "limits (IPOPT solves: setups, NMPC, printed, basin)") as advance:
+        results = iter(run_jobs(jobs, ctx.jobs, advance))
+    printed_solved = next(results)
+    solved = {key: next(results) for key in case_jobs}
+    mpc_runs = {name: next(results) for name in mpc_jobs}
+    state_solves = {i: next(results) for i in state_jobs}
+    limit_rows, ratio_rows, mpc_rows = run_setups(
+        cfg, planned, solved, mpc_runs, solves, summary, figures, captions
+    )
+    printed(cfg, printed_plan, printed_solved, solves, summary, tables, figures)
+    if roa_plan is not None:
+        roa_possible(cfg, roa_plan, state_solves, solves, summary, tables)
     captions["printed_swing"] = (
         "Printed setup: the swing law (energy pumping, then eq. (33)) against the "
         "minimum-time manoeuvre; grey line: the hanging position x1 = pi"

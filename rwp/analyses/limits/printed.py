@@ -4,8 +4,9 @@ an upper bound of the true minimum) started from it; see :mod:`rwp.analyses.limi
 
 from __future__ import annotations
 
+import functools
 import math
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -14,6 +15,7 @@ from numpy.typing import NDArray
 
 from rwp import controllers
 from rwp.analyses.limits.config import LimitsConfig
+from rwp.analyses.limits.jobs import Job
 from rwp.analyses.limits.solving import (
     LOCAL_OPTIMUM,
     Solver,
@@ -57,23 +59,24 @@ def solution_signals(s: Solve, case: Case, c: float) -> dict[str, NDArray]:
     return {"x1": s.x[:, 0], "x2": s.x[:, 1], "u": u, "wheel_speed": wheel}
 
 
-def printed(
-    cfg: LimitsConfig,
-    solver: Solver,
-    rows_solves: list,
-    summary: dict,
-    tables: dict,
-    figures: dict,
-) -> None:
-    """The printed setup: the swing law's run, the time-optimal manoeuvre started from it,
-    ``printed.csv``, ``printed_trajectories.csv``, the summary keys and the figure."""
-    from matplotlib.figure import Figure
+@dataclass(frozen=True)
+class PrintedPlan:
+    """The printed setup before its solves: the swing law's run and settling sample, the
+    time-optimal case started from it (its upright target), the horizon and the guess."""
 
+    traj: Trajectories
+    swing_k: int | None
+    case: Case
+    horizon: int
+    guess: tuple[NDArray, NDArray]
+
+
+def plan_printed(cfg: LimitsConfig) -> PrintedPlan:
+    """Run the swing law of the printed setup and pose its time-optimal problem."""
     pc = cfg.printed
     pl = pc.plant
     x0 = (pc.x1_0_deg * math.pi / 180, pc.x2_0)
     plant = Plant(a=pl.a, b=pl.b, c=pl.c, Ts=pl.Ts)
-    hold = plant.holding_limit(pc.u_bound)
     band = Band(pc.band.kind, pc.band.value)
     width = float(band.width(np.array([x0[0]]))[0])
     d = controllers.get(pc.controller.law)
@@ -88,7 +91,6 @@ def printed(
         backend="numpy",
     )
     swing_k = swing_settling(traj, width)
-    settled = swing_k is not None
     # The time-optimal problem, started from the law's trajectory (its upright target).
     turns = float(np.round(traj.x1[0, -1] / (2 * np.pi))) if np.isfinite(traj.x1[0, -1]) else 0.0
     case = Case(pl.a, pl.b, pl.Ts, pc.u_bound, x0, target=2 * np.pi * turns, band=width)
@@ -99,7 +101,37 @@ def printed(
             f"limits: printed.nlp_horizon {H} is shorter than the swing law's settling "
             f"({swing_k} samples); raise it"
         )
-    origin, bandm = solve_case(case, H, solver, guess, band=pc.band_limit, hi=swing_k)
+    return PrintedPlan(traj, swing_k, case, H, guess)
+
+
+def printed_job(cfg: LimitsConfig, plan: PrintedPlan, solver: Solver) -> Job:
+    """The job of the printed setup: its origin limit, then its band limit."""
+    return functools.partial(
+        solve_case, plan.case, plan.horizon, solver, plan.guess,
+        band=cfg.printed.band_limit, hi=plan.swing_k,
+    )  # fmt: skip
+
+
+def printed(
+    cfg: LimitsConfig,
+    plan: PrintedPlan,
+    solved: tuple[Minimum, Minimum | None],
+    rows_solves: list,
+    summary: dict,
+    tables: dict,
+    figures: dict,
+) -> None:
+    """The printed setup from its plan and its limits (``solved``): ``printed.csv``,
+    ``printed_trajectories.csv``, the summary keys and the figure."""
+    from matplotlib.figure import Figure
+
+    pc = cfg.printed
+    pl = pc.plant
+    x0 = (pc.x1_0_deg * math.pi / 180, pc.x2_0)
+    hold = Plant(a=pl.a, b=pl.b, c=pl.c, Ts=pl.Ts).holding_limit(pc.u_bound)
+    traj, swing_k, case = plan.traj, plan.swing_k, plan.case
+    settled = swing_k is not None
+    origin, bandm = solved
     rows_solves += solve_rows("printed", origin, bandm)
 
     rec, sig_rows = [], []

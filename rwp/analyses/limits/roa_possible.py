@@ -4,44 +4,46 @@ with ``|u| <= U`` can bring upright (the swing law, or a feasible IPOPT solve); 
 
 from __future__ import annotations
 
+import functools
 import json
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
+from numpy.typing import NDArray
 
 from rwp import controllers
 from rwp.analyses.limits.config import LimitsConfig
+from rwp.analyses.limits.jobs import Job, feasibility
 from rwp.analyses.limits.printed import wrapped as wrapped_angles
 from rwp.analyses.limits.solving import Solver, solve_rows
 from rwp.analyses.registry import AnalysisContext
-from rwp.limits.timeopt import Case, Minimum
+from rwp.limits.timeopt import Case, Minimum, Solve
 from rwp.model import Plant
 from rwp.sim import simulate
 
 
-def roa_possible(
-    cfg: LimitsConfig,
-    ctx: AnalysisContext,
-    solver: Solver,
-    solves: list,
-    summary: dict,
-    tables: dict,
-) -> None:
-    """States of the ``roa`` grid from which an upright equilibrium can be reached in time.
+@dataclass(frozen=True)
+class RoaPlan:
+    """The basin grid before its solves: the states, the swing law's runs from them and
+    which captured them, and the states to solve (the first of each mirror pair that the
+    swing law did not capture) with their cases and guesses."""
 
-    A state counts as *possible* when some input with ``|u| <= U`` brings the bar into the
-    roa capture box (``x1`` wrapped: upright after whole turns is upright) by sample
-    ``N - hold`` and keeps it there; certified either by the swing law run through
-    :func:`rwp.sim.simulate` (a feedback law with ``|u| <= U``), or, where that law
-    does not capture the state, by a feasible solve of the origin problem at
-    ``n = N - hold`` (target: the upright position nearest the swing law's end), started
-    from the swing law's trajectory, then from the linear guess. A state whose solves all
-    fail is *not shown possible*: ``Infeasible_Problem_Detected`` on every start counts as
-    impossible for the upper bound, any other failure leaves it unknown (counted possible
-    in the upper bound). The grid is odd-symmetric (eq. (4) and the swing law are odd), so
-    only one of each mirror pair is solved.
-    """
+    states: pd.DataFrame
+    area: pd.DataFrame
+    n: int
+    hold: int
+    plain: NDArray
+    wrapped: NDArray
+    #: ``{state index: (case, guess)}`` of the states solved, in grid order.
+    to_solve: dict[int, tuple[Case, tuple[NDArray, NDArray]]]
+    #: ``{state index: mirror index}`` of the states that take their mirror's answer.
+    mirrored: dict[int, int]
+
+
+def plan_roa(cfg: LimitsConfig, ctx: AnalysisContext) -> RoaPlan:
+    """Read the roa grid, run the swing law from every state, pose the solves."""
     from rwp.analyses.roa import StabilityRule, classify
 
     rc = cfg.roa
@@ -77,46 +79,89 @@ def roa_possible(
     rule = StabilityRule(
         x1_tol_rad=rc.rule.x1_tol_rad, x2_tol_rad_s=rc.rule.x2_tol_rad_s, hold_s=rc.rule.hold_s
     )
-    plain = classify(traj, rule)["stabilised"]
-    wrapped = classify(wrapped_angles(traj), rule)["stabilised"]
-    ruled = wrapped if rc.rule.wrap_x1 else plain
-    how = "x1 wrapped" if rc.rule.wrap_x1 else "x1 to 0"
+    plain = np.asarray(classify(traj, rule)["stabilised"])
+    wrapped = np.asarray(classify(wrapped_angles(traj), rule)["stabilised"])
     hold = int(np.rint(rc.rule.hold_s / pl.Ts))
-    status = np.array(["swing_law" if w else "" for w in wrapped], dtype=object)
-    possible = np.array([True if w else None for w in wrapped], dtype=object)
+    to_solve: dict[int, tuple[Case, tuple[NDArray, NDArray]]] = {}
+    mirrored: dict[int, int] = {}
     if rc.nlp:
         index = {(int(a), int(b)): i for i, (a, b) in enumerate(states[["i_x1", "i_x2"]].values)}
         n1, n2 = int(states["i_x1"].max()), int(states["i_x2"].max())
-        done: dict[int, tuple[bool | None, str]] = {}
         for i in map(int, np.flatnonzero(~wrapped)):
             ia, ib = int(states.at[i, "i_x1"]), int(states.at[i, "i_x2"])
             mirror = index.get((n1 - ia, n2 - ib))
-            if mirror is not None and mirror in done and np.array_equal(x0[mirror], -x0[i]):
-                done[i] = done[mirror]
+            seen = mirror is not None and (mirror in to_solve or mirror in mirrored)
+            if seen and np.array_equal(x0[mirror], -x0[i]):
+                mirrored[i] = mirror
                 continue
             end = traj.x1[i, -1]
             turns = float(np.round(end / (2 * np.pi))) if np.isfinite(end) else 0.0
             case = Case(pl.a, pl.b, pl.Ts, rc.u_bound, (x0[i, 0], x0[i, 1]), 2 * np.pi * turns)
-            nlp = solver.nlp(case, n - 1, "origin", max_iter=rc.max_iter)
             guess = (np.stack([traj.x1[i], traj.x2[i]], axis=1), traj.u[i, :-1])
-            ok, tried = False, []
-            for name, g in (("swing", guess), ("linear", None)):
-                start = nlp.linear_guess(n - hold) if g is None else g
-                sv = nlp.solve(n - hold, start, start=name)
-                tried.append(sv)
-                if sv.feasible:
-                    ok = True
-                    break
-            label = f"roa x1={x0[i, 0]:.4f} x2={x0[i, 1]:.4f}"
-            solves += solve_rows(label, Minimum("origin", None, "feasibility", tuple(tried)))
-            if ok:
-                done[i] = (True, "solver_feasible")
-            elif all(t.status == "Infeasible_Problem_Detected" for t in tried):
-                done[i] = (False, "solver_infeasible")
-            else:
-                done[i] = (None, "solver_failed: " + "; ".join(t.status for t in tried))
-        for i, (value, why) in done.items():
-            possible[i], status[i] = value, why
+            to_solve[i] = (case, guess)
+    return RoaPlan(states, area, n, hold, plain, wrapped, to_solve, mirrored)
+
+
+def roa_jobs(cfg: LimitsConfig, plan: RoaPlan, solver: Solver) -> dict[int, Job]:
+    """One job per state to solve: the origin problem at ``n = N - hold``, started from the
+    swing law's run, then from the linear guess (:func:`rwp.analyses.limits.jobs.feasibility`)."""
+    assert cfg.roa is not None
+    n, hold, max_iter = plan.n, plan.hold, cfg.roa.max_iter
+    return {
+        i: functools.partial(feasibility, solver, case, n - 1, n - hold, guess, max_iter)
+        for i, (case, guess) in plan.to_solve.items()
+    }
+
+
+def roa_possible(
+    cfg: LimitsConfig,
+    plan: RoaPlan,
+    solved: dict[int, tuple[Solve, ...]],
+    solves: list,
+    summary: dict,
+    tables: dict,
+) -> None:
+    """States of the ``roa`` grid from which an upright equilibrium can be reached in time.
+
+    A state counts as *possible* when some input with ``|u| <= U`` brings the bar into the
+    roa capture box (``x1`` wrapped: upright after whole turns is upright) by sample
+    ``N - hold`` and keeps it there; certified either by the swing law run through
+    :func:`rwp.sim.simulate` (a feedback law with ``|u| <= U``), or, where that law
+    does not capture the state, by a feasible solve of the origin problem at
+    ``n = N - hold`` (target: the upright position nearest the swing law's end), started
+    from the swing law's trajectory, then from the linear guess. A state whose solves all
+    fail is *not shown possible*: ``Infeasible_Problem_Detected`` on every start counts as
+    impossible for the upper bound, any other failure leaves it unknown (counted possible
+    in the upper bound). The grid is odd-symmetric (eq. (4) and the swing law are odd), so
+    only one of each mirror pair is solved (:func:`plan_roa`); ``solved`` holds the solves
+    of each state solved (:func:`roa_jobs`).
+    """
+    rc = cfg.roa
+    assert rc is not None
+    pl = cfg.printed.plant
+    states, area, n = plan.states, plan.area, plan.n
+    plain, wrapped = plan.plain, plan.wrapped
+    x0 = states[["x1", "x2"]].to_numpy(float)
+    ruled = wrapped if rc.rule.wrap_x1 else plain
+    how = "x1 wrapped" if rc.rule.wrap_x1 else "x1 to 0"
+    status = np.array(["swing_law" if w else "" for w in wrapped], dtype=object)
+    possible = np.array([True if w else None for w in wrapped], dtype=object)
+    done: dict[int, tuple[bool | None, str]] = {}
+    for i in sorted([*plan.to_solve, *plan.mirrored]):
+        if i in plan.mirrored:
+            done[i] = done[plan.mirrored[i]]
+            continue
+        tried = solved[i]
+        label = f"roa x1={x0[i, 0]:.4f} x2={x0[i, 1]:.4f}"
+        solves += solve_rows(label, Minimum("origin", None, "feasibility", tuple(tried)))
+        if any(t.feasible for t in tried):
+            done[i] = (True, "solver_feasible")
+        elif all(t.status == "Infeasible_Problem_Detected" for t in tried):
+            done[i] = (False, "solver_infeasible")
+        else:
+            done[i] = (None, "solver_failed: " + "; ".join(t.status for t in tried))
+    for i, (value, why) in done.items():
+        possible[i], status[i] = value, why
     table = states.assign(
         swing_captured=plain,
         swing_captured_wrapped=wrapped,
@@ -166,4 +211,3 @@ def _same_wrapping(summary_path: Path, wrap_x1: bool) -> None:
             f"limits: roa.rule.wrap_x1 is {str(wrap_x1).lower()} but {summary_path} was made "
             f"with wrap_x1 {str(bool(theirs)).lower()}; use one wrapping rule"
         )
-

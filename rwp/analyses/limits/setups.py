@@ -4,8 +4,9 @@ setup's case, each law's settling as a ratio to them, the NMPC baseline and the 
 
 from __future__ import annotations
 
+import functools
 import math
-from collections.abc import Callable
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -13,6 +14,7 @@ import pandas as pd
 
 from rwp import controllers
 from rwp.analyses.limits.config import LimitsConfig, MpcConfig
+from rwp.analyses.limits.jobs import Job
 from rwp.analyses.limits.printed import solution_signals
 from rwp.analyses.limits.solving import (
     LOCAL_OPTIMUM,
@@ -25,6 +27,7 @@ from rwp.analyses.limits.solving import (
     solve_rows,
 )
 from rwp.analyses.registry import AnalysisContext
+from rwp.limits.mpc import MpcRun
 from rwp.limits.timeopt import Case, Minimum
 from rwp.metrics import Band, summarise
 from rwp.model import Plant
@@ -89,13 +92,10 @@ def setup_figure(
     return limits_figure(experiment, t, optimal, laws)
 
 
-def run_mpc(
-    mc: MpcConfig, row: pd.Series, case: Case, n_samples: int, origin: Minimum, bandm: Minimum
-) -> tuple[dict[str, Any], Trajectories]:
-    """One closed-loop NMPC run of a setup, measured with the setup's band."""
+def mpc_closed_loop(mc: MpcConfig, plant: Plant, case: Case, n_samples: int) -> MpcRun:
+    """One closed-loop NMPC run of a setup (a job: IPOPT at every block of samples)."""
     from rwp.limits.mpc import Mpc, MpcWeights
 
-    plant = Plant(a=float(row["a"]), b=float(row["b"]), c=float(row["c"]), Ts=float(row["Ts"]))
     w = mc.weights
     ctrl = Mpc(
         plant,
@@ -105,7 +105,13 @@ def run_mpc(
         MpcWeights(q1=w.q1, q2=w.q2, r=w.r, qf=w.qf),
         max_iter=mc.max_iter,
     )
-    run = ctrl.run(case.x0, n_samples)
+    return ctrl.run(case.x0, n_samples)
+
+
+def mpc_row(
+    mc: MpcConfig, row: pd.Series, case: Case, run: MpcRun, origin: Minimum, bandm: Minimum
+) -> dict[str, Any]:
+    """The ``mpc.csv`` row of one NMPC run, measured with the setup's band."""
     met = summarise(run.traj, band=Band(row["band_kind"], float(row["band_value"])))
     settled = bool(met["settled"][0])
     k = int(met["settling_samples"][0]) if settled else None
@@ -127,29 +133,36 @@ def run_mpc(
         "solve_ms_mean": float(ms.mean()),
         "solve_ms_max": float(ms.max()),
         "ms_per_sample_mean": float(ms.mean()) / mc.block,
-    }, run.traj
+    }
 
 
-def run_setups(
-    cfg: LimitsConfig,
-    ctx: AnalysisContext,
-    solver: Solver,
-    solves: list[dict[str, Any]],
-    summary: dict[str, Any],
-    figures: dict[str, Any],
-    captions: dict[str, str],
-    advance: Callable[[int], None] = lambda n: None,
-) -> tuple[list[dict[str, Any]], list[dict[str, Any]], list[dict[str, Any]]]:
-    """Per listed setup: its limits, each law's ratios, the NMPC, the figure; returns the
-    rows of ``limits.csv``, ``ratios.csv`` and ``mpc.csv``. Setups sharing a case (the
-    Fig. 2 and Fig. 3 readings) share its solves; ``advance(1)`` after each setup."""
-    limit_rows: list[dict[str, Any]] = []
-    ratio_rows: list[dict[str, Any]] = []
-    mpc_rows: list[dict[str, Any]] = []
-    cache: dict[tuple, tuple[Minimum, Minimum | None]] = {}
-    for i, experiment in enumerate(cfg.setups):
-        if i:
-            advance(1)  # the previous setup is done
+@dataclass(frozen=True)
+class Setup:
+    """One listed setup: its ``metrics.csv``, its first run's row, its time-optimal case,
+    number of samples and band kind."""
+
+    experiment: str
+    metrics: pd.DataFrame
+    first: pd.Series
+    case: Case
+    n_samples: int
+    band_kind: str
+
+    @property
+    def key(self) -> tuple[Case, int]:
+        """Setups with the same key (the Fig. 2 and Fig. 3 readings) share their solves."""
+        return (self.case, self.n_samples)
+
+    @property
+    def plant(self) -> Plant:
+        r = self.first
+        return Plant(a=float(r["a"]), b=float(r["b"]), c=float(r["c"]), Ts=float(r["Ts"]))
+
+
+def plan_setups(cfg: LimitsConfig, ctx: AnalysisContext) -> list[Setup]:
+    """The listed setups, read from their experiments' ``metrics.csv``."""
+    planned = []
+    for experiment in cfg.setups:
         metrics = read_metrics(ctx, experiment)
         first = metrics.iloc[0]
         if not math.isfinite(float(first["u_bound"])):
@@ -158,11 +171,51 @@ def run_setups(
                 "origin in 2 samples); list only bounded setups"
             )
         case, n_samples, band_kind = case_of(first)
-        key = (case, n_samples)
-        if key not in cache:
-            cache[key] = solve_case(case, n_samples - 1, solver)
-            solves += solve_rows(experiment, *cache[key])
-        origin, bandm = cache[key]
+        planned.append(Setup(experiment, metrics, first, case, n_samples, band_kind))
+    return planned
+
+
+def setup_jobs(
+    cfg: LimitsConfig, planned: list[Setup], solver: Solver
+) -> tuple[dict[tuple[Case, int], Job], dict[str, Job]]:
+    """The jobs of the setups: the limits of each distinct case, and each NMPC run."""
+    cases: dict[tuple[Case, int], Job] = {}
+    for st in planned:
+        if st.key not in cases:
+            cases[st.key] = functools.partial(solve_case, st.case, st.n_samples - 1, solver)
+    mpc = {
+        st.experiment: functools.partial(mpc_closed_loop, cfg.mpc, st.plant, st.case, st.n_samples)
+        for st in planned
+        if st.experiment in cfg.mpc.setups
+    }
+    return cases, mpc
+
+
+def run_setups(
+    cfg: LimitsConfig,
+    planned: list[Setup],
+    solved: dict[tuple[Case, int], tuple[Minimum, Minimum | None]],
+    mpc_runs: dict[str, MpcRun],
+    solves: list[dict[str, Any]],
+    summary: dict[str, Any],
+    figures: dict[str, Any],
+    captions: dict[str, str],
+) -> tuple[list[dict[str, Any]], list[dict[str, Any]], list[dict[str, Any]]]:
+    """Per listed setup (:func:`plan_setups`), from its case's limits (``solved``) and its
+    NMPC run: the limits, each law's ratios, the NMPC row, the figure; returns the rows of
+    ``limits.csv``, ``ratios.csv`` and ``mpc.csv``. Setups sharing a case (the Fig. 2 and
+    Fig. 3 readings) share its solves, listed once under the first of them."""
+    limit_rows: list[dict[str, Any]] = []
+    ratio_rows: list[dict[str, Any]] = []
+    mpc_rows: list[dict[str, Any]] = []
+    listed: set[tuple[Case, int]] = set()
+    for st in planned:
+        experiment, metrics, first = st.experiment, st.metrics, st.first
+        case, n_samples, band_kind = st.case, st.n_samples, st.band_kind
+        if st.key not in listed:
+            listed.add(st.key)
+            solves += solve_rows(experiment, *solved[st.key])
+        origin, bandm = solved[st.key]
         assert bandm is not None
         Ts = case.Ts
         limit_rows.append(
@@ -189,7 +242,8 @@ def run_setups(
         )
         laws, best_ratio = [], None
         if experiment in cfg.mpc.setups:
-            mrow, mtraj = run_mpc(cfg.mpc, first, case, n_samples, origin, bandm)
+            mrun = mpc_runs[experiment]
+            mrow, mtraj = mpc_row(cfg.mpc, first, case, mrun, origin, bandm), mrun.traj
             mpc_rows.append({"experiment": experiment} | mrow)
             summary[f"mpc_{experiment}_settling_s"] = mrow["settling_s"]
             summary[f"mpc_{experiment}_solve_ms_mean"] = mrow["solve_ms_mean"]
@@ -253,5 +307,4 @@ def run_setups(
             f"{experiment}: x1, x2, u of each law against the time-optimal inputs "
             "(solid: settling band, dashed: origin), |u| <= U, Euler model eq. (4)"
         )
-    advance(1 if cfg.setups else 0)
     return limit_rows, ratio_rows, mpc_rows
