@@ -248,3 +248,42 @@ def test_a_swing_up_that_passes_the_horizontal_settles_by_the_band_alone():
     assert np.all(np.abs(wrapped[k:]) <= 0.02 * x0)
     assert np.abs(wrapped[k - 1]) > 0.02 * x0
     assert swing_settling(traj, 0.0) is None  # a band it never stays in
+
+
+def test_basin_solves_in_processes_equal_the_serial_ones(tmp_path):
+    """The basin's solves run as jobs in two processes give the tables a serial run gives."""
+    import dataclasses
+    import shutil
+
+    from rwp.analyses import AnalysisContext
+    from rwp.runs.executors import ProcessExecutor
+
+    roa = tmp_path / "roa"
+    roa.mkdir()
+    states = [(0, 0, -3.0, 0.0), (1, 0, -2.0, 0.0), (2, 0, 2.0, 0.0), (3, 0, 3.1, 0.0)]
+    pd.DataFrame(
+        [
+            {"controller": "IOC", "i_x1": a, "i_x2": b, "x1": x1, "x2": x2, "u_bound": 10.0}
+            for a, b, x1, x2 in states
+        ]
+    ).to_csv(roa / "grid.csv", index=False)
+    pd.DataFrame(
+        [{"controller": "IOC", "u_bound": 10.0, "fraction": 0.5, "n_samples": 600}]
+    ).to_csv(roa / "basin_area.csv", index=False)
+    cfg = LimitsConfig.model_validate(
+        CONFIG | {"roa": {"controller": {"label": "Swing", "law": "swing_ioc"}}}
+    )
+    runs = []
+    for name, jobs in (("serial", None), ("processes", ProcessExecutor(2))):
+        root = tmp_path / name  # each its own solve cache: nothing served from the other
+        shutil.copytree(roa, root / "roa")
+        ctx = AnalysisContext(root, root / "x.yaml")
+        ctx = ctx if jobs is None else dataclasses.replace(ctx, jobs=jobs)
+        solves, summary, tables = [], {}, {}
+        _roa_possible(cfg, ctx, solves, summary, tables)
+        runs.append((pd.DataFrame(solves).drop(columns="seconds"), summary, tables))
+    (s0, m0, t0), (s1, m1, t1) = runs
+    pd.testing.assert_frame_equal(s0, s1)
+    assert m0 == m1 and len(s0) >= 2  # two states of the four were solved
+    for key in t0:
+        pd.testing.assert_frame_equal(t0[key], t1[key])
