@@ -59,6 +59,9 @@ class AnalysisDef:
     #: Files the analysis reads besides its spec, relative to the spec's folder (for
     #: example ``claims.yaml``); their hashes enter the result cache key.
     input_files: tuple[str, ...] = ()
+    #: Typical seconds of a run on a quiet 2-core machine; orders the runner's queue (the
+    #: longest chain first) where this results folder has no earlier run. Scheduling only.
+    typical_s: float | None = None
 
 
 _REGISTRY: Registry[AnalysisDef] = Registry("analysis")

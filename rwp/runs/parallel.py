@@ -15,6 +15,7 @@ import concurrent.futures
 import contextlib
 import multiprocessing
 import os
+import re
 import signal
 import sys
 import threading
@@ -40,6 +41,7 @@ from rwp.runs.executors import (
     start_method,
     usable_cores,
 )
+from rwp.runs.paths_guard import inside, read_bytes_regular
 from rwp.runs.plan import Planned
 from rwp.runs.progress import BarFactory, no_progress
 from rwp.runs.provenance import Environment
@@ -111,20 +113,59 @@ def _init_worker(threads: int, inherited: Sequence[int] = ()) -> None:
         numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
 
 
-def _priority(planned: Sequence[Planned]) -> list[Planned]:
-    """The submission order of :func:`_run_parallel`: likely-longest experiments first.
+#: Seconds assumed for an experiment never run in this folder, by kind (scheduling only).
+DEFAULT_COST_S = {"simulation": 0.5, "analysis": 5.0}
 
-    Experiments that others depend on come first (their dependents wait for them), then
-    analyses (each one many simulations), then simulation specs, each group in plan order;
-    starting the long ones first keeps both workers busy to the end.
+
+def previous_seconds(out: Path, name: str) -> float | None:
+    """The ``total:`` seconds of the last run of ``name`` in the results folder ``out``
+    (its ``run.log``, a regular file inside ``out``), or None."""
+    where = inside(out, f"{name}/run.log")
+    if where is None:
+        return None
+    try:
+        text = read_bytes_regular(where).decode("utf-8", errors="replace")
+    except OSError:
+        return None
+    found = re.findall(r"^total: ([0-9.]+) s$", text, flags=re.M)
+    return float(found[-1]) if found else None
+
+
+def expected_seconds(item: Planned, out: Path) -> float:
+    """How long ``item`` is expected to take: its last run's time in ``out``, else its
+    analysis's declared typical time (``AnalysisDef.typical_s``), else a default by kind."""
+    seen = previous_seconds(out, item.name)
+    if seen is not None:
+        return seen
+    if isinstance(item.spec, SimulationSpec):
+        return DEFAULT_COST_S["simulation"]
+    hint = None
+    analyses = optional_module("rwp.analyses")
+    if analyses is not None:
+        with contextlib.suppress(Exception):
+            hint = analyses.get(item.spec.analysis).typical_s
+    return float(hint) if hint is not None else DEFAULT_COST_S["analysis"]
+
+
+def _priority(planned: Sequence[Planned], cost: Mapping[str, float]) -> list[Planned]:
+    """The submission order of :func:`_run_parallel`: the longest path to the end first.
+
+    An experiment's rank is its expected time (``cost``) plus the largest rank among the
+    experiments that depend on it (its critical path); higher ranks are submitted first,
+    ties in plan order. So the chain that ends in the longest experiment starts at once
+    and the short independent ones fill the other worker.
     """
-    needed = {d for item in planned for d in item.dependencies()}
-
-    def key(indexed: tuple[int, Planned]) -> tuple[bool, bool, int]:
-        i, item = indexed
-        return (item.name not in needed, isinstance(item.spec, SimulationSpec), i)
-
-    return [item for _, item in sorted(enumerate(planned), key=key)]
+    dependents: dict[str, list[str]] = {item.name: [] for item in planned}
+    for item in planned:
+        for d in item.dependencies():
+            if d in dependents:
+                dependents[d].append(item.name)
+    rank: dict[str, float] = {}
+    for item in reversed(planned):  # plan order is dependency order: dependents come later
+        below = [rank[d] for d in dependents[item.name] if d in rank]
+        rank[item.name] = cost.get(item.name, 0.0) + max(below, default=0.0)
+    order = sorted(enumerate(planned), key=lambda pair: (-rank[pair[1].name], pair[0]))
+    return [item for _, item in order]
 
 
 @dataclass(frozen=True)
@@ -157,7 +198,7 @@ def _run_parallel(
     done = dict(done)
     todo = [item for item in planned if item.name not in done]
     names = {item.name for item in todo}
-    order = _priority(todo)
+    order = _priority(todo, {item.name: expected_seconds(item, out) for item in todo})
     waiting = {item.name: {d for d in item.dependencies() if d in names} for item in todo}
     by_name = {item.name: item for item in todo}
     number: dict[str, int] = {}

@@ -282,5 +282,6 @@ LIMITS = register(
         config_model=LimitsConfig,
         run=run_limits,
         description="Laws against the time-optimal limit under |u| <= U; the printed setup",
+        typical_s=40.0,  # its IPOPT solves, in one process (benchmarks/README.md)
     )
 )

@@ -91,7 +91,7 @@ def plan_roa(cfg: LimitsConfig, ctx: AnalysisContext) -> RoaPlan:
             ia, ib = int(states.at[i, "i_x1"]), int(states.at[i, "i_x2"])
             mirror = index.get((n1 - ia, n2 - ib))
             seen = mirror is not None and (mirror in to_solve or mirror in mirrored)
-            if seen and np.array_equal(x0[mirror], -x0[i]):
+            if mirror is not None and seen and np.array_equal(x0[mirror], -x0[i]):
                 mirrored[i] = mirror
                 continue
             end = traj.x1[i, -1]

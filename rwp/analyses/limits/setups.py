@@ -183,11 +183,12 @@ def setup_jobs(
     for st in planned:
         if st.key not in cases:
             cases[st.key] = functools.partial(solve_case, st.case, st.n_samples - 1, solver)
-    mpc = {
-        st.experiment: functools.partial(mpc_closed_loop, cfg.mpc, st.plant, st.case, st.n_samples)
-        for st in planned
-        if st.experiment in cfg.mpc.setups
-    }
+    mpc: dict[str, Job] = {}
+    for st in planned:
+        if st.experiment in cfg.mpc.setups:
+            mpc[st.experiment] = functools.partial(
+                mpc_closed_loop, cfg.mpc, st.plant, st.case, st.n_samples
+            )
     return cases, mpc
 
 
