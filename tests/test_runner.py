@@ -375,6 +375,33 @@ def test_parallel_experiments_match_serial_ones(tmp_path):
             assert a[file] == b[file]
 
 
+def test_parallel_starts_one_experiment_per_free_worker_and_a_ready_dependent_first(tmp_path):
+    """With two workers at most two experiments are started at a time, and one that becomes
+    ready later (a dependent of a long chain) starts before queued experiments of lower rank."""
+    folder = tmp_path / "exp"
+    specs = [write_spec(folder, "head")]
+    specs += [write_spec(folder, f"short{i}") for i in range(4)]
+    specs.append(write_spec(folder, "tail", extra="depends_on: [head]\n"))
+    log: list[str] = []
+    out = tmp_path / "out"
+    run_specs(specs, out)
+    for name, seconds in (("head", 9.0), ("tail", 30.0)):  # earlier runs' times: a long chain
+        (out / name / "run.log").write_text(f"total: {seconds} s\n")
+    run_specs(specs, out, jobs=2, force=True, progress=log.append)
+    started = [line for line in log if line.endswith(" ...")]
+    assert started[0].endswith("head ...")
+    events = [("start" if line.endswith(" ...") else "end") for line in log if "[" in line]
+    running = peak = 0
+    for e in events:
+        running += 1 if e == "start" else -1
+        peak = max(peak, running)
+    assert peak <= 2
+    order = [line.split("] ")[1].split(" ")[0] for line in started]
+    head_done = next(i for i, line in enumerate(log) if "head:" in line)
+    after = [line.split("] ")[1].split(" ")[0] for line in log[head_done:] if line.endswith(" ...")]
+    assert after[0] == "tail", (order, after)
+
+
 def test_current_experiments_are_kept_without_a_worker_and_dependents_follow(tmp_path, monkeypatch):
     """With every result current no worker process starts (the cache is verified in this
     process); a changed experiment runs, and so does what depends on it, not the rest."""

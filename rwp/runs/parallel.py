@@ -190,9 +190,9 @@ def _run_parallel(
 
     Every experiment is computed exactly as in a serial run (same code, same chunks), in a
     worker process (:func:`start_method`), so the results do not depend on ``jobs``.
-    Ready experiments are submitted in :func:`_priority` order. ``done``: outcomes already
-    known (experiments found current), not run again. ``inherited``: descriptors a forked
-    worker closes (:func:`_init_worker`).
+    Ready experiments are submitted in :func:`_priority` order, one per free worker.
+    ``done``: outcomes already known (experiments found current), not run again.
+    ``inherited``: descriptors a forked worker closes (:func:`_init_worker`).
     """
     progress, bars = how.progress, how.bars
     done = dict(done)
@@ -217,8 +217,13 @@ def _run_parallel(
         running: dict[concurrent.futures.Future[Outcome], str] = {}
 
         def submit_ready() -> None:
+            # Only as many as there are workers: the pool's own queue is first come, first
+            # served, so an experiment that becomes ready later would wait behind all the
+            # ones submitted before it, whatever its rank.
             for item in order:
                 name = item.name
+                if len(running) >= how.jobs:
+                    break
                 if name in done or name in running.values() or waiting[name] - set(done):
                     continue
                 number[name] = len(done) + len(running) + 1  # the same at start and finish
