@@ -84,9 +84,7 @@ class Mpc:
         Ts = plant.Ts
         x1, x2 = X[0, :M], X[1, :M]
         f1, f2 = symbolic.step("euler", x1, x2, U, Ts, plant.a, plant.b)
-        g = ca.vertcat(
-            ca.vec(X[:, 0] - P), ca.vec(ca.vertcat(X[0, 1:] - f1, X[1, 1:] - f2))
-        )
+        g = ca.vertcat(ca.vec(X[:, 0] - P), ca.vec(ca.vertcat(X[0, 1:] - f1, X[1, 1:] - f2)))
         w = weights
         f = Ts * ca.sum2(w.q1 * x1**2 + w.q2 * x2**2 + w.r * U**2) + w.qf * (
             X[0, M] ** 2 + X[1, M] ** 2

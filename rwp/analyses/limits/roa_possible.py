@@ -15,10 +15,11 @@ from numpy.typing import NDArray
 
 from rwp import controllers
 from rwp.analyses.limits.config import LimitsConfig
-from rwp.analyses.limits.jobs import Job, feasibility
+from rwp.analyses.limits.jobs import Job
 from rwp.analyses.limits.printed import wrapped as wrapped_angles
 from rwp.analyses.limits.solving import Solver, solve_rows
 from rwp.analyses.registry import AnalysisContext
+from rwp.limits.jobs import feasibility
 from rwp.limits.timeopt import Case, Minimum, Solve
 from rwp.model import Plant
 from rwp.sim import simulate
@@ -104,7 +105,7 @@ def plan_roa(cfg: LimitsConfig, ctx: AnalysisContext) -> RoaPlan:
 
 def roa_jobs(cfg: LimitsConfig, plan: RoaPlan, solver: Solver) -> dict[int, Job]:
     """One job per state to solve: the origin problem at ``n = N - hold``, started from the
-    swing law's run, then from the linear guess (:func:`rwp.analyses.limits.jobs.feasibility`)."""
+    swing law's run, then from the linear guess (:func:`rwp.limits.jobs.feasibility`)."""
     assert cfg.roa is not None
     n, hold, max_iter = plan.n, plan.hold, cfg.roa.max_iter
     return {

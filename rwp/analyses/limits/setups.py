@@ -27,7 +27,8 @@ from rwp.analyses.limits.solving import (
     solve_rows,
 )
 from rwp.analyses.registry import AnalysisContext
-from rwp.limits.mpc import MpcRun
+from rwp.limits.jobs import mpc_closed_loop
+from rwp.limits.mpc import MpcRun, MpcWeights
 from rwp.limits.timeopt import Case, Minimum
 from rwp.metrics import Band, summarise
 from rwp.model import Plant
@@ -90,22 +91,6 @@ def setup_figure(
     from rwp.report.figures.limits import limits_figure
 
     return limits_figure(experiment, t, optimal, laws)
-
-
-def mpc_closed_loop(mc: MpcConfig, plant: Plant, case: Case, n_samples: int) -> MpcRun:
-    """One closed-loop NMPC run of a setup (a job: IPOPT at every block of samples)."""
-    from rwp.limits.mpc import Mpc, MpcWeights
-
-    w = mc.weights
-    ctrl = Mpc(
-        plant,
-        case.u_bound,
-        mc.blocks,
-        mc.block,
-        MpcWeights(q1=w.q1, q2=w.q2, r=w.r, qf=w.qf),
-        max_iter=mc.max_iter,
-    )
-    return ctrl.run(case.x0, n_samples)
 
 
 def mpc_row(
@@ -186,9 +171,12 @@ def setup_jobs(
     mpc: dict[str, Job] = {}
     for st in planned:
         if st.experiment in cfg.mpc.setups:
+            w, mc = cfg.mpc.weights, cfg.mpc
+            weights = MpcWeights(q1=w.q1, q2=w.q2, r=w.r, qf=w.qf)
             mpc[st.experiment] = functools.partial(
-                mpc_closed_loop, cfg.mpc, st.plant, st.case, st.n_samples
-            )
+                mpc_closed_loop, st.plant, st.case.u_bound, mc.blocks, mc.block, weights,
+                mc.max_iter, st.case.x0, st.n_samples,
+            )  # fmt: skip
     return cases, mpc
 
 

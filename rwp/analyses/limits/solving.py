@@ -11,34 +11,23 @@ inputs in the results folder's cache (:mod:`rwp.limits.solve_cache`).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
 from rwp.analyses.limits.config import SolverConfig
 from rwp.analyses.registry import AnalysisContext
-from rwp.limits.solve_cache import SolveCache, open_cache
-from rwp.limits.timeopt import Case, Minimum, TimeOptimal
+from rwp.limits.jobs import Solver, solve_case
+from rwp.limits.solve_cache import open_cache
+from rwp.limits.timeopt import Minimum
+
+__all__ = [
+    "LOCAL_OPTIMUM", "Solver", "below_least_violation", "below_status", "none_if_nan",
+    "ratio", "seconds", "solve_case", "solve_rows", "solver_of",
+]  # fmt: skip
 
 #: What a limit found by IPOPT is, said beside it wherever it is shown.
 LOCAL_OPTIMUM = "local optimum (an upper bound)"
-
-
-@dataclass(frozen=True)
-class Solver:
-    """IPOPT's settings for the analysis and where its solves are cached (None: nowhere)."""
-
-    max_iter: int
-    check_tol: float
-    cache: SolveCache | None = None
-
-    def nlp(self, case: Case, horizon: int, problem: str, max_iter: int | None = None):
-        """The :class:`TimeOptimal` NLP of a case with these settings."""
-        it = self.max_iter if max_iter is None else max_iter
-        return TimeOptimal(case, horizon, problem, max_iter=it, check_tol=self.check_tol,
-                           cache=self.cache)  # fmt: skip
 
 
 def solver_of(config: SolverConfig, ctx: AnalysisContext) -> Solver:
@@ -48,30 +37,6 @@ def solver_of(config: SolverConfig, ctx: AnalysisContext) -> Solver:
     root = ctx.results_root
     cache = open_cache(root / CACHE_DIR) if root.is_dir() and not root.is_symlink() else None
     return Solver(config.max_iter, config.check_tol, cache)
-
-
-def solve_case(
-    case: Case,
-    horizon: int,
-    solver: Solver,
-    guess: tuple[NDArray, NDArray] | None = None,
-    band: bool = True,
-    hi: int | None = None,
-) -> tuple[Minimum, Minimum | None]:
-    """Origin limit, then (optionally) the band limit started from the origin solution.
-
-    ``hi``: where the origin bisection starts (default the horizon), e.g. where the guess
-    trajectory comes upright.
-    """
-    origin = solver.nlp(case, horizon, "origin").minimum(guess, hi=hi)
-    if not band:
-        return origin, None
-    best = origin.best
-    nlp = solver.nlp(case, horizon, "band")
-    if best is not None:
-        assert best.x is not None and best.u is not None
-        return origin, nlp.minimum((best.x, best.u), hi=best.n)
-    return origin, nlp.minimum(guess)
 
 
 def below_status(m: Minimum) -> str | None:
