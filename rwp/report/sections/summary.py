@@ -163,7 +163,7 @@ def _best_guess(read: Reader) -> str:
     return "Best guess, found after the fact: " + "; ".join(parts) + "." if parts else ""
 
 
-def _figures(read: Reader, lines: Sequence[VerdictLine]) -> str:
+def _figures(read: Reader) -> str:
     """What reproduces the figures, and what that requires."""
     n = read.json(REGION, "joint_points")
     score, of = read.json(REGION, "best_score"), read.json(REGION, "observables")
@@ -232,7 +232,7 @@ def summary_text(
     sentences = []
     for build in (
         lambda: _as_printed(read, inputs, lines),
-        lambda: _figures(read, lines),
+        lambda: _figures(read),
     ):
         text = build()
         if text:
