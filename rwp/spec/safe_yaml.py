@@ -18,6 +18,10 @@ adds what PyYAML does not offer:
   nesting (deeper input would exhaust the recursion of the composer); scalars of at most
   :data:`MAX_SCALAR_CHARS` characters and integers of at most :data:`MAX_INT_DIGITS` digits.
 - **No duplicate mapping keys** (the second would silently win).
+- **Parsed once per process**: the pure-Python parser costs about 15 ms a spec and the same
+  few dozen files are read hundreds of times in a reproduce, so each distinct text is parsed
+  once (:func:`_parse_once`, keyed by the text itself: a changed file is a new text) and every
+  caller gets its own deep copy of the data and a shared, read-only node tree.
 
 Errors are :class:`SpecError`, one line ``<file>: <field> (line N): <message>``, built from
 bounded previews of the offending text (:func:`preview`), never from a rendered value.
@@ -25,6 +29,8 @@ bounded previews of the offending text (:func:`preview`), never from a rendered 
 
 from __future__ import annotations
 
+import copy
+import functools
 import os
 import re
 import reprlib
@@ -296,13 +302,93 @@ def read_text_file(path: Path | str, max_bytes: int = MAX_BYTES) -> str:
         raise SpecError(path, "", f"not UTF-8 text (byte {exc.start})") from None
 
 
-def parse_yaml_text(text: str, path: Path | str) -> tuple[Any, yaml.Node | None]:
-    """Parse one YAML document with :class:`SafeLoader12`: the data and its node tree.
+class _ReadOnly:
+    """Mixin: attributes are set once, when the copy is made; any later change is refused."""
 
-    Raises
-    ------
-    SpecError
-        One line naming the file and the line, for invalid YAML or a refused construct.
+    __slots__ = ()
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        raise AttributeError(f"a parsed YAML {type(self).__name__} is read-only")
+
+    def __delattr__(self, name: str) -> None:
+        raise AttributeError(f"a parsed YAML {type(self).__name__} is read-only")
+
+
+class FrozenMark(_ReadOnly, yaml.Mark):
+    """A read-only :class:`yaml.Mark` (position of a node in the text)."""
+
+
+class FrozenScalarNode(_ReadOnly, yaml.ScalarNode):
+    """A read-only :class:`yaml.ScalarNode`."""
+
+
+class FrozenSequenceNode(_ReadOnly, yaml.SequenceNode):
+    """A read-only :class:`yaml.SequenceNode`; its children are a tuple."""
+
+
+class FrozenMappingNode(_ReadOnly, yaml.MappingNode):
+    """A read-only :class:`yaml.MappingNode`; its pairs are a tuple of tuples."""
+
+
+_FROZEN: dict[type[yaml.Node], type[yaml.Node]] = {
+    yaml.ScalarNode: FrozenScalarNode,
+    yaml.SequenceNode: FrozenSequenceNode,
+    yaml.MappingNode: FrozenMappingNode,
+}
+
+
+def _frozen_mark(mark: Any) -> Any:
+    if mark is None or isinstance(mark, FrozenMark):
+        return mark
+    frozen = FrozenMark.__new__(FrozenMark)
+    for name, value in vars(mark).items():
+        object.__setattr__(frozen, name, value)
+    return frozen
+
+
+def freeze_node(root: yaml.Node) -> yaml.Node:
+    """A read-only copy of a composed node tree (children as tuples, marks read-only),
+    an alias's node copied once and shared as in the original (its size is bounded by
+    :meth:`SafeLoader12.check_expansion` before this runs)."""
+    done: dict[int, yaml.Node] = {}
+
+    def freeze(node: yaml.Node) -> yaml.Node:
+        key = id(node)
+        if key in done:
+            return done[key]
+        kind = _FROZEN[type(node)]
+        frozen = kind.__new__(kind)
+        done[key] = frozen
+        for name, value in vars(node).items():
+            if name in ("start_mark", "end_mark"):
+                value = _frozen_mark(value)
+            elif name == "value" and isinstance(node, yaml.SequenceNode):
+                value = tuple(freeze(child) for child in value)
+            elif name == "value" and isinstance(node, yaml.MappingNode):
+                value = tuple((freeze(k), freeze(v)) for k, v in value)
+            object.__setattr__(frozen, name, value)
+        return frozen
+
+    return freeze(root)
+
+
+class _ParseFailure(Exception):
+    """A refused text, before the file name is known: ``(message, line)``."""
+
+
+#: How many distinct texts :func:`_parse_once` remembers (the replication reads about 30
+#: YAML files, each many times per process; the least recently used is forgotten first).
+PARSE_CACHE_SIZE = 64
+
+
+@functools.lru_cache(maxsize=PARSE_CACHE_SIZE)
+def _parse_once(text: str) -> tuple[Any, yaml.Node | None]:
+    """The data and the read-only node tree of ``text``, parsed once per process.
+
+    A memo of a pure function keyed by the text itself, so an edited file (another text)
+    is parsed anew and never served from the memo. Refused texts are not remembered
+    (:class:`_ParseFailure` is raised each time). Callers get a deep copy of the data
+    (:func:`parse_yaml_text`); the node tree is read-only, so it is shared.
     """
     loader = SafeLoader12(text)
     try:
@@ -317,14 +403,34 @@ def parse_yaml_text(text: str, path: Path | str) -> tuple[Any, yaml.Node | None]
         if "could not determine a constructor" in problem:
             tag = problem.split("tag", 1)[-1].strip(" '")
             problem = f"YAML tag {preview(tag)} is not allowed (only plain data is loaded)"
-        raise SpecError(path, "", f"invalid YAML: {problem}", line) from None
+        raise _ParseFailure(f"invalid YAML: {problem}", line) from None
     except yaml.YAMLError as exc:
-        raise SpecError(path, "", f"invalid YAML: {preview(str(exc), 200)}") from None
+        raise _ParseFailure(f"invalid YAML: {preview(str(exc), 200)}", None) from None
     except RecursionError:  # pragma: no cover - MAX_DEPTH stops nesting long before
-        raise SpecError(path, "", "nested too deeply") from None
+        raise _ParseFailure("nested too deeply", None) from None
     finally:
         loader.dispose()
-    return data, root
+    return data, None if root is None else freeze_node(root)
+
+
+def parse_yaml_text(text: str, path: Path | str) -> tuple[Any, yaml.Node | None]:
+    """Parse one YAML document with :class:`SafeLoader12`: the data and its node tree.
+
+    Each distinct text is parsed once per process (:func:`_parse_once`); every call gets
+    its own deep copy of the data, which it may change freely, and the shared read-only
+    node tree (:func:`freeze_node`).
+
+    Raises
+    ------
+    SpecError
+        One line naming the file and the line, for invalid YAML or a refused construct.
+    """
+    try:
+        data, root = _parse_once(text)
+    except _ParseFailure as exc:
+        message, line = exc.args
+        raise SpecError(path, "", message, line) from None
+    return copy.deepcopy(data), root
 
 
 def load_yaml_file(path: Path | str, error: Callable[[str], Exception] | None = None) -> Any:

@@ -16,6 +16,7 @@ field path; :func:`rwp.spec.load.load_spec` turns both kinds of failure into one
 from __future__ import annotations
 
 import difflib
+import functools
 import itertools
 import math
 import re
@@ -525,6 +526,16 @@ def _lqr_problem(params: Mapping[str, float], plant: Mapping[str, float]) -> str
     """Whether the LQR gain (``control.dlqr``, :func:`rwp.controllers.lqr.lqr_gain`) exists
     and is finite for these weights on this plant: weights far apart (q/r beyond about
     1e10 for a weak input) leave the Riccati equation without a computable solution."""
+    return _lqr_problem_of(
+        plant["a"], plant["b"], plant["Ts"], params["q1"], params["q2"], params["r"]
+    )
+
+
+@functools.lru_cache(maxsize=1024)
+def _lqr_problem_of(a: float, b: float, ts: float, q1: float, q2: float, r: float) -> str | None:
+    """:func:`_lqr_problem` of plain numbers, remembered per process: the same weights and
+    plant recur in every spec and every load of one (a pure function of six numbers whose
+    answer, a message or None, is immutable)."""
     import warnings
 
     from rwp.controllers.lqr import lqr_gain
@@ -532,8 +543,7 @@ def _lqr_problem(params: Mapping[str, float], plant: Mapping[str, float]) -> str
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            gain = lqr_gain(plant["a"], plant["b"], plant["Ts"], params["q1"], params["q2"],
-                            params["r"])  # fmt: skip
+            gain = lqr_gain(a, b, ts, q1, q2, r)
     except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
         reason = " ".join(str(exc).split())[:100]
         return f"the LQR gain cannot be computed for these weights and plant ({reason})"
