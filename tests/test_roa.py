@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from pathlib import Path
 
@@ -17,6 +18,7 @@ from rwp.runs.executors import SerialExecutor
 from rwp.sim.batch import Trajectories
 from tests.analysis_helpers import IDA, IOC, LQR, LYAP, ThreadExecutor, assert_same_output
 from tests.numpy_sim import simulate
+from tests.progress_helpers import RecordingBars
 
 ROOT = Path(__file__).resolve().parents[1]
 A, B = 78.4, 1.08
@@ -369,3 +371,22 @@ def test_upright_by_wrap_counts_runs_that_end_at_two_pi_n():
     np.testing.assert_array_equal(wrapped["upright_by_wrap"], n != 0)
     np.testing.assert_array_equal(plain["stabilised"], n == 0)
     assert not plain["upright_by_wrap"].any()
+
+
+def test_the_basin_grid_reports_every_chunk_and_the_same_grid():
+    cfg = small_config()
+    bars = RecordingBars()
+    grid = roa.basin_grid(cfg, SerialExecutor(), progress=bars)
+    bar = bars.only()
+    # 8 of the 15 states (symmetric) x 2 bounds, each nominal and 4 times perturbed
+    per_controller = math.ceil(8 * 2 * 5 / cfg.chunk_size)
+    assert bar.total == per_controller * len(cfg.controllers) == sum(bar.steps)
+    assert bar.steps == [per_controller] * len(cfg.controllers) and bar.closed
+    pd.testing.assert_frame_equal(grid, roa.basin_grid(cfg, SerialExecutor()))
+
+
+def test_the_roa_analysis_passes_its_progress_to_the_grid():
+    bars = RecordingBars()
+    roa.run(small_config(), dataclasses.replace(ctx(), progress=bars))
+    bar = bars.only()
+    assert bar.label.startswith("roa") and sum(bar.steps) == bar.total > 0

@@ -16,6 +16,7 @@ from rwp.metrics import summarise
 from rwp.runs.executors import SerialExecutor
 from rwp.sim import simulate
 from tests.analysis_helpers import IOC, LQR, LYAP, ThreadExecutor, assert_same_output
+from tests.progress_helpers import RecordingBars
 
 ROOT = Path(__file__).resolve().parents[1]
 SPEC = yaml.safe_load((ROOT / "experiments" / "robustness.yaml").read_text())
@@ -194,3 +195,15 @@ def test_holding_fraction_start_is_inside_each_plants_limit():
 def test_holding_fraction_needs_a_bound():
     with pytest.raises(ValidationError, match="finite u_bound"):
         config(start={"mode": "holding_fraction"}, u_bound=None)
+
+
+def test_the_runs_report_every_chunk_and_the_same_table():
+    cfg = config(chunk_size=4)
+    bars = RecordingBars()
+    runs = robustness.robustness_runs(cfg, SerialExecutor(), progress=bars)
+    bar = bars.only()
+    n_plants = len(robustness.perturbations(cfg.perturbation))
+    per_controller = math.ceil(n_plants / 4)
+    assert bar.total == per_controller * len(cfg.controllers) == sum(bar.steps)
+    assert bar.steps == [per_controller] * len(cfg.controllers) and bar.closed
+    pd.testing.assert_frame_equal(runs, robustness.robustness_runs(cfg, SerialExecutor()))

@@ -19,7 +19,9 @@ from rwp.analyses import get
 from rwp.analyses.registry import AnalysisContext
 from rwp.claims import check
 from rwp.metrics import Band, summarise
+from rwp.runs.progress import BarFactory, no_progress
 from tests.numpy_sim import simulate
+from tests.progress_helpers import RecordingBars
 
 REPO = Path(__file__).resolve().parents[1]
 Q21 = [20e6, 32e6]
@@ -45,19 +47,29 @@ CONFIG = {
 }
 
 
-def run_search(tmp_path: Path, config: dict):
+def run_search(tmp_path: Path, config: dict, progress: BarFactory = no_progress):
     (tmp_path / "claims.yaml").write_text((REPO / "experiments" / "claims.yaml").read_text())
     spec = tmp_path / "search.yaml"
     spec.write_text(yaml.safe_dump({"kind": "analysis", "analysis": "search", "title": "t",
                                     "config": config}))  # fmt: skip
     definition = get("search")
     cfg = definition.config_model.model_validate(config)
-    return definition.run(cfg, AnalysisContext(results_root=tmp_path, spec_path=spec))
+    return definition.run(
+        cfg, AnalysisContext(results_root=tmp_path, spec_path=spec, progress=progress)
+    )
+
+
+BARS = RecordingBars()
 
 
 @pytest.fixture(scope="module")
 def small(tmp_path_factory):
-    return run_search(tmp_path_factory.mktemp("search"), CONFIG)
+    return run_search(tmp_path_factory.mktemp("search"), CONFIG, BARS)
+
+
+def test_the_search_without_stages_reports_one_step(small):
+    bar = BARS.only()
+    assert (bar.total, bar.steps, bar.closed) == (1, [1], True)
 
 
 def write_sim(res: Path, stem: str, runs, x1_0_deg: float, u_bound: float) -> None:

@@ -11,6 +11,7 @@ import pytest
 
 from rwp.analyses import identifiability as ident
 from tests.numpy_sim import simulate
+from tests.progress_helpers import RecordingBars
 
 TS = 1e-3
 X0 = [[math.radians(40.0), 0.0]]
@@ -170,11 +171,21 @@ IDENT = {
 }
 
 
+BARS = RecordingBars()
+
+
 @pytest.fixture(scope="module")
 def small(tmp_path_factory):
     from test_search import CONFIG, run_search
 
-    return run_search(tmp_path_factory.mktemp("ident"), {**CONFIG, "identifiability": IDENT})
+    config = {**CONFIG, "identifiability": IDENT}
+    return run_search(tmp_path_factory.mktemp("ident"), config, BARS)
+
+
+def test_the_search_reports_its_three_steps_to_the_end(small):
+    bar = BARS.only()
+    assert (bar.total, bar.steps, bar.closed) == (3, [1, 1, 1], True)
+    assert bar.label.startswith("search")
 
 
 def test_region_document_is_the_joint_set_beside_the_figures(small):

@@ -75,6 +75,7 @@ from rwp.analyses.registry import AnalysisContext, AnalysisDef, AnalysisOutput, 
 from rwp.metrics import settling_index
 from rwp.model import Plant
 from rwp.runs.executors import Executor, chunks
+from rwp.runs.progress import Advance, BarFactory, no_progress
 from rwp.sim import simulate
 from rwp.sim.batch import Trajectories
 from rwp.spec.schema import ControllerSpec, PlantSpec, PositiveFloat
@@ -181,14 +182,24 @@ def run_chunk(chunk: SimChunk) -> dict[str, NDArray]:
     return chunk.reduce(traj)
 
 
+def n_chunks(batches: Sequence[Batch], chunk_size: int) -> int:
+    """How many chunks :func:`run_batches` maps for ``batches`` (a progress bar's total)."""
+    return sum(len(chunks(batch.n_runs, chunk_size)) for batch in batches)
+
+
 def run_batches(
     batches: Sequence[Batch],
     reduce: Reducer,
     executor: Executor,
     chunk_size: int,
     simulate_fn: SimulateFn = simulate,
+    advance: Advance | None = None,
 ) -> list[dict[str, NDArray]]:
     """Reduce every batch, its runs split into chunks of ``chunk_size``, in one ``map``.
+
+    With ``advance`` (a progress bar's, :mod:`rwp.runs.progress`) the chunks are mapped
+    one batch at a time and ``advance(k)`` is called after each batch's ``k`` chunks, so
+    the counts reach :func:`n_chunks`; the results are the same either way.
 
     Returns one dict of per-run columns per batch, in run order.
     """
@@ -198,7 +209,14 @@ def run_batches(
         for sl in chunks(batch.n_runs, chunk_size):
             items.append(SimChunk(batch.take(sl), reduce, simulate_fn))
             owner.append(i)
-    results = executor.map(run_chunk, items)
+    if advance is None:
+        results = executor.map(run_chunk, items)
+    else:
+        results = []
+        for i in range(len(batches)):
+            mine = [item for item, o in zip(items, owner, strict=True) if o == i]
+            results += executor.map(run_chunk, mine)
+            advance(len(mine))
     out = []
     for i in range(len(batches)):
         parts = [r for r, o in zip(results, owner, strict=True) if o == i]
@@ -420,7 +438,10 @@ def bound_label(u: float) -> str:
 
 
 def basin_grid(
-    config: RoaConfig, executor: Executor, simulate_fn: SimulateFn = simulate
+    config: RoaConfig,
+    executor: Executor,
+    simulate_fn: SimulateFn = simulate,
+    progress: BarFactory = no_progress,
 ) -> pd.DataFrame:
     """Classify every grid state for every controller and bound.
 
@@ -429,6 +450,7 @@ def basin_grid(
     ``capture_time_s, diverged`` (nominal run), ``stabilised_nominal``, ``sensitive``,
     ``class`` (``stabilised``, ``not_stabilised`` or ``sensitive``), ``upright_by_wrap``
     (the nominal run is upright only with ``x1`` wrapped: it ends at ``2 pi n``, ``n != 0``).
+    ``progress`` (a bar factory, :mod:`rwp.runs.progress`) counts the simulated chunks.
     """
     v1, v2 = state_grid(config)
     n1, n2 = v1.size, v2.size
@@ -461,7 +483,9 @@ def basin_grid(
         for c in config.controllers
     ]
     reduce = partial(_classify_both, rule=config.rule)
-    raw = run_batches(batches, reduce, executor, config.chunk_size, simulate_fn)
+    label = "roa (grid chunks, controller by controller)"
+    with progress(n_chunks(batches, config.chunk_size), label) as advance:
+        raw = run_batches(batches, reduce, executor, config.chunk_size, simulate_fn, advance)
     m = x0.shape[0]
     results = []
     for res in raw:
@@ -659,7 +683,7 @@ def run(
     config: RoaConfig, ctx: AnalysisContext, *, simulate_fn: SimulateFn = simulate
 ) -> AnalysisOutput:
     """The ``roa`` analysis: grid, basin table, horizon table, maps, summary."""
-    grid = basin_grid(config, ctx.executor, simulate_fn)
+    grid = basin_grid(config, ctx.executor, simulate_fn, ctx.progress)
     table = basin_table(grid, config)
     horizon = horizon_table(grid, config)
     T = config.n_samples * config.plant.Ts

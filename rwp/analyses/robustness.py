@@ -48,11 +48,13 @@ from rwp.analyses.roa import (
     _Strict,
     classify,
     make_batch,
+    n_chunks,
     run_batches,
 )
 from rwp.metrics import Band, summarise
 from rwp.model import gravity_term, holding_limit
 from rwp.runs.executors import Executor
+from rwp.runs.progress import BarFactory, no_progress
 from rwp.sim import simulate
 from rwp.sim.batch import Trajectories
 from rwp.spec.schema import BandSpec, InitialState, PlantSpec, PositiveFloat
@@ -169,9 +171,13 @@ def start_angles(config: RobustnessConfig, a: NDArray, b: NDArray) -> NDArray:
 
 
 def robustness_runs(
-    config: RobustnessConfig, executor: Executor, simulate_fn: SimulateFn = simulate
+    config: RobustnessConfig,
+    executor: Executor,
+    simulate_fn: SimulateFn = simulate,
+    progress: BarFactory = no_progress,
 ) -> pd.DataFrame:
-    """One row per controller and perturbed plant, with its classification and metrics."""
+    """One row per controller and perturbed plant, with its classification and metrics;
+    ``progress`` (a bar factory, :mod:`rwp.runs.progress`) counts the simulated chunks."""
     samples = perturbations(config.perturbation)
     nominal = config.plant
     a = nominal.a * (1.0 + samples["da"].to_numpy())
@@ -198,7 +204,9 @@ def robustness_runs(
     band = Band(config.band.kind, config.band.value)
     x2_band = Band(config.x2_band.kind, config.x2_band.value)
     reduce = partial(reduce_runs, rule=config.rule, band=band, x2_band=x2_band)
-    results = run_batches(batches, reduce, executor, config.chunk_size, simulate_fn)
+    label = "robustness (perturbed plants, controller by controller)"
+    with progress(n_chunks(batches, config.chunk_size), label) as advance:
+        results = run_batches(batches, reduce, executor, config.chunk_size, simulate_fn, advance)
     # Inside the holding limit (or every angle, where b U >= a), on the upright side.
     holdable = (b * U >= a) | (np.abs(x1_start) <= holding_limit(a, b, U))
     frames = []
@@ -382,7 +390,7 @@ def run(
     config: RobustnessConfig, ctx: AnalysisContext, *, simulate_fn: SimulateFn = simulate
 ) -> AnalysisOutput:
     """The ``robustness`` analysis: per-run table, summary table, map and box plots."""
-    runs = robustness_runs(config, ctx.executor, simulate_fn)
+    runs = robustness_runs(config, ctx.executor, simulate_fn, ctx.progress)
     table = summary_table(runs, config)
     p = config.perturbation
     x1_0, x2_0 = config.x0()

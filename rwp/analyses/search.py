@@ -62,6 +62,7 @@ from rwp.claims.schema import Claim
 from rwp.metrics import Band
 from rwp.model import Plant
 from rwp.runs.executors import chunks
+from rwp.runs.progress import Advance
 from rwp.sim import simulate
 from rwp.spec.schema import BandSpec, PlantSpec, StepRange
 
@@ -433,6 +434,16 @@ def run(cfg: SearchConfig, ctx: AnalysisContext) -> AnalysisOutput:
     """Simulate the grid, score every point against the claims, rank the points."""
     claims = search_claims(load_claims(ctx.spec_path.parent / "claims.yaml").claims, cfg.claims)
     grid = build_grid(cfg)
+    steps = 1 if cfg.identifiability is None else 3
+    with ctx.progress(steps, "search (main grid, identifiability stages, best guess)") as advance:
+        return _run(cfg, ctx, claims, grid, advance)
+
+
+def _run(
+    cfg: SearchConfig, ctx: AnalysisContext, claims: list[Claim], grid: Grid, advance: Advance
+) -> AnalysisOutput:
+    """:func:`run` after the claims and the grid are known; ``advance(1)`` after the main
+    grid is scored, after the identifiability stages and after the best guess."""
     scored = score_points(cfg, grid, claims, ctx)
     flags, values, fits, skipped = scored.flags, scored.values, scored.fits, scored.skipped
     score_claims, fit, shape = scored.score_claims, scored.fit, grid.shape
@@ -487,8 +498,9 @@ def run(cfg: SearchConfig, ctx: AnalysisContext) -> AnalysisOutput:
     }
     tables = {"ranked": table, "map": map_table, "ties": ties}
     documents = {"region": region_document(region)}
+    advance(1)
     if cfg.identifiability is not None:
-        more = identify(cfg, claims, ctx, grid, score, fit)
+        more = identify(cfg, claims, ctx, grid, score, fit, advance)
         tables.update(more["tables"])
         figures.update(more["figures"])
         captions.update(more["captions"])
@@ -517,11 +529,11 @@ def region_document(region: dict[str, Any]) -> dict[str, Any]:
 
 def identify(
     cfg: SearchConfig, claims: list[Claim], ctx: AnalysisContext, grid: Grid,
-    score: np.ndarray, fit: np.ndarray,
+    score: np.ndarray, fit: np.ndarray, advance: Advance | None = None,
 ) -> dict[str, Any]:  # fmt: skip
     """The staged search over b, a and x1(0) to the physical domain
     (:mod:`rwp.analyses.identifiability`) and the best guess
-    (:mod:`rwp.analyses.best_guess`)."""
+    (:mod:`rwp.analyses.best_guess`); ``advance(1)`` after each of the two."""
     icfg = cfg.identifiability
     assert icfg is not None
     a0, b0 = cfg.plant.a, cfg.plant.b
@@ -558,11 +570,15 @@ def identify(
         return [frame[(which[ix] == i) & own].reset_index(drop=True) for i in range(len(batch))]
 
     frames, records = ident.run_stages(icfg, a0, b0, main, score_stages)
+    if advance is not None:
+        advance(1)
     n_obs = len(groups)
     out = ident.identified(frames, n_obs)
     at_a0 = ident.identified([f[f["a"] == a0] for f in frames if (f["a"] == a0).any()], n_obs)
     at_a0["intervals"] = at_a0["intervals"][at_a0["intervals"]["parameter"] != "a"]
     guess = best_guess(cfg, at_a0["intervals"], at_a0["ties"], out, at_a0)
+    if advance is not None:
+        advance(1)
     top, top0 = int(out["ties"]["score"].iloc[0]), int(at_a0["ties"]["score"].iloc[0])
     return {
         "tables": {"identifiability": out["intervals"], "profiles": out["profile"],
