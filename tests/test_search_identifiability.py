@@ -239,3 +239,42 @@ def test_fine_stage_scales_b_u_with_a():
     half = ident.fine_stage(cfg, best, 0.5)
     assert (half.a, half.b) == (39.2, 2.0)
     assert np.allclose(half.u_bound, st.u_bound * 0.5)
+
+
+def _cell_points(cells, block=3):
+    """Points of cells as an independent scorer would give them: ``block`` rows per cell,
+    the score a function of the cell alone."""
+    rows = [{"x1_0_deg": x, "a": a, "b": b, "U": u, "k": k, "score": int(x + min(u, 99.0) + k) % 5,
+             "fit": x * u / 100 + k, "stage": ""}
+            for x, a, b, u in cells for k in range(block)]  # fmt: skip
+    return pd.DataFrame(rows)
+
+
+def test_cell_memo_scores_each_cell_once_and_gives_each_stage_its_own_points():
+    calls = []
+
+    def score_cells(cells):
+        calls.append(list(cells))
+        return _cell_points(cells)
+
+    memo = ident.CellMemo(score_cells, 3)
+    coarse = ident.Stage("s", 78.4, 1.08, np.array([10.0, 20.0]), np.array([5.0, math.inf]))
+    wide = ident.widen(coarse, {"x1_lo": False, "x1_hi": True, "U_lo": False, "U_hi": True})
+    other = ident.Stage("t", 39.2, 1.08, np.array([10.0]), np.array([5.0]))
+    first = memo([coarse, other, coarse])
+    second = memo([wide])
+    scored = [c for batch in calls for c in batch]
+    assert len(scored) == len(set(scored))  # no cell twice, over the batches
+    assert set(scored) == {*ident.stage_cells(wide), *ident.stage_cells(other)}
+    for stage, frame in [(coarse, first[0]), (other, first[1]), (coarse, first[2]),
+                         (wide, second[0])]:  # fmt: skip
+        expected = _cell_points(ident.stage_cells(stage)).assign(stage=stage.name)
+        pd.testing.assert_frame_equal(frame, expected)
+
+
+def test_band_labels_match_the_per_point_format():
+    kinds = np.array(["relative", "absolute", "relative", "absolute"])
+    values = np.array([0.02, 0.01, 0.02, 1e-7])
+    assert ident.band_labels(kinds, values) == [
+        f"{k} {v:g}" for k, v in zip(kinds, values, strict=True)
+    ] == ["relative 0.02", "absolute 0.01", "relative 0.02", "absolute 1e-07"]

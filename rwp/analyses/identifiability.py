@@ -124,6 +124,56 @@ class Stage:
 ScoreStages = Callable[[list[Stage]], list[pd.DataFrame]]
 
 
+#: A stage's cells: ``(x1(0) in deg, a, b, U)``, in the stage's order (x1(0), then U).
+Cell = tuple[float, float, float, float]
+
+
+def stage_cells(stage: Stage) -> list[Cell]:
+    """The (x1(0), a, b, U) cells of a stage, x1(0) first, then U (its points' order)."""
+    return [(float(x), stage.a, stage.b, float(u)) for x in stage.x1_0_deg
+            for u in stage.u_bound]  # fmt: skip
+
+
+class CellMemo:
+    """:data:`ScoreStages` that scores each cell once over all batches.
+
+    A widened stage repeats every cell of the stage it widens and a fine stage cells of the
+    coarse ones; a cell's points (the other axes: f variant, scaling, q21, band) depend on
+    that cell alone. ``score_cells(cells)`` scores new cells, ``block`` points per cell in
+    cell order; each stage's frame is then taken from the scored points in its own order,
+    with its name in the ``stage`` column.
+    """
+
+    def __init__(self, score_cells: Callable[[list[Cell]], pd.DataFrame], block: int) -> None:
+        self.score_cells = score_cells
+        self.block = block
+        self.first_row: dict[Cell, int] = {}
+        self.scored: pd.DataFrame | None = None
+
+    def __call__(self, batch: list[Stage]) -> list[pd.DataFrame]:
+        keys = [stage_cells(st) for st in batch]
+        new = list(dict.fromkeys(k for ks in keys for k in ks if k not in self.first_row))
+        if new:
+            offset = 0 if self.scored is None else len(self.scored)
+            self.first_row.update({k: offset + i * self.block for i, k in enumerate(new)})
+            frame = self.score_cells(new).reset_index(drop=True)
+            if len(frame) != len(new) * self.block:
+                raise ValueError(f"{len(frame)} points scored for {len(new)} cells")
+            parts = [frame] if self.scored is None else [self.scored, frame]
+            self.scored = pd.concat(parts, ignore_index=True)
+        scored = self.scored
+        if scored is None:
+            raise ValueError("no stage of the batch has a point to score")
+        out = []
+        for st, ks in zip(batch, keys, strict=True):
+            starts = np.array([self.first_row[k] for k in ks], dtype=int)
+            rows = (starts[:, None] + np.arange(self.block)).ravel()
+            frame = scored.take(rows).reset_index(drop=True)
+            frame["stage"] = np.full(len(frame), st.name)
+            out.append(frame)
+        return out
+
+
 def _axis(r: StepRange) -> np.ndarray:
     return np.array(r.values(), dtype=float)
 
@@ -142,16 +192,18 @@ def ab_stage(cfg: IdentifiabilityConfig, a0: float, a: float, b: float) -> Stage
 
 
 def profiles(
-    points: Sequence[pd.DataFrame], n_observables: int, parameters: Sequence[str] = PARAMETERS
-) -> pd.DataFrame:
+    points: Sequence[pd.DataFrame], n_observables: int, parameters: Sequence[str] = PARAMETERS,
+    memo: dict[tuple[int, str], pd.Series] | None = None,
+) -> pd.DataFrame:  # fmt: skip
     """Best score per value of each parameter over every point (the others free).
 
     Columns: parameter, value, best_score, max_score (the number of observables), ties
-    (best_score equals the best of all points).
+    (best_score equals the best of all points). ``memo`` keeps each frame's per-value
+    best scores between calls on a growing list of the same (unchanged) frames.
     """
     rows = []
     for p in parameters:
-        parts = [f.groupby(p, sort=True)["score"].max() for f in points]
+        parts = [_per_value(f, p, memo) for f in points]
         best = pd.concat(parts).groupby(level=0).max()
         rows.append(pd.DataFrame({"parameter": p, "value": best.index.to_numpy(float),
                                   "best_score": best.to_numpy(int)}))  # fmt: skip
@@ -160,6 +212,16 @@ def profiles(
     out["max_score"] = n_observables
     out["ties"] = out["best_score"] == top
     return out
+
+
+def _per_value(frame: pd.DataFrame, p: str, memo: dict[tuple[int, str], pd.Series] | None):
+    """The best score of ``frame`` per value of ``p`` (remembered in ``memo`` if given)."""
+    if memo is None:
+        return frame.groupby(p, sort=True)["score"].max()
+    key = (id(frame), p)
+    if key not in memo:
+        memo[key] = frame.groupby(p, sort=True)["score"].max()
+    return memo[key]
 
 
 def domain_end(parameter: str, side: str, value: float) -> bool:
@@ -284,10 +346,15 @@ def fine_stage(cfg: IdentifiabilityConfig, best: pd.Series, factor: float = 1.0)
                  bu[bu > 0] / b)  # fmt: skip
 
 
-def _best(frames: Sequence[pd.DataFrame]) -> pd.Series:
-    """The best point of all frames: score descending, fit ascending."""
-    tops = [f.sort_values(["score", "fit"], ascending=[False, True], kind="stable").iloc[0]
-            for f in frames]  # fmt: skip
+def _best(frames: Sequence[pd.DataFrame], memo: dict[int, pd.Series] | None = None) -> pd.Series:
+    """The best point of all frames: score descending, fit ascending (each frame's own
+    best remembered in ``memo`` if given, for a growing list of unchanged frames)."""
+    memo = {} if memo is None else memo
+    for f in frames:
+        if id(f) not in memo:
+            memo[id(f)] = f.sort_values(["score", "fit"], ascending=[False, True],
+                                        kind="stable").iloc[0]  # fmt: skip
+    tops = [memo[id(f)] for f in frames]
     return sorted(tops, key=lambda r: (-int(r["score"]), float(r["fit"])))[0]
 
 
@@ -307,6 +374,10 @@ def run_stages(
     grown = {"b_lo": 0, "b_hi": 0, "a_lo": 0, "a_hi": 0}
 
     pending: list[Stage] = []  # stages to score again, widened
+    # Each frame's best point and per-value best scores, kept while frames is only appended
+    # to (the frames stay alive in it, so their ids are not reused).
+    tops: dict[int, pd.Series] = {}
+    per_value: dict[tuple[int, str], pd.Series] = {}
 
     def score(batch: list[Stage]) -> bool:
         """Score new stages and the widened ones in one batch; queue those whose best
@@ -338,13 +409,13 @@ def run_stages(
 
     first = [domain_stage(cfg, a0, b0)]
     for _ in range(4 * cfg.extend + 2):
-        best = _best(frames)
+        best = _best(frames, tops)
         a_star, b_star = float(best["a"]), float(best["b"])
         batch = first + [ab_stage(cfg, a0, a_star, b) for b in b_list if b != b_star]
         batch += [ab_stage(cfg, a0, a, b_star) for a in a_list if a != a_star]
         first = []
         added = score(batch)
-        prof = profiles(frames, 0, ("b", "a"))
+        prof = profiles(frames, 0, ("b", "a"), per_value)
         for p, values in (("b", b_list), ("a", a_list)):
             rows = prof[prof["parameter"] == p].sort_values("value")
             if bool(rows["ties"].iloc[0]) and grown[f"{p}_lo"] < cfg.extend:
@@ -360,11 +431,18 @@ def run_stages(
         if not added and not pending:
             break
     if cfg.refine:
-        best = _best(frames)
+        best = _best(frames, tops)
         score([fine_stage(cfg, best, f) for f in FINE_A])
     while pending:
         score([])
     return frames, records
+
+
+def band_labels(kinds: np.ndarray, values: np.ndarray) -> list[str]:
+    """``"<kind> <value:g>"`` per point, each distinct band formatted once."""
+    pairs = list(zip(np.asarray(kinds).tolist(), np.asarray(values).tolist(), strict=True))
+    text = {pair: f"{pair[0]} {pair[1]:g}" for pair in dict.fromkeys(pairs)}
+    return [text[pair] for pair in pairs]
 
 
 def points_frame(
@@ -379,8 +457,7 @@ def points_frame(
         "b": np.broadcast_to(b, U.shape), "a": np.broadcast_to(a, U.shape),
         "q21": columns["setup_fig3_q21"], "f_variant": columns["setup_f_variant"],
         "scaling": columns["setup_scaling"],
-        "band": [f"{k} {v:g}" for k, v in zip(columns["setup_band_kind"],
-                                             columns["setup_band_value"], strict=True)],
+        "band": band_labels(columns["setup_band_kind"], columns["setup_band_value"]),
         "score": np.asarray(score).ravel(), "fit": np.asarray(fit).ravel(), "stage": stage,
     })  # fmt: skip
 

@@ -546,29 +546,25 @@ def identify(
     f_best = main.groupby("f_variant")["score"].max()
     variants = tuple(v for v in grid.f_variant if f_best.get(v) == f_best.max())
 
-    def score_stages(batch: list[ident.Stage]) -> list[pd.DataFrame]:
-        """Score stages in one stacked grid (one simulation and scoring pass)."""
-        n_u = max(len(st.u_bound) for st in batch)
-        x1 = np.concatenate([st.x1_0_deg for st in batch])
-        which = np.concatenate([np.full(len(st.x1_0_deg), i) for i, st in enumerate(batch)])
-        table = np.stack([np.pad(batch[i].u_bound, (0, n_u - len(batch[i].u_bound)), "edge")
-                          for i in which])  # fmt: skip
-        a_of = np.array([batch[i].a for i in which])
-        b_of = np.array([batch[i].b for i in which])
-        sgrid = Grid(x1, table[0], variants, grid.scaling, grid.q21, grid.bands, a_of, b_of,
-                     table)  # fmt: skip
+    block = len(variants) * len(grid.scaling) * len(grid.q21) * len(grid.bands)
+
+    def score_cells(cells: list[ident.Cell]) -> pd.DataFrame:
+        """Score cells ``(x1(0), a, b, U)`` in one stacked grid of one U per row (one
+        simulation and scoring pass, nothing padded); ``block`` points per cell, in order."""
+        x1, a_of, b_of, u = (np.array(column) for column in zip(*cells, strict=True))
+        sgrid = Grid(x1, u[:1], variants, grid.scaling, grid.q21, grid.bands, a_of, b_of,
+                     u[:, None])  # fmt: skip
         scored = score_points(cfg, sgrid, claims, ctx)
         kept = [[c for c in g if c in scored.flags] for g in groups]
         score = np.broadcast_to(observable_score(scored.flags, [g for g in kept if g]),
                                 sgrid.shape)  # fmt: skip
         flat = np.arange(score.size)
-        ix, ib = np.unravel_index(flat, sgrid.shape)[:2]
-        frame = ident.points_frame(setup_columns(sgrid, flat), score,
-                                   np.broadcast_to(scored.fit, sgrid.shape), a_of[ix], b_of[ix],
-                                   np.array([batch[i].name for i in which])[ix])  # fmt: skip
-        own = ib < np.array([len(batch[i].u_bound) for i in which])[ix]
-        return [frame[(which[ix] == i) & own].reset_index(drop=True) for i in range(len(batch))]
+        ix = np.unravel_index(flat, sgrid.shape)[0]
+        return ident.points_frame(setup_columns(sgrid, flat), score,
+                                  np.broadcast_to(scored.fit, sgrid.shape), a_of[ix], b_of[ix],
+                                  "")  # fmt: skip
 
+    score_stages = ident.CellMemo(score_cells, block)
     frames, records = ident.run_stages(icfg, a0, b0, main, score_stages)
     if advance is not None:
         advance(1)
