@@ -50,18 +50,17 @@ from typing import Any
 import numpy as np
 import pandas as pd
 import yaml
+from numpy.typing import NDArray
 
 from rwp.claims.deviations import MEASURED_FILE, load_deviations, measured_table
+from rwp.claims.indexed import IndexedRows, indexed, measure_one
 from rwp.claims.marks import ANALYSIS, TABLE, robustness_columns
 from rwp.claims.reduce import (
     MissingColumn,
     SelectionError,
-    condition_mask,
     edge_slack,
     pair_difference,
     passes,
-    reduce_measure,
-    select_rows,
     selection_values,
 )
 from rwp.claims.schema import Claim, ClaimsFile, unknown_column
@@ -172,12 +171,14 @@ def trajectories_file(folder: Path) -> Path:
 
 class ResultFiles:
     """The result tables one evaluation reads: each file read once, or served from frames
-    held in memory (``frames``: path -> DataFrame, e.g. perturbed runs never written).
-    Frames handed out are shared: callers do not modify them."""
+    held in memory (``frames``: path -> DataFrame, e.g. perturbed runs never written), and
+    each indexed once for the claims (:class:`~rwp.claims.indexed.IndexedRows`). Frames
+    handed out are shared: callers do not modify them."""
 
     def __init__(self, frames: Mapping[Path, pd.DataFrame] | None = None) -> None:
         self._frames = {Path(k): v for k, v in (frames or {}).items()}
-        self._cache: dict[tuple[str, Path], pd.DataFrame] = {}
+        self._cache: dict[tuple[Any, ...], pd.DataFrame] = {}
+        self._indexed: dict[tuple[Any, ...], IndexedRows] = {}
 
     def has(self, path: Path) -> bool:
         return Path(path) in self._frames or Path(path).is_file()
@@ -191,18 +192,42 @@ class ResultFiles:
             self._cache[key] = _read_file(path)
         return self._cache[key]
 
-    def trajectory_rows(self, folder: Path) -> pd.DataFrame:
-        """The trajectories joined with the run's ``metrics.csv`` row on ``run_id``."""
-        key = ("traj", Path(folder))
+    def trajectory_rows(
+        self, folder: Path, columns: frozenset[str] | None = None
+    ) -> pd.DataFrame:
+        """The trajectories joined with the run's ``metrics.csv`` row on ``run_id``: every
+        metrics column, or those of ``columns`` only (the same values, less to copy)."""
+        key = ("traj", Path(folder), columns)
         if key not in self._cache:
             frame = self.read(Path(folder) / "metrics.csv")
             traj = self.read(trajectories_file(folder))
-            extra = [c for c in frame.columns if c not in traj.columns or c == "run_id"]
+            extra = [
+                c for c in frame.columns
+                if (c not in traj.columns or c == "run_id")
+                and (columns is None or c in columns or c == "run_id")
+            ]  # fmt: skip
             self._cache[key] = traj.merge(frame[extra], on="run_id", how="left")
         return self._cache[key]
 
+    def table(self, path: Path) -> IndexedRows:
+        """The table of :meth:`read`, indexed once."""
+        return self._indexed_once(("file", Path(path)), lambda: self.read(path))
 
-def _load_rows(claim: Claim, folder: Path, files: ResultFiles | None = None) -> pd.DataFrame:
+    def trajectory_table(
+        self, folder: Path, columns: frozenset[str] | None = None
+    ) -> IndexedRows:
+        """The rows of :meth:`trajectory_rows`, indexed once."""
+        return self._indexed_once(
+            ("traj", Path(folder), columns), lambda: self.trajectory_rows(folder, columns)
+        )
+
+    def _indexed_once(self, key: tuple[Any, ...], frame: Any) -> IndexedRows:
+        if key not in self._indexed:
+            self._indexed[key] = IndexedRows(frame())
+        return self._indexed[key]
+
+
+def _load_rows(claim: Claim, folder: Path, files: ResultFiles | None = None) -> IndexedRows:
     """The rows a claim reduces, from one experiment folder (SelectionError if missing)."""
     files = files or ResultFiles()
     kind = claim.source.kind
@@ -211,15 +236,27 @@ def _load_rows(claim: Claim, folder: Path, files: ResultFiles | None = None) -> 
         path = folder / f"{claim.source.table}.csv"
         if not files.has(path):
             raise SelectionError(f"the result file {path} is missing (not run yet?)")
-        return files.read(path)
+        return files.table(path)
     if not files.has(metrics):
         raise SelectionError(f"the result file {metrics} is missing (not run yet?)")
     if kind == "metrics":
-        return files.read(metrics)
+        return files.table(metrics)
     path = trajectories_file(folder)
     if not files.has(path):
         raise SelectionError(f"the result file {path} is missing (not run yet?)")
-    return files.trajectory_rows(folder)
+    return files.trajectory_table(folder, _read_columns(claim))
+
+
+def _read_columns(claim: Claim) -> frozenset[str]:
+    """Every column a claim's selections read: their conditions, columns and expressions,
+    with ``run_id``, ``fell`` and the pair's ``align_on``."""
+    read = {"run_id", "fell"}
+    if claim.measure is not None and claim.measure.pair is not None:
+        read.add(claim.measure.pair.align_on)
+    for _, sel in claim.selections():
+        read.update(sel.where)
+        read.update([sel.column] if sel.column is not None else _expr_columns(sel.expr))
+    return frozenset(read)
 
 
 def _header(path: Path) -> list[str]:
@@ -230,14 +267,16 @@ def _header(path: Path) -> list[str]:
         return []
 
 
-def _pair_value(claim: Claim, rows: pd.DataFrame) -> tuple[float, int, int]:
+def _pair_value(claim: Claim, rows: IndexedRows) -> tuple[float, int, int]:
     """Measured value, runs and fallen runs of a ``pair`` measure on trajectory rows."""
     assert claim.measure is not None and claim.measure.pair is not None  # checked by Claim
     pair = claim.measure.pair
     signals, n_fell = [], 0
     for side in (pair.left, pair.right):
-        picked = select_rows(rows, side.where)
-        if picked.empty:
+        mask = rows.where(side.where)
+        read = ["run_id", "fell", pair.align_on, side.column, *_expr_columns(side.expr)]
+        picked = rows.frame.loc[mask, [c for c in dict.fromkeys(read) if c in rows.columns]]
+        if not mask.any():
             raise SelectionError(f"no trajectory matches {side.where}")
         if "run_id" in picked.columns and picked["run_id"].nunique() != 1:
             raise SelectionError(f"expected one run, found {picked['run_id'].nunique()}")
@@ -253,22 +292,29 @@ def _pair_value(claim: Claim, rows: pd.DataFrame) -> tuple[float, int, int]:
     return float(value[0]), 2, n_fell
 
 
+def _expr_columns(expr: str | None) -> tuple[str, ...]:
+    """The columns a selection's expression reads (none without one)."""
+    from rwp.claims.expr import parse
+
+    return parse(expr).columns if expr else ()
+
+
 def measured_value(
     claim: Claim, folder: Path, files: ResultFiles | None = None
 ) -> tuple[Any, int, int]:
-    """``(value, n, n_fell)`` of a non-summary claim on one experiment folder."""
+    """``(value, n, n_fell)`` of a non-summary claim on one experiment folder (the value
+    of :func:`rwp.claims.reduce.reduce_measure`, through :func:`measure_one`)."""
     rows = _load_rows(claim, folder, files)
     if claim.measure is None:
         raise SelectionError("a summary claim has no rows to reduce")
     if claim.measure.pair is not None:
         return _pair_value(claim, rows)
-    out = reduce_measure(rows, claim.measure)
-    value = out["value"].iloc[0]
+    value, n, n_fell = measure_one(rows, claim.measure)
     if isinstance(value, np.bool_):
         value = bool(value)
     elif isinstance(value, np.number):
         value = float(value)
-    return value, int(out["n"].iloc[0]), int(out["n_fell"].iloc[0])
+    return value, n, n_fell
 
 
 def summary_value(key: str, folder: Path) -> Any:
@@ -408,81 +454,85 @@ def verdict(
 CHATTER_SWITCHES_PER_SAMPLE = 0.1
 
 
-def premise_failure(claim: Claim, metrics: pd.DataFrame) -> str | None:
+def premise_failure(claim: Claim, metrics: pd.DataFrame | IndexedRows) -> str | None:
     """The sentence of the first premise (``applies_when``) that does not hold, or None."""
+    table = indexed(metrics)
     for premise in claim.applies_when:
-        mask = np.ones(len(metrics), dtype=bool)
-        for column, cond in premise.where.items():
-            mask &= condition_mask(metrics, column, cond)
-        holds = bool(mask.all() if premise.rows == "all" else mask.any()) and len(metrics) > 0
+        mask = table.where(premise.where)
+        holds = bool(mask.all() if premise.rows == "all" else mask.any()) and len(table) > 0
         if not holds:
             return premise.otherwise
     return None
 
 
-def chattering_note(claim: Claim, metrics: pd.DataFrame) -> str:
-    """A sentence naming each selected law that chatters (empty if none or not asked)."""
+def selected_mask(claim: Claim, metrics: pd.DataFrame | IndexedRows) -> NDArray:
+    """The metrics rows any of the claim's selections picks (run-level conditions only: a
+    condition on ``k`` is left out; a selection naming a missing column picks none)."""
+    table = indexed(metrics)
+    picked = np.zeros(len(table), dtype=bool)
+    for _, sel in claim.selections():
+        try:
+            picked |= table.where(sel.where, skip=("k",))
+        except SelectionError:
+            continue
+    return picked
+
+
+def chattering_note(
+    claim: Claim, metrics: pd.DataFrame | IndexedRows, picked: NDArray | None = None
+) -> str:
+    """A sentence naming each selected law that chatters (empty if none or not asked);
+    ``picked``: :func:`selected_mask`, if found already."""
+    table = indexed(metrics)
     needed = {"u_sign_changes_per_s", "frac_at_bound", "Ts", "controller"}
-    if not claim.note_chattering or not needed <= set(metrics.columns):
+    if not claim.note_chattering or not needed <= table.columns:
         return ""
-    picked = _selected(claim, metrics)
-    if "diverged" in picked.columns:  # a diverged run is unbounded, not a relay
-        picked = picked[~_truthy(picked["diverged"])]
-    if picked.empty:
+    picked = selected_mask(claim, table) if picked is None else picked
+    if "diverged" in table.columns:  # a diverged run is unbounded, not a relay
+        picked = picked & ~table.truthy("diverged")
+    if not picked.any():
         return ""
-    limit = CHATTER_SWITCHES_PER_SAMPLE / pd.to_numeric(picked["Ts"], errors="coerce")
-    rate = pd.to_numeric(picked["u_sign_changes_per_s"], errors="coerce")
-    loud = picked[rate >= limit]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        limit = CHATTER_SWITCHES_PER_SAMPLE / table.numeric("Ts")
+        loud = picked & (table.numeric("u_sign_changes_per_s") >= limit)
+    if not loud.any():
+        return ""
+    columns = ["controller", "u_sign_changes_per_s", "frac_at_bound"]
     parts = [
         f"{r.controller} chatters ({r.u_sign_changes_per_s:.0f} sign changes of u per second, "
         f"{100 * r.frac_at_bound:.0f} % of samples at the bound)"
-        for r in loud.itertuples()
+        for r in table.frame.loc[loud, columns].itertuples()
     ]
     if not parts:
         return ""
     return " " + "; ".join(parts) + ": a relay, not a smooth response, is judged here."
 
 
-def _truthy(series: pd.Series) -> pd.Series:
-    """A column of booleans (or their text) as booleans; anything else False."""
-    return series.map(lambda v: v is True or v is np.True_ or v == "True").astype(bool)
-
-
-def _selected(claim: Claim, metrics: pd.DataFrame) -> pd.DataFrame:
-    """The metrics rows any of the claim's selections picks (run-level conditions only)."""
-    picked = np.zeros(len(metrics), dtype=bool)
-    for _, sel in claim.selections():
-        mask = np.ones(len(metrics), dtype=bool)
-        try:
-            for column, cond in sel.where.items():
-                if column != "k":
-                    mask &= condition_mask(metrics, column, cond)
-        except SelectionError:
-            continue
-        picked |= mask
-    return metrics.loc[picked]
-
-
-def horizon_note(claim: Claim, metrics: pd.DataFrame) -> str:
+def horizon_note(
+    claim: Claim, metrics: pd.DataFrame | IndexedRows, picked: NDArray | None = None
+) -> str:
     """A sentence naming the selected runs judged on the longer decision horizon (claims
-    reading a ``decided_*`` column), or empty."""
+    reading a ``decided_*`` column), or empty; ``picked``: :func:`selected_mask`, if found
+    already."""
+    table = indexed(metrics)
     reads = {sel.column for _, sel in claim.selections()}
     if not any(str(c).startswith("decided_") for c in reads):
         return ""
-    if "horizon_extended" not in metrics.columns:
+    if "horizon_extended" not in table.columns:
         return ""
-    picked = _selected(claim, metrics)
-    longer = picked[picked["horizon_extended"].astype(str) == "True"]
-    if longer.empty:
+    picked = selected_mask(claim, table) if picked is None else picked
+    longer_mask = picked & table.text_is_true("horizon_extended")
+    if not longer_mask.any():
         return " Every selected run decided within its N samples."
+    longer = table.frame.loc[longer_mask]
     names = ", ".join(
         f"{r.controller}" + (f" q21 = {r.q21:g}" if "q21" in longer and r.q21 == r.q21 else "")
         + f" ({r.decided_outcome} on {r.decided_horizon_s:g} s)"
         for r in longer.itertuples()
     )  # fmt: skip
     return (
-        f" {len(longer)} of the {len(picked)} selected runs did not decide within their N "
-        f"samples and were judged on a longer horizon: {names}."
+        f" {len(longer)} of the {int(picked.sum())} selected runs did not decide within their "
+        f"N samples and were judged on a longer horizon: {names}."
     )
 
 
@@ -525,7 +575,7 @@ def judge(
     files = files or ResultFiles()
     path = folder / "metrics.csv"
     try:
-        metrics = files.read(path) if files.has(path) else None
+        metrics = files.table(path) if files.has(path) else None
         if metrics is not None:
             failed = premise_failure(claim, metrics)
             if failed is not None:
@@ -535,19 +585,23 @@ def judge(
         return None, "not applicable", f"{str(exc)[:1].upper()}{str(exc)[1:]}.", math.nan
     n_samples = None
     if metrics is not None and "n_samples" in metrics.columns and len(metrics):
-        n_samples = int(pd.to_numeric(metrics["n_samples"], errors="coerce").max())
+        n_samples = metrics.cached(
+            "n_samples_max",
+            lambda: int(pd.to_numeric(metrics.frame["n_samples"], errors="coerce").max()),
+        )
     fell_decided = claim.fallen_runs == "fail" and n_fell > 0
     n_diverged = 0
+    picked = None  # selected_mask, found where needed
     if fell_decided and metrics is not None:
-        picked = _selected(claim, metrics)
-        if "diverged" in picked.columns:
-            n_diverged = int(_truthy(picked["diverged"]).sum())
+        picked = selected_mask(claim, metrics)
+        if "diverged" in metrics.columns:
+            n_diverged = int((metrics.truthy("diverged") & picked).sum())
         if claim.measure is not None and claim.measure.pair is not None:
             value = None  # a fallen run has no overlap: no measured value
     verdict_, reason = verdict(claim, value, n, n_fell, n_samples, n_diverged)
     m = math.nan if fell_decided or verdict_ == "not applicable" else margin(claim, value)
     if metrics is not None and verdict_ != "not applicable":
-        reason += chattering_note(claim, metrics) + horizon_note(claim, metrics)
+        reason += chattering_note(claim, metrics, picked) + horizon_note(claim, metrics, picked)
     return value, verdict_, reason, m
 
 

@@ -35,7 +35,9 @@ class MissingColumn(SelectionError):
         self.column = column
 
 
-def _as_bool(series: pd.Series) -> pd.Series:
+def as_bool(series: pd.Series) -> pd.Series:
+    """A column as booleans: ``True``/``False`` (``1``/``0``) and the text ``"True"``/``"False"``
+    as such, anything else False."""
     if series.dtype == bool:
         return series
     mapped = series.map({True: True, False: False, "True": True, "False": False})
@@ -52,7 +54,7 @@ def condition_mask(frame: pd.DataFrame, column: str, cond: Any) -> NDArray:
         if op == "finite":
             finite = np.isfinite(pd.to_numeric(series, errors="coerce").to_numpy(float))
             return finite if value else ~finite
-        series = _as_bool(series)
+        series = as_bool(series)
     if op in ("in", "not_in"):
         inside = series.isin(list(value)).to_numpy()
         return inside if op == "in" else ~inside
@@ -113,7 +115,7 @@ def selection_values(rows: pd.DataFrame, selection: Selection) -> pd.Series:
 def _aggregate(values: pd.Series, how: str, by: Sequence[pd.Series] | None) -> pd.Series:
     boolean = how in ("all", "any")
     if boolean:
-        values = _as_bool(values)
+        values = as_bool(values)
     else:
         values = pd.to_numeric(values, errors="coerce")
     if not by:
@@ -151,7 +153,7 @@ def reduce_selection(
     values = selection_values(rows, selection)
     groups = [rows[k] for k in keys]
     value = _aggregate(values, selection.aggregate, groups)
-    fell = _as_bool(rows["fell"]) if "fell" in rows.columns else pd.Series(False, rows.index)
+    fell = as_bool(rows["fell"]) if "fell" in rows.columns else pd.Series(False, rows.index)
     if keys:
         n = values.groupby(groups, sort=True).size()
         n_fell = fell.groupby(groups, sort=True).sum()
