@@ -14,7 +14,13 @@ from __future__ import annotations
 from pydantic import BaseModel
 
 from rwp.analyses.registry import AnalysisContext, AnalysisDef, AnalysisOutput, register
-from rwp.claims.evaluate import discover_specs, evaluate, format_value, load_claims
+from rwp.claims.evaluate import (
+    ResultFiles,
+    discover_specs,
+    evaluate,
+    format_value,
+    load_claims,
+)
 from rwp.claims.robustness import (
     ANALYSIS,
     TABLE,
@@ -29,11 +35,16 @@ def run(cfg: BaseModel, ctx: AnalysisContext) -> AnalysisOutput:
     (arbitrary choices) and, apart, the rows sensitive to the printed parameters."""
     assert isinstance(cfg, RobustnessConfig)  # the registry validated it with config_model
     experiments_dir = ctx.spec_path.parent
-    table = perturbed_verdicts(cfg, experiments_dir, ctx.results_root, ctx.progress)
+    claims = load_claims(experiments_dir / "claims.yaml")  # read once for both evaluations
+    specs = discover_specs(experiments_dir)
+    files = ResultFiles()  # the base results, read once for both
+    table = perturbed_verdicts(
+        cfg, experiments_dir, ctx.results_root, ctx.progress,
+        claims=claims, specs=specs, files=files,
+    )  # fmt: skip
     stems = sorted(set(table["experiment"]))
-    claims = load_claims(experiments_dir / "claims.yaml")
-    infos = [s for s in discover_specs(experiments_dir) if s.stem in stems]
-    base = evaluate(claims, infos, ctx.results_root)
+    infos = [s for s in specs if s.stem in stems]
+    base = evaluate(claims, infos, ctx.results_root, files)
     base = base[base["experiment"].isin(stems)].reset_index(drop=True)
     order = [p.name for p in cfg.perturbations]
     marks = robustness_columns(base, table, order)

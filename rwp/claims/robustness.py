@@ -64,6 +64,8 @@ from rwp.claims.evaluate import (
     trajectories_file,
 )
 from rwp.claims.marks import ANALYSIS, FAMILIES, TABLE, robustness_columns
+from rwp.claims.schema import ClaimsFile
+from rwp.claims.types import SpecInfo
 from rwp.metrics import SUMMARY_COLUMNS, Band, summarise
 from rwp.runs.horizon import HORIZON_COLUMNS
 from rwp.runs.progress import BarFactory, no_progress
@@ -245,9 +247,19 @@ def perturbed_verdicts(
     experiments_dir: Path,
     results_root: Path,
     progress: BarFactory = no_progress,
+    *,
+    claims: ClaimsFile | None = None,
+    specs: list[SpecInfo] | None = None,
+    files: ResultFiles | None = None,
 ) -> pd.DataFrame:
     """The claims table of every simulation experiment under every perturbation
-    (``progress``: a bar over the perturbations, :mod:`rwp.runs.progress`).
+    (``progress``: a bar over the perturbations, advanced as each is done,
+    :mod:`rwp.runs.progress`).
+
+    ``claims`` and ``specs`` (:func:`load_claims`, :func:`discover_specs` of
+    ``experiments_dir``) and ``files`` (the base results' reader) where the caller has them
+    already; read here otherwise. Each experiment's spec is loaded once, not once per
+    perturbation.
 
     Returns
     -------
@@ -259,60 +271,82 @@ def perturbed_verdicts(
     from rwp.spec.schema import SimulationSpec
 
     experiments_dir, results_root = Path(experiments_dir), Path(results_root)
-    claims = load_claims(experiments_dir / "claims.yaml")
+    claims = claims if claims is not None else load_claims(experiments_dir / "claims.yaml")
     simulated = [c for c in claims.claims if c.source.kind in ("metrics", "trajectories")]
     claims = claims.model_copy(update={"claims": simulated})
+    specs = specs if specs is not None else discover_specs(experiments_dir)
     infos = [
-        s for s in discover_specs(experiments_dir)
+        s for s in specs
         if s.kind == "simulation" and any(fnmatch.fnmatchcase(s.stem, g) for g in cfg.experiments)
         and (results_root / s.stem / "metrics.csv").is_file()
     ]  # fmt: skip
-    trajectory_claims = [c for c in claims.claims if c.source.kind == "trajectories"]
-    reader = ResultFiles()  # the base results, each file read once
+    reader = files if files is not None else ResultFiles()  # the base results, read once
+    bases = {}
+    for info in infos:
+        spec = load_spec(experiments_dir / f"{info.stem}.yaml")
+        if isinstance(spec, SimulationSpec):  # the kind was checked: always
+            bases[info.stem] = _Base(info, spec, reader, results_root, claims)
     frames = []
     with (
         tempfile.TemporaryDirectory(prefix="rwp-perturbed-") as tmp,
         progress(len(cfg.perturbations), "verdict robustness (perturbations)") as advance,
     ):
         for p in cfg.perturbations:
+            table = _perturbed_table(p, list(bases.values()), claims, Path(tmp) / p.name)
+            if table is not None:
+                frames.append(table)
             advance(1)
-            root = Path(tmp) / p.name  # a name only: the frames stay in memory
-            held: dict[Path, pd.DataFrame] = {}
-            done = []
-            for info in infos:
-                if p.experiments is not None and not any(
-                    fnmatch.fnmatchcase(info.stem, g) for g in p.experiments
-                ):
-                    continue
-                spec = load_spec(experiments_dir / f"{info.stem}.yaml")
-                if not isinstance(spec, SimulationSpec):  # pragma: no cover - kind checked
-                    continue
-                base = reader.read(results_root / info.stem / "metrics.csv")
-                traj_path = trajectories_file(results_root / info.stem)
-                if p.kind == "reference":
-                    if not reader.has(traj_path):
-                        continue
-                    made = _on_reference(spec, base, reader.read(traj_path))
-                    if made is None:
-                        continue
-                    metrics, traj = made
-                else:
-                    keep = spec.outputs.trajectories and any(
-                        matching_specs(c, [info]) for c in trajectory_claims
-                    )
-                    metrics, traj = _resimulate(spec, _runs_table(base), p, keep)
-                folder = root / info.stem
-                held[folder / "metrics.csv"] = _as_read(metrics)
-                if traj is not None:
-                    held[trajectories_file(folder)] = traj
-                done.append(info)
-            if not done:
-                continue
-            table = evaluate(claims, done, root, ResultFiles(held))
-            table = table[table["experiment"].isin([i.stem for i in done])].copy()
-            table["perturbation"] = p.name
-            table["family"] = p.family
-            frames.append(table)
     if not frames:
         return pd.DataFrame(columns=list(TABLE_COLUMNS))
     return pd.concat(frames, ignore_index=True)[list(TABLE_COLUMNS)]
+
+
+class _Base:
+    """One experiment's spec and base results, read once for every perturbation."""
+
+    def __init__(
+        self, info: SpecInfo, spec, reader: ResultFiles, results_root: Path, claims: ClaimsFile
+    ) -> None:
+        self.info, self.spec, self.reader = info, spec, reader
+        self.metrics = reader.read(results_root / info.stem / "metrics.csv")
+        self.runs = _runs_table(self.metrics)  # not modified: _resimulate copies it
+        self.traj_path = trajectories_file(results_root / info.stem)
+        self.keep_trajectories = spec.outputs.trajectories and any(
+            matching_specs(c, [info]) for c in claims.claims if c.source.kind == "trajectories"
+        )
+
+
+def _perturbed_table(
+    p: Perturbation, bases: list[_Base], claims: ClaimsFile, root: Path
+) -> pd.DataFrame | None:
+    """The claims table of the experiments ``p`` applies to, under ``p`` (None if none).
+    ``root``: a name only, the frames stay in memory."""
+    held: dict[Path, pd.DataFrame] = {}
+    done = []
+    for base in bases:
+        info = base.info
+        if p.experiments is not None and not any(
+            fnmatch.fnmatchcase(info.stem, g) for g in p.experiments
+        ):
+            continue
+        if p.kind == "reference":
+            if not base.reader.has(base.traj_path):
+                continue
+            made = _on_reference(base.spec, base.metrics, base.reader.read(base.traj_path))
+            if made is None:
+                continue
+            metrics, traj = made
+        else:
+            metrics, traj = _resimulate(base.spec, base.runs, p, base.keep_trajectories)
+        folder = root / info.stem
+        held[folder / "metrics.csv"] = _as_read(metrics)
+        if traj is not None:
+            held[trajectories_file(folder)] = traj
+        done.append(info)
+    if not done:
+        return None
+    table = evaluate(claims, done, root, ResultFiles(held))
+    table = table[table["experiment"].isin([i.stem for i in done])].copy()
+    table["perturbation"] = p.name
+    table["family"] = p.family
+    return table
