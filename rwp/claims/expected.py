@@ -14,6 +14,8 @@ import pandas as pd
 
 #: The columns compared as text, exactly (missing in an older file: empty).
 MARK_COLUMNS = ("robustness", "flipped_by", "printed_ts_sensitive", "beyond_paper")
+#: The columns a row is matched on.
+KEY = ("claim_id", "setup", "experiment")
 
 
 def golden_differences(
@@ -26,15 +28,23 @@ def golden_differences(
     (booleans and ``inf`` exactly: "did not settle" is not a time), margins within
     ``atol + rtol max(1, |margin|)`` (a margin is in units of the claim's tolerance).
     """
-    key = ["claim_id", "setup", "experiment"]
+    return record_differences(keyed_records(df), keyed_records(golden), rtol, atol)
 
-    def index(frame: pd.DataFrame) -> dict[tuple, dict]:
-        return {
-            tuple(str(r[k]) for k in key): r
-            for r in frame.fillna({"experiment": ""}).to_dict("records")
-        }
 
-    now, then = index(df), index(golden)
+def keyed_records(frame: pd.DataFrame) -> dict[tuple[str, ...], dict[str, Any]]:
+    """The rows of a claims table as records by :data:`KEY` (as text; no experiment:
+    empty); of rows sharing a key, the last."""
+    records = frame.fillna({"experiment": ""}).to_dict("records")
+    return {tuple(str(r[k]) for k in KEY): r for r in records}
+
+
+def record_differences(
+    now: dict[tuple[str, ...], dict[str, Any]],
+    then: dict[tuple[str, ...], dict[str, Any]],
+    rtol: float = 1e-6,
+    atol: float = 1e-9,
+) -> list[str]:
+    """:func:`golden_differences` of the records of two tables (:func:`keyed_records`)."""
     out = [f"{k}: new row, not in the expected file" for k in now if k not in then]
     out += [f"{k}: in the expected file, missing now" for k in then if k not in now]
     for k in now.keys() & then.keys():

@@ -42,7 +42,7 @@ from rwp.claims.evaluate import (
     to_csv_text,
     write_atomic,
 )
-from rwp.claims.expected import golden_differences
+from rwp.claims.expected import KEY, keyed_records, record_differences
 from rwp.claims.tolerances import FRESH_ATOL, rtol_for
 from rwp.replication import MANIFEST, replication_specs
 
@@ -60,7 +60,6 @@ KEY_NAMES = {
     "inputs": "inputs",
     "packages": "package versions",
 }
-KEY = ("claim_id", "setup", "experiment")
 
 
 class GateError(Exception):
@@ -221,11 +220,6 @@ def _pretty(key: tuple[str, ...]) -> str:
     return f"{claim_id} [{setup}] {experiment or '(no experiment)'}"
 
 
-def _rows(frame: pd.DataFrame) -> dict[tuple[str, ...], dict[str, Any]]:
-    records = frame.fillna({"experiment": ""}).to_dict("records")
-    return {tuple(str(r[k]) for k in KEY): r for r in records}
-
-
 def row_failures(
     now: pd.DataFrame, expected: pd.DataFrame, problems: dict[str, ExperimentState]
 ) -> list[str]:
@@ -233,13 +227,21 @@ def row_failures(
     verdict, the measured value and the margin (:func:`~rwp.claims.golden_differences` at
     the claim's tolerance), the robustness marks, the published value, a row added or
     gone, results stale or missing."""
-    now_rows, then_rows = _rows(now), _rows(expected)
+    return _failures(keyed_records(now), keyed_records(expected), problems)
+
+
+def _failures(
+    now_rows: dict[tuple[str, ...], dict[str, Any]],
+    then_rows: dict[tuple[str, ...], dict[str, Any]],
+    problems: dict[str, ExperimentState],
+) -> list[str]:
+    """:func:`row_failures` of the records of a case (:func:`keyed_records`)."""
     lines = []
     for key in sorted(now_rows.keys() | then_rows.keys()):
-        a = now[_matches(now, key)]
-        b = expected[_matches(expected, key)]
+        a = {key: now_rows[key]} if key in now_rows else {}
+        b = {key: then_rows[key]} if key in then_rows else {}
         prefix = f"{key}: "
-        for line in golden_differences(a, b, rtol=rtol_for(key[0]), atol=FRESH_ATOL):
+        for line in record_differences(a, b, rtol=rtol_for(key[0]), atol=FRESH_ATOL):
             lines.append(f"{_pretty(key)}: {line.removeprefix(prefix)}")
         if key in now_rows and key in then_rows:
             published, wanted = now_rows[key]["published"], then_rows[key]["published"]
@@ -252,13 +254,19 @@ def row_failures(
     return lines
 
 
-def _matches(frame: pd.DataFrame, key: tuple[str, ...]) -> pd.Series:
-    experiment = frame["experiment"].fillna("").astype(str)
-    return (
-        (frame["claim_id"].astype(str) == key[0])
-        & (frame["setup"].astype(str) == key[1])
-        & (experiment == key[2])
-    )
+def _records_by_case(frame: pd.DataFrame) -> dict[tuple[Any, Any], list[dict[str, Any]]]:
+    """The records of a claims table (``experiment`` missing: empty) per (claim, setup), in
+    the table's order; a value unequal to itself (NaN) is in no case: it equals nothing."""
+    out: dict[tuple[Any, Any], list[dict[str, Any]]] = {}
+    for record in frame.fillna({"experiment": ""}).to_dict("records"):
+        claim_id, setup = record["claim_id"], record["setup"]
+        if claim_id == claim_id and setup == setup:
+            out.setdefault((claim_id, setup), []).append(record)
+    return out
+
+
+def _keyed(records: list[dict[str, Any]]) -> dict[tuple[str, ...], dict[str, Any]]:
+    return {tuple(str(r[k]) for k in KEY): r for r in records}
 
 
 def compare(
@@ -273,11 +281,12 @@ def compare(
             + [*zip(expected["claim_id"], expected["setup"], strict=True)]
         )
     )
+    now_cases, then_cases = _records_by_case(table), _records_by_case(expected)
     cases = []
     for claim_id, setup in order:
-        now = table[(table["claim_id"] == claim_id) & (table["setup"] == setup)]
-        then = expected[(expected["claim_id"] == claim_id) & (expected["setup"] == setup)]
-        failures = row_failures(now, then, problems)
+        now = now_cases.get((claim_id, setup), [])
+        then = then_cases.get((claim_id, setup), [])
+        failures = _failures(_keyed(now), _keyed(then), problems)
         cases.append(Case(str(claim_id), str(setup), max(len(now), len(then)), tuple(failures)))
     return cases
 
