@@ -53,6 +53,7 @@ import yaml
 from numpy.typing import NDArray
 
 from rwp.claims.deviations import MEASURED_FILE, load_deviations, measured_table
+from rwp.claims.expr import parse
 from rwp.claims.indexed import IndexedRows, indexed, measure_one
 from rwp.claims.marks import ANALYSIS, TABLE, robustness_columns
 from rwp.claims.reduce import (
@@ -294,8 +295,6 @@ def _pair_value(claim: Claim, rows: IndexedRows) -> tuple[float, int, int]:
 
 def _expr_columns(expr: str | None) -> tuple[str, ...]:
     """The columns a selection's expression reads (none without one)."""
-    from rwp.claims.expr import parse
-
     return parse(expr).columns if expr else ()
 
 

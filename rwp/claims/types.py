@@ -3,7 +3,8 @@ evaluate on, and the one reading of a claims-package YAML file.
 
 Every other module of :mod:`rwp.claims` imports from here and this module imports none of
 them, so the package has no import circle (``types`` <- ``schema`` <- ``reduce`` <-
-``marks`` <- ``evaluate`` <- ``deviations``, ``robustness``, ``tolerances`` <- ``gate``).
+``indexed``, ``marks`` <- ``evaluate`` <- ``deviations``, ``robustness``, ``tolerances`` <-
+``gate``).
 """
 
 from __future__ import annotations
