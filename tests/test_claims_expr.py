@@ -184,3 +184,41 @@ def test_misspelled_table_column_is_refused_when_the_table_is_read(tmp_path):
     claim["measure"] = {"select": {"column": "fraction", "where": {"controller": "IOC"}}}
     _write(exp, claim)
     assert check(res, exp).verdict.tolist() == ["reproduced"]
+
+
+def test_a_where_that_selects_no_run_is_refused_not_judged(tmp_path):
+    """A claim whose ``where`` names a run the experiment does not have (a renamed label) is
+    refused in one line naming the claim and the table, in a table claim and in a metrics
+    claim; the premise still comes first, and an empty table stays "not applicable"."""
+    exp, res = tmp_path / "experiments", tmp_path / "results"
+    exp.mkdir()
+    (exp / "roa.yaml").write_text(yaml.safe_dump({"kind": "analysis", "analysis": "roa"}))
+    (res / "roa").mkdir(parents=True)
+    (res / "roa" / "basin_area.csv").write_text("controller,u_bound,fraction\nIOC,10,0.5\n")
+    claim = {
+        **CLAIM,
+        "source": {"kind": "table", "analysis": "roa", "table": "basin_area"},
+        "measure": {"select": {"column": "fraction", "where": {"controller": "IOC (renamed)"}}},
+        "setups": ["as_printed"],
+    }
+    _write(exp, claim)
+    with pytest.raises(ClaimsError) as err:
+        check(res, exp)
+    text = str(err.value)
+    assert "'wheel'" in text and "no run matches" in text and "basin_area.csv" in text
+    assert "\n" not in text
+    (res / "roa" / "basin_area.csv").write_text("controller,u_bound,fraction\n")
+    assert check(res, exp).verdict.tolist() == ["not applicable"]  # no rows at all
+
+    (exp / "roa.yaml").unlink()
+    (exp / "s.yaml").write_text(yaml.safe_dump({"kind": "simulation", "setup": "reading"}))
+    (res / "s").mkdir()
+    (res / "s" / "metrics.csv").write_text("law,final_wheel_speed,fell\nioc,0.5,False\n")
+    select = {"expr": "abs(final_wheel_speed)", "where": {"law": "lyapunov"}, "aggregate": "max"}
+    metrics_claim = {**CLAIM, "measure": {"select": select}}
+    _write(exp, metrics_claim)
+    with pytest.raises(ClaimsError, match=r"'wheel'.*no run matches.*misspelt or renamed"):
+        check(res, exp)
+    metrics_claim["measure"]["select"]["where"] = {"law": "ioc"}
+    _write(exp, metrics_claim)
+    assert check(res, exp).verdict.tolist() == ["reproduced"]

@@ -58,6 +58,7 @@ from rwp.claims.indexed import IndexedRows, indexed, measure_one
 from rwp.claims.marks import ANALYSIS, TABLE, robustness_columns
 from rwp.claims.reduce import (
     MissingColumn,
+    NoRunMatches,
     SelectionError,
     edge_slack,
     pair_difference,
@@ -91,7 +92,6 @@ __all__ = [
     "load_claims",
     "one_line_validation",
 ]
-
 
 
 def load_yaml(text: str) -> Any:
@@ -193,9 +193,7 @@ class ResultFiles:
             self._cache[key] = _read_file(path)
         return self._cache[key]
 
-    def trajectory_rows(
-        self, folder: Path, columns: frozenset[str] | None = None
-    ) -> pd.DataFrame:
+    def trajectory_rows(self, folder: Path, columns: frozenset[str] | None = None) -> pd.DataFrame:
         """The trajectories joined with the run's ``metrics.csv`` row on ``run_id``: every
         metrics column, or those of ``columns`` only (the same values, less to copy)."""
         key = ("traj", Path(folder), columns)
@@ -214,9 +212,7 @@ class ResultFiles:
         """The table of :meth:`read`, indexed once."""
         return self._indexed_once(("file", Path(path)), lambda: self.read(path))
 
-    def trajectory_table(
-        self, folder: Path, columns: frozenset[str] | None = None
-    ) -> IndexedRows:
+    def trajectory_table(self, folder: Path, columns: frozenset[str] | None = None) -> IndexedRows:
         """The rows of :meth:`trajectory_rows`, indexed once."""
         return self._indexed_once(
             ("traj", Path(folder), columns), lambda: self.trajectory_rows(folder, columns)
@@ -580,6 +576,8 @@ def judge(
             if failed is not None:
                 return None, "not applicable", failed, math.nan
         value, n, n_fell = measured_value(claim, folder, files)
+    except NoRunMatches as exc:
+        raise ClaimsError(exc.refusal(claim.id, folder)) from None
     except SelectionError as exc:
         return None, "not applicable", f"{str(exc)[:1].upper()}{str(exc)[1:]}.", math.nan
     n_samples = None
@@ -651,6 +649,8 @@ def _evaluate_analysis_claim(
                 raise ClaimsError(
                     f"claim {claim.id!r}: {unknown_column(exc.column, _header(table))} in {table}"
                 ) from None
+            except NoRunMatches as exc:
+                raise ClaimsError(exc.refusal(claim.id, folder / f"{src.table}.csv")) from None
             except SelectionError as exc:
                 text = f"{str(exc)[:1].upper()}{str(exc)[1:]}."
                 yield _row(claim, setup, experiment, None, "not applicable", text)

@@ -384,9 +384,7 @@ def junit_xml(outcome: GateOutcome, suite: str = "rwp.claims") -> bytes:
             time="0",
         )
         if not case.passed:
-            failure = ET.SubElement(
-                test, "failure", message=case.failures[0], type="claim differs"
-            )
+            failure = ET.SubElement(test, "failure", message=case.failures[0], type="claim differs")
             failure.text = "\n".join(case.failures)
     ET.indent(root)
     return ET.tostring(root, encoding="utf-8", xml_declaration=True) + b"\n"

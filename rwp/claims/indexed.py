@@ -35,6 +35,7 @@ from numpy.typing import NDArray
 from rwp.claims.expr import parse
 from rwp.claims.reduce import (
     MissingColumn,
+    NoRunMatches,
     SelectionError,
     as_bool,
     condition_mask,
@@ -210,7 +211,8 @@ def select_one(rows: IndexedRows, selection: Selection) -> tuple[Any, int, int]:
     would not compute the same."""
     mask = rows.where(selection.where)
     if not mask.any() or not rows.columns:
-        raise SelectionError(f"no run matches {describe_where(selection.where)}")
+        error = NoRunMatches if len(rows) and rows.columns else SelectionError
+        raise error(f"no run matches {describe_where(selection.where)}")
     column, how = selection.column, selection.aggregate
     if how in ("all", "any") and column is not None:  # as_bool is element by element
         if column not in rows.columns:

@@ -27,6 +27,19 @@ class SelectionError(Exception):
     """A selection cannot be evaluated on these rows (missing column, no rows, ambiguity)."""
 
 
+class NoRunMatches(SelectionError):
+    """A selection's ``where`` matches none of the rows of a table that has rows: the
+    claims file names a run the experiment does not have (a misspelt or renamed label).
+    The claims check refuses it rather than judge the claim "not applicable"."""
+
+    def refusal(self, claim_id: str, where: object) -> str:
+        """The one-line refusal of claim ``claim_id`` on the results at ``where``."""
+        return (
+            f"claim {claim_id!r}: {self} in {where}; the claims file names a run this "
+            "experiment does not have (a misspelt or renamed label?)"
+        )
+
+
 class MissingColumn(SelectionError):
     """A column a selection names is not in the rows (``column`` holds its name)."""
 
@@ -148,7 +161,8 @@ def reduce_selection(
     """
     rows = select_rows(frame, selection.where)
     if rows.empty:
-        raise SelectionError(f"no run matches {describe_where(selection.where)}")
+        error = NoRunMatches if len(frame) else SelectionError
+        raise error(f"no run matches {describe_where(selection.where)}")
     keys = [k for k in by if k in rows.columns and rows[k].notna().all()]
     values = selection_values(rows, selection)
     groups = [rows[k] for k in keys]
