@@ -390,11 +390,17 @@ def _reproduce(code: Path, out: Path) -> dict:
             "experiments_s": totals}  # fmt: skip
 
 
-def reproduce_time(baseline: Path | None = None, rounds: int = 2) -> dict:
+def reproduce_time(baseline: Path | None = None, rounds: int = 2, again: bool = False) -> dict:
     """``rwp reproduce --force`` into fresh folders, this checkout and (``baseline``) another
-    one alternated ``rounds`` times after one untimed run each (numba caches filled)."""
+    one alternated ``rounds`` times after one untimed run each (numba caches filled).
+
+    ``again``: each timed run is followed by a second ``--force`` into the same folder
+    (``<name>, same folder``): what a user re-running into ``results/`` sees, where the
+    folder's IPOPT solve cache (``<out>/.cache/ipopt``) is filled by the first."""
     codes = [("current", ROOT)] + ([("baseline", baseline.resolve())] if baseline else [])
     out: dict = {name: [] for name, _ in codes}
+    if again:
+        out |= {f"{name}, same folder": [] for name, _ in codes}
     with tempfile.TemporaryDirectory(prefix="rwp-bench-reproduce-") as tmp:
         for _, code in codes:  # each code's numba cache filled first (as `make` does)
             env = dict(os.environ, PYTHONPATH=str(code),
@@ -406,6 +412,8 @@ def reproduce_time(baseline: Path | None = None, rounds: int = 2) -> dict:
                 run = _reproduce(code, Path(tmp) / f"{name}-{r}")
                 if r > 0:
                     out[name].append(run)
+                if r > 0 and again:
+                    out[f"{name}, same folder"].append(_reproduce(code, Path(tmp) / f"{name}-{r}"))
     return out
 
 
@@ -506,7 +514,14 @@ def report_reproduce(rep: dict) -> str:
             for run in runs:
                 lines.append(f"- {name}: {run['status']}, wall {run['wall_s']:.1f} s, load "
                              f"{run['load'][0]:.2f} -> {run['load'][1]:.2f}")  # fmt: skip
+        walls = {name: sum(r["wall_s"] for r in runs) / len(runs) for name, runs in rep.items()}
+        if "baseline" in walls:
+            lines.append("")
+            for name, wall in walls.items():
+                lines.append(f"- mean wall, {name}: {wall:.1f} s, "
+                             f"{wall / walls['baseline']:.2f} x the baseline's")  # fmt: skip
         if rep.get("baseline"):
+            rep = {name: runs for name, runs in rep.items() if name in ("current", "baseline")}
             mean = {name: {} for name in rep}
             for name, runs in rep.items():
                 for exp in set.intersection(*(set(r["experiments_s"]) for r in runs)):
@@ -532,6 +547,8 @@ def report_reproduce(rep: dict) -> str:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--skip-reproduce", action="store_true", help="do not time rwp reproduce")
+    parser.add_argument("--reproduce-again", action="store_true",
+                        help="also time a second --force into each timed run's folder")  # fmt: skip
     parser.add_argument("--reproduce-only", action="store_true",
                         help="only time rwp reproduce --force (and the baseline)")  # fmt: skip
     parser.add_argument("--reproduce-baseline", type=Path,
@@ -546,7 +563,8 @@ def main(argv: list[str] | None = None) -> int:
     )
     args = parser.parse_args(argv)
     if args.reproduce_only:
-        res = {"machine": machine(), "reproduce": reproduce_time(args.reproduce_baseline)}
+        res = {"machine": machine(), "reproduce": reproduce_time(args.reproduce_baseline,
+                                                                  again=args.reproduce_again)}
         print(report_reproduce(res["reproduce"]))
         if args.json:
             args.json.write_text(json.dumps(res, indent=2))

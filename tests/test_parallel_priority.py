@@ -64,5 +64,10 @@ def test_previous_seconds_ignores_links_and_names_outside(tmp_path):
     (tmp_path / "x").mkdir()
     (tmp_path / "x" / "run.log").symlink_to(real)
     assert previous_seconds(tmp_path, "x") is None
+    (tmp_path / "real").mkdir()
+    (tmp_path / "real" / "run.log").write_text("total: 9.0 s\n")
+    (tmp_path / "linked").symlink_to(tmp_path / "real")
+    assert previous_seconds(tmp_path, "real") == 9.0
+    assert previous_seconds(tmp_path, "linked") is None  # a folder that is a link
     assert previous_seconds(tmp_path, "../elsewhere") is None
     assert previous_seconds(tmp_path, "missing") is None

@@ -119,9 +119,9 @@ DEFAULT_COST_S = {"simulation": 0.5, "analysis": 5.0}
 
 def previous_seconds(out: Path, name: str) -> float | None:
     """The ``total:`` seconds of the last run of ``name`` in the results folder ``out``
-    (its ``run.log``, a regular file inside ``out``), or None."""
+    (its ``run.log``, a regular file in a folder inside ``out``, neither a link), or None."""
     where = inside(out, f"{name}/run.log")
-    if where is None:
+    if where is None or where.parent.is_symlink():
         return None
     try:
         text = read_bytes_regular(where).decode("utf-8", errors="replace")
@@ -142,7 +142,7 @@ def expected_seconds(item: Planned, out: Path) -> float:
     hint = None
     analyses = optional_module("rwp.analyses")
     if analyses is not None:
-        with contextlib.suppress(Exception):
+        with contextlib.suppress(KeyError, AttributeError):  # unknown: refused elsewhere
             hint = analyses.get(item.spec.analysis).typical_s
     return float(hint) if hint is not None else DEFAULT_COST_S["analysis"]
 
