@@ -62,3 +62,15 @@ def test_fractions_print_as_percentages_with_three_figures():
     assert format_number(0.009524, unit="%") == "0.952 %"
     assert format_number(0.2839, unit="%") == "28.4 %"
     assert format_number(7.917964427747021, unit="") == "7.92"
+
+
+def test_units_are_shown_with_superscript_powers():
+    """Data files write ``rad/s^2``; the report shows ``rad/s²``, in a unit column and after
+    a number, and leaves other text alone."""
+    from rwp.report.formatting import unit_text, with_unit
+
+    assert unit_text("rad/s^2 per unit of u") == "rad/s² per unit of u"
+    assert unit_text("s^-1") == "s⁻¹"
+    assert format_value("rad/s^2", "unit") == "rad/s²"
+    assert format_value("x^2 of the note", "note") == "x^2 of the note"  # not a unit column
+    assert with_unit(97.2, "rad/s^2") == "97.2 rad/s²"

@@ -81,6 +81,17 @@ def plain(value: float, significant: int = SIGNIFICANT) -> str:
     return "0" if text in ("-0", "") else text.replace("-", "−")
 
 
+#: Powers written in data files with a caret (``rad/s^2``), shown as superscripts.
+SUPERSCRIPTS = {"^2": "²", "^3": "³", "^-1": "⁻¹", "^-2": "⁻²"}
+
+
+def unit_text(unit: str) -> str:
+    """A unit as people read it: ``rad/s^2`` is shown ``rad/s²`` (data files keep ASCII)."""
+    for caret, sup in sorted(SUPERSCRIPTS.items(), key=lambda kv: -len(kv[0])):
+        unit = unit.replace(caret, sup)
+    return unit
+
+
 def with_unit(value: float, unit: str) -> str:
     """A finite number with its unit, prefixed where that reads better: seconds below one
     in ms, a fraction (``%``) as a percentage, ``pct`` (a percentage already) with ``%``."""
@@ -92,7 +103,7 @@ def with_unit(value: float, unit: str) -> str:
         return f"{plain(value)} %"
     if unit == "°":
         return f"{plain(value)}°"
-    return f"{plain(value)} {unit}" if unit else plain(value)
+    return f"{plain(value)} {unit_text(unit)}" if unit else plain(value)
 
 
 def format_number(
@@ -122,13 +133,14 @@ def format_number(
 
 
 def format_value(value: Any, column: str = "", unit: str | None = None) -> str:
-    """Format any cell: numbers by :func:`format_number`, text as is, lists joined."""
+    """Format any cell: numbers by :func:`format_number`, text as is (a ``unit`` column's
+    powers as superscripts, :func:`unit_text`), lists joined."""
     if _is_missing(value):
         return MISSING
     if isinstance(value, bool | np.bool_ | numbers.Real):
         return format_number(value, column, unit)
     if isinstance(value, str):
-        return value
+        return unit_text(value) if column == "unit" else value
     if isinstance(value, Mapping):
         return "; ".join(f"{k}: {format_value(v)}" for k, v in value.items())
     if isinstance(value, Sequence):
