@@ -167,7 +167,7 @@ deviations:
   - id: b_units
     where: "Section 4"
     paper_says: "b = 1.08 rad/s^2 and a = 78.4 (rad/s)^2."
-    other_says: "In eq. (2), a multiplies sin x1 in an angular acceleration, so a is in 1/s^2 (rad/s^2), and b is in rad/s^2 per unit of u."
+    other_says: "In eq. (2), a multiplies sin x1 in an angular acceleration, so a is in 1/s² (rad/s²), and b is in rad/s² per unit of u."
     effect: "Units only; the values are those of ref. [8]."
     experiment: appendix
 
