@@ -166,7 +166,9 @@ def test_misspelled_column_is_refused(tmp_path):
         load_claims(path)
 
 
-def test_misspelled_table_column_is_refused_when_the_table_is_read(tmp_path):
+def _roa_table_claim(tmp_path: Path, select: dict) -> tuple[Path, Path, dict]:
+    """An experiments folder with a roa spec and a claim on its basin_area table (written),
+    and a results folder with that table (one IOC row)."""
     exp, res = tmp_path / "experiments", tmp_path / "results"
     exp.mkdir()
     (exp / "roa.yaml").write_text(yaml.safe_dump({"kind": "analysis", "analysis": "roa"}))
@@ -175,10 +177,16 @@ def test_misspelled_table_column_is_refused_when_the_table_is_read(tmp_path):
     claim = {
         **CLAIM,
         "source": {"kind": "table", "analysis": "roa", "table": "basin_area"},
-        "measure": {"select": {"column": "fracton", "where": {"controller": "IOC"}}},
+        "measure": {"select": select},
         "setups": ["as_printed"],
     }
     _write(exp, claim)
+    return exp, res, claim
+
+
+def test_misspelled_table_column_is_refused_when_the_table_is_read(tmp_path):
+    select = {"column": "fracton", "where": {"controller": "IOC"}}
+    exp, res, claim = _roa_table_claim(tmp_path, select)
     with pytest.raises(ClaimsError, match=r"'wheel'.*unknown column 'fracton'.*'fraction'"):
         check(res, exp)
     claim["measure"] = {"select": {"column": "fraction", "where": {"controller": "IOC"}}}
@@ -189,19 +197,9 @@ def test_misspelled_table_column_is_refused_when_the_table_is_read(tmp_path):
 def test_a_where_that_selects_no_run_is_refused_not_judged(tmp_path):
     """A claim whose ``where`` names a run the experiment does not have (a renamed label) is
     refused in one line naming the claim and the table, in a table claim and in a metrics
-    claim; the premise still comes first, and an empty table stays "not applicable"."""
-    exp, res = tmp_path / "experiments", tmp_path / "results"
-    exp.mkdir()
-    (exp / "roa.yaml").write_text(yaml.safe_dump({"kind": "analysis", "analysis": "roa"}))
-    (res / "roa").mkdir(parents=True)
-    (res / "roa" / "basin_area.csv").write_text("controller,u_bound,fraction\nIOC,10,0.5\n")
-    claim = {
-        **CLAIM,
-        "source": {"kind": "table", "analysis": "roa", "table": "basin_area"},
-        "measure": {"select": {"column": "fraction", "where": {"controller": "IOC (renamed)"}}},
-        "setups": ["as_printed"],
-    }
-    _write(exp, claim)
+    claim; an empty table stays "not applicable"."""
+    select = {"column": "fraction", "where": {"controller": "IOC (renamed)"}}
+    exp, res, _ = _roa_table_claim(tmp_path, select)
     with pytest.raises(ClaimsError) as err:
         check(res, exp)
     text = str(err.value)
