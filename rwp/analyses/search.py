@@ -251,7 +251,13 @@ def simulate_grid(
         comparators: list[tuple[str, Any]] = [("lyapunov", cfg.lyapunov), ("idapbc", cfg.idapbc)]
         for law, params in comparators:
             frame, curves[law] = _runs(
-                ctx, cfg, grid, law, dict[str, Any](params), {"scaling": scaling}, codes,
+                ctx,
+                cfg,
+                grid,
+                law,
+                dict[str, Any](params),
+                {"scaling": scaling},
+                codes,
                 x1_curves=True,
             )
             comps.append(frame)
@@ -356,7 +362,11 @@ def _outer_edges(centres: np.ndarray) -> tuple[float, float]:
             float(centres[-1] + (centres[-1] - centres[-2]) / 2))  # fmt: skip
 
 
-def _map_figure(grid: Grid, best: np.ndarray, n_claims: int, plant: Plant) -> Figure:
+def _map_figure(
+    grid: Grid, best: np.ndarray, n_claims: int, plant: Plant, printed: int, rank1: int
+) -> Figure:
+    """The (x1(0), U) map of the best score, the holding limit, the as-printed point
+    (``printed``, a flat grid index: a cross) and the rank-1 point (``rank1``: a star)."""
     from matplotlib.figure import Figure
     from matplotlib.image import NonUniformImage
 
@@ -379,7 +389,15 @@ def _map_figure(grid: Grid, best: np.ndarray, n_claims: int, plant: Plant) -> Fi
     )
     limit = np.degrees([plant.holding_limit(u) for u in grid.u_bound[finite]])
     ax.plot(xs[finite], limit, color="white", lw=1.5, label="holding limit asin(bU/a)")
-    labels = [f"{u:g}" if np.isfinite(u) else "none" for u in grid.u_bound]
+    styles: tuple[tuple[int, dict[str, Any], str], ...] = (
+        (printed, {"marker": "x", "color": "red", "ms": 10, "mew": 2.2}, "as printed"),
+        (rank1, {"marker": "*", "color": "orange", "ms": 14, "mec": "black"}, "rank 1"),
+    )
+    for index, style, label in styles:
+        i_x1, i_u = np.unravel_index(index, grid.shape)[:2]
+        where = f"{grid.x1_0_deg[i_x1]:g} deg, U = {labels_u(grid.u_bound[i_u])}"
+        ax.plot([xs[i_u]], [ys[i_x1]], ls="none", label=f"{label} ({where})", **style)
+    labels = [labels_u(u) for u in grid.u_bound]
     step = max(1, len(labels) // 10)
     ax.set_xticks(xs[::step], labels[::step])
     ax.set_xlabel("saturation bound U")
@@ -389,6 +407,11 @@ def _map_figure(grid: Grid, best: np.ndarray, n_claims: int, plant: Plant) -> Fi
     ax.legend(loc="upper left", fontsize=8)
     ax.set_title("Reconstruction search: observables reproduced per (x1(0), U)")
     return fig
+
+
+def labels_u(u: float) -> str:
+    """A saturation bound as the map's axis writes it (``none``: no bound)."""
+    return f"{u:g}" if np.isfinite(u) else "none"
 
 
 @dataclass(frozen=True)
@@ -485,7 +508,8 @@ def _run(
                "setup there reproduces.",
         "search_map": (
             "Claims reproduced per initial angle and bound (best over f variant, scaling, "
-            "Fig. 3 q21 and band), with the holding limit; found after the fact."
+            "Fig. 3 q21 and band), with the holding limit; cross: as printed; star: rank 1, "
+            "found after the fact."
         ),
         "ties": "Every grid point tied at the best score, with its rank after the tie-break.",
         "tie_map": "The tie set on the (x1(0), U) map: tied grid points per cell (over the "
@@ -493,7 +517,9 @@ def _run(
     }  # fmt: skip
     plant = Plant(**cfg.plant.model_dump())
     figures = {
-        "search_map": _map_figure(grid, best_map, region["scoring"]["n_observables"], plant),
+        "search_map": _map_figure(
+            grid, best_map, region["scoring"]["n_observables"], plant, printed, int(top[0])
+        ),
         "tie_map": tie_fig,
     }
     tables = {"ranked": table, "map": map_table, "ties": ties}
@@ -577,27 +603,33 @@ def identify(
         advance(1)
     top, top0 = int(out["ties"]["score"].iloc[0]), int(at_a0["ties"]["score"].iloc[0])
     return {
-        "tables": {"identifiability": out["intervals"], "profiles": out["profile"],
-                   "tie_points": out["ties"],
-                   "identifiability_printed_a": at_a0["intervals"],
-                   "profiles_printed_a": at_a0["profile"]},  # fmt: skip
-        "figures": {"identifiability_profiles":
-                    ident.profile_figure(out["profile"], at_a0["profile"], a0)},  # fmt: skip
+        "tables": {
+            "identifiability": out["intervals"],
+            "profiles": out["profile"],
+            "tie_points": out["ties"],
+            "identifiability_printed_a": at_a0["intervals"],
+            "profiles_printed_a": at_a0["profile"],
+        },  # fmt: skip
+        "figures": {
+            "identifiability_profiles": ident.profile_figure(out["profile"], at_a0["profile"], a0)
+        },  # fmt: skip
         "captions": {
             "identifiability": "Per unknown: the range of its values among the setups tied "
-                               f"at the best score ({top} of {n_obs} observables) over every "
-                               "stage, whether the range closes, and what bounds it.",
+            f"at the best score ({top} of {n_obs} observables) over every "
+            "stage, whether the range closes, and what bounds it.",
             "identifiability_printed_a": "As identifiability, over the setups at the printed "
-                                         f"a = {a0:g} (best score {top0} of {n_obs}).",
+            f"a = {a0:g} (best score {top0} of {n_obs}).",
             "profiles": "Per unknown and value: the best score over the other unknowns.",
             "profiles_printed_a": f"As profiles, at the printed a = {a0:g}.",
             "tie_points": "Every setup tied at the best score over all stages, best fit "
-                          "first; found after the fact.",
+            "first; found after the fact.",
             "identifiability_profiles": "Best score against each unknown, the others free "
-                                        f"(solid), and at the printed a = {a0:g} (dashed).",
+            f"(solid), and at the printed a = {a0:g} (dashed).",
         },  # fmt: skip
         "summary": {
-            "best_score": top, "best_score_printed_a": top0, "n_observables": n_obs,
+            "best_score": top,
+            "best_score_printed_a": top0,
+            "n_observables": n_obs,
             "n_tie_points": int(len(out["ties"])),
             "n_tie_points_printed_a": int(len(at_a0["ties"])),
             "stages": records,
