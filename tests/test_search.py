@@ -102,6 +102,21 @@ def test_ranked_table_columns_and_order(small):
     assert "search_map" in small.figures and len(small.tables["map"]) == 3 * 2
 
 
+def test_the_search_map_marks_the_printed_and_the_rank_1_points(small):
+    """The map carries a cross at the as-printed point and a star at rank 1, each drawn
+    at its grid cell and named with its values in the legend."""
+    ax = small.figures["search_map"].axes[0]
+    texts = [t.get_text() for t in ax.get_legend().get_texts()]
+    rank1 = small.tables["ranked"].iloc[0]
+    u = rank1["setup_u_bound"]
+    u_text = f"{u:g}" if np.isfinite(u) else "none"
+    assert f"rank 1 ({rank1['setup_x1_0_deg']:g} deg, U = {u_text})" in texts
+    assert any(t.startswith("as printed (") for t in texts)
+    markers = {line.get_marker(): line for line in ax.get_lines() if line.get_marker() != "None"}
+    assert set(markers) >= {"x", "*"}
+    assert markers["*"].get_ydata()[0] == pytest.approx(rank1["setup_x1_0_deg"])
+
+
 def test_scores_equal_rwp_check(small, tmp_path):
     ranked = small.tables["ranked"]
     exp, res = tmp_path / "experiments", tmp_path / "results"
