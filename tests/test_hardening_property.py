@@ -5,12 +5,8 @@ nothing outside the output folder is read into it or changed."""
 
 from __future__ import annotations
 
-import contextlib
-import io
 import os
-import signal
 import tempfile
-import time
 from pathlib import Path
 
 import yaml
@@ -19,6 +15,7 @@ from hypothesis import strategies as st
 
 from rwp import analyses, cli  # noqa: F401 - loaded once, before any fork
 from rwp.runs import runner  # noqa: F401 - loaded once, before any fork
+from tests import limited_cli
 
 #: Wall-time limit per command (the modules are loaded; a small spec runs in about 1 s).
 SECONDS = 60
@@ -112,29 +109,8 @@ def _snapshot(folder: Path) -> dict[str, tuple[str, bytes]]:
 
 
 def run_limited(argv: list[str], err_file: Path) -> tuple[int, float]:
-    """``rwp argv`` in a forked child with a wall-time limit; (status, seconds); -1: killed."""
-    start = time.monotonic()
-    pid = os.fork()
-    if pid == 0:  # the child: never returns into pytest
-        code = 70
-        try:
-            with open(err_file, "w") as sink, contextlib.redirect_stderr(sink):
-                with contextlib.redirect_stdout(io.StringIO()):
-                    code = cli.main(argv)
-        except BaseException as exc:  # noqa: BLE001 - anything escaping is a failure
-            with open(err_file, "a") as sink:
-                sink.write(f"Traceback: {type(exc).__name__}: {exc}\n")
-            code = 71
-        finally:
-            os._exit(code)
-    while time.monotonic() - start < SECONDS:
-        done, status = os.waitpid(pid, os.WNOHANG)
-        if done:
-            return os.waitstatus_to_exitcode(status), time.monotonic() - start
-        time.sleep(0.01)
-    os.kill(pid, signal.SIGKILL)
-    os.waitpid(pid, 0)
-    return -1, time.monotonic() - start
+    """``rwp argv`` limited to :data:`SECONDS` of wall time (:mod:`tests.limited_cli`)."""
+    return limited_cli.run_limited(argv, err_file, SECONDS)
 
 
 def _check(code: int, seconds: float, err: str) -> None:

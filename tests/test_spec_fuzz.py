@@ -5,14 +5,9 @@ the memory limit, and write nothing."""
 
 from __future__ import annotations
 
-import contextlib
 import copy
-import io
 import os
-import resource
-import signal
 import tempfile
-import time
 from pathlib import Path
 
 import yaml
@@ -22,6 +17,7 @@ from hypothesis import strategies as st
 from rwp import analyses, cli  # noqa: F401 - analyses: its configs loaded once, before any fork
 from rwp.runs import runner  # noqa: F401 - imported once here, shared by every forked child
 from rwp.spec.load import SpecError, validate_spec
+from tests import limited_cli
 
 #: Wall-time limit per case; a refused spec takes milliseconds (the modules are loaded).
 SECONDS = 20
@@ -118,41 +114,11 @@ def _write(folder: Path, name: str, kind: str, body: str | bytes) -> Path:
     return path
 
 
-def _vm_bytes() -> int:
-    for line in Path("/proc/self/status").read_text().splitlines():
-        if line.startswith("VmSize:"):
-            return int(line.split()[1]) * 1024
-    return 0
-
-
 def run_limited(path: Path, out: Path, err_file: Path) -> tuple[int, float]:
-    """``rwp run path --out out`` in a forked child limited to :data:`SECONDS` of wall time
-    and :data:`EXTRA_BYTES` of address space beyond this process's; (status, seconds).
-    Status -1: killed at the time limit."""
-    start = time.monotonic()
-    pid = os.fork()
-    if pid == 0:  # the child: never returns into pytest
-        code = 70
-        try:
-            limit = _vm_bytes() + EXTRA_BYTES
-            resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
-            with open(err_file, "w") as sink, contextlib.redirect_stderr(sink):
-                with contextlib.redirect_stdout(io.StringIO()):
-                    code = cli.main(["run", str(path), "--out", str(out), "--jobs", "1"])
-        except BaseException as exc:  # noqa: BLE001 - report anything as a failure
-            with open(err_file, "a") as sink:
-                sink.write(f"Traceback: {type(exc).__name__}: {exc}\n")
-            code = 71
-        finally:
-            os._exit(code)
-    while time.monotonic() - start < SECONDS:
-        done, status = os.waitpid(pid, os.WNOHANG)
-        if done:
-            return os.waitstatus_to_exitcode(status), time.monotonic() - start
-        time.sleep(0.005)
-    os.kill(pid, signal.SIGKILL)
-    os.waitpid(pid, 0)
-    return -1, time.monotonic() - start
+    """``rwp run path --out out`` limited to :data:`SECONDS` of wall time and
+    :data:`EXTRA_BYTES` of address space beyond this process's (:mod:`tests.limited_cli`)."""
+    argv = ["run", str(path), "--out", str(out), "--jobs", "1"]
+    return limited_cli.run_limited(argv, err_file, SECONDS, EXTRA_BYTES)
 
 
 @settings(
