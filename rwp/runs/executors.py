@@ -74,6 +74,16 @@ def usable_cores() -> int:
         return os.cpu_count() or 1
 
 
+def stop_pool(pool: concurrent.futures.ProcessPoolExecutor) -> None:
+    """Send SIGTERM to the pool's live processes and shut it down without waiting (queued
+    work cancelled): how an interrupted run stops its workers."""
+    for process in list(getattr(pool, "_processes", {}).values()):
+        if process.is_alive():
+            with contextlib.suppress(OSError):
+                process.terminate()
+    pool.shutdown(wait=False, cancel_futures=True)
+
+
 def _init_job_process() -> None:
     """Set up a process of :class:`ProcessExecutor`: it dies with its parent (a compiled or
     IPOPT call cannot be interrupted) and leaves SIGINT to its parent, which stops it."""
@@ -115,10 +125,7 @@ class ProcessExecutor:
                     advance(1)
             results = [f.result() for f in futures]
         except BaseException:
-            for process in list(getattr(pool, "_processes", {}).values()):
-                with contextlib.suppress(OSError):
-                    process.terminate()
-            pool.shutdown(wait=False, cancel_futures=True)
+            stop_pool(pool)
             raise
         pool.shutdown(wait=True)
         return results

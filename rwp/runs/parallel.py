@@ -39,6 +39,7 @@ from rwp.runs.executors import (
     SerialExecutor,
     die_with_parent,
     start_method,
+    stop_pool,
     usable_cores,
 )
 from rwp.runs.paths_guard import inside, read_bytes_regular
@@ -249,7 +250,7 @@ def _run_parallel(
         except BaseException:
             for future in running:
                 future.cancel()
-            _stop_workers(pool)
+            stop_pool(pool)  # each worker cleans its staging folder and exits
             raise
     return [done[item.name] for item in planned]
 
@@ -272,14 +273,6 @@ def _preload(modules: Sequence[str] = WORKER_MODULES) -> None:
     """Import ``modules`` (those that are installed) in this process before it forks."""
     for name in modules:
         optional_module(name)
-
-
-def _stop_workers(pool: concurrent.futures.ProcessPoolExecutor) -> None:
-    """Send SIGTERM to the pool's workers (each cleans its staging folder and exits)."""
-    for process in list(getattr(pool, "_processes", {}).values()):
-        if process.is_alive():
-            process.terminate()
-    pool.shutdown(wait=False, cancel_futures=True)
 
 
 class Interrupted(KeyboardInterrupt):
