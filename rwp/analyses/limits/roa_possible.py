@@ -32,6 +32,8 @@ class RoaPlan:
     swing law did not capture) with their cases and guesses."""
 
     states: pd.DataFrame
+    #: ``(x1, x2)`` of each state, rows as in ``states``.
+    x0: NDArray
     area: pd.DataFrame
     n: int
     hold: int
@@ -100,7 +102,7 @@ def plan_roa(cfg: LimitsConfig, ctx: AnalysisContext) -> RoaPlan:
             case = Case(pl.a, pl.b, pl.Ts, rc.u_bound, (x0[i, 0], x0[i, 1]), 2 * np.pi * turns)
             guess = (np.stack([traj.x1[i], traj.x2[i]], axis=1), traj.u[i, :-1])
             to_solve[i] = (case, guess)
-    return RoaPlan(states, area, n, hold, plain, wrapped, to_solve, mirrored)
+    return RoaPlan(states, x0, area, n, hold, plain, wrapped, to_solve, mirrored)
 
 
 def roa_jobs(cfg: LimitsConfig, plan: RoaPlan, solver: Solver) -> dict[int, Job]:
@@ -140,9 +142,8 @@ def roa_possible(
     rc = cfg.roa
     assert rc is not None
     pl = cfg.printed.plant
-    states, area, n = plan.states, plan.area, plan.n
+    states, x0, area, n = plan.states, plan.x0, plan.area, plan.n
     plain, wrapped = plan.plain, plan.wrapped
-    x0 = states[["x1", "x2"]].to_numpy(float)
     ruled = wrapped if rc.rule.wrap_x1 else plain
     how = "x1 wrapped" if rc.rule.wrap_x1 else "x1 to 0"
     status = np.array(["swing_law" if w else "" for w in wrapped], dtype=object)
