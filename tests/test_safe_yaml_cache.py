@@ -59,12 +59,13 @@ def test_a_changed_file_is_read_anew_even_with_the_same_size_and_time(tmp_path):
 def test_a_changed_base_spec_reaches_the_spec_that_extends_it(tmp_path):
     write_spec(tmp_path, "base", small_spec("first title"))
     child = write_spec(tmp_path, "child", "extends: base\nn_samples: 60\n")
-    assert load_spec(child).title == "first title"
+    mark = "[inherited from base.yaml] "  # prose the child does not restate
+    assert load_spec(child).title == mark + "first title"
     write_spec(tmp_path, "base", small_spec("second title"))
     spec = load_spec(child)
-    assert (spec.title, spec.n_samples) == ("second title", 60)
+    assert (spec.title, spec.n_samples) == (mark + "second title", 60)
     data, _, bases = load_merged(child)
-    assert data["title"] == "second title" and bases == [tmp_path / "base.yaml"]
+    assert data["title"] == mark + "second title" and bases == [tmp_path / "base.yaml"]
 
 
 def test_the_same_bad_text_names_each_file_it_is_read_from(tmp_path):

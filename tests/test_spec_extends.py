@@ -4,6 +4,7 @@ after merging, and recorded (merged) in provenance."""
 from __future__ import annotations
 
 import json
+import shutil
 from pathlib import Path
 
 import pytest
@@ -56,7 +57,7 @@ def test_a_reading_states_only_what_differs(tmp_path):
     spec = load_spec(leaf)
     assert (spec.plant.a, spec.plant.b) == (78.4, 2.0)
     assert (spec.figure.kind, spec.figure.title) == ("fig3", "leaf figure")
-    assert spec.title == "base" and spec.setup == "reading"
+    assert spec.title == "[inherited from base.yaml] base" and spec.setup == "reading"
     assert spec.sweep["q21"] == [2.0e7, 3.0e7]
 
 
@@ -96,7 +97,7 @@ def test_cycles_and_long_chains_are_refused(tmp_path):
     write(tmp_path, "s0.yaml", BASE)
     for i in range(1, 11):
         write(tmp_path, f"s{i}.yaml", f"extends: s{i - 1}.yaml\n")
-    assert load_spec(tmp_path / "s8.yaml").title == "base"
+    assert load_spec(tmp_path / "s8.yaml").title == "[inherited from s0.yaml] base"
     with pytest.raises(SpecError, match="a chain of more than 8 extends"):
         load_spec(tmp_path / "s10.yaml")
 
@@ -197,7 +198,7 @@ def test_a_spec_anywhere_extends_a_replication_spec(tmp_path):
 def test_a_spec_beside_comes_before_the_replication_one(tmp_path):
     write(tmp_path, "fig3_as_printed.yaml", BASE)
     leaf = write(tmp_path, "leaf.yaml", "extends: fig3_as_printed\n")
-    assert load_spec(leaf).title == "base"
+    assert load_spec(leaf).title == "[inherited from fig3_as_printed.yaml] base"
 
 
 @pytest.mark.parametrize(
@@ -206,7 +207,10 @@ def test_a_spec_beside_comes_before_the_replication_one(tmp_path):
         ("fig3_as_printd", "not found beside this spec nor in the replication "
                            "(did you mean 'fig3_as_printed'?)"),  # fmt: skip
         ("claims", "not found beside this spec nor in the replication"),
-        ("fig3_as_printed.yaml", "fig3_as_printed.yaml not found beside this spec"),
+        ("fig3_as_printd.yaml", "fig3_as_printd.yaml not found beside this spec nor in the "
+                                "replication (did you mean 'fig3_as_printed'?)"),  # fmt: skip
+        ("nothing_like_it", "name a spec beside this one or a replication spec by its stem "
+                            "(e.g. fig3_as_printed;"),  # fmt: skip
         ("../experiments/fig3_as_printed", "not a path"),
         ("experiments/fig3_as_printed.yaml", "not a path"),
         (str(EXPERIMENTS / "fig3_as_printed.yaml"), "not a path"),
@@ -225,3 +229,65 @@ def test_a_linked_base_is_refused(tmp_path):
     leaf = write(tmp_path, "leaf.yaml", "extends: base.yaml\n")
     with pytest.raises(SpecError, match="base.yaml is a symbolic link"):
         load_spec(leaf)
+
+
+@pytest.mark.parametrize("stem", ["fig3_bound85", "fig2_x0_7p6deg", "fig3_scaling_ref8"])
+def test_a_replication_spec_copied_out_of_the_repository_runs_as_it_is(tmp_path, stem):
+    """Its ``extends: fig?_as_printed.yaml`` names a file that is not beside the copy: the
+    replication's spec of that stem is the base, and the copy loads as the original."""
+    copy = tmp_path / "elsewhere" / f"{stem}.yaml"
+    copy.parent.mkdir()
+    shutil.copy(EXPERIMENTS / f"{stem}.yaml", copy)
+    assert "extends: fig" in copy.read_text(encoding="utf-8")
+    assert load_spec(copy) == load_spec(EXPERIMENTS / f"{stem}.yaml")
+
+
+def test_the_hint_for_a_base_not_found_is_never_the_other_figure(tmp_path):
+    leaf = write(tmp_path, "leaf.yaml", "extends: fig3_as_printd.yaml\n")
+    with pytest.raises(SpecError) as info:
+        load_spec(leaf)
+    assert "'fig3_as_printed'" in str(info.value) and "fig2" not in str(info.value)
+
+
+VARIANT = "extends: fig3_bound85\nsetup: exploration\nu_bound: 50.0\n"
+
+
+def test_a_variant_marks_the_prose_it_inherits_and_drops_the_reading(tmp_path):
+    """An exploration variant of a reading: the base's title, description and figure title
+    are kept marked as the base's, its reading (of a setup the variant is not) dropped."""
+    base = load_spec(EXPERIMENTS / "fig3_bound85.yaml")
+    spec = load_spec(write(tmp_path, "mine.yaml", VARIANT))
+    mark = "[inherited from fig3_bound85.yaml] "
+    assert spec.title == mark + base.title
+    assert spec.description == mark + base.description
+    assert spec.figure.title == mark + base.figure.title
+    assert spec.figure.kind == base.figure.kind and spec.reading == ""
+    assert spec.u_bound == 50.0
+
+
+def test_prose_a_variant_states_is_its_own_and_a_reading_variant_marks_the_reading(tmp_path):
+    own = write(tmp_path, "own.yaml", VARIANT + 'title: "mine"\ndescription: ""\n'
+                'figure: {title: "my figure"}\n')  # fmt: skip
+    spec = load_spec(own)
+    assert (spec.title, spec.description, spec.figure.title) == ("mine", "", "my figure")
+    reading = load_spec(write(tmp_path, "r.yaml", "extends: fig3_bound85\nu_bound: 90.0\n"))
+    assert reading.setup == "reading"
+    assert reading.reading.startswith("[inherited from fig3_bound85.yaml] bound |u| <= 85")
+
+
+def test_a_long_inherited_title_stays_within_the_line_limit(tmp_path):
+    write(tmp_path, "base.yaml", BASE.replace('title: "base"', f'title: "{"t" * 300}"'))
+    spec = load_spec(write(tmp_path, "leaf.yaml", "extends: base.yaml\n"))
+    assert len(spec.title) == 300 and spec.title.endswith("\u2026")
+
+
+def test_the_variants_report_prints_the_inherited_prose_marked(tmp_path):
+    from rwp.report.single import render_single
+
+    spec = write(tmp_path, "mine.yaml", VARIANT.replace("u_bound: 50.0", "n_samples: 60"))
+    out = tmp_path / "runs"
+    run_specs([spec], out)
+    markdown, _ = render_single(spec, out)
+    text = markdown.read_text(encoding="utf-8")
+    assert "\\[inherited from fig3_bound85.yaml\\] Section 4.2" in text
+    assert "reading: bound" not in text and "**reading**" not in text

@@ -5,13 +5,20 @@ Every failure — unreadable file, YAML syntax, a YAML tag that would construct 
 that fails validation — raises :class:`SpecError`, whose message is one line:
 ``<file>: <field path> (line N): <message>``, the line given wherever the YAML has one.
 
-A spec may state only how it differs from another: ``extends: fig3_as_printed.yaml`` (a
-spec file in the same folder) or ``extends: fig3_as_printed`` (that spec beside this one,
-else the replication's spec of that name, from anywhere) plus the changed fields. The two
+A spec may state only how it differs from another: ``extends: fig3_as_printed.yaml`` or
+``extends: fig3_as_printed`` (the spec file of that stem beside this one, else the
+replication's spec of that stem, from anywhere: a replication spec copied out of
+``experiments/`` runs as it is) plus the changed fields. The two
 are deep-merged (:func:`deep_merge`: mappings field by field, the ``controllers`` list by
 label, anything else — other lists, numbers, text — replaced whole), a chain of at most
 :data:`MAX_EXTENDS` files is followed, and only the merged spec is validated
 (:func:`load_merged`). A name with a folder in it (``../x.yaml``, ``/etc/x``) is refused.
+
+Prose describes the spec that wrote it, not its variants: a ``title``, ``description`` or
+figure title the spec does not restate is kept marked ``[inherited from <base>.yaml]``
+(so a report or figure shows it as the base's words), and a base's ``reading`` is dropped
+from a spec whose setup has no reading (``as_printed``, ``exploration``) and marked
+elsewhere (:func:`mark_inherited_prose`).
 """
 
 from __future__ import annotations
@@ -33,6 +40,7 @@ from rwp.spec.safe_yaml import (
     read_text_file,
 )
 from rwp.spec.schema import (
+    MAX_LINE,
     SPEC_ADAPTER,
     AnalysisSpec,
     SimulationSpec,
@@ -68,6 +76,11 @@ REPLICATION_DIR = Path(__file__).resolve().parents[2] / "experiments"
 #: The manifest listing the replication's stems (see :mod:`rwp.replication`).
 MANIFEST = "replication.yaml"
 _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_-]*$")
+#: The prose fields of a spec (paths into its mapping): they describe the spec that states
+#: them, so a variant that does not restate one gets it marked as inherited.
+PROSE_FIELDS = (("title",), ("reading",), ("description",), ("figure", "title"))
+#: The setups that carry a ``reading`` (an inherited one is dropped from any other).
+SETUPS_WITH_READING = ("reading", "reconstructed")
 
 
 def merge_by_label(base: list[Any], override: list[Any]) -> list[Any]:
@@ -118,15 +131,15 @@ def replication_stems(folder: Path = REPLICATION_DIR) -> list[str]:
 def resolve_extends(spec: Path, target: Any, line: int | None) -> Path:
     """The file ``extends: target`` of ``spec`` names.
 
-    ``name.yaml`` is the spec file of that name beside ``spec``; a bare ``name`` is that
-    file where it exists, else the replication's spec ``name`` (:data:`REPLICATION_DIR`,
-    listed in its manifest). Anything with a folder, a leading dot or another suffix is
-    refused, as is a symbolic link.
+    ``name`` and ``name.yaml`` are the spec file ``name.yaml`` beside ``spec`` where it
+    exists, else the replication's spec ``name`` (:data:`REPLICATION_DIR`, listed in its
+    manifest): a replication spec copied out of ``experiments/`` keeps working. Anything
+    with a folder, a leading dot or another suffix is refused, as is a symbolic link.
 
     Raises
     ------
     SpecError
-        One line naming ``spec`` and ``extends``.
+        One line naming ``spec`` and ``extends``, and the fix where one is known.
     """
     stem = target[:-5] if isinstance(target, str) and target.endswith(".yaml") else target
     if not isinstance(stem, str) or not _NAME.match(stem):
@@ -143,14 +156,27 @@ def resolve_extends(spec: Path, target: Any, line: int | None) -> Path:
     if beside.is_file():
         return beside
     stems = replication_stems()
-    if target == stem and stem in stems:
+    if stem in stems:
         base = REPLICATION_DIR / f"{stem}.yaml"
         if base.is_symlink():
             raise SpecError(spec, EXTENDS, f"{base} is a symbolic link; not read", line)
-        return base
-    where = "beside this spec" + ("" if target != stem else " nor in the replication")
+        if base.is_file():
+            return base
+        raise SpecError(
+            spec, EXTENDS, f"{stem} is listed by the replication but {base} is missing", line
+        )
     hint = did_you_mean(stem, [p.stem for p in spec.parent.glob("*.yaml")] + stems)
-    raise SpecError(spec, EXTENDS, f"{target} not found {where}{hint}", line)
+    fix = (
+        f"; name a spec beside this one or a replication spec by its stem (e.g. "
+        f"{'fig3_as_printed' if 'fig3_as_printed' in stems else stems[0]}; "
+        f"{REPLICATION_DIR / MANIFEST} lists them)"
+        if not hint and stems
+        else ""
+    )
+    raise SpecError(
+        spec, EXTENDS, f"{target} not found beside this spec nor in the replication{hint}{fix}",
+        line,
+    )
 
 
 def load_merged(path: Path | str) -> tuple[Any, yaml.Node | None, list[Path]]:
@@ -190,7 +216,47 @@ def load_merged(path: Path | str) -> tuple[Any, yaml.Node | None, list[Path]]:
         merged = deep_merge(merged, layer)
     if isinstance(merged, dict):
         merged = {k: v for k, v in merged.items() if k != EXTENDS}
+        if chain:
+            merged = mark_inherited_prose(merged, layers, chain)
     return merged, root, chain
+
+
+def _get(data: Any, where: tuple[str, ...]) -> Any:
+    for key in where:
+        if not isinstance(data, dict) or key not in data:
+            return None
+        data = data[key]
+    return data
+
+
+def mark_inherited_prose(
+    merged: dict[str, Any], layers: list[Any], chain: list[Path]
+) -> dict[str, Any]:
+    """``merged`` with the prose (:data:`PROSE_FIELDS`) the spec (``layers[0]``) does not
+    state itself marked ``[inherited from <file>]`` (the file of the nearest layer that
+    states it, ``chain[i - 1]`` for ``layers[i]``); an inherited ``reading`` is dropped
+    where the merged setup has none (:data:`SETUPS_WITH_READING`). Not modified in place."""
+    out = {**merged}
+    if isinstance(out.get("figure"), dict):
+        out["figure"] = {**out["figure"]}
+    for where in PROSE_FIELDS:
+        value = _get(out, where)
+        if not isinstance(value, str) or not value or _get(layers[0], where) is not None:
+            continue
+        source = next(
+            i for i, layer in enumerate(layers) if _get(layer, where) is not None
+        )
+        parent = out if len(where) == 1 else out[where[0]]
+        if where == ("reading",) and out.get("setup") not in SETUPS_WITH_READING:
+            del parent[where[-1]]
+            continue
+        mark = f"[inherited from {chain[source - 1].name}] "
+        limit = MAX_LINE if where != ("description",) else None
+        text = mark + value
+        if limit is not None and len(text) > limit:
+            text = text[: limit - 1] + "\u2026"
+        parent[where[-1]] = text
+    return out
 
 
 def format_loc(loc: tuple[Any, ...]) -> str:
