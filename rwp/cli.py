@@ -8,6 +8,7 @@
 ``rwp report [SPEC]``   write the replication report, or a small one for one experiment
 ``rwp laws``            list the control laws, their parameters with units and equations
 ``rwp schema``          print the JSON Schema of a spec file
+``rwp resolve SPEC``    print a spec merged with what it ``extends`` (YAML, or ``--json``)
 ``rwp warm``            compile the numba kernels into their on-disk cache (run at install)
 ``rwp version``         print the package version (also ``rwp --version``)
 
@@ -38,6 +39,7 @@ from rwp.commands import (  # noqa: F401 - claims_summary, experiment_specs re-e
     cmd_laws,
     cmd_report,
     cmd_reproduce,
+    cmd_resolve,
     cmd_run,
     cmd_schema,
     cmd_version,
@@ -108,6 +110,7 @@ def build_parser() -> argparse.ArgumentParser:
         "report": (cmd_report, "write the Markdown and HTML report"),
         "laws": (cmd_laws, "list the control laws, their parameters and equations"),
         "schema": (cmd_schema, "print the JSON Schema of a spec"),
+        "resolve": (cmd_resolve, "print a spec merged with what it extends, as it will run"),
         "warm": (cmd_warm, "compile the numba kernels into their on-disk cache"),
         "version": (cmd_version, "print the version"),
     }
@@ -166,6 +169,14 @@ def build_parser() -> argparse.ArgumentParser:
         "--experiments",
         default="experiments",
         help="folder of the specs and claims (default: experiments)",
+    )
+    resolve = parsers["resolve"]
+    resolve.add_argument("spec", metavar="SPEC", help="a spec file (YAML)")
+    resolve.add_argument("--json", action="store_true", help="print JSON instead of YAML")
+    resolve.add_argument(
+        "--unchecked",
+        action="store_true",
+        help="print the merge without validating it (for an outside JSON Schema validator)",
     )
     for name in ("reproduce", "report"):
         parsers[name].add_argument(

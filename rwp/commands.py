@@ -390,6 +390,15 @@ def cmd_schema(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_resolve(args: argparse.Namespace) -> int:
+    """Print the merged spec of ``args.spec`` (extends applied) as YAML or JSON."""
+    from rwp.spec.resolve import dump_resolved, resolve_spec
+
+    data, chain = resolve_spec(args.spec, check=not args.unchecked)
+    sys.stdout.write(dump_resolved(data, args.spec, chain, "json" if args.json else "yaml"))
+    return 0
+
+
 def cmd_warm(args: argparse.Namespace) -> int:
     from rwp.sim.warm import warm
 

@@ -301,6 +301,76 @@ def _node_line(root: yaml.Node | None, loc: tuple[Any, ...]) -> int | None:
     return line
 
 
+def _own_labels(root: yaml.Node | None) -> list[Any]:
+    """The ``label`` of each entry of the ``controllers`` list of the file ``root`` is the
+    node tree of (None for an entry without one)."""
+    if not isinstance(root, yaml.MappingNode):
+        return []
+    for key, value in root.value:
+        if isinstance(key, yaml.ScalarNode) and key.value == BY_LABEL:
+            if not isinstance(value, yaml.SequenceNode):
+                return []
+            labels: list[Any] = []
+            for entry in value.value:
+                label = None
+                if isinstance(entry, yaml.MappingNode):
+                    for k, v in entry.value:
+                        if isinstance(k, yaml.ScalarNode) and k.value == "label":
+                            label = v.value if isinstance(v, yaml.ScalarNode) else None
+                labels.append(label)
+            return labels
+    return []
+
+
+def in_own_file(
+    loc: tuple[Any, ...], data: Any, root: yaml.Node | None
+) -> tuple[tuple[Any, ...], str, int | None]:
+    """``loc`` of an error in the merged spec ``data`` as a place of the spec's own file
+    (``root``), a note for the message and the line of the file to name.
+
+    Under ``extends`` the controllers are merged by label, so the merged index of a
+    controller need not be its index in the file: ``controllers[4]`` of the merged list is
+    the file's ``controllers[0]`` when that entry's label matched no base controller (a
+    wrong-case label, say), and the note then says so with the nearest base label. An entry
+    the file does not state is named as inherited (with the line of the file's
+    ``controllers``, if any). Any other ``loc`` is returned as it is.
+    """
+    if (
+        len(loc) < 2
+        or loc[0] != BY_LABEL
+        or not isinstance(loc[1], int)
+        or not isinstance(data, dict)
+        or not isinstance(data.get(BY_LABEL), list)
+        or not 0 <= loc[1] < len(data[BY_LABEL])
+    ):
+        return loc, "", _node_line(root, loc)
+    merged = data[BY_LABEL]
+    entry = merged[loc[1]]
+    label = entry.get("label") if isinstance(entry, dict) else None
+    own = _own_labels(root)
+    if label is None or not own:
+        return loc, "", _node_line(root, loc)
+    if label not in own:
+        note = f" (in the controller labelled {label!r}, inherited from the base spec)"
+        return loc, note, _node_line(root, (BY_LABEL,))
+    index = own.index(label)
+    note = ""
+    others = [
+        c.get("label") for c in merged if isinstance(c, dict) and c.get("label") not in own
+    ]
+    if loc[2:] == ("law",) and others:
+        hint = did_you_mean(str(label), [str(o) for o in others])
+        lowered = [o for o in others if str(o).lower() == str(label).lower()]
+        if lowered:
+            hint = f" (did you mean {lowered[0]!r}? labels are case-sensitive)"
+        note = (
+            f"; label {label!r} matches no controller of the base spec, so this entry is a "
+            f"new controller and needs a law{hint}"
+        )
+    own_loc = (BY_LABEL, index, *loc[2:])
+    return own_loc, note, _node_line(root, own_loc)
+
+
 def _short(value: Any, limit: int = 60) -> str:
     return preview(value, limit)
 
@@ -347,13 +417,16 @@ def validate_spec(data: Any, path: Path | str, root: yaml.Node | None = None):
         errors = exc.errors()
         first = errors[0]
         loc = _clean_loc(tuple(first["loc"]))
-        field = format_loc(loc) or ("kind" if first.get("type") == "spec_kind" else "spec")
         message = _message(first, loc)
+        loc, note, line = in_own_file(loc, data, root)
+        field = format_loc(loc) or ("kind" if first.get("type") == "spec_kind" else "spec")
+        message += note
         if len(errors) > 1:
             message += f" (and {len(errors) - 1} more)"
-        raise SpecError(path, field, message, _node_line(root, loc)) from None
+        raise SpecError(path, field, message, line) from None
     except SpecFieldError as exc:
-        raise SpecError(path, format_loc(exc.loc), exc.message, _node_line(root, exc.loc)) from None
+        loc, note, line = in_own_file(exc.loc, data, root)
+        raise SpecError(path, format_loc(loc), exc.message + note, line) from None
     stem = path.stem
     if stem in spec.depends_on:
         raise SpecError(
