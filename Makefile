@@ -10,13 +10,21 @@ export PYTHONHASHSEED := 0
 
 .PHONY: reproduce test notebooks lint bench clean golden check lab lock
 
+# The install says what it does before each step and pip shows its own progress (a line per
+# package, a bar on a terminal): the pinned environment is about 1.5 GB, so the first use
+# takes minutes (about 4 on a 2-core machine with an empty pip cache, measured earlier).
+PINNED := $(shell grep -c '^[A-Za-z0-9_.-]*==' requirements.lock 2>/dev/null)
 $(STAMP): requirements.lock pyproject.toml
 	@$(PYTHON) -c 'import sys; sys.exit(sys.version_info < (3, 11))' || \
 	  { echo "rwp needs Python 3.11 or newer; run: make PYTHON=python3.11 ..." >&2; exit 1; }
+	@echo "make: [1/3] creating the virtual environment $(VENV)/ (first use, or requirements.lock changed) ..."
 	$(PYTHON) -m venv $(VENV)
-	$(BIN)/python -m pip install --quiet --disable-pip-version-check --require-hashes -r requirements.lock
+	@echo "make: [2/3] installing the $(PINNED) pinned packages of requirements.lock (about 1.5 GB): a few minutes, about 4 with an empty pip cache ..."
+	$(BIN)/python -m pip install --disable-pip-version-check --progress-bar on --require-hashes -r requirements.lock
+	@echo "make: [3/3] installing rwp itself (editable, a few seconds) ..."
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation -e .
 	@touch $(STAMP)
+	@echo "make: environment ready; the first run compiles each control law's driver when first needed (about a minute in all, once)"
 
 reproduce: $(STAMP)
 	$(BIN)/rwp reproduce --out results
@@ -36,10 +44,13 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_simulator.py
 	$(BIN)/python benchmarks/bench_outputs.py --dask
 
-# Notebooks are jupytext pairs (notebooks/jupytext.toml): --sync takes the cells from the
-# file saved last (.py or .ipynb) and keeps the outputs of the .ipynb, so edits survive.
+# Notebooks are jupytext pairs (notebooks/jupytext.toml). sync_pairs.py takes the cells from
+# the file whose cells changed since the last sync (.py or .ipynb), keeps the outputs of the
+# .ipynb, and refuses in one line naming both files when both changed: no edit is lost.
+# KEEP=py or KEEP=ipynb settles such a pair (the other's cells replaced).
+KEEP ?=
 notebooks: $(STAMP)
-	$(BIN)/jupytext --sync notebooks/[0-9][0-9]_*.py
+	$(BIN)/python notebooks/sync_pairs.py $(if $(KEEP),--keep $(KEEP)) notebooks/[0-9][0-9]_*.py
 	@echo "Notebooks in step in notebooks/ (.py source, .ipynb with outputs). Open them with: make lab"
 
 golden: $(STAMP)
@@ -57,8 +68,11 @@ check: $(STAMP)
 LAB_UID  ?= $(shell id -u)
 LAB_ARGS ?=
 LAB_FLAGS = $(if $(filter 0,$(LAB_UID)),--allow-root) $(LAB_ARGS)
+# The port LAB_ARGS asks for (--port N, --port=N, --ServerApp.port ...), else JupyterLab's 8888;
+# it takes the next free one if that is in use, so its own URL line is the one to open.
+LAB_PORT = $(or $(shell echo ' $(LAB_ARGS) ' | sed -nE 's/.* --(ServerApp\.)?port[= ]+([0-9]+) .*/\2/p'),8888)
 lab: notebooks
-	@echo "Starting JupyterLab on notebooks/; open the http://...:8888/lab?token=... URL it prints below (Ctrl-C stops it)."
+	@echo "Starting JupyterLab on notebooks/; open the http://...:$(LAB_PORT)/lab?token=... URL it prints below (the next free port if $(LAB_PORT) is taken; Ctrl-C stops it)."
 	$(BIN)/jupyter lab notebooks/ $(strip $(LAB_FLAGS))
 
 # Recompile requirements.lock (exact versions and hashes) from requirements.in, keeping the

@@ -8,9 +8,12 @@ temporary folder put first on ``JUPYTER_PATH``, so a user-level kernelspec of an
 Python cannot take its place. The executed notebook is written to a temporary folder, never
 into the repository. A cell that raises fails the test.
 
-``make lab``: its command lines (``make -n``) pass ``--allow-root`` only for uid 0 and sync
-the jupytext pairs (``jupytext --sync``) instead of regenerating the ``.ipynb``; that sync,
-run twice on a copy, keeps an edited cell of either file and the outputs.
+``make lab``: its command lines (``make -n``) pass ``--allow-root`` only for uid 0, print the
+port JupyterLab is told to use, and sync the jupytext pairs (``notebooks/sync_pairs.py``)
+instead of regenerating the ``.ipynb``. That sync, run on a copy: leaves the committed
+``.py`` byte for byte as they are (a fresh clone stays clean), keeps an edited cell of either
+file and the outputs, follows the file whose cells changed whichever was saved last, and
+refuses, overwriting nothing, when both files of a pair changed.
 """
 
 from __future__ import annotations
@@ -123,24 +126,35 @@ def test_make_lab_allows_root_only_as_root_and_syncs_instead_of_regenerating() -
     (lab_user,) = [line for line in as_user if " lab " in line and "jupyter" in line]
     assert "--allow-root" in lab_root.split() and "--allow-root" not in lab_user.split()
     assert any("URL" in line for line in as_root)
-    (sync,) = [line for line in as_root if "jupytext" in line]
-    assert "--sync" in sync.split() and "--to" not in sync.split()
+    (sync,) = [line for line in as_root if "sync_pairs.py" in line]
+    assert "--to" not in sync.split() and "jupytext" not in sync
     assert _make_lines("lab")  # the uid of this user, whatever it is
 
 
-def _sync_command(folder: Path) -> list[str]:
-    """The Makefile's jupytext command, on the notebooks of ``folder``, with this venv's
-    jupytext."""
-    (line,) = [line for line in _make_lines("notebooks") if "jupytext" in line]
+@pytest.mark.skipif(MAKE is None, reason="make not installed")
+def test_make_lab_names_the_port_it_is_given() -> None:
+    (banner,) = [line for line in _make_lines("lab") if "URL" in line]
+    assert ":8888/" in banner
+    (banner,) = [line for line in _make_lines("lab", "LAB_ARGS=--port=9123 --no-browser")
+                 if "URL" in line]  # fmt: skip
+    assert ":9123/" in banner and "8888" not in banner
+    (banner,) = [line for line in _make_lines("lab", "LAB_ARGS=--ServerApp.port 9124")
+                 if "URL" in line]  # fmt: skip
+    assert ":9124/" in banner and "8888" not in banner
+
+
+def _sync_command(folder: Path, *make_args: str) -> list[str]:
+    """The Makefile's sync command, on the notebooks of ``folder``, with this interpreter."""
+    (line,) = [line for line in _make_lines("notebooks", *make_args) if "sync_pairs.py" in line]
     words = line.split()
-    words[0] = str(Path(sys.executable).with_name("jupytext"))
+    words[0] = sys.executable
     return [w.replace("notebooks/", f"{folder}/") for w in words]
 
 
-def _sync(folder: Path) -> None:
-    command = _sync_command(folder)
+def _sync(folder: Path, *make_args: str, check: bool = True) -> subprocess.CompletedProcess:
+    command = _sync_command(folder, *make_args)
     expanded = [*command[:-1], *map(str, sorted(folder.glob(Path(command[-1]).name)))]
-    subprocess.run(expanded, capture_output=True, text=True, timeout=120, check=True)
+    return subprocess.run(expanded, capture_output=True, text=True, timeout=120, check=check)
 
 
 def _touch_later(path: Path, than: Path) -> None:
@@ -148,25 +162,98 @@ def _touch_later(path: Path, than: Path) -> None:
     os.utime(path, (later, later))
 
 
+def _fresh_copy(folder: Path, stems: list[str] | None = None) -> None:
+    """The notebooks folder as a fresh clone has it: the committed files, no .ipynb."""
+    for path in NOTEBOOKS:
+        if stems is None or path.stem in stems:
+            shutil.copy(path, folder / path.name)
+    for name in ("jupytext.toml", "sync_pairs.py"):
+        shutil.copy(ROOT / "notebooks" / name, folder / name)
+
+
+@pytest.mark.skipif(MAKE is None, reason="make not installed")
+def test_make_notebooks_on_a_fresh_clone_leaves_the_committed_files_as_they_are(tmp_path) -> None:
+    _fresh_copy(tmp_path)
+    before = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
+    _sync(tmp_path)  # the .ipynb made
+    _sync(tmp_path)  # and again, all in step
+    for name, data in before.items():
+        assert (tmp_path / name).read_bytes() == data, f"{name} modified"
+    assert sorted(p.stem for p in tmp_path.glob("*.ipynb")) == [p.stem for p in NOTEBOOKS]
+    # plain jupytext on these files (another jupytext version included) writes them
+    # unchanged too: no version lines (jupytext.toml and the committed headers)
+    jupytext_cli = str(Path(sys.executable).with_name("jupytext"))
+    for path in NOTEBOOKS:
+        ipynb = str(tmp_path / f"{path.stem}.ipynb")
+        subprocess.run([jupytext_cli, "--to", "py:percent", ipynb],
+                       capture_output=True, timeout=120, check=True)  # fmt: skip
+        assert (tmp_path / path.name).read_bytes() == before[path.name], path.name
+
+
+def _pair(tmp_path: Path) -> tuple[Path, Path]:
+    _fresh_copy(tmp_path, ["03_results"])
+    py, ipynb = tmp_path / "03_results.py", tmp_path / "03_results.ipynb"
+    _sync(tmp_path)  # the first make lab: the .ipynb made from the .py
+    return py, ipynb
+
+
 @pytest.mark.skipif(MAKE is None, reason="make not installed")
 def test_an_edit_in_either_file_and_the_outputs_survive_a_second_make_lab(tmp_path: Path) -> None:
-    source = ROOT / "notebooks" / "03_results.py"
-    shutil.copy(source, tmp_path / source.name)
-    shutil.copy(ROOT / "notebooks" / "jupytext.toml", tmp_path / "jupytext.toml")
-    py, ipynb = tmp_path / source.name, tmp_path / f"{source.stem}.ipynb"
-    _sync(tmp_path)  # the first make lab: the .ipynb made from the .py
+    py, ipynb = _pair(tmp_path)
     nb = nbformat.read(ipynb, as_version=4)
     code = next(i for i, c in enumerate(nb.cells) if c.cell_type == "code")
     nb.cells[code].outputs = [nbformat.v4.new_output("stream", text="kept output\n")]
     nb.cells.append(nbformat.v4.new_markdown_cell("An edit made in JupyterLab."))
     nbformat.write(nb, ipynb)
     _touch_later(ipynb, py)
-    _sync(tmp_path)  # the .ipynb was saved last: its edit reaches the .py
+    _sync(tmp_path)  # the .ipynb's cells changed: its edit reaches the .py
     assert "An edit made in JupyterLab." in py.read_text(encoding="utf-8")
     py.write_text(py.read_text(encoding="utf-8") + "\n# %%\nedited_in_the_py = 1\n")
     _touch_later(py, ipynb)
-    _sync(tmp_path)  # the .py was saved last: its edit reaches the .ipynb, outputs kept
+    _sync(tmp_path)  # the .py's cells changed: its edit reaches the .ipynb, outputs kept
     nb = nbformat.read(ipynb, as_version=4)
     assert nb.cells[-1].source == "edited_in_the_py = 1"
     assert nb.cells[code].outputs[0]["text"] == "kept output\n"
     assert any("An edit made in JupyterLab." in c.source for c in nb.cells)
+
+
+@pytest.mark.skipif(MAKE is None, reason="make not installed")
+def test_an_edit_to_the_py_survives_an_autosave_of_the_ipynb_after_it(tmp_path: Path) -> None:
+    """JupyterLab autosaves the .ipynb (new outputs, same cells) after the .py was edited:
+    the .py is newer in content, older on disk; its edit wins and is not overwritten."""
+    py, ipynb = _pair(tmp_path)
+    py.write_text(py.read_text(encoding="utf-8") + "\n# %%\nedited_in_the_py = 1\n")
+    nb = nbformat.read(ipynb, as_version=4)
+    code = next(i for i, c in enumerate(nb.cells) if c.cell_type == "code")
+    nb.cells[code].outputs = [nbformat.v4.new_output("stream", text="autosaved\n")]
+    nbformat.write(nb, ipynb)
+    _touch_later(ipynb, py)
+    edited = py.read_bytes()
+    _sync(tmp_path)
+    assert py.read_bytes() == edited
+    nb = nbformat.read(ipynb, as_version=4)
+    assert nb.cells[-1].source == "edited_in_the_py = 1"
+    assert nb.cells[code].outputs[0]["text"] == "autosaved\n"
+
+
+@pytest.mark.skipif(MAKE is None, reason="make not installed")
+def test_make_notebooks_refuses_when_both_files_of_a_pair_changed(tmp_path: Path) -> None:
+    py, ipynb = _pair(tmp_path)
+    py.write_text(py.read_text(encoding="utf-8") + "\n# %%\nedited_in_the_py = 1\n")
+    nb = nbformat.read(ipynb, as_version=4)
+    nb.cells.append(nbformat.v4.new_markdown_cell("An edit made in JupyterLab."))
+    nbformat.write(nb, ipynb)
+    _touch_later(ipynb, py)
+    files = {p: p.read_bytes() for p in (py, ipynb)}
+    done = _sync(tmp_path, check=False)
+    assert done.returncode == 1
+    (line,) = done.stderr.splitlines()
+    assert str(py) in line and str(ipynb) in line and "both changed" in line
+    assert all(p.read_bytes() == data for p, data in files.items()), "an edit was overwritten"
+    assert _sync(tmp_path, check=False).returncode == 1  # still refused the second time
+    _sync(tmp_path, "KEEP=py")  # the user keeps the .py: the .ipynb's cells replaced
+    assert py.read_bytes() == files[py]
+    nb = nbformat.read(ipynb, as_version=4)
+    assert nb.cells[-1].source == "edited_in_the_py = 1"
+    assert not any("An edit made in JupyterLab." in c.source for c in nb.cells)
+    assert _sync(tmp_path).returncode == 0  # in step again
