@@ -1,5 +1,7 @@
 """The CI workflow runs the README's commands (``make test``, ``make check``) on Python 3.11
-and 3.12, on push and pull request, and keeps the report and the claims gate's JUnit file."""
+and 3.12, on push and pull request, keeps the report and the claims gate's JUnit file,
+caches pip's downloads by the lock, has a time limit and cancels superseded runs; the
+Makefile's install says what it does before each step and lets pip show its progress."""
 
 from __future__ import annotations
 
@@ -76,3 +78,51 @@ def test_make_golden_rewrites_the_expected_file_through_the_gate():
     makefile = (REPO / "Makefile").read_text(encoding="utf-8")
     rule = re.search(r"^golden: .*\n((?:\t.*\n)+)", makefile, flags=re.MULTILINE)
     assert rule and "rwp check --out results --update-expected" in rule.group(1)
+
+
+def test_pip_downloads_are_cached_by_the_lock():
+    (job,) = load()["jobs"].values()
+    uses = [s for s in job["steps"] if str(s.get("uses", "")).startswith("actions/setup-python")]
+    (setup,) = uses
+    assert setup["with"]["cache"] == "pip"
+    assert setup["with"]["cache-dependency-path"] == "requirements.lock"
+    assert (REPO / setup["with"]["cache-dependency-path"]).is_file()
+
+
+def test_a_run_has_a_time_limit_and_a_newer_push_cancels_it():
+    data = load()
+    (job,) = data["jobs"].values()
+    assert 0 < job["timeout-minutes"] <= 90
+    concurrency = data["concurrency"]
+    assert concurrency["cancel-in-progress"] is True
+    assert "github.ref" in concurrency["group"] and "github.workflow" in concurrency["group"]
+
+
+def _install_lines() -> list[str]:
+    """The command lines of the Makefile's install (``make -n``, the stamp taken as stale)."""
+    import shutil
+    import subprocess
+
+    import pytest
+
+    make = shutil.which("make")
+    if make is None:
+        pytest.skip("make not installed")
+    done = subprocess.run([make, "-n", "-B", ".venv/.installed-stamp"], cwd=REPO,
+                          capture_output=True, text=True, timeout=60, check=True)  # fmt: skip
+    return done.stdout.splitlines()
+
+
+def test_the_install_says_what_it_does_before_each_step_and_shows_pips_progress():
+    lines = _install_lines()
+    steps = [i for i, line in enumerate(lines) if " -m venv " in line or " -m pip install" in line]
+    assert len(steps) == 3, lines
+    for i in steps:
+        assert lines[i - 1].startswith("echo "), f"no line before: {lines[i]}"
+    (lock,) = [line for line in lines if "-r requirements.lock" in line]
+    assert "--quiet" not in lock.split() and "-q" not in lock.split()
+    (announce,) = [line for line in lines if "requirements.lock (" in line and "echo" in line]
+    pinned = sum(1 for line in (REPO / "requirements.lock").read_text().splitlines()
+                 if re.match(r"^[A-Za-z0-9_.-]+==", line))  # fmt: skip
+    assert f" {pinned} pinned packages" in announce and "minutes" in announce
+    assert lines[-1].startswith("echo ") and "ready" in lines[-1]

@@ -3,9 +3,16 @@ name: ci
 on:
   push:
   pull_request:
+# A newer push to the same branch (or pull request) cancels the run it supersedes.
+concurrency:
+  group: ci-${{ github.workflow }}-${{ github.event.pull_request.number || github.ref }}
+  cancel-in-progress: true
 jobs:
   test:
     runs-on: ubuntu-latest
+    # The install (minutes with an empty pip cache), the suite and the gate take well under
+    # this; a run that hangs is stopped instead of holding a runner for six hours.
+    timeout-minutes: 60
     strategy:
       fail-fast: false
       matrix:
@@ -15,6 +22,9 @@ jobs:
       - uses: actions/setup-python@v5
         with:
           python-version: ${{ matrix.python-version }}
+          # pip's download cache, keyed by the lock (make builds .venv from it)
+          cache: pip
+          cache-dependency-path: requirements.lock
       - name: make test
         run: make test
       - name: make check
