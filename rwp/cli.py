@@ -150,7 +150,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--junit-xml",
         default=None,
         metavar="PATH",
-        help="also write a JUnit XML report (one test case per claim x setup)",
+        help="also write a JUnit XML report (one test case per claim x setup and one per "
+        "replication experiment)",
     )
     report = parsers["report"]
     report.add_argument(

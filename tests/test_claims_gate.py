@@ -131,6 +131,22 @@ def test_passing_tree_exits_0_and_prints_the_summary_last(tree, capsys):
     assert "3 current, 0 stale, 0 missing" in lines[-1]
 
 
+def test_the_summary_explains_its_counts_and_the_junit_files(tree, capsys, tmp_path):
+    """Cases (claim x setup), the rows they cover (claim x experiment) and the JUnit test
+    cases (cases plus experiments) are three counts; the summary line names each and the
+    JUnit file holds the sum it prints."""
+    junit = tmp_path / "junit.xml"
+    code, lines, _ = check(tree, capsys, "--junit-xml", str(junit))
+    assert code == EXIT_OK
+    table = read_claims_csv(tree / "tests" / "golden" / "claims_golden.csv")  # as measured
+    cases = table.groupby(["claim_id", "setup"]).ngroups
+    suite = ET.parse(junit).getroot().find("testsuite")
+    tests = len(suite.findall("testcase"))
+    assert tests == int(suite.get("tests")) == cases + 3
+    assert f"covering {len(table)} claim x experiment rows" in lines[-1]
+    assert lines[-1].endswith(f"; {cases} + 3 = {tests} JUnit test cases")
+
+
 def test_flipped_verdict_exits_1_naming_the_row(tree, capsys):
     expected = tree / "tests" / "golden" / "claims_golden.csv"
     golden = read_claims_csv(expected)

@@ -118,15 +118,20 @@ class GateOutcome:
         return out + [line for case in self.cases for line in case.failures]
 
     def summary(self) -> str:
-        """One line: cases passed and failed, experiments current, stale and missing."""
+        """One line: cases passed and failed (and the rows they cover: a case is one claim
+        on one setup, whose rows are its experiments), experiments current, stale and
+        missing, and the JUnit test cases these make (:func:`junit_xml`: one per case and
+        one per experiment)."""
         failed = sum(not c.passed for c in self.cases)
         states = [e.state for e in self.experiments]
         verdict = "passed" if self.passed else "FAILED"
         return (
             f"rwp check {verdict}: {len(self.cases) - failed} of {len(self.cases)} claim x setup "
-            f"cases as expected, {failed} failed ({len(self.table)} rows); experiments: "
-            f"{states.count('current')} current, {states.count('stale')} stale, "
-            f"{states.count('missing')} missing"
+            f"cases as expected, {failed} failed (covering {len(self.table)} claim x experiment "
+            f"rows); experiments: {states.count('current')} current, "
+            f"{states.count('stale')} stale, {states.count('missing')} missing; "
+            f"{len(self.cases)} + {len(self.experiments)} = "
+            f"{len(self.cases) + len(self.experiments)} JUnit test cases"
         )
 
 
@@ -353,8 +358,10 @@ def run_gate(
 
 
 def junit_xml(outcome: GateOutcome, suite: str = "rwp.claims") -> bytes:
-    """A JUnit XML report: one ``testcase`` per claim × setup, a ``failure`` per failing
-    case carrying its reasons, and one per stale or missing experiment."""
+    """A JUnit XML report: one ``testcase`` per claim × setup (a ``failure`` per failing case
+    carrying its reasons) and one per replication experiment (failing where it is stale or
+    missing), so cases + experiments test cases in all, as :meth:`GateOutcome.summary`
+    says."""
     cases = list(outcome.cases)
     problems = outcome.problems()
     failures = sum(not c.passed for c in cases) + len(problems)
