@@ -392,9 +392,12 @@ def cmd_schema(args: argparse.Namespace) -> int:
 
 def cmd_resolve(args: argparse.Namespace) -> int:
     """Print the merged spec of ``args.spec`` (extends applied) as YAML or JSON."""
+    from rwp.spec.load import load_merged
     from rwp.spec.resolve import dump_resolved, resolve_spec
+    from rwp.spec.yaml11 import warn_yaml11_strings
 
     data, chain = resolve_spec(args.spec, check=not args.unchecked)
+    warn_yaml11_strings(args.spec, load_merged(args.spec)[1])
     sys.stdout.write(dump_resolved(data, args.spec, chain, "json" if args.json else "yaml"))
     return 0
 

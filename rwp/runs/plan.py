@@ -33,6 +33,7 @@ from rwp.runs.provenance import (
 )
 from rwp.spec.load import SpecError, load_merged, validate_spec
 from rwp.spec.schema import AnalysisSpec, SimulationSpec, check_key_values, option_names
+from rwp.spec.yaml11 import warn_yaml11_strings
 
 Spec = SimulationSpec | AnalysisSpec
 RunError = store.RunError  # an experiment cannot run with the inputs it was given
@@ -105,6 +106,7 @@ def plan(paths: Sequence[Path | str]) -> list[Planned]:
             raise SpecError(path, "", f"file not found{_closest_spec(path)}")
         data, root, bases = load_merged(path)
         item = Planned(name, path, validate_spec(data, path, root), tuple(bases))
+        warn_yaml11_strings(path, root)  # numbers YAML 1.1 tools read as text
         loaded[name] = item
         for dep in item.dependencies():
             beside = path.parent / f"{dep}.yaml"
