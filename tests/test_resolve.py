@@ -86,3 +86,30 @@ def test_a_bad_base_is_one_line_naming_the_users_file(capsys, tmp_path):
     code, out, err = resolve(capsys, str(spec))
     assert code == 2 and out == ""
     assert err.startswith(f"{spec}: extends (line 1):") and err.count("\n") == 1
+
+
+@pytest.mark.parametrize(
+    ("entry", "schema_says", "loader_says"),
+    [
+        ("{label: IOC, params: {k1: 3.0}}", "'k1' was unexpected", "has no parameter 'k1'"),
+        ("{label: IOC, params: {q22: -1.0}}", "less than or equal to the minimum", "domain"),
+        ("{label: IOC, options: {f_variant: nope}}", "'nope' is not one of", "not allowed"),
+    ],
+)
+def test_what_the_schema_cannot_see_in_a_partial_spec_it_sees_resolved(
+    capsys, tmp_path, entry, schema_says, loader_says
+):
+    """Another law's parameter, a value out of its domain, a bad option: the partial spec
+    (label only, no law) passes the schema; its resolved form does not, and ``rwp resolve``
+    names the field at its index and line in the user's file."""
+    spec = tmp_path / "mine.yaml"
+    text = f"extends: fig3_as_printed\nsetup: exploration\ncontrollers:\n  - {entry}\n"
+    spec.write_text(text, encoding="utf-8")
+    assert schema_errors(yaml.safe_load(text)) == []  # the gap resolve closes
+    code, out, _ = resolve(capsys, "--unchecked", "--json", str(spec))
+    assert code == 0
+    assert any(schema_says in e for e in schema_errors(json.loads(out)))
+    code, out, err = resolve(capsys, str(spec))
+    assert code == 2 and out == ""
+    assert err.startswith(f"{spec}: controllers[0].") and "(line 4)" in err
+    assert loader_says in err
