@@ -348,7 +348,7 @@ def in_own_file(
     entry = merged[loc[1]]
     label = entry.get("label") if isinstance(entry, dict) else None
     own = _own_labels(root)
-    if label is None or not own:
+    if not isinstance(label, str) or not own:
         return loc, "", _node_line(root, loc)
     if label not in own:
         note = f" (in the controller labelled {label!r}, inherited from the base spec)"
