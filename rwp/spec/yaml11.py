@@ -42,7 +42,9 @@ def both_versions_spelling(text: str) -> str:
     return yaml.safe_dump(float(text)).splitlines()[0].removesuffix(" ...").strip()
 
 
-def _walk(node: yaml.Node, loc: tuple[Any, ...]) -> Iterator[tuple[tuple[Any, ...], yaml.Node]]:
+def _walk(
+    node: yaml.Node, loc: tuple[Any, ...]
+) -> Iterator[tuple[tuple[Any, ...], yaml.ScalarNode]]:
     if isinstance(node, yaml.ScalarNode):
         yield loc, node
     elif isinstance(node, yaml.SequenceNode):
