@@ -137,7 +137,7 @@ def test_html_embeds_the_report_figures_compacted(rendered):
 
 def test_files_section_links_every_experiment_with_its_title(rendered):
     results, _, md, _ = rendered
-    section = _section(md, "## Full tables and files")
+    section = _section(md, "## Reproducibility")
     for manifest in results.glob("*/manifest.json"):
         data = json.loads(manifest.read_text())
         assert f"[{data['title']}](figures/{data['name']}.md)" in section  # by its title
@@ -208,11 +208,12 @@ def test_claims_decided_by_an_experiment_are_shown_next_to_it(rendered):
 
 def test_result_sections_compare_published_and_measured_per_setup(rendered):
     _, _, md, _ = rendered
-    section = _section(md, "## Fig. 3: IOC against Lyapunov and IDA-PBC")
+    section = _section(md, "### Fig. 3: IOC against Lyapunov and IDA-PBC")
     # setups as columns by their titles, claims as rows by their statements
-    assert "| claim | published | Fig3 as printed | Fig3 reconstructed |" in section
-    assert "| 370 ms | ✗ ∞ | ✓ 0.371 |" in section
-    assert "Verdict as printed: not reproduced." in section
+    assert "| Claim | Published | Fig3 as printed | Fig3 reconstructed |" in section
+    # a measured value in its claim's unit: a settling time in ms, never a bare number
+    assert "| 370 ms | ✗ did not settle | ✓ 371 ms |" in section
+    assert "Verdict as printed: not reproduced;" in section
 
 
 def test_deviations_register_renders_every_key(rendered):
@@ -230,8 +231,9 @@ def test_deviations_register_renders_every_key(rendered):
     ]
     assert "fxk(1) = Ts a x2 + x1 \\| typo" in section  # a pipe in a cell is escaped
     assert "an extra key" in (results / "claims.html").read_text()
-    compact = _section(md, "## Deviations found")
-    assert "| id | where | effect | experiment |" in compact
+    compact = _section(md, "## Deviations, by consequence")
+    assert "| What it changes | Where | Effect | Shown by |" in compact
+    assert "| id |" not in compact and "fig2_as_printed" not in compact
 
 
 def test_reference_comparison_only_where_the_reference_ran(rendered):

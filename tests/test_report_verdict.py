@@ -9,6 +9,7 @@ taken out, no digit is left in the line's text except in fixed labels (``Fig. 3`
 from __future__ import annotations
 
 import json
+import math
 import re
 import shutil
 from pathlib import Path
@@ -36,7 +37,8 @@ from rwp.report.sections.verdict import (
 REPO_RESULTS = Path(__file__).resolve().parents[1] / "results"
 #: Fixed labels that hold digits but no measured number.
 LABELS = re.compile(
-    r"q21|x[₁₂]\(0\)|x₀|eq\. \(\d+\)|inequality \(\d+\)|Fig\. \d|Lemma \d|ref\. \[\d\]"
+    r"q21|x[₁₂]\(0\)|x₀|eq\. \(\d+\)|inequality \(\d+\)|Figs?\. \d( and \d)?"
+    r"|Lemmas? \d(?:–\d)?|ref\. \[\d\]"
 )
 
 
@@ -47,8 +49,33 @@ def _number(text: str):
         return text
 
 
+def _raw(root: Path, fact: Fact):
+    """The raw value of an operand of a derived fact, read again from its file."""
+    path = root / fact.source
+    if fact.key:
+        value = json.loads(path.read_text())
+        for part in fact.key:
+            value = value[part]
+        return value
+    return _number(pd.read_csv(path)[fact.column].iloc[fact.row])
+
+
+#: A derived fact's operation, written again here: product, ratio (the first over the
+#: others), seconds to ms, the first number of a claim's published text.
+OPS = {
+    "product": lambda v: math.prod(float(x) for x in v),
+    "ratio": lambda v: float(v[0]) / math.prod(float(x) for x in v[1:]),
+    "ms": lambda v: float(v[0]) * 1000,
+    "published": lambda v: float(re.search(r"\d+(?:\.\d+)?", str(v[0])).group()),
+}
+
+
 def trace(root: Path, fact: Fact) -> str:
-    """The fact's value read again from its file, formatted as the report prints it."""
+    """The fact's value read again from its file, formatted as the report prints it (a
+    derived fact: its operation on its operands' raw values, each read again)."""
+    if fact.derived:
+        op, operands = fact.derived
+        return format_value(OPS[op]([_raw(root, o) for o in operands]), "", fact.unit)
     path = root / fact.source
     if fact.key:
         value = json.loads(path.read_text())
@@ -190,7 +217,7 @@ def test_the_box_comes_first_in_both_renderings(tree, tmp_path):
     md, html = md_path.read_text(), html_path.read_text()
     blocks = [b for b in md.split("\n\n") if b.strip()]
     assert blocks[0].startswith("# ")  # title, the paper, the summary, then the box
-    assert blocks[2].startswith("As printed, the paper does not replicate")
+    assert blocks[2].startswith("**Abstract.** As printed, the paper does not replicate")
     assert blocks[3].startswith("| Published result | Verdict as printed | Measured cause |")
     assert "| **Fig. 3: IOC against Lyapunov and IDA-PBC** | **✗ not reproduced** |" in blocks[3]
     body = html[html.index("<body>") :]
@@ -295,12 +322,11 @@ def test_the_search_region_and_the_limits_line_are_read_and_traced(tree, tmp_pat
     results, experiments = tree
     copy = _with_analyses(results, tmp_path)
     fig3 = next(ln for ln in _lines(copy) if ln.result.key == "fig3")
-    assert (
-        "joint search region, found after the fact: 40 grid points reproduce 11 of the 13 "
-        "observables of both figures: x₁(0) 79°, |u| ≤ 80–85; its best setup drives |u| up "
-        "to 85 (printed: 10) and leaves the wheel at 36,050 rpm" in fig3.reproduces
-    )  # the joint region, not the figure's own; one value where the ends meet
-    assert "Fig. 3 alone: 72 grid points reproduce 8 of its 9" in fig3.reproduces
+    # the search's region is stated once, in its own section: the box refers to it
+    assert "(found after the fact; the search: What the data can and cannot tell)" in (
+        fig3.reproduces
+    )
+    assert "grid points" not in fig3.reproduces
     line = limits_line(copy)
     assert line is not None and line.verdict == "possible only by a swing-up"
     assert "fig3_x0_7p6deg: 331 ms; the paper's IOC takes 468 ms (1.41 times" in line.cause
@@ -317,7 +343,7 @@ def test_the_search_region_and_the_limits_line_are_read_and_traced(tree, tmp_pat
     md = render_report(copy, experiments)[0].read_text()
     box = md.split("\n\n")[3]
     assert "| **Physical limits (beyond the paper)** | **possible only by a swing-up** |" in box
-    section = md[md.index("## Physical limits") :]
+    section = md[md.index("### Physical limits") :]
     assert "| 10 | 331 ms | 1.41 | 1.4 | did not settle |" in section
 
 
@@ -376,8 +402,12 @@ def test_the_box_uses_the_claims_rooms_columns_and_lemma_rows(tmp_path):
     # the rows that measure the lemma stand for it, not the falling printed run
     assert "the gap Σβ²/V(x₀) being 0.874" in lines["lemma3"].cause
     assert "× 10⁸" not in lines["lemma3"].cause
-    assert "fails on 0 % of the steps with the symmetric Q" in lines["lemma2"].cause
-    assert "and on 0.4 % with the printed Q" in lines["lemma2"].cause
+    # by kind, and without contradiction: V rises with the printed Q, not with its fix
+    assert lines["lemma2"].cause.startswith("A typo-class defect")
+    assert "with the printed Q, V rises on 0.4 % of the steps" in lines["lemma2"].cause
+    assert "with its symmetric equivalent, on 0 %" in lines["lemma2"].cause
+    assert lines["lemma3"].cause.startswith("An error in the derivation")
+    assert lines["stability"].cause.startswith("Impossible under the bound")
     assert "the IOC's basin is 1.05 % of the states any admissible law" in lines["stability"].cause
     # a claim beyond the paper counts in no total of its group, and has its own line
     others = {ln.result.key: ln for ln in verdict_lines(plain, load_claims(plain), [])}
@@ -387,7 +417,7 @@ def test_the_box_uses_the_claims_rooms_columns_and_lemma_rows(tmp_path):
     assert beyond is not None and beyond.verdict == "counted apart"
     n = int(pd.read_csv(root / "claims.csv")["beyond_paper"].sum())
     assert beyond.cause.startswith(f"{n} evaluations of claims the paper does not make")
-    assert "fig3_beyond_extra" in beyond.cause
+    assert "fig3_beyond_extra" not in beyond.cause  # ids are not for people: no id here
     ts = printed_ts_line(root, claims)
     assert ts is not None and ts.cause.startswith("2 of 5 verdicts tested flip")
     for line in (*lines.values(), beyond, ts):

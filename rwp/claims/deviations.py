@@ -56,6 +56,12 @@ class MeasuredRef(BaseModel):
         return self
 
 
+#: What a deviation changes, most consequential first: a verdict, how a claim is read, a
+#: measured number, or the wording only (``unstated`` where the entry does not say).
+CONSEQUENCES = ("verdict", "reading", "number", "wording", "unstated")
+Consequence = Literal["verdict", "reading", "number", "wording", "unstated"]
+
+
 class Deviation(BaseModel):
     """One disagreement: where, what each side says, its effect, the experiment showing it."""
 
@@ -67,6 +73,7 @@ class Deviation(BaseModel):
     other_says: Text
     effect: Text
     experiment: Stem
+    consequence: Consequence = "unstated"
     measured: list[MeasuredRef] = Field(default_factory=list)
 
 

@@ -32,9 +32,19 @@ class Paragraph:
 
 @dataclass(frozen=True)
 class Summary:
-    """The few sentences a person reads first, before the verdict box."""
+    """The few sentences a person reads first, before the verdict box (the abstract)."""
 
     sentences: tuple[str, ...]
+    title: str = "Abstract"
+
+
+@dataclass(frozen=True)
+class Code:
+    """Commands or file names, shown as code (a ``<pre>`` block in HTML, a fenced block in
+    Markdown); ``intro`` is a line of text before them."""
+
+    lines: tuple[str, ...]
+    intro: str = ""
 
 
 @dataclass(frozen=True)
@@ -105,7 +115,9 @@ class Collapsed:
     blocks: tuple[Block, ...]
 
 
-Block = Heading | Paragraph | Summary | Image | Table | Fields | VerdictBox | Links | Collapsed
+Block = (
+    Heading | Paragraph | Summary | Code | Image | Table | Fields | VerdictBox | Links | Collapsed
+)
 
 #: Header of the verdict box (the same in both renderers).
 VERDICT_HEADER = ("Published result", "Verdict as printed", "Measured cause", "What reproduces it")

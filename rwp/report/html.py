@@ -31,6 +31,11 @@ nav ul { columns: 2; }
 .summary { font-size: 1.05em; background: #f4f7fb; border-left: 4px solid #3b6ea8;
   padding: 0.5em 0.9em; margin: 0.6em 0; }
 .summary p { margin: 0.25em 0; }
+.summary .abstract-title { font-weight: 700; margin: 0.1em 0; font-size: 0.9em;
+  text-transform: uppercase; letter-spacing: 0.05em; color: #3b6ea8; }
+pre.code { background: #f6f6f6; border: 1px solid #ddd; padding: 0.5em 0.8em;
+  overflow-x: auto; font-size: 0.85em; }
+table.cards { table-layout: auto; width: 100%; }
 .missing { background: #fff4e0; border-left: 4px solid #e0a030; padding: 0.4em 0.8em; }
 figure { margin: 1.2em 0; } figure img { max-width: 100%; height: auto; border: 1px solid #ddd; }
 figure a { display: block; }
@@ -88,8 +93,39 @@ dl.fields dt { font-weight: 600; } dl.fields dd { margin: 0; }
   .vline .vrepro::before { content: "Reproduced by: "; font-weight: 600; }
   .vline.vhead { display: none; }
   nav ul, ul.links { columns: 1; }
-  table.result, table.claims, table.claims-of-experiment { table-layout: auto; width: auto; }
   dl.fields { grid-template-columns: 1fr; }
+  /* A table reads as one card per row: each cell under its column's heading, so no text
+     column is narrower than its words; only the claims matrix scrolls, in its box. */
+  table:not(.claims-matrix), table:not(.claims-matrix) > tbody,
+  table:not(.claims-matrix) > tbody > tr { display: block; width: auto !important; }
+  table:not(.claims-matrix) > caption { display: block; }
+  table:not(.claims-matrix) > thead { display: none; }
+  table:not(.claims-matrix) > tbody > tr { border: 1px solid #bbb; border-radius: 4px;
+    margin: 0.5em 0; }
+  table:not(.claims-matrix) > tbody > tr > td { display: grid; width: auto !important;
+    grid-template-columns: minmax(6.5em, 38%) minmax(0, 1fr); gap: 0 0.6em; border: none;
+    border-top: 1px solid #e4e4e4; overflow-wrap: break-word; }
+  table:not(.claims-matrix) > tbody > tr > td::before { content: attr(data-label);
+    font-weight: 600; color: #444; }
+  table:not(.claims-matrix) > tbody > tr > td:first-child { display: block;
+    font-weight: 600; border-top: none; }
+  table:not(.claims-matrix) > tbody > tr > td:first-child::before { content: none; }
+  table:not(.claims-matrix) > tbody > tr > td:empty { display: none; }
+  table.claims-matrix { display: block; }
+  .table-wrap:has(table.claims-matrix) { border: 1px dashed #999; }
+}
+@page { size: A4; margin: 14mm 12mm; }
+@media print {
+  body { max-width: none; margin: 0; padding: 0; font-size: 9.5pt; color: #000; }
+  nav, input.filter { display: none; }
+  a { color: inherit; text-decoration: none; }
+  h2, h3, h4, caption, .abstract-title { break-after: avoid; page-break-after: avoid; }
+  figure, figure img, tr, .vline, pre, .summary, dl.fields { break-inside: avoid;
+    page-break-inside: avoid; }
+  thead { display: table-header-group; }
+  .table-wrap { overflow: visible; }
+  table { font-size: 7.5pt; }
+  figure img { max-height: 22cm; object-fit: contain; }
 }
 """
 
@@ -157,6 +193,14 @@ class _Page:
         return escape(page_link(doc.relative(path, self.base)))
 
 
+def _label(table: doc.Table, j: int) -> str:
+    """A cell's column heading, shown beside it where a narrow screen stacks the table's
+    rows as cards (not in the claims matrix, which scrolls in its box instead)."""
+    if "claims-matrix" in table.css_class:
+        return ""
+    return f' data-label="{escape(_at(table.header, j))}"'
+
+
 def _table(table: doc.Table, page: _Page) -> str:
     classes = " ".join(c for c in (table.css_class, "sortable" if table.sortable else "") if c)
     parts = [f'<div class="table-wrap"><table{_attrs(classes)}>']
@@ -175,7 +219,7 @@ def _table(table: doc.Table, page: _Page) -> str:
     for i, row in enumerate(table.rows):
         classes_, titles = _at(table.cell_classes, i, ()), _at(table.cell_titles, i, ())
         cells = "".join(
-            f"<td{_attrs(_at(classes_, j), _at(titles, j))}>{escape(c)}</td>"
+            f"<td{_attrs(_at(classes_, j), _at(titles, j))}{_label(table, j)}>{escape(c)}</td>"
             for j, c in enumerate(row)
         )
         parts.append(f"<tr{_attrs(_at(table.row_classes, i))}>{cells}</tr>")
@@ -234,8 +278,14 @@ def _paragraph(block: doc.Paragraph, page: _Page) -> str:
 
 
 def _summary(block: doc.Summary, page: _Page) -> str:
-    body = "".join(f"<p>{escape(s)}</p>" for s in block.sentences)
-    return f'<section class="summary" id="summary">{body}</section>'
+    title = f'<p class="abstract-title">{escape(block.title)}</p>' if block.title else ""
+    body = "<p>" + " ".join(escape(s) for s in block.sentences) + "</p>"
+    return f'<section class="summary" id="summary">{title}{body}</section>'
+
+
+def _code(block: doc.Code, page: _Page) -> str:
+    intro = f"<p>{escape(block.intro)}</p>" if block.intro else ""
+    return f'{intro}<pre class="code"><code>{escape(chr(10).join(block.lines))}</code></pre>'
 
 
 def _fields(block: doc.Fields, page: _Page) -> str:
@@ -253,6 +303,7 @@ RENDERERS: dict[type, Callable[[Any, _Page], str]] = {
     doc.Heading: _heading,
     doc.Paragraph: _paragraph,
     doc.Summary: _summary,
+    doc.Code: _code,
     doc.Image: _image,
     doc.Table: _table,
     doc.Fields: _fields,

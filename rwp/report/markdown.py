@@ -80,7 +80,12 @@ def _collapsed(block: doc.Collapsed, base: str) -> list[str]:
 RENDERERS: dict[type, Callable[[Any, str], list[str]]] = {
     doc.Heading: lambda b, base: ["#" * b.level + " " + escape(b.text)],
     doc.Paragraph: _paragraph,
-    doc.Summary: lambda b, base: [escape(" ".join(b.sentences))],
+    doc.Summary: lambda b, base: [
+        (f"**{escape(b.title)}.** " if b.title else "") + escape(" ".join(b.sentences))
+    ],
+    doc.Code: lambda b, base: (
+        ([escape(b.intro), ""] if b.intro else []) + ["```sh", *b.lines, "```"]
+    ),
     doc.Image: _image,
     doc.Table: _table,
     doc.Fields: lambda b, base: [f"- **{escape(k)}**: {escape(v)}" for k, v in b.items],

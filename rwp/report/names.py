@@ -33,11 +33,28 @@ def names_figure(title: str) -> bool:
     return FIGURE_PREFIX.match(title) is not None
 
 
+#: A number in e-notation (``30e6``, ``1e-12``), shown as people write it.
+E_NOTATION = re.compile(r"(?<![\w.])(\d+(?:\.\d+)?)e([-+]?\d+)\b")
+_SUPERSCRIPT = str.maketrans("-0123456789", "⁻⁰¹²³⁴⁵⁶⁷⁸⁹")
+
+
+def _people_number(match: re.Match[str]) -> str:
+    """``30e6`` → ``3 × 10⁷``, ``12e3`` → ``12,000``, ``1e-12`` → ``10⁻¹²``."""
+    value = float(match.group(0))
+    if 1e-3 <= value < 1e6:
+        return f"{value:,.6g}"
+    exponent = int(f"{value:e}".split("e")[1])
+    mantissa = f"{value / 10**exponent:.3g}"
+    power = "10" + str(exponent).translate(_SUPERSCRIPT)
+    return power if mantissa == "1" else f"{mantissa} × {power}"
+
+
 def typeset(text: str) -> str:
-    """``|u| <= 85`` → ``|u| ≤ 85``, ``7.6 deg`` → ``7.6°``, ``x1(0)`` → ``x₁(0)``."""
+    """``|u| <= 85`` → ``|u| ≤ 85``, ``7.6 deg`` → ``7.6°``, ``x1(0)`` → ``x₁(0)``,
+    ``30e6`` → ``3 × 10⁷``."""
     for pattern, symbol in SYMBOLS:
         text = pattern.sub(symbol, text)
-    return text
+    return E_NOTATION.sub(_people_number, text)
 
 
 def setup_title(title: str) -> str:
@@ -56,7 +73,7 @@ def experiment_title(name: str, titles: Mapping[str, str], short: bool = True) -
     if title is None:
         return name
     text = setup_title(title) if short else typeset(title)
-    return f"{text}: {case.replace('_', ' ')}" if case else text
+    return f"{text}: {case_title(case)}" if case else text
 
 
 def claim_title(claim_id: str, statements: Mapping[str, str] | None) -> str:
@@ -75,5 +92,69 @@ def column_title(name: str, titles: Mapping[str, str]) -> str:
     if figure is not None:
         return f"{figure.group(1)} · {setup_title(title)}"
     if case:
-        return f"{base}: {case.replace('_', ' ')}"
-    return typeset(title) if title else base
+        return case_title(case)
+    return typeset(title.split(":")[0]) if title else base
+
+
+#: Words of an analysis case's name (``printed_unsat_qsym``), as people read them.
+CASE_WORDS = {
+    "printed": "printed start",
+    "stabilised": "start inside the holding limit",
+    "reconstructed": "reconstructed start and bound",
+    "unsat": "unsaturated",
+    "qsym": "symmetric Q",
+}
+_CASE_Q21 = re.compile(r"^q(\d+(?:\.\d+)?e\d+)$")
+
+
+def case_title(case: str) -> str:
+    """An analysis case by its words: ``printed_unsat_qsym`` → ``printed start,
+    unsaturated, symmetric Q``; ``q30e6`` → ``q21 = 3 × 10⁷``; other words as they are."""
+    words = []
+    for part in case.split("_"):
+        q21 = _CASE_Q21.match(part)
+        words.append(typeset(f"q21 = {q21.group(1)}") if q21 else CASE_WORDS.get(part, part))
+    return ", ".join(words)
+
+
+#: Files a caption names, in words; other file names and paths are left out.
+FILE_WORDS = (
+    (re.compile(r"\bclaims\.csv\b"), "the claims table"),
+    (
+        re.compile(r"\b(?:each setup's |the experiments' |the run's )?metrics\.csv\b"),
+        "the runs' metrics",
+    ),
+    (re.compile(r"\bexperiments/claims\.yaml\b"), "the claims"),
+)
+_PATH = re.compile(
+    r"(?:\bresults/|\bexperiments/)?\b[\w.\-]+(?:/[\w.\-*<>]+)*\.(?:ya?ml|csv|json|md|png)\b"
+)
+_FOLDER = re.compile(r"\bresults/[\w/]*")
+_SNAKE = re.compile(r"\b[a-z][a-z0-9]*(?:_[a-z0-9]+)+\b")
+_DROPPED_SENTENCE = re.compile(r"^(Rebuild|Specs?|Spec file)\b")
+_EMPTY = (
+    (re.compile(r"\(\s*[;,]?\s*"), "("),
+    (re.compile(r"\s*[;,]\s*\)"), ")"),
+    (re.compile(r"\s+\)"), ")"),
+    (re.compile(r"\s*\(\s*\)"), ""),
+    (re.compile(r"\s+([,;.])"), r"\1"),
+    (re.compile(r"\s{2,}"), " "),
+)
+
+
+def for_people(text: str) -> str:
+    """A caption or sentence without the names of files, specs, commands and columns:
+    the sentences that only name specs or rebuild commands (``Rebuild: rwp run ...``)
+    are left out, the claims and metrics files said in words, other file names and
+    snake_case names dropped (they stay in the files, the linked pages and the
+    Reproducibility section); numbers in e-notation as people write them."""
+    text = typeset(text)
+    sentences = re.split(r"(?<=[.])\s+(?=[A-Z(])", text.strip())
+    out = " ".join(s for s in sentences if not _DROPPED_SENTENCE.match(s))
+    for pattern, words in FILE_WORDS:
+        out = pattern.sub(words, out)
+    for pattern in (_PATH, _FOLDER, _SNAKE):
+        out = pattern.sub("", out)
+    for pattern, repl in _EMPTY:
+        out = pattern.sub(repl, out)
+    return out.strip()

@@ -4,25 +4,34 @@ experiment."""
 
 from __future__ import annotations
 
-from rwp.report.document import Block, Heading, Links, Paragraph
+from dataclasses import replace
+
+from rwp.report.document import Block, Heading, Image, Links, Paragraph, Table
 from rwp.report.formatting import frame_table
+from rwp.report.names import for_people
 from rwp.report.results import Experiment
+from rwp.report.sections.abstract import abstract_section
+from rwp.report.sections.article import (
+    discussion_section,
+    introduction_section,
+    limitations_section,
+    methods_section,
+    reproducibility_section,
+)
 from rwp.report.sections.claims import claims_section
 from rwp.report.sections.common import (
-    CLAIMS_PAGE,
     MAX_ROWS,
     PAPER,
-    PROVENANCE_PAGE,
     REFERENCE_COLUMNS,
     REPORT_PAGE,
     Inputs,
     capped,
-    experiment_page,
     titles_of,
 )
 from rwp.report.sections.deviations import deviations_section, deviations_summary
 from rwp.report.sections.experiments import analysis_section, simulation_section
 from rwp.report.sections.glossary import glossary_section
+from rwp.report.sections.headline import headline_line
 from rwp.report.sections.limits import limits_line, limits_section
 from rwp.report.sections.matrix import matrix_section
 from rwp.report.sections.provenance import provenance_section
@@ -31,48 +40,78 @@ from rwp.report.sections.published import (
     other_figures_section,
     results_sections,
 )
-from rwp.report.sections.summary import summary_section
 from rwp.report.sections.verdict import verdict_lines, verdict_section
 
 TITLE = "Replication report: discrete-time inverse optimal control for a reaction wheel pendulum"
 BACK = Links((("back to the report", REPORT_PAGE),))
 
 
-def files_section(inputs: Inputs) -> list[Block]:
-    """Links to every full table: claims, each experiment's page, provenance."""
-    blocks: list[Block] = [Heading(2, "Full tables and files", "files")]
-    items = [("Every claim: each row of claims.csv, the matrix, the deviations", CLAIMS_PAGE)]
-    if inputs.claims is not None:
-        items.append(("claims.csv (the data)", "claims.csv"))
-    items.append(("Provenance: spec and code hashes, versions", PROVENANCE_PAGE))
-    for exp in inputs.experiments:
-        items.append((exp.title, experiment_page(exp.name)))
-    blocks.append(Links(tuple(items)))
-    return blocks
-
-
 def header_blocks() -> list[Block]:
     return [Heading(1, TITLE, "top"), Paragraph(f"Paper: {PAPER}", style="note")]
 
 
+#: The search's figures, shown under "What the data can and cannot tell".
+SEARCH_FIGURES = ("search_map", "profiles")
+
+
+def data_tell_section(inputs: Inputs) -> list[Block]:
+    """What the data can and cannot tell: the search's identified set and its figures."""
+    figures = [
+        Image(f"{inputs.comparison_dir}/{c.key}.png", c.caption, c.title)
+        for c in inputs.comparisons
+        if c.key in SEARCH_FIGURES
+    ]
+    if not figures:
+        return []
+    return [Heading(2, "What the data can and cannot tell", "identified-set"), *figures]
+
+
+def _other_figures(inputs: Inputs) -> list[Block]:
+    """Figures across setups that no result section shows and that are not the search's."""
+    blocks = other_figures_section(inputs)
+    rest = [
+        b for b in blocks[1:] if not any(f"/{k}." in getattr(b, "path", "") for k in SEARCH_FIGURES)
+    ]
+    return blocks[:1] + rest if rest else []
+
+
 def build_report(inputs: Inputs) -> list[Block]:
-    """REPORT.md and report.html: the summary, the verdict box, the key figure, the
-    glossary, one section per published result, the limits, the figures across setups, the
-    deviations and links to the full tables."""
+    """REPORT.md and report.html, as a replication article: the abstract, the verdict box
+    (the headline claim first), the key figure, the introduction, the methods, one result
+    a section (and the physical limits), what the data can and cannot tell, the
+    discussion and conclusion, the limitations, the deviations by consequence and the
+    reproducibility section (commands, provenance, every file) last."""
     lines = verdict_lines(inputs.results_root, inputs.claims, inputs.experiments)
-    limits = limits_line(inputs.results_root, titles_of(inputs))
-    return (
+    titles = titles_of(inputs)
+    limits = limits_line(inputs.results_root, titles)
+    headline = headline_line(inputs.results_root, inputs.claims, titles)
+    results: list[Block] = results_sections(inputs, lines) + limits_section(inputs)
+    blocks = (
         header_blocks()
-        + summary_section(inputs, lines, limits)
-        + verdict_section(inputs, lines, limits)
+        + abstract_section(inputs, lines)
+        + verdict_section(inputs, lines, limits, first=[headline] if headline else [])
         + key_figure_section(inputs)
-        + glossary_section()
-        + results_sections(inputs, lines)
-        + limits_section(inputs)
-        + other_figures_section(inputs)
+        + introduction_section()
+        + methods_section(inputs)
+        + ([Heading(2, "Results", "results")] + results if results else [])
+        + _other_figures(inputs)
+        + data_tell_section(inputs)
+        + discussion_section()
+        + limitations_section()
         + deviations_summary(inputs)
-        + files_section(inputs)
+        + reproducibility_section(inputs)
     )
+    return [_for_people(b) for b in blocks]
+
+
+def _for_people(block: Block) -> Block:
+    """Captions and notes of the report without file, spec and column names
+    (:func:`rwp.report.names.for_people`): those are in the Reproducibility section."""
+    if isinstance(block, Image | Table) and block.caption:
+        return replace(block, caption=for_people(block.caption))
+    if isinstance(block, Paragraph) and block.style == "note":
+        return replace(block, text=for_people(block.text))
+    return block
 
 
 def build_claims_document(inputs: Inputs) -> list[Block]:

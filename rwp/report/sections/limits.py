@@ -10,12 +10,12 @@ import pandas as pd
 
 from rwp.report.document import Block, Heading, Links, Paragraph, Table
 from rwp.report.formatting import DID_NOT_SETTLE, format_value
+from rwp.report.names import column_title, typeset
 from rwp.report.results import read_csv
 from rwp.report.sections.common import (
     MAX_COLUMNS,
     Inputs,
     experiment_page,
-    setup_name,
     titles_of,
 )
 from rwp.report.sections.reader import Reader
@@ -108,7 +108,7 @@ def limits_section(inputs: Inputs) -> list[Block]:
     if line is None:
         return []
     blocks: list[Block] = [
-        Heading(2, line.result.label, line.result.anchor),
+        Heading(3, line.result.label, line.result.anchor),
         Paragraph(f"{line.cause[:1].upper()}{line.cause[1:]}"),
     ]
     if line.reproduces:
@@ -135,7 +135,7 @@ def limits_section(inputs: Inputs) -> list[Block]:
                     cells.append(DID_NOT_SETTLE if len(vals) else "")
             rows.append(
                 (
-                    setup_name(inputs, str(rec.experiment), short=False),
+                    column_title(str(rec.experiment), titles_of(inputs)),
                     format_value(getattr(rec, "u_bound", None), "u_bound"),
                     format_value(getattr(rec, "band_limit_s", None), "band_limit_s"),
                     *cells,
@@ -143,14 +143,21 @@ def limits_section(inputs: Inputs) -> list[Block]:
             )
         blocks.append(
             Table(
-                ("setup", "u_bound", "fastest found", *(f"{law} ×" for law in laws)),
+                (
+                    "Setup",
+                    "Bound |u| ≤",
+                    "Fastest found",
+                    *(f"{law} (× the fastest)" for law in laws),
+                ),
                 tuple(rows)[: MAX_COLUMNS * 3],
-                caption="Time-optimal entry into the settling band (limits/limits.csv) and each "
-                "law's settling time as a multiple of it (limits/ratios.csv; the best run of a "
+                caption="The fastest entry into the settling band any input within the bound "
+                "allows, and each law's settling time as a multiple of it (the best run of a "
                 "law where it has several; blank: the law is not run in that setup).",
             )
         )
     exp = next((e for e in inputs.experiments if e.name == "limits"), None)
     if exp is not None:
-        blocks.append(Links(((exp.name, experiment_page(exp.name)),), "Full tables:", inline=True))
+        blocks.append(
+            Links(((typeset(exp.title), experiment_page(exp.name)),), "Full tables:", inline=True)
+        )
     return blocks

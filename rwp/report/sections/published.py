@@ -5,13 +5,14 @@ columns, by their titles), the fragile verdicts, links to the full tables and it
 
 from __future__ import annotations
 
+import re
 from collections.abc import Iterable, Sequence
 
 import pandas as pd
 
 from rwp.report.document import Block, Heading, Image, Links, Paragraph, Table
 from rwp.report.formatting import format_value
-from rwp.report.names import column_title, names_figure, setup_title
+from rwp.report.names import column_title, names_figure, setup_title, typeset
 from rwp.report.results import setup_rank
 from rwp.report.sections.common import (
     CLAIMS_PAGE,
@@ -47,9 +48,42 @@ def fragile(claims: pd.DataFrame, index: int) -> bool:
     return "fragile" in robustness or bool(str(flipped).strip())
 
 
+#: Booleans of claims.csv (read back as text) in words.
+BOOL_WORDS = re.compile(r"\b(True|False)\b")
+
+
+def in_words(text: str) -> str:
+    """``= True`` → ``= yes``, ``False`` → ``no`` (claims.csv keeps True and False)."""
+    return BOOL_WORDS.sub(lambda m: "yes" if m.group(1) == "True" else "no", text)
+
+
+#: The unit of a claim, read from its published text (``≈ 0.37 s ± 10%`` → ``s``,
+#: ``≤ 1 %`` → ``%``, ``≤ 0.01 of |x1(0)|`` → ``of |x1(0)|``).
+PUBLISHED_UNIT = re.compile(
+    r"^\W*\s*[-−]?[\d.]+(?:e[-+]?\d+)?\s*(m?s\b|%|of .+?)(?:\s*±.*|\s+\(.*)?$"
+)
+
+
+def measured_text(value: object, published: str) -> str:
+    """A measured value in its claim's unit (:data:`PUBLISHED_UNIT`): seconds as ``373 ms``,
+    a percentage with ``%``, a share ``of |x₁(0)|``; booleans in words."""
+    found = PUBLISHED_UNIT.match(str(published))
+    unit = found.group(1).strip() if found else ""
+    number = isinstance(value, int | float) and not isinstance(value, bool)
+    if unit in ("s", "ms") and number:  # claims.csv measures times in seconds
+        return format_value(value, "settling_time_s")
+    if unit == "%" and number:
+        return format_value(value, "", "pct")
+    text = in_words(format_value(value))
+    if unit.startswith("of ") and number:
+        return f"{text} {typeset(unit)}"
+    return text
+
+
 def _cell_text(claims: pd.DataFrame, index: int) -> str:
     row = claims.loc[index]
-    text = f"{mark(str(row['verdict']))} {format_value(parsed(row['measured']))}"
+    value = measured_text(parsed(row["measured"]), str(row["published"]))
+    text = f"{mark(str(row['verdict']))} {value}"
     return f"{text} {FRAGILE_MARK}" if fragile(claims, index) else text
 
 
@@ -107,7 +141,9 @@ def result_tables(inputs: Inputs, result: Published) -> list[Table]:
         for i, r in zip(mine.index, mine.itertuples(index=False), strict=True)
     }
     published = {
-        cid: format_value(mine[mine["claim_id"].astype(str) == cid]["published"].iloc[0])
+        cid: in_words(
+            typeset(format_value(mine[mine["claim_id"].astype(str) == cid]["published"].iloc[0]))
+        )
         for cid in ids
     }
     same = _same_everywhere(mine)
@@ -120,7 +156,7 @@ def result_tables(inputs: Inputs, result: Published) -> list[Table]:
     caption = (
         f"{result.label}: published against measured (✓ reproduced, ✗ not reproduced, – not "
         f"applicable; {FRAGILE_MARK} fragile; {SAME_EVERYWHERE_MARK} non-discriminating), one "
-        "row of claims.csv per cell; hover a cell for its reason, a heading for its setup."
+        "evaluation of a claim per cell; hover a cell for its reason."
     )
     heads = dict(zip(exps, _headings(inputs, exps), strict=True))
     tables = []
@@ -158,7 +194,7 @@ def result_tables(inputs: Inputs, result: Published) -> list[Table]:
                     ),
                 )
             )
-        header = ("claim", "published", *(heads[e] for e in part))
+        header = ("Claim", "Published", *(heads[e] for e in part))
         titles = ("", "", *(f"{setup_name(inputs, e, short=False)} ({e})" for e in part))
         tables.append(
             Table(
@@ -207,10 +243,15 @@ def _experiment_links(inputs: Inputs, names: Iterable[str]) -> list[tuple[str, s
 
 def result_section(inputs: Inputs, result: Published, line: VerdictLine | None) -> list[Block]:
     """One published result: its verdict, the compact table, links to the full tables."""
-    blocks: list[Block] = [Heading(2, result.label, result.anchor)]
+    blocks: list[Block] = [Heading(3, result.label, result.anchor)]
     if line is not None:
-        blocks.append(Paragraph(f"Verdict as printed: {line.verdict}. Cause: {line.cause}"))
-        blocks.append(Paragraph(f"What reproduces it: {line.reproduces}"))
+        blocks.append(
+            Paragraph(
+                f"Verdict as printed: {line.verdict}; its measured cause and what reproduces "
+                "it are in the verdict box. The table compares published and measured in "
+                "every setup."
+            )
+        )
     blocks += result_tables(inputs, result)
     claims = inputs.claims
     assert claims is not None
@@ -221,8 +262,8 @@ def result_section(inputs: Inputs, result: Published, line: VerdictLine | None) 
         blocks.append(
             Paragraph(
                 f"{FRAGILE_MARK} Fragile: {len(shaky)} of {len(mine)} verdicts flip under a "
-                "reasonable change of an arbitrary choice (claims.csv flipped_by): "
-                + "; ".join(claim_name(inputs, c) for c in ids)
+                "reasonable change of an arbitrary choice, in the claims: "
+                + "; ".join(claim_name(inputs, c).rstrip(".") for c in ids)
                 + ".",
                 style="note",
             )
@@ -235,7 +276,36 @@ def result_section(inputs: Inputs, result: Published, line: VerdictLine | None) 
             blocks.append(
                 Image(f"{inputs.comparison_dir}/{comp.key}.png", comp.caption, comp.title)
             )
+    blocks += _paper_style_figure(inputs, result)
     return blocks
+
+
+#: The figure redrawn in the paper's form in a result's section: (result key, setup,
+#: figure file, caption).
+PAPER_STYLE = (
+    (
+        "fig2",
+        "fig2_reconstructed",
+        "fig2.png",
+        "Fig. 2 redrawn in the paper's form from the reconstruction (found after the fact): "
+        "(a) the angle x₁, (b) its speed x₂ and (c) the input u against the sample, one line "
+        "per q21; dashed, the continuous plant under the same input. The printed figure "
+        "is not available to compare with (see Limitations).",
+    ),
+)
+
+
+def _paper_style_figure(inputs: Inputs, result: Published) -> list[Block]:
+    """The result's figure in the paper's form (:data:`PAPER_STYLE`), where drawn."""
+    by_name = {e.name: e for e in inputs.experiments}
+    out: list[Block] = []
+    for key, name, file, caption in PAPER_STYLE:
+        exp = by_name.get(name)
+        if key != result.key or exp is None or not (exp.path / file).is_file():
+            continue
+        path = (exp.path / file).relative_to(inputs.results_root).as_posix()
+        out.append(Image(path, caption, f"{result.label.split(':')[0]} in the paper's form"))
+    return out
 
 
 def results_sections(inputs: Inputs, lines: Sequence[VerdictLine] | None = None) -> list[Block]:

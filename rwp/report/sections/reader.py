@@ -6,6 +6,8 @@ text, so a test can read each number back from its file.
 
 from __future__ import annotations
 
+import math
+import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -39,6 +41,10 @@ class Fact:
     where : tuple of (str, tuple of str)
         For a count: rows of ``source`` whose ``column`` values (as text) are in the given
         sets; ``text`` is the number of such rows.
+    derived : tuple
+        For a number computed from others (:meth:`Reader.derived`): ``(op, operands)``,
+        ``op`` one of :data:`DERIVED_OPS` and ``operands`` the facts (cells or JSON keys)
+        whose raw values it combines; ``text`` is the result, formatted in ``unit``.
     """
 
     text: str
@@ -48,6 +54,28 @@ class Fact:
     key: tuple[str | int, ...] = ()
     where: tuple[tuple[str, tuple[str, ...]], ...] = ()
     unit: str | None = None
+    derived: tuple[str, tuple[Fact, ...]] | tuple[()] = ()
+
+
+#: Operations of a derived fact on its operands' raw values: the product, the ratio of the
+#: first to the product of the others, seconds in milliseconds, and the number a claim's
+#: published text states (``≈ 0.11 s ± 0.01 s`` → 0.11).
+DERIVED_OPS = ("product", "ratio", "ms", "published")
+_FIRST_NUMBER = re.compile(r"[-+]?\d+(?:\.\d+)?(?:e[-+]?\d+)?")
+
+
+def combine(op: str, values: Sequence[Any]) -> float:
+    """The value of a derived fact (:data:`DERIVED_OPS`) from its operands' raw values."""
+    if op == "product":
+        return float(math.prod(float(v) for v in values))
+    if op == "ratio":
+        return float(values[0]) / math.prod(float(v) for v in values[1:])
+    if op == "ms":
+        return float(values[0]) * 1000
+    if op == "published":
+        found = _FIRST_NUMBER.search(str(values[0]))
+        return float(found.group()) if found else math.nan
+    raise ValueError(f"unknown derived operation {op!r}")
 
 
 class Reader:
@@ -64,6 +92,7 @@ class Reader:
         self.facts: list[Fact] = []
         self._frames: dict[str, pd.DataFrame | None] = {}
         self.search_stated = False  # the search's setup is spelled out once per box
+        self.holding_stated = False  # the holding limit's cause is spelled out once per box
 
     def take(self) -> tuple[Fact, ...]:
         """The facts read since the last call."""
@@ -122,6 +151,30 @@ class Reader:
         column = next((str(k) for k in reversed(key) if isinstance(k, str)), "")
         text = format_value(data, column, unit)
         self.facts.append(Fact(text, source, key=tuple(key), unit=unit))
+        return text
+
+    def raw_cell(self, source: str, row: int, column: str) -> tuple[Any, Fact]:
+        """The raw cell ``column`` of row ``row`` of ``source`` and the fact naming it, as
+        an operand of :meth:`derived` (not itself a fact of the text)."""
+        frame = self._frame(source)
+        assert frame is not None
+        value = parsed(frame[column].iloc[row])
+        return value, Fact(format_value(value, column), source, column, row)
+
+    def raw_json(self, source: str, *key: str | int) -> tuple[Any, Fact]:
+        """The raw value at ``key`` of ``source`` and the fact naming it (an operand)."""
+        value = self.value(source, *key)
+        return value, Fact(format_value(value), source, key=tuple(key))
+
+    def derived(self, op: str, operands: Sequence[tuple[Any, Fact]], unit: str = "") -> str:
+        """A number computed from raw values (:func:`combine`), formatted in ``unit`` and
+        recorded as a derived :class:`Fact` with its operands."""
+        value = combine(op, [v for v, _ in operands])
+        text = format_value(value, "", unit)
+        source = operands[0][1].source if operands else ""
+        self.facts.append(
+            Fact(text, source, unit=unit, derived=(op, tuple(f for _, f in operands)))
+        )
         return text
 
     def title(self, experiment: str) -> str:

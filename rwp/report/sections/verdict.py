@@ -23,7 +23,10 @@ from rwp.report.document import Block, VerdictBox
 from rwp.report.results import Experiment
 from rwp.report.sections.common import Inputs, beyond_paper, missing_note
 from rwp.report.sections.reader import CLAIMS_FILE, Fact, Reader
-from rwp.report.sections.search import search_region, search_setup
+from rwp.report.sections.search import SEARCH, search_setup
+
+#: Where the search's region is stated (once, in its own section): referred to in the box.
+SEARCH_REFERENCE = " (found after the fact; the search: What the data can and cannot tell)"
 
 #: ReScience verdict words, and the verdict of a result with no claim on the as-printed setup.
 REPRODUCED, NOT_REPRODUCED, NOT_APPLICABLE = "reproduced", "not reproduced", "not applicable"
@@ -145,12 +148,11 @@ CAUSES: dict[str, tuple[tuple[str, str, str], ...]] = {
 MEASURES: dict[str, tuple[tuple[str, str, str], ...]] = {
     "lemma2": (
         (
-            "lemma2_unsaturated_symmetric_q",
-            "on the unsaturated run, inequality (12) fails on {m} of the steps with the "
-            "symmetric Q",
+            "lemma2_unsaturated_printed_q",
+            "with the printed Q, V rises on {m} of the steps of the unsaturated run",
             "%",
         ),
-        ("lemma2_unsaturated_printed_q", "and on {m} with the printed Q", "%"),
+        ("lemma2_unsaturated_symmetric_q", "with its symmetric equivalent, on {m}", "%"),
     ),
     "lemma3": (
         (
@@ -167,6 +169,16 @@ MEASURES: dict[str, tuple[tuple[str, str, str], ...]] = {
             "%",
         ),
     ),
+}
+
+
+#: The kind of a theory result's failure, said before its cause: a typo-class defect (with
+#: its fix in "what reproduces it"), an error in a derivation, an impossibility.
+KINDS = {
+    "lemma1": "A typo-class defect: ",
+    "lemma2": "A typo-class defect (the printed Q): ",
+    "lemma3": "An error in the derivation: ",
+    "stability": "Impossible under the bound: ",
 }
 
 
@@ -197,7 +209,10 @@ def _holding_cause(read: Reader, experiment: str) -> str | None:
     total = str(len(metrics))
     read.facts.append(Fact(total, source, "run_id", None, (), ()))
     if abs(x0) <= limit:
-        return f"the bar fell in {fell} of {total} runs of {experiment}"
+        return f"the bar fell in {fell} of {total} runs"
+    if read.holding_stated:  # the cause is said once, then referred to
+        return f"the same cause: the bar fell in {fell} of {total} runs"
+    read.holding_stated = True
     return (
         f"x₁(0) = {read.cell(source, 0, 'x1_0_deg')} lies beyond the holding limit "
         f"asin(b·U/a) = {read.cell(source, 0, 'holding_limit_deg')} at |u| ≤ "
@@ -222,9 +237,9 @@ def _cause(read: Reader, result: Published, experiments: Mapping[str, Experiment
         row = _first_failing(claims, result)
         if row is None:
             return "every claim evaluated on the as-printed setup holds"
-        claim_id = str(claims["claim_id"].iloc[row])
-        parts.append(f"{claim_id}: {read.cell(CLAIMS_FILE, row, 'reason')}")
-    return "; ".join(parts) + "."
+        parts.append(read.cell(CLAIMS_FILE, row, "reason").rstrip("."))
+    kind = KINDS.get(result.key, "")
+    return kind + "; ".join(parts) + "."
 
 
 def _held_cause(read: Reader, result: Published, verdict: str) -> str:
@@ -239,8 +254,7 @@ def _held_cause(read: Reader, result: Published, verdict: str) -> str:
     row = int(rows.index[0]) if not rows.empty else None
     if row is None:
         return "no claim evaluated on the as-printed setup."
-    claim_id = str(claims["claim_id"].iloc[row])
-    return f"{claim_id}: {read.cell(CLAIMS_FILE, row, 'reason')}."
+    return read.cell(CLAIMS_FILE, row, "reason")
 
 
 # --- what reproduces it -------------------------------------------------------------------
@@ -297,8 +311,8 @@ def _reproduces(read: Reader, result: Published) -> str:
     if readings:
         parts.append("best reading: " + _score_text(read, result, readings[0][0]))
     if recon:
-        region = search_region(read, result.key) if result.key in ("fig2", "fig3") else ""
-        where = f" ({region})" if region else search_setup(read)
+        where = SEARCH_REFERENCE if result.key in ("fig2", "fig3") and read.value(SEARCH) else ""
+        where = where or search_setup(read)
         parts.append("reconstructed: " + _score_text(read, result, recon[0][0]) + where)
     return "; ".join(parts) + "."
 
@@ -359,12 +373,11 @@ def beyond_line(results_root: Path, claims: pd.DataFrame | None) -> VerdictLine 
         return None
     n = read.count(CLAIMS_FILE, beyond_paper=TRUE)
     ok = read.count(CLAIMS_FILE, beyond_paper=TRUE, verdict=[REPRODUCED])
-    ids = ", ".join(dict.fromkeys(apart["claim_id"].astype(str)))
     return VerdictLine(
         BEYOND_RESULT,
         "counted apart",
-        f"{n} evaluation{'' if str(n) == '1' else 's'} of claims the paper does not make "
-        f"({ids}); none of them is in the totals above.",
+        f"{n} evaluation{'' if str(n) == '1' else 's'} of claims the paper does not make; "
+        "none of them is in the totals above.",
         f"{ok} of them reproduced.",
         read.take(),
     )
@@ -385,7 +398,7 @@ def printed_ts_line(results_root: Path, claims: pd.DataFrame | None) -> VerdictL
         PRINTED_TS_RESULT,
         "sensitive" if flips != "0" else "insensitive",
         f"{flips} of {tested} verdicts tested flip at the paper's printed parameters changed "
-        "as Ts/2, Ts/10 or the printed gain scaling (claims.csv printed_ts_sensitive).",
+        "as Ts/2, Ts/10 or the printed gain scaling.",
         "These are the paper's own parameters, apart from the replication's arbitrary "
         "choices (the fragile marks).",
         read.take(),
@@ -395,9 +408,8 @@ def printed_ts_line(results_root: Path, claims: pd.DataFrame | None) -> VerdictL
 VERDICT_NOTE = (
     "Verdict as printed: on the paper's own numbers (x₁(0), |u| bound, gains and equations as "
     "printed); reproduced only if every claim of the result holds there. Every number in this "
-    "box is read from the result files (claims.csv, the experiments' metrics.csv, the "
-    "analyses' summary.json, search/); each result's section below compares published and "
-    "measured per setup."
+    "box is read from the result files (listed under Reproducibility); each result's section "
+    "below compares published and measured per setup."
 )
 
 
@@ -405,9 +417,11 @@ def verdict_section(
     inputs: Inputs,
     lines: Sequence[VerdictLine] | None = None,
     limits: VerdictLine | None = None,
+    first: Sequence[VerdictLine] = (),
 ) -> list[Block]:
-    """The verdict box: the published results' lines, the limits line and the lines apart
-    (:func:`beyond_line`, :func:`printed_ts_line`)."""
+    """The verdict box: the lines ``first`` (the headline claim), the published results'
+    lines, the limits line and the lines apart (:func:`beyond_line`,
+    :func:`printed_ts_line`)."""
     if lines is None:
         lines = verdict_lines(inputs.results_root, inputs.claims, inputs.experiments)
     extra = [
@@ -430,6 +444,6 @@ def verdict_section(
             line.cause,
             line.reproduces,
         )
-        for line in [*lines, *extra]
+        for line in [*first, *lines, *extra]
     )
     return [VerdictBox(rows, VERDICT_NOTE)]
