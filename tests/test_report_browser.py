@@ -37,11 +37,57 @@ VIEWPORTS = ((1400, 900), (390, 844))
 #: The page is shown in a frame of exactly the viewport's size (a browser window's size
 #: includes its frame and has a minimum width), loaded from its own folder (so its relative
 #: links resolve there), and measured whole from the page around it.
-PROBE = """<!DOCTYPE html>
+PROBE = r"""<!DOCTYPE html>
 <html><head><meta charset="utf-8"><style>body {{ margin: 0; }} iframe {{ border: 0; }}</style>
 </head><body>
 <iframe id="report" width="{width}" height="{height}" src="{src}"></iframe>
 <script>
+// The narrowest column of text: for every table cell whose text wraps, how many of its
+// average characters its widest line holds (a column squeezed to a few characters wraps
+// its words one or two letters a line).
+function narrowest(doc, win) {{
+  let least = [1e9, ""];
+  const ctx = doc.createElement("canvas").getContext("2d");
+  for (const cell of doc.querySelectorAll("td, th")) {{
+    const text = cell.textContent.trim().replace(/\s+/g, " ");
+    const box = cell.getBoundingClientRect();
+    if (text.length < {min_text} || box.width === 0 || box.height === 0) continue;
+    const style = win.getComputedStyle(cell);
+    ctx.font = `${{style.fontWeight}} ${{style.fontSize}} ${{style.fontFamily}}`;
+    const natural = ctx.measureText(text).width;
+    const range = doc.createRange();
+    range.selectNodeContents(cell);
+    const widest = Math.max(0, ...Array.from(range.getClientRects()).map((r) => r.width));
+    if (widest >= natural - 1) continue;  // on one line
+    const chars = widest / (natural / text.length);
+    if (chars < least[0]) least = [chars, text.slice(0, 60)];
+  }}
+  return least;
+}}
+// The selectors of the print style sheet's rules that keep a box on one page.
+function printRules(doc) {{
+  const kept = [];
+  for (const sheet of Array.from(doc.styleSheets)) {{
+    for (const rule of Array.from(sheet.cssRules)) {{
+      if (!(rule.media && rule.media.mediaText === "print")) continue;
+      for (const inner of Array.from(rule.cssRules)) {{
+        if (inner.style && (inner.style.breakInside === "avoid" ||
+            inner.style.pageBreakInside === "avoid")) kept.push(inner.selectorText);
+      }}
+    }}
+  }}
+  return kept.join(", ");
+}}
+// The text a reader sees, without code elements (commands and file names belong there).
+function visibleText(doc) {{
+  const body = doc.body.cloneNode(true);
+  body.querySelectorAll("pre, code, script, style").forEach((e) => e.remove());
+  doc.body.after(body);
+  body.style.position = "absolute";
+  const text = body.innerText;
+  body.remove();
+  return text;
+}}
 document.getElementById("report").addEventListener("load", () => {{
   const doc = document.getElementById("report").contentDocument;
   const win = document.getElementById("report").contentWindow;
@@ -73,6 +119,10 @@ document.getElementById("report").addEventListener("load", () => {{
     links: Array.from(doc.querySelectorAll("a[href]")).map((a) => a.getAttribute("href")),
     ids: Array.from(doc.querySelectorAll("[id]")).map((e) => e.id),
     claims_rows: doc.querySelectorAll("table.claims tbody tr").length,
+    narrowest: narrowest(doc, win),
+    sections: Array.from(doc.querySelectorAll("h2")).map((h) => h.textContent),
+    print_rules: printRules(doc),
+    visible_text: visibleText(doc),
   }});
   document.body.appendChild(out);
 }});
@@ -85,6 +135,23 @@ MAX_PAGE_HEIGHT = 20_000
 MAX_ROW_HEIGHT = 300
 #: A figure is shown at least this share of its pixel width, or linked to its full size.
 MIN_SHOWN = 0.7
+#: A table cell whose text wraps must hold at least this many of its characters on its
+#: widest line, at every width (no text column narrower than about six characters).
+MIN_TEXT = 6
+#: The report's sections, in order (the article's structure).
+SECTIONS = (
+    "Introduction",
+    "Methods",
+    "Results",
+    "What the data can and cannot tell",
+    "Discussion and conclusion",
+    "Limitations",
+    "Deviations, by consequence",
+    "Reproducibility",
+)
+#: Internal names a reader must not meet outside code elements: snake_case ids (claim
+#: ids, setup stems, column names) and file names.
+INTERNAL = re.compile(r"\b[a-z][a-z0-9]*(?:_[a-z0-9]+)+\b|\b[\w-]+\.(?:csv|ya?ml|json|md|png|py)\b")
 #: Where the full-page screenshots go (uploaded by CI as artifacts).
 REPO = Path(__file__).resolve().parents[1]
 SCREENSHOTS = REPO / "build"
@@ -118,7 +185,9 @@ def _chromium() -> str:
 def measure(chromium: str, page: Path, size: tuple[int, int], profile: Path) -> dict:
     """Open ``page`` in a frame of ``size`` (:data:`PROBE`) and return what it measured."""
     probe = page.with_name(f"probe-{page.stem}-{size[0]}.html")
-    probe.write_text(PROBE.format(width=size[0], height=size[1], src=html.escape(page.name)))
+    probe.write_text(
+        PROBE.format(width=size[0], height=size[1], src=html.escape(page.name), min_text=MIN_TEXT)
+    )
     completed = subprocess.run(
         [
             chromium,
@@ -141,6 +210,24 @@ def measure(chromium: str, page: Path, size: tuple[int, int], profile: Path) -> 
         f"no check output; chromium exit {completed.returncode}: {completed.stderr[-500:]}"
     )
     return json.loads(html.unescape(match.group(1)))
+
+
+def print_to_pdf(chromium: str, page: Path, out: Path, profile: Path) -> None:
+    """``page`` printed to PDF (A4, the print style sheet) by the browser."""
+    subprocess.run(
+        [
+            chromium,
+            *FLAGS,
+            f"--user-data-dir={profile}",
+            "--no-pdf-header-footer",
+            "--virtual-time-budget=10000",
+            f"--print-to-pdf={out}",
+            page.as_uri(),
+        ],
+        capture_output=True,
+        timeout=180,
+        check=False,
+    )
 
 
 def screenshot(chromium: str, page: Path, width: int, height: int, out: Path, profile: Path):
@@ -192,7 +279,9 @@ def page(request, tmp_path_factory):
             SCREENSHOTS / f"report-{request.param}-{width}.png",
             root / f"profile-shot-{width}",
         )
-    return results, md_path, html_path, checks, claims_page, request.param
+    pdf = root / "report.pdf"
+    print_to_pdf(chromium, html_path, pdf, root / "profile-pdf")
+    return results, md_path, html_path, checks, claims_page, request.param, pdf
 
 
 @pytest.mark.parametrize("size", VIEWPORTS)
@@ -235,7 +324,7 @@ def test_the_page_does_not_scroll_sideways_on_a_phone(page):
 
 
 def test_every_link_resolves_where_the_report_is_read(page):
-    results, _, html_path, checks, claims_page, _ = page
+    results, _, html_path, checks, claims_page, *_ = page
     for check, where in ((checks[VIEWPORTS[0]], html_path), (claims_page, results / "claims.html")):
         assert check["links"]
         for link in check["links"]:
@@ -263,12 +352,12 @@ def test_ci_uploads_what_the_links_need(page):
 
 def test_screenshots_of_the_whole_page_are_saved(page):
     for width, _ in VIEWPORTS:
-        shot = SCREENSHOTS / f"report-{page[-1]}-{width}.png"
+        shot = SCREENSHOTS / f"report-{page[5]}-{width}.png"
         assert shot.is_file() and shot.stat().st_size > 0
 
 
 def test_full_claims_list_on_its_page_sortable_one_line_per_row(page):
-    results, _, html_path, _, claims_page, _ = page
+    results, _, html_path, _, claims_page, *_ = page
     claims = pd.read_csv(results / "claims.csv")
     assert claims_page["claims_rows"] == len(claims)
     assert claims_page["wide_tables"] == []
@@ -277,6 +366,42 @@ def test_full_claims_list_on_its_page_sortable_one_line_per_row(page):
     assert 'class="claims sortable"' in text and "<script>" in text
     assert "http" not in text.split("<script>", 1)[1]  # the script loads nothing
     assert html_path.stat().st_size <= PAGE_LIMIT
+
+
+@pytest.mark.parametrize("size", VIEWPORTS)
+def test_no_text_column_is_narrower_than_a_few_characters(page, size):
+    least, text = page[3][size]["narrowest"]
+    assert least >= MIN_TEXT, (size, least, text)
+
+
+@pytest.mark.parametrize("size", VIEWPORTS)
+def test_no_internal_name_in_the_text_a_reader_sees(page, size):
+    """Claim ids, setup stems, column and file names only in code elements (the
+    Reproducibility section), hover texts and link targets."""
+    found = sorted(set(INTERNAL.findall(page[3][size]["visible_text"])))
+    assert found == [], found
+
+
+def test_the_article_has_its_sections_in_order(page):
+    results, md_path, *_ = page
+    if page[5] == "tree":
+        pytest.skip("the small tree has no search, no limits")
+    sections = page[3][VIEWPORTS[0]]["sections"]
+    present = [s for s in sections if s in SECTIONS]
+    assert present == list(SECTIONS), sections
+    assert sections[-1] == "Reproducibility"  # last
+    md = md_path.read_text()
+    assert [h for h in re.findall(r"^## (.*)$", md, re.M) if h in SECTIONS] == list(SECTIONS)
+
+
+def test_the_page_prints_to_pdf_with_figures_and_rows_kept_whole(page):
+    pdf = page[6]
+    data = pdf.read_bytes()
+    assert data.startswith(b"%PDF")
+    assert len(re.findall(rb"/Type\s*/Page\b", data)) >= 2  # an article, paginated
+    kept = page[3][VIEWPORTS[0]]["print_rules"]
+    for selector in ("figure", "tr", "pre"):
+        assert re.search(rf"(^|[ ,]){selector}($|[ ,])", kept), (selector, kept)
 
 
 def test_missing_chromium_skips_locally_and_fails_in_ci(monkeypatch, tmp_path):

@@ -239,11 +239,11 @@ def test_fragile_and_same_everywhere_claims_are_flagged(tree, tmp_path):
     claims["margin"] = [float("nan"), 0.9, float("nan")]
     claims.to_csv(copy / "claims.csv", index=False)
     md = render_report(copy, experiments)[0].read_text()
-    section = md[md.index("## Fig. 3") :]
-    section = section[: section.index("\n## ")]
-    assert "| 370 ms | ✗ ∞ | ✓ 0.371 ⚠ |" in section  # claims by their statements
+    section = md[md.index("### Fig. 3") :]
+    section = section[: section.index("\n### ")]
+    assert "| 370 ms | ✗ did not settle | ✓ 371 ms ⚠ |" in section  # claims by statements
     assert "⚠ Fragile: 1 of 2 verdicts flip" in section
-    lemma = md[md.index("## Lemma 1") :]
+    lemma = md[md.index("### Lemma 1") :]
     assert re.search(r"\| [^|]* ° \|", lemma)  # the non-discriminating mark
     full = (copy / "claims.md").read_text()
     assert "| margin | robustness | flipped_by | reason |" in full

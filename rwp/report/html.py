@@ -36,6 +36,9 @@ nav ul { columns: 2; }
 pre.code { background: #f6f6f6; border: 1px solid #ddd; padding: 0.5em 0.8em;
   overflow-x: auto; font-size: 0.85em; }
 table.cards { table-layout: auto; width: 100%; }
+table.deviations { table-layout: fixed; }
+table.deviations th:nth-child(1) { width: 10em; } table.deviations th:nth-child(2) { width: 16%; }
+table.deviations th:nth-child(4) { width: 14%; }
 .missing { background: #fff4e0; border-left: 4px solid #e0a030; padding: 0.4em 0.8em; }
 figure { margin: 1.2em 0; } figure img { max-width: 100%; height: auto; border: 1px solid #ddd; }
 figure a { display: block; }

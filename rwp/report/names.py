@@ -18,6 +18,7 @@ SYMBOLS = (
     (re.compile(r"\bx1\(0\)"), "x₁(0)"),
     (re.compile(r"\bx2\(0\)"), "x₂(0)"),
     (re.compile(r"\bx0\b"), "x₀"),
+    (re.compile(r"\bu_k\b"), "uₖ"),
     (re.compile(r"\bx\^T\b"), "xᵀ"),
     (re.compile(r"\b1/2 "), "½ "),
 )
@@ -98,9 +99,9 @@ def column_title(name: str, titles: Mapping[str, str]) -> str:
 
 #: Words of an analysis case's name (``printed_unsat_qsym``), as people read them.
 CASE_WORDS = {
-    "printed": "printed start",
-    "stabilised": "start inside the holding limit",
-    "reconstructed": "reconstructed start and bound",
+    "printed": "printed",
+    "stabilised": "inside the limit",
+    "reconstructed": "reconstructed",
     "unsat": "unsaturated",
     "qsym": "symmetric Q",
 }

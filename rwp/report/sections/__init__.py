@@ -3,7 +3,9 @@
 :mod:`rwp.report.html`).
 
 - :mod:`.common`: the loaded inputs and what every kind shares;
-- :mod:`.summary`: the 30-second summary; :mod:`.verdict`: the verdict box;
+- :mod:`.abstract`: the abstract; :mod:`.verdict`: the verdict box; :mod:`.headline`: its
+  line for the headline claim;
+- :mod:`.article`: the introduction, methods, discussion, limitations, reproducibility;
 - :mod:`.published`: one section per published result (its table and figure);
 - :mod:`.limits`: the physical limits, beyond the paper;
 - :mod:`.matrix`, :mod:`.claims`: which setup reproduces which claim, every claim;

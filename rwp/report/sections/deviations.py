@@ -21,12 +21,14 @@ def _register(
         return blocks + [missing_note("experiments/deviations.yaml does not exist")]
     if not inputs.deviations:
         return blocks + [missing_note("experiments/deviations.yaml lists no deviations")]
-    if keys is None:
+    if keys is None:  # every key; the consequence orders the rows
         present = [k for k in DEVIATION_KEYS if any(k in e for e in inputs.deviations)]
-        extra = sorted({str(k) for e in inputs.deviations for k in e} - set(DEVIATION_KEYS))
+        shown = set(DEVIATION_KEYS) | {"consequence"}
+        extra = sorted({str(k) for e in inputs.deviations for k in e} - shown)
         keys = present + extra
     header = tuple(keys)
-    rows = tuple(tuple(format_value(e.get(k)) for k in header) for e in inputs.deviations)
+    entries = by_consequence(inputs.deviations)
+    rows = tuple(tuple(format_value(e.get(k)) for k in header) for e in entries)
     return blocks + [Table(header, rows, caption=caption, css_class="wrap")]
 
 
@@ -34,7 +36,8 @@ def deviations_section(inputs: Inputs) -> list[Block]:
     """The whole register, every key it has (the claims page)."""
     caption = (
         "Where the paper's equations, appendix, text and figures disagree, and the "
-        "experiment that shows the effect."
+        "experiment that shows the effect; those that change a verdict first, then how a "
+        "claim is read, a measured number, the wording."
     )
     return _register(inputs, Heading(2, "Deviations register", "deviations"), None, caption)
 
@@ -85,7 +88,7 @@ def deviations_summary(inputs: Inputs) -> list[Block]:
         ("What it changes", "Where", "Effect", "Shown by"),
         tuple(rows),
         caption=caption,
-        css_class="cards",
+        css_class="cards deviations",
         cell_titles=tuple(hover),
     )
     return blocks + [table]

@@ -20,14 +20,6 @@ HEADLINE_RESULT = Published(
 )
 
 
-def _lead(read: Reader, row: int, value: object) -> str:
-    """A measured lead in ms, or the reason in a few words where none was measured."""
-    if isinstance(value, float) and math.isfinite(value):
-        return read.derived("ms", [read.raw_cell(CLAIMS_FILE, row, "measured")], "ms")
-    verdict = str(read.claims.loc[row, "verdict"]) if read.claims is not None else ""
-    return "not applicable" if verdict == "not applicable" else "no lead: a law does not settle"
-
-
 def headline_line(
     results_root: Path, claims: pd.DataFrame | None, titles: Mapping[str, str] | None = None
 ) -> VerdictLine | None:
@@ -46,11 +38,32 @@ def headline_line(
         if len(printed)
         else "not evaluated on the printed setup."
     )
+    leads, unsettled, inapplicable, found = [], [], [], []
+    for row in mine.index:
+        setup = str(mine.loc[row, "setup"])
+        if setup == "as_printed":
+            continue
+        title = read.title(str(mine.loc[row, "experiment"]))
+        value = parsed(mine.loc[row, "measured"])
+        if isinstance(value, float) and math.isfinite(value):
+            lead = read.derived("ms", [read.raw_cell(CLAIMS_FILE, int(row), "measured")], "ms")
+            if setup == "reconstructed":
+                found.append(lead)
+            else:
+                leads.append(f"{lead} at {title}")
+        elif str(mine.loc[row, "verdict"]) == "not applicable":
+            inapplicable.append(title)
+        else:
+            unsettled.append(title)
     parts = []
-    for kind in ("reading", "reconstructed"):
-        rows = mine[mine["setup"].astype(str) == kind]
-        for row in rows.index:
-            lead = _lead(read, int(row), parsed(rows.loc[row, "measured"]))
-            parts.append(f"{read.title(str(rows.loc[row, 'experiment']))}: {lead}")
-    reproduces = "Measured lead of the IOC: " + "; ".join(parts) + "." if parts else ""
+    if leads:
+        parts.append("the IOC's lead in the readings: " + "; ".join(leads))
+    if unsettled:
+        parts.append("none where a law does not settle (" + "; ".join(unsettled) + ")")
+    if inapplicable:
+        parts.append("not applicable (" + "; ".join(inapplicable) + ")")
+    if found:
+        parts.append("reconstructed (found after the fact): " + "; ".join(found))
+    reproduces = ("; ".join(parts) + ".") if parts else ""
+    reproduces = reproduces[:1].upper() + reproduces[1:]
     return VerdictLine(HEADLINE_RESULT, verdict, cause, reproduces, read.take())

@@ -121,6 +121,13 @@ def _claim_order(inputs: Inputs, ids: Iterable[str]) -> list[str]:
     )
 
 
+def _statement(inputs: Inputs, claim_id: str) -> str:
+    """A claim by its statement; where none is known, its id in words (the id itself is
+    the row's hover text)."""
+    name = claim_name(inputs, claim_id)
+    return name.replace("_", " ") if name == claim_id else name
+
+
 def result_tables(inputs: Inputs, result: Published) -> list[Table]:
     """Published against measured per setup for one published result, compact.
 
@@ -148,9 +155,9 @@ def result_tables(inputs: Inputs, result: Published) -> list[Table]:
     }
     same = _same_everywhere(mine)
     names = {
-        cid: f"{claim_name(inputs, cid)} {SAME_EVERYWHERE_MARK}"
+        cid: f"{_statement(inputs, cid)} {SAME_EVERYWHERE_MARK}"
         if cid in same
-        else claim_name(inputs, cid)
+        else _statement(inputs, cid)
         for cid in ids
     }
     caption = (
@@ -292,6 +299,14 @@ PAPER_STYLE = (
         "per q21; dashed, the continuous plant under the same input. The printed figure "
         "is not available to compare with (see Limitations).",
     ),
+    (
+        "fig3",
+        "fig3_reconstructed",
+        "fig3.png",
+        "Fig. 3 redrawn in the paper's form from the reconstruction (found after the fact): "
+        "each law's response against the sample, with the LQR baseline the paper does not "
+        "have. The printed figure is not available to compare with (see Limitations).",
+    ),
 )
 
 
@@ -301,7 +316,10 @@ def _paper_style_figure(inputs: Inputs, result: Published) -> list[Block]:
     out: list[Block] = []
     for key, name, file, caption in PAPER_STYLE:
         exp = by_name.get(name)
-        if key != result.key or exp is None or not (exp.path / file).is_file():
+        if key != result.key or exp is None:
+            continue
+        digested = exp.manifest.get("files")  # only a digested output is embedded
+        if not isinstance(digested, dict) or file not in digested:
             continue
         path = (exp.path / file).relative_to(inputs.results_root).as_posix()
         out.append(Image(path, caption, f"{result.label.split(':')[0]} in the paper's form"))

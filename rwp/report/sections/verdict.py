@@ -312,6 +312,8 @@ def _reproduces(read: Reader, result: Published) -> str:
         parts.append("best reading: " + _score_text(read, result, readings[0][0]))
     if recon:
         where = SEARCH_REFERENCE if result.key in ("fig2", "fig3") and read.value(SEARCH) else ""
+        if where:  # the search is referred to: not spelled out further down the box
+            read.search_stated = True
         where = where or search_setup(read)
         parts.append("reconstructed: " + _score_text(read, result, recon[0][0]) + where)
     return "; ".join(parts) + "."
