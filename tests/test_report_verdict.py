@@ -323,7 +323,7 @@ def test_the_search_region_and_the_limits_line_are_read_and_traced(tree, tmp_pat
     copy = _with_analyses(results, tmp_path)
     fig3 = next(ln for ln in _lines(copy) if ln.result.key == "fig3")
     # the search's region is stated once, in its own section: the box refers to it
-    assert "(found after the fact; the search: What the data can and cannot tell)" in (
+    assert "(the search: What the data can and cannot tell)" in (
         fig3.reproduces
     )
     assert "grid points" not in fig3.reproduces

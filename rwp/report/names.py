@@ -148,8 +148,9 @@ def for_people(text: str) -> str:
     the sentences that only name specs or rebuild commands (``Rebuild: rwp run ...``)
     are left out, the claims and metrics files said in words, other file names and
     snake_case names dropped (they stay in the files, the linked pages and the
-    Reproducibility section); numbers in e-notation as people write them."""
-    text = typeset(text)
+    Reproducibility section); numbers in e-notation as people write them; the remark
+    "found after the fact" left to the terms, which define *reconstructed* once."""
+    text = REMARK.sub("", typeset(text))  # the terms say once what reconstructed means
     sentences = re.split(r"(?<=[.])\s+(?=[A-Z(])", text.strip())
     out = " ".join(s for s in sentences if not _DROPPED_SENTENCE.match(s))
     for pattern, words in FILE_WORDS:

@@ -11,7 +11,7 @@ from __future__ import annotations
 from rwp import paper
 from rwp.report.document import Block, Code, Heading, Links, Paragraph, Table
 from rwp.report.formatting import format_value
-from rwp.report.names import FIGURE_PREFIX, setup_title, typeset
+from rwp.report.names import FIGURE_PREFIX, REMARK, setup_title, typeset
 from rwp.report.sections.common import (
     CLAIMS_PAGE,
     PROVENANCE_PAGE,
@@ -243,6 +243,6 @@ def reproducibility_section(inputs: Inputs) -> list[Block]:
         items.append(("The claims table (CSV)", "claims.csv"))
     items.append(("Provenance: spec and code hashes, versions", PROVENANCE_PAGE))
     for exp in inputs.experiments:
-        items.append((typeset(exp.title), experiment_page(exp.name)))
+        items.append((REMARK.sub("", typeset(exp.title)), experiment_page(exp.name)))
     blocks.append(Links(tuple(items)))
     return blocks

@@ -63,7 +63,7 @@ def headline_line(
     if inapplicable:
         parts.append("not applicable (" + "; ".join(inapplicable) + ")")
     if found:
-        parts.append("reconstructed (found after the fact): " + "; ".join(found))
+        parts.append("reconstructed: " + "; ".join(found))
     reproduces = ("; ".join(parts) + ".") if parts else ""
     reproduces = reproduces[:1].upper() + reproduces[1:]
     return VerdictLine(HEADLINE_RESULT, verdict, cause, reproduces, read.take())

@@ -30,6 +30,14 @@ from rwp.report.sections.common import (
 from rwp.report.sections.reader import parsed
 from rwp.report.sections.verdict import PUBLISHED, Published, VerdictLine, verdict_lines
 
+#: The marks of the result tables, said once above them (:func:`results_sections`).
+LEGEND = (
+    "Each table compares the published value of every claim with the value measured in "
+    "every setup, one evaluation a cell: ✓ reproduced, ✗ not reproduced, – not applicable; "
+    f"{FRAGILE_MARK} fragile; {SAME_EVERYWHERE_MARK} non-discriminating (the terms are under "
+    "Methods); hover a cell for its reason, a heading for its setup."
+)
+LEGEND_PLACE = "marks as above the first table"
 #: Figures drawn from several experiments shown in a result's section, by result key.
 SECTION_FIGURES = {"fig2": "fig2_comparison", "fig3": "fig3_comparison"}
 #: The setup columns of a compact table (beside the claim and the published value).
@@ -160,11 +168,7 @@ def result_tables(inputs: Inputs, result: Published) -> list[Table]:
         else _statement(inputs, cid)
         for cid in ids
     }
-    caption = (
-        f"{result.label}: published against measured (✓ reproduced, ✗ not reproduced, – not "
-        f"applicable; {FRAGILE_MARK} fragile; {SAME_EVERYWHERE_MARK} non-discriminating), one "
-        "evaluation of a claim per cell; hover a cell for its reason."
-    )
+    caption = f"{result.label}: published against measured, per setup ({LEGEND_PLACE})."
     heads = dict(zip(exps, _headings(inputs, exps), strict=True))
     tables = []
     parts = -(-len(exps) // SETUP_COLUMNS)  # as few tables as fit, of even widths
@@ -294,7 +298,7 @@ PAPER_STYLE = (
         "fig2",
         "fig2_reconstructed",
         "fig2.png",
-        "Fig. 2 redrawn in the paper's form from the reconstruction (found after the fact): "
+        "Fig. 2 redrawn in the paper's form from the reconstruction: "
         "(a) the angle x₁, (b) its speed x₂ and (c) the input u against the sample, one line "
         "per q21; dashed, the continuous plant under the same input. The printed figure "
         "is not available to compare with (see Limitations).",
@@ -303,7 +307,7 @@ PAPER_STYLE = (
         "fig3",
         "fig3_reconstructed",
         "fig3.png",
-        "Fig. 3 redrawn in the paper's form from the reconstruction (found after the fact): "
+        "Fig. 3 redrawn in the paper's form from the reconstruction: "
         "each law's response against the sample, with the LQR baseline the paper does not "
         "have. The printed figure is not available to compare with (see Limitations).",
     ),
@@ -333,7 +337,7 @@ def results_sections(inputs: Inputs, lines: Sequence[VerdictLine] | None = None)
     if lines is None:
         lines = verdict_lines(inputs.results_root, inputs.claims, inputs.experiments)
     by_key = {line.result.key: line for line in lines}
-    blocks: list[Block] = []
+    blocks: list[Block] = [Paragraph(LEGEND)] if by_key else []
     for result in PUBLISHED:
         if result.key in by_key:
             blocks += result_section(inputs, result, by_key[result.key])

@@ -26,7 +26,7 @@ from rwp.report.sections.reader import CLAIMS_FILE, Fact, Reader
 from rwp.report.sections.search import SEARCH, search_setup
 
 #: Where the search's region is stated (once, in its own section): referred to in the box.
-SEARCH_REFERENCE = " (found after the fact; the search: What the data can and cannot tell)"
+SEARCH_REFERENCE = " (the search: What the data can and cannot tell)"
 
 #: ReScience verdict words, and the verdict of a result with no claim on the as-printed setup.
 REPRODUCED, NOT_REPRODUCED, NOT_APPLICABLE = "reproduced", "not reproduced", "not applicable"
@@ -314,7 +314,7 @@ def _reproduces(read: Reader, result: Published) -> str:
         where = SEARCH_REFERENCE if result.key in ("fig2", "fig3") and read.value(SEARCH) else ""
         if where:  # the search is referred to: not spelled out further down the box
             read.search_stated = True
-        where = where or search_setup(read)
+        where = where or ("" if read.search_stated else search_setup(read))
         parts.append("reconstructed: " + _score_text(read, result, recon[0][0]) + where)
     return "; ".join(parts) + "."
 
