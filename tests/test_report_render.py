@@ -429,3 +429,15 @@ def test_a_claim_row_without_an_experiment_renders(rendered, tmp_path):
     render_report(copy, experiments)
     claims_md = _doc(copy, "claims.md")
     assert claims.loc[row, "claim_id"] in claims_md
+
+
+def test_a_measured_value_is_shown_in_its_claims_unit():
+    from rwp.report.sections.published import measured_text
+
+    assert measured_text(0.373, "≈ 0.4 s ± 10%") == "373 ms"
+    assert measured_text(float("inf"), "≈ 0.37 s ± 10%") == "did not settle"
+    assert measured_text(2.9, "> 1 %") == "2.9 %"
+    assert measured_text(0.00975, "≤ 0.01 of |x1(0)|") == "0.00975 of |x₁(0)|"
+    assert measured_text(float("nan"), "≤ 0.05 of peak") == "—"
+    assert measured_text("True", "= True") == "yes"
+    assert measured_text(0.284, "= 0.0") == "0.284"  # a share: no unit to add

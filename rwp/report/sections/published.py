@@ -5,6 +5,7 @@ columns, by their titles), the fragile verdicts, links to the full tables and it
 
 from __future__ import annotations
 
+import math
 import re
 from collections.abc import Iterable, Sequence
 
@@ -83,7 +84,7 @@ def measured_text(value: object, published: str) -> str:
     if unit == "%" and number:
         return format_value(value, "", "pct")
     text = in_words(format_value(value))
-    if unit.startswith("of ") and number:
+    if unit.startswith("of ") and number and math.isfinite(float(value)):  # type: ignore[arg-type]
         return f"{text} {typeset(unit)}"
     return text
 
