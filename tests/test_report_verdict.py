@@ -37,7 +37,7 @@ from rwp.report.sections.verdict import (
 REPO_RESULTS = Path(__file__).resolve().parents[1] / "results"
 #: Fixed labels that hold digits but no measured number.
 LABELS = re.compile(
-    r"q21|x[₁₂]\(0\)|x₀|eq\. \(\d+\)|inequality \(\d+\)|Figs?\. \d( and \d)?"
+    r"q(?:11|12|21|22)|x[₁₂]\(0\)|x₀|eq\. \(\d+\)|inequality \(\d+\)|Figs?\. \d( and \d)?"
     r"|Lemmas? \d(?:–\d)?|ref\. \[\d\]"
 )
 

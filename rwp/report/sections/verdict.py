@@ -329,7 +329,10 @@ def _theory_reproduces(read: Reader, result: Published) -> str:
         return "no other setup evaluated."
     ok = read.count(CLAIMS_FILE, claim_id=sym, verdict=[REPRODUCED])
     total = read.count(CLAIMS_FILE, claim_id=sym)
-    return f"With the symmetric equivalent Q (same law eq. (33)): {ok} of {total} checks hold."
+    return (
+        "The fix: a symmetric positive definite Q with the printed second row (q12 = q21), "
+        f"which gives the same law eq. (33); with it {ok} of {total} checks hold."
+    )
 
 
 def verdict_lines(
