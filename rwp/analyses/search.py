@@ -53,6 +53,7 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 from rwp.analyses import identifiability as ident
 from rwp.analyses.best_guess import best_guess
 from rwp.analyses.identifiability import IdentifiabilityConfig
+from rwp.analyses.identified_set import measure_set
 from rwp.analyses.registry import AnalysisContext, AnalysisDef, AnalysisOutput, register
 from rwp.analyses.search_region import observable_groups, observable_score, region_summary
 from rwp.analyses.search_samples import claim_passes
@@ -220,9 +221,13 @@ def _runs(
 
 
 def simulate_grid(
-    ctx: AnalysisContext, cfg: SearchConfig, grid: Grid
+    ctx: AnalysisContext, cfg: SearchConfig, grid: Grid, q_scale: float = 1.0
 ) -> tuple[pd.DataFrame, pd.DataFrame, dict[str, np.ndarray]]:
     """Run frames for Fig. 2 (IOC) and Fig. 3 (IOC + comparators), and the overlap data.
+
+    ``q_scale`` multiplies the IOC's q21 and q22 in the runs while the frames keep the
+    grid's q21 as the runs' labels (the reading ``(b, U, q) -> (lam b, U/lam, q/lam^2)``
+    of :mod:`rwp.analyses.identifiability`, with the figures' q21 labels as printed).
 
     Returns
     -------
@@ -239,8 +244,9 @@ def simulate_grid(
     ioc = []
     for jf, variant in enumerate(grid.f_variant):
         codes = {"ix": ix, "ib": ib, "iq": iq, "if": np.full(ix.shape, jf)}
-        params = {"q21": grid.q21[iq], "q22": cfg.q22}
+        params = {"q21": grid.q21[iq] * q_scale, "q22": cfg.q22 * q_scale}
         frame, _ = _runs(ctx, cfg, grid, "ioc", params, {"f_variant": variant}, codes)
+        frame["q21"] = np.tile(grid.q21[iq], len(grid.bands)).astype(float)
         ioc.append(frame)
     cx, cb = (a.ravel() for a in np.meshgrid(np.arange(nx), np.arange(nb), indexing="ij"))
     comps: list[pd.DataFrame] = []
@@ -429,10 +435,12 @@ class Scored:
 
 
 def score_points(
-    cfg: SearchConfig, grid: Grid, claims: list[Claim], ctx: AnalysisContext
-) -> Scored:
-    """Simulate one grid (at ``cfg.plant``) and score every claim at every point."""
-    ioc, comps, overlap = simulate_grid(ctx, cfg, grid)
+    cfg: SearchConfig, grid: Grid, claims: list[Claim], ctx: AnalysisContext,
+    q_scale: float = 1.0,
+) -> Scored:  # fmt: skip
+    """Simulate one grid (at ``cfg.plant``) and score every claim at every point
+    (``q_scale``: see :func:`simulate_grid`)."""
+    ioc, comps, overlap = simulate_grid(ctx, cfg, grid, q_scale)
     fig3 = pd.concat([ioc, comps], ignore_index=True)
     shape = grid.shape
     score_claims = np.zeros(shape, dtype=int)
@@ -532,6 +540,7 @@ def _run(
         captions.update(more["captions"])
         summary["identifiability"] = more["summary"]
         documents["best_guess"] = more["best_guess"]
+        documents["identified_set"] = more["identified_set"]
     return AnalysisOutput(
         tables=tables, figures=figures, summary=summary, captions=captions,
         documents=documents,
@@ -584,17 +593,45 @@ def identify(
         kept = [[c for c in g if c in scored.flags] for g in groups]
         score = np.broadcast_to(observable_score(scored.flags, [g for g in kept if g]),
                                 sgrid.shape)  # fmt: skip
+        missed = np.zeros(sgrid.shape, dtype=np.int64)
+        for i, g in enumerate(kept):
+            if g:
+                ok = np.logical_and.reduce([np.broadcast_to(scored.flags[c], sgrid.shape)
+                                            for c in g])  # fmt: skip
+                missed = missed | (np.where(ok, 0, 1) << i)
         flat = np.arange(score.size)
         ix = np.unravel_index(flat, sgrid.shape)[0]
-        return ident.points_frame(setup_columns(sgrid, flat), score,
-                                  np.broadcast_to(scored.fit, sgrid.shape), a_of[ix], b_of[ix],
-                                  "")  # fmt: skip
+        frame = ident.points_frame(setup_columns(sgrid, flat), score,
+                                   np.broadcast_to(scored.fit, sgrid.shape), a_of[ix],
+                                   b_of[ix], "")  # fmt: skip
+        frame["missed"] = missed.ravel()
+        return frame
 
     score_stages = ident.CellMemo(score_cells, block)
     frames, records = ident.run_stages(icfg, a0, b0, main, score_stages)
+    n_obs = len(groups)
+    labels = {f"{b.kind} {b.value:g}": b for b in grid.bands}
+
+    def rescore(point: pd.Series, q_scale: float) -> tuple[int, dict[str, float]]:
+        """One setup re-scored (every claim's value), the IOC's q21 and q22 times
+        ``q_scale`` (the q21 labels as the point's)."""
+        U = float(point["U"])
+        one = Grid(np.array([float(point["x1_0_deg"])]), np.array([U]),
+                   (str(point["f_variant"]),), (str(point["scaling"]),), grid.q21,
+                   (labels[str(point["band"])],), np.array([float(point["a"])]),
+                   np.array([float(point["b"])]), np.array([[U]]))  # fmt: skip
+        sc = score_points(cfg, one, claims, ctx, q_scale)
+        iq = _nearest(grid.q21, float(point["q21"]))
+        kept = [[c for c in g if c in sc.flags] for g in groups]
+        s = np.broadcast_to(observable_score(sc.flags, [g for g in kept if g]), one.shape)
+        values = {c: float(np.broadcast_to(v, one.shape)[0, 0, 0, 0, iq, 0])
+                  for c, v in sc.values.items()}  # fmt: skip
+        return int(s[0, 0, 0, 0, iq, 0]), values
+
+    iset = measure_set(cfg, icfg, frames, score_cells, groups, a0, b0, claims, rescore)
+    frames.append(iset.refined)
     if advance is not None:
         advance(1)
-    n_obs = len(groups)
     out = ident.identified(frames, n_obs)
     at_a0 = ident.identified([f[f["a"] == a0] for f in frames if (f["a"] == a0).any()], n_obs)
     at_a0["intervals"] = at_a0["intervals"][at_a0["intervals"]["parameter"] != "a"]
@@ -609,6 +646,7 @@ def identify(
             "tie_points": out["ties"],
             "identifiability_printed_a": at_a0["intervals"],
             "profiles_printed_a": at_a0["profile"],
+            "identified_cells": iset.cells,
         },  # fmt: skip
         "figures": {
             "identifiability_profiles": ident.profile_figure(out["profile"], at_a0["profile"], a0)
@@ -621,6 +659,8 @@ def identify(
             f"a = {a0:g} (best score {top0} of {n_obs}).",
             "profiles": "Per unknown and value: the best score over the other unknowns.",
             "profiles_printed_a": f"As profiles, at the printed a = {a0:g}.",
+            "identified_cells": "Every (x1(0), a, b, U) cell scored at the printed a (coarse "
+            "stages and the edge refinement): its best score and whether it ties.",
             "tie_points": "Every setup tied at the best score over all stages, best fit "
             "first; found after the fact.",
             "identifiability_profiles": "Best score against each unknown, the others free "
@@ -639,6 +679,7 @@ def identify(
             "b_limit": ident.B_LIMIT,
         },  # fmt: skip
         "best_guess": guess,
+        "identified_set": iset.document,
     }
 
 

@@ -16,7 +16,7 @@ from pathlib import Path
 import matplotlib as mpl
 from matplotlib.figure import Figure
 
-from rwp.report.figures import baselines, profiles, search_map
+from rwp.report.figures import baselines, profiles, ridge, search_map
 from rwp.report.figures.base import Comparison, FigureKind, RenderedComparison
 from rwp.report.figures.fig2 import fig2_comparison
 from rwp.report.figures.fig3 import fig3_comparison
@@ -51,6 +51,7 @@ KINDS: dict[str, FigureKind] = {
     "profiles": FigureKind(
         profiles.KEY, profiles.profiles_figure, None, profiles.inputs, needs=profiles.needs
     ),
+    "ridge": FigureKind(ridge.KEY, ridge.ridge_figure, None, ridge.inputs, needs=ridge.needs),
 }
 COMPARISON_KINDS = tuple(KINDS)
 #: Kinds drawn from ``claims.csv`` too (the key figure's best reconstruction and its overlap

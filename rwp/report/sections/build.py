@@ -23,6 +23,7 @@ from rwp.report.sections.common import (
 from rwp.report.sections.deviations import deviations_section, deviations_summary
 from rwp.report.sections.experiments import analysis_section, simulation_section
 from rwp.report.sections.glossary import glossary_section
+from rwp.report.sections.identified_set import identified_set_section
 from rwp.report.sections.limits import limits_line, limits_section
 from rwp.report.sections.matrix import matrix_section
 from rwp.report.sections.provenance import provenance_section
@@ -68,6 +69,7 @@ def build_report(inputs: Inputs) -> list[Block]:
         + key_figure_section(inputs)
         + glossary_section()
         + results_sections(inputs, lines)
+        + identified_set_section(inputs)
         + limits_section(inputs)
         + other_figures_section(inputs)
         + deviations_summary(inputs)

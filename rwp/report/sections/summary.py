@@ -15,6 +15,7 @@ from rwp.report.document import Block, Summary
 from rwp.report.names import typeset
 from rwp.report.results import read_csv
 from rwp.report.sections.common import Inputs, titles_of
+from rwp.report.sections.identified_set import identified_text
 from rwp.report.sections.reader import Fact, Reader
 from rwp.report.sections.search import RANGE_NAMES, REGION, joint_region
 from rwp.report.sections.verdict import NOT_REPRODUCED, VerdictLine
@@ -179,6 +180,9 @@ def _figures(read: Reader) -> str:
             return ""
         text = "The figures are reproduced only after the fact, in the search's joint region: "
         text += region
+    measured = identified_text(read)  # the identified set, measured to its edges
+    if measured:
+        return f"{text}. {measured}"
     identified = _identified(read)
     text += f"; {identified}." if identified else "."
     guess = _best_guess(read)

@@ -1,0 +1,246 @@
+"""What the data pin down: the search's identified set, said as measured.
+
+Every number is read from ``search/identified_set.json`` (:mod:`rwp.analyses.identified_set`)
+as a :class:`~rwp.report.sections.reader.Fact`. The text follows the file's rules: a range
+is given with its edges' brackets (``lo in (non-tie, tie]``) or named by the rule that sets
+it (fall rule, physical domain, grid limit); the set's shape is the fitted ridge; a
+statement that only some ties share carries its share; the free-a search is said apart,
+labelled. :func:`identified_text` gives the sentences for the summary,
+:func:`identified_set_section` the section of the report.
+"""
+
+from __future__ import annotations
+
+from rwp.report.document import Block, Heading, Paragraph
+from rwp.report.sections.common import Inputs, titles_of
+from rwp.report.sections.reader import Reader
+
+SOURCE = "search/identified_set.json"
+#: How each parameter reads: (name, unit after a value).
+NAMES = {"x1_0_deg": ("x₁(0)", "°"), "b_times_U": ("b·U", " rad/s²"), "b": ("b", ""),
+         "a": ("a", "")}  # fmt: skip
+#: How a rule that sets an edge reads.
+RULES = {
+    "fall rule": "set by the fall rule (|x₁| > π/2 counts as fallen, so a start beyond 90° "
+    "has fallen at k = 0)",
+    "physical domain": "up to the end of its physical domain",
+    "grid limit": "open: still tied where the refinement stopped",
+}
+
+
+def _edge(read: Reader, key: str, p: str) -> str:
+    """``x₁(0) 43–90°`` with each edge's bracket or rule."""
+    name, unit = NAMES[p]
+    base = (SOURCE, key, p)
+    if read.value(*base) is None:
+        return ""
+    lo, hi = read.json(*base, "lo", unit=""), read.json(*base, "hi", unit="")
+    parts = []
+    for side, word in (("lo", "lower"), ("hi", "upper")):
+        cause = read.value(*base, f"{side}_cause")
+        bracket = read.value(*base, f"{side}_bracket")
+        if bracket is not None:
+            b = read.json(*base, f"{side}_bracket", unit="")
+            edge = read.json(*base, side, unit="")
+            text = f"({b}, {edge}]" if side == "lo" else f"[{edge}, {b})"
+            text = f"{word} edge in {text}"
+            if cause == "fall rule":
+                text += ", " + RULES["fall rule"]
+            parts.append(text)
+        else:
+            parts.append(f"{word} edge {RULES.get(str(cause), str(cause))}")
+    return f"{name} {lo}–{hi}{unit} ({'; '.join(parts)})"
+
+
+def _ridge(read: Reader) -> str:
+    base = (SOURCE, "ridge")
+    lin = read.value(*base, "linear")
+    if not isinstance(lin, dict):
+        return ""
+    slope = read.json(*base, "linear", "slope_deg_per_b_times_U", unit="")
+    lo = read.json(*base, "linear", "residual_lo", unit="")
+    hi = read.json(*base, "linear", "residual_hi", unit="")
+    under_lo = read.json(*base, "fit", "lo", unit="")
+    under_hi = read.json(*base, "fit", "hi", unit="")
+    r2h = read.json(*base, "r2_holding", unit="")
+    r2l = read.json(*base, "r2_linear", unit="")
+    return (
+        f"the ties form a ridge, not a box: x₁(0) rises with b·U by {slope}° per rad/s² "
+        f"(within {lo} to {hi}° of that line; the line explains {r2l} of the variance of "
+        f"x₁(0), the holding curve asin(b·U/a) {r2h}), and every tie starts at or under the "
+        f"holding limit ({under_lo} to {under_hi}° from it)"
+    )
+
+
+def _conditional(read: Reader) -> list[str]:
+    items = read.value(SOURCE, "conditional")
+    out = []
+    for i, item in enumerate(items if isinstance(items, list) else []):
+        if not isinstance(item, dict):
+            continue
+        given = read.json(SOURCE, "conditional", i, "given")
+        p = str(item.get("parameter"))
+        name, unit = NAMES.get(p, (p, ""))
+        if not item.get("ties"):
+            out.append(f"with {given}, no setup ties")
+            continue
+        lo = read.json(SOURCE, "conditional", i, "lo", unit="")
+        hi = read.json(SOURCE, "conditional", i, "hi", unit="")
+        lob = read.json(SOURCE, "conditional", i, "lo_bracket", unit="")
+        hib = read.json(SOURCE, "conditional", i, "hi_bracket", unit="")
+        out.append(f"with {given}: {name} {lo}–{hi}{unit} (edges in ({lob}, {lo}] and "
+                   f"[{hi}, {hib}))")  # fmt: skip
+    return out
+
+
+def _guess(read: Reader) -> str:
+    base = (SOURCE, "best_guess")
+    if read.value(*base) is None:
+        return ""
+    pt = (*base, "point")
+    score = read.json(*base, "score")
+    of = read.json(SOURCE, "n_observables")
+    changed = read.value(*pt, "changed") or []
+    text = (
+        f"Best guess, found after the fact and itself a tie (re-scored: {score} of {of}), "
+        "changing as few printed values as the data force "
+        f"({', '.join(str(c) for c in changed) or 'none'}): x₁(0) = "
+        f"{read.json(*pt, 'x1_0_deg', unit='')}°, b·U = {read.json(*pt, 'b_times_U', unit='')}"
+        f" rad/s², q21 = {read.json(*pt, 'q21', unit='')}"
+    )
+    readings = read.value(*base, "readings") or []
+    ways = []
+    for k, r in enumerate(readings):
+        if not isinstance(r, dict):
+            continue
+        at = (*base, "readings", k)
+        tie = "ties" if r.get("ties") else "does not tie"
+        what = (
+            f"b = {read.json(*at, 'b', unit='')} with |u| ≤ {read.json(*at, 'U', unit='')}"
+            f", q21 = {read.json(*at, 'q21', unit='')}, q22 = {read.json(*at, 'q22', unit='')}"
+        )
+        name = str(read.value(*at, "name")).replace("1/lambda^2", "1/λ²")
+        held_c = read.json(*at, "wheel_peak_rpm_c_fixed")
+        held_cb = read.json(*at, "wheel_peak_rpm_c_over_b_fixed")
+        ways.append(
+            f"{what} ({name}; re-scored {read.json(*at, 'score')}, {tie}; wheel peak "
+            f"{held_c} rpm with c held, {held_cb} rpm with c/b held)"
+        )
+    if ways:
+        text += "; its readings: " + "; ".join(ways)
+    return text + "."
+
+
+def _shares(read: Reader) -> str:
+    n = read.json(SOURCE, "supports", "n")
+    sup = read.value(SOURCE, "supports")
+    if n is None or not isinstance(sup, dict):
+        return ""
+    parts = []
+    scaling = {"ref8": "ref. [8]'s 1/b", "printed": "the printed 1/(Ts b)"}
+    variant = {"paper": "eq. (6)", "appendix": "Appendix 1's f"}
+    for col, words in (("scaling", scaling), ("f_variant", variant)):
+        counts = sup.get(col) or {}
+        for value in sorted(counts, key=lambda v: -int(counts[v])):
+            parts.append(
+                f"{words.get(value, value)} in {read.json(SOURCE, 'supports', col, value)}"
+            )
+    q = sup.get("q21") or {}
+    for value in sorted(q, key=lambda v: -int(q[v])):
+        parts.append(f"q21 = {float(value):.3g} in {read.json(SOURCE, 'supports', 'q21', value)}")
+    return f"Of the {n} tie points at the printed a: " + ", ".join(parts) + "."
+
+
+def _evidence(read: Reader) -> str:
+    base = (SOURCE, "evidence")
+    if read.value(*base) is None:
+        return ""
+    share = read.json(*base, "share_tied", unit="%")
+    n = read.json(*base, "n_points_scored")
+    mean = read.json(*base, "random_point_score", "mean", unit="")
+    printed = read.json(*base, "printed_point_score")
+    of = read.json(SOURCE, "n_observables")
+    return (
+        f"How much a tie says: {share} of the {n} setups scored at the printed a tie; a "
+        f"point of the main grid drawn at random scores {mean} of {of} on average, the "
+        f"printed point {printed}; the search tunes about eight settings, one of them the "
+        "replication's own settling band, against these yes/no statements."
+    )
+
+
+def _free_a(read: Reader) -> str:
+    base = (SOURCE, "free_a")
+    if read.value(*base) is None:
+        return ""
+    level = read.json(*base, "level")
+    of = read.json(SOURCE, "n_observables")
+    text = (
+        f"The free-a search, apart (a is printed; this moves it): {level} of {of} only at a "
+        f"{read.json(*base, 'a_lo', unit='')}–{read.json(*base, 'a_hi', unit='')} (edges in "
+        f"({read.json(*base, 'a_lo_bracket', unit='')}, …] and [… , "
+        f"{read.json(*base, 'a_hi_bracket', unit='')}))"
+    )
+    if read.value(*base, "knife_edge"):
+        text += ", a knife edge in a"
+    x1 = _edge(read, "edges_free_a", "x1_0_deg")
+    bu = _edge(read, "edges_free_a", "b_times_U")
+    return text + (f"; there {x1}, {bu}" if x1 and bu else "") + "."
+
+
+def _knife(read: Reader) -> str:
+    items = read.value(SOURCE, "knife_edges")
+    if not isinstance(items, list) or not items:
+        return ""
+    at = (SOURCE, "knife_edges")
+    parts = [
+        f"{read.json(*at, i, 'claim')} at {read.json(*at, i, 'value', unit='')} "
+        f"against {read.json(*at, i, 'threshold', unit='')}"
+        for i in range(len(items))
+    ]
+    return (
+        "Knife edges at the best guess (within 5 % of the pass/fail edge): "
+        + "; ".join(parts)
+        + "."
+    )
+
+
+def identified_text(read: Reader) -> str:
+    """The summary's account of what the data pin down ("" without the file)."""
+    if read.value(SOURCE) is None:
+        return ""
+    level, of = read.json(SOURCE, "level"), read.json(SOURCE, "n_observables")
+    a0 = read.json(SOURCE, "printed_a", unit="")
+    ranges = [t for t in (_edge(read, "edges", p) for p in ("x1_0_deg", "b_times_U")) if t]
+    text = f"At the printed a = {a0} the best is {level} of the {of} observables"
+    if ranges:
+        text += "; the ties span " + ", ".join(ranges)
+    ridge = _ridge(read)
+    if ridge:
+        text += "; " + ridge
+    cond = _conditional(read)
+    if cond:
+        text += "; " + "; ".join(cond[:1])
+    return text + ". " + _guess(read)
+
+
+def identified_set_section(inputs: Inputs) -> list[Block]:
+    """The section on the identified set (nothing without ``search/identified_set.json``)."""
+    read = Reader(inputs.results_root, inputs.claims, titles_of(inputs))
+    if read.value(SOURCE) is None:
+        return []
+    blocks: list[Block] = [Heading(2, "What the data pin down: the identified set",
+                                   "identified-set")]  # fmt: skip
+    level, of = read.json(SOURCE, "level"), read.json(SOURCE, "n_observables")
+    edges = [t for t in (_edge(read, "edges", p) for p in ("x1_0_deg", "b_times_U", "b")) if t]
+    blocks.append(Paragraph(
+        f"Found after the fact by the search, not what the authors ran. At the printed a, "
+        f"the best score is {level} of {of}; each edge is measured to a tie and a non-tie "
+        "within the stated resolution (x₁(0) 1°, b·U 1 rad/s², b a ratio of 1.1) or named "
+        "by the rule that sets it: " + "; ".join(edges) + "."))  # fmt: skip
+    for text in (_ridge(read), "; ".join(_conditional(read))):
+        if text:
+            blocks.append(Paragraph(text[0].upper() + text[1:] + "."))
+    for text in (_guess(read), _shares(read), _evidence(read), _free_a(read), _knife(read)):
+        if text:
+            blocks.append(Paragraph(text))
+    return blocks
