@@ -220,12 +220,15 @@ def apply_outcome(columns: dict[str, NDArray]) -> dict[str, NDArray]:
     return columns
 
 
-def summarise(traj, band: Band = Band(), x2_band: Band = Band()) -> dict[str, NDArray]:
+def summarise(
+    traj, band: Band = Band(), x2_band: Band = Band(), fall_limit: float = np.pi / 2
+) -> dict[str, NDArray]:
     """All per-run metrics of a :class:`rwp.sim.batch.Trajectories`, as columns.
 
     ``settling_time_s`` uses ``band`` on x1 relative to ``|x1(0)|``; ``x2_settling_time_s``
     uses ``x2_band`` on x2 relative to ``max_k |x2[k]|``. Runs that fell or diverged get
-    the outcome semantics of :func:`apply_outcome` (module docs).
+    the outcome semantics of :func:`apply_outcome` (module docs); ``fall_limit``: the
+    fall rule's |x1| (rad; default pi/2, :func:`fell`).
     """
     Ts = traj.Ts
     st = settling_time(traj.x1, Ts, band)
@@ -246,7 +249,7 @@ def summarise(traj, band: Band = Band(), x2_band: Band = Band()) -> dict[str, ND
             np.isfinite(traj.wheel_speed[:, -1]), traj.wheel_speed[:, -1], np.inf
         ),
         "peak_abs_wheel_speed": peak_abs(traj.wheel_speed),
-        "fell": fell(traj.x1),
+        "fell": fell(traj.x1, fall_limit),
         "diverged": traj.diverged.copy(),
     }
     return apply_outcome(columns)

@@ -28,7 +28,8 @@ def _scorer(inside):
         for x1, a, b, U in cells:
             tie = inside(x1, b * U)
             rows.append({"x1_0_deg": x1, "a": a, "b": b, "U": U, "b_times_U": b * U,
-                         "score": 5 if tie else 3, "fit": 0.1, "missed": 0 if tie else 1})  # fmt: skip
+                         "score": 5 if tie else 3, "fit": 0.1,
+                         "missed": 0 if tie else 1})  # fmt: skip
         return pd.DataFrame(rows)
 
     return evaluate, calls
@@ -90,7 +91,8 @@ def _doc():
             "hi_missed": [], "closed": True}  # fmt: skip
     b = {"lo": 0.208, "lo_bracket": 0.191, "hi": 1e4, "hi_bracket": None,
          "resolution": math.log(1.1), "lo_cause": "observable",
-         "hi_cause": "physical domain", "lo_missed": [], "hi_missed": [], "closed": False}  # fmt: skip
+         "hi_cause": "physical domain", "lo_missed": [], "hi_missed": [],
+         "closed": False}  # fmt: skip
     reading = {"name": "as found", "score": 11, "ties": True, "statement": "b = 1.08"}
     return {"level": 11, "edges": {"x1_0_deg": edge, "b": b}, "edges_free_a": {},
             "best_guess": {"score": 11, "ties": True, "readings": [reading]}}  # fmt: skip

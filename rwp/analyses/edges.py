@@ -16,7 +16,9 @@ then ``lo in (non_tie, tie]`` (or ``hi in [tie, non_tie)``), with its cause:
 - ``physical domain``: the tie sits at the end of the parameter's domain (x1(0) at 179 deg,
   b at :data:`rwp.analyses.identifiability.B_LIMIT`, where kappa reaches 2/Ts): nothing
   lies beyond to bracket it;
-- ``grid limit``: the search stopped (its round cap) with the edge still tying.
+- ``grid limit``: the search stopped (its round cap) with the edge still tying;
+- ``in pieces``: a tie known from elsewhere lies beyond the walk's bracket (the set has a
+  piece the walk did not reach): the edge is that tie, unbracketed.
 
 Cells are ``(x1(0) deg, a, b, U)``; a cell ties when its best point (over the f variant,
 scaling, q21 and band) reaches the tie ``level``. :func:`refine_edges` takes the cells known
@@ -92,6 +94,8 @@ class Edge:
     missed: list[int] = field(default_factory=list)
     cell: dict[str, float] = field(default_factory=dict)
     rounds: int = 0
+    #: The non-tie cell beyond the edge (empty where none).
+    beyond: dict[str, float] = field(default_factory=dict)
 
     @property
     def bracketed(self) -> bool:
@@ -134,9 +138,9 @@ class _Walk:
     at: dict[str, float]
     step: float
     jiggle: tuple[Axis, ...]
+    level: int = 0
     done: Edge | None = None
     rounds: int = 0
-    last_straight: dict[str, float] | None = None
 
     @property
     def sign(self) -> int:
@@ -210,31 +214,64 @@ def _missed_bits(mask: Any) -> set[int]:
     return {i for i in range(64) if m >> i & 1}
 
 
+@dataclass(frozen=True)
+class Job:
+    """One set of edges to measure: the tie ``level``, the ``axes``, the diagonal partners
+    (``jiggle``), the tie cells to start from (``select``) and ``group`` (see
+    :func:`refine_edges`)."""
+
+    level: int
+    axes: tuple[Axis, ...]
+    jiggle: Mapping[str, Sequence[Axis]] = field(default_factory=dict)
+    select: Callable[[pd.DataFrame], pd.Series] | None = None
+    group: str | None = None
+    #: The edges measured (both by default).
+    sides: tuple[str, ...] = ("lo", "hi")
+
+
 def refine_edges(
     scores: CellScores, level: int, axes: Sequence[Axis],
     jiggle: Mapping[str, Sequence[Axis]] | None = None,
     select: Callable[[pd.DataFrame], pd.Series] | None = None, max_rounds: int = 40,
+    group: str | None = None,
 ) -> list[Edge]:  # fmt: skip
     """Both edges of every axis of the cells at ``level`` (see the module docstring).
 
     ``select`` restricts the tie cells the walks start from (e.g. to the printed a);
-    ``jiggle[name]``: the partner axes a walk along ``name`` also steps in diagonally. All
-    walks advance together, one batch of new cells per round.
+    ``jiggle[name]``: the partner axes a walk along ``name`` also steps in diagonally;
+    ``group``: a column (e.g. ``b``) whose every tied value starts walks of its own, the
+    edge being the most extreme of them (a set in pieces is not missed). All walks advance
+    together, one batch of new cells per round.
     """
-    jiggle = jiggle or {}
-    table = scores.table()
-    tied = table[table["score"] >= level]
-    if select is not None:
-        tied = tied[select(tied)]
+    job = Job(level, tuple(axes), jiggle or {}, select, group)
+    return refine_jobs(scores, [job], max_rounds)[0]
+
+
+def _walks(table: pd.DataFrame, job: Job) -> list[_Walk]:
+    tied = table[table["score"] >= job.level]
+    if job.select is not None:
+        tied = tied[job.select(tied)]
     if tied.empty:
         return []
     walks = []
-    for axis in axes:
-        for side in ("lo", "hi"):
-            order = tied.sort_values([axis.name, "fit"], ascending=[side == "lo", True],
-                                     kind="stable")  # fmt: skip
-            start = _coords(order.iloc[0])
-            walks.append(_Walk(axis, side, start, axis.step, tuple(jiggle.get(axis.name, ()))))
+    pieces = [tied] if job.group is None else [g for _, g in tied.groupby(job.group)]
+    for axis in job.axes:
+        for side in job.sides:
+            for piece in pieces:
+                order = piece.sort_values([axis.name, "fit"], ascending=[side == "lo", True],
+                                          kind="stable")  # fmt: skip
+                jig = tuple(job.jiggle.get(axis.name, ()))
+                start = _coords(order.iloc[0])
+                walks.append(_Walk(axis, side, start, axis.step, jig, level=job.level))
+    return walks
+
+
+def refine_jobs(scores: CellScores, jobs: Sequence[Job], max_rounds: int = 40) -> list[list[Edge]]:
+    """:func:`refine_edges` of several jobs at once, their walks advancing together (one
+    batch of new cells per round for all); one list of edges per job."""
+    table = scores.table()
+    per_job = [_walks(table, job) for job in jobs]
+    walks = [w for ws in per_job for w in ws]
     for _ in range(max_rounds):
         active = [w for w in walks if w.done is None]
         if not active:
@@ -256,33 +293,76 @@ def refine_edges(
             cands = proposals[id(w)]
             got = [next(rows) for _ in cands]
             w.rounds += 1
-            p = w.axis.name
-            outward = [c for c, r in zip(cands, got, strict=True)
-                       if r["score"] >= level and w.sign * (c[p] - w.at[p]) > 0]  # fmt: skip
-            if outward:
-                w.at = outward[0]
-                continue
-            straight, row = cands[0], got[0]
-            if w.at[p] >= w.axis.hi and w.side == "hi":
-                w.done = Edge(p, w.side, w.at[p], None, None, w.axis.resolution,
-                              w.axis.hi_cause, cell=dict(w.at), rounds=w.rounds)  # fmt: skip
-                continue
-            width = w.axis.width(w.at[p], straight[p])
-            if width <= w.axis.resolution * (1 + 1e-9):
-                row, tie_row = scores.get([straight, w.at], known_missed=True)
-                lost = sorted(_missed_bits(row["missed"]) - _missed_bits(tie_row["missed"]))
-                beyond = straight["x1_0_deg"]
-                if p == "x1_0_deg" and w.side == "hi" and beyond > FALL_DEG >= w.at[p]:
-                    cause = "fall rule"
-                else:
-                    cause = "observable"
-                w.done = Edge(p, w.side, w.at[p], straight[p], width, w.axis.resolution,
-                              cause, lost, dict(w.at), w.rounds)  # fmt: skip
-                continue
-            w.step /= 2
-    for w in walks:
-        if w.done is None:
-            w.done = Edge(w.axis.name, w.side, w.at[w.axis.name], None, None,
-                          w.axis.resolution, "grid limit", cell=dict(w.at),
-                          rounds=w.rounds)  # fmt: skip
-    return [w.done for w in walks if w.done is not None]
+            _step(w, cands, got, scores)
+    out = []
+    table = scores.table()
+    for job, ws in zip(jobs, per_job, strict=True):
+        best: dict[tuple[str, str], Edge] = {}
+        for w in ws:
+            e = w.done or Edge(w.axis.name, w.side, w.at[w.axis.name], None, None,
+                               w.axis.resolution, "grid limit", cell=dict(w.at),
+                               rounds=w.rounds)  # fmt: skip
+            key = (e.parameter, e.side)
+            sign = -1 if e.side == "lo" else 1
+            if key not in best or sign * (e.tie - best[key].tie) > 0:
+                best[key] = e
+        out.append([_settle(e, table, job) for e in best.values()])
+    # which observables fail first beyond each edge: both cells of every bracket, at once
+    bracketed = [e for es in out for e in es if e.beyond]
+    if bracketed:
+        rows = scores.get([c for e in bracketed for c in (e.beyond, e.cell)], known_missed=True)
+        for k, e in enumerate(bracketed):
+            row, tie_row = rows[2 * k], rows[2 * k + 1]
+            e.missed = sorted(_missed_bits(row["missed"]) - _missed_bits(tie_row["missed"]))
+    return out
+
+
+def _settle(e: Edge, table: pd.DataFrame, job: Job) -> Edge:
+    """The edge at the most extreme tie known (another walk may have found one beyond the
+    walk's own, inside its bracket); a known tie beyond the bracket leaves the edge
+    unbracketed (``in pieces``: the set has a piece beyond the walk's reach)."""
+    tied = table[table["score"] >= job.level]
+    if job.select is not None:
+        tied = tied[job.select(tied)]
+    if tied.empty:
+        return e
+    sign = -1 if e.side == "lo" else 1
+    values = tied[e.parameter].to_numpy(float)
+    far = float(values.max() if sign > 0 else values.min())
+    if sign * (far - e.tie) <= 0:
+        return e
+    row = tied.iloc[int(np.argmax(sign * values))]
+    cell = _coords(row)
+    if e.non_tie is not None and sign * (far - e.non_tie) < 0:
+        axis = next(a for a in job.axes if a.name == e.parameter)
+        return Edge(e.parameter, e.side, far, e.non_tie, axis.width(far, e.non_tie),
+                    e.resolution, e.cause, e.missed, cell, e.rounds, e.beyond)  # fmt: skip
+    return Edge(e.parameter, e.side, far, None, None, e.resolution, "in pieces", [], cell,
+                e.rounds)  # fmt: skip
+
+
+def _step(w: _Walk, cands: list[dict[str, float]], got: list[dict[str, Any]],
+          scores: CellScores) -> None:  # fmt: skip
+    """One round of a walk: move to an outward tie, or halve the step, or finish."""
+    level, p = w.level, w.axis.name
+    outward = [c for c, r in zip(cands, got, strict=True)
+               if r["score"] >= level and w.sign * (c[p] - w.at[p]) > 0]  # fmt: skip
+    if outward:
+        w.at = outward[0]
+        return
+    straight = cands[0]
+    if w.at[p] >= w.axis.hi and w.side == "hi":
+        w.done = Edge(p, w.side, w.at[p], None, None, w.axis.resolution,
+                      w.axis.hi_cause, cell=dict(w.at), rounds=w.rounds)  # fmt: skip
+        return
+    width = w.axis.width(w.at[p], straight[p])
+    if width <= w.axis.resolution * (1 + 1e-9):
+        beyond = straight["x1_0_deg"]
+        if p == "x1_0_deg" and w.side == "hi" and beyond > FALL_DEG >= w.at[p]:
+            cause = "fall rule"
+        else:
+            cause = "observable"
+        w.done = Edge(p, w.side, w.at[p], straight[p], width, w.axis.resolution, cause, [],
+                      dict(w.at), w.rounds, dict(straight))  # fmt: skip
+        return
+    w.step /= 2

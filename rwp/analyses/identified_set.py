@@ -12,11 +12,13 @@ after the fact by the search: not what the authors ran.
 ``edges`` / ``edges_free_a``
     ``{parameter: {lo, lo_bracket, hi, hi_bracket, resolution, lo_cause, hi_cause,
     lo_missed, hi_missed, closed}}`` at the printed a (x1_0_deg, b_times_U, b) and with a
-    free (also a). ``lo``/``hi``: the extreme tied values; ``*_bracket``: the value beyond
-    that scores less (``null``: none, the edge is a rule's); ``resolution``: the bracket
-    width the refinement reached at most (a ratio for b and a); ``*_cause``: ``observable``
+    free (x1_0_deg, b_times_U and a). ``lo``/``hi``: the extreme tied values;
+    ``*_bracket``: the value beyond that scores less (``null``: none, the edge is a
+    rule's); ``resolution``: the bracket width the refinement reached at most (ln of a
+    ratio for b and a); ``*_cause``: ``observable``
     (``*_missed``: the observables the non-tie misses that the tie keeps), ``fall rule``,
-    ``physical domain`` or ``grid limit``; ``closed``: both edges bracketed.
+    ``physical domain``, ``grid limit`` or ``in pieces`` (:mod:`rwp.analyses.edges`);
+    ``closed``: both edges bracketed.
 ``ridge``
     The shape of the tie set at the printed a in the (x1(0), b U) plane, over its tied
     cells: ``n_cells``; ``combination`` (the tested physical coordinate,
@@ -29,6 +31,10 @@ after the fact by the search: not what the authors ran.
     ``direction`` of the long axis, ``sd_along``, ``sd_across``); ``r2_holding`` and
     ``r2_linear``: the share of the variance of x1(0) that the holding curve
     ``asin(b U / a)`` and a straight line in b U explain.
+``level_below``
+    Where a refined cell at the printed a scores above the coarse stages' best, the set
+    at that coarse best, as measured before (``level``, ``edges``, ``ridge``,
+    ``conditional``: the same fields); null otherwise.
 ``conditional``
     A list of ``{given, parameter, lo, lo_bracket, hi, hi_bracket, resolution, ties,
     statement}``: one parameter's tied range with the others held at printed values.
@@ -47,6 +53,13 @@ after the fact by the search: not what the authors ran.
 ``free_a``
     ``{level, a_lo, a_hi, a_lo_bracket, a_hi_bracket, knife_edge}``: the free-a set,
     labelled apart; ``knife_edge`` true where a's tied range is within 10 % of its best a.
+``fall_rule``
+    The fall rule as an arbitrary choice: ``rule`` (the replication's, |x1| > 90 deg) and
+    ``alternative`` (|x1| > 180 deg); under the alternative, over the tie cells at the
+    printed a and coarse starts beyond 90 deg: ``level``, ``n_tie_cells`` (of the
+    replication's ``n_tie_cells_rule``), ``n_still_tied`` (the replication's tie cells that
+    tie under it), ``ties_above_90`` and ``x1_0_hi`` (its measured upper edge of x1(0):
+    ``hi``, ``hi_bracket``, ``hi_cause``, ``resolution``).
 ``knife_edges``
     At the best guess: claims whose measured value lies within 5 % of their tolerance (or
     threshold) of the pass/fail edge: ``{claim, value, threshold, margin}``.
@@ -71,6 +84,9 @@ from rwp.analyses.search_region import json_scalar
 KNIFE = 0.05
 #: A tied a range narrower than this fraction of its best a is a knife edge in a.
 KNIFE_A = 0.10
+#: The other fall rule scored: the bar has fallen only past the hanging position, so no
+#: start below 180 deg counts as fallen at k = 0 (against the replication's 90 deg).
+ALT_FALL_DEG = 180.0
 PRINCIPLE = ("Change as few printed values as the data force: among the tie points at the "
              "printed a, the fewest changes of x1(0) = 76 deg, b = 1.08, |u| <= 10, "
              "q21 = 32e6, eq. (6) and 1/(Ts b); then the best fit.")  # fmt: skip
@@ -220,8 +236,7 @@ def _plain(obj: Any) -> Any:
     return json_scalar(obj)
 
 
-def _conditional(scores, level, axis, select, given: str) -> dict[str, Any]:
-    found = E.refine_edges(scores, level, [axis], None, select)
+def _conditional(found: Sequence[E.Edge], axis: E.Axis, given: str) -> dict[str, Any]:
     if not found:
         return {"given": given, "parameter": axis.name, "ties": False,
                 "statement": f"no tie with {given}"}  # fmt: skip
@@ -258,30 +273,37 @@ def measure_set(
 
     tab = scores.table()
     level0 = int(tab[at_a0(tab)]["score"].max())
-    printed_names = ("x1_0_deg", "b_times_U", "b")
-    for _ in range(3):  # a refined cell may score above the coarse best: measure again
-        printed = E.refine_edges(scores, level0, [ax[p] for p in printed_names], jig, at_a0)
-        tab = scores.table()
-        top0 = int(tab[at_a0(tab)]["score"].max())
-        if top0 <= level0:
-            break
-        level0 = top0
     level = max(level0, int(tab["score"].max()))
-    free_names = ("x1_0_deg", "b_times_U", "b", "a")
-    free = E.refine_edges(scores, level, [ax[p] for p in free_names], jig)
-
+    printed_names = ("x1_0_deg", "b_times_U", "b")
+    free_names = ("x1_0_deg", "b_times_U", "a")
     x76, u0 = paper.X1_0_DEG, paper.U_BOUND
-    conditional = [
-        _conditional(scores, level0, ax["b_times_U"],
-                     lambda t: at_a0(t) & np.isclose(t["x1_0_deg"], x76),
-                     f"x1(0) = {x76:g} deg, a = {a0:g}"),
-        _conditional(scores, level0, ax["b_times_U"],
-                     lambda t: at_a0(t) & np.isclose(t["x1_0_deg"], x76) & np.isclose(t["b"], b0),
-                     f"x1(0) = {x76:g} deg, a = {a0:g}, b = {b0:g}"),
-        _conditional(scores, level0, ax["x1_0_deg"],
-                     lambda t: at_a0(t) & np.isclose(t["b_times_U"], b0 * u0),
-                     f"b U = {b0 * u0:g} (b = {b0:g}, |u| <= {u0:g}), a = {a0:g}"),
+    givens = [
+        (f"x1(0) = {x76:g} deg, a = {a0:g}", ax["b_times_U"],
+         lambda t: at_a0(t) & np.isclose(t["x1_0_deg"], x76)),
+        (f"x1(0) = {x76:g} deg, a = {a0:g}, b = {b0:g}", ax["b_times_U"],
+         lambda t: at_a0(t) & np.isclose(t["x1_0_deg"], x76) & np.isclose(t["b"], b0)),
+        (f"b U = {b0 * u0:g} (b = {b0:g}, |u| <= {u0:g}), a = {a0:g}", ax["x1_0_deg"],
+         lambda t: at_a0(t) & np.isclose(t["b_times_U"], b0 * u0)),
     ]  # fmt: skip
+    below: dict[str, Any] | None = None  # the set at the coarse best, where a refined cell beat it
+    for _ in range(3):  # a refined cell may score above the coarse best: measure again
+        jobs = [E.Job(level0, tuple(ax[p] for p in printed_names), jig, at_a0, "b"),
+                E.Job(level, tuple(ax[p] for p in free_names), jig)]
+        jobs += [E.Job(level0, (axis,), {}, select) for _, axis, select in givens]
+        printed, free, *conds = E.refine_jobs(scores, jobs)
+        tab = scores.table()
+        top0, top = int(tab[at_a0(tab)]["score"].max()), int(tab["score"].max())
+        if top0 <= level0 and top <= level:
+            break
+        if below is None and top0 > level0:
+            cells_b = tab[at_a0(tab) & (tab["score"] >= level0)]
+            below = {"level": level0, "edges": edge_table(printed, printed_names),
+                     "ridge": ridge(cells_b),
+                     "conditional": [_conditional(f, axis, given) for f, (given, axis, _)
+                                     in zip(conds, givens, strict=True)]}  # fmt: skip
+        level0, level = top0, max(top0, top)
+    conditional = [_conditional(found, axis, given)
+                   for found, (given, axis, _) in zip(conds, givens, strict=True)]  # fmt: skip
 
     # the points: every frame and the refined cells' points
     new = pd.concat(refined, ignore_index=True) if refined else frames[0].iloc[:0].copy()
@@ -349,6 +371,7 @@ def measure_set(
     a_best = float(best_free["a"])
     f_score, f_values = rescore(best_free, 1.0)
     names = [g[0] for g in groups]
+    fall = fall_rule_effect(score_cells, cells0[cells0["tie"]], icfg, ax, jig, a0, b0)
     doc = {
         "found_after_the_fact": True,
         "note": "Found after the fact by the reconstruction search; not what the authors ran.",
@@ -357,6 +380,10 @@ def measure_set(
         "edges": _fix_missed(edge_table(printed, printed_names), names),
         "edges_free_a": _fix_missed(free_tab, names),
         "ridge": shape,
+        "level_below": None if below is None else {
+            "level": below["level"], "edges": _fix_missed(below["edges"], names),
+            "ridge": below["ridge"],
+            "conditional": [_fix_missed_row(c, names) for c in below["conditional"]]},
         "conditional": [_fix_missed_row(c, names) for c in conditional],
         "best_guess": {
             "principle": PRINCIPLE,
@@ -382,6 +409,7 @@ def measure_set(
             "knife_edges": knife_edges(f_values, claims),
         },
         "knife_edges": knife_edges(g_values, claims),
+        "fall_rule": fall,
         "refined_cells": int(sum(len(f) for f in refined) // max(1, _block(refined))),
     }  # fmt: skip
     keep = ["x1_0_deg", "b_times_U", "b", "U", "a", "score", "tie"]
@@ -419,7 +447,7 @@ def validate(doc: dict[str, Any]) -> None:
             for side in ("lo", "hi"):
                 tie, beyond, cause = e[side], e[f"{side}_bracket"], e[f"{side}_cause"]
                 if beyond is None:
-                    if cause not in ("physical domain", "grid limit"):
+                    if cause not in ("physical domain", "grid limit", "in pieces"):
                         raise ValueError(f"{key}.{p}.{side}: no bracket and no rule ({cause})")
                     continue
                 outside = beyond < tie if side == "lo" else beyond > tie
@@ -441,3 +469,36 @@ def validate(doc: dict[str, Any]) -> None:
             raise ValueError(f"best_guess.readings {r['name']}: ties does not match its score")
         if not r["ties"] and not r["statement"].endswith("not a tie"):
             raise ValueError(f"best_guess.readings {r['name']}: offered as a tie, scores less")
+
+
+def fall_rule_effect(score_cells, ties: pd.DataFrame, icfg, ax, jig, a0: float, b0: float):
+    """The tie set at the printed a under the other fall rule (:data:`ALT_FALL_DEG`): the
+    replication's tie cells and coarse starts beyond 90 deg re-scored, then the x1(0)
+    edges measured under it (``fall_rule`` of the module docstring)."""
+
+    def evaluate(cells: list) -> pd.DataFrame:
+        return E.cell_table(score_cells(list(cells), ALT_FALL_DEG))
+
+    start = [E.cell_key(r.x1_0_deg, r.a, r.b, r.U) for r in ties.itertuples()]
+    x1s = np.arange(94.0, X1_DOMAIN_DEG, icfg.x1_0_deg.step)
+    start += [E.cell_key(x, a0, b0, bu / b0) for x in x1s for bu in icfg.b_times_u.values()]
+    known = evaluate(start)
+    scores = E.CellScores(known, evaluate)
+    level = int(known["score"].max())
+    keys = {E.cell_key(r.x1_0_deg, r.a, r.b, r.U) for r in ties.itertuples()}
+    mine = known[[E.cell_key(r.x1_0_deg, r.a, r.b, r.U) in keys for r in known.itertuples()]]
+    job = E.Job(level, (ax["x1_0_deg"],), jig, sides=("hi",))
+    found = E.refine_jobs(scores, [job])[0]
+    table = scores.table()
+    tied = table[table["score"] >= level]
+    return {
+        "rule": "|x1| > 90 deg counts as fallen (the replication's)",
+        "alternative": f"|x1| > {ALT_FALL_DEG:g} deg counts as fallen",
+        "level": level,
+        "n_tie_cells_rule": int(len(ties)),
+        "n_tie_cells": int(len(tied)),
+        "n_still_tied": int((mine["score"] >= level).sum()),
+        "ties_above_90": bool((tied["x1_0_deg"] > E.FALL_DEG).any()),
+        "x1_0_hi": next(({"hi": e.tie, "hi_bracket": e.non_tie, "hi_cause": e.cause,
+                          "resolution": e.resolution} for e in found), None),
+    }

@@ -113,6 +113,9 @@ class SearchConfig(_Strict):
     chunk_size: Annotated[int, Field(ge=1)] = 50_000
     #: Stages beyond the main grid (other b, other a, x1(0) up to 180 deg); None: none.
     identifiability: IdentifiabilityConfig | None = None
+    #: The fall rule: a run has fallen once |x1| exceeds this (deg); the replication's
+    #: choice (90: the bar passed horizontal), varied in identified_set.json.
+    fall_limit_deg: Annotated[float, Field(gt=0, le=360)] = 90.0
 
     @model_validator(mode="after")
     def _positive_bounds(self) -> SearchConfig:
@@ -175,7 +178,7 @@ def _metrics_task(task: dict[str, Any]) -> list[dict[str, np.ndarray]]:
     return simulate(
         task["law"], task["x0"], task["n_samples"], output="metrics", params=task["params"],
         options=task["options"], plant=task["plant"], u_bound=task["u_bound"],
-        bands=task["bands"], x2_band=task["x2_band"],
+        bands=task["bands"], x2_band=task["x2_band"], fall_limit=task["fall_limit"],
     )  # fmt: skip
 
 
@@ -203,7 +206,8 @@ def _runs(
         {"law": law, "x0": x0[s], "n_samples": cfg.n_samples, "options": options,
          "params": {k: (v[s] if isinstance(v, np.ndarray) else v) for k, v in params.items()},
          "plant": {k: (v[s] if isinstance(v, np.ndarray) else v) for k, v in plant.items()},
-         "u_bound": bound[s], "bands": grid.bands, "x2_band": x2_band}
+         "u_bound": bound[s], "bands": grid.bands, "x2_band": x2_band,
+         "fall_limit": math.radians(cfg.fall_limit_deg)}
         for s in chunks(n, cfg.chunk_size)
     ]  # fmt: skip
     results = ctx.executor.map(_metrics_task, tasks)
@@ -583,13 +587,16 @@ def identify(
 
     block = len(variants) * len(grid.scaling) * len(grid.q21) * len(grid.bands)
 
-    def score_cells(cells: list[ident.Cell]) -> pd.DataFrame:
+    def score_cells(cells: list[ident.Cell], fall_limit_deg: float | None = None) -> pd.DataFrame:
         """Score cells ``(x1(0), a, b, U)`` in one stacked grid of one U per row (one
-        simulation and scoring pass, nothing padded); ``block`` points per cell, in order."""
+        simulation and scoring pass, nothing padded); ``block`` points per cell, in order;
+        ``fall_limit_deg``: another fall rule than the config's."""
         x1, a_of, b_of, u = (np.array(column) for column in zip(*cells, strict=True))
         sgrid = Grid(x1, u[:1], variants, grid.scaling, grid.q21, grid.bands, a_of, b_of,
                      u[:, None])  # fmt: skip
-        scored = score_points(cfg, sgrid, claims, ctx)
+        rule = cfg if fall_limit_deg is None else cfg.model_copy(
+            update={"fall_limit_deg": fall_limit_deg})  # fmt: skip
+        scored = score_points(rule, sgrid, claims, ctx)
         kept = [[c for c in g if c in scored.flags] for g in groups]
         score = np.broadcast_to(observable_score(scored.flags, [g for g in kept if g]),
                                 sgrid.shape)  # fmt: skip

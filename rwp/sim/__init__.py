@@ -62,10 +62,10 @@ EULER: dict[str, tuple[Callable[[Batch], dict], Callable[..., list[dict]]]] = {
 }
 
 
-def _euler(batch: Batch, output: str, backend: str, bands, x2_band, **_: Any):
+def _euler(batch: Batch, output: str, backend: str, bands, x2_band, **kw: Any):
     trajectories, metrics = EULER[backend]
     if output == "metrics":
-        return metrics(batch, bands, x2_band)
+        return metrics(batch, bands, x2_band, kw.get("fall_limit", stream.FELL_LIMIT))
     return stream.to_trajectories(batch, trajectories(batch))
 
 
@@ -117,6 +117,7 @@ def simulate(
     backend: str = "auto",
     bands: Sequence[Band] = (DEFAULT_BAND,),
     x2_band: Band | None = DEFAULT_BAND,
+    fall_limit: float | None = None,
     **method_options: Any,
 ) -> Any:
     """Simulate a batch of closed loops of one law.
@@ -149,6 +150,9 @@ def simulate(
     bands, x2_band : Band
         Settling bands on x1 (one metrics dict each) and on x2 (``None``: no
         ``x2_settling_time_s``); ``output="metrics"`` only.
+    fall_limit : float, optional
+        The fall rule: |x1| (rad) beyond which a run counts as fallen (default pi/2,
+        ``rwp.metrics.fell``); ``method="euler"``, ``output="metrics"`` only.
     **method_options
         ``rtol``, ``atol``, ``method`` (the ODE solver), ``integrator`` for ``"zoh"`` and
         ``"continuous"``.
@@ -171,6 +175,8 @@ def simulate(
     bands = list(bands)
     if not bands:
         raise ValueError("bands: at least one settling band is needed")
+    if fall_limit is not None and (method != "euler" or output != "metrics"):
+        raise ValueError("fall_limit: only with method='euler' and output='metrics'")
     be = resolve_backend(backend)
     if method == "euler" and output == "trajectories" and not method_options:
         traj = memo_trajectories(
@@ -186,6 +192,8 @@ def simulate(
     )  # fmt: skip
     if backend == "auto" and method == "euler":
         be = auto_backend(batch, output)
+    if fall_limit is not None:
+        method_options = {**method_options, "fall_limit": float(fall_limit)}
     return METHOD_RUNNERS[method](batch, output, be, bands, x2_band, **method_options)
 
 

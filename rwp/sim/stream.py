@@ -40,8 +40,11 @@ def to_trajectories(batch: Batch, out: dict[str, NDArray]) -> Trajectories:
     )
 
 
-def metrics_numpy(batch: Batch, bands: Sequence[Band], x2_band: Band | None) -> list[dict]:
-    """``summarise`` columns of a batch, chunk by chunk of runs; one dict per x1 band."""
+def metrics_numpy(
+    batch: Batch, bands: Sequence[Band], x2_band: Band | None, fall_limit: float = FELL_LIMIT
+) -> list[dict]:
+    """``summarise`` columns of a batch, chunk by chunk of runs; one dict per x1 band
+    (``fall_limit``: the fall rule's |x1|, rad)."""
     step = max(1, CHUNK_SAMPLES // batch.n_samples)
     parts = []
     for lo in range(0, max(batch.n_runs, 1), step):
@@ -49,7 +52,7 @@ def metrics_numpy(batch: Batch, bands: Sequence[Band], x2_band: Band | None) -> 
         traj = to_trajectories(sub, euler_numpy.trajectories(sub))
         per_band = []
         for band in bands:
-            cols = summarise(traj, band, x2_band if x2_band is not None else Band())
+            cols = summarise(traj, band, x2_band if x2_band is not None else Band(), fall_limit)
             if x2_band is None:
                 del cols["x2_settling_time_s"]
             per_band.append(cols)
@@ -80,7 +83,9 @@ def _settling_columns(st: NDArray, Ts: NDArray) -> dict[str, NDArray]:
     }
 
 
-def metrics_numba(batch: Batch, bands: Sequence[Band], x2_band: Band | None) -> list[dict]:
+def metrics_numba(
+    batch: Batch, bands: Sequence[Band], x2_band: Band | None, fall_limit: float = FELL_LIMIT
+) -> list[dict]:
     """On-the-fly accumulators of the compiled driver, finished with the formulas of
     ``rwp.metrics``; one simulation, one dict per x1 band."""
     from rwp.sim import euler_numba as k
@@ -93,7 +98,7 @@ def metrics_numba(batch: Batch, bands: Sequence[Band], x2_band: Band | None) -> 
     d = drivers(batch.law)
     kernel = d.metrics_serial if batch.n_runs * N < k.SERIAL_BELOW else d.metrics
     f, i, lasts = chunked.metrics(kernel, batch.x0, batch.P, batch.K, W.reshape(len(bands), -1),
-                                  batch.threshold, N, mode2, value2, FELL_LIMIT,
+                                  batch.threshold, N, mode2, value2, float(fall_limit),
                                   AT_BOUND_RTOL)  # fmt: skip
     past = np.maximum(f[k.F_PAST], 0.0)
     with np.errstate(invalid="ignore"):

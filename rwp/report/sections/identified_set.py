@@ -25,13 +25,14 @@ RULES = {
     "has fallen at k = 0)",
     "physical domain": "up to the end of its physical domain",
     "grid limit": "open: still tied where the refinement stopped",
+    "in pieces": "open: a tie lies beyond the measured bracket (the set is in pieces there)",
 }
 
 
-def _edge(read: Reader, key: str, p: str) -> str:
-    """``x₁(0) 43–90°`` with each edge's bracket or rule."""
+def _edge(read: Reader, key: str | tuple[str, ...], p: str) -> str:
+    """``x₁(0) 43–90°`` with each edge's bracket or rule (``key``: the edges' path)."""
     name, unit = NAMES[p]
-    base = (SOURCE, key, p)
+    base = (SOURCE, *((key,) if isinstance(key, str) else key), p)
     if read.value(*base) is None:
         return ""
     lo, hi = read.json(*base, "lo", unit=""), read.json(*base, "hi", unit="")
@@ -52,11 +53,16 @@ def _edge(read: Reader, key: str, p: str) -> str:
     return f"{name} {lo}–{hi}{unit} ({'; '.join(parts)})"
 
 
-def _ridge(read: Reader) -> str:
-    base = (SOURCE, "ridge")
+def _ridge(read: Reader, at: tuple[str, ...] = ()) -> str:
+    base = (SOURCE, *at, "ridge")
     lin = read.value(*base, "linear")
     if not isinstance(lin, dict):
         return ""
+    spread = read.value(*base, "x1_spread")
+    if isinstance(spread, int | float) and spread <= 2.0:
+        n = read.json(*base, "n_cells")
+        return (f"the {n} tied cells sit in one spot (x₁(0) within "
+                f"{read.json(*base, 'x1_spread', unit='')}°): no ridge to fit")  # fmt: skip
     slope = read.json(*base, "linear", "slope_deg_per_b_times_U", unit="")
     lo = read.json(*base, "linear", "residual_lo", unit="")
     hi = read.json(*base, "linear", "residual_hi", unit="")
@@ -72,28 +78,28 @@ def _ridge(read: Reader) -> str:
     )
 
 
-def _conditional(read: Reader) -> list[str]:
-    items = read.value(SOURCE, "conditional")
+def _conditional(read: Reader, at: tuple[str, ...] = ()) -> list[str]:
+    items = read.value(SOURCE, *at, "conditional")
     out = []
     for i, item in enumerate(items if isinstance(items, list) else []):
         if not isinstance(item, dict):
             continue
-        given = read.json(SOURCE, "conditional", i, "given")
+        c = (SOURCE, *at, "conditional", i)
+        given = read.json(*c, "given")
         p = str(item.get("parameter"))
         name, unit = NAMES.get(p, (p, ""))
         if not item.get("ties"):
             out.append(f"with {given}, no setup ties")
             continue
-        lo = read.json(SOURCE, "conditional", i, "lo", unit="")
-        hi = read.json(SOURCE, "conditional", i, "hi", unit="")
-        lob = read.json(SOURCE, "conditional", i, "lo_bracket", unit="")
-        hib = read.json(SOURCE, "conditional", i, "hi_bracket", unit="")
+        lo, hi = read.json(*c, "lo", unit=""), read.json(*c, "hi", unit="")
+        lob, hib = read.json(*c, "lo_bracket", unit=""), read.json(*c, "hi_bracket", unit="")
         out.append(f"with {given}: {name} {lo}–{hi}{unit} (edges in ({lob}, {lo}] and "
                    f"[{hi}, {hib}))")  # fmt: skip
     return out
 
 
-def _guess(read: Reader) -> str:
+def _guess(read: Reader, short: bool = False) -> str:
+    """The best guess and its readings (``short``: only the readings that tie)."""
     base = (SOURCE, "best_guess")
     if read.value(*base) is None:
         return ""
@@ -111,7 +117,7 @@ def _guess(read: Reader) -> str:
     readings = read.value(*base, "readings") or []
     ways = []
     for k, r in enumerate(readings):
-        if not isinstance(r, dict):
+        if not isinstance(r, dict) or (short and not r.get("ties")):
             continue
         at = (*base, "readings", k)
         tie = "ties" if r.get("ties") else "does not tie"
@@ -187,6 +193,42 @@ def _free_a(read: Reader) -> str:
     return text + (f"; there {x1}, {bu}" if x1 and bu else "") + "."
 
 
+def _below(read: Reader, short: bool = False) -> str:
+    """The set at the coarse stages' best, where a refined cell beat it (``short``: the
+    first conditional interval only)."""
+    at = ("level_below",)
+    if read.value(SOURCE, *at) is None:
+        return ""
+    level = read.json(SOURCE, *at, "level")
+    of = read.json(SOURCE, "n_observables")
+    edges = [t for t in (_edge(read, (*at, "edges"), p) for p in ("x1_0_deg", "b_times_U", "b"))
+             if t]  # fmt: skip
+    text = (f"At {level} of {of} (the best of the coarse stages, which the refinement beat), "
+            "the set at the printed a is wider: " + "; ".join(edges))  # fmt: skip
+    ridge = _ridge(read, at)
+    cond = _conditional(read, at)[: 1 if short else None]
+    return text + ("; " + ridge if ridge else "") + ("; " + "; ".join(cond) if cond else "") + "."
+
+
+def _fall(read: Reader) -> str:
+    at = (SOURCE, "fall_rule")
+    if read.value(*at) is None:
+        return ""
+    hi = read.json(*at, "x1_0_hi", "hi", unit="")
+    hib = read.json(*at, "x1_0_hi", "hi_bracket", unit="")
+    text = (
+        f"The fall rule is the replication's choice ({read.json(*at, 'rule')}); scored with "
+        f"{read.json(*at, 'alternative')} instead, the best at the printed a is "
+        f"{read.json(*at, 'level')}, {read.json(*at, 'n_still_tied')} of the "
+        f"{read.json(*at, 'n_tie_cells_rule')} tied cells still tie"
+    )
+    if hi is not None:
+        text += (
+            f", and the upper edge of x₁(0) is in [{hi}, {hib})" if hib else f", x₁(0) up to {hi}°"
+        )
+    return text + "."
+
+
 def _knife(read: Reader) -> str:
     items = read.value(SOURCE, "knife_edges")
     if not isinstance(items, list) or not items:
@@ -220,7 +262,8 @@ def identified_text(read: Reader) -> str:
     cond = _conditional(read)
     if cond:
         text += "; " + "; ".join(cond[:1])
-    return text + ". " + _guess(read)
+    below = _below(read, short=True)
+    return text + ". " + (below + " " if below else "") + _guess(read, short=True)
 
 
 def identified_set_section(inputs: Inputs) -> list[Block]:
@@ -240,7 +283,15 @@ def identified_set_section(inputs: Inputs) -> list[Block]:
     for text in (_ridge(read), "; ".join(_conditional(read))):
         if text:
             blocks.append(Paragraph(text[0].upper() + text[1:] + "."))
-    for text in (_guess(read), _shares(read), _evidence(read), _free_a(read), _knife(read)):
+    for text in (
+        _below(read),
+        _fall(read),
+        _guess(read),
+        _shares(read),
+        _evidence(read),
+        _free_a(read),
+        _knife(read),
+    ):
         if text:
             blocks.append(Paragraph(text))
     return blocks

@@ -182,7 +182,7 @@ def _figures(read: Reader) -> str:
         text += region
     measured = identified_text(read)  # the identified set, measured to its edges
     if measured:
-        return f"{text}. {measured}"
+        return f"The figures are reproduced only after the fact, by the search. {measured}"
     identified = _identified(read)
     text += f"; {identified}." if identified else "."
     guess = _best_guess(read)
