@@ -43,13 +43,21 @@ def ridge_figure(
     ax = fig.add_axes((0.08, 0.13, 0.6, 0.75))
     x, y = cells["b_times_U"].to_numpy(float), cells["x1_0_deg"].to_numpy(float)
     near = np.isfinite(x) & (x < 3 * a0)
-    ax.plot(x[near & ~tie], y[near & ~tie], ".", ms=2, color="0.75", label="scored, not tied")
+    score = cells["score"].to_numpy(float) if "score" in cells else np.zeros(len(cells))
+    below = doc.get("level_below") or {}
+    under = near & ~tie & (score >= below["level"]) if below else np.zeros(len(x), bool)
+    rest = near & ~tie & ~under
+    ax.plot(x[rest], y[rest], ".", ms=2, color="0.75", label="scored, not tied")
+    if under.any():
+        ax.plot(x[under], y[under], "o", ms=3, color="tab:orange",
+                label=f"at {below['level']} (the coarse stages' best)")  # fmt: skip
     ax.plot(x[near & tie], y[near & tie], "o", ms=3.5, color="tab:red",
             label=f"tied ({int(tie.sum())} cells, any b, q21, band)")  # fmt: skip
     bu = np.linspace(max(1.0, float(np.nanmin(x[near]))), float(np.nanmax(x[near])), 300)
     ax.plot(bu, np.degrees(np.arcsin(np.minimum(bu / a0, 1.0))), color="0.2", lw=1.4,
             label=f"holding limit asin(b·U/a), a = {a0:g}")  # fmt: skip
-    lin = doc.get("ridge", {}).get("linear")
+    shape = below.get("ridge") if below else doc.get("ridge", {})
+    lin = (shape or {}).get("linear")
     if lin:
         ax.plot(
             bu,
@@ -76,13 +84,15 @@ def ridge_figure(
     ax.grid(True, lw=0.4, alpha=0.6)
     handles, labels = ax.get_legend_handles_labels()
     legend_right(ax, handles, labels, 30, frame=False)
-    title = "The tie set at the printed a is a ridge in (b·U, x₁(0))"
+    title = "The tie set at the printed a in (b·U, x₁(0))"
     figure_title(fig, title)
     caption = (
         f"Every cell the search scored at the printed a = {a0:g} "
         "(results/search/identified_cells.csv), red where it ties at the best score over the "
-        "other readings; black: the holding limit; dashed: the straight line fitted through "
-        "the tied cells; dotted green: the measured edges of x₁(0) and b·U "
+        "other readings, orange at the coarse stages' best where the refinement beat it; "
+        "black: the holding limit; dashed: the straight line fitted through the wider of "
+        "the two sets (identified_set.json ridge); dotted green: the measured edges of "
+        "x₁(0) and b·U "
         "(identified_set.json); star: the best guess. Found after the fact; not what the "
         "authors ran."
     )
