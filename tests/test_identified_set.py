@@ -139,3 +139,28 @@ def test_the_best_guess_changes_the_fewest_printed_values():
     ])  # fmt: skip
     g = S.pick_guess(ties, B0)
     assert g["x1_0_deg"] == 76.0 and S.changed(g, B0) == ["U"]
+
+
+def test_the_report_states_each_edge_with_its_bracket_or_rule(tmp_path):
+    """The summary's account reads the brackets from identified_set.json: no range without
+    its bracket, the fall rule named, the guess said to be a tie, no "anywhere in"."""
+    import json
+
+    from rwp.report.sections.identified_set import identified_text
+    from rwp.report.sections.reader import Reader
+
+    doc = _doc()
+    bu = {"lo": 56.7, "lo_bracket": 56.0, "hi": 110.0, "hi_bracket": 110.7,
+          "hi_cause": "observable"}  # fmt: skip
+    doc["edges"]["b_times_U"] = {**doc["edges"]["x1_0_deg"], **bu}
+    doc.update(n_observables=13, printed_a=78.4, conditional=[])
+    doc["best_guess"].update(point={"x1_0_deg": 76.0, "b_times_U": 86.4, "q21": 3e7,
+                                    "changed": ["U"]})  # fmt: skip
+    (tmp_path / "search").mkdir()
+    (tmp_path / "search" / "identified_set.json").write_text(json.dumps(doc))
+    read = Reader(tmp_path, None)
+    text = identified_text(read)
+    assert "x₁(0) 43–90°" in text and "(42, 43]" in text and "[90, 91)" in text
+    assert "set by the fall rule" in text and "(56, 56.7]" in text
+    assert "itself a tie" in text and "anywhere" not in text
+    assert {f.source for f in read.take()} == {"search/identified_set.json"}

@@ -19,6 +19,9 @@ SOURCE = "search/identified_set.json"
 #: How each parameter reads: (name, unit after a value).
 NAMES = {"x1_0_deg": ("x₁(0)", "°"), "b_times_U": ("b·U", " rad/s²"), "b": ("b", ""),
          "a": ("a", "")}  # fmt: skip
+#: How each printed value a guess changes reads.
+CHANGED = {"x1_0_deg": "x₁(0)", "b": "b", "U": "the bound on |u|", "q21": "q21",
+           "f_variant": "f", "scaling": "the comparators' scaling"}  # fmt: skip
 #: How a rule that sets an edge reads.
 RULES = {
     "fall rule": "set by the fall rule (|x₁| > π/2 counts as fallen, so a start beyond 90° "
@@ -29,8 +32,9 @@ RULES = {
 }
 
 
-def _edge(read: Reader, key: str | tuple[str, ...], p: str) -> str:
-    """``x₁(0) 43–90°`` with each edge's bracket or rule (``key``: the edges' path)."""
+def _edge(read: Reader, key: str | tuple[str, ...], p: str, short: bool = False) -> str:
+    """``x₁(0) 43–90°`` with each edge's bracket or rule (``key``: the edges' path;
+    ``short``: the fall rule named, not spelled out)."""
     name, unit = NAMES[p]
     base = (SOURCE, *((key,) if isinstance(key, str) else key), p)
     if read.value(*base) is None:
@@ -46,7 +50,7 @@ def _edge(read: Reader, key: str | tuple[str, ...], p: str) -> str:
             text = f"({b}, {edge}]" if side == "lo" else f"[{edge}, {b})"
             text = f"{word} edge in {text}"
             if cause == "fall rule":
-                text += ", " + RULES["fall rule"]
+                text += ", set by the fall rule" if short else ", " + RULES["fall rule"]
             parts.append(text)
         else:
             parts.append(f"{word} edge {RULES.get(str(cause), str(cause))}")
@@ -110,7 +114,7 @@ def _guess(read: Reader, short: bool = False) -> str:
     text = (
         f"Best guess, found after the fact and itself a tie (re-scored: {score} of {of}), "
         "changing as few printed values as the data force "
-        f"({', '.join(str(c) for c in changed) or 'none'}): x₁(0) = "
+        f"({', '.join(CHANGED.get(str(c), str(c)) for c in changed) or 'none'}): x₁(0) = "
         f"{read.json(*pt, 'x1_0_deg', unit='')}°, b·U = {read.json(*pt, 'b_times_U', unit='')}"
         f" rad/s², q21 = {read.json(*pt, 'q21', unit='')}"
     )
@@ -122,8 +126,12 @@ def _guess(read: Reader, short: bool = False) -> str:
         at = (*base, "readings", k)
         tie = "ties" if r.get("ties") else "does not tie"
         what = (
-            f"b = {read.json(*at, 'b', unit='')} with |u| ≤ {read.json(*at, 'U', unit='')}"
-            f", q21 = {read.json(*at, 'q21', unit='')}, q22 = {read.json(*at, 'q22', unit='')}"
+            (f"b = {read.json(*at, 'b', unit='')} with |u| ≤ {read.json(*at, 'U', unit='')}")
+            if short
+            else (
+                f"b = {read.json(*at, 'b', unit='')} with |u| ≤ {read.json(*at, 'U', unit='')}"
+                f", q21 = {read.json(*at, 'q21', unit='')}, q22 = {read.json(*at, 'q22', unit='')}"
+            )
         )
         name = str(read.value(*at, "name")).replace("1/lambda^2", "1/λ²")
         held_c = read.json(*at, "wheel_peak_rpm_c_fixed")
@@ -201,8 +209,8 @@ def _below(read: Reader, short: bool = False) -> str:
         return ""
     level = read.json(SOURCE, *at, "level")
     of = read.json(SOURCE, "n_observables")
-    edges = [t for t in (_edge(read, (*at, "edges"), p) for p in ("x1_0_deg", "b_times_U", "b"))
-             if t]  # fmt: skip
+    params = ("x1_0_deg", "b_times_U", "b")
+    edges = [t for t in (_edge(read, (*at, "edges"), p, short) for p in params) if t]
     text = (f"At {level} of {of} (the best of the coarse stages, which the refinement beat), "
             "the set at the printed a is wider: " + "; ".join(edges))  # fmt: skip
     ridge = _ridge(read, at)
@@ -252,7 +260,7 @@ def identified_text(read: Reader) -> str:
         return ""
     level, of = read.json(SOURCE, "level"), read.json(SOURCE, "n_observables")
     a0 = read.json(SOURCE, "printed_a", unit="")
-    ranges = [t for t in (_edge(read, "edges", p) for p in ("x1_0_deg", "b_times_U")) if t]
+    ranges = [t for t in (_edge(read, "edges", p, True) for p in ("x1_0_deg", "b_times_U")) if t]
     text = f"At the printed a = {a0} the best is {level} of the {of} observables"
     if ranges:
         text += "; the ties span " + ", ".join(ranges)

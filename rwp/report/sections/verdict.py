@@ -159,8 +159,7 @@ MEASURES: dict[str, tuple[tuple[str, str, str], ...]] = {
             "Σβ²/V(x₀) being {m}",
             "",
         ),
-        ("lemma3_kappa_star_unsaturated", "and the cost of u = κβ is smallest at κ* = {m} "
-         "(Lemma 3: 1)", ""),  # fmt: skip
+        ("lemma3_kappa_star_unsaturated", "and the cost of u = κβ is least at κ* = {m}", ""),
     ),
     "stability": (
         (
