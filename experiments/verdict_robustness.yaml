@@ -13,10 +13,11 @@ description: >-
   be trusted. Apart from them (family printed, results/claims.csv: printed_ts_sensitive),
   the paper's own printed parameters: Ts halved (declared with the first choices, before any
   result was seen) and, added after it showed that Ts matters, Ts divided by ten, plant and controller re-discretised (Eq.
-  (33) depends on Ts) with N scaled so the horizon in seconds is the same; and the printed
-  gain scaling 1/(Ts b) of the comparators Eqs. (34)-(35) swapped for ref. [8]'s 1/b (and
-  back, in the ref. [8] reading). A verdict that flips there hangs on a value the paper
-  prints, not on a choice of this replication.
+  (33) depends on Ts) with N scaled so the horizon in seconds is the same. A verdict that
+  flips there hangs on a value the paper prints, not on a choice of this replication.
+  Apart again (family reading: a reading of the paper, not a printed parameter), the
+  printed gain scaling 1/(Ts b) of the comparators Eqs. (34)-(35) swapped for ref. [8]'s
+  1/b (and back, in the ref. [8] reading).
 depends_on:
   - appendix
   - fig2_as_printed
@@ -66,7 +67,8 @@ config:
       shift_deg: -1.0
       experiments: ["*_reconstructed"]
       description: "reconstructed setups only: the initial angle 1 deg smaller (the search's grid step)"
-    # The paper's printed parameters (family printed), reported apart from the choices above.
+    # The paper's printed parameters (family printed), reported apart from the choices above;
+    # the gain scaling is a reading (family reading), apart from both.
     - name: ts_halved
       kind: ts_scale
       factor: 0.5
@@ -80,6 +82,6 @@ config:
     - name: gain_scaling_other
       kind: scaling
       scaling: other
-      family: printed
+      family: reading
       experiments: ["fig3_*"]
       description: "the comparators' printed gain scaling 1/(Ts b) swapped for ref. [8]'s 1/b (1/(Ts b) in the ref. [8] reading)"

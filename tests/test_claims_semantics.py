@@ -154,7 +154,9 @@ def test_committed_spec_puts_the_printed_parameters_in_their_own_family():
         load_spec(REPO / "experiments" / "verdict_robustness.yaml").config
     )
     printed = {p.name: p for p in cfg.perturbations if p.family == "printed"}
-    assert {p.kind for p in printed.values()} == {"ts_scale", "scaling"}
+    assert {p.kind for p in printed.values()} == {"ts_scale"}  # printed parameters only
+    readings = [p for p in cfg.perturbations if p.family == "reading"]
+    assert {p.kind for p in readings} == {"scaling"}  # the 1/b swap is a reading
     assert sorted(p.factor for p in printed.values() if p.kind == "ts_scale") == [0.1, 0.5]
     arbitrary = [p for p in cfg.perturbations if p.family == "arbitrary"]
     assert arbitrary and all(p.kind not in ("ts_scale", "scaling") for p in arbitrary)

@@ -9,9 +9,13 @@ of ``claims.csv`` with :func:`robustness_columns`. The perturbations come in two
     Choices the replication made where the paper is silent (the band, its kind, the
     continuous reference, N, a reconstructed angle): ``robustness`` and ``flipped_by``.
 ``printed``
-    The paper's own printed parameters changed (Ts/2, Ts/10, the printed gain scaling):
-    ``printed_ts_sensitive``, kept apart because a verdict that hangs on a printed value is
-    a finding about the paper, not about this replication.
+    The paper's own printed parameters changed (Ts/2, Ts/10): ``printed_ts_sensitive``,
+    kept apart because a verdict that hangs on a printed value is a finding about the
+    paper, not about this replication.
+``reading``
+    Another reading of the paper (the comparators' gain scaling 1/(Ts b) against ref. [8]'s
+    1/b): not a printed parameter, so in neither mark; its verdicts stay in the table
+    (the readings are setups of their own in the report).
 """
 
 from __future__ import annotations
@@ -26,7 +30,7 @@ TABLE = "verdicts"
 #: The analysis name in the registry.
 ANALYSIS = "verdict_robustness"
 #: The perturbation families (see the module docs).
-FAMILIES = ("arbitrary", "printed")
+FAMILIES = ("arbitrary", "printed", "reading")
 
 
 def robustness_columns(

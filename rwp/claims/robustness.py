@@ -100,9 +100,10 @@ class Perturbation(_Strict):
         "reference", "band_scale", "band_kind", "ts_scale", "n_scale", "x1_0_shift", "scaling"
     ]
     description: Annotated[str, Field(min_length=1, max_length=300)]
-    #: ``arbitrary`` (a choice of this replication) or ``printed`` (a parameter the paper
-    #: prints: Ts, the gain scaling), reported apart (:mod:`rwp.claims.marks`).
-    family: Literal["arbitrary", "printed"] = "arbitrary"
+    #: ``arbitrary`` (a choice of this replication), ``printed`` (a parameter the paper
+    #: prints: Ts) or ``reading`` (another reading of the paper, e.g. the gain scaling),
+    #: reported apart (:mod:`rwp.claims.marks`).
+    family: Literal["arbitrary", "printed", "reading"] = "arbitrary"
     factor: PositiveFloat | None = None
     values: dict[Literal["relative", "absolute"], PositiveFloat] | None = None
     shift_deg: Annotated[float, Field(ge=-10.0, le=10.0)] | None = None

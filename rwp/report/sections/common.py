@@ -182,6 +182,9 @@ def claim_name(inputs: Inputs, claim_id: str) -> str:
 MAX_COLUMNS = 10
 #: Mark of a verdict that flips under a reasonable change of an arbitrary choice.
 FRAGILE_MARK = "⚠"
+#: Mark of a verdict that flips when one of the paper's printed parameters changes (Ts/2,
+#: Ts/10; claims.csv ``printed_ts_sensitive`` True): a finding about the paper.
+PRINTED_MARK = "†"
 #: Mark of a claim whose verdict is the same in every experiment where it applies (it does
 #: not tell the readings apart; claims.csv ``discriminating`` False).
 SAME_EVERYWHERE_MARK = "°"

@@ -31,6 +31,11 @@ TERMS = (
         "choices (band, tolerance, horizon).",
     ),
     (
+        "printed-sensitive †",
+        "a verdict that flips when one of the paper's printed parameters changes (Ts halved "
+        "or divided by ten): a finding about the paper, not about the replication.",
+    ),
+    (
         "non-discriminating °",
         "a claim with the same verdict in every setup: it does not tell the setups apart.",
     ),

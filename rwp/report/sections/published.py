@@ -17,10 +17,12 @@ from rwp.report.sections.common import (
     CLAIMS_PAGE,
     FRAGILE_MARK,
     MAX_COLUMNS,
+    PRINTED_MARK,
     SAME_EVERYWHERE_MARK,
     Inputs,
     claim_name,
     experiment_page,
+    is_true,
     mark,
     setup_name,
     titles_of,
@@ -50,7 +52,8 @@ def fragile(claims: pd.DataFrame, index: int) -> bool:
 def _cell_text(claims: pd.DataFrame, index: int) -> str:
     row = claims.loc[index]
     text = f"{mark(str(row['verdict']))} {format_value(parsed(row['measured']))}"
-    return f"{text} {FRAGILE_MARK}" if fragile(claims, index) else text
+    text = f"{text} {FRAGILE_MARK}" if fragile(claims, index) else text
+    return f"{text} {PRINTED_MARK}" if is_true(row.get("printed_ts_sensitive", "")) else text
 
 
 def experiment_order(inputs: Inputs, names: Iterable[str]) -> list[str]:
