@@ -191,8 +191,8 @@ def best_guess(
     bound = str(row["bound"].iloc[0]) if not row.empty else "grid edge"
     points.append({
         "name": "x1_0_deg",
-        "statement": (f"x1(0) is not identified within {lo:g} to {hi:g} deg: any value there "
-                      f"does as well (bounded by: {bound})."),
+        "statement": (f"The coarse stages' ties span x1(0) {lo:g} to {hi:g} deg ({bound}); "
+                      "identified_set.json gives the measured edges and the ridge."),
         "value": x1, "lo": lo, "hi": hi, "unit": "deg",
         "evidence": (f"{ties['x1_0_deg'].nunique()} distinct x1(0) values tie, "
                      f"{lo:g} to {hi:g} deg; the best fit is at {x1:g} deg."),

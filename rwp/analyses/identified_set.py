@@ -34,7 +34,8 @@ after the fact by the search: not what the authors ran.
 ``level_below``
     Where a refined cell at the printed a scores above the coarse stages' best, the set
     at that coarse best, as measured before (``level``, ``edges``, ``ridge``,
-    ``conditional``: the same fields); null otherwise.
+    ``conditional``, ``fall_rule``: the same fields, the fall rule varied at that level);
+    null otherwise.
 ``conditional``
     A list of ``{given, parameter, lo, lo_bracket, hi, hi_bracket, resolution, ties,
     statement}``: one parameter's tied range with the others held at printed values.
@@ -287,8 +288,10 @@ def measure_set(
     ]  # fmt: skip
     below: dict[str, Any] | None = None  # the set at the coarse best, where a refined cell beat it
     for _ in range(3):  # a refined cell may score above the coarse best: measure again
-        jobs = [E.Job(level0, tuple(ax[p] for p in printed_names), jig, at_a0, "b"),
-                E.Job(level, tuple(ax[p] for p in free_names), jig)]
+        jobs = [
+            E.Job(level0, tuple(ax[p] for p in printed_names), jig, at_a0, "b"),
+            E.Job(level, tuple(ax[p] for p in free_names), jig),
+        ]
         jobs += [E.Job(level0, (axis,), {}, select) for _, axis, select in givens]
         printed, free, *conds = E.refine_jobs(scores, jobs)
         tab = scores.table()
@@ -372,6 +375,10 @@ def measure_set(
     f_score, f_values = rescore(best_free, 1.0)
     names = [g[0] for g in groups]
     fall = fall_rule_effect(score_cells, cells0[cells0["tie"]], icfg, ax, jig, a0, b0)
+    if below is not None:  # where the rule sets an edge: the wider set of the coarse best
+        wide = cells0[cells0["score"] >= below["level"]]
+        below["fall_rule"] = fall_rule_effect(score_cells, wide, icfg, ax, jig, a0, b0,
+                                              below["level"])  # fmt: skip
     doc = {
         "found_after_the_fact": True,
         "note": "Found after the fact by the reconstruction search; not what the authors ran.",
@@ -382,7 +389,7 @@ def measure_set(
         "ridge": shape,
         "level_below": None if below is None else {
             "level": below["level"], "edges": _fix_missed(below["edges"], names),
-            "ridge": below["ridge"],
+            "ridge": below["ridge"], "fall_rule": below["fall_rule"],
             "conditional": [_fix_missed_row(c, names) for c in below["conditional"]]},
         "conditional": [_fix_missed_row(c, names) for c in conditional],
         "best_guess": {
@@ -471,7 +478,8 @@ def validate(doc: dict[str, Any]) -> None:
             raise ValueError(f"best_guess.readings {r['name']}: offered as a tie, scores less")
 
 
-def fall_rule_effect(score_cells, ties: pd.DataFrame, icfg, ax, jig, a0: float, b0: float):
+def fall_rule_effect(score_cells, ties: pd.DataFrame, icfg, ax, jig, a0: float, b0: float,
+                     level: int | None = None):  # fmt: skip
     """The tie set at the printed a under the other fall rule (:data:`ALT_FALL_DEG`): the
     replication's tie cells and coarse starts beyond 90 deg re-scored, then the x1(0)
     edges measured under it (``fall_rule`` of the module docstring)."""
@@ -484,7 +492,7 @@ def fall_rule_effect(score_cells, ties: pd.DataFrame, icfg, ax, jig, a0: float, 
     start += [E.cell_key(x, a0, b0, bu / b0) for x in x1s for bu in icfg.b_times_u.values()]
     known = evaluate(start)
     scores = E.CellScores(known, evaluate)
-    level = int(known["score"].max())
+    level = int(known["score"].max()) if level is None else level
     keys = {E.cell_key(r.x1_0_deg, r.a, r.b, r.U) for r in ties.itertuples()}
     mine = known[[E.cell_key(r.x1_0_deg, r.a, r.b, r.U) in keys for r in known.itertuples()]]
     job = E.Job(level, (ax["x1_0_deg"],), jig, sides=("hi",))
@@ -499,6 +507,16 @@ def fall_rule_effect(score_cells, ties: pd.DataFrame, icfg, ax, jig, a0: float, 
         "n_tie_cells": int(len(tied)),
         "n_still_tied": int((mine["score"] >= level).sum()),
         "ties_above_90": bool((tied["x1_0_deg"] > E.FALL_DEG).any()),
-        "x1_0_hi": next(({"hi": e.tie, "hi_bracket": e.non_tie, "hi_cause": e.cause,
-                          "resolution": e.resolution} for e in found), None),
+        "x1_0_hi": next(
+            (
+                {
+                    "hi": e.tie,
+                    "hi_bracket": e.non_tie,
+                    "hi_cause": e.cause,
+                    "resolution": e.resolution,
+                }
+                for e in found
+            ),
+            None,
+        ),
     }

@@ -37,7 +37,12 @@ Files beside ``ranked.csv``, ``map.csv``, ``ties.csv`` and ``summary.json``:
   ``profiles.csv`` (parameter, value, best_score, max_score, ties), ``tie_points.csv``
   (x1_0_deg, b_times_U, U, b, a, q21, f_variant, scaling, band, score, fit, stage),
   the same two tables at the printed a (``*_printed_a.csv``), the figure
-  ``identifiability_profiles`` and ``best_guess.json`` (:mod:`rwp.analyses.best_guess`).
+  ``identifiability_profiles`` and ``best_guess.json`` (:mod:`rwp.analyses.best_guess`);
+- the identified set measured to its edges (:mod:`rwp.analyses.identified_set`):
+  ``identified_set.json`` (edges with their brackets and causes, the ridge, conditional
+  intervals, a best guess that is a tie, shares, evidence, the free-a search apart, the
+  fall rule varied; its fields in that module's docstring) and ``identified_cells.csv``
+  (every cell scored at the printed a: x1_0_deg, b_times_U, b, U, a, score, tie).
 """
 
 from __future__ import annotations

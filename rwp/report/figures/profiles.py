@@ -100,9 +100,9 @@ def read_profiles(results_root: Path) -> tuple[pd.DataFrame, pd.DataFrame | None
 
 def _caption(ident: pd.DataFrame | None, what: str) -> str:
     return (
-        f"{what} (results/search/profiles.csv): the best score over every other unknown "
-        "against its value; red: values tied at the best score; dashed: the most "
-        "observables there are."
+        f"{what} (results/search/profiles.csv; the free-a search: a moves too, off its "
+        "printed value): the best score over every other unknown against its value; red: "
+        "values tied at the best score; dashed: the most observables there are."
         + (
             " Shaded: the identified interval and what bounds it (identifiability.csv)."
             if ident is not None

@@ -218,17 +218,19 @@ def _below(read: Reader, short: bool = False) -> str:
     return text + ("; " + ridge if ridge else "") + ("; " + "; ".join(cond) if cond else "") + "."
 
 
-def _fall(read: Reader) -> str:
-    at = (SOURCE, "fall_rule")
+def _fall(read: Reader, where: tuple[str, ...] = ()) -> str:
+    """The fall rule varied, at the best (``where``: or at the set below it)."""
+    at = (SOURCE, *where, "fall_rule")
     if read.value(*at) is None:
         return ""
     hi = read.json(*at, "x1_0_hi", "hi", unit="")
     hib = read.json(*at, "x1_0_hi", "hi_bracket", unit="")
     text = (
         f"The fall rule is the replication's choice ({read.json(*at, 'rule')}); scored with "
-        f"{read.json(*at, 'alternative')} instead, the best at the printed a is "
-        f"{read.json(*at, 'level')}, {read.json(*at, 'n_still_tied')} of the "
-        f"{read.json(*at, 'n_tie_cells_rule')} tied cells still tie"
+        f"{read.json(*at, 'alternative')} instead, at {read.json(*at, 'level')} of "
+        f"{read.json(SOURCE, 'n_observables')}: {read.json(*at, 'n_still_tied')} of the "
+        f"{read.json(*at, 'n_tie_cells_rule')} tied cells still tie, "
+        f"{read.json(*at, 'n_tie_cells')} tie under it"
     )
     if hi is not None:
         text += (
@@ -294,6 +296,7 @@ def identified_set_section(inputs: Inputs) -> list[Block]:
     for text in (
         _below(read),
         _fall(read),
+        _fall(read, ("level_below",)),
         _guess(read),
         _shares(read),
         _evidence(read),
