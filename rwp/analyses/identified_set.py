@@ -500,7 +500,7 @@ def fall_rule_effect(score_cells, ties: pd.DataFrame, icfg, ax, jig, a0: float, 
     table = scores.table()
     tied = table[table["score"] >= level]
     return {
-        "rule": "|x1| > 90 deg counts as fallen (the replication's)",
+        "rule": "|x1| > 90 deg counts as fallen",
         "alternative": f"|x1| > {ALT_FALL_DEG:g} deg counts as fallen",
         "level": level,
         "n_tie_cells_rule": int(len(ties)),

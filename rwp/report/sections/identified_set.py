@@ -190,9 +190,9 @@ def _free_a(read: Reader) -> str:
     of = read.json(SOURCE, "n_observables")
     text = (
         f"The free-a search, apart (a is printed; this moves it): {level} of {of} only at a "
-        f"{read.json(*base, 'a_lo', unit='')}–{read.json(*base, 'a_hi', unit='')} (edges in "
-        f"({read.json(*base, 'a_lo_bracket', unit='')}, …] and [… , "
-        f"{read.json(*base, 'a_hi_bracket', unit='')}))"
+        f"{read.json(*base, 'a_lo', unit='')}–{read.json(*base, 'a_hi', unit='')} (the lower "
+        f"edge above {read.json(*base, 'a_lo_bracket', unit='')}, the upper below "
+        f"{read.json(*base, 'a_hi_bracket', unit='')})"
     )
     if read.value(*base, "knife_edge"):
         text += ", a knife edge in a"
@@ -225,8 +225,9 @@ def _fall(read: Reader, where: tuple[str, ...] = ()) -> str:
         return ""
     hi = read.json(*at, "x1_0_hi", "hi", unit="")
     hib = read.json(*at, "x1_0_hi", "hi_bracket", unit="")
+    head = "The fall rule is the replication's choice" if not where else "At the coarse best"
     text = (
-        f"The fall rule is the replication's choice ({read.json(*at, 'rule')}); scored with "
+        f"{head} ({read.json(*at, 'rule')}); scored with "
         f"{read.json(*at, 'alternative')} instead, at {read.json(*at, 'level')} of "
         f"{read.json(SOURCE, 'n_observables')}: {read.json(*at, 'n_still_tied')} of the "
         f"{read.json(*at, 'n_tie_cells_rule')} tied cells still tie, "
