@@ -32,6 +32,7 @@ from rwp.report.sections.deviations import deviations_section, deviations_summar
 from rwp.report.sections.experiments import analysis_section, simulation_section
 from rwp.report.sections.glossary import glossary_section
 from rwp.report.sections.headline import headline_line
+from rwp.report.sections.identified_set import identified_set_section
 from rwp.report.sections.limits import limits_line, limits_section
 from rwp.report.sections.matrix import matrix_section
 from rwp.report.sections.provenance import provenance_section
@@ -51,19 +52,22 @@ def header_blocks() -> list[Block]:
 
 
 #: The search's figures, shown under "What the data can and cannot tell".
-SEARCH_FIGURES = ("search_map", "profiles")
+SEARCH_FIGURES = ("ridge", "search_map", "profiles")
 
 
 def data_tell_section(inputs: Inputs) -> list[Block]:
-    """What the data can and cannot tell: the search's identified set and its figures."""
+    """What the data can and cannot tell: the search's identified set
+    (:func:`~rwp.report.sections.identified_set.identified_set_section`, its own heading
+    dropped) and its figures."""
+    told = [b for b in identified_set_section(inputs) if not isinstance(b, Heading)]
     figures = [
         Image(f"{inputs.comparison_dir}/{c.key}.png", c.caption, c.title)
         for c in inputs.comparisons
         if c.key in SEARCH_FIGURES
     ]
-    if not figures:
+    if not told and not figures:
         return []
-    return [Heading(2, "What the data can and cannot tell", "identified-set"), *figures]
+    return [Heading(2, "What the data can and cannot tell", "identified-set"), *told, *figures]
 
 
 def _other_figures(inputs: Inputs) -> list[Block]:

@@ -19,10 +19,12 @@ from rwp.report.sections.common import (
     CLAIMS_PAGE,
     FRAGILE_MARK,
     MAX_COLUMNS,
+    PRINTED_MARK,
     SAME_EVERYWHERE_MARK,
     Inputs,
     claim_name,
     experiment_page,
+    is_true,
     mark,
     setup_name,
     titles_of,
@@ -93,7 +95,8 @@ def _cell_text(claims: pd.DataFrame, index: int) -> str:
     row = claims.loc[index]
     value = measured_text(parsed(row["measured"]), str(row["published"]))
     text = f"{mark(str(row['verdict']))} {value}"
-    return f"{text} {FRAGILE_MARK}" if fragile(claims, index) else text
+    text = f"{text} {FRAGILE_MARK}" if fragile(claims, index) else text
+    return f"{text} {PRINTED_MARK}" if is_true(row.get("printed_ts_sensitive", "")) else text
 
 
 def experiment_order(inputs: Inputs, names: Iterable[str]) -> list[str]:

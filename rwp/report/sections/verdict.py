@@ -161,6 +161,7 @@ MEASURES: dict[str, tuple[tuple[str, str, str], ...]] = {
             "Σβ²/V(x₀) being {m}",
             "",
         ),
+        ("lemma3_kappa_star_unsaturated", "and the cost of u = κβ is least at κ* = {m}", ""),
     ),
     "stability": (
         (
