@@ -257,6 +257,9 @@ def clear_compiled_cache() -> int:
 
 def _failure(exc: BaseException) -> tuple[str, int] | None:
     """The one-line message and exit status of an expected failure, None for a bug."""
+    folder_error = getattr(sys.modules.get("rwp.folder"), "FolderError", None)
+    if folder_error is not None and isinstance(exc, folder_error):  # the results folder's door
+        return _one_line(str(exc)), int(exc.exit_code)
     if isinstance(exc, _bad_input_errors()):  # looked up now: what was imported
         return _one_line(str(exc)), EXIT_BAD_INPUT
     if isinstance(exc, OSError):

@@ -157,16 +157,16 @@ def test_full_disk_mid_write_is_one_line_and_keeps_the_old_results(tmp_path, mon
     spec = write_spec(tmp_path / "exp")
     run_specs([spec], out)
     before = tree(out / "small")
-    real = store.write_bytes_atomic
+    real = store.door.os.replace
 
-    def full(path, data):
-        if Path(path).name == "manifest.json":  # after the tables, streamed in place
-            raise OSError(errno.ENOSPC, "No space left on device", str(path))
-        real(path, data)
+    def full(src, dst, **fds):
+        if dst == "manifest.json":  # after the tables, streamed in place
+            raise OSError(errno.ENOSPC, "No space left on device", dst)
+        real(src, dst, **fds)
 
-    monkeypatch.setattr(store, "write_bytes_atomic", full)
+    monkeypatch.setattr(store.door.os, "replace", full)
     code, err = run_cli("run", str(spec), "--out", str(out), "--force")
-    assert code == 2
+    assert code == 1  # an input/output failure (the door's FolderError), not bad input
     assert_one_line(err, "No space left on device")
     assert tree(out / "small") == before
     assert list((out / store.CACHE_DIR / "staging").iterdir()) == []

@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import errno
 import json
 import os
 import signal
@@ -14,6 +15,7 @@ from pathlib import Path
 
 import pytest
 
+from rwp.folder import Folder, FolderError
 from rwp.runs import store
 from tests.spec_helpers import small_spec
 
@@ -34,12 +36,13 @@ def test_write_atomic_replaces_and_cleans_up(tmp_path, monkeypatch):
     store.write_text_atomic(target, "two\n")
     assert target.read_text() == "two\n"
 
-    def broken(src, dst):
-        raise OSError("no space")
+    def broken(src, dst, **fds):
+        raise OSError(errno.ENOSPC, "no space")
 
-    monkeypatch.setattr(store.os, "replace", broken)
-    with pytest.raises(OSError, match="no space"):
+    monkeypatch.setattr(store.door.os, "replace", broken)
+    with pytest.raises(FolderError, match="no space") as caught:
         store.write_text_atomic(target, "three\n")
+    assert caught.value.exit_code == 1  # an input/output failure, not bad input
     assert target.read_text() == "two\n"
     assert [p.name for p in target.parent.iterdir()] == ["a.txt"]
 
@@ -60,7 +63,7 @@ def data_tree(folder: Path) -> dict[str, bytes]:
 @pytest.mark.parametrize("exchange", [True, False], ids=["renameat2", "two-renames"])
 def test_staging_swaps_whole_folders(tmp_path, monkeypatch, exchange):
     if not exchange:
-        monkeypatch.setattr(store, "_exchange", lambda a, b: False)
+        monkeypatch.setattr(store.door, "_exchange_at", lambda *names: False)
     root = tmp_path / "results"
     final = _stage(root, "exp", "old")
     assert data_tree(final) == {"data.txt": b"old", "nested/more.txt": b"oldold"}
@@ -76,7 +79,7 @@ def test_exchange_is_atomic_on_this_system(tmp_path):
     b.mkdir()
     (a / "f").write_text("a")
     (b / "f").write_text("b")
-    if not store._exchange(a, b):
+    if not Folder(tmp_path).exchange("a", "b"):
         pytest.skip("renameat2(RENAME_EXCHANGE) not supported here; two-rename fallback used")
     assert (a / "f").read_text() == "b" and (b / "f").read_text() == "a"
 
@@ -124,6 +127,7 @@ def test_staging_refuses_path_like_names(tmp_path):
 CHILD = """
 import sys, time
 from pathlib import Path
+from rwp.folder import Folder, FolderError
 from rwp.runs import store
 from rwp import cli
 
@@ -215,6 +219,7 @@ def test_sigint_and_sigterm_mid_write_exit_130_or_143_and_clean_up(tmp_path, sig
 PARENT = """
 import sys, time
 from pathlib import Path
+from rwp.folder import Folder, FolderError
 from rwp.runs import store
 from rwp import cli
 

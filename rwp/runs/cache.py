@@ -19,7 +19,9 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from rwp.runs.store import inside, read_bytes_regular, read_manifest, sha256_of
+from rwp import folder as door
+from rwp.folder import FolderError
+from rwp.runs.store import read_manifest
 
 #: Fields of ``provenance.json`` that must match for a cached result to be reused.
 KEY_FIELDS = ("spec_sha256", "spec", "code_hash", "inputs", "output_formats", "packages")
@@ -37,13 +39,13 @@ def cache_status(folder: Path, provenance: Mapping[str, Any]) -> tuple[bool, str
     Current means: ``manifest.json`` and ``provenance.json`` readable, the cache key
     unchanged, and every file of the manifest's ``files`` present with its SHA-256.
     """
-    folder = Path(folder)
-    manifest = read_manifest(folder)
+    here = door.at(folder)  # the experiment folder itself a link: refused like a file
+    manifest = read_manifest(here)
     if manifest is None:
         return False, None
     try:
-        stored = json.loads(read_bytes_regular(folder / "provenance.json").decode("utf-8"))
-    except (OSError, ValueError, RecursionError):
+        stored = json.loads(here.read_bytes("provenance.json").decode("utf-8"))
+    except (FolderError, ValueError, RecursionError):
         return False, "provenance.json unreadable (or not a regular file)"
     if not isinstance(stored, dict) or cache_key(stored) != cache_key(provenance):
         return False, None
@@ -51,15 +53,14 @@ def cache_status(folder: Path, provenance: Mapping[str, Any]) -> tuple[bool, str
     if not isinstance(files, dict) or not files:
         return False, "manifest.json lists no file digests (written by an older rwp)"
     for relative, digest in sorted(files.items()):
-        path = inside(folder, relative)
-        if path is None:
+        if door.confined(relative) is None:
             return False, f"manifest.json lists {relative!r}, not a relative name in the folder"
         try:
-            actual = sha256_of(path)
-        except FileNotFoundError:
-            return False, f"{relative} is missing"
-        except OSError as exc:
-            return False, f"{relative} unreadable ({exc.strerror or exc})"
+            actual = here.sha256(relative)
+        except FolderError as exc:
+            if exc.missing:
+                return False, f"{relative} is missing"
+            return False, f"{relative} unreadable ({exc.reason})"
         if actual != digest:
             return False, f"{relative} changed since it was written"
     return True, None

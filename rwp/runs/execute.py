@@ -21,6 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from rwp import style
+from rwp.folder import Folder
 from rwp.runs import store
 from rwp.runs.cache import cache_status
 from rwp.runs.executors import Executor, ProcessExecutor, SerialExecutor, usable_cores
@@ -312,7 +313,7 @@ def _write_experiment(
     start = time.perf_counter()
     spec = item.spec
     folder = out / item.name
-    out.mkdir(parents=True, exist_ok=True)
+    Folder(out).mkdir("")
     store.recover(out)
     log = [
         f"started: {datetime.datetime.now(datetime.UTC).isoformat(timespec='seconds')}",

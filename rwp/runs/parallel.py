@@ -24,6 +24,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from rwp.folder import Folder, FolderError
 from rwp.runs import progress as progress_bars
 from rwp.runs.compile import laws_needed, prepare
 from rwp.runs.execute import (
@@ -42,7 +43,6 @@ from rwp.runs.executors import (
     stop_pool,
     usable_cores,
 )
-from rwp.runs.paths_guard import inside, read_bytes_regular
 from rwp.runs.plan import Planned
 from rwp.runs.progress import BarFactory, no_progress
 from rwp.runs.provenance import Environment
@@ -121,12 +121,9 @@ DEFAULT_COST_S = {"simulation": 0.5, "analysis": 5.0}
 def previous_seconds(out: Path, name: str) -> float | None:
     """The ``total:`` seconds of the last run of ``name`` in the results folder ``out``
     (its ``run.log``, a regular file in a folder inside ``out``, neither a link), or None."""
-    where = inside(out, f"{name}/run.log")
-    if where is None or where.parent.is_symlink():
-        return None
     try:
-        text = read_bytes_regular(where).decode("utf-8", errors="replace")
-    except OSError:
+        text = Folder(out).read_bytes(f"{name}/run.log").decode("utf-8", errors="replace")
+    except FolderError:
         return None
     found = re.findall(r"^total: ([0-9.]+) s$", text, flags=re.M)
     return float(found[-1]) if found else None

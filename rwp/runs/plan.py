@@ -23,6 +23,7 @@ from typing import Any
 
 import numpy as np
 
+from rwp.folder import Folder, FolderError
 from rwp.runs import store
 from rwp.runs.provenance import (
     Environment,
@@ -159,12 +160,9 @@ def result_digest(out: Path, relative: str) -> str | None:
     """SHA-256 of the result file ``<out>/<relative>``; None where it is absent or is not a
     regular file rwp could have written (a link, a pipe): then no stored provenance matches
     and the experiment is computed again."""
-    path = store.inside(out, relative)
-    if path is None:
-        return None
     try:
-        return store.sha256_of(path)
-    except OSError:
+        return Folder(out).sha256(relative)
+    except FolderError:
         return None
 
 
@@ -191,16 +189,16 @@ def reconstructed_overrides(item: Planned, out: Path) -> tuple[dict[str, Any], s
     relative = reconstructed_table(source)
     table_path = out / relative
     where = f"{display_path(item.path)}: reconstructed_from"
-    if not os.path.lexists(table_path):
-        raise RunError(
-            f"{where}: {display_path(table_path)} not found (run the "
-            f"{source.experiment!r} experiment first)"
-        )
     try:
-        data = store.read_bytes_regular(table_path)
-    except OSError as exc:
+        data = Folder(out).read_bytes(relative)
+    except FolderError as exc:
+        if exc.missing:
+            raise RunError(
+                f"{where}: {display_path(table_path)} not found (run the "
+                f"{source.experiment!r} experiment first)"
+            ) from None
         raise RunError(
-            f"{where}: {display_path(table_path)} unreadable ({exc.strerror or exc}; rwp "
+            f"{where}: {display_path(table_path)} unreadable ({exc.reason}; rwp "
             "reads only regular files it wrote)"
         ) from None
     try:

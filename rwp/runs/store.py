@@ -22,36 +22,24 @@ one permission policy, :data:`FILE_MODE` (folders :data:`DIR_MODE`), whatever th
 
 from __future__ import annotations
 
-import ctypes
 import errno
 import fcntl
 import json
 import os
 import re
 import secrets
-import shutil
-import stat
 from pathlib import Path
 from types import TracebackType
 
-from rwp.runs.paths_guard import (  # noqa: F401 - re-exported: the store's readers
-    inside,
-    open_regular,
-    read_bytes_regular,
-    sha256_of,
-)
+from rwp import folder as door
+from rwp.folder import DIR_MODE, FILE_MODE, Folder, FolderError  # noqa: F401 - re-exported
 
 CACHE_DIR = ".cache"
 _STAGING = "staging"
 _OLD = "old"
-_AT_FDCWD = -100
-_RENAME_EXCHANGE = 2
 _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
 _ENTRY = re.compile(r"^(?P<name>.+)-(?P<pid>\d+)-[0-9a-f]+$")
 
-#: Permissions of every file rwp writes (and of its folders), independent of the umask.
-FILE_MODE = 0o644
-DIR_MODE = 0o755
 #: Names at the top of a results folder that belong to the report, the claims check or the
 #: cache: never an experiment folder (compared case-insensitively).
 RESERVED_NAMES = frozenset(
@@ -97,9 +85,64 @@ def reserved_name(name: str) -> bool:
     return name.casefold() in {n.casefold() for n in RESERVED_NAMES}
 
 
-def digested_file(folder: Path | str, name: str) -> Path:
-    """The file ``name`` of the experiment folder ``folder``, if it is one of the outputs its
-    ``manifest.json`` digests and it still has that digest: what a report may embed.
+def _fail(exc: FolderError) -> RunError:
+    return RunError(str(exc))
+
+
+def inside(root: Path | str, relative: object) -> Path | None:
+    """``<root>/<relative>`` if ``relative`` is a relative name that stays inside ``root``
+    with no link on the way (:func:`rwp.folder.confined`, :meth:`rwp.folder.Folder.kind`),
+    else None. For messages and for callers that pass the name on to the door."""
+    name = door.confined(relative)
+    if name is None:
+        return None
+    parents = name.rpartition("/")[0]
+    try:
+        if parents and Folder(root).kind(parents) not in ("dir", None):
+            return None
+        Folder(root).kind(name)
+    except FolderError:
+        return None
+    return Path(root) / name
+
+
+def read_bytes_regular(path: Path | str) -> bytes:
+    """The bytes of the regular file ``path`` (its last component not a link; the door).
+
+    Raises
+    ------
+    OSError
+        ``ENOENT`` where missing, ``EINVAL`` for a link, a pipe or anything refused.
+    """
+    path = Path(path)
+    try:
+        return Folder(path.parent).read_bytes(path.name)
+    except FolderError as exc:
+        code = errno.ENOENT if exc.missing else errno.EINVAL
+        raise (FileNotFoundError if exc.missing else OSError)(code, exc.reason, str(path)) from None
+
+
+def sha256_of(path: Path | str) -> str:
+    """SHA-256 of the regular file ``path`` (a link, a pipe or a device: OSError)."""
+    path = Path(path)
+    try:
+        return Folder(path.parent).sha256(path.name)
+    except FolderError as exc:
+        code = errno.ENOENT if exc.missing else errno.EINVAL
+        raise (FileNotFoundError if exc.missing else OSError)(code, exc.reason, str(path)) from None
+
+
+def experiment_digests(folder: Folder) -> dict[str, str] | None:
+    """``files`` of the experiment folder's ``manifest.json`` (relative name -> SHA-256),
+    None where the manifest is unreadable or lists none."""
+    manifest = read_manifest(folder)
+    files = manifest.get("files") if manifest is not None else None
+    return files if isinstance(files, dict) else None
+
+
+def digested_bytes(folder: Path | str | Folder, name: str) -> bytes:
+    """The bytes of ``name`` of the experiment folder ``folder``, if it is one of the outputs
+    its ``manifest.json`` digests and still has that digest: what a report may embed.
 
     Raises
     ------
@@ -107,56 +150,61 @@ def digested_file(folder: Path | str, name: str) -> Path:
         ``name`` is not a relative name inside the folder, is not among the digested
         outputs, is not a regular file (a link, a pipe) or changed since it was written.
     """
-    folder = Path(folder)
-    manifest = read_manifest(folder)
-    files = manifest.get("files") if manifest is not None else None
-    path = inside(folder, name)
-    if path is None or not isinstance(files, dict) or name not in files:
+    where = folder if isinstance(folder, Folder) else door.at(folder)
+    files = experiment_digests(where)
+    if files is None or not isinstance(name, str) or name not in files:
         raise RunError(
-            f"{folder / str(name)}: not among the digested outputs of {folder}/manifest.json; "
-            "run the experiment again"
+            f"{where.path / str(name)}: not among the digested outputs of "
+            f"{where.path}/manifest.json; run the experiment again"
         )
     try:
-        actual = sha256_of(path)
-    except OSError as exc:
-        raise RunError(f"{path}: cannot be read ({exc.strerror or exc})") from None
-    if actual != files[name]:
-        raise RunError(f"{path}: changed since it was written; run the experiment again")
-    return path
+        return where.read_bytes(name, digest=str(files[name]))
+    except FolderError as exc:
+        raise _fail(exc) from None
 
 
-def embedded_file(root: Path | str, relative: str) -> Path:
+def digested_file(folder: Path | str, name: str) -> Path:
+    """:func:`digested_bytes` checked, then the file's path (for a page that links it)."""
+    digested_bytes(folder, name)
+    return Path(folder) / name
+
+
+def embedded_bytes(root: Path | str, relative: str) -> bytes:
     """A file of the results folder ``root`` that a report may embed: ``<experiment>/<name>``
-    among that experiment's digested outputs (:func:`digested_file`), or a regular file of
+    among that experiment's digested outputs (:func:`digested_bytes`), or a regular file of
     the report's own ``figures/`` folder. Nothing outside ``root`` (an absolute name, ``..``,
-    a symbolic link) is ever returned.
+    a symbolic link anywhere on the way) is ever read.
 
     Raises
     ------
     RunError
         Anything else (one line naming the file).
     """
-    root = Path(root)
-    path = inside(root, relative)
-    parts = Path(relative).parts if isinstance(relative, str) else ()
-    if path is None or len(parts) < 2:
-        raise RunError(f"{root / str(relative)}: not a file of {root}; not embedded")
+    name = door.confined(relative)
+    parts = name.split("/") if name else []
+    if len(parts) < 2:
+        raise RunError(f"{Path(root) / str(relative)}: not a file of {root}; not embedded")
     if parts[0] == "figures":
         try:
-            os.close(open_regular(path))
-        except OSError as exc:
-            raise RunError(f"{path}: cannot be embedded ({exc.strerror or exc})") from None
-        return path
-    return digested_file(root / parts[0], Path(*parts[1:]).as_posix())
+            return Folder(root).read_bytes(name)
+        except FolderError as exc:
+            raise RunError(f"{exc}; not embedded") from None
+    return digested_bytes(Folder(root, parts[0]), "/".join(parts[1:]))
 
 
-def read_manifest(folder: Path) -> dict | None:
-    """The folder's ``manifest.json`` as a dict, or None if missing, not a regular file or
-    unreadable."""
-    path = Path(folder) / "manifest.json"
+def embedded_file(root: Path | str, relative: str) -> Path:
+    """:func:`embedded_bytes` checked, then the file's path."""
+    embedded_bytes(root, relative)
+    return Path(root) / str(door.confined(relative))
+
+
+def read_manifest(folder: Path | str | Folder) -> dict | None:
+    """The folder's ``manifest.json`` as a dict, or None if missing, not a regular file,
+    reached through a link or unreadable."""
+    where = folder if isinstance(folder, Folder) else door.at(folder)
     try:
-        data = json.loads(read_bytes_regular(path).decode("utf-8"))
-    except (OSError, ValueError, RecursionError):
+        data = json.loads(where.read_bytes("manifest.json").decode("utf-8"))
+    except (FolderError, ValueError, RecursionError):
         return None
     return data if isinstance(data, dict) else None
 
@@ -185,30 +233,29 @@ def replace_problem(root: Path | str, name: str) -> str | None:
     if reserved_name(name):
         return f"{final}: {name!r} is a reserved name in a results folder; rename the spec"
     try:
-        info = os.lstat(final)
-    except FileNotFoundError:
+        kind = Folder(root).kind(name)
+    except FolderError as exc:
+        return f"{final}: cannot inspect: {exc.reason}"
+    if kind is None:
         return None
-    except OSError as exc:
-        return f"{final}: cannot inspect: {exc.strerror or exc}"
-    if stat.S_ISLNK(info.st_mode):
+    if kind == "link":
         return f"{final}: is a symbolic link; rwp replaces only folders it wrote itself"
-    if not stat.S_ISDIR(info.st_mode):
+    if kind != "dir":
         return f"{final}: is a file, not an experiment folder; rwp leaves it alone"
-    manifest = read_manifest(final)
+    here = Folder(root, name)
+    manifest = read_manifest(here)
     if manifest is None or manifest.get("name") != name:
         return (
             f"{final}: not an experiment folder written by rwp (no manifest.json naming "
             f"{name!r}); move it away or choose another --out"
         )
     known = manifest_files(manifest)
-    foreign = []
-    for folder, dirs, files in os.walk(final):
-        base = Path(folder).relative_to(final)
-        for entry in [*dirs, *files]:
-            path = Path(folder) / entry
-            relative = (base / entry).as_posix()
-            if path.is_symlink() or (entry in files and relative not in known):
-                foreign.append(relative)
+    try:
+        found = list(here.walk())
+    except FolderError as exc:
+        return f"{final}: cannot inspect: {exc}"
+    foreign = [rel for rel, kind in found
+               if kind == "link" or (kind != "dir" and rel not in known)]  # fmt: skip
     if foreign:
         shown = ", ".join(sorted(foreign)[:3]) + (" ..." if len(foreign) > 3 else "")
         return (
@@ -219,19 +266,10 @@ def replace_problem(root: Path | str, name: str) -> str | None:
 
 
 def write_bytes_atomic(path: Path | str, data: bytes) -> None:
-    """Write ``data`` to ``path`` through a temporary file in the same folder and a rename."""
+    """Write ``data`` to ``path`` through the door (a temporary file beside it, a rename; the
+    last component never written through a link)."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp")
-    try:
-        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, FILE_MODE)
-        with os.fdopen(fd, "wb") as handle:
-            os.fchmod(handle.fileno(), FILE_MODE)
-            handle.write(data)
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
+    Folder(path.parent).write_bytes(path.name, data)
 
 
 def write_text_atomic(path: Path | str, text: str) -> None:
@@ -239,60 +277,42 @@ def write_text_atomic(path: Path | str, text: str) -> None:
     write_bytes_atomic(path, text.encode("utf-8"))
 
 
-def _exchange(a: Path, b: Path) -> bool:
-    """Atomically exchange two paths with ``renameat2``; False where unsupported."""
-    try:
-        libc = ctypes.CDLL(None, use_errno=True)
-        renameat2 = libc.renameat2
-    except (OSError, AttributeError):
-        return False
-    renameat2.argtypes = [
-        ctypes.c_int,
-        ctypes.c_char_p,
-        ctypes.c_int,
-        ctypes.c_char_p,
-        ctypes.c_uint,
-    ]
-    renameat2.restype = ctypes.c_int
-    result = renameat2(_AT_FDCWD, os.fsencode(a), _AT_FDCWD, os.fsencode(b), _RENAME_EXCHANGE)
-    if result == 0:
-        return True
-    err = ctypes.get_errno()
-    if err in (errno.ENOSYS, errno.EINVAL, errno.ENOTSUP, errno.EOPNOTSUPP):
-        return False
-    raise OSError(err, os.strerror(err), str(b))
-
-
 def _token(name: str) -> str:
     return f"{name}-{os.getpid()}-{secrets.token_hex(4)}"
 
 
 def swap_in(staged: Path, final: Path) -> None:
-    """Replace the folder ``final`` by the complete folder ``staged`` (see module docs).
+    """Replace the folder ``final`` by the complete folder ``staged`` (see module docs);
+    ``staged`` is ``<root>/.cache/staging/<token>`` and ``final`` ``<root>/<name>``.
 
     Raises
     ------
     RunError
         If ``final`` may not be replaced (:func:`replace_problem`); nothing is touched.
     """
-    problem = replace_problem(final.parent, final.name)
+    root = Path(final).parent
+    problem = replace_problem(root, final.name)
     if problem:
         raise RunError(problem)
-    os.chmod(staged, DIR_MODE)
-    if not os.path.lexists(final):
-        os.rename(staged, final)
-        return
-    if _exchange(staged, final):
-        shutil.rmtree(staged)  # now holds the previous results
-        return
-    old = final.parent / CACHE_DIR / _OLD / _token(final.name)
-    problem = cache_problem(final.parent)
-    if problem:
-        raise RunError(problem)
-    old.parent.mkdir(parents=True, exist_ok=True)
-    os.rename(final, old)
-    os.rename(staged, final)
-    shutil.rmtree(old)
+    here = Folder(root)
+    staged_rel = Path(staged).relative_to(root).as_posix()
+    try:
+        problem = cache_problem(root)
+        if problem:
+            raise RunError(problem)
+        if here.kind(final.name) is None:
+            here.move(staged_rel, final.name)
+            return
+        if here.exchange(staged_rel, final.name):
+            here.remove_tree(staged_rel)  # now holds the previous results
+            return
+        old = f"{CACHE_DIR}/{_OLD}/{_token(final.name)}"
+        here.mkdir(f"{CACHE_DIR}/{_OLD}")
+        here.move(final.name, old)
+        here.move(staged_rel, final.name)
+        here.remove_tree(old)
+    except FolderError as exc:
+        raise _fail(exc) from None
 
 
 def _alive(pid: int) -> bool:
@@ -311,20 +331,21 @@ def cache_problem(root: Path | str) -> str | None:
     """Why ``<root>/.cache`` (or its ``staging``, ``old`` or ``lock``) cannot be used: a
     symbolic link, or not a folder (a regular file for the lock); None if it can (or is
     absent). A link there would make rwp write, move or delete outside the results folder."""
-    cache = Path(root) / CACHE_DIR
-    for path, folder in ((cache, True), (cache / _STAGING, True), (cache / _OLD, True),
-                         (cache / "lock", False)):  # fmt: skip
+    here = Folder(root)
+    for rel, folder in ((CACHE_DIR, True), (f"{CACHE_DIR}/{_STAGING}", True),
+                        (f"{CACHE_DIR}/{_OLD}", True), (f"{CACHE_DIR}/lock", False)):  # fmt: skip
+        path = Path(root) / rel
         try:
-            mode = os.lstat(path).st_mode
-        except FileNotFoundError:
+            kind = here.kind(rel)
+        except FolderError as exc:
+            return f"{path}: cannot inspect: {exc.reason}"
+        if kind is None:
             continue
-        except OSError as exc:
-            return f"{path}: cannot inspect: {exc.strerror or exc}"
-        if stat.S_ISLNK(mode):
+        if kind == "link":
             return f"{path}: is a symbolic link; remove it (rwp makes its cache folder itself)"
-        if folder and not stat.S_ISDIR(mode):
+        if folder and kind != "dir":
             return f"{path}: is not a folder; remove it (rwp makes its cache folder itself)"
-        if not folder and not stat.S_ISREG(mode):
+        if not folder and kind != "file":
             return f"{path}: is not a regular file; remove it (rwp makes its lock itself)"
     return None
 
@@ -342,34 +363,38 @@ def recover(root: Path | str) -> None:
     problem = cache_problem(root)
     if problem:
         raise RunError(problem)
-    old_dir = root / CACHE_DIR / _OLD
-    for entry in sorted(old_dir.glob("*")) if old_dir.is_dir() else []:
-        match = _ENTRY.match(entry.name)
-        if match is None or entry.is_symlink() or _alive(int(match["pid"])):
+    here = Folder(root)
+    old_dir = f"{CACHE_DIR}/{_OLD}"
+    for entry, kind in here.entries(old_dir):
+        match = _ENTRY.match(entry)
+        if match is None or kind != "dir" or _alive(int(match["pid"])):
             continue
-        target = root / match["name"]
         if not valid_name(match["name"]) or reserved_name(match["name"]):
             continue
-        if not os.path.lexists(target):
-            os.rename(entry, target)
-        else:
-            shutil.rmtree(entry, ignore_errors=True)
-    staging_dir = root / CACHE_DIR / _STAGING
-    for entry in sorted(staging_dir.glob("*")) if staging_dir.is_dir() else []:
-        match = _ENTRY.match(entry.name)
+        try:
+            if here.kind(match["name"]) is None:
+                here.move(f"{old_dir}/{entry}", match["name"])
+            else:
+                here.remove_tree(f"{old_dir}/{entry}")
+        except FolderError:
+            continue
+    staging_dir = f"{CACHE_DIR}/{_STAGING}"
+    for entry, _kind in here.entries(staging_dir):
+        match = _ENTRY.match(entry)
         if match is None or _alive(int(match["pid"])):
             continue
-        if entry.is_symlink():
-            entry.unlink()  # the link only, never what it names
-        else:
-            shutil.rmtree(entry, ignore_errors=True)
+        try:
+            here.remove_tree(f"{staging_dir}/{entry}")  # a link: the link only
+        except FolderError:
+            continue
 
 
 class Staging:
     """Build ``<root>/<name>/`` in a staging folder; :meth:`commit` swaps it in.
 
     Used as a context manager: on an exception (or without :meth:`commit`) the staging
-    folder is removed and ``<root>/<name>/`` is left as it was.
+    folder is removed and ``<root>/<name>/`` is left as it was. Its files are written
+    through :attr:`folder` (the door).
     """
 
     def __init__(self, root: Path | str, name: str) -> None:
@@ -378,14 +403,19 @@ class Staging:
         self.root = Path(root)
         self.name = name
         self.final = self.root / name
-        self.dir = self.root / CACHE_DIR / _STAGING / _token(name)
+        self.rel = f"{CACHE_DIR}/{_STAGING}/{_token(name)}"
+        self.dir = self.root / self.rel
+        self.folder = Folder(self.root, self.rel)
         self.committed = False
 
     def __enter__(self) -> Staging:
         problem = cache_problem(self.root)
         if problem:
             raise RunError(problem)
-        self.dir.mkdir(parents=True)
+        try:
+            Folder(self.root).mkdir(self.rel)
+        except FolderError as exc:
+            raise _fail(exc) from None
         return self
 
     def __exit__(
@@ -395,29 +425,33 @@ class Staging:
         tb: TracebackType | None,
     ) -> None:
         if not self.committed:
-            shutil.rmtree(self.dir, ignore_errors=True)
+            try:
+                Folder(self.root).remove_tree(self.rel)
+            except FolderError:
+                pass
 
     def digests(self) -> dict[str, str]:
         """SHA-256 of every file staged so far (relative POSIX path -> hex), except
         :data:`UNLISTED`; what ``manifest.json`` records and the cache verifies."""
-        found = {}
-        for path in sorted(p for p in self.dir.rglob("*") if p.is_file()):
-            relative = path.relative_to(self.dir).as_posix()
-            if relative not in UNLISTED:
-                found[relative] = sha256_of(path)
-        return found
+        return {
+            rel: self.folder.sha256(rel)
+            for rel, kind in self.folder.walk()
+            if kind == "file" and rel not in UNLISTED
+        }
 
     def path(self, relative: str) -> Path:
-        """Path of a file inside the staging folder (its parents created)."""
-        target = self.dir / relative
-        target.parent.mkdir(parents=True, exist_ok=True)
-        return target
+        """Path of a file inside the staging folder (its folders made), for a writer that
+        streams through the door (:meth:`rwp.folder.Folder.open_write`)."""
+        parts = door.parts_of(relative)
+        if len(parts) > 1:
+            self.folder.mkdir("/".join(parts[:-1]))
+        return self.dir.joinpath(*parts)
 
     def write_bytes(self, relative: str, data: bytes) -> None:
-        write_bytes_atomic(self.path(relative), data)
+        self.folder.write_bytes(relative, data)
 
     def write_text(self, relative: str, text: str) -> None:
-        write_text_atomic(self.path(relative), text)
+        self.folder.write_text(relative, text)
 
     def commit(self) -> Path:
         """Swap the staged folder in as ``<root>/<name>/``."""
@@ -443,22 +477,11 @@ class OutputLock:
         problem = cache_problem(root)
         if problem:
             raise RunError(problem)
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        problem = cache_problem(root)  # made by another process meanwhile
-        if problem:
-            raise RunError(problem)
-        # O_NOFOLLOW: a link planted at the lock's name is refused, never truncated
+        # O_NOFOLLOW, through the door: a link planted at the lock's name is refused
         try:
-            fd = os.open(
-                self.path, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW | os.O_CLOEXEC, FILE_MODE
-            )
-        except OSError as exc:
-            if exc.errno == errno.ELOOP:
-                raise RunError(f"{self.path}: is a symbolic link; remove it") from None
-            raise
-        if not stat.S_ISREG(os.fstat(fd).st_mode):
-            os.close(fd)
-            raise RunError(f"{self.path}: is not a regular file; remove it")
+            fd = Folder(root).open_lock(f"{CACHE_DIR}/lock")
+        except FolderError as exc:
+            raise _fail(exc) from None
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:

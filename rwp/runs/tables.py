@@ -21,7 +21,6 @@ from __future__ import annotations
 import io
 import json
 import math
-import os
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any, Self
@@ -30,9 +29,9 @@ import numpy as np
 import pandas as pd
 
 from rwp import controllers
+from rwp.folder import Folder, FolderError
 from rwp.metrics import SUMMARY_COLUMNS
 from rwp.runs.horizon import HORIZON_COLUMNS
-from rwp.runs.store import FILE_MODE, open_regular
 
 #: ``float_format`` of ``DataFrame.to_csv``: None writes each float in its shortest
 #: round-trip form (``repr``).
@@ -151,17 +150,21 @@ def json_text(data: Any) -> str:
 
 
 class _BlockWriter:
-    """A file written block by block: closed once (then readable by all, ``FILE_MODE``),
-    also on leaving a ``with`` block."""
+    """A file written block by block, staged by the door and renamed into place when closed
+    (once, also on leaving a ``with`` block)."""
 
     path: Path
     _out: Any  # the open file or Parquet writer; None once closed
+
+    _file: Any = None  # the door's staged file (renamed into place when closed)
 
     def close(self) -> None:
         if self._out is not None:
             self._out.close()
             self._out = None
-            os.chmod(self.path, FILE_MODE)
+        if self._file is not None:
+            self._file.close()
+            self._file = None
 
     def __enter__(self) -> Self:
         return self
@@ -180,7 +183,8 @@ class MetricsWriter(_BlockWriter):
     def __init__(self, path: Path | str, columns: Sequence[str]) -> None:
         self.path = Path(path)
         self.columns = list(columns)
-        self._out = open(self.path, "w", encoding="utf-8", newline="")
+        self._file = Folder(self.path.parent).open_write(self.path.name)
+        self._out = io.TextIOWrapper(self._file, encoding="utf-8", newline="")
         self._out.write(csv_text(pd.DataFrame(columns=self.columns)))
         self.rows = 0
 
@@ -214,7 +218,8 @@ class TrajectoryWriter(_BlockWriter):
         self.schema = pa.schema(
             [("run_id", pa.int64()), ("k", pa.int64())] + [(n, pa.float64()) for n in names[2:]]
         )
-        self._out = pq.ParquetWriter(self.path, self.schema, compression=PARQUET_COMPRESSION)
+        self._file = Folder(self.path.parent).open_write(self.path.name)
+        self._out = pq.ParquetWriter(self._file, self.schema, compression=PARQUET_COMPRESSION)
         self.rows = 0
 
     def write(self, run_ids: np.ndarray, Ts: np.ndarray, signals: Mapping[str, np.ndarray]) -> None:
@@ -248,31 +253,25 @@ def _first_line(exc: BaseException) -> str:
     return str(exc).splitlines()[0] if str(exc) else type(exc).__name__
 
 
-def _regular(path: Path) -> None:
-    """Refuse (:class:`ResultFileError`) a result file that is a symbolic link, a named pipe,
-    a device or a folder: rwp reads only regular files it wrote."""
-    import stat
-
+def _read_bytes(path: Path) -> bytes:
+    """A result file's bytes through the door: a regular file, not reached by a link
+    (:class:`ResultFileError`), or FileNotFoundError where absent."""
+    path = Path(path)
     try:
-        mode = os.lstat(path).st_mode
-    except FileNotFoundError:
-        raise FileNotFoundError(f"{path}: file not found") from None
-    if stat.S_ISLNK(mode):
-        raise ResultFileError(f"{path}: is a symbolic link, not a result file rwp wrote")
-    if not stat.S_ISREG(mode):
-        raise ResultFileError(f"{path}: is not a regular file, not a result file rwp wrote")
+        return Folder(path.parent).read_bytes(path.name)
+    except FolderError as exc:
+        if exc.missing:
+            raise FileNotFoundError(f"{path}: file not found") from None
+        raise ResultFileError(f"{exc}, not a result file rwp wrote") from None
 
 
 def _read_csv(path: Path) -> pd.DataFrame:
-    """A result CSV (a regular file, not a link: :func:`rwp.runs.store.open_regular`)."""
-    _regular(path)
+    """A result CSV (a regular file, not a link: :mod:`rwp.folder`)."""
+    data = _read_bytes(path)
     try:
-        with open(open_regular(path), "rb") as handle:
-            return pd.read_csv(handle, keep_default_na=True, na_values=[""])
+        return pd.read_csv(io.BytesIO(data), keep_default_na=True, na_values=[""])
     except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
         raise ResultFileError(f"{path}: unreadable CSV: {_first_line(exc)}") from None
-    except OSError as exc:
-        raise ResultFileError(f"{path}: unreadable: {exc.strerror or exc}") from None
 
 
 def read_metrics(folder: Path | str) -> pd.DataFrame:
@@ -293,8 +292,11 @@ def trajectories_path(folder: Path | str) -> Path | None:
     """The trajectories file of an experiment folder (Parquet, or the older CSV), or None."""
     for name in (TRAJECTORIES_FILE, LEGACY_TRAJECTORIES_FILE):
         path = Path(folder) / name
-        if os.path.lexists(path):
-            return path
+        try:
+            if Folder(path.parent).kind(name) is not None:
+                return path
+        except FolderError:
+            return path  # read, and refused, by the reader
     return None
 
 
@@ -335,9 +337,15 @@ def read_trajectories(
     import pyarrow.parquet as pq
 
     filters = None if run_ids is None else [("run_id", "in", [int(i) for i in run_ids])]
-    _regular(path)
     try:
-        table = pq.read_table(path, columns=wanted, filters=filters)
+        handle = Folder(path.parent).open_read(path.name)
+    except FolderError as exc:
+        if exc.missing:
+            raise FileNotFoundError(f"{path}: file not found") from None
+        raise ResultFileError(f"{exc}, not a result file rwp wrote") from None
+    try:
+        with handle:
+            table = pq.read_table(handle, columns=wanted, filters=filters)
     except (pa.ArrowInvalid, pa.ArrowKeyError, OSError) as exc:
         raise ResultFileError(f"{path}: unreadable Parquet: {_first_line(exc)}") from None
     return table.to_pandas()
