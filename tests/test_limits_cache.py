@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import io
 import math
 import os
 from dataclasses import replace
@@ -9,7 +10,8 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from rwp.limits.solve_cache import FOLDER, open_cache
+from rwp.folder import CACHE_MAGIC
+from rwp.limits.solve_cache import FOLDER, SUFFIX, open_cache
 from rwp.limits.timeopt import Case, TimeOptimal
 
 CASE = Case(78.4, 1.08, 1e-3, 10.0, (3.0 * math.pi / 180, 0.0))
@@ -53,7 +55,7 @@ def test_a_repeated_solve_comes_from_the_cache_bit_for_bit(tmp_path):
     assert cache is not None
     first = _nlp(cache)
     m1 = first.minimum()
-    assert m1.n_star is not None and len(list((tmp_path / ".cache" / FOLDER).glob("*.npz")))
+    assert m1.n_star is not None and len(list((tmp_path / ".cache" / FOLDER).glob("*" + SUFFIX)))
     again = _nlp(cache)
     again._solver = _no_ipopt  # every solve must be served from the cache
     m2 = again.minimum()
@@ -92,7 +94,7 @@ def test_a_corrupt_or_linked_entry_is_recomputed_never_followed(tmp_path):
     nlp = _nlp(cache)
     guess = nlp.linear_guess(200)
     want = nlp.solve(200, guess)
-    (entry,) = (tmp_path / ".cache" / FOLDER).glob("*.npz")
+    (entry,) = (tmp_path / ".cache" / FOLDER).glob("*" + SUFFIX)
     entry.write_bytes(b"not an npz file")
     recomputed = _nlp(cache).solve(200, guess)  # differs from the stored one in its seconds
     _same(replace(recomputed, seconds=want.seconds), want)
@@ -106,6 +108,45 @@ def test_a_corrupt_or_linked_entry_is_recomputed_never_followed(tmp_path):
     again._solver = _Counting(again._solver)
     again.solve(200, guess)
     assert again._solver.calls == 1 and outside.read_bytes() == before
+
+
+def _counted_solve(cache, guess):
+    nlp = _nlp(cache)
+    nlp._solver = _Counting(nlp._solver)
+    return nlp.solve(200, guess), nlp._solver.calls
+
+
+@pytest.mark.parametrize("damage", ["flipped bit", "edited point", "truncated"])
+def test_a_damaged_entry_is_deleted_and_recomputed_never_served(tmp_path, damage):
+    """An entry whose content no longer has its recorded digest (one flipped bit, a point
+    edited into a valid .npz under the old header, a cut) is recomputed, not served, and
+    does not fail the run; the recomputed entry replaces it."""
+    cache = open_cache(tmp_path / ".cache")
+    nlp = _nlp(cache)
+    guess = nlp.linear_guess(200)
+    want = nlp.solve(200, guess)
+    (entry,) = (tmp_path / ".cache" / FOLDER).glob("*" + SUFFIX)
+    data = entry.read_bytes()
+    head, _, content = data.partition(b"\n")
+    assert head.startswith(CACHE_MAGIC)
+    if damage == "flipped bit":
+        spot = len(head) + 1 + len(content) // 2
+        damaged = data[:spot] + bytes([data[spot] ^ 0x01]) + data[spot + 1 :]
+    elif damage == "edited point":
+        with np.load(io.BytesIO(content), allow_pickle=False) as z:
+            w, meta = np.array(z["w"]) + 1e-3, z["meta"]
+            buffer = io.BytesIO()
+            np.savez(buffer, w=w, meta=meta)
+        damaged = head + b"\n" + buffer.getvalue()
+    else:
+        damaged = data[: len(data) // 2]
+    entry.write_bytes(damaged)
+    got, calls = _counted_solve(cache, guess)
+    assert calls == 1  # recomputed by IPOPT, not taken from the damaged entry
+    _same(replace(got, seconds=want.seconds), want)
+    assert entry.read_bytes() != damaged  # replaced by a good entry
+    _, calls = _counted_solve(cache, guess)
+    assert calls == 0  # and that one is served
 
 
 def test_a_linked_cache_folder_is_not_used(tmp_path):

@@ -22,15 +22,14 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 import platform
 from collections.abc import Collection, Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from rwp.folder import Folder, FolderError
 from rwp.replication import NOT_SPECS
 from rwp.runs import provenance
-from rwp.runs.store import inside, read_bytes_regular, sha256_of, write_text_atomic
 
 #: The claims check's record, relative to the results folder.
 CLAIMS_RECORD = "claims.inputs.json"
@@ -46,29 +45,27 @@ PACKAGES = (*provenance.PACKAGES, "pillow")
 NOT_INPUTS = frozenset({"run.log"})
 
 
-def _files(folder: Path, skip: Collection[str] = ()) -> list[Path]:
-    """Every file under ``folder`` (recursively, sorted), except those named in ``skip``
-    and byte-code caches."""
-    if folder.is_symlink() or not folder.is_dir():
+def _files(where: Folder, folder: str, skip: Collection[str] = ()) -> list[str]:
+    """Every file under ``folder`` of ``where`` (relative to ``where``, recursively, sorted),
+    links and pipes included (never entered), except those named in ``skip`` and byte-code
+    caches; none where ``folder`` is a link or not a folder."""
+    if not where.is_dir(folder):
         return []
     found = []
-    for base, dirs, files in os.walk(folder):  # does not follow links to folders
-        if "__pycache__" in Path(base).parts:
+    for rel, kind in where.walk(folder):
+        if "__pycache__" in rel.split("/") or kind == "dir":
             continue
-        here = Path(base)
-        found += [here / name for name in files if name not in skip]
-        found += [here / name for name in dirs if (here / name).is_symlink()]
-    return sorted(found)
+        if rel.rpartition("/")[2] not in skip:
+            found.append(f"{folder}/{rel}" if folder else rel)
+    return sorted(found, key=lambda rel: rel.split("/"))  # as paths sort
 
 
-def _add_file(digest: Any, label: str, path: Path) -> None:
-    """Feed ``label`` and the SHA-256 of ``path`` (or "absent") into ``digest``."""
+def _add_file(digest: Any, label: str, where: Folder, rel: str) -> None:
+    """Feed ``label`` and the SHA-256 of ``rel`` of ``where`` (or "absent") into ``digest``."""
     try:
-        content = sha256_of(path)
-    except FileNotFoundError:
-        content = "absent"
-    except OSError as exc:  # a link, a pipe, a device: never read, but counted
-        content = f"unreadable {exc.errno}"
+        content = where.sha256(rel)
+    except FolderError as exc:  # a link, a pipe, a device: never read, but counted
+        content = "absent" if exc.missing else f"unreadable {exc.reason}"
     digest.update(f"{label}\0{content}\n".encode())
 
 
@@ -102,15 +99,16 @@ def inputs_digest(
     root, specs = Path(results_root), Path(experiments_dir)
     digest = hashlib.sha256()
     digest.update(json.dumps({"stage": stage, **(key or {})}, sort_keys=True).encode() + b"\n")
-    for path in _files(specs):
-        _add_file(digest, f"experiments/{path.relative_to(specs).as_posix()}", path)
+    spec_folder, results = Folder(specs), Folder(root)
+    for rel in _files(spec_folder, ""):
+        _add_file(digest, f"experiments/{rel}", spec_folder, rel)
     for name in sorted(set(folders)):
-        folder = root / name
-        digest.update(f"folder {name} {'present' if folder.is_dir() else 'absent'}\n".encode())
-        for path in _files(folder, NOT_INPUTS):
-            _add_file(digest, f"results/{path.relative_to(root).as_posix()}", path)
+        present = "present" if results.is_dir(name) else "absent"
+        digest.update(f"folder {name} {present}\n".encode())
+        for rel in _files(results, name, NOT_INPUTS):
+            _add_file(digest, f"results/{rel}", results, rel)
     for rel in files:
-        _add_file(digest, f"results/{rel}", root / rel)
+        _add_file(digest, f"results/{rel}", results, rel)
     return digest.hexdigest()
 
 
@@ -141,7 +139,7 @@ def claims_files_digest(experiments_dir: Path, *, env: Mapping[str, Any] | None 
     key = env if env is not None else environment_key()
     digest.update(json.dumps(key, sort_keys=True).encode() + b"\n")
     for name in ("claims.yaml", "deviations.yaml"):
-        _add_file(digest, name, Path(experiments_dir) / name)
+        _add_file(digest, name, Folder(experiments_dir), name)
     return digest.hexdigest()
 
 
@@ -158,7 +156,9 @@ def report_digest(
     the formats of its figures and the names asked for (``env``: :func:`environment_key`)."""
     root = Path(results_root)
     if names is None:
-        folders = [p.parent.name for p in sorted(root.glob("*/manifest.json"))]
+        results = Folder(root)
+        folders = [n for n, kind in results.entries() if kind == "dir"
+                   and results.is_file(f"{n}/manifest.json")]  # fmt: skip
     else:
         folders = list(names)
     key = {
@@ -186,18 +186,18 @@ def write_record(
     """Write the record ``record`` (relative to ``results_root``): the inputs' ``digest``,
     the SHA-256 of each of ``outputs`` (relative names of files now present) and
     ``fields``."""
-    root = Path(results_root)
-    written = {rel: sha256_of(root / rel) for rel in sorted(set(outputs))}
+    where = Folder(results_root)
+    written = {rel: where.sha256(rel) for rel in sorted(set(outputs))}
     data = {**fields, "digest": digest, "outputs": written}
-    write_text_atomic(root / record, json.dumps(data, indent=2, sort_keys=True) + "\n")
+    where.write_text(record, json.dumps(data, indent=2, sort_keys=True) + "\n")
 
 
 def read_record(results_root: Path, record: str) -> dict[str, Any] | None:
     """The record ``record`` (relative to ``results_root``) as written by
     :func:`write_record`, or None where it is missing or unreadable."""
     try:
-        data = json.loads(read_bytes_regular(Path(results_root) / record).decode("utf-8"))
-    except (OSError, ValueError, RecursionError):
+        data = json.loads(Folder(results_root).read_bytes(record).decode("utf-8"))
+    except (FolderError, ValueError, RecursionError):
         return None
     return data if isinstance(data, dict) else None
 
@@ -212,6 +212,7 @@ def current_record(
     output it lists has its recorded SHA-256, and each of ``folders`` holds no file but the
     listed outputs and the record. None otherwise (or where there is no readable record)."""
     root = Path(results_root)
+    where = Folder(root)
     data = read_record(root, record)
     if data is None or data.get("digest") != digest:
         return None
@@ -219,13 +220,10 @@ def current_record(
     if not isinstance(outputs, dict) or not outputs:
         return None
     for rel, expected in outputs.items():
-        path = inside(root, rel)
-        if path is None:
-            return None
         try:
-            if sha256_of(path) != expected:
+            if where.sha256(rel) != expected:
                 return None
-        except OSError:
+        except FolderError:
             return None
     for folder in folders:
         listed = {rel for rel in outputs if rel.startswith(f"{folder}/")}
@@ -236,5 +234,4 @@ def current_record(
 
 def folder_files(results_root: Path, folder: str) -> set[str]:
     """Relative names (to ``results_root``) of every file under its ``folder``."""
-    root = Path(results_root)
-    return {p.relative_to(root).as_posix() for p in _files(root / folder)}
+    return set(_files(Folder(results_root), folder))

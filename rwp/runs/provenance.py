@@ -23,6 +23,8 @@ from pathlib import Path
 from typing import Any
 
 import rwp
+from rwp import folder as door
+from rwp.folder import FolderError
 from rwp.runs.tables import OUTPUT_FORMATS
 
 #: Distributions whose versions are recorded (absent ones are recorded as null).
@@ -195,14 +197,12 @@ def replication_mismatch(folder: Path | str, spec_path: Path | str) -> str | Non
     folder, spec_path = Path(folder), Path(spec_path)
     record = folder / "provenance.json"
     try:
-        fd = os.open(record, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK | os.O_CLOEXEC)
-        with os.fdopen(fd, "rb") as handle:
-            if not stat.S_ISREG(os.fstat(fd).st_mode):
-                return f"{record}: not a regular file; run rwp reproduce"
-            stored = json.loads(handle.read().decode("utf-8"))
-    except FileNotFoundError:
-        return None  # no results: "missing", not someone else's
-    except (OSError, ValueError, RecursionError):
+        stored = json.loads(door.at(folder).read_bytes("provenance.json").decode("utf-8"))
+    except FolderError as exc:
+        if exc.missing:
+            return None  # no results: "missing", not someone else's
+        return f"{record}: {exc.reason}; run rwp reproduce"
+    except (ValueError, RecursionError):
         return f"{record}: unreadable; run rwp reproduce"
     if not isinstance(stored, dict):
         return f"{record}: not a provenance record; run rwp reproduce"
@@ -247,7 +247,7 @@ def replication_problems(
     problems = []
     for name in stems:
         spec = specs / f"{name}.yaml"
-        if not spec.is_file() or not (root / name).is_dir():
+        if not spec.is_file() or door.Folder(root).kind(name) not in ("dir", "link"):
             continue
         problem = replication_mismatch(root / name, spec)
         if problem:
