@@ -183,6 +183,17 @@ def simulate_experiment(name, setup, x1_0_deg, u_bound, runs, with_ref, n=N_SAMP
     return pd.DataFrame(rows), pd.concat(trajs, ignore_index=True)
 
 
+def write_manifest(folder: Path, manifest: dict) -> None:
+    """``manifest.json`` of a hand-made experiment folder, with the ``files`` digests the
+    runner records (the report reads only files listed there with their digest)."""
+    files = {
+        p.relative_to(folder).as_posix(): hashlib.sha256(p.read_bytes()).hexdigest()
+        for p in sorted(folder.rglob("*"))
+        if p.is_file() and p.name not in ("manifest.json", "run.log")
+    }
+    (folder / "manifest.json").write_text(json.dumps({**manifest, "files": files}, indent=2))
+
+
 def _write_csv(df: pd.DataFrame, path: Path) -> None:
     path.write_text(csv_text(df), encoding="utf-8")
 
@@ -246,8 +257,8 @@ def build_tree(
             "tables": [],
             "figures": figures,
         }
-        (folder / "manifest.json").write_text(json.dumps(manifest, indent=2))
         (folder / "provenance.json").write_text(json.dumps(_provenance(name), indent=2))
+        write_manifest(folder, manifest)
     _write_analysis(results / "ts_study")
     if claims:
         _write_csv(_claims(), results / "claims.csv")
@@ -301,10 +312,10 @@ def _write_analysis(folder: Path) -> None:
         "tables": [{"file": "order.csv", "caption": "Observed order of the Euler error."}],
         "figures": [{"file": png.name, "svg": svg.name, "caption": "Error against Ts."}],
     }
-    (folder / "manifest.json").write_text(json.dumps(manifest, indent=2))
     (folder / "summary.json").write_text(json.dumps({"observed_order": 1.0, "n_ts": 3}))
     inputs = {"fig2_as_printed/metrics.csv": hashlib.sha256(b"m").hexdigest()}
     (folder / "provenance.json").write_text(json.dumps(_provenance("ts_study", inputs)))
+    write_manifest(folder, manifest)
 
 
 def _claims() -> pd.DataFrame:

@@ -8,6 +8,7 @@ taken out, no digit is left in the line's text except in fixed labels (``Fig. 3`
 
 from __future__ import annotations
 
+import hashlib
 import json
 import re
 import shutil
@@ -15,12 +16,12 @@ from pathlib import Path
 
 import pandas as pd
 import pytest
-from test_report_tree import copy_of_tree
+from test_report_tree import copy_of_tree, write_manifest
 
 from rwp.report.formatting import format_value
 from rwp.report.names import setup_title, typeset
 from rwp.report.render import render_report
-from rwp.report.results import load_claims, load_experiments
+from rwp.report.results import ReportInputError, load_claims, load_experiments
 from rwp.report.sections.limits import limits_line
 from rwp.report.sections.reader import Fact
 from rwp.report.sections.verdict import (
@@ -137,6 +138,15 @@ def test_a_changed_result_file_changes_the_box(tree, tmp_path):
     metrics = pd.read_csv(copy / "fig3_as_printed" / "metrics.csv")
     metrics["holding_limit_deg"] = 12.5
     metrics.to_csv(copy / "fig3_as_printed" / "metrics.csv", index=False)
+    # an edited file is refused until its manifest records it (as a run would)
+    with pytest.raises(ReportInputError, match="metrics.csv: changed since it was written"):
+        _lines(copy)
+    manifest_path = copy / "fig3_as_printed" / "manifest.json"
+    manifest = json.loads(manifest_path.read_text())
+    manifest["files"]["metrics.csv"] = hashlib.sha256(
+        (copy / "fig3_as_printed" / "metrics.csv").read_bytes()
+    ).hexdigest()
+    manifest_path.write_text(json.dumps(manifest))
     line = next(ln for ln in _lines(copy) if ln.result.key == "fig3")
     assert "holding limit asin(b·U/a) = 12.5°" in line.cause
     assert _check_traced(copy) > 0
@@ -288,6 +298,8 @@ def _with_analyses(results: Path, tmp_path: Path) -> Path:
             "ratio_to_band_limit": [1.41389, 1.4, None],
         }
     ).to_csv(copy / "limits" / "ratios.csv", index=False)
+    for name in ("search", "limits"):  # the report reads digested outputs only
+        write_manifest(copy / name, {"name": name, "title": name, "kind": "analysis"})
     return copy
 
 

@@ -6,8 +6,12 @@ resolve to files shipped with it. report.html embeds its figures; the other HTML
 theirs (the experiments' PNG files in the results tree).
 
 Everything is read and rendered in memory first; only then are the files written, each
-through a temporary file and a rename, so a malformed input (:class:`ReportInputError`)
-leaves the previous report untouched. Identical result files give identical report files.
+through the results folder's door (:mod:`rwp.folder`: a temporary file and a rename, no
+link followed on the way: a linked ``figures/`` is refused, never written through), so a
+malformed input (:class:`ReportInputError`) leaves the previous report untouched. Only
+verified files are embedded (:func:`rwp.runs.store.embedded_bytes`). A stale page or figure
+is deleted only if the previous report's record lists it as written by the report itself
+(``written`` in ``figures/report.inputs.json``). Identical result files give identical report files.
 The side-by-side figures, most of the rendering time, can be rendered in worker processes
 while the caller does other work (:func:`start_comparisons`); the files are the same.
 """
@@ -20,6 +24,7 @@ from collections.abc import Collection, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from rwp.folder import Folder
 from rwp.replication import listed_names
 from rwp.report.document import Image
 from rwp.report.figures import (
@@ -32,7 +37,6 @@ from rwp.report.figures import (
     cached_comparison,
     compact_png,
     rendered_comparison,
-    write_bytes_atomic,
 )
 from rwp.report.html import to_html
 from rwp.report.markdown import to_markdown
@@ -53,7 +57,7 @@ from rwp.report.sections import (
 )
 from rwp.runs import derived
 from rwp.runs.provenance import replication_problems
-from rwp.runs.store import embedded_file
+from rwp.runs.store import RunError, embedded_bytes
 from rwp.style import styled
 
 MARKDOWN_NAME = "REPORT.md"
@@ -228,7 +232,7 @@ def render_report(
         A result file is malformed (the message names the file and field).
     """
     root = Path(results_root)
-    if not root.is_dir():
+    if not Folder(root).is_dir():
         raise ReportInputError(f"{root}: results folder not found")
     if names is None:  # the replication's experiments only
         names = listed_names(Path(experiments_dir))
@@ -278,7 +282,7 @@ def render_report(
     images = {}
     for block in report:
         if isinstance(block, Image):
-            data = comparison_files.get(block.path) or embedded_file(root, block.path).read_bytes()
+            data = comparison_files.get(block.path) or _embedded(root, block.path)
             images[block.path] = compact_png(data)
     texts = {
         rel: to_markdown(blocks, base).encode("utf-8") for rel, (blocks, base) in documents.items()
@@ -291,34 +295,45 @@ def render_report(
     }
     for rel, (blocks, _) in documents.items():
         for block in blocks:
-            if isinstance(block, Image) and not (
-                block.path in comparison_files or (root / block.path).is_file()
-            ):
-                raise ReportInputError(f"{root / rel}: figure {block.path} not found")
+            if isinstance(block, Image) and block.path not in comparison_files:
+                _embedded(root, block.path, f"{root / rel}: figure {block.path}")
 
-    figures_dir = root / FIGURES_DIR
+    here = Folder(root)
     written = {**comparison_files, **records}
     for rel, data in sorted(written.items()):
-        if not ((root / rel).is_file() and (root / rel).read_bytes() == data):
-            write_bytes_atomic(root / rel, data)
-    if figures_dir.is_dir():
-        keys = tuple(COMPARISON_KEYS.values())
-        for stale in sorted(figures_dir.iterdir()):
-            ours = stale.name.startswith(keys) and stale.suffix in (".png", ".svg", ".json")
-            # experiment pages: the report's only Markdown and HTML here
-            page = stale.suffix in (".md", ".html")
-            rel = f"{FIGURES_DIR}/{stale.name}"
-            if (ours and rel not in written) or (page and rel not in texts and rel not in pages):
-                stale.unlink()
+        if not (here.is_file(rel) and here.read_bytes(rel) == data):
+            here.write_bytes(rel, data)
+    ours = {*pages, *texts, *written}
+    previous = derived.read_record(root, derived.REPORT_RECORD) or {}
+    listed = previous.get("written")
+    if not isinstance(listed, list):  # a record of an older rwp: its outputs of our kinds
+        keys = tuple(f"{FIGURES_DIR}/{k}" for k in COMPARISON_KEYS.values())
+        outputs = previous.get("outputs")
+        listed = [rel for rel in (outputs if isinstance(outputs, dict) else {})
+                  if isinstance(rel, str) and (rel.startswith(keys)
+                                               or rel.endswith((".md", ".html")))]  # fmt: skip
+    for rel in sorted(listed):
+        # only what the previous report wrote itself, in its own folder, never a link's
+        if isinstance(rel, str) and rel.startswith(f"{FIGURES_DIR}/") and rel not in ours:
+            here.remove(rel)
     for rel, data in {**texts, **pages}.items():
         if rel not in (MARKDOWN_NAME, HTML_NAME):
-            write_bytes_atomic(root / rel, data)
+            here.write_bytes(rel, data)
     md_path, html_path = root / MARKDOWN_NAME, root / HTML_NAME
-    write_bytes_atomic(md_path, texts[MARKDOWN_NAME])
-    write_bytes_atomic(html_path, pages[HTML_NAME])
-    outputs = {*pages, *texts, *written}
+    here.write_bytes(MARKDOWN_NAME, texts[MARKDOWN_NAME])
+    here.write_bytes(HTML_NAME, pages[HTML_NAME])
+    outputs = set(ours)
     for folder in derived.REPORT_FOLDERS:  # with any file of another's left there
         outputs.update(derived.folder_files(root, folder))
     outputs.discard(derived.REPORT_RECORD)
-    derived.write_record(root, derived.REPORT_RECORD, digest, outputs)
+    derived.write_record(root, derived.REPORT_RECORD, digest, outputs, written=sorted(ours))
     return md_path, html_path
+
+
+def _embedded(root: Path, relative: str, what: str | None = None) -> bytes:
+    """The verified bytes of a file the report embeds or links (:func:`embedded_bytes`);
+    refused with one line (:class:`ReportInputError`)."""
+    try:
+        return embedded_bytes(root, relative)
+    except RunError as exc:
+        raise ReportInputError(f"{what}: {exc}" if what else str(exc)) from None

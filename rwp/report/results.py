@@ -1,13 +1,19 @@
 """Read a results tree (``results/<experiment>/manifest.json`` and friends) for the report.
 
-Only reads; never writes. Required files that are present but malformed raise
-:class:`ReportInputError` with a one-line message naming the file and the field. Optional
-inputs that are absent (no ``claims.csv`` yet, no ``deviations.yaml``) come back as ``None``
-so the report can say "not available".
+Only reads; never writes. Every file is read through the results folder's door
+(:mod:`rwp.folder`: confined names, no link followed, regular files only), and a file of an
+experiment only if its ``manifest.json`` digests it and it still has that digest
+(:func:`result_bytes`): the report renders verified files only. An edited result file is
+refused, one line naming it ("changed since it was written ... run the experiment again");
+a file the manifest does not list is never read (absent for an optional input). Required
+files that are present but malformed raise :class:`ReportInputError` with a one-line
+message naming the file and the field. Optional inputs that are absent (no ``claims.csv``
+yet, no ``deviations.yaml``) come back as ``None`` so the report can say "not available".
 """
 
 from __future__ import annotations
 
+import io
 import json
 from collections.abc import Callable, Collection, Mapping
 from dataclasses import dataclass, field
@@ -17,6 +23,8 @@ from typing import Any
 import pandas as pd
 import yaml
 
+from rwp import folder as door
+from rwp.folder import Folder, FolderError
 from rwp.runs import tables
 from rwp.spec.safe_yaml import load_yaml_file
 
@@ -101,34 +109,64 @@ class Experiment:
                 return kind
         return None
 
-    def _read(self, reader: Callable[[Path], pd.DataFrame]) -> pd.DataFrame | None:
-        """``reader(self.path)``, None if its file is absent; a bad file is a report error."""
-        try:
-            return reader(self.path)
-        except FileNotFoundError:
+    @property
+    def digests(self) -> dict[str, str]:
+        """The manifest's ``files`` (name -> SHA-256): the only files the report reads."""
+        files = self.manifest.get("files")
+        return {str(k): str(v) for k, v in files.items()} if isinstance(files, dict) else {}
+
+    def _read(self, reader: Callable[..., pd.DataFrame], name: str) -> pd.DataFrame | None:
+        """``reader(self.path, digests)``, None if ``name`` is not among the digested outputs;
+        a bad or changed file is a report error."""
+        if name not in self.digests:
             return None
+        try:
+            return reader(self.path, digests=self.digests)
+        except FileNotFoundError:
+            raise ReportInputError(f"{self.path / name}: listed in manifest.json, missing; "
+                                   "run the experiment again") from None  # fmt: skip
         except tables.ResultFileError as exc:
             raise ReportInputError(str(exc)) from None
 
     def metrics(self) -> pd.DataFrame | None:
-        """``metrics.csv`` as a frame (``rwp.runs.tables.read_metrics``), or None if absent."""
-        return self._read(tables.read_metrics)
+        """``metrics.csv`` as a frame (``rwp.runs.tables.read_metrics``, verified against the
+        manifest), or None if absent."""
+        return self._read(tables.read_metrics, tables.METRICS_FILE)
 
     def trajectories(self) -> pd.DataFrame | None:
-        """The trajectories as a frame (``rwp.runs.tables.read_trajectories``), or None."""
-        return self._read(tables.read_trajectories)
+        """The trajectories as a frame (``rwp.runs.tables.read_trajectories``, verified), or
+        None."""
+        path = self.trajectories_path()
+        return None if path is None else self._read(tables.read_trajectories, path.name)
 
     def trajectories_path(self) -> Path | None:
-        """The trajectories file of the folder (``trajectories.parquet`` or ``.csv``), or
-        None; a cheap test, without reading it."""
+        """The trajectories file of the folder (``trajectories.parquet`` or ``.csv``) if the
+        manifest digests it, or None; a cheap test, without reading it."""
         for name in TRAJECTORY_FILES:
-            if (self.path / name).is_file():
+            if name in self.digests:
                 return self.path / name
         return None
 
+    def has(self, name: str) -> bool:
+        """Whether ``name`` is among the digested outputs and a regular file (no link on the
+        way); its content is verified when read."""
+        return door.confined(name) in self.digests and door.at(self.path).is_file(name)
+
+    def read_bytes(self, name: str) -> bytes:
+        """The bytes of ``name``, verified against the manifest (:func:`result_bytes`)."""
+        return result_bytes(self.path.parent, f"{self.path.name}/{name}", self.digests)
+
+    def read_csv(self, name: str) -> pd.DataFrame | None:
+        """A CSV of the folder, verified (:func:`result_csv`); None if not digested."""
+        return result_csv(self.path.parent, f"{self.path.name}/{name}", self.digests)
+
+    def read_json(self, name: str) -> dict[str, Any] | None:
+        """A JSON object of the folder, verified (:func:`result_json`); None if not digested."""
+        return result_json(self.path.parent, f"{self.path.name}/{name}", self.digests)
+
     def provenance(self) -> dict[str, Any] | None:
-        """``provenance.json`` as a dict, or None if absent."""
-        return read_json(self.path / "provenance.json", required=False)
+        """``provenance.json`` as a dict (verified), or None if absent."""
+        return self.read_json("provenance.json")
 
 
 def _entries(exp: Experiment, key: str) -> list[dict[str, str]]:
@@ -144,30 +182,148 @@ def _entries(exp: Experiment, key: str) -> list[dict[str, str]]:
     return out
 
 
-def read_json(path: Path, *, required: bool = True) -> dict[str, Any] | None:
-    """Read a JSON object; None if absent and not ``required``."""
-    if not path.is_file():
-        if required:
-            raise ReportInputError(f"{path}: file not found")
-        return None
+def _raw(where: Folder, name: str) -> bytes | None:
+    """The bytes of ``name`` (not verified: a file with no manifest, as ``claims.csv``),
+    None if absent; refused (a link, a pipe, a name leaving the folder) as a report error."""
     try:
-        data = json.loads(path.read_text(encoding="utf-8"))
+        return where.read_bytes(name)
+    except FolderError as exc:
+        if exc.missing:
+            return None
+        raise ReportInputError(str(exc)) from None
+
+
+def result_bytes(
+    results_root: Path, relative: str, digests: Mapping[str, str] | None = None
+) -> bytes:
+    """The bytes of ``<experiment>/<name>`` (``relative``) of the results folder, read
+    through the door only if the experiment's ``manifest.json`` digests ``name`` and the
+    bytes have that digest (``digests``: the manifest's ``files``, read here where not given).
+
+    Raises
+    ------
+    ReportInputError
+        The name leaves the folder, is not among the digested outputs, is a link or a pipe
+        (anywhere on its way), is missing, or changed since it was written (one line).
+    """
+    name = door.confined(relative)
+    parts = name.split("/") if name else []
+    if len(parts) < 2:
+        raise ReportInputError(f"{Path(results_root) / str(relative)}: not a file of an "
+                               f"experiment folder of {results_root}")  # fmt: skip
+    exp, rest = parts[0], "/".join(parts[1:])
+    if digests is None:
+        manifest = _manifest(Folder(results_root, exp))
+        files = manifest.get("files") if manifest else None
+        digests = files if isinstance(files, dict) else {}
+    if rest not in digests:
+        raise ReportInputError(f"{Path(results_root) / name}: not among the digested outputs "
+                               f"of {exp}/manifest.json; not read")  # fmt: skip
+    try:
+        return Folder(results_root, exp).read_bytes(rest, digest=str(digests[rest]))
+    except FolderError as exc:
+        raise ReportInputError(str(exc)) from None
+
+
+def _listed(results_root: Path, relative: str, digests: Mapping[str, str] | None) -> bool:
+    name = door.confined(relative)
+    if name is None:
+        raise ReportInputError(f"{Path(results_root) / str(relative)}: not a relative name "
+                               "inside the results folder; not read")  # fmt: skip
+    exp, _, rest = name.partition("/")
+    if digests is None:
+        manifest = _manifest(Folder(results_root, exp))
+        files = manifest.get("files") if manifest else None
+        digests = files if isinstance(files, dict) else {}
+    return rest in digests
+
+
+def result_csv(
+    results_root: Path, relative: str, digests: Mapping[str, str] | None = None
+) -> pd.DataFrame | None:
+    """A results CSV of an experiment (``inf`` parsed as infinity), verified
+    (:func:`result_bytes`); None if the manifest does not list it."""
+    if not _listed(results_root, relative, digests):
+        return None
+    return _csv(result_bytes(results_root, relative, digests), Path(results_root) / relative)
+
+
+def result_json(
+    results_root: Path, relative: str, digests: Mapping[str, str] | None = None
+) -> dict[str, Any] | None:
+    """A JSON object of an experiment, verified (:func:`result_bytes`); None if the
+    manifest does not list it."""
+    if not _listed(results_root, relative, digests):
+        return None
+    return _json(result_bytes(results_root, relative, digests), Path(results_root) / relative)
+
+
+def _manifest(where: Folder) -> dict[str, Any] | None:
+    data = _raw(where, "manifest.json")
+    return None if data is None else _json(data, where.path / "manifest.json")
+
+
+def _json(data: bytes, path: Path) -> dict[str, Any]:
+    try:
+        parsed = json.loads(data.decode("utf-8"))
+    except UnicodeDecodeError:
+        raise ReportInputError(f"{path}: not UTF-8 text") from None
     except json.JSONDecodeError as exc:
         raise ReportInputError(f"{path}: invalid JSON at line {exc.lineno}: {exc.msg}") from None
-    if not isinstance(data, dict):
+    except RecursionError:
+        raise ReportInputError(f"{path}: nested too deeply") from None
+    if not isinstance(parsed, dict):
         raise ReportInputError(f"{path}: top level must be a JSON object")
-    return data
+    return parsed
 
 
-def read_csv(path: Path) -> pd.DataFrame | None:
-    """Read a results CSV (``inf`` parsed as infinity); None if absent."""
-    if not path.is_file():
-        return None
+def _csv(data: bytes, path: Path) -> pd.DataFrame:
     try:
-        return pd.read_csv(path, keep_default_na=True)
+        return pd.read_csv(io.BytesIO(data), keep_default_na=True)
     except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
         message = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         raise ReportInputError(f"{path}: unreadable CSV: {message}") from None
+
+
+def source_csv(results_root: Path, source: str) -> pd.DataFrame | None:
+    """A CSV the report quotes, named relative to the results folder: an experiment's
+    (``<experiment>/<name>``, verified: :func:`result_csv`) or one of the folder's own
+    (``claims.csv``, through the door: :func:`read_csv`)."""
+    name = door.confined(source)
+    if name is not None and "/" not in name:
+        data = _raw(Folder(results_root), name)
+        return None if data is None else _csv(data, Path(results_root) / name)
+    return result_csv(results_root, source)
+
+
+def source_json(results_root: Path, source: str) -> dict[str, Any] | None:
+    """A JSON object the report quotes (see :func:`source_csv`); None if absent."""
+    name = door.confined(source)
+    if name is not None and "/" not in name:
+        data = _raw(Folder(results_root), name)
+        return None if data is None else _json(data, Path(results_root) / name)
+    return result_json(results_root, source)
+
+
+def read_json(path: Path, *, required: bool = True) -> dict[str, Any] | None:
+    """Read a JSON object through the door (its last component no link, a regular file);
+    None if absent and not ``required``. Not verified: for files no manifest digests."""
+    path = Path(path)
+    data = _raw(Folder(path.parent), path.name)
+    if data is None:
+        if required:
+            raise ReportInputError(f"{path}: file not found")
+        return None
+    return _json(data, path)
+
+
+def read_csv(path: Path) -> pd.DataFrame | None:
+    """Read a results CSV through the door (``inf`` parsed as infinity); None if absent.
+    Not verified: for files no manifest digests (``claims.csv``); an experiment's file is
+    read with :func:`result_csv`."""
+    path = Path(path)
+    data = _raw(Folder(path.parent), path.name)
+    return None if data is None else _csv(data, path)
 
 
 def setup_rank(setup: str) -> int:
@@ -183,11 +339,13 @@ def load_experiments(results_root: Path, names: Collection[str] | None = None) -
     """
     results_root = Path(results_root)
     found = []
-    for manifest_path in sorted(results_root.glob("*/manifest.json")):
-        if names is not None and manifest_path.parent.name not in names:
+    for name, kind in Folder(results_root).entries():
+        if kind != "dir" or (names is not None and name not in names):
+            continue  # a linked experiment folder is never entered
+        manifest_path = results_root / name / "manifest.json"
+        manifest = _manifest(Folder(results_root, name))
+        if manifest is None:
             continue
-        manifest = read_json(manifest_path)
-        assert manifest is not None
         for key in MANIFEST_KEYS:
             if key not in manifest:
                 raise ReportInputError(f"{manifest_path}: missing field {key!r}")

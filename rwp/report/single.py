@@ -11,8 +11,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from rwp.folder import Folder
 from rwp.report.document import Block, Heading, Image, Paragraph
-from rwp.report.figures import write_bytes_atomic
 from rwp.report.html import to_html
 from rwp.report.markdown import to_markdown
 from rwp.report.results import Experiment, ReportInputError, read_json
@@ -45,11 +45,9 @@ def render_single(target: Path, out: Path | None = None) -> tuple[Path, Path]:
         No results for the experiment (run it first), or a malformed result file.
     """
     folder = experiment_folder(Path(target), out)
-    manifest_path = folder / "manifest.json"
-    if not manifest_path.is_file():
+    manifest = read_json(folder / "manifest.json", required=False)
+    if manifest is None:
         raise ReportInputError(f"{folder}: no results (manifest.json) there; run the spec first")
-    manifest = read_json(manifest_path)
-    assert manifest is not None
     exp = Experiment(folder.name, folder, manifest)
     root = folder.parent
     inputs = Inputs(
@@ -65,9 +63,20 @@ def render_single(target: Path, out: Path | None = None) -> tuple[Path, Path]:
         ),
         *section(inputs, exp),
     ]
-    images = {b.path: (root / b.path).read_bytes() for b in blocks if isinstance(b, Image)}
+    # only digested figures of the experiment, read through the door (rwp.folder)
+    images = {b.path: _verified(exp, root, b.path) for b in blocks if isinstance(b, Image)}
     md_path = root / f"{exp.name}-REPORT.md"
     html_path = root / f"{exp.name}-report.html"
-    write_bytes_atomic(md_path, to_markdown(blocks).encode("utf-8"))
-    write_bytes_atomic(html_path, to_html(blocks, images, f"rwp: {exp.name}").encode("utf-8"))
+    here = Folder(root)
+    here.write_bytes(md_path.name, to_markdown(blocks).encode("utf-8"))
+    here.write_bytes(html_path.name, to_html(blocks, images, f"rwp: {exp.name}").encode("utf-8"))
     return md_path, html_path
+
+
+def _verified(exp: Experiment, root: Path, relative: str) -> bytes:
+    """The bytes of the figure ``relative`` (to ``root``) of ``exp``, verified against its
+    manifest (:meth:`rwp.report.results.Experiment.read_bytes`)."""
+    prefix = f"{exp.path.name}/"
+    if not relative.startswith(prefix):
+        raise ReportInputError(f"{root / relative}: not a file of {exp.path}; not embedded")
+    return exp.read_bytes(relative.removeprefix(prefix))

@@ -253,28 +253,35 @@ def _first_line(exc: BaseException) -> str:
     return str(exc).splitlines()[0] if str(exc) else type(exc).__name__
 
 
-def _read_bytes(path: Path) -> bytes:
+def _read_bytes(path: Path, digests: Mapping[str, str] | None = None) -> bytes:
     """A result file's bytes through the door: a regular file, not reached by a link
-    (:class:`ResultFileError`), or FileNotFoundError where absent."""
+    (:class:`ResultFileError`), or FileNotFoundError where absent. With ``digests`` (the
+    experiment's manifest ``files``), only a listed file with its recorded SHA-256."""
     path = Path(path)
+    digest = None
+    if digests is not None:
+        if path.name not in digests:
+            raise ResultFileError(f"{path}: not among the digested outputs of its manifest")
+        digest = str(digests[path.name])
     try:
-        return Folder(path.parent).read_bytes(path.name)
+        return Folder(path.parent).read_bytes(path.name, digest=digest)
     except FolderError as exc:
         if exc.missing:
             raise FileNotFoundError(f"{path}: file not found") from None
         raise ResultFileError(f"{exc}, not a result file rwp wrote") from None
 
 
-def _read_csv(path: Path) -> pd.DataFrame:
-    """A result CSV (a regular file, not a link: :mod:`rwp.folder`)."""
-    data = _read_bytes(path)
+def _read_csv(path: Path, digests: Mapping[str, str] | None = None) -> pd.DataFrame:
+    """A result CSV (a regular file, not a link: :mod:`rwp.folder`; ``digests``: see
+    :func:`_read_bytes`)."""
+    data = _read_bytes(path, digests)
     try:
         return pd.read_csv(io.BytesIO(data), keep_default_na=True, na_values=[""])
     except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
         raise ResultFileError(f"{path}: unreadable CSV: {_first_line(exc)}") from None
 
 
-def read_metrics(folder: Path | str) -> pd.DataFrame:
+def read_metrics(folder: Path | str, digests: Mapping[str, str] | None = None) -> pd.DataFrame:
     """``<folder>/metrics.csv`` as a frame: every float exactly as computed, ``inf`` as
     infinity, empty fields as NaN, ``True``/``False`` as booleans.
 
@@ -285,7 +292,7 @@ def read_metrics(folder: Path | str) -> pd.DataFrame:
     ResultFileError
         If it is unreadable.
     """
-    return _read_csv(Path(folder) / METRICS_FILE)
+    return _read_csv(Path(folder) / METRICS_FILE, digests)
 
 
 def trajectories_path(folder: Path | str) -> Path | None:
@@ -305,6 +312,7 @@ def read_trajectories(
     *,
     columns: Sequence[str] | None = None,
     run_ids: Sequence[int] | None = None,
+    digests: Mapping[str, str] | None = None,
 ) -> pd.DataFrame:
     """The long-format trajectories of an experiment folder as a frame.
 
@@ -324,7 +332,7 @@ def read_trajectories(
         raise FileNotFoundError(f"{Path(folder) / TRAJECTORIES_FILE}: file not found")
     wanted = None if columns is None else list(columns)
     if path.suffix == ".csv":
-        frame = _read_csv(path)
+        frame = _read_csv(path, digests)
         if run_ids is not None:
             frame = frame[frame["run_id"].isin(list(run_ids))].reset_index(drop=True)
         if wanted is not None:
@@ -338,7 +346,10 @@ def read_trajectories(
 
     filters = None if run_ids is None else [("run_id", "in", [int(i) for i in run_ids])]
     try:
-        handle = Folder(path.parent).open_read(path.name)
+        if digests is not None:  # verified whole, then parsed from memory
+            handle = io.BytesIO(_read_bytes(path, digests))
+        else:
+            handle = Folder(path.parent).open_read(path.name)
     except FolderError as exc:
         if exc.missing:
             raise FileNotFoundError(f"{path}: file not found") from None

@@ -33,11 +33,11 @@ class Baseline:
     limit_s: float | None
 
 
-def _read(path: Path) -> pd.DataFrame | None:
-    if not path.is_file():
-        return None
-    frame = pd.read_csv(path)
-    return frame if "experiment" in frame.columns else None
+def _read(results_root: Path, relative: str) -> pd.DataFrame | None:
+    from rwp.report.results import result_csv  # verified through the door
+
+    frame = result_csv(results_root, relative)
+    return frame if frame is not None and "experiment" in frame.columns else None
 
 
 def _number(value: object) -> float | None:
@@ -47,8 +47,8 @@ def _number(value: object) -> float | None:
 
 def baselines(results_root: Path) -> dict[str, Baseline]:
     """Per experiment named in ``mpc.csv`` or ``limits.csv``: its :class:`Baseline`."""
-    folder = Path(results_root) / LIMITS_DIR
-    mpc, limits = _read(folder / MPC_FILE), _read(folder / LIMITS_FILE)
+    mpc = _read(results_root, f"{LIMITS_DIR}/{MPC_FILE}")
+    limits = _read(results_root, f"{LIMITS_DIR}/{LIMITS_FILE}")
     names: dict[str, None] = {}
     for frame in (mpc, limits):
         if frame is not None:

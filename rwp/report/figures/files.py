@@ -4,8 +4,6 @@ atomic writes) and the compacted PNG the HTML page embeds."""
 from __future__ import annotations
 
 import io
-import os
-import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, cast
@@ -13,8 +11,9 @@ from typing import Any, cast
 import matplotlib as mpl
 from matplotlib.figure import Figure
 
+from rwp.folder import FILE_MODE, Folder  # noqa: F401 - FILE_MODE re-exported
+
 PNG_METADATA: dict[str, Any] = {"Software": None}
-FILE_MODE = 0o644
 SVG_METADATA: dict[str, Any] = {"Date": None}
 DETERMINISTIC_RC = {"svg.hashsalt": "rwp", "svg.fonttype": "none"}
 
@@ -34,18 +33,10 @@ def figure_bytes(fig: Figure, fmt: str) -> bytes:
 
 
 def write_bytes_atomic(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` through a temporary file in the same folder and a rename."""
+    """Write ``data`` to ``path`` through the door (:meth:`rwp.folder.Folder.write_bytes`: a
+    temporary file beside it and a rename; the last component never written through a link)."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as handle:
-            handle.write(data)
-        os.chmod(tmp, FILE_MODE)  # mkstemp creates 0600; results are for everyone to read
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    Folder(path.parent).write_bytes(path.name, data)
 
 
 def figure_files(fig: Figure, formats: Sequence[str] = ("png",)) -> dict[str, bytes]:

@@ -50,8 +50,9 @@ NO_REFERENCE = "continuous reference: not drawn for any law"
 
 def claims_frame(results_root: Path) -> pd.DataFrame | None:
     """``results_root/claims.csv``, or None where it is absent."""
-    path = Path(results_root) / "claims.csv"
-    return pd.read_csv(path) if path.is_file() else None
+    from rwp.report.results import source_csv  # through the door
+
+    return source_csv(results_root, "claims.csv")
 
 
 def best_reconstruction(

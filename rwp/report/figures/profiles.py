@@ -86,15 +86,12 @@ def _panel(ax: Axes, rows: pd.DataFrame, parameter: str, interval: pd.Series | N
 def read_profiles(results_root: Path) -> tuple[pd.DataFrame, pd.DataFrame | None] | None:
     """``profiles.csv`` (and ``identifiability.csv`` or None), or None where the profiles
     are absent or lack a column of :data:`REQUIRED`."""
-    folder = Path(results_root) / SEARCH_DIR
-    path = folder / PROFILES_FILE
-    if not path.is_file():
+    from rwp.report.results import result_csv  # verified through the door
+
+    profiles = result_csv(results_root, f"{SEARCH_DIR}/{PROFILES_FILE}")
+    if profiles is None or profiles.empty or any(c not in profiles.columns for c in REQUIRED):
         return None
-    profiles = pd.read_csv(path)
-    if profiles.empty or any(c not in profiles.columns for c in REQUIRED):
-        return None
-    ident_path = folder / IDENTIFIABILITY_FILE
-    ident = pd.read_csv(ident_path) if ident_path.is_file() else None
+    ident = result_csv(results_root, f"{SEARCH_DIR}/{IDENTIFIABILITY_FILE}")
     return profiles, ident
 
 

@@ -16,6 +16,7 @@ from pathlib import Path
 import matplotlib as mpl
 from matplotlib.figure import Figure
 
+from rwp.folder import Folder, FolderError
 from rwp.report.figures import baselines, profiles, search_map
 from rwp.report.figures.base import Comparison, FigureKind, RenderedComparison
 from rwp.report.figures.fig2 import fig2_comparison
@@ -83,7 +84,7 @@ def drawable(
 ) -> bool:
     """Whether every file the figure of ``kind`` needs (:attr:`FigureKind.needs`) exists."""
     needed = KINDS[kind].needs(Path(results_root), experiments_dir, names)
-    return all(Path(p).is_file() for p in needed)
+    return all(Folder(Path(p).parent).is_file(Path(p).name) for p in needed)
 
 
 def comparisons(
@@ -123,25 +124,36 @@ def comparison_digest(
     digest = hashlib.sha256()
     for source in _sources():
         digest.update(source.name.encode())
-        digest.update(source.read_bytes())
+        digest.update(_bytes(source) or b"")
     digest.update(f"{mpl.__version__}|{','.join(formats)}|{kind}".encode())
     digest.update(repr(None if names is None else sorted(names)).encode())
     if entry.shows is not None:
         for exp in load_experiments(root, names):
             if exp.kind != "simulation" or exp.figure_kind() != entry.shows:
                 continue
-            for path in sorted(p for p in exp.path.iterdir() if p.is_file()):
-                if path.suffix in (".png", ".svg") or path.name in NOT_INPUTS:
+            here = Folder(root, exp.name)  # no link followed (rwp.folder)
+            for name in sorted(n for n, kind in here.entries() if kind == "file"):
+                if Path(name).suffix in (".png", ".svg") or name in NOT_INPUTS:
                     continue
-                digest.update(f"{exp.name}/{path.name}".encode())
-                digest.update(path.read_bytes())
+                digest.update(f"{exp.name}/{name}".encode())
+                digest.update(here.read_bytes(name))
     extra = list(entry.inputs(root, experiments_dir, names))
     if experiments_dir is not None:
         extra.append(Path(experiments_dir) / "claims.yaml")  # the published times drawn
     for path in extra:
         digest.update(path.name.encode())
-        digest.update(path.read_bytes() if path.is_file() else b"absent")
+        data = _bytes(path)
+        digest.update(b"absent" if data is None else data)
     return digest.hexdigest()
+
+
+def _bytes(path: Path) -> bytes | None:
+    """The bytes of the regular file ``path`` through the door (its last component not a
+    link), None where it is absent, a link or not a regular file."""
+    try:
+        return Folder(path.parent).read_bytes(path.name)
+    except FolderError:
+        return None
 
 
 def cache_record_path(results_root: Path, key: str) -> Path:
@@ -159,22 +171,25 @@ def cached_comparison(
     """The figure of ``kind`` as rendered earlier, if its inputs are unchanged (its cache
     record holds the same :func:`comparison_digest` and every file is there); else None."""
     key = COMPARISON_KEYS[kind]
-    record_path = cache_record_path(results_root, key)
-    if not record_path.is_file():
+    here = Folder(results_root)
+    try:
+        record = json.loads(here.read_bytes(f"figures/{key}.inputs.json").decode("utf-8"))
+        if not isinstance(record, dict):
+            return None
+    except (FolderError, ValueError, RecursionError):
+        return None  # absent, a link, unreadable: drawn again
+    digest = comparison_digest(results_root, kind, experiments_dir, formats, names)
+    if record.get("digest") != digest:
         return None
     try:
-        record = json.loads(record_path.read_text(encoding="utf-8"))
-    except ValueError:
-        return None
-    digest = comparison_digest(results_root, kind, experiments_dir, formats, names)
-    files = {fmt: Path(results_root) / "figures" / f"{key}.{fmt}" for fmt in formats}
-    if record.get("digest") != digest or not all(p.is_file() for p in files.values()):
+        files = {fmt: here.read_bytes(f"figures/{key}.{fmt}") for fmt in formats}
+    except FolderError:
         return None
     return RenderedComparison(
         key,
         str(record.get("caption", "")),
         tuple(record.get("experiments", ())),
-        {fmt: path.read_bytes() for fmt, path in files.items()},
+        files,
         str(record.get("title", "")),
         digest,
     )

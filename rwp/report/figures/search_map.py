@@ -6,7 +6,6 @@ point (``rank1_setup``)."""
 
 from __future__ import annotations
 
-import json
 from collections.abc import Collection, Sequence
 from pathlib import Path
 from typing import Any
@@ -32,14 +31,10 @@ PRINTED_STYLE: dict[str, Any] = {"marker": "X", "ms": 11, "color": "red", "mec":
 BEST_STYLE: dict[str, Any] = {"marker": "*", "ms": 14, "color": "white", "mec": "black"}
 
 
-def _read_json(path: Path) -> dict[str, Any]:
-    if not path.is_file():
-        return {}
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except ValueError:
-        return {}
-    return data if isinstance(data, dict) else {}
+def _read_json(results_root: Path, relative: str) -> dict[str, Any]:
+    from rwp.report.results import result_json  # verified through the door
+
+    return result_json(results_root, relative) or {}
 
 
 def search_plant(provenance: dict[str, Any]) -> Plant:
@@ -151,14 +146,13 @@ def search_map(
     names: Collection[str] | None = None,
 ) -> Comparison | None:
     """The search map of ``results_root/search/`` (None where ``map.csv`` is absent)."""
-    folder = Path(results_root) / SEARCH_DIR
-    path = folder / "map.csv"
-    if not path.is_file():
+    from rwp.report.results import result_csv  # verified through the door
+
+    table = result_csv(results_root, f"{SEARCH_DIR}/map.csv")
+    columns = {"x1_0_deg", "u_bound", "best_score"}
+    if table is None or table.empty or not columns <= set(table.columns):
         return None
-    table = pd.read_csv(path)
-    if table.empty or not {"x1_0_deg", "u_bound", "best_score"} <= set(table.columns):
-        return None
-    summary = _read_json(folder / "summary.json")
+    summary = _read_json(results_root, f"{SEARCH_DIR}/summary.json")
     n = int(summary.get("n_observables") or table["best_score"].max())
     rank1 = summary.get("rank1_setup") or {}
     best = (
@@ -167,7 +161,8 @@ def search_map(
         else None
     )
     printed = printed_point(summary)
-    fig = map_figure(table, n, search_plant(_read_json(folder / "provenance.json")), printed, best)
+    plant = search_plant(_read_json(results_root, f"{SEARCH_DIR}/provenance.json"))
+    fig = map_figure(table, n, plant, printed, best)
     score = (summary.get("as_printed_point") or {}).get("score")
     caption = (
         "The reconstruction search (results/search/map.csv): per initial angle and bound, the "

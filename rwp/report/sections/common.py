@@ -115,11 +115,11 @@ def _figure_alt(exp: Experiment, entry: Mapping[str, str]) -> str:
 def figure_image(
     exp: Experiment, entry: Mapping[str, str], root: Path, index: int, note: str = ""
 ) -> Image:
-    path = exp.path / entry["file"]
-    if not path.is_file():
+    if not exp.has(entry["file"]):  # a digested output, no link on its way (rwp.folder)
         raise ReportInputError(
             f"{exp.path / 'manifest.json'}: figures[{index}].file {entry['file']!r} not found"
         )
+    path = exp.path / entry["file"]
     caption = entry.get("caption", "").rstrip()
     if note:
         caption = f"{caption}{'' if caption.endswith('.') else '.'} {note}"

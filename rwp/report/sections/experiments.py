@@ -8,7 +8,7 @@ import pandas as pd
 
 from rwp.report.document import Block, Fields, Heading, Paragraph, Table, slug
 from rwp.report.formatting import format_value, frame_table
-from rwp.report.results import Experiment, ReportInputError, read_csv, read_json
+from rwp.report.results import Experiment, ReportInputError
 from rwp.report.sections.claims import claims_for
 from rwp.report.sections.common import (
     MAX_ROWS,
@@ -92,7 +92,7 @@ def analysis_section(inputs: Inputs, exp: Experiment) -> list[Block]:
     """One analysis: header, its tables and figures (with captions), summary, claims."""
     blocks = _header(exp)
     for i, entry in enumerate(exp.tables()):
-        frame = read_csv(exp.path / entry["file"])
+        frame = exp.read_csv(entry["file"])
         if frame is None:
             raise ReportInputError(
                 f"{exp.path / 'manifest.json'}: tables[{i}].file {entry['file']!r} not found"
@@ -101,7 +101,7 @@ def analysis_section(inputs: Inputs, exp: Experiment) -> list[Block]:
         caption = (entry.get("caption") or where) + capped(frame, where)
         blocks.append(frame_table(frame, caption=caption, max_rows=MAX_ROWS))
     blocks += _figures(exp, inputs.results_root)
-    summary = read_json(exp.path / "summary.json", required=False)
+    summary = exp.read_json("summary.json")
     if summary:
         rows = tuple((k, format_value(v, k)) for k, v in flatten(summary))
         blocks.append(Table(("summary", "value"), rows, caption=f"{exp.name}/summary.json."))

@@ -10,7 +10,7 @@ import pandas as pd
 
 from rwp.report.document import Block, Heading, Links, Paragraph, Table
 from rwp.report.formatting import DID_NOT_SETTLE, format_value
-from rwp.report.results import read_csv
+from rwp.report.results import result_csv
 from rwp.report.sections.common import (
     MAX_COLUMNS,
     Inputs,
@@ -113,8 +113,9 @@ def limits_section(inputs: Inputs) -> list[Block]:
     ]
     if line.reproduces:
         blocks.append(Paragraph(f"The printed start: {line.reproduces}"))
-    root = inputs.results_root / "limits"
-    limits, ratios = read_csv(root / "limits.csv"), read_csv(root / "ratios.csv")
+    root = inputs.results_root
+    limits = result_csv(root, "limits/limits.csv")
+    ratios = result_csv(root, "limits/ratios.csv")
     if (
         limits is not None
         and ratios is not None

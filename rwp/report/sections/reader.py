@@ -15,7 +15,7 @@ import pandas as pd
 
 from rwp.report.formatting import format_value
 from rwp.report.names import setup_title
-from rwp.report.results import read_csv, read_json
+from rwp.report.results import source_csv, source_json
 
 CLAIMS_FILE = "claims.csv"
 
@@ -74,7 +74,7 @@ class Reader:
         if source == CLAIMS_FILE:
             return self.claims
         if source not in self._frames:
-            self._frames[source] = read_csv(self.root / source)
+            self._frames[source] = source_csv(self.root, source)
         return self._frames[source]
 
     def cell(self, source: str, row: int, column: str, unit: str | None = None) -> str:
@@ -102,7 +102,7 @@ class Reader:
         """The raw value at ``key`` (mapping keys, list indices) of the JSON file ``source``;
         None if absent. Not a fact: use :meth:`json` for a value the box prints."""
         if source not in self._json:
-            self._json[source] = read_json(self.root / source, required=False)
+            self._json[source] = source_json(self.root, source)
         data: Any = self._json[source]
         for part in key:
             if isinstance(part, int) and isinstance(data, list) and -len(data) <= part < len(data):

@@ -13,7 +13,6 @@ from dataclasses import dataclass
 
 from rwp.report.document import Block, Summary
 from rwp.report.names import typeset
-from rwp.report.results import read_csv
 from rwp.report.sections.common import Inputs, titles_of
 from rwp.report.sections.reader import Fact, Reader
 from rwp.report.sections.search import RANGE_NAMES, REGION, joint_region
@@ -63,7 +62,7 @@ def _as_printed(read: Reader, inputs: Inputs, lines: Sequence[VerdictLine]) -> s
     by_setup = {e.name: e for e in inputs.experiments if e.setup == "as_printed"}
     for name, exp in by_setup.items():
         source = f"{name}/metrics.csv"
-        metrics = read_csv(exp.path / "metrics.csv")
+        metrics = exp.read_csv("metrics.csv")
         if metrics is None or "fell" not in metrics.columns or metrics.empty:
             continue
         fell = read.count(source, fell=["True"])
