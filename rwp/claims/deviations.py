@@ -19,10 +19,13 @@ from typing import Annotated, Any, Literal
 import pandas as pd
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from rwp import folder as door
 from rwp.claims.reduce import SelectionError, describe_where, reduce_selection
 from rwp.claims.schema import Selection, known_columns, unknown_column
 from rwp.claims.types import ClaimsError, load_model
 from rwp.replication import NOT_SPECS
+from rwp.runs import tables
+from rwp.runs.store import experiment_digests, result_exists
 
 DEVIATIONS_FILE = "deviations.yaml"
 Text = Annotated[str, Field(min_length=1)]
@@ -120,8 +123,8 @@ def measured_table(register: DeviationsFile, results_root: Path | str) -> pd.Dat
         for ref in dev.measured:
             path = Path(results_root) / ref.experiment / "metrics.csv"
             value: Any = float("nan")
-            if path.is_file():
-                frame = pd.read_csv(path, keep_default_na=True, na_values=[""])
+            if result_exists(path):  # through the door, verified where digested
+                frame = tables.read_metrics(path.parent, experiment_digests(door.at(path.parent)))
                 sel = Selection(column=ref.column, where=ref.where, aggregate=ref.aggregate)
                 try:
                     value = reduce_selection(frame, sel)["value"].iloc[0]

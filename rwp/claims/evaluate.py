@@ -41,6 +41,7 @@ Columns of ``claims.csv`` (:data:`COLUMNS`; the contract, also in
 from __future__ import annotations
 
 import fnmatch
+import io
 import json
 import math
 from collections.abc import Iterator, Mapping
@@ -52,6 +53,7 @@ import pandas as pd
 import yaml
 from numpy.typing import NDArray
 
+from rwp import folder as door
 from rwp.claims.deviations import MEASURED_FILE, load_deviations, measured_table
 from rwp.claims.expr import parse
 from rwp.claims.indexed import IndexedRows, indexed, measure_one
@@ -76,8 +78,10 @@ from rwp.claims.types import (
     load_model,
     one_line_validation,
 )
+from rwp.folder import Folder, FolderError
 from rwp.replication import NOT_SPECS  # the data files of the folder, manifest included
 from rwp.runs import tables
+from rwp.runs.store import experiment_digests, result_bytes, result_exists
 from rwp.spec.load import SpecLoader, load_merged_data
 
 __all__ = [
@@ -151,16 +155,17 @@ def matching_specs(claim: Claim, specs: list[SpecInfo]) -> list[SpecInfo]:
 
 
 def _read_csv(path: Path) -> pd.DataFrame:
-    return pd.read_csv(path, keep_default_na=True, na_values=[""])
+    return pd.read_csv(io.BytesIO(result_bytes(path)), keep_default_na=True, na_values=[""])
 
 
 def _read_file(path: Path) -> pd.DataFrame:
     """A result table: metrics and trajectories through the readers of :mod:`rwp.runs.tables`,
-    any other (an analysis table) as CSV."""
+    any other (an analysis table) as CSV; through the door, verified where digested."""
+    digests = experiment_digests(door.at(path.parent))
     if path.name == tables.METRICS_FILE:
-        return tables.read_metrics(path.parent)
+        return tables.read_metrics(path.parent, digests)
     if path.name in (tables.TRAJECTORIES_FILE, tables.LEGACY_TRAJECTORIES_FILE):
-        return tables.read_trajectories(path.parent)
+        return tables.read_trajectories(path.parent, digests=digests)
     return _read_csv(path)
 
 
@@ -182,7 +187,7 @@ class ResultFiles:
         self._indexed: dict[tuple[Any, ...], IndexedRows] = {}
 
     def has(self, path: Path) -> bool:
-        return Path(path) in self._frames or Path(path).is_file()
+            return Path(path) in self._frames or result_exists(path)
 
     def read(self, path: Path) -> pd.DataFrame:
         path = Path(path)
@@ -259,8 +264,8 @@ def _read_columns(claim: Claim) -> frozenset[str]:
 def _header(path: Path) -> list[str]:
     """The column names of a CSV file (empty if unreadable)."""
     try:
-        return list(pd.read_csv(path, nrows=0).columns)
-    except (OSError, ValueError):
+            return list(pd.read_csv(io.BytesIO(result_bytes(path)), nrows=0).columns)
+    except (OSError, ValueError, FolderError):
         return []
 
 
@@ -315,11 +320,11 @@ def measured_value(
 def summary_value(key: str, folder: Path) -> Any:
     """One key of ``summary.json`` (SelectionError if the file or key is missing)."""
     path = folder / "summary.json"
-    if not path.is_file():
+    if not result_exists(path):
         raise SelectionError(f"the result file {path} is missing (not run yet?)")
     try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, json.JSONDecodeError):
+        data = json.loads(result_bytes(path).decode("utf-8"))
+    except (FolderError, UnicodeDecodeError, json.JSONDecodeError, RecursionError):
         raise SelectionError(f"{path} is not readable JSON") from None
     if key not in data:
         raise SelectionError(f"key {key!r} missing from {path}")
@@ -697,8 +702,8 @@ def _perturbed_table(specs: list[SpecInfo], results_root: Path) -> pd.DataFrame 
     """The verdicts under perturbation (``rwp.claims.robustness``), where that analysis ran."""
     for spec in specs:
         path = results_root / spec.stem / f"{TABLE}.csv"
-        if spec.kind == "analysis" and spec.analysis == ANALYSIS and path.is_file():
-            return pd.read_csv(path, dtype=str, keep_default_na=False)
+        if spec.kind == "analysis" and spec.analysis == ANALYSIS and result_exists(path):
+            return pd.read_csv(io.BytesIO(result_bytes(path)), dtype=str, keep_default_na=False)
     return None
 
 
@@ -767,7 +772,8 @@ def write_golden(df: pd.DataFrame, path: Path | str) -> None:
 
 def read_claims_csv(path: Path | str) -> pd.DataFrame:
     """Read a claims table (or golden file); ``measured`` back to float, bool or None."""
-    df = pd.read_csv(path, dtype=str, keep_default_na=False)
+    data = Folder(Path(path).parent).read_bytes(Path(path).name)  # the door
+    df = pd.read_csv(io.BytesIO(data), dtype=str, keep_default_na=False)
     missing = [c for c in BASE_COLUMNS if c not in df.columns]
     if missing:
         raise ClaimsError(f"{path}: missing column(s) {missing}")

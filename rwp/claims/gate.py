@@ -44,7 +44,9 @@ from rwp.claims.evaluate import (
 )
 from rwp.claims.expected import KEY, keyed_records, record_differences
 from rwp.claims.tolerances import FRESH_ATOL, rtol_for
+from rwp.folder import FolderError
 from rwp.replication import MANIFEST, replication_specs
+from rwp.runs.store import result_bytes, result_exists
 
 EXIT_OK = 0
 EXIT_FAILED = 1
@@ -155,7 +157,7 @@ def experiment_states(
         if item.name not in wanted:
             continue
         folder = Path(results_root) / item.name
-        if not (folder / "manifest.json").is_file():
+        if not result_exists(folder / "manifest.json"):
             states.append(ExperimentState(item.name, "missing", f"no results in {folder}/"))
             continue
         try:
@@ -177,8 +179,8 @@ def _stale_reason(folder: Path, expected: dict[str, Any]) -> str:
     from rwp.runs.cache import cache_key
 
     try:
-        stored = json.loads((folder / "provenance.json").read_text(encoding="utf-8"))
-    except (OSError, ValueError):
+        stored = json.loads(result_bytes(folder / "provenance.json").decode("utf-8"))
+    except (FolderError, ValueError, RecursionError):
         return f"{folder}/provenance.json unreadable; re-run it"
     if not isinstance(stored, dict):
         return f"{folder}/provenance.json is not an object; re-run it"

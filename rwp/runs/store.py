@@ -163,6 +163,34 @@ def digested_bytes(folder: Path | str | Folder, name: str) -> bytes:
         raise _fail(exc) from None
 
 
+def result_bytes(path: Path | str) -> bytes:
+    """The bytes of the result file ``path`` (``<experiment folder>/<name>``) through the
+    door: the experiment folder and the file not links, and, where the folder's manifest
+    digests its files, only a listed file with its recorded digest (a hand-made folder with
+    no manifest is read as it is).
+
+    Raises
+    ------
+    FolderError
+        A link, a pipe, missing (``missing``), not among the digested outputs, or changed.
+    """
+    path = Path(path)
+    where = door.at(path.parent)
+    files = experiment_digests(where)
+    if files is not None and path.name not in files and path.name not in UNLISTED:
+        raise FolderError(where.root, where.label(path.name), "not among the digested outputs "
+                          "of its manifest.json; run the experiment again")  # fmt: skip
+    digest = None if files is None or path.name in UNLISTED else str(files[path.name])
+    return where.read_bytes(path.name, digest=digest)
+
+
+def result_exists(path: Path | str) -> bool:
+    """Whether ``path`` is a regular file with no link on its last two components (its
+    experiment folder and itself); not read."""
+    path = Path(path)
+    return door.at(path.parent).is_file(path.name)
+
+
 def digested_file(folder: Path | str, name: str) -> Path:
     """:func:`digested_bytes` checked, then the file's path (for a page that links it)."""
     digested_bytes(folder, name)
