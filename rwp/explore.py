@@ -166,8 +166,10 @@ def rerun(name: str, spec: Any, *, with_reference: bool = False, **changes: Any)
 
 def read_metrics(folder: Path | str) -> pd.DataFrame | None:
     """The metrics table an experiment folder holds (``metrics.csv``), or None."""
+    from rwp.runs.store import result_exists, result_frame  # the results folder's door
+
     path = Path(folder) / "metrics.csv"
-    return pd.read_csv(path) if path.is_file() else None
+    return result_frame(path) if result_exists(path) else None
 
 
 def largest_differences(

@@ -26,6 +26,7 @@ import yaml
 from rwp import folder as door
 from rwp.folder import Folder, FolderError
 from rwp.runs import tables
+from rwp.runs.store import reserved_name
 from rwp.spec.safe_yaml import load_yaml_file
 
 #: Order of setups everywhere in the report: as printed first, then readings, then
@@ -148,9 +149,18 @@ class Experiment:
         return None
 
     def has(self, name: str) -> bool:
-        """Whether ``name`` is among the digested outputs and a regular file (no link on the
-        way); its content is verified when read."""
-        return door.confined(name) in self.digests and door.at(self.path).is_file(name)
+        """Whether ``name`` is among the digested outputs and a regular file; its content is
+        verified when read. A link or a pipe there (or on its way) is refused, one line."""
+        if door.confined(name) not in self.digests:
+            return False
+        try:
+            kind = door.at(self.path).kind(name)
+        except FolderError as exc:
+            raise ReportInputError(str(exc)) from None
+        if kind in ("link", "other"):
+            what = "a symbolic link" if kind == "link" else "not a regular file"
+            raise ReportInputError(f"{self.path / name}: is {what}; not read")
+        return kind == "file"
 
     def read_bytes(self, name: str) -> bytes:
         """The bytes of ``name``, verified against the manifest (:func:`result_bytes`)."""
@@ -340,8 +350,13 @@ def load_experiments(results_root: Path, names: Collection[str] | None = None) -
     results_root = Path(results_root)
     found = []
     for name, kind in Folder(results_root).entries():
-        if kind != "dir" or (names is not None and name not in names):
-            continue  # a linked experiment folder is never entered
+        if (names is not None and name not in names) or name.startswith(".") or reserved_name(name):
+            continue
+        if kind == "link":  # never entered: an experiment folder is one rwp wrote here
+            raise ReportInputError(f"{results_root / name}: is a symbolic link; rwp reports "
+                                   "no experiment folder through a link")  # fmt: skip
+        if kind != "dir":
+            continue
         manifest_path = results_root / name / "manifest.json"
         manifest = _manifest(Folder(results_root, name))
         if manifest is None:

@@ -30,6 +30,7 @@ import re
 import secrets
 from pathlib import Path
 from types import TracebackType
+from typing import Any
 
 from rwp import folder as door
 from rwp.folder import DIR_MODE, FILE_MODE, Folder, FolderError  # noqa: F401 - re-exported
@@ -182,6 +183,16 @@ def result_bytes(path: Path | str) -> bytes:
                           "of its manifest.json; run the experiment again")  # fmt: skip
     digest = None if files is None or path.name in UNLISTED else str(files[path.name])
     return where.read_bytes(path.name, digest=digest)
+
+
+def result_frame(path: Path | str, **options: Any) -> Any:
+    """A pandas frame of the result CSV ``path`` (:func:`result_bytes`; ``options`` go to
+    ``pandas.read_csv``)."""
+    import io
+
+    import pandas as pd
+
+    return pd.read_csv(io.BytesIO(result_bytes(path)), **options)
 
 
 def result_exists(path: Path | str) -> bool:

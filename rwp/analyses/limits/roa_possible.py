@@ -53,11 +53,13 @@ def plan_roa(cfg: LimitsConfig, ctx: AnalysisContext) -> RoaPlan:
     assert rc is not None
     folder = ctx.results_root / rc.experiment
     grid_path, area_path = folder / "grid.csv", folder / "basin_area.csv"
+    from rwp.runs.store import result_exists, result_frame  # the results folder's door
+
     for path in (grid_path, area_path):
-        if not path.is_file():
+        if not result_exists(path):
             raise FileNotFoundError(f"limits: roa: {path} missing (run {rc.experiment!r})")
-    grid = pd.read_csv(grid_path)
-    area = pd.read_csv(area_path)
+    grid = result_frame(grid_path)
+    area = result_frame(area_path)
     area = area[np.isclose(area["u_bound"].astype(float), rc.u_bound)]
     if area.empty:
         raise ValueError(f"limits: roa: no u_bound = {rc.u_bound:g} in {area_path}")
@@ -202,11 +204,14 @@ def roa_possible(
 
 def _same_wrapping(summary_path: Path, wrap_x1: bool) -> None:
     """Refuse a roa result made under the other wrapping rule (its ``summary.json``)."""
-    if not summary_path.is_file() or summary_path.is_symlink():
+    from rwp.folder import FolderError
+    from rwp.runs.store import result_bytes, result_exists  # the results folder's door
+
+    if not result_exists(summary_path):
         return
     try:
-        theirs = json.loads(summary_path.read_text(encoding="utf-8")).get("wrap_x1")
-    except (OSError, ValueError, AttributeError):
+        theirs = json.loads(result_bytes(summary_path).decode("utf-8")).get("wrap_x1")
+    except (FolderError, ValueError, AttributeError):
         return
     if theirs is not None and bool(theirs) != wrap_x1:
         raise ValueError(

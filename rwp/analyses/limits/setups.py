@@ -43,9 +43,11 @@ if TYPE_CHECKING:
 def read_metrics(ctx: AnalysisContext, experiment: str) -> pd.DataFrame:
     """``metrics.csv`` of a listed experiment, or a one-line error naming the file."""
     path = ctx.results_root / experiment / "metrics.csv"
-    if not path.is_file():
+    from rwp.runs.store import result_exists, result_frame  # the results folder's door
+
+    if not result_exists(path):
         raise FileNotFoundError(f"limits: {path} missing (run the experiment {experiment!r})")
-    return pd.read_csv(path)
+    return result_frame(path)
 
 
 def case_of(row: pd.Series) -> tuple[Case, int, str]:
