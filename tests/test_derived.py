@@ -127,7 +127,9 @@ def test_an_edited_missing_or_extra_output_is_made_again(tree, capsys):
     assert (out / "figures" / "fig2_a.md").is_file()
     (out / "figures" / "extra.md").write_text("not the report's\n")
     assert "report written" in reproduce(exp, out, capsys)
-    assert not (out / "figures" / "extra.md").exists()  # the report removes its stale pages
+    # a page the report did not write is kept (it deletes only what its record lists)
+    assert (out / "figures" / "extra.md").read_text() == "not the report's\n"
+    assert "report current" in reproduce(exp, out, capsys)
     (out / "claims.csv").write_text("edited\n")
     err = reproduce(exp, out, capsys)
     assert "claims checked" in err and "claims current" not in err

@@ -209,6 +209,21 @@ def test_an_edited_metrics_file_is_refused_by_the_report(reported):
     assert code == 2 and "fig2_as_printed/metrics.csv: changed since it was written" in err
 
 
+def test_an_edited_figure_of_the_reports_cache_is_drawn_again(reported):
+    """The report's figure cache (figures/<key>.inputs.json) holds each file's SHA-256: an
+    edited figure is not served from it but drawn again, to the same bytes as before."""
+    results, experiments = reported
+    records = [
+        p for p in (results / "figures").glob("*.inputs.json") if p.name != "report.inputs.json"
+    ]
+    key = records[0].name.removesuffix(".inputs.json")
+    png = results / "figures" / f"{key}.png"
+    good = png.read_bytes()
+    png.write_bytes(good[:-1] + bytes([good[-1] ^ 1]))
+    render_report(results, experiments)
+    assert png.read_bytes() == good
+
+
 # ----------------------------------------------------------------------------- property tests
 
 NAME_CHARS = string.ascii_letters + string.digits + "._-/~\\ \0"

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-from test_report_tree import copy_of_tree
+from test_report_tree import copy_of_tree, write_manifest
 
 from rwp.report.figures import KINDS, comparison, comparison_digest, readability
 from rwp.report.figures.registry import drawable
@@ -51,6 +51,7 @@ def _write_limits(results: Path, experiment: str, mpc_s: float, limit_s: float) 
     pd.DataFrame({"experiment": [experiment], "band_limit_s": [limit_s]}).to_csv(
         folder / "limits.csv", index=False
     )
+    _digested(folder)
 
 
 def _markers(ax, marker: str) -> list[tuple[float, float]]:
@@ -164,6 +165,7 @@ def _write_search(results: Path, printed=(76.0, 10.0)) -> None:
         "rank1_setup": {"setup_x1_0_deg": 40.0, "setup_u_bound": 90.0},
     }
     (folder / "summary.json").write_text(json.dumps(summary))
+    _digested(folder)
 
 
 def test_search_map_marks_the_printed_point(tree):
@@ -205,7 +207,15 @@ def _write_profiles(results: Path, with_intervals: bool) -> pd.DataFrame:
             "x1_0_deg,deg,74,76,75,true,closed,One sentence.\n"
             "U,,80,100,85,false,grid edge,One sentence.\n"
         )
+    _digested(folder)
     return frame
+
+
+def _digested(folder: Path) -> None:
+    """The folder's manifest with its files' digests, as a run writes it (the report's
+    figures are drawn from digested outputs only)."""
+    name = folder.name
+    write_manifest(folder, {"name": name, "title": name, "kind": "analysis"})
 
 
 def test_profiles_draw_one_panel_per_parameter_from_the_file(tree):

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pandas as pd
 import pytest
-from test_report_tree import copy_of_tree
+from test_report_tree import copy_of_tree, write_manifest
 from test_report_verdict import REPO_RESULTS, trace, untraced_digits
 
 from rwp.report.names import setup_title, typeset
@@ -117,6 +117,8 @@ def test_the_search_rooms_files_are_quoted_where_present(tree, tmp_path):
         ],
     }
     (copy / "search" / "best_guess.json").write_text(json.dumps(guess))
+    # the report quotes digested outputs only: the folder's manifest, as a run writes it
+    write_manifest(copy / "search", {"name": "search", "title": "search", "kind": "analysis"})
     sentences = _check(copy, experiments)
     figures = next(s for s in sentences if s.startswith("The figures are reproduced"))
     assert "107 grid points tie for the best score over the 13 observables" in figures

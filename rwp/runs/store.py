@@ -474,7 +474,7 @@ class Staging:
         :data:`UNLISTED`; what ``manifest.json`` records and the cache verifies."""
         return {
             rel: self.folder.sha256(rel)
-            for rel, kind in self.folder.walk()
+            for rel, kind in sorted(self.folder.walk(), key=lambda e: e[0].split("/"))
             if kind == "file" and rel not in UNLISTED
         }
 

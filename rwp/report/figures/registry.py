@@ -169,7 +169,8 @@ def cached_comparison(
     names: Collection[str] | None = None,
 ) -> RenderedComparison | None:
     """The figure of ``kind`` as rendered earlier, if its inputs are unchanged (its cache
-    record holds the same :func:`comparison_digest` and every file is there); else None."""
+    record holds the same :func:`comparison_digest` and every file is there with the SHA-256
+    its record holds); else None (drawn again)."""
     key = COMPARISON_KEYS[kind]
     here = Folder(results_root)
     try:
@@ -181,8 +182,12 @@ def cached_comparison(
     digest = comparison_digest(results_root, kind, experiments_dir, formats, names)
     if record.get("digest") != digest:
         return None
-    try:
-        files = {fmt: here.read_bytes(f"figures/{key}.{fmt}") for fmt in formats}
+    digests = record.get("files")
+    if not isinstance(digests, dict) or not all(fmt in digests for fmt in formats):
+        return None  # a record without its files' digests (an older rwp): drawn again
+    try:  # each file with the digest its record holds: an edited figure is drawn again
+        files = {fmt: here.read_bytes(f"figures/{key}.{fmt}", digest=str(digests[fmt]))
+                 for fmt in formats}  # fmt: skip
     except FolderError:
         return None
     return RenderedComparison(
@@ -202,6 +207,7 @@ def cache_record(comp: RenderedComparison) -> bytes:
         "caption": comp.caption,
         "title": comp.title,
         "experiments": list(comp.experiments),
+        "files": {fmt: hashlib.sha256(data).hexdigest() for fmt, data in comp.files.items()},
     }
     return (json.dumps(record, indent=2, sort_keys=True) + "\n").encode("utf-8")
 
