@@ -1,7 +1,10 @@
-"""Atomic writes of result files and of whole experiment folders.
+"""Atomic writes of result files and of whole experiment folders, through the door.
 
-A single file is written to a temporary name beside it and renamed into place
-(:func:`write_bytes_atomic`), so a reader sees the old file or the new one, never a part.
+Every file operation here goes through :mod:`rwp.folder` (names confined to the results
+folder, no link followed on any path, regular files only). A single file is written to a
+temporary name beside it and renamed into place (:func:`write_bytes_atomic`), so a reader
+sees the old file or the new one, never a part. An experiment's file is read for use
+(:func:`result_bytes`, :func:`digested_bytes`) with the digest its ``manifest.json`` records.
 
 An experiment folder ``<root>/<name>/`` is built complete in a staging folder under
 ``<root>/.cache/`` (same file system) and then swapped in (:class:`Staging`). On Linux the
