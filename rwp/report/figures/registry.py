@@ -16,6 +16,7 @@ from pathlib import Path
 import matplotlib as mpl
 from matplotlib.figure import Figure
 
+from rwp.folder import Folder, FolderError
 from rwp.report.figures import baselines, profiles, ridge, search_map
 from rwp.report.figures.base import Comparison, FigureKind, RenderedComparison
 from rwp.report.figures.fig2 import fig2_comparison
@@ -84,7 +85,7 @@ def drawable(
 ) -> bool:
     """Whether every file the figure of ``kind`` needs (:attr:`FigureKind.needs`) exists."""
     needed = KINDS[kind].needs(Path(results_root), experiments_dir, names)
-    return all(Path(p).is_file() for p in needed)
+    return all(Folder(Path(p).parent).is_file(Path(p).name) for p in needed)
 
 
 def comparisons(
@@ -124,25 +125,36 @@ def comparison_digest(
     digest = hashlib.sha256()
     for source in _sources():
         digest.update(source.name.encode())
-        digest.update(source.read_bytes())
+        digest.update(_bytes(source) or b"")
     digest.update(f"{mpl.__version__}|{','.join(formats)}|{kind}".encode())
     digest.update(repr(None if names is None else sorted(names)).encode())
     if entry.shows is not None:
         for exp in load_experiments(root, names):
             if exp.kind != "simulation" or exp.figure_kind() != entry.shows:
                 continue
-            for path in sorted(p for p in exp.path.iterdir() if p.is_file()):
-                if path.suffix in (".png", ".svg") or path.name in NOT_INPUTS:
+            here = Folder(root, exp.name)  # no link followed (rwp.folder)
+            for name in sorted(n for n, kind in here.entries() if kind == "file"):
+                if Path(name).suffix in (".png", ".svg") or name in NOT_INPUTS:
                     continue
-                digest.update(f"{exp.name}/{path.name}".encode())
-                digest.update(path.read_bytes())
+                digest.update(f"{exp.name}/{name}".encode())
+                digest.update(here.read_bytes(name))
     extra = list(entry.inputs(root, experiments_dir, names))
     if experiments_dir is not None:
         extra.append(Path(experiments_dir) / "claims.yaml")  # the published times drawn
     for path in extra:
         digest.update(path.name.encode())
-        digest.update(path.read_bytes() if path.is_file() else b"absent")
+        data = _bytes(path)
+        digest.update(b"absent" if data is None else data)
     return digest.hexdigest()
+
+
+def _bytes(path: Path) -> bytes | None:
+    """The bytes of the regular file ``path`` through the door (its last component not a
+    link), None where it is absent, a link or not a regular file."""
+    try:
+        return Folder(path.parent).read_bytes(path.name)
+    except FolderError:
+        return None
 
 
 def cache_record_path(results_root: Path, key: str) -> Path:
@@ -158,24 +170,32 @@ def cached_comparison(
     names: Collection[str] | None = None,
 ) -> RenderedComparison | None:
     """The figure of ``kind`` as rendered earlier, if its inputs are unchanged (its cache
-    record holds the same :func:`comparison_digest` and every file is there); else None."""
+    record holds the same :func:`comparison_digest` and every file is there with the SHA-256
+    its record holds); else None (drawn again)."""
     key = COMPARISON_KEYS[kind]
-    record_path = cache_record_path(results_root, key)
-    if not record_path.is_file():
-        return None
+    here = Folder(results_root)
     try:
-        record = json.loads(record_path.read_text(encoding="utf-8"))
-    except ValueError:
-        return None
+        record = json.loads(here.read_bytes(f"figures/{key}.inputs.json").decode("utf-8"))
+        if not isinstance(record, dict):
+            return None
+    except (FolderError, ValueError, RecursionError):
+        return None  # absent, a link, unreadable: drawn again
     digest = comparison_digest(results_root, kind, experiments_dir, formats, names)
-    files = {fmt: Path(results_root) / "figures" / f"{key}.{fmt}" for fmt in formats}
-    if record.get("digest") != digest or not all(p.is_file() for p in files.values()):
+    if record.get("digest") != digest:
+        return None
+    digests = record.get("files")
+    if not isinstance(digests, dict) or not all(fmt in digests for fmt in formats):
+        return None  # a record without its files' digests (an older rwp): drawn again
+    try:  # each file with the digest its record holds: an edited figure is drawn again
+        files = {fmt: here.read_bytes(f"figures/{key}.{fmt}", digest=str(digests[fmt]))
+                 for fmt in formats}  # fmt: skip
+    except FolderError:
         return None
     return RenderedComparison(
         key,
         str(record.get("caption", "")),
         tuple(record.get("experiments", ())),
-        {fmt: path.read_bytes() for fmt, path in files.items()},
+        files,
         str(record.get("title", "")),
         digest,
     )
@@ -188,6 +208,7 @@ def cache_record(comp: RenderedComparison) -> bytes:
         "caption": comp.caption,
         "title": comp.title,
         "experiments": list(comp.experiments),
+        "files": {fmt: hashlib.sha256(data).hexdigest() for fmt, data in comp.files.items()},
     }
     return (json.dumps(record, indent=2, sort_keys=True) + "\n").encode("utf-8")
 
