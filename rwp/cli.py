@@ -21,12 +21,12 @@ import argparse
 import contextlib
 import errno
 import os
-import signal
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
+from rwp import interrupts
 from rwp.commands import (  # noqa: F401 - claims_summary, experiment_specs re-exported
     CHECK_EXIT_CODES,
     EXIT_BAD_INPUT,
@@ -316,27 +316,42 @@ def main(argv: list[str] | None = None) -> int:
     cleared and the command run once more (it then compiles). A failure that is none of
     these (a bug) is one line too; ``RWP_TRACEBACK=1`` shows its traceback.
     """
-    _quiet_output()
-    parser = build_parser()
-    unknown = _unknown_command(parser, sys.argv[1:] if argv is None else argv)
-    if unknown:
-        print(unknown, file=sys.stderr)
-        return EXIT_BAD_INPUT
-    args = parser.parse_args(argv)
+    try:
+        with interrupts.handled():  # SIGINT and SIGTERM unwind the command from here on
+            _quiet_output()
+            parser = build_parser()
+            unknown = _unknown_command(parser, sys.argv[1:] if argv is None else argv)
+            if unknown:
+                print(unknown, file=sys.stderr)
+                return EXIT_BAD_INPUT
+            args = parser.parse_args(argv)
+            return _boundary(args)
+    except KeyboardInterrupt as exc:  # one that came before or after the command ran
+        return _interrupted(exc)
+
+
+def _interrupted(exc: BaseException) -> int:
+    print(
+        "rwp: interrupted; results written before kept, the current one left as it was",
+        file=sys.stderr,
+    )
+    return interrupts.exit_status(exc)
+
+
+def _boundary(args: argparse.Namespace) -> int:
+    """Run the command of ``args``; every failure as one line and its exit status."""
     retried = False
     while True:
         try:
             return int(args.func(args))
         except KeyboardInterrupt as exc:
-            signum = int(getattr(exc, "signum", signal.SIGINT))
-            print(
-                "rwp: interrupted; results written before kept, the current one left as it was",
-                file=sys.stderr,
-            )
-            return EXIT_INTERRUPTED if signum == signal.SIGINT else 128 + signum
+            return _interrupted(exc)
         except SystemExit:
             raise
         except Exception as exc:
+            signalled = interrupts.signal_of(exc)  # a signal wrapped by a compiled call
+            if signalled is not None:
+                return _interrupted(signalled)
             if _from_numba_cache(exc) and not retried:
                 retried = True
                 n = clear_compiled_cache()

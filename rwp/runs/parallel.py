@@ -18,12 +18,12 @@ import os
 import re
 import signal
 import sys
-import threading
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from rwp import interrupts
 from rwp.runs import progress as progress_bars
 from rwp.runs.compile import laws_needed, prepare
 from rwp.runs.execute import (
@@ -72,6 +72,10 @@ def _run_in_worker(
         return run_experiment(item, out, force=force, executor=executor, env=env, bars=bars)
     except KeyboardInterrupt:
         os._exit(130)
+    except Exception as exc:
+        if interrupts.signal_of(exc) is not None:  # wrapped by a callback of compiled code
+            os._exit(130)
+        raise
 
 
 #: Per worker process (set by :func:`_init_worker`): its parent's pid and whether a SIGTERM
@@ -80,9 +84,10 @@ _WORKER_STATE: dict[str, int | bool] = {}
 
 
 def _worker_interrupt(signum: int, frame: Any) -> None:
-    """A worker's SIGTERM/SIGINT handler: remember it, then unwind as SIGINT does."""
+    """A worker's SIGTERM/SIGINT handler: remember it, then unwind as SIGINT does
+    (:func:`rwp.interrupts.interrupt`)."""
     _WORKER_STATE["stop"] = True
-    raise KeyboardInterrupt(f"signal {signum}")
+    interrupts.interrupt(signum, frame)
 
 
 def _init_worker(threads: int, inherited: Sequence[int] = ()) -> None:
@@ -275,31 +280,14 @@ def _preload(modules: Sequence[str] = WORKER_MODULES) -> None:
         optional_module(name)
 
 
-class Interrupted(KeyboardInterrupt):
-    """A signal (SIGTERM) that acts as SIGINT: unwinds, removing the staging folder; the
-    command then exits with 128 + :attr:`signum`."""
-
-    def __init__(self, signum: int) -> None:
-        super().__init__(f"signal {signum}")
-        self.signum = signum
+#: A signal that unwinds the command (:class:`rwp.interrupts.Interrupted`).
+Interrupted = interrupts.Interrupted
 
 
-def _interrupt(signum: int, frame: Any) -> None:
-    """SIGTERM handler: act as SIGINT does (unwind, clean the staging folder, exit 143)."""
-    raise Interrupted(signum)
-
-
-@contextlib.contextmanager
-def sigterm_as_interrupt() -> Iterator[None]:
-    """Within: SIGTERM raises KeyboardInterrupt (main thread only; elsewhere unchanged)."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    previous = signal.signal(signal.SIGTERM, _interrupt)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGTERM, previous)
+def sigterm_as_interrupt() -> contextlib.AbstractContextManager[None]:
+    """Within: SIGTERM, like SIGINT, unwinds (:func:`rwp.interrupts.handled`; main thread
+    only; elsewhere unchanged)."""
+    return interrupts.handled()
 
 
 def run_planned(planned: list[Planned], out: Path, how: RunSettings) -> list[Outcome]:
