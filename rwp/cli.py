@@ -127,6 +127,12 @@ def build_parser() -> argparse.ArgumentParser:
         "runs for any other spec)",
     )
     running(run)
+    run.add_argument(
+        "--replace-replication",
+        action="store_true",
+        help="let a spec of your own replace the results of the replication experiment of "
+        "the same name in --out (refused otherwise)",
+    )
     common(parsers["reproduce"])
     running(parsers["reproduce"])
     check = parsers["check"]

@@ -80,6 +80,7 @@ def _run(
         env=env,
         bars=bars(),
         validated=announce,
+        protect=getattr(args, "protect", None),
     )
     ran = sum(o.status == "ran" for o in outcomes)
     _progress(
@@ -243,6 +244,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     from rwp.replication import default_out
 
     specs = [Path(p) for p in args.specs]
+    if not args.replace_replication:  # a user's spec never replaces the replication's results
+        args.protect = "experiments"
     announce = None
     if args.out is None:
         args.out = str(default_out(specs))

@@ -62,6 +62,7 @@ from rwp.runs.plan import (  # noqa: F401 - re-exported
 )
 from rwp.runs.progress import BarFactory
 from rwp.runs.provenance import Environment, environment
+from rwp.runs.replication_guard import refuse_replacing
 
 
 def run_specs(
@@ -77,6 +78,7 @@ def run_specs(
     env: Environment | None = None,
     bars: BarFactory | None = None,
     validated: Callable[[], None] | None = None,
+    protect: Path | str | None = None,
 ) -> list[Outcome]:
     """Plan and run specs in dependency order (module docs).
 
@@ -91,9 +93,13 @@ def run_specs(
     (:func:`rwp.runs.provenance.environment`, taken here if not given); ``bars``: the
     progress bars of long steps (:func:`rwp.runs.progress.bars`; None: none);
     ``validated``: called once every spec and output is checked, before anything is written.
+    ``protect``: an experiments folder whose replication's results a user's spec of the same
+    name must not replace (:func:`rwp.runs.replication_guard.refuse_replacing`; ``rwp run``).
     """
     planned = plan(paths)
     out = Path(out)
+    if protect is not None:
+        refuse_replacing(planned, out, Path(protect))
     preflight(planned, out, memory_budget, sample_budget)
     if validated is not None:
         validated()
