@@ -24,6 +24,7 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from functools import partial
+from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 import numpy as np
@@ -32,7 +33,15 @@ from numpy.typing import NDArray
 from pydantic import Field, model_validator
 from scipy.optimize import differential_evolution
 
-from rwp.analyses.registry import AnalysisContext, AnalysisDef, AnalysisOutput, register
+from rwp.analyses.registry import (
+    BYTES_PER_HELD_SAMPLE,
+    BYTES_PER_RESULT_ROW,
+    AnalysisContext,
+    AnalysisDef,
+    AnalysisOutput,
+    Cost,
+    register,
+)
 from rwp.analyses.roa import (
     FiniteFloat,
     SimulateFn,
@@ -593,11 +602,28 @@ def _json(value: float) -> float | None:
     return float(value) if math.isfinite(value) else None
 
 
+def cost(config: GainsConfig, spec_path: Path) -> Cost:
+    """Per case, the landscape grid and, per objective, differential evolution's population
+    (``population`` x 2 gains) over ``maxiter + 1`` generations, ``n_samples`` each."""
+    land = config.landscape
+    evaluations = land.log10_q21.num * land.log10_q22.num + len(config.objectives) * (
+        2 * config.optimiser.population * (config.optimiser.maxiter + 1)
+    )
+    runs = len(config.cases) * evaluations
+    held = min(config.chunk_size, runs) * config.n_samples * BYTES_PER_HELD_SAMPLE
+    return Cost(
+        samples=runs * config.n_samples,
+        bytes=held + runs * BYTES_PER_RESULT_ROW,
+        what=f"{runs} runs x {config.n_samples} samples",
+    )
+
+
 GAINS = register(
     AnalysisDef(
         name="gains",
         config_model=GainsConfig,
         run=run,
         description="Optimal (q21, q22) of eq. (33) for ISE and settling time under |u| <= U",
+        cost=cost,
     )
 )

@@ -49,6 +49,29 @@ class AnalysisContext:
 
 
 @dataclass(frozen=True)
+class Cost:
+    """What one run of an analysis plans to use, declared before it runs and held to the
+    run's budgets like a simulation's (``rwp.runs.budget``): ``samples``, the simulated
+    samples (runs x samples of every simulation it makes, the one-step evaluations of a
+    grid counted as one sample each), and ``bytes``, the memory it holds at its peak beyond
+    the interpreter's base; ``what``, a short text of what was counted (for the refusal)."""
+
+    samples: int = 0
+    bytes: int = 0
+    what: str = ""
+
+
+#: An analysis's cost from its validated config and its spec file (``Cost``).
+CostFn = Callable[[Any, Path], Cost]
+
+#: Bytes per simulated sample an analysis holds where it keeps trajectories of a chunk of
+#: runs (x1, x2, u, wheel speed and the classification's temporaries, float64).
+BYTES_PER_HELD_SAMPLE = 64
+#: Bytes per run of an analysis's result rows (metrics, labels and codes, as a frame).
+BYTES_PER_RESULT_ROW = 400
+
+
+@dataclass(frozen=True)
 class AnalysisDef:
     """A registered analysis: its name, config model and run function."""
 
@@ -62,6 +85,9 @@ class AnalysisDef:
     #: Typical seconds of a run on a quiet 2-core machine; orders the runner's queue (the
     #: longest chain first) where this results folder has no earlier run. Scheduling only.
     typical_s: float | None = None
+    #: Its planned samples and memory from its config (:class:`Cost`), checked against the
+    #: budgets before anything runs; every registered analysis declares one.
+    cost: CostFn | None = None
 
 
 _REGISTRY: Registry[AnalysisDef] = Registry("analysis")

@@ -62,6 +62,7 @@ import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, replace
 from functools import partial
+from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any, Self
 
 import numpy as np
@@ -71,7 +72,15 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator, model_valida
 
 from rwp import controllers
 from rwp.analyses.lqr_weights import BrysonWeights, check_lqr_weights, lqr_summary
-from rwp.analyses.registry import AnalysisContext, AnalysisDef, AnalysisOutput, register
+from rwp.analyses.registry import (
+    BYTES_PER_HELD_SAMPLE,
+    BYTES_PER_RESULT_ROW,
+    AnalysisContext,
+    AnalysisDef,
+    AnalysisOutput,
+    Cost,
+    register,
+)
 from rwp.metrics import settling_index
 from rwp.model import Plant
 from rwp.runs.executors import Executor, chunks
@@ -708,12 +717,7 @@ def run(
         "rule": rule_text,
         "grid": resolution,
         "n_samples": config.n_samples,
-        "n_runs_simulated": int(
-            (1 if config.sensitivity_rel is None else 1 + len(SENSITIVITY_PATTERNS))
-            * len(config.controllers)
-            * len(config.u_bounds)
-            * ((g.x1.num * g.x2.num + 1) // 2 if config.symmetric else g.x1.num * g.x2.num)
-        ),
+        "n_runs_simulated": n_runs_simulated(config),
         "basin_fraction": {
             c.label: {
                 bound_label(row.u_bound): float(row.fraction)
@@ -769,11 +773,27 @@ def run(
     )
 
 
+def n_runs_simulated(config: RoaConfig) -> int:
+    """Runs simulated: laws x bounds x grid states (half if ``symmetric``) x copies."""
+    g = config.grid
+    states = (g.x1.num * g.x2.num + 1) // 2 if config.symmetric else g.x1.num * g.x2.num
+    copies = 1 if config.sensitivity_rel is None else 1 + len(SENSITIVITY_PATTERNS)
+    return copies * len(config.controllers) * len(config.u_bounds) * states
+
+
+def cost(config: RoaConfig, spec_path: Path) -> Cost:
+    """Its runs x ``n_samples``; a chunk of runs' trajectories held at once, a row per run."""
+    runs, n = n_runs_simulated(config), config.n_samples
+    held = min(config.chunk_size, runs) * n * BYTES_PER_HELD_SAMPLE
+    return Cost(runs * n, held + runs * BYTES_PER_RESULT_ROW, f"{runs} runs x {n} samples")
+
+
 ROA = register(
     AnalysisDef(
         name="roa",
         config_model=RoaConfig,
         run=run,
         description="Region of attraction of each controller under |u| <= U",
+        cost=cost,
     )
 )

@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import math
 from functools import partial
+from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Literal
 
 import numpy as np
@@ -40,7 +41,15 @@ from numpy.typing import NDArray
 from pydantic import Field, field_validator, model_validator
 
 from rwp.analyses.lqr_weights import check_lqr_weights, lqr_summary
-from rwp.analyses.registry import AnalysisContext, AnalysisDef, AnalysisOutput, register
+from rwp.analyses.registry import (
+    BYTES_PER_HELD_SAMPLE,
+    BYTES_PER_RESULT_ROW,
+    AnalysisContext,
+    AnalysisDef,
+    AnalysisOutput,
+    Cost,
+    register,
+)
 from rwp.analyses.roa import (
     LawSetConfig,
     SimulateFn,
@@ -462,11 +471,25 @@ def run(
     )
 
 
+def cost(config: RobustnessConfig, spec_path: Path) -> Cost:
+    """Every law on every perturbed plant (the grid and the Monte Carlo draws), ``n_samples``
+    each; a chunk of runs' trajectories held at once, and a row per run."""
+    p = config.perturbation
+    runs = len(config.controllers) * (p.grid_num**2 + p.mc_samples)
+    held = min(config.chunk_size, runs) * config.n_samples * BYTES_PER_HELD_SAMPLE
+    return Cost(
+        samples=runs * config.n_samples,
+        bytes=held + runs * BYTES_PER_RESULT_ROW,
+        what=f"{runs} runs x {config.n_samples} samples",
+    )
+
+
 ROBUSTNESS = register(
     AnalysisDef(
         name="robustness",
         config_model=RobustnessConfig,
         run=run,
         description="Controllers designed on nominal a, b run on plants perturbed by +-20 %",
+        cost=cost,
     )
 )

@@ -44,6 +44,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 import numpy as np
@@ -53,7 +54,15 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 from rwp.analyses import identifiability as ident
 from rwp.analyses.best_guess import best_guess
 from rwp.analyses.identifiability import IdentifiabilityConfig
-from rwp.analyses.registry import AnalysisContext, AnalysisDef, AnalysisOutput, register
+from rwp.analyses.registry import (
+    BYTES_PER_HELD_SAMPLE,
+    BYTES_PER_RESULT_ROW,
+    AnalysisContext,
+    AnalysisDef,
+    AnalysisOutput,
+    Cost,
+    register,
+)
 from rwp.analyses.search_region import observable_groups, observable_score, region_summary
 from rwp.analyses.search_samples import claim_passes
 from rwp.claims.evaluate import load_claims
@@ -720,6 +729,33 @@ def _plain(value: Any) -> Any:
     return value
 
 
+def cost(cfg: SearchConfig, spec_path: Path) -> Cost:
+    """Per cell (x1(0), U) of the main grid: IOC for each f variant and q21, Lyapunov and
+    IDA-PBC for each scaling (twice: metrics, then the x1 curves); the identifiability
+    stages' cells likewise, their lists extended ``extend`` times at both ends and the fine
+    stages counted as three coarse stages at four times the resolution. The comparators'
+    x1 curves of a grid are held at once."""
+    grid = build_grid(cfg)
+    per_cell = len(grid.f_variant) * len(grid.q21) + 4 * len(grid.scaling)
+    cells = len(grid.x1_0_deg) * len(grid.u_bound)
+    held = cells
+    idf = cfg.identifiability
+    if idf is not None:
+        stage = idf.x1_0_deg.size() * idf.b_times_u.size()
+        coarse = len(idf.b) + 1 + len(idf.a) + 4 * idf.extend
+        domain = idf.domain_x1_0_deg.size() * (idf.b_times_u.size() + 1)
+        fine = 3 * 4 * stage if idf.refine else 0
+        cells += coarse * stage + domain + fine
+        held = max(held, stage, domain)
+    runs = cells * per_cell
+    return Cost(
+        samples=runs * cfg.n_samples,
+        bytes=2 * len(grid.scaling) * held * cfg.n_samples * BYTES_PER_HELD_SAMPLE
+        + runs * len(grid.bands) * BYTES_PER_RESULT_ROW,
+        what=f"{runs} runs x {cfg.n_samples} samples",
+    )
+
+
 register(
     AnalysisDef(
         name="search",
@@ -727,5 +763,6 @@ register(
         run=run,
         description="Reconstruction search over the readings the paper leaves open",
         input_files=("claims.yaml",),
+        cost=cost,
     )
 )

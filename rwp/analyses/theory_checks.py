@@ -57,6 +57,7 @@ Lemma 3 and Lemma 2 examined (config section ``lemma3``): the tables
 from __future__ import annotations
 
 import math
+from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 import numpy as np
@@ -65,7 +66,13 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from rwp import theory
 from rwp.analyses.lemma3 import Lemma3Config, run_lemma3
-from rwp.analyses.registry import AnalysisContext, AnalysisDef, AnalysisOutput, register
+from rwp.analyses.registry import (
+    AnalysisContext,
+    AnalysisDef,
+    AnalysisOutput,
+    Cost,
+    register,
+)
 from rwp.analyses.ts_study import power_of_ten_ticks
 from rwp.controllers.ioc import APPENDIX_Q
 from rwp.metrics import fell, fraction_at_bound
@@ -267,7 +274,8 @@ def run_theory_checks(cfg: BaseModel, ctx: AnalysisContext) -> AnalysisOutput:
             params={"q21": q21, "q22": q22},
             options={"f_variant": "paper"},
             plant={"a": pl.a, "b": pl.b, "c": pl.c, "Ts": pl.Ts},
-            u_bound=bound, backend="numpy",
+            u_bound=bound,
+            backend="numpy",
         )
         trajs[s.name] = traj
         w_end = float(traj.wheel_speed[0, -1])
@@ -413,11 +421,30 @@ def _v_figure(trajs, Qs, cfg: TheoryConfig) -> Figure:
     return fig
 
 
+#: Bytes per point of the Delta V grid held at once (states, V, Delta V, u and masks).
+BYTES_PER_GRID_POINT = 160
+
+
+def cost(config: TheoryConfig, spec_path: Path) -> Cost:
+    """The setups' runs, the grid's and the rays' one-step evaluations, and Lemma 3's runs
+    (one per kappa value and per q11 value, ``n_samples`` each); the grid held at once."""
+    g, lemma = config.grid, config.lemma3
+    runs = sum(s.n_samples for s in config.setups)
+    grid = g.n**2 + g.n_radii * g.n_angles
+    lemma3 = (lemma.kappa.size() + lemma.q11.n) * lemma.n_samples * max(len(config.setups), 1)
+    return Cost(
+        samples=runs + grid + lemma3,
+        bytes=g.n**2 * BYTES_PER_GRID_POINT,
+        what=f"a {g.n} x {g.n} grid, {len(config.setups)} setups and Lemma 3's runs",
+    )
+
+
 THEORY_CHECKS = register(
     AnalysisDef(
         name="theory_checks",
         config_model=TheoryConfig,
         run=run_theory_checks,
         description="Lemmas 1-3: symmetry of Q, Delta V, inequality (12), cost eq. (24)",
+        cost=cost,
     )
 )

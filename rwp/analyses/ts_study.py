@@ -33,6 +33,7 @@ order_first_pair, order_last_pair, step_min, step_max). Summary keys:
 from __future__ import annotations
 
 import math
+from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 import numpy as np
@@ -40,7 +41,14 @@ import pandas as pd
 from numpy.typing import ArrayLike, NDArray
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from rwp.analyses.registry import AnalysisContext, AnalysisDef, AnalysisOutput, register
+from rwp.analyses.registry import (
+    BYTES_PER_HELD_SAMPLE,
+    AnalysisContext,
+    AnalysisDef,
+    AnalysisOutput,
+    Cost,
+    register,
+)
 from rwp.jit import python
 from rwp.model import DIVERGENCE_THRESHOLD, rhs, saturate
 from rwp.sim.batch import Trajectories, plant_batch
@@ -485,11 +493,29 @@ def _figure(errors: pd.DataFrame, cfg: TsStudyConfig) -> Figure:
     return fig
 
 
+def cost(config: TsStudyConfig, spec_path: Path) -> Cost:
+    """Per case, the whole loop at each sampling period and the plant stepped ``substeps``
+    times per controller period, over ``horizon_s``; the continuous reference at the finest
+    step counted as one more run of each. Every run's trajectory is kept."""
+    T = config.horizon_s
+    steps = sum(T / ts for ts in config.sample_times) + sum(
+        T / config.controller_Ts * m for m in config.substeps
+    )
+    steps += T / min(*config.sample_times, config.controller_Ts) * 2
+    samples = int(math.ceil(steps)) * len(config.cases)
+    return Cost(
+        samples=samples,
+        bytes=samples * BYTES_PER_HELD_SAMPLE,
+        what=f"{len(config.cases)} cases over {T:g} s at the sampling periods and substeps",
+    )
+
+
 TS_STUDY = register(
     AnalysisDef(
         name="ts_study",
         config_model=TsStudyConfig,
         run=run_ts_study,
         description="Discretisation study: Euler model error and its observed order",
+        cost=cost,
     )
 )

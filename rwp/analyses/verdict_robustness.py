@@ -11,9 +11,20 @@ the ``robustness``, ``flipped_by`` and ``printed_ts_sensitive`` columns of ``cla
 
 from __future__ import annotations
 
+import fnmatch
+import math
+from pathlib import Path
+
 from pydantic import BaseModel
 
-from rwp.analyses.registry import AnalysisContext, AnalysisDef, AnalysisOutput, register
+from rwp.analyses.registry import (
+    BYTES_PER_HELD_SAMPLE,
+    AnalysisContext,
+    AnalysisDef,
+    AnalysisOutput,
+    Cost,
+    register,
+)
 from rwp.claims.evaluate import (
     ResultFiles,
     discover_specs,
@@ -24,6 +35,7 @@ from rwp.claims.evaluate import (
 from rwp.claims.robustness import (
     ANALYSIS,
     TABLE,
+    Perturbation,
     RobustnessConfig,
     perturbed_verdicts,
     robustness_columns,
@@ -103,6 +115,48 @@ def run(cfg: BaseModel, ctx: AnalysisContext) -> AnalysisOutput:
     )
 
 
+def _scale(p: Perturbation) -> float:
+    """How many times the samples of a run a perturbation re-simulates."""
+    if p.kind == "n_scale" and p.factor is not None:
+        return p.factor
+    if p.kind == "ts_scale" and p.factor is not None:
+        return max(1.0, 1.0 / p.factor)
+    return 1.0
+
+
+def cost(cfg: RobustnessConfig, spec_path: Path) -> Cost:
+    """Each perturbation re-simulates every run of the simulation experiments it covers
+    (the specs beside this one whose stems match ``experiments``), at its own horizon; the
+    trajectories of one experiment are held at once."""
+    from rwp.spec.load import load_spec
+    from rwp.spec.schema import SimulationSpec
+
+    sizes: dict[str, int] = {}
+    for path in sorted(spec_path.parent.glob("*.yaml")):
+        if not any(fnmatch.fnmatchcase(path.stem, pattern) for pattern in cfg.experiments):
+            continue
+        try:
+            spec = load_spec(path)
+        except Exception:  # noqa: BLE001 - a spec that does not load is refused where it runs
+            continue
+        if isinstance(spec, SimulationSpec):
+            sizes[path.stem] = spec.n_runs() * spec.n_samples
+    samples = 0.0
+    for p in cfg.perturbations:
+        covered = [
+            size
+            for stem, size in sizes.items()
+            if p.experiments is None or any(fnmatch.fnmatchcase(stem, e) for e in p.experiments)
+        ]
+        samples += _scale(p) * sum(covered)
+    largest = max(sizes.values(), default=0) * max(_scale(p) for p in cfg.perturbations)
+    return Cost(
+        samples=int(math.ceil(samples)),
+        bytes=int(largest * BYTES_PER_HELD_SAMPLE),
+        what=f"{len(cfg.perturbations)} perturbations of {len(sizes)} experiments",
+    )
+
+
 register(
     AnalysisDef(
         name=ANALYSIS,
@@ -110,5 +164,6 @@ register(
         run=run,
         description="Robustness of each verdict under declared perturbations of arbitrary choices",
         input_files=("claims.yaml",),
+        cost=cost,
     )
 )

@@ -1,23 +1,25 @@
 """The budgets of a run, checked before anything is written: memory and samples.
 
-An experiment that would need more memory than :func:`default_memory_budget` (or
-``--memory-budget``), or more simulated samples than :data:`SAMPLE_BUDGET` (or
-``--sample-budget``), is refused with one line naming its spec, before the first file of
+An experiment (a simulation, or an analysis by the cost it declares: ``AnalysisDef.cost``)
+that would need more memory than :func:`default_memory_budget` (or ``--memory-budget``), or
+more simulated samples than :data:`SAMPLE_BUDGET` (or ``--sample-budget``), is refused with one line naming its spec, before the first file of
 the run is written (:func:`check_budgets`).
 """
 
 from __future__ import annotations
 
+import importlib
 import math
 import os
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 from rwp.runs import store
 from rwp.runs.horizon import CAP_S
 from rwp.runs.plan import Planned, RunError, Spec
 from rwp.runs.provenance import display_path
-from rwp.spec.schema import SimulationSpec, sweep_values
+from rwp.spec.schema import AnalysisSpec, SimulationSpec, sweep_values
 
 #: Bytes of memory per kept trajectory sample (the frame, the simulated arrays and the CSV
 #: text held at once), measured: see :func:`memory_estimate`.
@@ -49,7 +51,20 @@ def default_memory_budget() -> int:
     return int(min(8 * 2**30, total // 2))
 
 
-def memory_estimate(spec: Spec) -> int:
+def analysis_cost(spec: Spec, path: Path | None = None) -> Any | None:
+    """The declared cost (``rwp.analyses.Cost``) of an analysis spec from its validated
+    config, or None for a simulation. ``path``: the spec file (some analyses count the
+    experiments beside it). An analysis that declares none is refused (a bad registration).
+    """
+    if not isinstance(spec, AnalysisSpec):
+        return None
+    definition = importlib.import_module("rwp.analyses").get(spec.analysis)
+    if definition.cost is None:
+        raise RunError(f"analysis {spec.analysis!r} declares no cost; it cannot be budgeted")
+    return definition.cost(spec.parsed_config(), Path(path) if path else Path("."))
+
+
+def memory_estimate(spec: Spec, path: Path | None = None) -> int:
     """Bytes a simulation experiment needs at its peak, estimated before running it.
 
     :data:`BASE_BYTES`, plus :data:`BYTES_PER_RUN` per run, plus, where trajectories are kept,
@@ -58,10 +73,11 @@ def memory_estimate(spec: Spec) -> int:
     10^5 samples with trajectories peaked 222 MB above the same spec with 100 samples, about
     222 bytes per sample, so the estimate errs on the high side). Metrics-only runs hold one chunk
     of samples at a time (``rwp.runs.simulation.SAMPLES_PER_CHUNK``), within the base.
-    Analyses are bounded by their own configs and count as the base.
+    An analysis counts the base plus the bytes it declares (:func:`analysis_cost`).
     """
     if not isinstance(spec, SimulationSpec):
-        return BASE_BYTES
+        cost = analysis_cost(spec, path)
+        return BASE_BYTES + (int(cost.bytes) if cost is not None else 0)
     runs = spec.n_runs()
     total = BASE_BYTES + BYTES_PER_RUN * runs
     samples = runs * spec.n_samples
@@ -77,13 +93,14 @@ def memory_estimate(spec: Spec) -> int:
     return total
 
 
-def sample_estimate(spec: Spec) -> int:
+def sample_estimate(spec: Spec, path: Path | None = None) -> int:
     """Samples a simulation experiment may simulate, at most: its runs times the decided
     horizon (``rwp.runs.horizon``: a run not decided within ``n_samples`` runs again to
-    :data:`~rwp.runs.horizon.CAP_S` seconds) at its smallest sampling period. Analyses
-    bound their own work (0 here)."""
+    :data:`~rwp.runs.horizon.CAP_S` seconds) at its smallest sampling period. An analysis:
+    the samples it declares (:func:`analysis_cost`)."""
     if not isinstance(spec, SimulationSpec):
-        return 0
+        cost = analysis_cost(spec, path)
+        return int(cost.samples) if cost is not None else 0
     periods = [spec.plant.Ts]
     if "Ts" in spec.sweep:
         periods += [float(v) for v in sweep_values(spec.sweep["Ts"]) if v is not None]
@@ -137,7 +154,15 @@ def preflight(
         if problem:
             raise RunError(problem)
         spec = item.spec
-        need = memory_estimate(spec)
+        cost = analysis_cost(spec, item.path)
+        need = memory_estimate(spec, item.path)
+        if need > budget and cost is not None:
+            raise RunError(
+                f"{display_path(item.path)}: config: analysis {spec.analysis!r} of "
+                f"{cost.what} needs about {_gib(need)}, above the memory budget of "
+                f"{_gib(budget)}; make its config smaller or raise the budget with "
+                "--memory-budget GIB"
+            )
         if need > budget:
             assert isinstance(spec, SimulationSpec)
             kept = " with trajectories" if spec.outputs.trajectories else ""
@@ -148,7 +173,14 @@ def preflight(
                 f"{_gib(budget)}; set outputs.trajectories: false, use fewer runs or samples, "
                 "or raise the budget with --memory-budget GIB"
             )
-        planned_samples = sample_estimate(spec)
+        planned_samples = sample_estimate(spec, item.path)
+        if planned_samples > samples and cost is not None:
+            raise RunError(
+                f"{display_path(item.path)}: config: analysis {spec.analysis!r} of "
+                f"{cost.what} may simulate {planned_samples:.3g} samples, above the sample "
+                f"budget of {samples:.3g}; make its config smaller or raise the budget with "
+                "--sample-budget N"
+            )
         if planned_samples > samples:
             assert isinstance(spec, SimulationSpec)
             raise RunError(

@@ -110,6 +110,7 @@ Modules: :mod:`~rwp.analyses.limits.config` (the spec's config),
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any
 
 import pandas as pd
@@ -130,7 +131,13 @@ from rwp.analyses.limits.printed import plan_printed, printed, printed_job, swin
 from rwp.analyses.limits.roa_possible import plan_roa, roa_jobs, roa_possible
 from rwp.analyses.limits.setups import plan_setups, run_setups, setup_jobs
 from rwp.analyses.limits.solving import LOCAL_OPTIMUM, none_if_nan, solve_case, solver_of
-from rwp.analyses.registry import AnalysisContext, AnalysisDef, AnalysisOutput, register
+from rwp.analyses.registry import (
+    AnalysisContext,
+    AnalysisDef,
+    AnalysisOutput,
+    Cost,
+    register,
+)
 
 __all__ = [
     "BandConfig", "HeadlineConfig", "LimitsConfig", "MpcConfig", "MpcWeightsConfig",
@@ -276,6 +283,26 @@ def _verdict_line(s: dict[str, Any]) -> str:
     return head + tail
 
 
+#: Bytes IPOPT holds per step of a time-optimal NLP (states, inputs, multipliers, the sparse
+#: Jacobian and Hessian and MUMPS's factor), generously.
+BYTES_PER_NLP_STEP = 16_384
+
+
+def cost(cfg: LimitsConfig, spec_path: Path) -> Cost:
+    """Simulated samples: the printed run and one run per setup at ``printed.n_samples``,
+    the NLPs' steps (``nlp_horizon`` per setup and for the printed one), and the NMPC's
+    closed loop (``blocks`` x ``block`` samples per NMPC setup, an NLP each block); the
+    memory of the NLPs solved at once (one per core)."""
+    p = cfg.printed
+    nlps = len(cfg.setups) + 1
+    mpc = len(cfg.mpc.setups) * cfg.mpc.blocks * cfg.mpc.block
+    return Cost(
+        samples=p.n_samples * nlps + p.nlp_horizon * nlps + mpc,
+        bytes=2 * p.nlp_horizon * BYTES_PER_NLP_STEP,
+        what=f"{nlps} time-optimal problems of {p.nlp_horizon} steps and the NMPC runs",
+    )
+
+
 LIMITS = register(
     AnalysisDef(
         name="limits",
@@ -283,5 +310,6 @@ LIMITS = register(
         run=run_limits,
         description="Laws against the time-optimal limit under |u| <= U; the printed setup",
         typical_s=40.0,  # its IPOPT solves, in one process (benchmarks/README.md)
+        cost=cost,
     )
 )
