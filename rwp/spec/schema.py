@@ -20,6 +20,7 @@ import functools
 import itertools
 import math
 import re
+import unicodedata
 from collections.abc import Iterator, Mapping
 from typing import Annotated, Any, Literal
 
@@ -59,9 +60,22 @@ MAX_ANGLE = {"deg": 360.0, "rad": 2 * math.pi}
 
 #: Characters no text of a spec may hold: C0 and C1 controls and DEL (a terminal acts on
 #: them; a figure cannot draw them). A description may break lines (newline, tab).
-_CONTROL = "\u0000-\u001f\u007f-\u009f"
+#: Nor the characters that change how the text around them shows without showing
+#: themselves, which could make a title or label read otherwise on a terminal or in the
+#: report: Unicode's format characters (category Cf: the bidi embeddings, overrides and
+#: isolates U+202A-202E and U+2066-2069, zero-width spaces and joiners U+200B-200F, the
+#: byte-order mark U+FEFF, ...) and the line and paragraph separators U+2028, U+2029. The
+#: ranges are those of the Basic Multilingual Plane in Unicode 15 (they enter the JSON
+#: Schema's patterns; a test checks them against this Python's ``unicodedata``); the
+#: validator also asks ``unicodedata`` itself, which finds those beyond (U+E0001 ...).
+_FORMAT = (
+    "\u00ad\u0600-\u0605\u061c\u06dd\u070f\u0890\u0891\u08e2\u180e\u200b-\u200f"
+    "\u2028-\u202e\u2060-\u2064\u2066-\u206f\ufeff\ufff9-\ufffb"
+)
+_FORMAT_CATEGORIES = frozenset({"Cf", "Zl", "Zp"})
+_CONTROL = "\u0000-\u001f\u007f-\u009f" + _FORMAT
 _CONTROL_RE = re.compile(f"[{_CONTROL}]")
-_TEXT_CONTROL_RE = re.compile("[\u0000-\u0008\u000b-\u001f\u007f-\u009f]")
+_TEXT_CONTROL_RE = re.compile(f"[\u0000-\u0008\u000b-\u001f\u007f-\u009f{_FORMAT}]")
 
 
 def _renders(text: str) -> str:
@@ -85,12 +99,23 @@ def _renders(text: str) -> str:
 
 
 def _printable(text: str, pattern: re.Pattern[str], allowed: str = "") -> str:
-    """``text``, or a ValueError naming its first character matched by ``pattern``."""
+    """``text``, or a ValueError naming its first character matched by ``pattern`` or of a
+    format category (:data:`_FORMAT_CATEGORIES`)."""
     match = pattern.search(text)
-    if match:
+    at = match.start() if match else None
+    if at is None and not text.isascii():
+        at = next(
+            (i for i, c in enumerate(text) if unicodedata.category(c) in _FORMAT_CATEGORIES),
+            None,
+        )
+    if at is not None:
+        char = text[at]
+        kind, name = "control character", ""
+        if unicodedata.category(char) != "Cc":
+            kind, name = "invisible format character", f" ({unicodedata.name(char, '?')})"
         raise ValueError(
-            f"contains the control character U+{ord(match.group()):04X} at position "
-            f"{match.start()}; text must be printable{allowed}"
+            f"contains the {kind} U+{ord(char):04X}{name} at position {at}; text must be "
+            f"printable{allowed}"
         )
     return text
 
