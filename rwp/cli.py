@@ -212,8 +212,31 @@ def _bad_input_errors() -> tuple[type[BaseException], ...]:
 #: Errors of a numba cache that cannot be loaded (a corrupt index or data file); recognised
 #: by the module the exception comes from.
 _NUMBA_CACHE_MODULE = "numba/core/caching.py"
-#: ``errno`` values of a write that failed for want of room (exit 1: the run failed).
-_NO_ROOM = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EFBIG})
+#: ``errno`` values of a fault of the machine's I/O (a full disk or quota, a file too large,
+#: an I/O error): exit 1, the run failed, wherever it surfaces (raw, or wrapped in a
+#: one-line error of rwp, which keeps it as its context). Any other ``OSError`` is about a
+#: path that cannot be used as named (not found, a link, no permission, a read-only file
+#: system): bad input, exit 2.
+IO_FAULTS = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EFBIG, errno.EIO})
+
+#: The exit statuses of every command, applied by :func:`main` (README, "Command line").
+EXIT_TABLE = (
+    (EXIT_OK, "done (rwp check: every claim as expected)"),
+    (
+        EXIT_FAILED,
+        "a run that failed: a fault of the machine's I/O (full disk or quota, file too "
+        "large, I/O error), out of memory, or an internal error (a bug); rwp check: a "
+        "verdict or value changed, or an experiment is stale or missing",
+    ),
+    (
+        EXIT_BAD_INPUT,
+        "bad input: a spec, claims, manifest, results file or argument that cannot be used, "
+        "a path that cannot be used as named (not found, a link, no permission, read-only), "
+        "a budget exceeded, a replication experiment's results a spec would replace",
+    ),
+    (128 + 2, "SIGINT: interrupted, the staging folder removed, results written before kept"),
+    (128 + 15, "SIGTERM: as SIGINT"),
+)
 
 
 def _one_line(text: str) -> str:
@@ -261,15 +284,34 @@ def clear_compiled_cache() -> int:
     return removed
 
 
+def _io_fault(exc: BaseException) -> OSError | None:
+    """The I/O fault (:data:`IO_FAULTS`) ``exc`` is or wraps (its cause or context)."""
+    seen: set[int] = set()
+    current: BaseException | None = exc
+    while current is not None and id(current) not in seen:
+        if isinstance(current, OSError) and current.errno in IO_FAULTS:
+            return current
+        seen.add(id(current))
+        current = current.__cause__ or current.__context__
+    return None
+
+
 def _failure(exc: BaseException) -> tuple[str, int] | None:
-    """The one-line message and exit status of an expected failure, None for a bug."""
+    """The one-line message and exit status of an expected failure (:data:`EXIT_TABLE`),
+    None for a bug."""
+    fault = _io_fault(exc)
+    if fault is not None:  # the same status on every path, raw or wrapped
+        reason = fault.strerror or str(fault) or type(fault).__name__
+        if fault is exc:
+            where = f"{exc.filename}: " if exc.filename else ""
+            return _one_line(f"rwp: {where}{reason}"), EXIT_FAILED
+        text = str(exc)
+        return _one_line(text if reason in text else f"{text} ({reason})"), EXIT_FAILED
     if isinstance(exc, _bad_input_errors()):  # looked up now: what was imported
         return _one_line(str(exc)), EXIT_BAD_INPUT
     if isinstance(exc, OSError):
         where = f"{exc.filename}: " if exc.filename else ""
         reason = exc.strerror or str(exc) or type(exc).__name__
-        if exc.errno in _NO_ROOM:
-            return _one_line(f"rwp: {where}no room left to write: {reason}"), EXIT_FAILED
         return _one_line(f"rwp: {where}{reason}"), EXIT_BAD_INPUT
     if isinstance(exc, UnicodeError):
         return _one_line(f"rwp: a file is not valid UTF-8 text: {exc}"), EXIT_BAD_INPUT

@@ -223,7 +223,7 @@ def _raising(exc: BaseException):
     "exc, code",
     [
         (OSError(errno.ENOSPC, "No space left on device", "results/claims.csv"), 1),
-        (OSError(errno.EIO, "Input/output error", "results/x.csv"), 2),
+        (OSError(errno.EIO, "Input/output error", "results/x.csv"), 1),
         (UnicodeDecodeError("utf-8", b"\xff", 0, 1, "invalid start byte"), 2),
         (RecursionError("maximum recursion depth exceeded"), 2),
         (KeyError("a bug"), 1),

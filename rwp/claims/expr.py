@@ -103,6 +103,13 @@ def _check(node: ast.AST, names: list[str]) -> None:
         value = node.value
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise ExprError(f"{_token(node)} is not allowed: only numbers are")
+        try:
+            float(value)  # evaluated as a float: an integer beyond its range is refused
+        except OverflowError:
+            digits = len(str(abs(value)))
+            raise ExprError(
+                f"a number of {digits} digits is too large (largest about 1.8e308)"
+            ) from None
         return
     if isinstance(node, ast.BinOp) and type(node.op) in _BINARY:
         _check(node.left, names)

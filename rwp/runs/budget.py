@@ -2,8 +2,9 @@
 
 An experiment (a simulation, or an analysis by the cost it declares: ``AnalysisDef.cost``)
 that would need more memory than :func:`default_memory_budget` (or ``--memory-budget``), or
-more simulated samples than :data:`SAMPLE_BUDGET` (or ``--sample-budget``), is refused with one line naming its spec, before the first file of
-the run is written (:func:`check_budgets`).
+more simulated samples than :data:`SAMPLE_BUDGET` (or ``--sample-budget``), is refused
+with one line naming its spec, before the first file of the run is written
+(:func:`preflight`).
 """
 
 from __future__ import annotations
