@@ -208,3 +208,13 @@ for name, argv in commands.items():  # each in its own process, as from a shell
     out[name] = [done.returncode, done.stderr.strip().splitlines()]
 print(json.dumps(out))
 """
+
+
+def test_the_readme_states_the_table():
+    """Each status of ``EXIT_TABLE`` is a row of the table in the README's "Command line"."""
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    section = text.split("## Command line", 1)[1].split("\n## ", 1)[0]
+    rows = {
+        line.split("|")[1].strip(" `") for line in section.splitlines() if line.startswith("| `")
+    }
+    assert rows == {str(code) for code, _ in cli.EXIT_TABLE}
