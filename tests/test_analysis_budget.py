@@ -83,9 +83,9 @@ def test_an_analysis_above_the_memory_budget_is_refused(tmp_path, capsys):
 def test_the_committed_specs_pass_the_default_budgets():
     specs = experiment_specs(EXPERIMENTS)
     planned = plan(specs)
-    assert {p.spec.analysis for p in planned if hasattr(p.spec, "analysis")} == set(
-        analyses.names()
-    ), "a committed analysis kind is not covered here"
+    own = {n for n in analyses.names() if analyses.get(n).run.__module__.startswith("rwp.")}
+    committed = {p.spec.analysis for p in planned if hasattr(p.spec, "analysis")}
+    assert committed == own, "an analysis kind of rwp has no committed spec checked here"
     for item in planned:
         samples = budget.sample_estimate(item.spec, item.path)
         memory = budget.memory_estimate(item.spec, item.path)

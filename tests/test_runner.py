@@ -13,6 +13,7 @@ from pydantic import BaseModel, ConfigDict
 
 from rwp import analyses
 from rwp.analyses import AnalysisDef, AnalysisOutput
+from rwp.analyses.registry import Cost
 from rwp.metrics import Band, summarise
 from rwp.runs import parallel, runner
 from rwp.runs.expand import expand, holding_limit_deg
@@ -325,8 +326,15 @@ def _table_analysis(config: _TableConfig, context) -> AnalysisOutput:
     )
 
 
+def _no_cost(config, spec_path):
+    """A test analysis's declared cost: nothing simulated, nothing held."""
+    return Cost()
+
+
 if "runner_test_table" not in analyses.names():
-    analyses.register(AnalysisDef("runner_test_table", _TableConfig, _table_analysis))
+    analyses.register(
+        AnalysisDef("runner_test_table", _TableConfig, _table_analysis, cost=_no_cost)
+    )
 
 
 def test_analysis_outputs_are_written(tmp_path):
@@ -427,7 +435,11 @@ def test_current_experiments_are_kept_without_a_worker_and_dependents_follow(tmp
 if "runner_test_reads_file" not in analyses.names():
     analyses.register(
         AnalysisDef(
-            "runner_test_reads_file", _TableConfig, _table_analysis, input_files=("side.yaml",)
+            "runner_test_reads_file",
+            _TableConfig,
+            _table_analysis,
+            input_files=("side.yaml",),
+            cost=_no_cost,
         )
     )
 

@@ -10,6 +10,7 @@ from pydantic import BaseModel, ConfigDict, ValidationError
 
 from rwp import analyses
 from rwp.analyses import AnalysisDef, AnalysisOutput
+from rwp.analyses.registry import Cost
 from rwp.model import PAPER_A, PAPER_B, PAPER_C, PAPER_TS
 from rwp.spec.json_schema import spec_json_schema as json_schema
 from rwp.spec.schema import (
@@ -29,7 +30,12 @@ class _EchoConfig(BaseModel):
 
 if "spec_schema_echo" not in analyses.names():
     analyses.register(
-        AnalysisDef("spec_schema_echo", _EchoConfig, lambda cfg, ctx: AnalysisOutput())
+        AnalysisDef(
+            "spec_schema_echo",
+            _EchoConfig,
+            lambda cfg, ctx: AnalysisOutput(),
+            cost=lambda cfg, path: Cost(),
+        )
     )
 
 
