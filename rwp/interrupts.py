@@ -78,7 +78,13 @@ def in_callback(frame: FrameType | None) -> bool:
     return False
 
 
+#: The signal deferred in a callback and not yet raised (at most one entry).
+_PENDING: list[int] = []
+
+
 def _resend(signum: int) -> None:
+    if not _PENDING:  # raised meanwhile
+        return
     main = threading.main_thread()
     if main.is_alive() and main.ident is not None:
         with contextlib.suppress(OSError, ProcessLookupError, ValueError):
@@ -89,18 +95,21 @@ def interrupt(signum: int, frame: FrameType | None) -> None:
     """The handler of SIGINT and SIGTERM: raise :class:`Interrupted`, or, inside a callback
     of compiled code (:func:`in_callback`), send the signal again :data:`RESEND_S` later."""
     if in_callback(frame):
+        _PENDING[:] = [signum]
         timer = threading.Timer(RESEND_S, _resend, (signum,))
         timer.daemon = True
         timer.start()
         return
+    _PENDING.clear()
     raise Interrupted(signum)
 
 
 @contextlib.contextmanager
 def handled(handler: Any = interrupt) -> Iterator[None]:
     """Within: SIGINT and SIGTERM call ``handler`` (:func:`interrupt`); the previous handlers
-    come back after. A SIGINT that was ignored when this began stays ignored (a command
-    started in the background). In the main thread only; elsewhere nothing changes."""
+    come back after, and a signal still deferred then is raised. A SIGINT that was ignored
+    when this began stays ignored (a command started in the background). In the main
+    thread only; elsewhere nothing changes."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
@@ -115,3 +124,5 @@ def handled(handler: Any = interrupt) -> Iterator[None]:
     finally:
         for sig, before in previous.items():
             signal.signal(sig, before if before is not None else signal.SIG_DFL)
+        if _PENDING:  # deferred, and the command ended before it came back: raise it here
+            raise Interrupted(_PENDING.pop())

@@ -207,3 +207,15 @@ def test_the_handler_raises_at_once_outside_a_callback():
         signal.raise_signal(signal.SIGINT)
     assert info.value.signum == signal.SIGINT
     assert signal.getsignal(signal.SIGINT) is not interrupts.interrupt  # restored after
+
+
+def test_a_signal_deferred_at_the_very_end_is_raised_when_the_command_ends(monkeypatch):
+    """A signal deferred in a callback whose resend would come after the command ended is
+    raised as the command ends (not lost, not the default action later)."""
+    callback = _callback_code("late")
+    monkeypatch.setattr(interrupts, "RESEND_S", 0.5)
+    with pytest.raises(interrupts.Interrupted) as info, interrupts.handled():
+        callback(lambda: signal.raise_signal(signal.SIGTERM))
+    assert info.value.signum == signal.SIGTERM
+    assert interrupts._PENDING == []
+    time.sleep(0.7)  # the resend finds nothing pending: this process goes on
