@@ -46,6 +46,8 @@ out = tmp / "out"
 argv = ["run", str(tmp / "long.yaml"), "--out", str(out), "--force", "--jobs", "1"]
 
 def start(err):
+    done = Path(f"{err}.returned")
+    done.unlink(missing_ok=True)
     pid = os.fork()
     if pid == 0:
         code = 70
@@ -55,6 +57,7 @@ def start(err):
             null = os.open(os.devnull, os.O_WRONLY)
             os.dup2(null, 1)
             code = cli.main(argv)
+            done.write_text(repr(time.monotonic()))  # when the command had ended
         except BaseException as exc:
             os.write(2, f"escaped: {type(exc).__name__}\\n".encode())
             code = 71
@@ -88,12 +91,17 @@ for i in range(tries):
     time.sleep(delay)
     done, st = os.waitpid(pid, os.WNOHANG)
     code = os.waitstatus_to_exitcode(st) if done else None
+    sent = None
     if not done:
+        sent = time.monotonic()
         os.kill(pid, sig)
         code = wait(pid)
+    returned = Path(f"{err}.returned")
+    returned = float(returned.read_text()) if returned.is_file() else None
     staging = out / store.CACHE_DIR / "staging"
     records.append({
         "signal": int(sig), "delay": round(delay, 3), "signalled": not done,
+        "after_the_end": sent is not None and returned is not None and returned < sent,
         "code": code, "err": err.read_text(errors="replace"),
         "staging": sorted(p.name for p in staging.iterdir()) if staging.is_dir() else [],
         "kept": (out / "long" / "metrics.csv").read_bytes() == kept,
@@ -121,7 +129,8 @@ def test_sigint_and_sigterm_at_random_moments_of_a_compiled_run(tmp_path):
     assert done.returncode == 0, done.stderr[-3000:]
     result = json.loads(done.stdout.splitlines()[-1])
     assert result["full_code"] == 0, (tmp_path / "full.err").read_text()
-    signalled = [r for r in result["records"] if r["signalled"]]
+    # a signal sent after the command had ended (the process exiting) finds nothing to stop
+    signalled = [r for r in result["records"] if r["signalled"] and not r["after_the_end"]]
     assert len(signalled) >= TRIES // 2, result  # most land while the run goes on
     for r in signalled:
         context = f"seed {seed}: {r}"
@@ -132,7 +141,7 @@ def test_sigint_and_sigterm_at_random_moments_of_a_compiled_run(tmp_path):
         assert r["staging"] == [], context
         assert r["kept"], context
     for r in result["records"]:
-        if not r["signalled"]:
+        if r not in signalled:
             assert r["code"] == 0, f"seed {seed}: {r}"
 
 
