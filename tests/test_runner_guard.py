@@ -166,7 +166,7 @@ def test_full_disk_mid_write_is_one_line_and_keeps_the_old_results(tmp_path, mon
 
     monkeypatch.setattr(store, "write_bytes_atomic", full)
     code, err = run_cli("run", str(spec), "--out", str(out), "--force")
-    assert code == 2
+    assert code == 1  # a full disk: a failed run, on every command (rwp.cli.EXIT_TABLE)
     assert_one_line(err, "No space left on device")
     assert tree(out / "small") == before
     assert list((out / store.CACHE_DIR / "staging").iterdir()) == []
@@ -386,6 +386,6 @@ def test_a_failed_write_is_one_line_naming_the_folder_and_the_file(tmp_path, mon
     monkeypatch.setattr(execute, "_write_experiment", full_disk)
     spec = write_spec(tmp_path / "exp")
     code, err = run_cli("run", str(spec), "--out", str(tmp_path / "O"))
-    assert code == 2
+    assert code == 1  # a full disk: a failed run (rwp.cli.EXIT_TABLE)
     assert_one_line(err, "small: cannot write the results", os.strerror(errno.ENOSPC),
                     "(metrics.csv)")  # fmt: skip
