@@ -22,12 +22,12 @@ import argparse
 import contextlib
 import errno
 import os
-import signal
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
+from rwp import interrupts
 from rwp.commands import (  # noqa: F401 - claims_summary, experiment_specs re-exported
     CHECK_EXIT_CODES,
     EXIT_BAD_INPUT,
@@ -130,6 +130,12 @@ def build_parser() -> argparse.ArgumentParser:
         "runs for any other spec)",
     )
     running(run)
+    run.add_argument(
+        "--replace-replication",
+        action="store_true",
+        help="let a spec of your own replace the results of the replication experiment of "
+        "the same name in --out (refused otherwise)",
+    )
     common(parsers["reproduce"])
     running(parsers["reproduce"])
     check = parsers["check"]
@@ -218,8 +224,31 @@ def _bad_input_errors() -> tuple[type[BaseException], ...]:
 #: Errors of a numba cache that cannot be loaded (a corrupt index or data file); recognised
 #: by the module the exception comes from.
 _NUMBA_CACHE_MODULE = "numba/core/caching.py"
-#: ``errno`` values of a write that failed for want of room (exit 1: the run failed).
-_NO_ROOM = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EFBIG})
+#: ``errno`` values of a fault of the machine's I/O (a full disk or quota, a file too large,
+#: an I/O error): exit 1, the run failed, wherever it surfaces (raw, or wrapped in a
+#: one-line error of rwp, which keeps it as its context). Any other ``OSError`` is about a
+#: path that cannot be used as named (not found, a link, no permission, a read-only file
+#: system): bad input, exit 2.
+IO_FAULTS = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EFBIG, errno.EIO})
+
+#: The exit statuses of every command, applied by :func:`main` (README, "Command line").
+EXIT_TABLE = (
+    (EXIT_OK, "done (rwp check: every claim as expected)"),
+    (
+        EXIT_FAILED,
+        "a run that failed: a fault of the machine's I/O (full disk or quota, file too "
+        "large, I/O error), out of memory, or an internal error (a bug); rwp check: a "
+        "verdict or value changed, or an experiment is stale or missing",
+    ),
+    (
+        EXIT_BAD_INPUT,
+        "bad input: a spec, claims, manifest, results file or argument that cannot be used, "
+        "a path that cannot be used as named (not found, a link, no permission, read-only), "
+        "a budget exceeded, a replication experiment's results a spec would replace",
+    ),
+    (128 + 2, "SIGINT: interrupted, the staging folder removed, results written before kept"),
+    (128 + 15, "SIGTERM: as SIGINT"),
+)
 
 
 def _one_line(text: str) -> str:
@@ -267,8 +296,29 @@ def clear_compiled_cache() -> int:
     return removed
 
 
+def _io_fault(exc: BaseException) -> OSError | None:
+    """The I/O fault (:data:`IO_FAULTS`) ``exc`` is or wraps (its cause or context)."""
+    seen: set[int] = set()
+    current: BaseException | None = exc
+    while current is not None and id(current) not in seen:
+        if isinstance(current, OSError) and current.errno in IO_FAULTS:
+            return current
+        seen.add(id(current))
+        current = current.__cause__ or current.__context__
+    return None
+
+
 def _failure(exc: BaseException) -> tuple[str, int] | None:
-    """The one-line message and exit status of an expected failure, None for a bug."""
+    """The one-line message and exit status of an expected failure (:data:`EXIT_TABLE`),
+    None for a bug."""
+    fault = _io_fault(exc)
+    if fault is not None:  # the same status on every path, raw or wrapped
+        reason = fault.strerror or str(fault) or type(fault).__name__
+        if fault is exc:
+            where = f"{exc.filename}: " if exc.filename else ""
+            return _one_line(f"rwp: {where}{reason}"), EXIT_FAILED
+        text = str(exc)
+        return _one_line(text if reason in text else f"{text} ({reason})"), EXIT_FAILED
     folder_error = getattr(sys.modules.get("rwp.folder"), "FolderError", None)
     if folder_error is not None and isinstance(exc, folder_error):  # the results folder's door
         return _one_line(str(exc)), int(exc.exit_code)
@@ -277,8 +327,6 @@ def _failure(exc: BaseException) -> tuple[str, int] | None:
     if isinstance(exc, OSError):
         where = f"{exc.filename}: " if exc.filename else ""
         reason = exc.strerror or str(exc) or type(exc).__name__
-        if exc.errno in _NO_ROOM:
-            return _one_line(f"rwp: {where}no room left to write: {reason}"), EXIT_FAILED
         return _one_line(f"rwp: {where}{reason}"), EXIT_BAD_INPUT
     if isinstance(exc, UnicodeError):
         return _one_line(f"rwp: a file is not valid UTF-8 text: {exc}"), EXIT_BAD_INPUT
@@ -331,27 +379,42 @@ def main(argv: list[str] | None = None) -> int:
     cleared and the command run once more (it then compiles). A failure that is none of
     these (a bug) is one line too; ``RWP_TRACEBACK=1`` shows its traceback.
     """
-    _quiet_output()
-    parser = build_parser()
-    unknown = _unknown_command(parser, sys.argv[1:] if argv is None else argv)
-    if unknown:
-        print(unknown, file=sys.stderr)
-        return EXIT_BAD_INPUT
-    args = parser.parse_args(argv)
+    try:
+        with interrupts.handled():  # SIGINT and SIGTERM unwind the command from here on
+            _quiet_output()
+            parser = build_parser()
+            unknown = _unknown_command(parser, sys.argv[1:] if argv is None else argv)
+            if unknown:
+                print(unknown, file=sys.stderr)
+                return EXIT_BAD_INPUT
+            args = parser.parse_args(argv)
+            return _boundary(args)
+    except KeyboardInterrupt as exc:  # one that came before or after the command ran
+        return _interrupted(exc)
+
+
+def _interrupted(exc: BaseException) -> int:
+    print(
+        "rwp: interrupted; results written before kept, the current one left as it was",
+        file=sys.stderr,
+    )
+    return interrupts.exit_status(exc)
+
+
+def _boundary(args: argparse.Namespace) -> int:
+    """Run the command of ``args``; every failure as one line and its exit status."""
     retried = False
     while True:
         try:
             return int(args.func(args))
         except KeyboardInterrupt as exc:
-            signum = int(getattr(exc, "signum", signal.SIGINT))
-            print(
-                "rwp: interrupted; results written before kept, the current one left as it was",
-                file=sys.stderr,
-            )
-            return EXIT_INTERRUPTED if signum == signal.SIGINT else 128 + signum
+            return _interrupted(exc)
         except SystemExit:
             raise
         except Exception as exc:
+            signalled = interrupts.signal_of(exc)  # a signal wrapped by a compiled call
+            if signalled is not None:
+                return _interrupted(signalled)
             if _from_numba_cache(exc) and not retried:
                 retried = True
                 n = clear_compiled_cache()

@@ -53,11 +53,11 @@ EXIT_FAILED = 1
 _DIR_FLAGS = os.O_RDONLY | os.O_DIRECTORY | os.O_NOFOLLOW | os.O_CLOEXEC
 _FILE_FLAGS = os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK | os.O_CLOEXEC
 _RENAME_EXCHANGE = 2
-#: ``errno`` values of an input/output failure (exit 1) rather than of a bad folder.
+#: ``errno`` values of an input/output failure (exit 1) rather than of a folder that cannot
+#: be used as named (exit 2: no permission, read-only), as in ``rwp.cli.EXIT_TABLE``.
 _IO_ERRNOS = frozenset(
-    {errno.ENOSPC, errno.EDQUOT, errno.EFBIG, errno.EIO, errno.EACCES, errno.EPERM,
-     errno.EROFS, errno.ENOMEM, errno.EMFILE, errno.ENFILE}
-)  # fmt: skip
+    {errno.ENOSPC, errno.EDQUOT, errno.EFBIG, errno.EIO, errno.ENOMEM, errno.EMFILE, errno.ENFILE}
+)
 
 
 class FolderError(Exception):
