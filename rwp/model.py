@@ -33,6 +33,11 @@ F_VARIANTS = ("paper", "appendix")
 #: A state beyond this magnitude (or non-finite) counts as diverged.
 DIVERGENCE_THRESHOLD = 1e6
 
+#: Largest magnitude of an initial angle x1(0), rad: one turn. The state is an angle; a start
+#: beyond it is almost always degrees given as radians (76 for 76 deg). The spec loader and
+#: ``rwp.sim.simulate`` both refuse one.
+MAX_ABS_X1 = 2 * np.pi
+
 
 # --------------------------------------------------------------------- scalar equations
 # Each equation once, over floats (compiled by numba) or arrays (``rwp.jit.python``).

@@ -6,6 +6,8 @@ only adds the refusal of duplicate names and a lookup error that lists the known
 
 from __future__ import annotations
 
+import difflib
+from collections.abc import Iterable
 from typing import Protocol, TypeVar
 
 
@@ -17,6 +19,35 @@ class Named(Protocol):
 
 
 T = TypeVar("T", bound=Named)
+
+
+def did_you_mean(word: object, candidates: Iterable[object]) -> str:
+    """`` (did you mean 'x'?)`` for the closest of ``candidates`` (difflib, case-insensitive),
+    else ``""``."""
+    if not isinstance(word, str):
+        return ""
+    by_lower = {str(c).lower(): str(c) for c in candidates if str(c) != word}
+    close = difflib.get_close_matches(word.lower(), list(by_lower), n=1, cutoff=0.6)
+    return f" (did you mean {by_lower[close[0]]!r}?)" if close else ""
+
+
+class UnknownNameError(KeyError):
+    """A name that is not registered; the message names the closest known name (difflib)
+    and lists every known one.
+
+    A ``KeyError`` (a failed lookup, as before) whose ``str`` is the plain message, without
+    the quotes ``KeyError`` adds.
+    """
+
+    def __init__(self, kind: str, name: object, known: Iterable[str]) -> None:
+        known = sorted(known)
+        self.kind, self.name, self.known = kind, name, known
+        super().__init__(
+            f"unknown {kind} {name!r}{did_you_mean(name, known)}; known: {', '.join(known)}"
+        )
+
+    def __str__(self) -> str:
+        return str(self.args[0])
 
 
 class Registry(dict[str, T]):
@@ -34,11 +65,12 @@ class Registry(dict[str, T]):
         return definition
 
     def look_up(self, name: str) -> T:
-        """The definition named ``name``, listing the known names on failure."""
+        """The definition named ``name``; :class:`UnknownNameError` (a ``KeyError``) naming
+        the closest known name and listing them all on failure."""
         try:
             return self[name]
-        except KeyError:
-            raise KeyError(f"unknown {self.kind} {name!r}; known: {sorted(self)}") from None
+        except (KeyError, TypeError):
+            raise UnknownNameError(self.kind, name, self) from None
 
     def names(self) -> list[str]:
         """Sorted names of all registered definitions."""

@@ -107,10 +107,11 @@ SIM_CASES = {
         design={"a": 78.4},
         u_bound=np.inf,
     ),
-    # non-finite initial states, and a low divergence threshold crossed mid-run
-    "nonfinite-and-threshold": dict(
+    # initial states beyond a low divergence threshold (diverged at sample 0; simulate()
+    # refuses non-finite ones), and the threshold crossed mid-run
+    "diverged-at-start-and-threshold": dict(
         controller="ioc",
-        x0=[[np.nan, 0.0], [0.1, np.inf], [np.inf, 0.0], [1.4, 3.0], [0.12, 0.0]],
+        x0=[[6.0, 0.0], [0.1, 7.0], [-6.2, 0.0], [1.4, 3.0], [0.12, 0.0]],
         u_bound=10.0,
         divergence_threshold=5.0,
     ),
@@ -298,7 +299,7 @@ def test_no_band_is_refused():
 
 
 def test_numpy_metrics_chunking_does_not_change_results(monkeypatch):
-    controller, x0, kw = _sim_kwargs("nonfinite-and-threshold")
+    controller, x0, kw = _sim_kwargs("diverged-at-start-and-threshold")
     whole = fast.simulate_metrics(controller, x0, 400, backend="numpy", **kw)
     monkeypatch.setattr(stream, "CHUNK_SAMPLES", 400 * 2)  # two runs per chunk
     chunked = fast.simulate_metrics(controller, x0, 400, backend="numpy", **kw)

@@ -165,13 +165,13 @@ def test_errors_after_a_memoised_call(memo, backend):
         sim.simulate("iocc", X0, 300, u_bound=10.0, backend=backend)
     with pytest.raises(ValueError, match="backend must be one of"):
         sim.simulate("ioc", X0, 300, u_bound=10.0, backend="fortran")
-    # a non-finite initial state is not an error: the run is diverged at sample 0, as on
-    # the full path (and the memoised setup serves it)
-    hits = memo.cache_info().hits
-    traj = sim.simulate("ioc", [[np.nan, 0.0]], 300, u_bound=10.0, backend=backend)
-    assert memo.cache_info().hits == hits + 1
-    assert_same(traj, full_path("ioc", [[np.nan, 0.0]], 300, backend=backend, u_bound=10.0))
-    assert traj.diverged_at[0] == 0 and np.isnan(traj.x1[0, 1:]).all()
+    # a non-finite initial state, or one beyond a turn, is refused after a memoised call
+    # as on the full path (as the spec loader refuses it)
+    for bad, match in (([[np.nan, 0.0]], "not finite"), ([[76.0, 0.0]], "beyond one turn")):
+        with pytest.raises(ValueError, match=match):
+            sim.simulate("ioc", bad, 300, u_bound=10.0, backend=backend)
+        with pytest.raises(ValueError, match=match):
+            full_path("ioc", bad, 300, backend=backend, u_bound=10.0)
     assert_same(sim.simulate("ioc", X0, 300, u_bound=10.0, backend=backend),
                 full_path("ioc", X0, 300, backend=backend, u_bound=10.0))  # fmt: skip
 

@@ -155,7 +155,16 @@ def test_ref8_scaling_unsaturated_is_stable_printed_is_not():
 
 
 def test_nonfinite_initial_state_is_diverged_at_zero():
-    traj = simulate("ioc", [[np.nan, 0.0], [0.1, 0.0]], 50, u_bound=np.inf)
+    # simulate() refuses a non-finite x0 (tests/test_simulate_refusals.py); the driver
+    # itself, given one in a batch, marks the run diverged at sample 0
+    from rwp.sim import euler_numpy, prepare
+    from rwp.sim.batch import Batch
+    from rwp.sim.stream import to_trajectories
+
+    ok = prepare("ioc", [[0.0, 0.0], [0.1, 0.0]], 50, u_bound=np.inf)
+    x0 = np.array([[np.nan, 0.0], [0.1, 0.0]])
+    batch = Batch(ok.law, x0, ok.P, ok.K, ok.n_samples, ok.threshold)
+    traj = to_trajectories(batch, euler_numpy.trajectories(batch))
     assert traj.diverged.tolist() == [True, False]
     assert traj.diverged_at.tolist() == [0, -1]
     assert np.all(np.isfinite(traj.x1[1]))

@@ -17,7 +17,7 @@ from dataclasses import dataclass, field, replace
 from typing import TypeVar
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from rwp.jit import python
 from rwp.registry import Registry
@@ -201,8 +201,27 @@ class ControllerDef:
             out[key] = value
         return out
 
+    def check_params(self, params: Mapping[str, ArrayLike]) -> None:
+        """Refuse a parameter value outside its domain (:meth:`domain`, the spec loader's
+        :data:`PARAM_DOMAINS`), NaN and inf included: a ``ValueError`` naming the law, the
+        parameter, the first bad value (and its run, for an array) and the domain."""
+        for key, value in params.items():
+            values = np.asarray(value, dtype=float)
+            domain = self.domain(key)
+            low, high = domain.low, domain.high
+            inside = np.isfinite(values)
+            inside &= (values > low) if domain.low_open else (values >= low)
+            inside &= (values < high) if domain.high_open else (values <= high)
+            if inside.all():
+                continue
+            where = np.flatnonzero(~inside.ravel())[0]
+            bad = float(values.ravel()[where])
+            run = f" (run {where})" if values.ndim else ""
+            raise ValueError(f"controller {self.name!r}: {domain.problem(key, bad)}{run}")
+
     def resolve_params(self, params: Mapping[str, object] | None, batch: int) -> dict[str, NDArray]:
-        """Fill defaults, refuse unknown names, broadcast every parameter to ``(batch,)``."""
+        """Fill defaults, refuse unknown names and values outside their domains
+        (:meth:`check_params`), broadcast every parameter to ``(batch,)``."""
         given = self._known(params, self.defaults, "parameter(s)")
         out = {}
         for key, default in self.defaults.items():
@@ -214,6 +233,7 @@ class ControllerDef:
                     f"controller {self.name!r}: parameter {key!r} has shape {value.shape}, "
                     f"which does not broadcast to {batch} runs"
                 ) from None
+        self.check_params(given)
         return out
 
 
@@ -227,7 +247,8 @@ def register(definition: ControllerDef) -> ControllerDef:
     return _REGISTRY.add(definition)
 
 
-#: Look a law up by name, with a clear error listing the known names.
+#: Look a law up by name: ``rwp.registry.UnknownNameError`` (a ``KeyError``) naming the
+#: closest registered name and listing them all.
 get = _REGISTRY.look_up
 #: Sorted names of all registered laws.
 names = _REGISTRY.names

@@ -13,9 +13,12 @@ the same results bit for bit.
   inside the ODE; ``rwp.sim.reference.simulate_continuous_law``).
 - ``backend``: ``"numba"`` (compiled drivers), ``"numpy"`` (the same scalar equations on
   arrays) or ``"auto"`` (numba where installed, see :func:`auto_backend`).
-- ``output``: ``"trajectories"`` (:class:`Trajectories`) or ``"metrics"`` (the columns of
-  ``rwp.metrics.summarise``, one dict per settling band in ``bands``; on the Euler model
-  these are streamed, without storing trajectories).
+- ``output``: ``"trajectories"`` (:class:`Trajectories`) or ``"metrics"``: a *list* with
+  one dict per settling band in ``bands`` (in that order), each dict mapping a column of
+  ``rwp.metrics.summarise`` to an array over the runs (``pandas.DataFrame(result[0])`` is
+  the table); on the Euler model these are streamed, without storing trajectories.
+- Arguments are checked as the spec loader checks a spec (same parameter domains, a start
+  within one turn, finite values); an unknown law names the closest known one.
 """
 
 from __future__ import annotations
@@ -155,7 +158,31 @@ def simulate(
 
     Returns
     -------
-    Trajectories, or list of dict (``output="metrics"``)
+    Trajectories or list of dict
+        ``output="trajectories"``: a :class:`Trajectories` (``help(rwp.sim.Trajectories)``
+        lists its arrays). ``output="metrics"``: a list with one dict per band of ``bands``,
+        in that order (``result[0]`` for the default single band); each dict maps a metric
+        name (the columns of ``rwp.metrics.summarise``, units in
+        ``rwp.metrics.METRIC_UNITS``) to a numpy array of shape ``(runs,)``. For a table,
+        ``pandas.DataFrame(result[0])``: one row per run, as in a ``metrics.csv``.
+
+    Raises
+    ------
+    rwp.registry.UnknownNameError
+        ``law`` is not a registered name; the message names the closest registered law
+        (``(did you mean 'ioc'?)``) and lists them all. A ``KeyError``.
+    ValueError
+        One line naming the argument, each check as the spec loader's: ``x0`` not of shape
+        ``(runs, 2)``, not finite, or with ``|x1(0)|`` beyond one turn
+        (:data:`rwp.model.MAX_ABS_X1`, 2 pi rad: the state is in rad, and 76 is degrees
+        given as radians); a law parameter or option the law does not have, or a parameter
+        value outside its domain (``rwp.controllers.registry.PARAM_DOMAINS``, as the
+        specs: e.g. ``q22 > 0`` for Q > 0 of Eq. (8); NaN and inf are outside every
+        domain; an array names its first bad run); plant or design constants not finite or
+        ``Ts <= 0``; ``u_bound <= 0`` or NaN; a non-finite ``wheel_speed0``; ``n_samples``
+        not a positive integer; ``divergence_threshold <= 0``; an unknown ``method``,
+        ``output`` or ``backend``. The plant constants are not held to the specs' physical
+        ranges here (``a = 0``, no gravity, is a valid check of a law).
 
     Notes
     -----

@@ -18,12 +18,38 @@ from numpy.typing import ArrayLike, NDArray
 
 from rwp import controllers, paper
 from rwp.controllers.registry import ControllerDef
-from rwp.model import DIVERGENCE_THRESHOLD, Plant
+from rwp.model import DIVERGENCE_THRESHOLD, MAX_ABS_X1, Plant
 
 
 @dataclass(frozen=True, repr=False)
 class Trajectories:
-    """Per-run sampled signals, each of shape ``(runs, N)``, and per-run flags."""
+    """Per-run sampled signals, each of shape ``(runs, N)``, and per-run flags.
+
+    Row ``i`` is run ``i`` (the order of ``x0``), column ``k`` is sample ``k`` (time
+    ``k Ts``, :meth:`time`); ``n_runs`` and ``n_samples`` give the shape.
+
+    Attributes
+    ----------
+    x1 : ndarray, shape (runs, N)
+        Bar angle from the upright vertical, rad (the paper's ``x1 = phi``, Eq. (2)).
+    x2 : ndarray, shape (runs, N)
+        Bar angular rate, rad/s (``x2 = dphi/dt``).
+    u : ndarray, shape (runs, N)
+        Control input applied over sample ``k``, after saturation. The paper gives u no
+        unit (Eq. (2) uses it through ``b u`` in rad/s^2).
+    wheel_speed : ndarray, shape (runs, N)
+        Reaction wheel speed, rad/s (``theta' = c u`` integrated by Euler, Eq. (1) second
+        row), starting at ``wheel_speed0``.
+    Ts : ndarray, shape (runs,)
+        Sampling time of each run, s.
+    u_bound : ndarray, shape (runs,)
+        Saturation bound ``U`` of ``|u| <= U`` per run (``inf``: none), unit of u.
+    diverged : ndarray of bool, shape (runs,)
+        Whether a state left the divergence threshold (or became non-finite).
+    diverged_at : ndarray of int, shape (runs,)
+        First sample at which it did, ``-1`` where it did not; samples from there on are
+        NaN.
+    """
 
     def __repr__(self) -> str:
         """A one-line summary (the arrays are not printed: a sweep holds millions of samples)."""
@@ -121,10 +147,28 @@ def check_n(n_samples: Any) -> int:
 
 
 def x0_batch(x0: ArrayLike) -> NDArray:
-    """Initial states as a C-contiguous ``(runs, 2)`` float64 copy."""
+    """Initial states as a C-contiguous ``(runs, 2)`` float64 copy.
+
+    Refused, as the spec loader refuses them: a non-finite state, and an angle ``x1(0)``
+    beyond one turn (:data:`rwp.model.MAX_ABS_X1`, in rad; 76 for 76 degrees is the usual
+    slip, ``np.deg2rad`` converts).
+    """
     x0 = np.atleast_2d(np.asarray(x0, dtype=float))
     if x0.ndim != 2 or x0.shape[-1] != 2:
         raise ValueError(f"x0 must have shape (runs, 2), got {x0.shape}")
+    finite = np.isfinite(x0)
+    if not finite.all():
+        run, col = np.argwhere(~finite)[0]
+        raise ValueError(f"x0[{run}, {col}] = {float(x0[run, col])!r} is not finite")
+    beyond = np.abs(x0[:, 0]) > MAX_ABS_X1
+    if beyond.any():
+        run = int(np.flatnonzero(beyond)[0])
+        x1 = float(x0[run, 0])
+        raise ValueError(
+            f"x0[{run}, 0] = {x1!r} rad is beyond one turn (|x1(0)| <= {MAX_ABS_X1:.6g} "
+            f"rad); the state is in rad and rad/s: degrees given as radians? "
+            f"(np.deg2rad({x1!r}) = {np.deg2rad(x1):.6g} rad)"
+        )
     return np.ascontiguousarray(x0).copy()
 
 
@@ -201,6 +245,8 @@ def prepare(
     P = definition.pack(definition.resolve_params(params, n), model, opts).reshape(n, -1)
     a, b, c, Ts = pl["a"], pl["b"], pl["c"], pl["Ts"]
     w0 = per_run(wheel_speed0, n, "wheel_speed0")
+    if not np.isfinite(w0).all():
+        raise ValueError("wheel_speed0 must be finite")
     K = np.stack([Ts, Ts * a, Ts * b, Ts * c, bound_batch(u_bound, n), w0, a, b, c], axis=1)
     thr = float(divergence_threshold)
     if not thr > 0:

@@ -97,10 +97,11 @@ class Runner:
             if unknown:
                 raise ValueError(f"unknown parameter(s) {sorted(unknown)}; "
                                  f"allowed: {sorted(self._params)}")  # fmt: skip
+            b.law.check_params(params)
             cols = b.law.prepare({**self._params, **params}, self._model, **self._options)
             P = np.zeros((1, N_P))
             P[0, : len(cols)] = [float(c) for c in cols]
-        x0 = np.array([[x1_0, x2_0]], dtype=float)
+        x0 = x0_batch([[x1_0, x2_0]])
         if not self._compiled:
             run = Batch(b.law, x0, P, b.K, b.n_samples, b.threshold)
             return to_trajectories(run, euler_numpy.trajectories(run))

@@ -15,7 +15,6 @@ field path; :func:`rwp.spec.load.load_spec` turns both kinds of failure into one
 
 from __future__ import annotations
 
-import difflib
 import functools
 import itertools
 import math
@@ -41,7 +40,8 @@ from pydantic import (
 
 from rwp import controllers
 from rwp.controllers.registry import Domain
-from rwp.model import PAPER_A, PAPER_B, PAPER_C, PAPER_TS
+from rwp.model import MAX_ABS_X1, PAPER_A, PAPER_B, PAPER_C, PAPER_TS
+from rwp.registry import did_you_mean
 
 #: Largest number of runs a simulation spec may expand to (all controllers, full grid).
 MAX_RUNS = 2_000_000
@@ -54,8 +54,9 @@ PositiveFloat = Annotated[float, Strict(), Field(allow_inf_nan=False, gt=0)]
 MAX_LINE = 300
 #: Longest description (characters).
 MAX_TEXT = 10_000
-#: Largest initial angle magnitude: one turn (the pendulum's state is an angle).
-MAX_ANGLE = {"deg": 360.0, "rad": 2 * math.pi}
+#: Largest initial angle magnitude: one turn (the pendulum's state is an angle), in each unit
+#: (:data:`rwp.model.MAX_ABS_X1`, which ``rwp.sim.simulate`` enforces too).
+MAX_ANGLE = {"deg": 360.0, "rad": MAX_ABS_X1}
 
 #: Characters no text of a spec may hold: C0 and C1 controls and DEL (a terminal acts on
 #: them; a figure cannot draw them). A description may break lines (newline, tab).
@@ -432,15 +433,6 @@ def key_applies(key: str, law: str) -> bool:
         return True
     definition = controllers.get(law)
     return key in definition.defaults or key in definition.options
-
-
-def did_you_mean(word: object, candidates: Any) -> str:
-    """`` (did you mean 'x'?)`` for the closest of ``candidates`` (difflib), else ``""``."""
-    if not isinstance(word, str):
-        return ""
-    by_lower = {str(c).lower(): str(c) for c in candidates if str(c) != word}
-    close = difflib.get_close_matches(word.lower(), list(by_lower), n=1, cutoff=0.6)
-    return f" (did you mean {by_lower[close[0]]!r}?)" if close else ""
 
 
 def check_key_values(key: str, values: list[Any], laws: list[str]) -> str | None:
