@@ -53,13 +53,30 @@ def test_a_slow_law_gets_a_compile_line_and_a_quick_one_none(monkeypatch):
     said: list[str] = []
 
     def load(law: str) -> None:
-        if law == "slow":
-            import time
+        import time
 
+        from numba.core import event
+
+        if law == "slow":  # compiles: numba triggers its compile event
+            with event.trigger_event("numba:compile", data={}):
+                time.sleep(0.3)
+        if law == "cached":  # a slow load from numba's cache: no compile event
             time.sleep(0.3)
 
-    seconds = compiling.prepare(["quick", "slow"], said.append, load=load)
-    assert set(seconds) == {"quick", "slow"}
+    seconds = compiling.prepare(["quick", "slow", "cached"], said.append, load=load)
+    assert set(seconds) == {"quick", "slow", "cached"}
     assert said[0].startswith("compiling the slow driver")
-    assert said[1].startswith("slow driver ready in")
-    assert len(said) == 2
+    assert said[1].startswith("slow driver compiled in")
+    assert said[2] == "loading the cached driver from numba's cache ..."
+    assert said[3].startswith("cached driver loaded from numba's cache in")
+    assert len(said) == 4
+
+
+def test_a_real_cache_load_is_not_called_compiling(monkeypatch):
+    """A driver numba has compiled (or cached) already is not announced as compiling."""
+    pytest.importorskip("numba")
+    compiling.prepare(["ioc"], None)  # compiled or loaded once in this process
+    monkeypatch.setattr(compiling, "NOTICE_AFTER_S", 0.0)
+    said: list[str] = []
+    compiling.prepare(["ioc"], said.append)
+    assert not any("compil" in line for line in said), said

@@ -3,9 +3,10 @@
 numba compiles a law's driver the first time it is called and keeps it in its on-disk cache;
 nothing is compiled at install. Before the experiments of a run start, :func:`prepare` calls
 each needed law's serial drivers once on a tiny batch (in this process, so forked workers
-inherit them), and says so where that takes more than :data:`NOTICE_AFTER_S` seconds (a
-compilation; a cache load is silent). Drivers used only by large batches (the parallel ones)
-compile when first called, as before.
+inherit them), and says so where that takes more than :data:`NOTICE_AFTER_S` seconds:
+"compiling" where numba compiles (its compile events say so), "loading" where it reads its
+on-disk cache (usually well under a second, so silent). Drivers used only by large
+batches (the parallel ones) compile when first called, as before.
 """
 
 from __future__ import annotations
@@ -46,6 +47,39 @@ def _load(law: str) -> None:
                      backend="numba")  # fmt: skip
 
 
+class _Compiles:
+    """Counts numba's ``numba:compile`` events: numba triggers one per signature it
+    compiles, none for a signature it loads from its on-disk cache (numba 0.5x and later)."""
+
+    def __init__(self) -> None:
+        self.count = 0
+
+    def __enter__(self) -> _Compiles:
+        from numba.core import event
+
+        self._listener = _listener(self)
+        event.register("numba:compile", self._listener)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        from numba.core import event
+
+        event.unregister("numba:compile", self._listener)
+
+
+def _listener(counter: _Compiles) -> object:
+    from numba.core import event
+
+    class Listener(event.Listener):
+        def on_start(self, ev: object) -> None:
+            counter.count += 1
+
+        def on_end(self, ev: object) -> None:
+            pass
+
+    return Listener()
+
+
 def prepare(
     laws: Iterable[str],
     say: Callable[[str], None] | None,
@@ -53,9 +87,12 @@ def prepare(
 ) -> dict[str, float]:
     """Compile (or load from numba's cache) each law's drivers; seconds per law.
 
-    Where a law takes longer than :data:`NOTICE_AFTER_S`, ``say`` gets
-    ``"compiling the <law> driver (first use; numba keeps it for later runs) ..."`` then
-    ``"<law> driver ready in <s> s"``. Without numba, nothing is done.
+    Where a law takes longer than :data:`NOTICE_AFTER_S`, ``say`` gets a line saying what
+    numba is doing, from its compile events: ``"compiling the <law> driver (first use;
+    numba keeps it for later runs) ..."`` where it has begun compiling, ``"loading the
+    <law> driver from numba's cache ..."`` where it has not; then ``"<law> driver compiled
+    in <s> s"`` or ``"<law> driver loaded from numba's cache in <s> s"``. Without numba,
+    nothing is done.
     """
     from rwp.jit import HAVE_NUMBA
 
@@ -64,22 +101,30 @@ def prepare(
     seconds: dict[str, float] = {}
     for law in laws:
         noticed = threading.Event()
+        compiles = _Compiles()
 
-        def notice(law: str = law, noticed: threading.Event = noticed) -> None:
+        def notice(law: str = law, noticed: threading.Event = noticed,
+                   compiles: _Compiles = compiles) -> None:  # fmt: skip
             noticed.set()
-            if say is not None:
+            if say is None:
+                return
+            if compiles.count:
                 say(f"compiling the {law} driver (first use; numba keeps it for later runs) ...")
+            else:
+                say(f"loading the {law} driver from numba's cache ...")
 
         timer = threading.Timer(NOTICE_AFTER_S, notice)
         timer.daemon = True
         start = time.perf_counter()
-        timer.start()
-        try:
-            load(law)
-        finally:
-            timer.cancel()
-            timer.join()
+        with compiles:
+            timer.start()
+            try:
+                load(law)
+            finally:
+                timer.cancel()
+                timer.join()
         seconds[law] = time.perf_counter() - start
         if noticed.is_set() and say is not None:
-            say(f"{law} driver ready in {seconds[law]:.1f} s")
+            done = "compiled" if compiles.count else "loaded from numba's cache"
+            say(f"{law} driver {done} in {seconds[law]:.1f} s")
     return seconds
