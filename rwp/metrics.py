@@ -57,6 +57,32 @@ SUMMARY_COLUMNS = (
 )
 
 
+#: The paper gives the input u no unit (Eq. (2) uses it only through ``b u``, rad/s^2, and
+#: ``c u``): every quantity in u is stated "in the unit of u".
+U_UNIT = "unit of u (the paper gives none)"
+
+#: Unit of each column of :data:`SUMMARY_COLUMNS` ("1": a pure number; "-": a flag or a
+#: label). The wheel speed is ``theta'`` of Eq. (1) in rad/s.
+METRIC_UNITS: dict[str, str] = {
+    "settling_time_s": "s",
+    "settling_samples": "samples",
+    "settled": "-",
+    "overshoot_pct": "% of |x1(0)|",
+    "x2_settling_time_s": "s",
+    "peak_abs_u": U_UNIT,
+    "frac_at_bound": "1 (fraction of samples)",
+    "u_sign_changes_per_s": "1/s",
+    "ise_x1": "rad^2 s",
+    "iae_x1": "rad s",
+    "final_abs_x1": "rad",
+    "final_wheel_speed": "rad/s",
+    "peak_abs_wheel_speed": "rad/s",
+    "fell": "-",
+    "diverged": "-",
+    "outcome": "-",
+}
+
+
 @dataclass(frozen=True)
 class Band:
     """A settling band: ``relative`` (fraction of the reference magnitude) or ``absolute``."""
