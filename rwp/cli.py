@@ -44,6 +44,7 @@ from rwp.commands import (  # noqa: F401 - claims_summary, experiment_specs re-e
     cmd_warm,
     default_jobs,
     did_you_mean,
+    parse_formats,
 )
 from rwp.replication import NOT_SPEC_KEYS, NOT_SPECS, experiment_specs  # noqa: F401
 
@@ -167,9 +168,18 @@ def build_parser() -> argparse.ArgumentParser:
         default="experiments",
         help="folder of the specs and claims (default: experiments)",
     )
+    for name in ("run", "reproduce", "report"):
+        parsers[name].add_argument(
+            "--formats",
+            type=parse_formats,
+            default=None,
+            metavar="LIST",
+            help="figure files to write, comma-separated from png, svg, pdf (default: png; "
+            "png is always written; added to the formats a spec's outputs list)",
+        )
     for name in ("reproduce", "report"):
         parsers[name].add_argument(
-            "--svg", action="store_true", help="also write the report's figures as SVG"
+            "--svg", action="store_true", help="the same as --formats png,svg (older spelling)"
         )
     return parser
 

@@ -80,6 +80,7 @@ def _run(
         env=env,
         bars=bars(),
         validated=announce,
+        formats=_formats(args),
     )
     ran = sum(o.status == "ran" for o in outcomes)
     _progress(
@@ -164,8 +165,30 @@ def _render_module() -> Any | None:
     return render
 
 
+def parse_formats(text: str) -> tuple[str, ...]:
+    """``--formats``: comma-separated figure formats (``rwp.spec.schema.FIGURE_FORMATS``),
+    PNG always among them; an unknown one is refused with the known ones and a hint."""
+    from rwp.registry import did_you_mean as hint
+    from rwp.spec.schema import FIGURE_FORMATS, figure_formats
+
+    asked = [f.strip().lower() for f in text.split(",") if f.strip()]
+    for fmt in asked:
+        if fmt not in FIGURE_FORMATS:
+            raise argparse.ArgumentTypeError(
+                f"unknown figure format {fmt!r}{hint(fmt, FIGURE_FORMATS)}; "
+                f"known: {', '.join(FIGURE_FORMATS)}"
+            )
+    if not asked:
+        raise argparse.ArgumentTypeError(f"no format given; known: {', '.join(FIGURE_FORMATS)}")
+    return figure_formats(asked)
+
+
 def _formats(args: argparse.Namespace) -> tuple[str, ...]:
-    return ("png", "svg") if getattr(args, "svg", False) else ("png",)
+    """The figure formats asked for on the command line (``--formats``, ``--svg``)."""
+    from rwp.spec.schema import figure_formats
+
+    return figure_formats(getattr(args, "formats", None) or (),
+                          ["svg"] if getattr(args, "svg", False) else [])  # fmt: skip
 
 
 def _report_current(args: argparse.Namespace, key: Any | None = None) -> bool:
@@ -362,6 +385,9 @@ def cmd_report(args: argparse.Namespace) -> int:
         return 0 if _report(args) else EXIT_BAD_INPUT
     from rwp.report.single import render_single
 
+    if _formats(args) != ("png",):
+        _progress("one experiment's figures are written in the formats of its run "
+                  "(rwp run --formats ...); --formats here applies to the replication report")
     written = render_single(Path(args.target), Path(args.out) if args.out else None)
     _progress("report written: " + ", ".join(str(p) for p in written))
     return 0

@@ -34,6 +34,7 @@ from rwp.report.figures import (
     rendered_comparison,
     write_bytes_atomic,
 )
+from rwp.report.figures.files import FIGURE_SUFFIXES
 from rwp.report.html import to_html
 from rwp.report.markdown import to_markdown
 from rwp.report.results import (
@@ -210,7 +211,8 @@ def render_report(
         (:meth:`PendingComparisons.result`); rendered (or read from the cache) here when
         not given.
     formats : sequence of str
-        Formats of the report's figures when rendered here: ``png``, and ``svg`` if asked.
+        Formats of the report's figures when rendered here: ``png``, and ``svg`` and
+        ``pdf`` where asked (``rwp.spec.schema.FIGURE_FORMATS``).
     names : collection of str, optional
         Report only these experiments (e.g. the replication's); every one where not given.
     env : mapping, optional
@@ -304,7 +306,7 @@ def render_report(
     if figures_dir.is_dir():
         keys = tuple(COMPARISON_KEYS.values())
         for stale in sorted(figures_dir.iterdir()):
-            ours = stale.name.startswith(keys) and stale.suffix in (".png", ".svg", ".json")
+            ours = stale.name.startswith(keys) and stale.suffix in (*FIGURE_SUFFIXES, ".json")
             # experiment pages: the report's only Markdown and HTML here
             page = stale.suffix in (".md", ".html")
             rel = f"{FIGURES_DIR}/{stale.name}"

@@ -74,8 +74,9 @@ def save_figures(
     captions: Mapping[str, str],
     formats: Sequence[str] = ("png",),
 ) -> list[dict[str, str]]:
-    """Write each figure as ``<key>.png`` (and ``<key>.svg`` if in ``formats``) by the
-    report's one figure-writing policy (``rwp.report.figures.figure_files``)."""
+    """Write each figure as ``<key>.png`` (and ``<key>.svg``, ``<key>.pdf`` where in
+    ``formats``) by the report's one figure-writing policy
+    (``rwp.report.figures.figure_files``)."""
     import matplotlib.pyplot as plt
 
     from rwp.report.figures import figure_files
@@ -88,15 +89,15 @@ def save_figures(
             staging.write_bytes(f"{key}.{ext}", data)
         plt.close(fig)
         entry = {"file": f"{key}.png"}
-        if "svg" in formats:
-            entry["svg"] = f"{key}.svg"
+        entry.update({fmt: f"{key}.{fmt}" for fmt in formats if fmt != "png"})
         entries.append({**entry, "caption": captions[key]})
     return entries
 
 
 def _figure_formats(spec: Spec) -> tuple[str, ...]:
-    """PNG, and SVG where the spec asks for it (``outputs.svg``)."""
-    return ("png", "svg") if spec.outputs.svg else ("png",)
+    """PNG, and SVG and PDF where the spec asks for them (``outputs.formats``, or the
+    older ``outputs.svg``; the command line's ``--formats`` is applied to the spec)."""
+    return spec.outputs.figure_formats()
 
 
 def _check_key(key: str, what: str) -> None:

@@ -17,7 +17,7 @@ import io
 import math
 import os
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -32,7 +32,13 @@ from rwp.runs.provenance import (
     sha256_file,
 )
 from rwp.spec.load import SpecError, load_merged, validate_spec
-from rwp.spec.schema import AnalysisSpec, SimulationSpec, check_key_values, option_names
+from rwp.spec.schema import (
+    AnalysisSpec,
+    SimulationSpec,
+    check_key_values,
+    figure_formats,
+    option_names,
+)
 
 Spec = SimulationSpec | AnalysisSpec
 RunError = store.RunError  # an experiment cannot run with the inputs it was given
@@ -53,6 +59,20 @@ class Planned:
         if isinstance(self.spec, SimulationSpec) and self.spec.reconstructed_from is not None:
             deps.append(self.spec.reconstructed_from.experiment)
         return list(dict.fromkeys(deps))
+
+
+def with_formats(item: Planned, formats: Sequence[str]) -> Planned:
+    """``item`` whose spec also writes its figures in ``formats`` (the command line's
+    ``--formats``); ``item`` itself where its spec lists them all already (so the validated
+    spec, and the cache key, change only where a format is added)."""
+    outputs = item.spec.outputs
+    wanted = figure_formats(outputs.figure_formats(), formats)
+    if wanted == outputs.figure_formats():
+        return item
+    spec = item.spec.model_copy(
+        update={"outputs": outputs.model_copy(update={"formats": list(wanted)})}
+    )
+    return replace(item, spec=spec)
 
 
 def _closest_spec(path: Path) -> str:

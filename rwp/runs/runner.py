@@ -59,6 +59,7 @@ from rwp.runs.plan import (  # noqa: F401 - re-exported
     plan,
     reconstructed_overrides,
     reconstructed_table,
+    with_formats,
 )
 from rwp.runs.progress import BarFactory
 from rwp.runs.provenance import Environment, environment
@@ -77,6 +78,7 @@ def run_specs(
     env: Environment | None = None,
     bars: BarFactory | None = None,
     validated: Callable[[], None] | None = None,
+    formats: Sequence[str] = (),
 ) -> list[Outcome]:
     """Plan and run specs in dependency order (module docs).
 
@@ -90,9 +92,11 @@ def run_specs(
     process does. ``env``: the run's code hash, git state and package versions
     (:func:`rwp.runs.provenance.environment`, taken here if not given); ``bars``: the
     progress bars of long steps (:func:`rwp.runs.progress.bars`; None: none);
-    ``validated``: called once every spec and output is checked, before anything is written.
+    ``validated``: called once every spec and output is checked, before anything is written;
+    ``formats``: figure formats written besides those each spec's ``outputs`` lists (the
+    command line's ``--formats``; part of the validated spec, so of the cache key).
     """
-    planned = plan(paths)
+    planned = [with_formats(item, formats) for item in plan(paths)]
     out = Path(out)
     preflight(planned, out, memory_budget, sample_budget)
     if validated is not None:

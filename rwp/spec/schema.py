@@ -19,7 +19,7 @@ import functools
 import itertools
 import math
 import re
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterable, Iterator, Mapping
 from typing import Annotated, Any, Literal
 
 import numpy as np
@@ -381,10 +381,30 @@ class FigureSpec(_Strict):
     title: OneLine = ""
 
 
-class FigureOutputsSpec(_Strict):
-    """Figure formats: PNG always; ``svg: true`` also writes each figure as SVG."""
+#: The figure file formats rwp writes, in this order; PNG is always written (the report
+#: embeds it).
+FIGURE_FORMATS = ("png", "svg", "pdf")
 
+
+def figure_formats(*asked: Iterable[str]) -> tuple[str, ...]:
+    """PNG and every format of ``asked``, in :data:`FIGURE_FORMATS` order."""
+    wanted = {"png", *(f for group in asked for f in group)}
+    return tuple(f for f in FIGURE_FORMATS if f in wanted)
+
+
+class FigureOutputsSpec(_Strict):
+    """Figure formats: ``formats`` (PNG always, SVG and PDF where listed; the command
+    line's ``--formats`` adds to them); ``svg: true`` is the older spelling of listing
+    ``svg``."""
+
+    formats: Annotated[list[Literal["png", "svg", "pdf"]], Field(min_length=1)] = Field(
+        default_factory=lambda: ["png"]
+    )
     svg: Annotated[bool, Strict()] = False
+
+    def figure_formats(self) -> tuple[str, ...]:
+        """The formats each figure is written in (:func:`figure_formats`)."""
+        return figure_formats(self.formats, ["svg"] if self.svg else [])
 
 
 class OutputsSpec(FigureOutputsSpec):

@@ -16,17 +16,22 @@ from matplotlib.figure import Figure
 PNG_METADATA: dict[str, Any] = {"Software": None}
 FILE_MODE = 0o644
 SVG_METADATA: dict[str, Any] = {"Date": None}
+#: No creation date or producer stamp: identical figures give identical PDF bytes.
+PDF_METADATA: dict[str, Any] = {"CreationDate": None, "Producer": None, "Creator": None}
+#: Suffixes of the figure files rwp writes (``rwp.spec.schema.FIGURE_FORMATS``).
+FIGURE_SUFFIXES = (".png", ".svg", ".pdf")
 DETERMINISTIC_RC = {"svg.hashsalt": "rwp", "svg.fonttype": "none"}
 
 
 def figure_bytes(fig: Figure, fmt: str) -> bytes:
-    """Render ``fig`` as ``png`` or ``svg`` bytes, deterministically: the one figure-writing
-    policy of rwp (per-experiment figures through the runner and the report's own figures).
+    """Render ``fig`` as ``png``, ``svg`` or ``pdf`` bytes, deterministically: the one
+    figure-writing policy of rwp (per-experiment figures through the runner and the
+    report's own figures).
 
     SVG ids use a fixed hash salt, text stays text and no date is written; PNG carries no
-    software stamp. Identical figures give identical bytes.
+    software stamp; PDF no date or producer. Identical figures give identical bytes.
     """
-    metadata = {"png": PNG_METADATA, "svg": SVG_METADATA}[fmt]
+    metadata = {"png": PNG_METADATA, "svg": SVG_METADATA, "pdf": PDF_METADATA}[fmt]
     buffer = io.BytesIO()
     with mpl.rc_context(cast(Any, DETERMINISTIC_RC)):
         fig.savefig(buffer, format=fmt, metadata=metadata)

@@ -20,7 +20,7 @@ from rwp.report.figures import baselines, profiles, search_map
 from rwp.report.figures.base import Comparison, FigureKind, RenderedComparison
 from rwp.report.figures.fig2 import fig2_comparison
 from rwp.report.figures.fig3 import fig3_comparison
-from rwp.report.figures.files import figure_files
+from rwp.report.figures.files import FIGURE_SUFFIXES, figure_files
 from rwp.report.figures.key import KEY_FIGURE_KEY, key_comparison
 from rwp.report.results import load_experiments
 from rwp.style import styled
@@ -131,7 +131,7 @@ def comparison_digest(
             if exp.kind != "simulation" or exp.figure_kind() != entry.shows:
                 continue
             for path in sorted(p for p in exp.path.iterdir() if p.is_file()):
-                if path.suffix in (".png", ".svg") or path.name in NOT_INPUTS:
+                if path.suffix in FIGURE_SUFFIXES or path.name in NOT_INPUTS:
                     continue
                 digest.update(f"{exp.name}/{path.name}".encode())
                 digest.update(path.read_bytes())
