@@ -120,7 +120,9 @@ def test_fig2_draws_each_setups_settling_times_against_q21(tree):
     for name in ("fig2_as_printed", "fig2_small_angle"):
         assert name in comp.experiments
     metrics = pd.read_csv(results / "fig2_small_angle" / "metrics.csv").sort_values("q21")
-    lines = [ln for ln in axes[1].get_lines() if ln.get_linestyle() == "-"]
+    lines = [
+        ln for ln in axes[1].get_lines() if ln.get_linestyle() != "None" and len(ln.get_xdata())
+    ]
     overshoot = [ln.get_ydata() for ln in lines]
     assert any(np.allclose(y, metrics["overshoot_pct"]) for y in overshoot)
     q = [ln.get_xdata() for ln in lines]

@@ -120,7 +120,7 @@ def test_diverged_runs_are_marked():
     metrics, traj = simulate_experiment("e", "reading", 6.0, None, runs, False, n=400)
     assert metrics["diverged"].all()  # the printed 1/(Ts b) scaling, unsaturated
     fig = experiment_figures(_spec("fig3"), metrics, traj)["fig3"]
-    labels = _labels(fig.get_axes()[0].get_legend())
+    labels = _labels(fig.get_axes()[1].get_legend())  # the legend stands right of u
     assert labels == ["Lyapunov [fell, diverged]"]
 
 
@@ -128,10 +128,11 @@ def test_fig3_one_x1_curve_per_controller_labelled_by_controller():
     metrics, traj = _data(FIG3, None, np.degrees(0.12), with_ref=True)
     figs = experiment_figures(_spec("fig3"), metrics, traj)
     assert set(figs) == {"fig3", "wheel_speed"}
-    (ax,) = figs["fig3"].get_axes()
+    ax, u_ax = figs["fig3"].get_axes()  # x1, and u beside it
     solid, dashed = _curves(ax)
     assert len(solid) == 3 and len(dashed) == 3
-    labels = _labels(ax.get_legend())
+    assert len(_curves(u_ax)[0]) == 3
+    labels = _labels(u_ax.get_legend())
     # controllers sorted by label; law parameters that only differ between laws are omitted
     assert labels[:3] == ["IDA-PBC", "IOC", "Lyapunov"]
     assert labels[3].replace("\n", " ") == REFERENCE_ALL
@@ -243,14 +244,14 @@ def test_a_diverged_run_does_not_squash_the_others_in_the_figure():
     ]
     metrics, traj = simulate_experiment("e", "reading", 6.0, None, runs, False, n=400)
     assert metrics["diverged"].tolist() == [False, True]
-    (ax,) = experiment_figures(_spec("fig3"), metrics, traj)["fig3"].get_axes()
+    ax, u_ax = experiment_figures(_spec("fig3"), metrics, traj)["fig3"].get_axes()
     ioc = traj.loc[traj.run_id == 0, "x1"].to_numpy()
     lyap = traj.loc[traj.run_id == 1, "x1"].to_numpy()
     lo, hi = ax.get_ylim()
     assert lo <= ioc.min() and hi >= ioc.max()
     assert hi - lo == pytest.approx((ioc.max() - ioc.min()) * (1 + 2 * Y_PAD))
     assert np.nanmax(np.abs(lyap)) > hi  # the diverged run leaves the axes ...
-    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    labels = [t.get_text() for t in u_ax.get_legend().get_texts()]
     assert labels[-1].replace("\n", " ") == f"↕ {OFF_AXES_NOTE}"  # ... and the legend says so
 
 

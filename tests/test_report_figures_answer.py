@@ -73,7 +73,7 @@ def fig3_case():
 
 def test_lqr_is_labelled_a_baseline_and_overlapping_laws_look_different(fig3_case):
     metrics, traj = fig3_case
-    (ax,) = experiment_figures(_spec(), metrics, traj)["fig3"].get_axes()
+    ax, _ = experiment_figures(_spec(), metrics, traj)["fig3"].get_axes()  # x1, u
     lines = {ln.get_label(): ln for ln in ax.get_lines() if not ln.get_label().startswith("_")}
     assert "LQR (baseline, not in the paper)" in lines
     lyap, ida = lines["Lyapunov"], lines["IDA-PBC"]
@@ -87,7 +87,8 @@ def test_lqr_is_labelled_a_baseline_and_overlapping_laws_look_different(fig3_cas
 
 def test_the_settling_band_is_drawn_from_the_metrics(fig3_case):
     metrics, traj = fig3_case
-    (ax,) = experiment_figures(_spec(), metrics, traj)["fig3"].get_axes()
+    ax, u_ax = experiment_figures(_spec(), metrics, traj)["fig3"].get_axes()
+    assert not u_ax.patches  # the band is x1's
     band = 0.02 * abs(metrics["x1_0_rad"].iloc[0])  # relative band of the tree's metrics
     spans = [p for p in ax.patches if isinstance(p, Rectangle)]
     assert len(spans) == 1

@@ -14,12 +14,19 @@ from rwp import paper
 
 #: Panels of Fig. 2: trajectory column, panel title, axis label. Labels are plain text with
 #: Unicode subscripts, not mathtext, whose layout took about a quarter of the drawing time.
+#: The axis label of the input: the paper gives u no unit (Eq. (2) uses it through b u).
+U_LABEL = "u (paper gives no unit)"
 FIG2_PANELS = (
     ("x1", "(a) angle of the pendulum x₁", "x₁ [rad]"),
     ("x2", "(b) speed of the pendulum x₂", "x₂ [rad/s]"),
-    ("u", "(c) control input u", "u"),
+    ("u", "(c) control input u", U_LABEL),
 )
-FIG3_PANEL = ("x1", "angle of the pendulum x₁", "x₁ [rad]")
+#: Fig. 3's panels: x1 and, beside it, the input u against the bound (the comparators'
+#: behaviour at the bound decides several verdicts).
+FIG3_PANELS = (
+    ("x1", "(a) angle of the pendulum x₁", "x₁ [rad]"),
+    ("u", "(b) control input u, bound dotted", U_LABEL),
+)
 WHEEL_PANEL = ("wheel_speed", "wheel speed", "wheel speed [rad/s]")
 
 #: q21 is shown in units of 1e6 in Fig. 2's legend, as in the paper's text.
@@ -145,6 +152,23 @@ LAW_STYLES: dict[str, dict[str, Any]] = {
     "idapbc": {"lw": 1.2, "ls": "--", "marker": "o", "markevery": 60, "ms": 3.5},
     "lqr": {"lw": 1.2, "ls": ":", "color": "0.35"},
 }
+#: Line styles and markers of the setups (or runs) drawn on one axes, so that they are told
+#: apart without colour (in grey print, for a colour-blind reader): the i-th takes the i-th
+#: marker and the i-th dash pattern (distinct pairs for the first 20).
+SETUP_MARKERS = ("o", "s", "^", "D", "v", "P", "X", "*", "<", ">")
+#: (No dash-dot: it marks the printed times, ``published.PUBLISHED_STYLE``.)
+SETUP_DASHES: tuple[Any, ...] = ("-", "--", ":", (0, (8, 2, 1, 2, 1, 2)), (0, (2, 1)))
+
+
+def setup_style(index: int) -> dict[str, Any]:
+    """Colour, marker and line style of the ``index``-th setup of a figure."""
+    return {
+        "color": f"C{index % 10}",
+        "marker": SETUP_MARKERS[index % len(SETUP_MARKERS)],
+        "ls": SETUP_DASHES[index % len(SETUP_DASHES)],
+    }
+
+
 #: Settling band shading.
 BAND_STYLE: dict[str, Any] = {"color": "tab:green", "alpha": 0.14, "lw": 0}
 #: Words of a figure title that say the values are the paper's, and the paper's printed
@@ -186,6 +210,21 @@ def band_half_width(metrics: pd.DataFrame) -> float | None:
     if not np.isfinite(value):
         return None
     return value * abs(float(row["x1_0_rad"])) if row["band_kind"] == "relative" else value
+
+
+def band_label(metrics: pd.DataFrame) -> str | None:
+    """The legend entry of the x1 settling band, with how it is set, e.g. ``settling band
+    ±0.0265 rad (2 % of |x₁(0)|)`` or ``settling band ±0.01 rad (absolute)``: setups with
+    different initial angles or band rules have bands of different widths, and say why."""
+    half = band_half_width(metrics)
+    if half is None:
+        return None
+    row = metrics.iloc[0]
+    if row["band_kind"] == "relative":
+        how = f"{float(row['band_value']) * 100:g} % of |x₁(0)|"
+    else:
+        how = "absolute"
+    return f"settling band ±{half:.3g} rad ({how})"
 
 
 def honest_title(title: str, metrics: pd.DataFrame) -> str:

@@ -2,8 +2,8 @@
 
 - Fig. 2 (Section 4.1): three panels, (a) x1, (b) x2, (c) u against samples k, one curve per
   q21 of the IOC law Eq. (33).
-- Fig. 3 (Section 4.2): x1 against samples for each controller (IOC Eq. (33), Lyapunov
-  Eq. (34), IDA-PBC Eq. (35)).
+- Fig. 3 (Section 4.2): (a) x1 against samples for each controller (IOC Eq. (33),
+  Lyapunov Eq. (34), IDA-PBC Eq. (35)) and, beside it, (b) the input u with the bound.
 - A wheel-speed panel (the wheel, ``theta'' = c u`` of Eq. (1)).
 
 The legend stands right of the axes, the title has at most two lines, and the continuous
@@ -20,12 +20,13 @@ from matplotlib.figure import Figure
 
 from rwp.report.figures.curves import (
     FIG2_PANELS,
-    FIG3_PANEL,
+    FIG3_PANELS,
     LEGEND_MARGIN,
     WHEEL_PANEL,
     Curve,
     as_bool,
     band_half_width,
+    band_label,
     bounds_of,
     build_curves,
     sweep_column,
@@ -41,6 +42,7 @@ from rwp.report.figures.panels import (
     notes,
     two_lines,
 )
+from rwp.style import MAX_WIDTH_INCHES
 
 #: Title lines are wrapped at this many characters (two lines at most).
 TITLE_WIDTH = 80
@@ -52,6 +54,7 @@ def _fig2(
     bounds: Sequence[float],
     column: str = "q21",
     band: float | None = None,
+    band_text: str | None = None,
 ) -> Figure:
     fig = Figure(figsize=(8.5, 8.0))
     axes = grid_axes(fig, 3, 1, top=0.95, right=LEGEND_MARGIN)[:, 0]
@@ -64,11 +67,44 @@ def _fig2(
             ylabel=ylabel,
             bounds=bounds if signal == "u" else (),
             band=band,
+            band_text=band_text,
+            markers=True,
         )
         for ax, (signal, panel_title, ylabel) in zip(axes, FIG2_PANELS, strict=True)
     ]
     reference, offs = notes(drawn)
     legend(axes[0], curves, legend_title(column), reference, offs=offs)
+    fig.suptitle(two_lines(title, TITLE_WIDTH), fontsize=TEXT_PT + 2)
+    return fig
+
+
+def _fig3(
+    title: str,
+    curves: Sequence[Curve],
+    bounds: Sequence[float],
+    column: str,
+    band: float | None = None,
+    band_text: str | None = None,
+) -> Figure:
+    """Fig. 3's form: x1 of each controller and, beside it, the input u with the bound."""
+    fig = Figure(figsize=(MAX_WIDTH_INCHES, 4.2))
+    axes = grid_axes(fig, 1, 2, top=0.85, right=LEGEND_MARGIN, wspace=0.85)[0]
+    drawn = [
+        draw_panel(
+            ax,
+            curves,
+            signal,
+            title=panel_title,
+            ylabel=ylabel,
+            bounds=bounds if signal == "u" else (),
+            band=band,
+            band_text=band_text,
+        )
+        for ax, (signal, panel_title, ylabel) in zip(axes, FIG3_PANELS, strict=True)
+    ]
+    reference, offs = notes(drawn)
+    handles, labels = axes[0].get_legend_handles_labels()
+    legend(axes[1], curves, legend_title(column), reference, offs=offs, entries=(handles, labels))
     fig.suptitle(two_lines(title, TITLE_WIDTH), fontsize=TEXT_PT + 2)
     return fig
 
@@ -110,8 +146,8 @@ def experiment_figures(
     Returns
     -------
     dict
-        ``"fig2"`` (Fig. 2's three panels, Eq. (33) swept over q21) or ``"fig3"`` (x1 per
-        controller, Eqs. (33)-(35)) according to ``spec.figure.kind``, and ``"wheel_speed"``.
+        ``"fig2"`` (Fig. 2's three panels, Eq. (33) swept over q21) or ``"fig3"`` (x1 and u
+        per controller, Eqs. (33)-(35)) according to ``spec.figure.kind``, and ``"wheel_speed"``.
     """
     if traj_df is None or traj_df.empty:
         return {}
@@ -122,11 +158,12 @@ def experiment_figures(
     title = heading(spec, metrics_df)
     column = sweep_column(metrics_df, kind)
     band = band_half_width(metrics_df)
+    label = band_label(metrics_df)
     figures: dict[str, Figure] = {}
     if kind == "fig2":
-        figures["fig2"] = _fig2(title, curves, bounds_of(metrics_df), column, band)
+        figures["fig2"] = _fig2(title, curves, bounds_of(metrics_df), column, band, label)
     elif kind == "fig3":
-        figures["fig3"] = _single(title, curves, FIG3_PANEL, column, band)
+        figures["fig3"] = _fig3(title, curves, bounds_of(metrics_df), column, band, label)
     if "wheel_speed" in traj_df.columns:
         figures["wheel_speed"] = _single(title, curves, WHEEL_PANEL, column)
     return figures

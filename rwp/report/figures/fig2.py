@@ -2,7 +2,8 @@
 4.1: faster settling as q21 grows, no overshoot below 30e6, overshoot above it, the angular
 speed x2 settling after at least 500 ms)?
 
-Three panels against q21, one line per setup: (a) the settling time of x1, (b) its
+Three panels against q21, one line per setup (told apart by colour, marker and line
+style): (a) the settling time of x1, (b) its
 overshoot, (c) the settling time of x2, all from each setup's ``metrics.csv``. A run that
 does not settle within the horizon is drawn hollow in a band of its own above the times.
 The traces themselves are each experiment's own Fig. 2 figure.
@@ -21,7 +22,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
 from rwp.report.figures.base import Comparison, horizon_ms, rebuild_sentence
-from rwp.report.figures.curves import Q21_UNIT, as_bool, sweep_column
+from rwp.report.figures.curves import Q21_UNIT, as_bool, setup_style, sweep_column
 from rwp.report.figures.fig3 import setup_name
 from rwp.report.figures.panels import figure_title
 from rwp.report.figures.published import PUBLISHED_STYLE, PublishedTime, published_times
@@ -64,7 +65,8 @@ def _panel(
     for j, (exp, metrics) in enumerate(rows):
         if column not in metrics.columns:
             continue
-        colour = f"C{j % 10}"
+        style = setup_style(j)
+        colour, marker = style["color"], style["marker"]
         q = metrics["q21"].to_numpy(dtype=float) / Q21_UNIT
         values = pd.to_numeric(metrics[column], errors="coerce").to_numpy(dtype=float)
         if is_time:
@@ -73,11 +75,16 @@ def _panel(
         if is_time and column == "settling_time_s" and "settled" in metrics.columns:
             settled &= as_bool(metrics["settled"])
         shown = np.where(settled, values, np.nan)
-        ax.plot(q, shown, "-", color=colour, lw=1.2)
-        ax.plot(q[settled], shown[settled], "o", color=colour, ms=4, label=setup_name(exp))
+        ax.plot(q, shown, color=colour, ls=style["ls"], lw=1.2, label="_nolegend_")
+        ax.plot(q[settled], shown[settled], color=colour, marker=marker, ls="none", ms=4.5,
+                label="_nolegend_")  # fmt: skip
         if is_time and (~settled).any():
             never = horizon * (1.04 + NEVER_BAND * 0.75 * j / max(len(rows) - 1, 1))
-            ax.plot(q[~settled], np.full((~settled).sum(), never), "o", mfc="none", color=colour)
+            ax.plot(q[~settled], np.full((~settled).sum(), never), marker=marker, ls="none",
+                    mfc="none", color=colour, label="_nolegend_")  # fmt: skip
+        # the legend's entry: the setup's line style and marker together
+        ax.plot([], [], color=colour, ls=style["ls"], marker=marker, ms=4.5, lw=1.2,
+                label=setup_name(exp))  # fmt: skip
     if is_time:
         ax.axhspan(horizon, horizon * (1 + NEVER_BAND), color="0.92", lw=0)
         ax.set_ylim(0, horizon * (1 + NEVER_BAND))
@@ -149,11 +156,12 @@ def fig2_comparison(
     title = "Fig. 2: what q₂₁ does to the IOC law, per setup"
     figure_title(fig, title)
     caption = (
-        "For every Fig. 2 setup that sweeps q21 (one line each), against q21 in units of 1e6: "
+        "For every Fig. 2 setup that sweeps q21 (one line each, its own marker and line "
+        "style), against q21 in units of 1e6: "
         "(a) the settling time of x1, (b) its overshoot, (c) the settling time of x2, read "
         "from each setup's metrics.csv (IOC law, Eq. (33)). Hollow markers in the grey band: "
-        "runs that do not settle within the horizon. Dash-dotted: the times the paper prints "
-        "(experiments/claims.yaml). Each setup's traces are its own Fig. 2 figure."
+        "runs that do not settle within the horizon. Black dash-dotted: the times the paper "
+        "prints (experiments/claims.yaml). Each setup's traces are its own Fig. 2 figure."
         + (f" Left out (not a q21 sweep): {', '.join(left_out)}." if left_out else "")
         + rebuild_sentence([e for e, _ in rows])
     )

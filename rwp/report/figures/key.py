@@ -20,12 +20,13 @@ from rwp.report.figures.baselines import MPC_NAME, Baseline, baselines
 from rwp.report.figures.curves import (
     BAND_STYLE,
     band_half_width,
+    band_label,
     build_curves,
     fmt,
     honest_title,
     is_number,
 )
-from rwp.report.figures.panels import curve_style, figure_title, grid_axes, two_lines, y_range
+from rwp.report.figures.panels import curve_style, figure_title, grid_axes, y_range
 from rwp.report.figures.published import (
     LAW_NAMES,
     PUBLISHED_STYLE,
@@ -86,6 +87,13 @@ def run_values(metrics: pd.DataFrame) -> str:
     return ", ".join(parts)
 
 
+def panel_title(text: str) -> str:
+    """A panel's title in full, wrapped at :data:`PANEL_TITLE_WIDTH` (the run's values are
+    in the x label, so the title itself is never shortened): two lines for every title of
+    the replication's specs, more only for a longer one of a user's."""
+    return "\n".join(textwrap.wrap(text, PANEL_TITLE_WIDTH)) or text
+
+
 def _overlap(claims: pd.DataFrame | None, name: str) -> bool:
     if claims is None:
         return False
@@ -110,7 +118,7 @@ def _key_panel(
     settle = dict(zip(metrics["run_id"], metrics.get("settling_time_s", []), strict=False))
     band = band_half_width(metrics)
     if band is not None:
-        ax.axhspan(-band, band, label=f"settling band ±{band:.3g} rad", **BAND_STYLE)
+        ax.axhspan(-band, band, label=band_label(metrics), **BAND_STYLE)
     for i, curve in enumerate(curves):
         value = settle.get(curve.run_id)
         seconds = float(value) if value is not None and is_number(value) else float("nan")
@@ -152,11 +160,12 @@ def _key_panel(
     ax.set_xlim(0, n * ts * 1e3)
     title = honest_title(exp.title, metrics)
     ax.set_title(
-        two_lines(f"{title} [{exp.setup}]", PANEL_TITLE_WIDTH, run_values(metrics)),
+        panel_title(f"{title} [{exp.setup}]"),
         fontsize=TEXT_PT + 1,
         pad=16,  # room for the printed times' labels above the axes
     )
-    ax.set_xlabel("time [ms] (samples k at Ts = 1 ms)" if ts == 1e-3 else "time [ms]")
+    xlabel = "time [ms] (samples k at Ts = 1 ms)" if ts == 1e-3 else "time [ms]"
+    ax.set_xlabel(f"{xlabel}; {run_values(metrics)}")
     ax.set_ylabel("x₁ [rad]")
     ax.grid(True, lw=0.4, alpha=0.6)
     handles, labels = ax.get_legend_handles_labels()

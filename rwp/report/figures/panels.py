@@ -26,6 +26,7 @@ from rwp.report.figures.curves import (
     Y_PAD,
     Curve,
     honest_title,
+    setup_style,
 )
 from rwp.style import TEXT_PT
 
@@ -153,17 +154,25 @@ def draw_panel(
     bounds: Sequence[float] = (),
     band: float | None = None,
     xlabel: str = "samples k",
+    band_text: str | None = None,
+    markers: bool = False,
 ) -> Drawn:
     """Draw ``signal`` of every curve against samples on ``ax``; the continuous reference
     dashed in its run's colour if every run has one (:func:`references_drawn`); the x1
     settling band ``±band`` shaded when given; line styles per law (:data:`LAW_STYLES`).
 
     The y-limits are :func:`y_range`'s; runs that leave them are named by
-    :attr:`Drawn.note` (for the legend).
+    :attr:`Drawn.note` (for the legend). ``band_text``: the band's legend entry
+    (:func:`rwp.report.figures.curves.band_label`); ``markers``: runs of one law told apart
+    by a marker each too, not by colour alone (:func:`setup_style`; solid lines still, as
+    dashes mean the continuous reference here).
     """
     with_ref = references_drawn(curves, signal)
     for i, curve in enumerate(curves):
         style = curve_style(curve, i)
+        if markers:
+            marker = setup_style(i)["marker"]
+            style.update(marker=marker, ms=4, markevery=(i * 7 % 50, max(len(curve.k) // 8, 1)))
         ax.plot(curve.k, curve.signals[signal], label=curve.label, **style)
         ref = curve.ref(signal)
         if with_ref and ref is not None:
@@ -172,7 +181,8 @@ def draw_panel(
         for sign in (1.0, -1.0):
             ax.axhline(sign * bound, color="0.5", lw=0.8, ls=":", label="_nolegend_")
     if band is not None and signal == "x1":
-        ax.axhspan(-band, band, label=f"settling band ±{band:.3g} rad", **BAND_STYLE)
+        label = band_text or f"settling band ±{band:.3g} rad"
+        ax.axhspan(-band, band, label=label, **BAND_STYLE)
     limits = y_range(curves, signal, bounds)
     note, off = "", cast(tuple[int, ...], ())
     if limits is not None:
@@ -201,17 +211,21 @@ def legend(
     *,
     offs: Sequence[str] = (),
     anchor: tuple[float, float] = (1.02, 1.0),
+    entries: tuple[list[Any], list[str]] | None = None,
 ) -> None:
     """Legend of the runs right of ``ax`` (its upper left corner at ``anchor`` in axes
     fractions), so that it never covers the data.
 
-    ``reference`` (:func:`reference_note`) and ``offs`` (runs leaving the axes) are added
-    as entries; a reference not drawn has no line. A fixed place, not ``loc="best"``,
-    whose search over every data point is slow.
+    ``entries``: the ``(handles, labels)`` to list (default: ``ax``'s own, e.g. another
+    panel's where the legend stands beside a second one). ``reference``
+    (:func:`reference_note`) and ``offs`` (runs leaving the axes) are added as entries; a
+    reference not drawn has no line. A fixed place, not ``loc="best"``, whose search over
+    every data point is slow.
     """
     if len(curves) > MAX_LEGEND_ENTRIES:
         return
-    handles, labels = ax.get_legend_handles_labels()
+    handles, labels = entries if entries is not None else ax.get_legend_handles_labels()
+    handles, labels = list(handles), list(labels)
     labels = [textwrap.fill(label, LEGEND_WIDTH) for label in labels]
     if reference:
         drawn = reference == REFERENCE_ALL
