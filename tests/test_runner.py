@@ -388,17 +388,21 @@ def test_parallel_starts_one_experiment_per_free_worker_and_a_ready_dependent_fi
     for name, seconds in (("head", 9.0), ("tail", 30.0)):  # earlier runs' times: a long chain
         (out / name / "run.log").write_text(f"total: {seconds} s\n")
     run_specs(specs, out, jobs=2, force=True, progress=log.append)
-    started = [line for line in log if line.endswith(" ...")]
-    assert started[0].endswith("head ...")
-    events = [("start" if line.endswith(" ...") else "end") for line in log if "[" in line]
+    started = [line for line in log if line.startswith("started ")]
+    assert started[0].startswith("started head ")
+    ended = [line for line in log if line.startswith("[")]
+    events = [("start" if line.startswith("started ") else "end") for line in log
+              if line.startswith(("started ", "["))]  # fmt: skip
     running = peak = 0
     for e in events:
         running += 1 if e == "start" else -1
         peak = max(peak, running)
     assert peak <= 2
-    order = [line.split("] ")[1].split(" ")[0] for line in started]
+    # completion lines are numbered as the experiments end: 1, 2, ... in the order printed
+    assert [int(line[1:].split("/")[0]) for line in ended] == list(range(1, len(specs) + 1))
+    order = [line.split(" ")[1] for line in started]
     head_done = next(i for i, line in enumerate(log) if "head:" in line)
-    after = [line.split("] ")[1].split(" ")[0] for line in log[head_done:] if line.endswith(" ...")]
+    after = [line.split(" ")[1] for line in log[head_done:] if line.startswith("started ")]
     assert after[0] == "tail", (order, after)
 
 

@@ -14,6 +14,7 @@ import dataclasses
 import datetime
 import importlib
 import importlib.util
+import os
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -92,6 +93,32 @@ def save_figures(
         entry.update({fmt: f"{key}.{fmt}" for fmt in formats if fmt != "png"})
         entries.append({**entry, "caption": captions[key]})
     return entries
+
+
+#: Rows of an analysis table written per block; a table of more rows is written block by
+#: block with a progress bar (a search's samples: minutes of formatting at 1e6 rows).
+TABLE_BLOCK_ROWS = 50_000
+
+
+def write_table(staging: store.Staging, relative: str, frame: Any, bars: BarFactory) -> None:
+    """Write ``frame`` as deterministic CSV (``rwp.runs.tables.csv_text``) into the staging
+    folder; beyond :data:`TABLE_BLOCK_ROWS` rows block by block, through ``bars``
+    (``"writing <file>"``). The bytes do not depend on the blocks: each value is
+    formatted on its own."""
+    from rwp.runs.tables import csv_text
+
+    n = len(frame)
+    if n <= TABLE_BLOCK_ROWS:
+        staging.write_text(relative, csv_text(frame))
+        return
+    path = staging.path(relative)
+    with open(path, "w", encoding="utf-8", newline="") as handle:
+        with bars(n, f"writing {relative}") as advance:
+            for start in range(0, n, TABLE_BLOCK_ROWS):
+                block = frame.iloc[start : start + TABLE_BLOCK_ROWS]
+                handle.write(csv_text(block, header=start == 0))
+                advance(len(block))
+    os.chmod(path, store.FILE_MODE)
 
 
 def _figure_formats(spec: Spec) -> tuple[str, ...]:
@@ -225,7 +252,7 @@ def _run_analysis(
     bars: BarFactory = no_progress,
 ) -> None:
     from rwp.analyses import AnalysisContext, AnalysisOutput, get
-    from rwp.runs.tables import csv_text, json_text
+    from rwp.runs.tables import json_text
 
     spec = item.spec
     assert isinstance(spec, AnalysisSpec)
@@ -244,7 +271,7 @@ def _run_analysis(
     tables = []
     for key in sorted(output.tables):
         _check_key(key, "table")
-        staging.write_text(f"{key}.csv", csv_text(output.tables[key]))
+        write_table(staging, f"{key}.csv", output.tables[key], _labelled(bars, item.name))
         tables.append({"file": f"{key}.csv", "caption": output.captions.get(key, key)})
     try:
         summary = json_text(output.summary)

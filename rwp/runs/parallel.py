@@ -55,7 +55,7 @@ def _run_in_worker(
     force: bool,
     executor: Executor | None,
     env: Environment | None = None,
-    show_progress: bool = False,
+    show_progress: bool | int = False,
 ) -> Outcome:
     """Worker-process entry point of :func:`_run_parallel` (module level, so picklable).
 
@@ -64,11 +64,20 @@ def _run_in_worker(
     The signal may also arrive between two experiments, where the pool's own code catches
     it; so a worker whose parent is gone, or that was told to stop, ends here instead of
     starting the experiment it was handed.
+
+    ``show_progress``: False for no bars, True for plain lines, an int for tqdm bars on the
+    parent's terminal at that line (the worker's slot, so two workers' bars do not overwrite
+    each other).
     """
     if _WORKER_STATE.get("stop") or os.getppid() != _WORKER_STATE.get("parent", os.getppid()):
         os._exit(130)
     try:
-        bars = progress_bars.bars(terminal=False) if show_progress else no_progress
+        if show_progress is False:
+            bars: BarFactory = no_progress
+        elif show_progress is True:
+            bars = progress_bars.bars(terminal=False)
+        else:
+            bars = progress_bars.bars(terminal=True, position=int(show_progress))
         return run_experiment(item, out, force=force, executor=executor, env=env, bars=bars)
     except KeyboardInterrupt:
         os._exit(130)
@@ -192,6 +201,11 @@ def _run_parallel(
     Every experiment is computed exactly as in a serial run (same code, same chunks), in a
     worker process (:func:`start_method`), so the results do not depend on ``jobs``.
     Ready experiments are submitted in :func:`_priority` order, one per free worker.
+
+    Progress: a line ``started <name> (<k> running)`` when an experiment starts, and
+    ``[i/n] <name>: <status> (...)`` when it ends, ``i`` counting the experiments finished
+    (the current ones first), so the numbers of the completion lines always go up. On a
+    terminal each worker draws its bars on a line of its own (its slot).
     ``done``: outcomes already known (experiments found current), not run again.
     ``inherited``: descriptors a forked worker closes (:func:`_init_worker`).
     """
@@ -202,8 +216,9 @@ def _run_parallel(
     order = _priority(todo, {item.name: expected_seconds(item, out) for item in todo})
     waiting = {item.name: {d for d in item.dependencies() if d in names} for item in todo}
     by_name = {item.name: item for item in todo}
-    number: dict[str, int] = {}
+    slot: dict[str, int] = {}
     n = len(planned)
+    terminal = bars is not None and progress_bars.is_terminal(sys.stderr)
     method = start_method()
     if method == "fork":
         _preload()
@@ -227,12 +242,13 @@ def _run_parallel(
                     break
                 if name in done or name in running.values() or waiting[name] - set(done):
                     continue
-                number[name] = len(done) + len(running) + 1  # the same at start and finish
+                taken = {slot[r] for r in running.values()}
+                slot[name] = min(set(range(how.jobs)) - taken)
                 if progress is not None:
-                    progress(f"[{number[name]}/{n}] {name} ...")
+                    progress(f"started {name} ({len(running) + 1} running)")
+                show: bool | int = slot[name] if terminal else bars is not None
                 future = pool.submit(
-                    _run_in_worker, by_name[name], out, how.force, how.executor, how.env,
-                    bars is not None,
+                    _run_in_worker, by_name[name], out, how.force, how.executor, how.env, show
                 )  # fmt: skip
                 running[future] = name
 
@@ -245,7 +261,7 @@ def _run_parallel(
                 for future in finished:
                     name = running.pop(future)
                     done[name] = future.result()
-                    announce(progress, number[name], n, done[name])
+                    announce(progress, len(done), n, done[name])  # numbered as they end
                 submit_ready()
         except BaseException:
             for future in running:
