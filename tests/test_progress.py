@@ -113,16 +113,21 @@ def test_a_slow_law_gets_a_compile_line_and_a_quick_one_none(monkeypatch):
         if law == "slow":  # compiles: numba triggers its compile event
             with event.trigger_event("numba:compile", data={}):
                 time.sleep(0.3)
+        if law == "late":  # reads numba's cache index first, then compiles
+            time.sleep(0.15)
+            with event.trigger_event("numba:compile", data={}):
+                time.sleep(0.1)
         if law == "cached":  # a slow load from numba's cache: no compile event
             time.sleep(0.3)
 
-    seconds = compiling.prepare(["quick", "slow", "cached"], said.append, load=load)
-    assert set(seconds) == {"quick", "slow", "cached"}
+    seconds = compiling.prepare(["quick", "slow", "late", "cached"], said.append, load=load)
+    assert set(seconds) == {"quick", "slow", "late", "cached"}
     assert said[0].startswith("compiling the slow driver")
     assert said[1].startswith("slow driver compiled in")
-    assert said[2] == "loading the cached driver from numba's cache ..."
-    assert said[3].startswith("cached driver loaded from numba's cache in")
-    assert len(said) == 4
+    assert said[2].startswith("compiling the late driver")  # said once it compiles
+    assert said[3].startswith("late driver compiled in")
+    assert said[4].startswith("cached driver loaded from numba's cache in")
+    assert len(said) == 5
 
 
 def test_a_real_cache_load_is_not_called_compiling(monkeypatch):

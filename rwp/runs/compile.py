@@ -48,11 +48,13 @@ def _load(law: str) -> None:
 
 
 class _Compiles:
-    """Counts numba's ``numba:compile`` events: numba triggers one per signature it
-    compiles, none for a signature it loads from its on-disk cache (numba 0.5x and later)."""
+    """numba's ``numba:compile`` events while a law's drivers load: numba triggers one per
+    signature it compiles, none for one it loads from its on-disk cache. ``on_compile`` is
+    called at each (in the loading thread)."""
 
-    def __init__(self) -> None:
+    def __init__(self, on_compile: Callable[[], None]) -> None:
         self.count = 0
+        self.on_compile = on_compile
 
     def __enter__(self) -> _Compiles:
         from numba.core import event
@@ -73,6 +75,7 @@ def _listener(counter: _Compiles) -> object:
     class Listener(event.Listener):
         def on_start(self, ev: object) -> None:
             counter.count += 1
+            counter.on_compile()
 
         def on_end(self, ev: object) -> None:
             pass
@@ -87,12 +90,11 @@ def prepare(
 ) -> dict[str, float]:
     """Compile (or load from numba's cache) each law's drivers; seconds per law.
 
-    Where a law takes longer than :data:`NOTICE_AFTER_S`, ``say`` gets a line saying what
-    numba is doing, from its compile events: ``"compiling the <law> driver (first use;
-    numba keeps it for later runs) ..."`` where it has begun compiling, ``"loading the
-    <law> driver from numba's cache ..."`` where it has not; then ``"<law> driver compiled
-    in <s> s"`` or ``"<law> driver loaded from numba's cache in <s> s"``. Without numba,
-    nothing is done.
+    Where a law takes longer than :data:`NOTICE_AFTER_S`, ``say`` gets lines saying what
+    numba did, from its compile events: ``"compiling the <law> driver (first use; numba
+    keeps it for later runs) ..."`` as soon as it is both late and compiling, then ``"<law>
+    driver compiled in <s> s"``; a late law that compiled nothing gets one line at the end,
+    ``"<law> driver loaded from numba's cache in <s> s"``. Without numba, nothing is done.
     """
     from rwp.jit import HAVE_NUMBA
 
@@ -100,20 +102,21 @@ def prepare(
         return {}
     seconds: dict[str, float] = {}
     for law in laws:
-        noticed = threading.Event()
-        compiles = _Compiles()
+        state = {"late": False, "compiling": False, "announced": False}
+        lock = threading.Lock()
 
-        def notice(law: str = law, noticed: threading.Event = noticed,
-                   compiles: _Compiles = compiles) -> None:  # fmt: skip
-            noticed.set()
-            if say is None:
-                return
-            if compiles.count:
+        def announce(key: str, law: str = law, state: dict[str, bool] = state,
+                     lock: threading.Lock = lock) -> None:  # fmt: skip
+            with lock:
+                state[key] = True
+                if state["announced"] or not (state["late"] and state["compiling"]):
+                    return
+                state["announced"] = True
+            if say is not None:
                 say(f"compiling the {law} driver (first use; numba keeps it for later runs) ...")
-            else:
-                say(f"loading the {law} driver from numba's cache ...")
 
-        timer = threading.Timer(NOTICE_AFTER_S, notice)
+        compiles = _Compiles(lambda announce=announce: announce("compiling"))
+        timer = threading.Timer(NOTICE_AFTER_S, announce, args=("late",))
         timer.daemon = True
         start = time.perf_counter()
         with compiles:
@@ -124,7 +127,7 @@ def prepare(
                 timer.cancel()
                 timer.join()
         seconds[law] = time.perf_counter() - start
-        if noticed.is_set() and say is not None:
+        if state["late"] and say is not None:
             done = "compiled" if compiles.count else "loaded from numba's cache"
             say(f"{law} driver {done} in {seconds[law]:.1f} s")
     return seconds
