@@ -4,6 +4,8 @@ hand back to it (non-finite start, divergence, non-finite input)."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -35,9 +37,11 @@ def _case(law: str, seed: int, n: int, N: int, u_bound: float, nan_run: bool):
     rng = np.random.default_rng(seed)
     # Angles up to 1.5 rad: many runs fall (|x1| beyond the limit), some chatter.
     x0 = np.column_stack([rng.uniform(-1.5, 1.5, n), rng.normal(0.0, 1.0, n)])
-    if nan_run:
-        x0[n // 2] = (np.nan, 0.0)
     batch = prepare(law, x0, N, u_bound=u_bound)
+    if nan_run:  # simulate() refuses a non-finite x0; the drivers still mark it diverged
+        x0 = batch.x0.copy()
+        x0[n // 2] = (np.nan, 0.0)
+        batch = dataclasses.replace(batch, x0=x0)
     W = rng.uniform(0.001, 0.3, (1 + seed % 3, n))
     # Unbounded input: a low divergence bound, so that some runs diverge.
     thr = 5.0 if u_bound == np.inf else batch.threshold
