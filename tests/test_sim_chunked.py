@@ -15,8 +15,9 @@ from rwp.sim import chunked
 
 pytestmark = pytest.mark.skipif(not HAVE_NUMBA, reason="numba not installed")
 
-#: Runs that settle, saturate, fall, diverge (unbounded, printed scaling) and start NaN.
-X0 = np.array([[0.12, 0.0], [1.3, 0.0], [-0.4, 2.0], [np.nan, 0.0], [0.05, -0.3]] * 8)
+#: Runs that settle, saturate, fall, diverge (unbounded, printed scaling) and start hanging
+#: near the bottom (simulate() refuses a NaN start).
+X0 = np.array([[0.12, 0.0], [1.3, 0.0], [-0.4, 2.0], [3.0, 0.0], [0.05, -0.3]] * 8)
 KEYS = ("x1", "x2", "u", "wheel_speed", "diverged_at")
 
 
