@@ -71,9 +71,14 @@ def test_progress_lines_numbered_the_same_at_start_and_finish(tmp_path, capsys, 
         specs.append(str(path))
     assert cli.main(["run", *specs, "--out", str(tmp_path / "out"), "--jobs", str(jobs)]) == 0
     err = capsys.readouterr().err
-    started = dict(re.findall(r"\[(\d+)/3\] (\w+) \.\.\.", err))
-    finished = dict(re.findall(r"\[(\d+)/3\] (\w+): ran", err))
-    started = {name: k for k, name in started.items()}
-    finished = {name: k for k, name in finished.items()}
-    assert set(started) == set(finished) == {"e0", "e1", "e2"}
-    assert started == finished
+    finished = re.findall(r"\[(\d+)/3\] (\w+): ran", err)
+    # completion lines are numbered as experiments finish: 1, 2, 3 in the order shown
+    assert [int(k) for k, _ in finished] == [1, 2, 3]
+    assert sorted(name for _, name in finished) == ["e0", "e1", "e2"]
+    if jobs == 1:  # one at a time: each start line carries the number its end line has
+        started = {name: int(k) for k, name in re.findall(r"\[(\d+)/3\] (\w+) \.\.\.", err)}
+        assert started == {name: int(k) for k, name in finished}
+    else:  # in parallel: each start says how many run, and each experiment starts once
+        started = re.findall(r"started (\w+) \((\d+) running\)", err)
+        assert sorted(name for name, _ in started) == ["e0", "e1", "e2"]
+        assert all(1 <= int(n) <= jobs for _, n in started)

@@ -214,7 +214,8 @@ def render_report(
         (:meth:`PendingComparisons.result`); rendered (or read from the cache) here when
         not given.
     formats : sequence of str
-        Formats of the report's figures when rendered here: ``png``, and ``svg`` if asked.
+        Formats of the report's figures when rendered here: ``png``, and ``svg`` and
+        ``pdf`` where asked (``rwp.spec.schema.FIGURE_FORMATS``).
     names : collection of str, optional
         Report only these experiments (e.g. the replication's); every one where not given.
     env : mapping, optional

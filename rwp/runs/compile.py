@@ -3,9 +3,10 @@
 numba compiles a law's driver the first time it is called and keeps it in its on-disk cache;
 nothing is compiled at install. Before the experiments of a run start, :func:`prepare` calls
 each needed law's serial drivers once on a tiny batch (in this process, so forked workers
-inherit them), and says so where that takes more than :data:`NOTICE_AFTER_S` seconds (a
-compilation; a cache load is silent). Drivers used only by large batches (the parallel ones)
-compile when first called, as before.
+inherit them), and says so where that takes more than :data:`NOTICE_AFTER_S` seconds:
+"compiling" where numba compiles (its compile events say so), "loading" where it reads its
+on-disk cache (usually well under a second, so silent). Drivers used only by large
+batches (the parallel ones) compile when first called, as before.
 """
 
 from __future__ import annotations
@@ -46,6 +47,42 @@ def _load(law: str) -> None:
                      backend="numba")  # fmt: skip
 
 
+class _Compiles:
+    """numba's ``numba:compile`` events while a law's drivers load: numba triggers one per
+    signature it compiles, none for one it loads from its on-disk cache. ``on_compile`` is
+    called at each (in the loading thread)."""
+
+    def __init__(self, on_compile: Callable[[], None]) -> None:
+        self.count = 0
+        self.on_compile = on_compile
+
+    def __enter__(self) -> _Compiles:
+        from numba.core import event
+
+        self._listener = _listener(self)
+        event.register("numba:compile", self._listener)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        from numba.core import event
+
+        event.unregister("numba:compile", self._listener)
+
+
+def _listener(counter: _Compiles) -> object:
+    from numba.core import event
+
+    class Listener(event.Listener):
+        def on_start(self, ev: object) -> None:
+            counter.count += 1
+            counter.on_compile()
+
+        def on_end(self, ev: object) -> None:
+            pass
+
+    return Listener()
+
+
 def prepare(
     laws: Iterable[str],
     say: Callable[[str], None] | None,
@@ -53,9 +90,11 @@ def prepare(
 ) -> dict[str, float]:
     """Compile (or load from numba's cache) each law's drivers; seconds per law.
 
-    Where a law takes longer than :data:`NOTICE_AFTER_S`, ``say`` gets
-    ``"compiling the <law> driver (first use; numba keeps it for later runs) ..."`` then
-    ``"<law> driver ready in <s> s"``. Without numba, nothing is done.
+    Where a law takes longer than :data:`NOTICE_AFTER_S`, ``say`` gets lines saying what
+    numba did, from its compile events: ``"compiling the <law> driver (first use; numba
+    keeps it for later runs) ..."`` as soon as it is both late and compiling, then ``"<law>
+    driver compiled in <s> s"``; a late law that compiled nothing gets one line at the end,
+    ``"<law> driver loaded from numba's cache in <s> s"``. Without numba, nothing is done.
     """
     from rwp.jit import HAVE_NUMBA
 
@@ -63,23 +102,32 @@ def prepare(
         return {}
     seconds: dict[str, float] = {}
     for law in laws:
-        noticed = threading.Event()
+        state = {"late": False, "compiling": False, "announced": False}
+        lock = threading.Lock()
 
-        def notice(law: str = law, noticed: threading.Event = noticed) -> None:
-            noticed.set()
+        def announce(key: str, law: str = law, state: dict[str, bool] = state,
+                     lock: threading.Lock = lock) -> None:  # fmt: skip
+            with lock:
+                state[key] = True
+                if state["announced"] or not (state["late"] and state["compiling"]):
+                    return
+                state["announced"] = True
             if say is not None:
                 say(f"compiling the {law} driver (first use; numba keeps it for later runs) ...")
 
-        timer = threading.Timer(NOTICE_AFTER_S, notice)
+        compiles = _Compiles(lambda announce=announce: announce("compiling"))
+        timer = threading.Timer(NOTICE_AFTER_S, announce, args=("late",))
         timer.daemon = True
         start = time.perf_counter()
-        timer.start()
-        try:
-            load(law)
-        finally:
-            timer.cancel()
-            timer.join()
+        with compiles:
+            timer.start()
+            try:
+                load(law)
+            finally:
+                timer.cancel()
+                timer.join()
         seconds[law] = time.perf_counter() - start
-        if noticed.is_set() and say is not None:
-            say(f"{law} driver ready in {seconds[law]:.1f} s")
+        if state["late"] and say is not None:
+            done = "compiled" if compiles.count else "loaded from numba's cache"
+            say(f"{law} driver {done} in {seconds[law]:.1f} s")
     return seconds

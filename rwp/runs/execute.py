@@ -75,8 +75,9 @@ def save_figures(
     captions: Mapping[str, str],
     formats: Sequence[str] = ("png",),
 ) -> list[dict[str, str]]:
-    """Write each figure as ``<key>.png`` (and ``<key>.svg`` if in ``formats``) by the
-    report's one figure-writing policy (``rwp.report.figures.figure_files``)."""
+    """Write each figure as ``<key>.png`` (and ``<key>.svg``, ``<key>.pdf`` where in
+    ``formats``) by the report's one figure-writing policy
+    (``rwp.report.figures.figure_files``)."""
     import matplotlib.pyplot as plt
 
     from rwp.report.figures import figure_files
@@ -89,15 +90,39 @@ def save_figures(
             staging.write_bytes(f"{key}.{ext}", data)
         plt.close(fig)
         entry = {"file": f"{key}.png"}
-        if "svg" in formats:
-            entry["svg"] = f"{key}.svg"
+        entry.update({fmt: f"{key}.{fmt}" for fmt in formats if fmt != "png"})
         entries.append({**entry, "caption": captions[key]})
     return entries
 
 
+#: Rows of an analysis table written per block; a table of more rows is written block by
+#: block with a progress bar (a search's samples: minutes of formatting at 1e6 rows).
+TABLE_BLOCK_ROWS = 50_000
+
+
+def write_table(staging: store.Staging, relative: str, frame: Any, bars: BarFactory) -> None:
+    """Write ``frame`` as deterministic CSV (``rwp.runs.tables.csv_text``) into the staging
+    folder; beyond :data:`TABLE_BLOCK_ROWS` rows block by block, through ``bars``
+    (``"writing <file>"``). The bytes do not depend on the blocks: each value is
+    formatted on its own."""
+    from rwp.runs.tables import csv_text
+
+    n = len(frame)
+    if n <= TABLE_BLOCK_ROWS:
+        staging.write_text(relative, csv_text(frame))
+        return
+    with staging.folder.open_write(relative) as handle:  # streamed through the door
+        with bars(n, f"writing {relative}") as advance:
+            for start in range(0, n, TABLE_BLOCK_ROWS):
+                block = frame.iloc[start : start + TABLE_BLOCK_ROWS]
+                handle.write(csv_text(block, header=start == 0).encode("utf-8"))
+                advance(len(block))
+
+
 def _figure_formats(spec: Spec) -> tuple[str, ...]:
-    """PNG, and SVG where the spec asks for it (``outputs.svg``)."""
-    return ("png", "svg") if spec.outputs.svg else ("png",)
+    """PNG, and SVG and PDF where the spec asks for them (``outputs.formats``, or the
+    older ``outputs.svg``; the command line's ``--formats`` is applied to the spec)."""
+    return spec.outputs.figure_formats()
 
 
 def _check_key(key: str, what: str) -> None:
@@ -225,7 +250,7 @@ def _run_analysis(
     bars: BarFactory = no_progress,
 ) -> None:
     from rwp.analyses import AnalysisContext, AnalysisOutput, get
-    from rwp.runs.tables import csv_text, json_text
+    from rwp.runs.tables import json_text
 
     spec = item.spec
     assert isinstance(spec, AnalysisSpec)
@@ -244,7 +269,7 @@ def _run_analysis(
     tables = []
     for key in sorted(output.tables):
         _check_key(key, "table")
-        staging.write_text(f"{key}.csv", csv_text(output.tables[key]))
+        write_table(staging, f"{key}.csv", output.tables[key], _labelled(bars, item.name))
         tables.append({"file": f"{key}.csv", "caption": output.captions.get(key, key)})
     try:
         summary = json_text(output.summary)

@@ -59,6 +59,7 @@ from rwp.runs.plan import (  # noqa: F401 - re-exported
     plan,
     reconstructed_overrides,
     reconstructed_table,
+    with_formats,
 )
 from rwp.runs.progress import BarFactory
 from rwp.runs.provenance import Environment, environment
@@ -79,6 +80,7 @@ def run_specs(
     bars: BarFactory | None = None,
     validated: Callable[[], None] | None = None,
     protect: Path | str | None = None,
+    formats: Sequence[str] = (),
 ) -> list[Outcome]:
     """Plan and run specs in dependency order (module docs).
 
@@ -95,8 +97,11 @@ def run_specs(
     ``validated``: called once every spec and output is checked, before anything is written.
     ``protect``: an experiments folder whose replication's results a user's spec of the same
     name must not replace (:func:`rwp.runs.replication_guard.refuse_replacing`; ``rwp run``).
+    ``validated``: called once every spec and output is checked, before anything is written;
+    ``formats``: figure formats written besides those each spec's ``outputs`` lists (the
+    command line's ``--formats``; part of the validated spec, so of the cache key).
     """
-    planned = plan(paths)
+    planned = [with_formats(item, formats) for item in plan(paths)]
     out = Path(out)
     if protect is not None:
         refuse_replacing(planned, out, Path(protect))

@@ -21,7 +21,7 @@ from rwp.report.figures import baselines, profiles, ridge, search_map
 from rwp.report.figures.base import Comparison, FigureKind, RenderedComparison
 from rwp.report.figures.fig2 import fig2_comparison
 from rwp.report.figures.fig3 import fig3_comparison
-from rwp.report.figures.files import figure_files
+from rwp.report.figures.files import FIGURE_SUFFIXES, figure_files
 from rwp.report.figures.key import KEY_FIGURE_KEY, key_comparison
 from rwp.report.results import load_experiments
 from rwp.style import styled
@@ -134,7 +134,7 @@ def comparison_digest(
                 continue
             here = Folder(root, exp.name)  # no link followed (rwp.folder)
             for name in sorted(n for n, kind in here.entries() if kind == "file"):
-                if Path(name).suffix in (".png", ".svg") or name in NOT_INPUTS:
+                if Path(name).suffix in FIGURE_SUFFIXES or name in NOT_INPUTS:
                     continue
                 digest.update(f"{exp.name}/{name}".encode())
                 digest.update(here.read_bytes(name))
