@@ -16,7 +16,7 @@ from test_report_verdict import REPO_RESULTS, trace, untraced_digits
 from rwp.report.names import setup_title, typeset
 from rwp.report.render import render_report
 from rwp.report.results import load_claim_statements, load_claims, load_experiments
-from rwp.report.sections.abstract import MAX_WORDS, abstract_text
+from rwp.report.sections.abstract import IDENTIFIED, MAX_WORDS, abstract_text
 from rwp.report.sections.common import Inputs
 from rwp.report.sections.verdict import verdict_lines
 
@@ -64,10 +64,11 @@ def test_every_number_of_the_abstract_is_traced_on_the_committed_results():
     assert "every printed run falls" in first
     # the headline claim, answered in the readings and beside its printed lead
     assert "The headline claim" in headline and "holds in no reading" in headline
-    assert "where all three settle, the lead is" in headline
-    # the identified set beside the printed b·U, and what the data cannot tell
+    assert "where all three settle" in headline
+    # the identified set beside the printed b·U and start, and what the data cannot tell
     assert "times the printed" in identified and "b·U" in identified
-    assert "cannot tell" in identified
+    assert "from 76°" in identified and "cannot split b·U between b and the bound" in identified
+    assert IDENTIFIED in {f.source for f in text.facts}
     derived = {f.derived[0] for f in text.facts if f.derived}
     assert {"product", "ratio", "published", "ms"} <= derived
     assert any(s.startswith("Lemmas 1–2") for s in rest)
@@ -134,5 +135,46 @@ def test_absent_files_leave_their_sentences_out(tree, tmp_path):
     shutil.copytree(results, copy)
     shutil.rmtree(copy / "search", ignore_errors=True)
     text = _check(copy, experiments)
-    assert not any(s.startswith("The published curves") for s in text.sentences)
+    assert not any(s.startswith("The best settings") for s in text.sentences)
     assert text.sentences and text.sentences[0].startswith("As printed")
+
+
+def _identified(root: Path) -> str:
+    text, *_ = _abstract(root)
+    return next(s for s in text.sentences if s.startswith("The best settings"))
+
+
+@needs_results
+def test_the_identified_sentence_follows_the_identified_set(tmp_path):
+    """Its ranges are the measured edges of identified_set.json at the best score; the
+    printed start's b·U is the level below's where none ties at the best; the split of
+    b·U is said not told only as the best guess's re-scored readings support it."""
+    import json
+
+    copy = tmp_path / "results"
+    shutil.copytree(REPO_RESULTS, copy, ignore=shutil.ignore_patterns("*.png", ".cache"))
+    doc = json.loads((copy / IDENTIFIED).read_text())
+    bu = doc["edges"]["b_times_U"]
+    sentence = _identified(copy)
+    assert f"of {bu['lo']:.3g}–{bu['hi']:.3g} rad/s²" in sentence
+    # a tie at the printed start at the best level is said at that level, not "at most"
+    at76 = next(c for c in doc["level_below"]["conditional"] if c["parameter"] == "b_times_U")
+    doc["conditional"][0] = {**at76, "given": doc["conditional"][0]["given"]}
+    (copy / IDENTIFIED).write_text(json.dumps(doc))
+    assert f"from 76°, {doc['level']} hold" in _identified(copy)
+    # no setting at the printed start ties at either level: nothing said of it
+    doc["conditional"][0]["ties"] = False
+    for c in doc["level_below"]["conditional"]:
+        c["ties"] = False
+    (copy / IDENTIFIED).write_text(json.dumps(doc))
+    assert "from 76°" not in _identified(copy)
+    # the readings at the printed b with the guess's weights tie: the split is not told at all
+    for r in doc["best_guess"]["readings"]:
+        r["ties"] = True
+    (copy / IDENTIFIED).write_text(json.dumps(doc))
+    assert _identified(copy).endswith("cannot split b·U between b and the bound.")
+    # no reading at the printed b ties: nothing said of the split
+    for r in doc["best_guess"]["readings"]:
+        r["ties"] = r["b"] != 1.08 and r["ties"]
+    (copy / IDENTIFIED).write_text(json.dumps(doc))
+    assert "cannot split" not in _identified(copy)
