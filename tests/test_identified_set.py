@@ -142,12 +142,13 @@ def test_the_best_guess_changes_the_fewest_printed_values():
 
 
 def test_the_report_states_each_edge_with_its_bracket_or_rule(tmp_path):
-    """The summary's account reads the brackets from identified_set.json: no range without
+    """The report's section reads the brackets from identified_set.json: no range without
     its bracket, the fall rule named, the guess said to be a tie, no "anywhere in"."""
     import json
 
-    from rwp.report.sections.identified_set import identified_text
-    from rwp.report.sections.reader import Reader
+    from rwp.report.document import Paragraph
+    from rwp.report.sections.common import Inputs
+    from rwp.report.sections.identified_set import identified_set_section
 
     doc = _doc()
     bu = {"lo": 56.7, "lo_bracket": 56.0, "hi": 110.0, "hi_bracket": 110.7,
@@ -158,9 +159,8 @@ def test_the_report_states_each_edge_with_its_bracket_or_rule(tmp_path):
                                     "changed": ["U"]})  # fmt: skip
     (tmp_path / "search").mkdir()
     (tmp_path / "search" / "identified_set.json").write_text(json.dumps(doc))
-    read = Reader(tmp_path, None)
-    text = identified_text(read)
+    blocks = identified_set_section(Inputs(tmp_path, (), None, None, ()))
+    text = " ".join(b.text for b in blocks if isinstance(b, Paragraph))
     assert "x₁(0) 43–90°" in text and "(42, 43]" in text and "[90, 91)" in text
     assert "set by the fall rule" in text and "(56, 56.7]" in text
     assert "itself a tie" in text and "anywhere" not in text
-    assert {f.source for f in read.take()} == {"search/identified_set.json"}

@@ -60,7 +60,10 @@ def _readings_table(inputs: Inputs) -> list[Block]:
         if exp.setup == "as_printed":
             reading = "the paper's own numbers"
         elif exp.setup == "reconstructed":
-            reading = "the search's best point, found after the fact (not what the authors ran)"
+            reading = (
+                "the best point of the search's main grid, found after the fact (not what the "
+                "authors ran; not the best guess of What the data can and cannot tell)"
+            )
         figure = FIGURE_PREFIX.match(exp.title)
         result = figure.group(1) if figure else typeset(exp.title)
         results, _ = rows.setdefault(setup_title(exp.title), ([], reading))
@@ -78,25 +81,44 @@ def _readings_table(inputs: Inputs) -> list[Block]:
     ]
 
 
+#: The search's identified set (how many setups it scored in all, how much a tie says).
+IDENTIFIED = "search/identified_set.json"
+
+
 def _search_paragraph(inputs: Inputs) -> Paragraph | None:
+    """What the search tunes, against how many statements, how many setups it scores (the
+    main grid, ``search/summary.json``; in all, ``search/identified_set.json``) and what a
+    tie can therefore mean."""
     read = Reader(inputs.results_root, None, titles_of(inputs))
     points = read.json(SEARCH, "n_points")
     observables = read.json(SEARCH, "n_observables")
     if points is None or observables is None:
         return None
-    return Paragraph(
-        "The search scores each of "
-        f"{points} candidate setups, a grid over the initial angle, the bound, the first row "
-        "of f (eq. (6) or Appendix 1), the comparators' scaling (printed 1/(Ts b) or ref. "
-        "[8]'s 1/b), the q21 of Fig. 3 and the settling band (the replication's own choice), "
-        "and in later stages over b and a: about eight settings, against "
-        f"{observables} yes-or-no statements of Figs. 2 and 3 (claims on one measured "
-        "quantity count once). A setup's score is the number of statements it reproduces. "
-        "Setups with the same score are a tie: the figures cannot tell them apart, so a "
-        "tie of many setups means the figures do not pin those settings down, and the "
-        "best-fitting setup of a tie (closest to the printed numbers) is a guess, not a "
-        "finding. With so many settings against so few statements a tie is expected."
+    text = (
+        f"The search scores candidate setups against {observables} yes-or-no statements of "
+        "Figs. 2 and 3 (claims on one measured quantity count once; a setup's score is the "
+        f"number it reproduces): first a grid of {points} over the initial angle, the bound, "
+        "the first row of f (eq. (6) or Appendix 1), the comparators' scaling (printed "
+        "1/(Ts b) or ref. [8]'s 1/b), the q21 of Fig. 3 and the settling band (the "
+        "replication's own choice); stages over b and a follow, about eight settings in all"
     )
+    scored = read.json(IDENTIFIED, "evidence", "n_points_scored")
+    x_res = read.json(IDENTIFIED, "edges", "x1_0_deg", "resolution", unit="")
+    bu_res = read.json(IDENTIFIED, "edges", "b_times_U", "resolution", unit="")
+    if scored is not None and x_res is not None and bu_res is not None:
+        text += (
+            "; then a refinement at the edges of the best-scoring set, each edge measured "
+            f"between a setup that reaches the best score and one that does not, within "
+            f"{x_res}° in the start and {bu_res} rad/s² in b·U: {scored} setups scored in all"
+        )
+    text += (
+        ". Setups with the same score cannot be told apart by the figures (a tie): the set "
+        "of setups at the best score is what the figures leave open, and the best guess "
+        "within it (the fewest printed values changed) is a guess, not a finding."
+    )
+    if scored is not None:
+        text += " How much reaching the best score says is under What the data can and cannot tell."
+    return Paragraph(text)
 
 
 def methods_section(inputs: Inputs) -> list[Block]:
@@ -208,8 +230,11 @@ def limitations_section() -> list[Block]:
         "drawn in the paper's form for a reader to compare with the printed ones.",
         f"The wheel constant c = {_n(paper.C)} is not printed in the paper; it is taken from "
         "ref. [8]. Only the wheel speeds depend on it, no verdict on the bar does.",
-        "The search's grid is finite: a range open at the grid's edge may extend beyond it, "
-        "and its best point is one point of a tie.",
+        "The search measures each edge of the set at the best score to a stated resolution; "
+        "an edge set by a rule (the fall rule, the physical domain) is the rule's, not the "
+        "data's, and where the set is in pieces a setup beyond a measured edge may still "
+        "reach its score. It tunes only the settings named under Methods; every other "
+        "printed number (the gains, Ts, c) is held. Its best guess is one point of that set.",
         "The fastest settling any admissible input allows is a local optimum of a nonlinear "
         "solver, an upper bound on the true limit.",
         "The settling band, the tolerances and the horizon are the replication's choices; "

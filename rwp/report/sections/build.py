@@ -52,7 +52,7 @@ def header_blocks() -> list[Block]:
 
 
 #: The search's figures, shown under "What the data can and cannot tell".
-SEARCH_FIGURES = ("ridge", "search_map", "profiles")
+SEARCH_FIGURES = ("identified_ridge", "search_map", "profiles")
 
 
 def data_tell_section(inputs: Inputs) -> list[Block]:

@@ -5,15 +5,20 @@ as a :class:`~rwp.report.sections.reader.Fact`. The text follows the file's rule
 is given with its edges' brackets (``lo in (non-tie, tie]``) or named by the rule that sets
 it (fall rule, physical domain, grid limit); the set's shape is the fitted ridge; a
 statement that only some ties share carries its share; the free-a search is said apart,
-labelled. :func:`identified_text` gives the sentences for the summary,
-:func:`identified_set_section` the section of the report.
+labelled. :func:`identified_set_section` gives the section of the report; the abstract's
+sentence is :func:`rwp.report.sections.abstract.identified_set_sentence`.
 """
 
 from __future__ import annotations
 
+import math
+import re
+
 from rwp.report.document import Block, Heading, Paragraph
+from rwp.report.formatting import format_value
+from rwp.report.names import claim_title, typeset
 from rwp.report.sections.common import Inputs, titles_of
-from rwp.report.sections.reader import Reader
+from rwp.report.sections.reader import CLAIMS_FILE, Reader
 
 SOURCE = "search/identified_set.json"
 #: How each parameter reads: (name, unit after a value).
@@ -30,6 +35,13 @@ RULES = {
     "grid limit": "open: still tied where the refinement stopped",
     "in pieces": "open: a tie lies beyond the measured bracket (the set is in pieces there)",
 }
+
+
+def _words(text: str | None) -> str:
+    """The file's free text (``x1(0) = 76 deg``, ``b U = 10.8``, ``|x1| > 90 deg``) as
+    people read it."""
+    text = typeset(str(text or ""))
+    return re.sub(r"\|x1\|", "|x₁|", re.sub(r"\bb U\b", "b·U", text))
 
 
 def _edge(read: Reader, key: str | tuple[str, ...], p: str, short: bool = False) -> str:
@@ -89,11 +101,11 @@ def _conditional(read: Reader, at: tuple[str, ...] = ()) -> list[str]:
         if not isinstance(item, dict):
             continue
         c = (SOURCE, *at, "conditional", i)
-        given = read.json(*c, "given")
+        given = _words(read.json(*c, "given"))
         p = str(item.get("parameter"))
         name, unit = NAMES.get(p, (p, ""))
         if not item.get("ties"):
-            out.append(f"with {given}, no setup ties")
+            out.append(f"with {given}, no setup reaches that score")
             continue
         lo, hi = read.json(*c, "lo", unit=""), read.json(*c, "hi", unit="")
         lob, hib = read.json(*c, "lo_bracket", unit=""), read.json(*c, "hi_bracket", unit="")
@@ -159,10 +171,26 @@ def _shares(read: Reader) -> str:
             parts.append(
                 f"{words.get(value, value)} in {read.json(SOURCE, 'supports', col, value)}"
             )
-    q = sup.get("q21") or {}
-    for value in sorted(q, key=lambda v: -int(q[v])):
-        parts.append(f"q21 = {float(value):.3g} in {read.json(SOURCE, 'supports', 'q21', value)}")
-    return f"Of the {n} tie points at the printed a: " + ", ".join(parts) + "."
+    for col, name in (("q21", "q21 = "), ("band", "a settling band ")):
+        counts = sup.get(col) or {}
+        for value in sorted(counts, key=lambda v: -int(counts[v])):
+            shown = format_value(float(value), "q21") if col == "q21" else _band(value)
+            parts.append(f"{name}{shown} in {read.json(SOURCE, 'supports', col, value)}")
+    return f"Of the {n} tied setups at the printed a: " + ", ".join(parts) + "."
+
+
+def _band(value: str) -> str:
+    """``relative 0.02`` → ``2 % of |x₁(0)|``, ``absolute 0.02`` → ``of 0.02 rad``."""
+    kind, _, number = value.partition(" ")
+    try:
+        x = float(number)
+    except ValueError:
+        return value
+    return (
+        f"of {format_value(x * 100, '', '')} % of |x₁(0)|"
+        if kind == "relative"
+        else (f"of {format_value(x, '', '')} rad")
+    )
 
 
 def _evidence(read: Reader) -> str:
@@ -227,8 +255,8 @@ def _fall(read: Reader, where: tuple[str, ...] = ()) -> str:
     hib = read.json(*at, "x1_0_hi", "hi_bracket", unit="")
     head = "The fall rule is the replication's choice" if not where else "At the coarse best"
     text = (
-        f"{head} ({read.json(*at, 'rule')}); scored with "
-        f"{read.json(*at, 'alternative')} instead, at {read.json(*at, 'level')} of "
+        f"{head} ({_words(read.json(*at, 'rule'))}); scored with "
+        f"{_words(read.json(*at, 'alternative'))} instead, at {read.json(*at, 'level')} of "
         f"{read.json(SOURCE, 'n_observables')}: {read.json(*at, 'n_still_tied')} of the "
         f"{read.json(*at, 'n_tie_cells_rule')} tied cells still tie, "
         f"{read.json(*at, 'n_tie_cells')} tie under it"
@@ -240,41 +268,65 @@ def _fall(read: Reader, where: tuple[str, ...] = ()) -> str:
     return text + "."
 
 
-def _knife(read: Reader) -> str:
+def _knife(read: Reader, inputs: Inputs) -> str:
+    """The claims that pass at the best guess within 5 % of their pass/fail edge, by their
+    statements, the measured value beside the published one (claims.csv ``published``)."""
     items = read.value(SOURCE, "knife_edges")
     if not isinstance(items, list) or not items:
         return ""
     at = (SOURCE, "knife_edges")
-    parts = [
-        f"{read.json(*at, i, 'claim')} at {read.json(*at, i, 'value', unit='')} "
-        f"against {read.json(*at, i, 'threshold', unit='')}"
-        for i in range(len(items))
-    ]
+    claims = read.claims
+    parts = []
+    for i, item in enumerate(items):
+        claim = str(item.get("claim", "")) if isinstance(item, dict) else ""
+        published = ""
+        if claims is not None and "published" in claims.columns:
+            rows = [k for k, c in enumerate(claims["claim_id"].astype(str)) if c == claim]
+            published = read.cell(CLAIMS_FILE, rows[0], "published") if rows else ""
+        unit = "s" if re.search(r"\d s\b", published) else ""
+        value = read.json(*at, i, "value", unit=unit)
+        statement = claim_title(claim, inputs.statements).rstrip(".")
+        parts.append(f"“{statement}”: {value}" + (f" against {published}" if published else ""))
     return (
-        "Knife edges at the best guess (within 5 % of the pass/fail edge): "
-        + "; ".join(parts)
-        + "."
+        "Knife edges at the best guess (a claim that passes within 5 % of its tolerance "
+        "from the pass/fail edge): " + "; ".join(parts) + "."
     )
 
 
-def identified_text(read: Reader) -> str:
-    """The summary's account of what the data pin down ("" without the file)."""
-    if read.value(SOURCE) is None:
+#: The search's main grid (its best point is the reconstructed setups' source).
+MAIN = "search/summary.json"
+
+
+def _reconstruction(read: Reader) -> str:
+    """Which point the reconstructed setups of the Results are: the main grid's rank 1
+    (``rank1_setup`` of :data:`MAIN`), beside the best guess."""
+    x0 = read.json(MAIN, "rank1_setup", "setup_x1_0_deg", unit="")
+    bound = read.json(MAIN, "rank1_setup", "setup_u_bound", unit="")
+    score = read.json(MAIN, "best_score")
+    if x0 is None or bound is None or score is None:
         return ""
-    level, of = read.json(SOURCE, "level"), read.json(SOURCE, "n_observables")
-    a0 = read.json(SOURCE, "printed_a", unit="")
-    ranges = [t for t in (_edge(read, "edges", p, True) for p in ("x1_0_deg", "b_times_U")) if t]
-    text = f"At the printed a = {a0} the best is {level} of the {of} observables"
-    if ranges:
-        text += "; the ties span " + ", ".join(ranges)
-    ridge = _ridge(read)
-    if ridge:
-        text += "; " + ridge
-    cond = _conditional(read)
-    if cond:
-        text += "; " + "; ".join(cond[:1])
-    below = _below(read, short=True)
-    return text + ". " + (below + " " if below else "") + _guess(read, short=True)
+    return (
+        "The setups called reconstructed in the Results are the best point of the search's "
+        f"main grid, before the refinement: x₁(0) = {x0}° and |u| ≤ {bound} with the printed "
+        f"b, which reproduces {score} of {read.json(SOURCE, 'n_observables')}; a point of "
+        "the wider set, not the best guess."
+    )
+
+
+def _resolutions(read: Reader) -> str:
+    """``x₁(0) 1°, b·U 1 rad/s², b a ratio of 1.1``: each edge's resolution as read from
+    the file (ln of a ratio for b, given as the ratio)."""
+    parts = []
+    for p in ("x1_0_deg", "b_times_U", "b"):
+        res = read.value(SOURCE, "edges", p, "resolution")
+        if not isinstance(res, int | float):
+            continue
+        name, unit = NAMES[p]
+        if p == "b":
+            parts.append(f"{name} a ratio of {format_value(math.exp(res), '', '')}")
+        else:
+            parts.append(f"{name} {read.json(SOURCE, 'edges', p, 'resolution', unit='')}{unit}")
+    return ", ".join(parts)
 
 
 def identified_set_section(inputs: Inputs) -> list[Block]:
@@ -289,8 +341,8 @@ def identified_set_section(inputs: Inputs) -> list[Block]:
     blocks.append(Paragraph(
         f"Found after the fact by the search, not what the authors ran. At the printed a, "
         f"the best score is {level} of {of}; each edge is measured to a tie and a non-tie "
-        "within the stated resolution (x₁(0) 1°, b·U 1 rad/s², b a ratio of 1.1) or named "
-        "by the rule that sets it: " + "; ".join(edges) + "."))  # fmt: skip
+        f"within its resolution ({_resolutions(read)}) or named by the rule that sets it: "
+        + "; ".join(edges) + "."))  # fmt: skip
     for text in (_ridge(read), "; ".join(_conditional(read))):
         if text:
             blocks.append(Paragraph(text[0].upper() + text[1:] + "."))
@@ -299,10 +351,11 @@ def identified_set_section(inputs: Inputs) -> list[Block]:
         _fall(read),
         _fall(read, ("level_below",)),
         _guess(read),
+        _reconstruction(read),
         _shares(read),
         _evidence(read),
         _free_a(read),
-        _knife(read),
+        _knife(read, inputs),
     ):
         if text:
             blocks.append(Paragraph(text))
