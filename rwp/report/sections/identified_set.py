@@ -338,25 +338,27 @@ def identified_set_section(inputs: Inputs) -> list[Block]:
                                    "identified-set")]  # fmt: skip
     level, of = read.json(SOURCE, "level"), read.json(SOURCE, "n_observables")
     edges = [t for t in (_edge(read, "edges", p) for p in ("x1_0_deg", "b_times_U", "b")) if t]
-    blocks.append(Paragraph(
+    first = (
         f"Found after the fact by the search, not what the authors ran. At the printed a, "
         f"the best score is {level} of {of}; each edge is measured to a tie and a non-tie "
         f"within its resolution ({_resolutions(read)}) or named by the rule that sets it: "
-        + "; ".join(edges) + "."))  # fmt: skip
-    for text in (_ridge(read), "; ".join(_conditional(read))):
-        if text:
-            blocks.append(Paragraph(text[0].upper() + text[1:] + "."))
-    for text in (
-        _below(read),
-        _fall(read),
-        _fall(read, ("level_below",)),
-        _guess(read),
-        _reconstruction(read),
-        _shares(read),
-        _evidence(read),
-        _free_a(read),
-        _knife(read, inputs),
-    ):
+        + "; ".join(edges)
+        + "."
+    )
+    rest = [t[0].upper() + t[1:] + "." for t in (_ridge(read), "; ".join(_conditional(read))) if t]
+    # one paragraph a subject: the best level; the level below; the fall rule; the best
+    # guess and the reconstructed setups; how much a tie says; the free-a search and the
+    # knife edges
+    groups = (
+        (first, *rest),
+        (_below(read),),
+        (_fall(read), _fall(read, ("level_below",))),
+        (_guess(read), _reconstruction(read)),
+        (_shares(read), _evidence(read)),
+        (_free_a(read), _knife(read, inputs)),
+    )
+    for group in groups:
+        text = " ".join(t for t in group if t)
         if text:
             blocks.append(Paragraph(text))
     return blocks
