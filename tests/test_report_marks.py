@@ -11,8 +11,8 @@ from rwp.report.sections.published import _cell_text
 
 
 def _claims(**row):
-    base = {"verdict": "reproduced", "measured": 0.36, "robustness": "robust",
-            "flipped_by": "", "printed_ts_sensitive": ""}  # fmt: skip
+    base = {"verdict": "reproduced", "measured": 0.36, "published": "≈ 0.36 s ± 10%",
+            "robustness": "robust", "flipped_by": "", "printed_ts_sensitive": ""}  # fmt: skip
     return pd.DataFrame([{**base, **row}])
 
 
