@@ -168,7 +168,7 @@ def identified_set_sentence(read: Reader) -> str:
     level = read.json(IDENTIFIED, "level")
     of = read.json(IDENTIFIED, "n_observables")
     text = (
-        f"The best settings (reproducing {level} of {of} published statements) need b·U, "
+        f"The best settings at the printed a ({level} of {of} published statements) need b·U, "
         f"the wheel's push limit, of {_span(read, 'edges', 'b_times_U')} rad/s², "
         f"{_times(read, ('edges', 'b_times_U'), [b0, u0])} times the printed "
         f"{read.derived('product', [b0, u0])}"
@@ -240,7 +240,7 @@ def _theory(read: Reader, lines: Sequence[VerdictLine]) -> str:
     if {"lemma1", "lemma2"} <= failing:
         text = "Lemmas 1–2 fail only because the printed weight matrix is asymmetric"
         if _all_reproduced(read.claims, SYMMETRIC_FIX):
-            text += " (its symmetric equivalent, the same law, satisfies both unsaturated)"
+            text += " (its symmetric equivalent satisfies both unsaturated)"
         parts.append(text)
     if "lemma3" in failing:
         parts.append("Lemma 3's derivation errs")
