@@ -193,7 +193,11 @@ def discussion_section() -> list[Block]:
         Paragraph(
             "The figures cannot come from the printed numbers: the printed bound cannot hold "
             "the bar at the printed start (the holding limit of the verdict box), and every "
-            "verdict as printed follows from that one cause. Read another way, with a start "
+            "verdict as printed follows from that one cause. What the figures pin down, at "
+            "the printed a, is one small spot of settings far from the printed ones: a smaller "
+            "start and several times the printed actuator authority b·U; how that authority "
+            "splits between b and the bound they cannot tell where the weights q21, q22 are "
+            "rescaled with b (What the data can and cannot tell). Read another way, with a start "
             "inside the holding limit or with a larger bound, the Fig. 2 sweep and most of "
             "Fig. 3 reproduce, but the headline claim does not: where the three laws settle, "
             "they settle within a few samples of each other, because all three saturate and "
