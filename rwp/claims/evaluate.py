@@ -60,6 +60,8 @@ from rwp.claims.reduce import (
     MissingColumn,
     NoRunMatches,
     SelectionError,
+    added_slack,
+    edge_distance,
     edge_slack,
     pair_difference,
     passes,
@@ -332,9 +334,25 @@ def summary_value(key: str, folder: Path) -> Any:
 # ----------------------------------------------------------------------------- verdicts
 
 
+def is_missing(value: Any) -> bool:
+    """Whether a measured value is missing: None, NaN, ``pd.NA``, or blank or ``nan`` text
+    (a value read back from a table); a boolean or a number never is."""
+    if value is None or value is pd.NA or value is pd.NaT:
+        return True
+    if isinstance(value, str):
+        return value.strip().lower() in ("", "nan")
+    if isinstance(value, bool | np.bool_):
+        return False
+    try:
+        return math.isnan(float(value))
+    except (TypeError, ValueError):
+        return False
+
+
 def format_value(value: Any) -> str:
-    """A measured value for the claims table: ``%.10g``, ``inf``, ``True``/``False``."""
-    if value is None:
+    """A measured value for the claims table: ``%.10g``, ``inf``, ``True``/``False``
+    (missing, :func:`is_missing`: empty)."""
+    if is_missing(value):
         return ""
     if isinstance(value, bool | np.bool_):
         return str(bool(value))
@@ -365,7 +383,13 @@ def allowed_range(claim: Claim) -> str:
 def margin(claim: Claim, value: Any) -> float:
     """Signed distance of ``value`` to the threshold the verdict turns on, over the
     tolerance (over ``|value|`` without tolerance); positive inside, negative outside;
-    NaN where not defined (see the module docs)."""
+    NaN where not defined (see the module docs).
+
+    The distance is :func:`rwp.claims.reduce.edge_distance`, the one :func:`passes`
+    decides on, less its slack (the distance to the printed edge); a value that passes
+    within the slack of the printed edge is on it (``0``). So a value that passes never has
+    a negative margin and one that fails never a positive one.
+    """
     c = claim.compare
     if isinstance(c.value, bool) or c.op == "eq" or isinstance(value, bool | np.bool_):
         return math.nan
@@ -377,15 +401,10 @@ def margin(claim: Claim, value: Any) -> float:
     scale = tol if tol > 0 else abs(v)
     if not math.isfinite(m) or scale == 0:
         return math.nan
-    if c.op == "approx":
-        distance = tol - abs(m - v)
-    elif c.op in ("le", "lt"):
-        distance = v + tol - m
-    else:
-        distance = m - (v - tol)
-    if abs(distance) <= edge_slack(c):  # on the edge (inclusive, see rwp.claims.reduce)
-        return 0.0
-    return distance / scale
+    to_printed_edge = float(edge_distance([m], c)[0]) - added_slack(c)
+    if bool(passes([m], c)[0]):
+        return 0.0 if to_printed_edge <= edge_slack(c) else to_printed_edge / scale
+    return min(to_printed_edge, 0.0) / scale
 
 
 def fallen_reason(n: int, n_fell: int, n_diverged: int = 0) -> str:
@@ -422,7 +441,7 @@ def verdict(
         shown = f"{float(value):.4g}"
     if claim.fallen_runs == "fail" and n_fell > 0:
         return "not reproduced", fallen_reason(n, n_fell, n_diverged)
-    if not shown:
+    if not shown:  # missing (is_missing): nothing to judge
         return "not applicable", "There is no measured value: every selected value is missing."
     ok = bool(passes(np.array([value], dtype=object), claim.compare)[0])
     allowed = allowed_range(claim)

@@ -258,10 +258,46 @@ def edge_slack(comparison: Comparison) -> float:
     return EDGE_RTOL * max(abs(float(comparison.value)), comparison.tolerance)
 
 
+#: The comparisons whose edge is part of what they allow (``lt``/``gt`` are strict).
+INCLUSIVE_OPS = ("approx", "eq", "le", "ge")
+
+
+def added_slack(comparison: Comparison) -> float:
+    """The slack :func:`edge_distance` adds to the tolerance: :func:`edge_slack` where the
+    comparison has a tolerance or includes its edge, none for a strict ``lt``/``gt``
+    without tolerance (``measured < value`` stays strict)."""
+    if isinstance(comparison.value, bool):
+        return 0.0
+    if comparison.tolerance > 0 or comparison.op in INCLUSIVE_OPS:
+        return edge_slack(comparison)
+    return 0.0
+
+
+def edge_distance(values: ArrayLike, comparison: Comparison) -> NDArray:
+    """Signed distance of each measured value to the edge of what a numeric comparison
+    allows, the slack (:func:`added_slack`) included: positive inside, negative outside.
+
+    The one computation of the edge: :func:`passes` holds where it is ``>= 0`` (``> 0``
+    for ``lt``/``gt``) and :func:`rwp.claims.evaluate.margin` scales it, so a verdict and
+    its margin cannot disagree on which side of the edge a value lies. The edge is
+    computed first and the value subtracted from it, so ``edge - v >= 0`` is exactly
+    ``v <= edge`` in floating point. NaN stays NaN.
+    """
+    v = np.asarray(values, dtype=float)
+    target = float(comparison.value)
+    tol = comparison.tolerance + added_slack(comparison)
+    with np.errstate(invalid="ignore"):
+        if comparison.op in ("approx", "eq"):
+            return tol - np.abs(v - target)
+        if comparison.op in ("le", "lt"):
+            return (target + tol) - v
+        return v - (target - tol)
+
+
 def passes(values: ArrayLike, comparison: Comparison) -> NDArray:
     """Whether each measured value meets the comparison (see :class:`Comparison`), the edge
     included (:data:`EDGE_RTOL`: a value on the edge up to floating-point rounding passes;
-    ``lt``/``gt`` stay strict where there is no tolerance).
+    ``lt``/``gt`` stay strict where there is no tolerance), by :func:`edge_distance`.
 
     NaN never passes; ``inf`` fails where ``require_finite`` is set.
     """
@@ -270,19 +306,9 @@ def passes(values: ArrayLike, comparison: Comparison) -> NDArray:
         flat = [_to_bool(x) for x in v.ravel()]
         return np.array([f is comparison.value for f in flat], dtype=bool).reshape(v.shape)
     v = np.asarray(values, dtype=float)
-    target = float(comparison.value)
-    tol = comparison.tolerance
-    if tol > 0 or comparison.op in ("approx", "le", "ge", "eq"):
-        tol += edge_slack(comparison)
+    distance = edge_distance(v, comparison)
     with np.errstate(invalid="ignore"):
-        result = {
-            "approx": np.abs(v - target) <= tol,
-            "eq": np.abs(v - target) <= tol,
-            "le": v <= target + tol,
-            "lt": v < target + tol,
-            "ge": v >= target - tol,
-            "gt": v > target - tol,
-        }[comparison.op]
+        result = distance >= 0 if comparison.op in INCLUSIVE_OPS else distance > 0
     result &= ~np.isnan(v)
     if comparison.require_finite:
         result &= np.isfinite(v)

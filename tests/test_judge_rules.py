@@ -1,0 +1,213 @@
+"""The judging rules of one measured value: missing values, the edge of a tolerance, the
+margin's sign and the allowed range a reason states (rwp.claims.reduce, rwp.claims.evaluate).
+
+The properties are stated on the functions' contracts and checked with hypothesis on values
+built to sit on, just inside and just outside each edge, where floating point decides.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+
+import numpy as np
+import pandas as pd
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from rwp.claims.evaluate import allowed_range, format_value, margin, verdict
+from rwp.claims.reduce import added_slack, edge_distance, edge_slack, passes
+from rwp.claims.schema import Claim, Comparison
+
+
+def claim_of(op: str, value: float | bool, unit: str = "s", **tolerance: float) -> Claim:
+    return Claim.model_validate({
+        "id": "c", "where": {"section": "s", "quote": "q"}, "statement": "The bar settles.",
+        "source": {"kind": "metrics"}, "tolerance_note": "n", "unit": unit,
+        "measure": {"select": {"column": "settling_time_s"}},
+        "compare": {"op": op, "value": value, **tolerance},
+    })  # fmt: skip
+
+
+# ----------------------------------------------------------------------------- missing values
+
+
+@pytest.mark.parametrize("missing", [None, math.nan, np.float64("nan"), pd.NA, "", " ", "nan"])
+@pytest.mark.parametrize("compare", [("approx", 0.4, {"rel": 0.1}), ("le", 1.0, {}),
+                                     ("eq", True, {})])  # fmt: skip
+def test_a_missing_measured_value_is_not_applicable(missing, compare):
+    """An entirely missing value (however a table spells it) is not judged: ``not
+    applicable``, with a reason that says so, never ``Measured , outside ...``."""
+    op, value, tol = compare
+    claim = claim_of(op, value, **tol)
+    outcome, reason = verdict(claim, missing)
+    assert outcome == "not applicable"
+    assert reason == "There is no measured value: every selected value is missing."
+    assert format_value(missing) == ""
+    assert math.isnan(margin(claim, missing))
+
+
+def test_a_fallen_run_decides_before_a_missing_value():
+    claim = claim_of("approx", 0.4, rel=0.1)
+    outcome, reason = verdict(claim, None, n=3, n_fell=1)
+    assert outcome == "not reproduced" and reason.startswith("The bar fell")
+
+
+# ----------------------------------------------------------------------------- the edge
+
+
+def test_a_value_on_the_slackened_edge_is_reproduced_with_margin_zero():
+    """``at most 0 + 1``: 1 + 1e-9 is on the edge up to the slack; it passes, and its
+    margin is 0, not -1e-9 (the sign of a margin must agree with the verdict)."""
+    claim = claim_of("le", 0.0, abs=1.0)
+    edge = 0.0 + (1.0 + added_slack(claim.compare))
+    assert verdict(claim, edge)[0] == "reproduced"
+    assert margin(claim, edge) == 0.0
+    beyond = np.nextafter(edge, math.inf)
+    assert verdict(claim, beyond)[0] == "not reproduced"
+    assert margin(claim, beyond) < 0
+
+
+def test_the_margin_is_the_distance_to_the_printed_edge_over_the_tolerance():
+    claim = claim_of("approx", 0.4, rel=0.1)  # 0.36 to 0.44
+    assert margin(claim, 0.4) == pytest.approx(1.0)
+    assert margin(claim, 0.38) == pytest.approx(0.5)
+    assert margin(claim, 0.46) == pytest.approx(-0.5)
+    assert margin(claim, 0.36) == 0.0  # |0.36 - 0.4| is 0.040000000000000036
+    le = claim_of("le", 2.0, abs=0.5)  # at most 2.5
+    assert margin(le, 2.0) == pytest.approx(1.0)
+    assert margin(le, 3.0) == pytest.approx(-1.0)
+    ge = claim_of("ge", 2.0, abs=0.5)  # at least 1.5
+    assert margin(ge, 2.0) == pytest.approx(1.0)
+    assert margin(ge, 1.0) == pytest.approx(-1.0)
+    bare = claim_of("lt", 4.0)  # below 4, no tolerance: over |value|
+    assert margin(bare, 3.0) == pytest.approx(0.25)
+    assert margin(bare, 5.0) == pytest.approx(-0.25)
+
+
+def test_strict_comparisons_without_tolerance_stay_strict():
+    for op, inside in (("lt", 0.999), ("gt", 1.001)):
+        comparison = Comparison(op=op, value=1.0)
+        assert added_slack(comparison) == 0.0
+        assert passes([1.0, inside], comparison).tolist() == [False, True]
+    with_tol = Comparison(op="lt", value=1.0, abs=0.5)
+    assert added_slack(with_tol) == edge_slack(with_tol) > 0
+
+
+OPS = ["approx", "le", "lt", "ge", "gt"]
+
+
+@st.composite
+def on_an_edge(draw):
+    """A comparison and a value at one of its edges (the printed or the slackened one),
+    moved by a few ulps either way, or anywhere."""
+    op = draw(st.sampled_from(OPS))
+    value = draw(st.floats(-1e3, 1e3, allow_nan=False, allow_subnormal=False))
+    tol_abs = draw(st.sampled_from([0.0, 1e-3, 0.25, 1.0, 7.5]))
+    tol_rel = draw(st.sampled_from([0.0, 0.01, 0.1, 0.5]))
+    if op == "approx" and tol_abs == 0 and tol_rel == 0:
+        tol_abs = 0.1
+    comparison = Comparison(op=op, value=value, abs=tol_abs, rel=tol_rel)
+    tol = comparison.tolerance
+    slack = added_slack(comparison)
+    edges = []
+    if op in ("approx", "le", "lt"):
+        edges += [value + tol, value + (tol + slack)]
+    if op in ("approx", "ge", "gt"):
+        edges += [value - tol, value - (tol + slack)]
+    measured = draw(st.sampled_from(edges))
+    for _ in range(draw(st.integers(0, 3))):
+        measured = np.nextafter(measured, draw(st.sampled_from([-math.inf, math.inf])))
+    if draw(st.booleans()):
+        measured = draw(st.floats(-2e3, 2e3, allow_nan=False))
+    return comparison, float(measured)
+
+
+def _claim_of(comparison: Comparison) -> Claim:
+    return claim_of(comparison.op, comparison.value, abs=comparison.abs, rel=comparison.rel)
+
+
+@settings(max_examples=600, deadline=None)
+@given(on_an_edge())
+def test_the_margin_never_contradicts_the_verdict(case):
+    """Reproduced: margin >= 0; not reproduced: margin <= 0 (no threshold, no rounding
+    allowance: the two read one edge, :func:`edge_distance`)."""
+    comparison, measured = case
+    claim = _claim_of(comparison)
+    outcome, _ = verdict(claim, measured)
+    m = margin(claim, measured)
+    if math.isnan(m):
+        assert comparison.tolerance == 0 and comparison.value == 0
+        return
+    assert outcome in ("reproduced", "not reproduced")
+    if outcome == "reproduced":
+        assert m >= 0, (comparison, measured, m)
+    else:
+        assert m <= 0, (comparison, measured, m)
+
+
+@settings(max_examples=300, deadline=None)
+@given(on_an_edge())
+def test_passes_is_the_sign_of_the_edge_distance(case):
+    comparison, measured = case
+    d = float(edge_distance([measured], comparison)[0])
+    ok = bool(passes([measured], comparison)[0])
+    assert ok == (d >= 0 if comparison.op in ("approx", "le", "ge") else d > 0)
+
+
+# ----------------------------------------------------------------------------- reasons
+
+
+def _stated_range(text: str) -> tuple[float, float]:
+    """The interval an ``allowed_range`` text states (numbers as printed, 4 digits)."""
+    numbers = [float(x) for x in re.findall(r"-?\d+(?:\.\d+)?(?:e[-+]?\d+)?", text)]
+    if " to " in text:
+        return numbers[0], numbers[1]
+    if text.startswith(("at most", "below")):
+        return -math.inf, numbers[0]
+    return numbers[0], math.inf
+
+
+def _printed_slack(x: float) -> float:
+    """Half a unit of the 4th significant digit of ``x`` (how far ``%.4g`` may move it)."""
+    if x == 0 or not math.isfinite(x):
+        return 0.0
+    return 0.5 * 10 ** (math.floor(math.log10(abs(x))) - 3)
+
+
+@settings(max_examples=400, deadline=None)
+@given(on_an_edge(), st.floats(0, 1))
+def test_the_stated_range_holds_every_value_that_passes(case, where):
+    """A reason's ``(0.36 to 0.44 s)``, ``(at most 2.5 s)`` ...: every value that passes lies
+    in it (up to its 4 printed digits) and a value past it fails; a swapped edge (``at most
+    value - tol``) or a dropped tolerance is caught."""
+    comparison, measured = case
+    claim = _claim_of(comparison)
+    lo, hi = _stated_range(allowed_range(claim))
+    tol = comparison.tolerance
+    v = float(comparison.value)
+    for x in (measured, v, v - tol + 2 * where * tol):
+        if bool(passes([x], comparison)[0]):
+            assert lo - _printed_slack(lo) - edge_slack(comparison) <= x, (allowed_range(claim), x)
+            assert x <= hi + _printed_slack(hi) + edge_slack(comparison), (allowed_range(claim), x)
+    past = 2 * max(_printed_slack(lo), _printed_slack(hi)) + 2 * edge_slack(comparison) + 1e-6
+    for x in (lo - past, hi + past):
+        if math.isfinite(x) and tol > 0:
+            assert not bool(passes([x], comparison)[0]), (allowed_range(claim), x)
+
+
+def test_the_reason_states_the_allowed_range_and_the_measured_value():
+    claim = claim_of("approx", 0.4, rel=0.1)
+    assert verdict(claim, 0.373)[1] == (
+        "Measured 0.373 s, inside what the claim allows (0.36 to 0.44 s)."
+    )
+    assert verdict(claim, 0.116)[1] == (
+        "Measured 0.116 s, outside what the claim allows (0.36 to 0.44 s)."
+    )
+    assert allowed_range(claim_of("le", 2.0, abs=0.5)) == "at most 2.5 s"
+    assert allowed_range(claim_of("lt", 2.0, abs=0.5)) == "below 2.5 s"
+    assert allowed_range(claim_of("ge", 2.0, abs=0.5)) == "at least 1.5 s"
+    assert allowed_range(claim_of("gt", 2.0, abs=0.5)) == "above 1.5 s"
+    assert allowed_range(claim_of("eq", 3.0, unit="")) == "exactly 3"
+    assert allowed_range(claim_of("eq", True)) == "True"
