@@ -1,0 +1,411 @@
+"""Mutation run of the judging code: each small slip a developer could make, one at a time,
+and whether the module's own tests catch it.
+
+Usage::
+
+    python tools/mutate.py                       # every module of MODULES
+    python tools/mutate.py rwp/claims/marks.py   # one module (its key in MODULES)
+    python tools/mutate.py --list rwp/claims/marks.py   # the mutants, not run
+
+Why a small driver of its own, not mutmut: mutmut's current releases rewrite the whole
+package into a ``mutants/`` folder with trampolines and need their own pytest set-up, and
+its dependencies are not in ``requirements.lock`` (installing it there would break the
+locked, hashed install). This driver needs only the standard library and the project's
+pytest. It
+
+* parses the module (:mod:`ast`) and lists its mutation sites: a comparison turned
+  (``<`` / ``<=``, ``==`` / ``!=``, ``in`` / ``not in``, ``is`` / ``is not``), an arithmetic
+  operator swapped (``+`` / ``-``, ``*`` / ``/``), an operand of ``|`` dropped (a flag such
+  as ``O_NOFOLLOW`` left out), ``and`` / ``or``, a ``not`` or a unary minus dropped, a number
+  moved (``n`` -> ``n + 1``, ``0.0`` -> ``1.0``, ``x`` -> ``2x``), ``True`` / ``False``,
+  ``min`` / ``max`` and ``any`` / ``all`` (names and methods), ``+=`` / ``-=``, the
+  condition of an ``if`` (or ``x if c else y``) that never holds (a check left out). Docstrings,
+  annotations, f-strings (message text) and ``__all__`` are left alone;
+* copies the tree once to a scratch folder, writes one mutant at a time over the module's
+  copy (``ast.unparse`` of the changed tree; no bytecode is written, so no stale ``.pyc``
+  can hide a mutant), and runs that module's tests (:data:`MODULES`) in a process forked
+  from one that has already imported the heavy libraries (numpy, pandas, pydantic,
+  hypothesis, pytest: about 2 s saved per mutant), stopping at the first failure, under a
+  time limit (a mutant that hangs is killed: counted as caught);
+* deselects the tests that already fail on the unmutated copy (e.g. the freshness check of
+  the committed results after a code change) and says so;
+* writes the record (:data:`RECORD`): per module, mutants killed and survived, each survivor
+  with its line, and the judgement of those listed in :data:`EQUIVALENT` (a mutant that
+  cannot change any result, with a one-line reason); the score is killed over
+  non-equivalent mutants.
+
+Keep it modest on a shared machine: one module at a time, one mutant at a time.
+"""
+
+from __future__ import annotations
+
+import argparse
+import ast
+import copy
+import json
+import os
+import shutil
+import signal
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+SCRATCH = Path(os.environ.get("RWP_MUTATE_SCRATCH", "/tmp/rwp-mutate"))
+RECORD = REPO / "tools" / "mutation_record.json"
+EQUIVALENT = REPO / "tools" / "mutation_equivalent.json"
+#: Seconds a mutant's tests may take, over the unmutated run's time (then: killed, caught).
+TIMEOUT_FACTOR, TIMEOUT_MIN = 3.0, 30.0
+
+#: The modules mutated and the tests that judge each (pytest paths or node ids). One list:
+#: edit it to point a module's mutants at other tests.
+MODULES: dict[str, list[str]] = {
+    "rwp/claims/gate.py": ["tests/test_judge_gate.py"],
+    "rwp/claims/evaluate.py": [
+        "tests/test_judge_rules.py", "tests/test_judge_gate.py", "tests/test_claims_mutants.py",
+    ],
+    "rwp/claims/robustness.py": ["tests/test_judge_robustness.py"],
+    "rwp/claims/reduce.py": [
+        "tests/test_judge_rules.py", "tests/test_claims_mutants.py", "tests/test_claims_reduce.py",
+    ],
+    "rwp/claims/marks.py": [
+        "tests/test_judge_marks.py", "tests/test_claims_robustness.py::test_robustness_columns",
+    ],
+    "rwp/claims/tolerances.py": ["tests/test_claims_mutants.py", "tests/test_golden_claims.py"],
+    "rwp/metrics.py": ["tests/test_metrics.py"],
+    "rwp/analyses/search.py": ["tests/test_search_rules.py"],
+    "rwp/analyses/identifiability.py": ["tests/test_search_rules.py"],
+    "rwp/runs/paths_guard.py": ["tests/test_paths_guard.py"],
+}  # fmt: skip
+
+#: What the scratch copy needs: the package, the tests, the specs and the committed results.
+COPIED = ("rwp", "tests", "experiments", "results", "pyproject.toml", "matplotlibrc")
+#: Imported once in the parent, so each forked mutant run starts with them loaded.
+PRELOADED = (
+    "numpy", "pandas", "scipy", "scipy.integrate", "scipy.optimize", "pydantic", "yaml",
+    "hypothesis", "pytest", "matplotlib", "numba",
+)  # fmt: skip
+
+COMPARE_SWAPS = {
+    ast.Lt: ast.LtE, ast.LtE: ast.Lt, ast.Gt: ast.GtE, ast.GtE: ast.Gt,
+    ast.Eq: ast.NotEq, ast.NotEq: ast.Eq, ast.In: ast.NotIn, ast.NotIn: ast.In,
+    ast.Is: ast.IsNot, ast.IsNot: ast.Is,
+}  # fmt: skip
+BINOP_SWAPS = {ast.Add: ast.Sub, ast.Sub: ast.Add, ast.Mult: ast.Div, ast.Div: ast.Mult}
+NAME_SWAPS = {"min": "max", "max": "min", "any": "all", "all": "any"}
+
+
+@dataclass(frozen=True)
+class Mutant:
+    """One change: the ``index``-th site of the module, at ``line``, described."""
+
+    index: int
+    line: int
+    what: str
+
+    def key(self, module: str) -> str:
+        return f"{module}:{self.line}:{self.what}"
+
+
+def _skipped_nodes(tree: ast.AST) -> set[int]:
+    """ids of the nodes not mutated: docstrings, annotations, f-strings, ``__all__``."""
+    skip: set[int] = set()
+
+    def mark(node: ast.AST | None) -> None:
+        if node is not None:
+            skip.update(id(n) for n in ast.walk(node))
+
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Module | ast.FunctionDef | ast.AsyncFunctionDef | ast.ClassDef):
+            body = node.body
+            if body and isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant):
+                mark(body[0])
+        if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
+            mark(node.returns)
+            for arg in [*node.args.args, *node.args.kwonlyargs, *node.args.posonlyargs]:
+                mark(arg.annotation)
+            for arg in (node.args.vararg, node.args.kwarg):
+                if arg is not None:
+                    mark(arg.annotation)
+        if isinstance(node, ast.AnnAssign):
+            mark(node.annotation)
+        if isinstance(node, ast.JoinedStr):
+            mark(node)
+        if isinstance(node, ast.Assign) and any(
+            isinstance(t, ast.Name) and t.id == "__all__" for t in node.targets
+        ):
+            mark(node)
+    return skip
+
+
+def _sites(tree: ast.AST) -> list[tuple[ast.AST, str, object]]:
+    """Every mutation site: ``(node, description, how)`` in a stable order."""
+    skip = _skipped_nodes(tree)
+    out: list[tuple[ast.AST, str, object]] = []
+    for node in ast.walk(tree):
+        if id(node) in skip:
+            continue
+        if isinstance(node, ast.Compare):
+            for i, op in enumerate(node.ops):
+                new = COMPARE_SWAPS.get(type(op))
+                if new is not None:
+                    out.append((node, f"{type(op).__name__} -> {new.__name__}", ("cmp", i, new)))
+        elif isinstance(node, ast.BinOp):
+            new = BINOP_SWAPS.get(type(node.op))
+            if new is not None:
+                out.append((node, f"{type(node.op).__name__} -> {new.__name__}", ("bin", new)))
+            elif isinstance(node.op, ast.BitOr) and not _is_type_union(node):
+                out.append((node, f"drop | {ast.unparse(node.right)}", ("drop_right",)))
+        elif isinstance(node, ast.BoolOp):
+            new = ast.Or if isinstance(node.op, ast.And) else ast.And
+            out.append((node, f"{type(node.op).__name__} -> {new.__name__}", ("bool", new)))
+        elif isinstance(node, ast.UnaryOp) and isinstance(node.op, ast.Not | ast.USub):
+            out.append((node, f"drop {type(node.op).__name__}", ("unary",)))
+        elif isinstance(node, ast.If | ast.IfExp):
+            out.append((node, "condition never holds", ("never",)))
+        elif isinstance(node, ast.AugAssign) and type(node.op) in (ast.Add, ast.Sub):
+            new = BINOP_SWAPS[type(node.op)]
+            out.append((node, f"{type(node.op).__name__}= -> {new.__name__}=", ("aug", new)))
+        elif isinstance(node, ast.Constant):
+            v = node.value
+            if isinstance(v, bool):
+                out.append((node, f"{v} -> {not v}", ("const", not v)))
+            elif isinstance(v, int):
+                out.append((node, f"{v} -> {v + 1}", ("const", v + 1)))
+            elif isinstance(v, float):
+                new_v = 1.0 if v == 0 else 2 * v
+                out.append((node, f"{v!r} -> {new_v!r}", ("const", new_v)))
+        elif isinstance(node, ast.Name) and node.id in NAME_SWAPS:
+            out.append((node, f"{node.id} -> {NAME_SWAPS[node.id]}", ("name", NAME_SWAPS[node.id])))
+        elif isinstance(node, ast.Attribute) and node.attr in NAME_SWAPS:
+            new_a = NAME_SWAPS[node.attr]
+            out.append((node, f".{node.attr} -> .{new_a}", ("attr", new_a)))
+    return out
+
+
+def _is_type_union(node: ast.BinOp) -> bool:
+    """``int | None``, ``bool | np.bool_``: a type union (in isinstance), not flags."""
+    names = {"None", "bool", "int", "float", "str", "Path", "np", "dict", "list", "tuple"}
+    for side in (node.left, node.right):
+        text = ast.unparse(side)
+        if text.split(".")[0].split("[")[0] in names or text.startswith("np.bool"):
+            return True
+    return False
+
+
+def mutants(source: str) -> list[Mutant]:
+    tree = ast.parse(source)
+    return [
+        Mutant(i, getattr(node, "lineno", 0), what)
+        for i, (node, what, _) in enumerate(_sites(tree))
+    ]
+
+
+def mutated_source(source: str, index: int) -> str:
+    """The module's source with its ``index``-th site changed (``ast.unparse``)."""
+    tree = ast.parse(source)
+    node, _, how = _sites(tree)[index]
+    kind = how[0]  # type: ignore[index]
+    if kind == "cmp":
+        _, i, new = how  # type: ignore[misc]
+        node.ops[i] = new()  # type: ignore[attr-defined]
+    elif kind in ("bin", "bool", "aug"):
+        node.op = how[1]()  # type: ignore[attr-defined,index]
+    elif kind == "drop_right":
+        _replace(tree, node, copy.deepcopy(node.left))  # type: ignore[attr-defined]
+    elif kind == "unary":
+        _replace(tree, node, copy.deepcopy(node.operand))  # type: ignore[attr-defined]
+    elif kind == "never":
+        node.test = ast.Constant(False)  # type: ignore[attr-defined]
+    elif kind == "const":
+        node.value = how[1]  # type: ignore[attr-defined,index]
+    elif kind == "name":
+        node.id = how[1]  # type: ignore[attr-defined,index]
+    elif kind == "attr":
+        node.attr = how[1]  # type: ignore[attr-defined,index]
+    return ast.unparse(ast.fix_missing_locations(tree)) + "\n"
+
+
+def _replace(tree: ast.AST, old: ast.AST, new: ast.AST) -> None:
+    for parent in ast.walk(tree):
+        for field, value in ast.iter_fields(parent):
+            if value is old:
+                setattr(parent, field, new)
+                return
+            if isinstance(value, list):
+                for i, item in enumerate(value):
+                    if item is old:
+                        value[i] = new
+                        return
+    raise ValueError("node not found")
+
+
+# ----------------------------------------------------------------------------- running
+
+
+def _prepare(scratch: Path) -> None:
+    if scratch.exists():
+        shutil.rmtree(scratch)
+    scratch.mkdir(parents=True)
+    for name in COPIED:
+        src = REPO / name
+        if src.is_dir():
+            ignore = shutil.ignore_patterns("__pycache__", ".cache", "*.pyc")
+            shutil.copytree(src, scratch / name, symlinks=True, ignore=ignore)
+        elif src.exists():
+            shutil.copy2(src, scratch / name)
+
+
+def _run_tests(
+    scratch: Path, tests: list[str], extra: list[str], limit: float
+) -> tuple[int, float]:
+    """Exit status of pytest on ``tests`` in a forked child (-1: killed at ``limit`` s)."""
+    start = time.monotonic()
+    pid = os.fork()
+    if pid == 0:  # the child: the copy first on the path, then pytest, then out
+        try:
+            os.chdir(scratch)
+            sys.path.insert(0, str(scratch))
+            os.environ["PYTHONPATH"] = str(scratch)
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, 1)
+            os.dup2(devnull, 2)
+            import pytest
+
+            code = pytest.main([
+                "-x", "-q", "-p", "no:cacheprovider", "-m", "not slow",
+                *extra, *tests,
+            ])  # fmt: skip
+            os._exit(int(code))
+        except BaseException:
+            os._exit(99)
+    while True:
+        done, status = os.waitpid(pid, os.WNOHANG)
+        if done:
+            return os.waitstatus_to_exitcode(status), time.monotonic() - start
+        if time.monotonic() - start > limit:
+            os.kill(pid, signal.SIGKILL)
+            os.waitpid(pid, 0)
+            return -1, time.monotonic() - start
+        time.sleep(0.05)
+
+
+def _baseline_failures(scratch: Path, tests: list[str]) -> list[str]:
+    """Node ids of the tests that fail on the unmutated copy (deselected for the mutants)."""
+    report = scratch / "baseline.txt"
+    pid = os.fork()
+    if pid == 0:
+        try:
+            os.chdir(scratch)
+            sys.path.insert(0, str(scratch))
+            os.environ["PYTHONPATH"] = str(scratch)
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, 1)
+            os.dup2(devnull, 2)
+            import pytest
+
+            class Failed:
+                def __init__(self) -> None:
+                    self.ids: list[str] = []
+
+                def pytest_runtest_logreport(self, report):  # noqa: ANN001
+                    if report.failed:
+                        self.ids.append(report.nodeid)
+
+            plugin = Failed()
+            pytest.main(["-q", "-p", "no:cacheprovider", "-m", "not slow", *tests],
+                        plugins=[plugin])
+            report.write_text("\n".join(dict.fromkeys(plugin.ids)))
+            os._exit(0)
+        except BaseException:
+            os._exit(99)
+    os.waitpid(pid, 0)
+    return [line for line in report.read_text().splitlines() if line] if report.exists() else []
+
+
+def run_module(module: str, record: dict, verbose: bool = True) -> dict:
+    tests = MODULES[module]
+    scratch = SCRATCH / module.replace("/", "_")
+    _prepare(scratch)
+    os.environ["PYTHONDONTWRITEBYTECODE"] = "1"
+    os.environ.setdefault("NUMBA_CACHE_DIR", str(SCRATCH / "numba-cache"))
+    source = (REPO / module).read_text(encoding="utf-8")
+    target = scratch / module
+    failing = _baseline_failures(scratch, tests)
+    extra = [f"--deselect={node}" for node in failing]
+    code, base_time = _run_tests(scratch, tests, extra, limit=3600)
+    if code != 0:
+        raise SystemExit(f"{module}: its tests fail unmutated (exit {code}); fix them first")
+    limit = max(TIMEOUT_MIN, TIMEOUT_FACTOR * base_time)
+    equivalent = json.loads(EQUIVALENT.read_text()) if EQUIVALENT.is_file() else {}
+    killed, survived = [], []
+    found = mutants(source)
+    lines = source.splitlines()
+    for m in found:
+        target.write_text(mutated_source(source, m.index), encoding="utf-8")
+        code, _ = _run_tests(scratch, tests, extra, limit)
+        entry = {"line": m.line, "what": m.what, "source": lines[m.line - 1].strip()[:120]}
+        if code == 0:
+            judged = equivalent.get(m.key(module))
+            entry["equivalent"] = judged or ""
+            survived.append(entry)
+        else:
+            entry["caught_by"] = "timeout" if code == -1 else f"exit {code}"
+            killed.append(entry)
+        if verbose:
+            state = "survived" if code == 0 else "killed"
+            print(f"{module}:{m.line}: {m.what}: {state}", flush=True)
+    target.write_text(source, encoding="utf-8")
+    n_equiv = sum(bool(s["equivalent"]) for s in survived)
+    meaningful = len(found) - n_equiv
+    result = {
+        "tests": tests,
+        "deselected_failing_unmutated": failing,
+        "mutants": len(found),
+        "killed": len(killed),
+        "survived": len(survived),
+        "equivalent": n_equiv,
+        "score_non_equivalent": round(len(killed) / meaningful, 4) if meaningful else 1.0,
+        "survivors": survived,
+        "seconds_unmutated": round(base_time, 1),
+    }
+    record[module] = result
+    return result
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("modules", nargs="*", help="keys of MODULES (default: all)")
+    parser.add_argument("--list", action="store_true", help="list the mutants, run nothing")
+    args = parser.parse_args(argv)
+    chosen = args.modules or list(MODULES)
+    unknown = [m for m in chosen if m not in MODULES]
+    if unknown:
+        print(f"mutate: not in MODULES: {', '.join(unknown)}", file=sys.stderr)
+        return 2
+    if args.list:
+        for module in chosen:
+            for m in mutants((REPO / module).read_text(encoding="utf-8")):
+                print(f"{module}:{m.line}: {m.what}")
+        return 0
+    for name in PRELOADED:
+        try:
+            __import__(name)
+        except ImportError:
+            pass
+    record = json.loads(RECORD.read_text()) if RECORD.is_file() else {}
+    for module in chosen:
+        result = run_module(module, record)
+        RECORD.write_text(json.dumps(record, indent=1, sort_keys=True) + "\n")
+        print(
+            f"{module}: {result['killed']} of {result['mutants']} killed, "
+            f"{result['equivalent']} judged equivalent, score "
+            f"{100 * result['score_non_equivalent']:.0f} % of the non-equivalent",
+            flush=True,
+        )
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
