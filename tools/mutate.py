@@ -22,9 +22,9 @@ pytest. It
   condition of an ``if`` (or ``x if c else y``) that never holds (a check left out). Docstrings,
   annotations, f-strings (message text) and ``__all__`` are left alone;
 * copies the tree once to a scratch folder, writes one mutant at a time over the module's
-  copy (``ast.unparse`` of the changed tree; no bytecode is written, so no stale ``.pyc``
-  can hide a mutant), and runs that module's tests (:data:`MODULES`) in a process forked
-  from one that has already imported the heavy libraries (numpy, pandas, pydantic,
+  copy (``ast.unparse`` of the changed tree; its cached bytecode removed each time, so no
+  stale ``.pyc`` can hide a mutant), and runs that module's tests (:data:`MODULES`) in a
+  process forked from one that has already imported the heavy libraries (numpy, pandas, pydantic,
   hypothesis, pytest: about 2 s saved per mutant), stopping at the first failure, under a
   time limit (a mutant that hangs is killed: counted as caught);
 * deselects the tests that already fail on the unmutated copy (e.g. the freshness check of
@@ -291,6 +291,13 @@ def _run_tests(
         time.sleep(0.05)
 
 
+def _forget_bytecode(module: Path) -> None:
+    """Remove the module's cached bytecode: a mutant of the same size written in the same
+    second as the one before would otherwise be served from a stale ``.pyc``."""
+    for pyc in (module.parent / "__pycache__").glob(f"{module.stem}.*.pyc"):
+        pyc.unlink()
+
+
 def _baseline_failures(scratch: Path, tests: list[str]) -> list[str]:
     """Node ids of the tests that fail on the unmutated copy (deselected for the mutants)."""
     report = scratch / "baseline.txt"
@@ -324,11 +331,11 @@ def _baseline_failures(scratch: Path, tests: list[str]) -> list[str]:
     return [line for line in report.read_text().splitlines() if line] if report.exists() else []
 
 
-def run_module(module: str, record: dict, verbose: bool = True) -> dict:
+def run_module(module: str, record: dict, every: int = 1, verbose: bool = True) -> dict:
+    """Run the mutants of one module (``every``: only each ``every``-th site, a sample)."""
     tests = MODULES[module]
     scratch = SCRATCH / module.replace("/", "_")
     _prepare(scratch)
-    os.environ["PYTHONDONTWRITEBYTECODE"] = "1"
     os.environ.setdefault("NUMBA_CACHE_DIR", str(SCRATCH / "numba-cache"))
     source = (REPO / module).read_text(encoding="utf-8")
     target = scratch / module
@@ -340,10 +347,11 @@ def run_module(module: str, record: dict, verbose: bool = True) -> dict:
     limit = max(TIMEOUT_MIN, TIMEOUT_FACTOR * base_time)
     equivalent = json.loads(EQUIVALENT.read_text()) if EQUIVALENT.is_file() else {}
     killed, survived = [], []
-    found = mutants(source)
+    found = [m for m in mutants(source) if m.index % every == 0]
     lines = source.splitlines()
     for m in found:
         target.write_text(mutated_source(source, m.index), encoding="utf-8")
+        _forget_bytecode(target)
         code, _ = _run_tests(scratch, tests, extra, limit)
         entry = {"line": m.line, "what": m.what, "source": lines[m.line - 1].strip()[:120]}
         if code == 0:
@@ -357,6 +365,7 @@ def run_module(module: str, record: dict, verbose: bool = True) -> dict:
             state = "survived" if code == 0 else "killed"
             print(f"{module}:{m.line}: {m.what}: {state}", flush=True)
     target.write_text(source, encoding="utf-8")
+    _forget_bytecode(target)
     n_equiv = sum(bool(s["equivalent"]) for s in survived)
     meaningful = len(found) - n_equiv
     result = {
@@ -369,6 +378,7 @@ def run_module(module: str, record: dict, verbose: bool = True) -> dict:
         "score_non_equivalent": round(len(killed) / meaningful, 4) if meaningful else 1.0,
         "survivors": survived,
         "seconds_unmutated": round(base_time, 1),
+        "sample": "every mutant" if every == 1 else f"every {every}th mutant (a sample)",
     }
     record[module] = result
     return result
@@ -378,6 +388,9 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("modules", nargs="*", help="keys of MODULES (default: all)")
     parser.add_argument("--list", action="store_true", help="list the mutants, run nothing")
+    parser.add_argument(
+        "--every", type=int, default=1, metavar="K", help="run only each K-th mutant (a sample)"
+    )
     args = parser.parse_args(argv)
     chosen = args.modules or list(MODULES)
     unknown = [m for m in chosen if m not in MODULES]
@@ -396,7 +409,7 @@ def main(argv: list[str] | None = None) -> int:
             pass
     record = json.loads(RECORD.read_text()) if RECORD.is_file() else {}
     for module in chosen:
-        result = run_module(module, record)
+        result = run_module(module, record, every=args.every)
         RECORD.write_text(json.dumps(record, indent=1, sort_keys=True) + "\n")
         print(
             f"{module}: {result['killed']} of {result['mutants']} killed, "
