@@ -42,6 +42,15 @@ notebooks: $(STAMP)
 	$(BIN)/jupytext --sync notebooks/[0-9][0-9]_*.py
 	@echo "Notebooks in step in notebooks/ (.py source, .ipynb with outputs). Open them with: make lab"
 
+# Mutation run of the judging code (tools/mutate.py: each module's mutants against its own
+# tests; minutes per module, so not part of `make test`). Writes tools/mutation_record.json
+# and tools/MUTATION.md. MUTATE_ARGS picks modules or a sample, e.g.
+# make mutate MUTATE_ARGS="--every 3 rwp/claims/evaluate.py".
+.PHONY: mutate
+MUTATE_ARGS ?=
+mutate: $(STAMP)
+	$(BIN)/python tools/mutate.py $(MUTATE_ARGS)
+
 golden: $(STAMP)
 	$(BIN)/rwp check --out results --update-expected
 

@@ -54,6 +54,8 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 SCRATCH = Path(os.environ.get("RWP_MUTATE_SCRATCH", "/tmp/rwp-mutate"))
 RECORD = REPO / "tools" / "mutation_record.json"
+#: The record for people (written from :data:`RECORD` after each module).
+REPORT = REPO / "tools" / "MUTATION.md"
 EQUIVALENT = REPO / "tools" / "mutation_equivalent.json"
 #: Seconds a mutant's tests may take, over the unmutated run's time (then: killed, caught).
 TIMEOUT_FACTOR, TIMEOUT_MIN = 3.0, 30.0
@@ -384,10 +386,61 @@ def run_module(module: str, record: dict, every: int = 1, verbose: bool = True) 
     return result
 
 
+def report(record: dict) -> str:
+    """The record as Markdown: a table per module, then each survivor and its judgement."""
+    out = [
+        "# Mutation record of the judging code",
+        "",
+        "Written by `make mutate` (`tools/mutate.py`) from `tools/mutation_record.json`; the",
+        "judgements of equivalent mutants are in `tools/mutation_equivalent.json`. Score:",
+        "killed over the mutants not judged equivalent.",
+        "",
+        "| module | mutants run | killed | survived | judged equivalent | score | sample |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for module, r in sorted(record.items()):
+        out.append(
+            f"| `{module}` | {r['mutants']} | {r['killed']} | {r['survived']} | "
+            f"{r['equivalent']} | {100 * r['score_non_equivalent']:.0f} % | "
+            f"{r.get('sample', 'every mutant')} |"
+        )
+    for module, r in sorted(record.items()):
+        out += ["", f"## `{module}`", "", f"Tests: {', '.join(r['tests'])}."]
+        if r["deselected_failing_unmutated"]:
+            out.append(
+                "Deselected (failing before any mutation): "
+                + ", ".join(f"`{n}`" for n in r["deselected_failing_unmutated"]) + "."
+            )
+        if not r["survivors"]:
+            out += ["", "No survivor."]
+            continue
+        out += ["", "| line | mutant | source | judgement |", "|---|---|---|---|"]
+        for s in r["survivors"]:
+            judged = s["equivalent"] or "**not equivalent: not caught**"
+            source = s["source"].replace("|", "\\|")
+            out.append(f"| {s['line']} | {s['what']} | `{source}` | {judged} |")
+    return "\n".join(out) + "\n"
+
+
+def rejudge(record: dict) -> None:
+    """Apply the judgements of :data:`EQUIVALENT` to the survivors of the record again."""
+    equivalent = json.loads(EQUIVALENT.read_text()) if EQUIVALENT.is_file() else {}
+    for module, r in record.items():
+        for s in r["survivors"]:
+            s["equivalent"] = equivalent.get(f"{module}:{s['line']}:{s['what']}", "")
+        r["equivalent"] = sum(bool(s["equivalent"]) for s in r["survivors"])
+        meaningful = r["mutants"] - r["equivalent"]
+        r["score_non_equivalent"] = round(r["killed"] / meaningful, 4) if meaningful else 1.0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("modules", nargs="*", help="keys of MODULES (default: all)")
     parser.add_argument("--list", action="store_true", help="list the mutants, run nothing")
+    parser.add_argument(
+        "--rejudge", action="store_true",
+        help="apply the equivalence judgements to the record again and rewrite it, run nothing",
+    )
     parser.add_argument(
         "--every", type=int, default=1, metavar="K", help="run only each K-th mutant (a sample)"
     )
@@ -397,6 +450,12 @@ def main(argv: list[str] | None = None) -> int:
     if unknown:
         print(f"mutate: not in MODULES: {', '.join(unknown)}", file=sys.stderr)
         return 2
+    if args.rejudge:
+        record = json.loads(RECORD.read_text()) if RECORD.is_file() else {}
+        rejudge(record)
+        RECORD.write_text(json.dumps(record, indent=1, sort_keys=True) + "\n")
+        REPORT.write_text(report(record))
+        return 0
     if args.list:
         for module in chosen:
             for m in mutants((REPO / module).read_text(encoding="utf-8")):
@@ -411,6 +470,7 @@ def main(argv: list[str] | None = None) -> int:
     for module in chosen:
         result = run_module(module, record, every=args.every)
         RECORD.write_text(json.dumps(record, indent=1, sort_keys=True) + "\n")
+        REPORT.write_text(report(record))
         print(
             f"{module}: {result['killed']} of {result['mutants']} killed, "
             f"{result['equivalent']} judged equivalent, score "
