@@ -254,3 +254,59 @@ def test_perturbation_names_are_unique():
     p = {"name": "p", "description": "d", "kind": "reference"}
     with pytest.raises(ValueError, match="unique"):
         RobustnessConfig(perturbations=[p, p])
+
+
+# ----------------------------------------------------------------------------- the table
+
+
+@pytest.fixture
+def replay(monkeypatch):
+    """The runner's simulator replaced by the committed results of the same runs (found by
+    the runs' ``experiment`` column): a perturbation that changes nothing must then give
+    the committed verdicts."""
+    seen: list[str] = []
+
+    def fake(spec, runs, executor, *, with_reference):
+        folder = RESULTS / str(runs["experiment"].iloc[0])
+        base = tables.read_metrics(folder)
+        measured = [c for c in base.columns if c not in runs.columns or c == "run_id"]
+        metrics = runs.merge(base[measured], on="run_id", how="left")
+        traj = tables.read_trajectories(folder) if spec.outputs.trajectories else None
+        seen.append(folder.name)
+        return SimpleNamespace(metrics=metrics, trajectories=traj)
+
+    import rwp.runs.simulation
+
+    monkeypatch.setattr(rwp.runs.simulation, "simulate_runs", fake)
+    return seen
+
+
+@needs_results
+def test_a_perturbation_that_changes_nothing_gives_the_committed_verdicts(replay):
+    from rwp.claims import read_claims_csv
+
+    cfg = RobustnessConfig(
+        experiments=["fig3_x0_ref8", "fig2_bound85", "fig3_as_printed"],
+        perturbations=[
+            {"name": "same", "kind": "n_scale", "factor": 1.0, "description": "d"},
+            {"name": "same_printed", "kind": "n_scale", "factor": 1.0, "description": "d",
+             "family": "printed", "experiments": ["fig3_*"]},
+        ],
+    )  # fmt: skip
+    table = robustness.perturbed_verdicts(cfg, EXPERIMENTS, RESULTS)
+    assert list(table.columns) == list(robustness.TABLE_COLUMNS)
+    assert sorted(set(replay)) == ["fig2_bound85", "fig3_as_printed", "fig3_x0_ref8"]
+    same = table[table["perturbation"] == "same"]
+    printed = table[table["perturbation"] == "same_printed"]
+    assert set(same["family"]) == {"arbitrary"} and set(printed["family"]) == {"printed"}
+    assert set(same["experiment"]) == {"fig3_x0_ref8", "fig2_bound85", "fig3_as_printed"}
+    assert set(printed["experiment"]) == {"fig3_x0_ref8", "fig3_as_printed"}
+    committed = read_claims_csv(RESULTS / "claims.csv")
+    key = ["claim_id", "setup", "experiment"]
+    merged = same.merge(committed, on=key, suffixes=("", "_committed"))
+    assert len(merged) == len(same) > 10
+    assert (merged["verdict"] == merged["verdict_committed"]).all()
+    assert (merged["reason"] == merged["reason_committed"]).all()
+    claims = robustness.load_claims(EXPERIMENTS / "claims.yaml").claims
+    kinds = {c.id: c.source.kind for c in claims}
+    assert {kinds[c] for c in table["claim_id"]} <= {"metrics", "trajectories"}
