@@ -211,3 +211,32 @@ def test_the_reason_states_the_allowed_range_and_the_measured_value():
     assert allowed_range(claim_of("gt", 2.0, abs=0.5)) == "above 1.5 s"
     assert allowed_range(claim_of("eq", 3.0, unit="")) == "exactly 3"
     assert allowed_range(claim_of("eq", True)) == "True"
+
+
+# ----------------------------------------------------------------------------- all / any
+
+
+@pytest.mark.parametrize("how", ["all", "any"])
+def test_all_or_any_of_only_blanks_has_no_value(how):
+    """A blank counts as False beside real values, but a selection of blanks only has no
+    measured value: not applicable, not a fabricated ``False`` (both reduction paths)."""
+    from rwp.claims.indexed import measure_one
+    from rwp.claims.reduce import reduce_selection
+    from rwp.claims.schema import Measure, Selection
+
+    frame = pd.DataFrame({"law": ["ioc", "ioc", "lqr"], "settled": [np.nan, " ", "True"]},
+                         dtype=object)  # fmt: skip
+    picked = Selection(column="settled", where={"law": "ioc"}, aggregate=how)
+    value = reduce_selection(frame, picked)["value"][0]
+    assert value != value  # NaN
+    fast, n, _ = measure_one(frame, Measure(select=picked))
+    assert fast != fast and n == 2
+    claim = claim_of("eq", True)
+    assert verdict(claim, fast)[0] == "not applicable"
+    mixed = Selection(column="settled", aggregate=how)
+    expected = how == "any"  # one True beside the blanks: all False, any True
+    assert bool(reduce_selection(frame, mixed)["value"][0]) is expected
+    assert bool(measure_one(frame, Measure(select=mixed))[0]) is expected
+    grouped = reduce_selection(frame, Selection(column="settled", aggregate=how), by=["law"])
+    by_law = dict(zip(grouped["law"], grouped["value"], strict=True))
+    assert by_law["ioc"] != by_law["ioc"] and bool(by_law["lqr"]) is True

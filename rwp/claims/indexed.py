@@ -40,6 +40,7 @@ from rwp.claims.reduce import (
     as_bool,
     condition_mask,
     describe_where,
+    is_blank,
     reduce_measure,
 )
 from rwp.claims.schema import Measure, Selection
@@ -127,6 +128,12 @@ class IndexedRows:
         """:func:`~rwp.claims.reduce.as_bool` of the column (read-only)."""
         return self.cached(
             ("boolean", column), lambda: _frozen(as_bool(self.frame[column]).to_numpy())
+        )
+
+    def blank(self, column: str) -> NDArray:
+        """:func:`~rwp.claims.reduce.is_blank` of the column (read-only)."""
+        return self.cached(
+            ("blank", column), lambda: _frozen(is_blank(self.frame[column]).to_numpy())
         )
 
     def truthy(self, column: str) -> NDArray:
@@ -217,7 +224,10 @@ def select_one(rows: IndexedRows, selection: Selection) -> tuple[Any, int, int]:
     if how in ("all", "any") and column is not None:  # as_bool is element by element
         if column not in rows.columns:
             raise MissingColumn(column)
-        value = _aggregate_one(rows.boolean(column)[mask], how)
+        if rows.blank(column)[mask].all():  # only blanks: no value (as reduce_selection)
+            value = np.float64(np.nan)
+        else:
+            value = _aggregate_one(rows.boolean(column)[mask], how)
     else:
         value = _aggregate_one(_selection_array(rows, selection, mask), how)
     n_fell = int(rows.boolean("fell")[mask].sum()) if "fell" in rows.columns else 0

@@ -125,16 +125,24 @@ def selection_values(rows: pd.DataFrame, selection: Selection) -> pd.Series:
     return pd.Series(values, index=rows.index)
 
 
+def is_blank(series: pd.Series) -> pd.Series:
+    """Values that are not there: NaN, None or blank text."""
+    return series.isna() | (series.astype(str).str.strip() == "")
+
+
 def _aggregate(values: pd.Series, how: str, by: Sequence[pd.Series] | None) -> pd.Series:
     boolean = how in ("all", "any")
     if boolean:
+        blank = is_blank(values) if values.dtype == object else values.isna()
         values = as_bool(values)
     else:
         values = pd.to_numeric(values, errors="coerce")
-    if not by:
-        grouped = values.groupby(np.zeros(len(values), dtype=int))
-    else:
-        grouped = values.groupby(list(by), sort=True)
+    keys = list(by) if by else np.zeros(len(values), dtype=int)
+    grouped = values.groupby(keys, sort=True)
+    if boolean:  # a blank counts as False, but a group of blanks only has no value at all
+        present = (~blank).groupby(keys, sort=True).any()
+        value = getattr(grouped, how)()
+        return value if present.all() else value.astype(object).where(present, np.nan)
     if how == "only":
         counts = grouped.size()
         if (counts != 1).any():
