@@ -240,3 +240,56 @@ def test_all_or_any_of_only_blanks_has_no_value(how):
     grouped = reduce_selection(frame, Selection(column="settled", aggregate=how), by=["law"])
     by_law = dict(zip(grouped["law"], grouped["value"], strict=True))
     assert by_law["ioc"] != by_law["ioc"] and bool(by_law["lqr"]) is True
+
+
+# ----------------------------------------------------------------------------- premises, summaries
+
+
+def _with_premise(rows: str) -> Claim:
+    data = claim_of("approx", 0.4, rel=0.1).model_dump(mode="json", exclude_none=True)
+    data["applies_when"] = [{"where": {"u_bound": {"le": 10.0}}, "rows": rows,
+                             "otherwise": "Only with |u| <= 10."}]  # fmt: skip
+    return Claim.model_validate(data)
+
+
+@pytest.mark.parametrize("rows", ["all", "any"])
+def test_a_premise_on_one_run_and_on_none(rows):
+    from rwp.claims.evaluate import premise_failure
+
+    claim = _with_premise(rows)
+    one = pd.DataFrame({"u_bound": [10.0]})
+    assert premise_failure(claim, one) is None
+    assert premise_failure(claim, pd.DataFrame({"u_bound": [85.0]})) == "Only with |u| <= 10."
+    assert premise_failure(claim, pd.DataFrame({"u_bound": []}, dtype=float)) is not None
+    mixed = pd.DataFrame({"u_bound": [10.0, 85.0]})
+    assert (premise_failure(claim, mixed) is None) is (rows == "any")
+
+
+def test_a_summary_value_is_a_number_or_a_boolean_and_says_what_is_missing(tmp_path):
+    import json
+
+    from rwp.claims.evaluate import summary_value
+    from rwp.claims.reduce import SelectionError
+
+    (tmp_path / "summary.json").write_text(json.dumps(
+        {"n": 3, "ok": True, "x": 0.25, "text": "a", "none": None}
+    ))  # fmt: skip
+    assert summary_value("n", tmp_path) == 3.0 and isinstance(summary_value("n", tmp_path), float)
+    assert summary_value("ok", tmp_path) is True
+    assert summary_value("x", tmp_path) == 0.25
+    for key, message in (("text", "not a number"), ("none", "not a number"),
+                         ("gone", "key 'gone' missing")):  # fmt: skip
+        with pytest.raises(SelectionError, match=message):
+            summary_value(key, tmp_path)
+    with pytest.raises(SelectionError, match="missing"):
+        summary_value("n", tmp_path / "elsewhere")
+    (tmp_path / "summary.json").write_text("{not json")
+    with pytest.raises(SelectionError, match="not readable JSON"):
+        summary_value("n", tmp_path)
+
+
+def test_format_value_of_every_kind():
+    assert format_value(math.inf) == "inf" and format_value(-math.inf) == "-inf"
+    assert format_value(np.bool_(True)) == "True" and format_value(False) == "False"
+    assert format_value(0.1 + 0.2) == "0.3" and format_value(1234567.891234) == "1234567.891"
+    assert format_value(np.float32(0.5)) == "0.5" and format_value(3) == "3"

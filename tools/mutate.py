@@ -66,6 +66,7 @@ MODULES: dict[str, list[str]] = {
     "rwp/claims/gate.py": ["tests/test_judge_gate.py", "tests/test_claims_gate.py"],
     "rwp/claims/evaluate.py": [
         "tests/test_judge_rules.py", "tests/test_judge_gate.py", "tests/test_claims_mutants.py",
+        "tests/test_claims_evaluate.py",
     ],
     "rwp/claims/robustness.py": ["tests/test_judge_robustness.py"],
     "rwp/claims/reduce.py": [
