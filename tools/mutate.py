@@ -75,7 +75,9 @@ MODULES: dict[str, list[str]] = {
     "rwp/claims/marks.py": [
         "tests/test_judge_marks.py", "tests/test_claims_robustness.py::test_robustness_columns",
     ],
-    "rwp/claims/tolerances.py": ["tests/test_claims_mutants.py", "tests/test_golden_claims.py"],
+    "rwp/claims/tolerances.py": [
+        "tests/test_claims_mutants.py", "tests/test_golden_claims.py", "tests/test_judge_gate.py",
+    ],
     "rwp/metrics.py": ["tests/test_metrics.py"],
     "rwp/analyses/search.py": ["tests/test_search_rules.py"],
     "rwp/analyses/identifiability.py": ["tests/test_search_rules.py"],

@@ -63,6 +63,7 @@ from rwp.claims.reduce import (
     added_slack,
     edge_distance,
     edge_slack,
+    is_missing,
     pair_difference,
     passes,
     selection_values,
@@ -334,21 +335,6 @@ def summary_value(key: str, folder: Path) -> Any:
 # ----------------------------------------------------------------------------- verdicts
 
 
-def is_missing(value: Any) -> bool:
-    """Whether a measured value is missing: None, NaN, ``pd.NA``, or blank or ``nan`` text
-    (a value read back from a table); a boolean or a number never is."""
-    if value is None or value is pd.NA or value is pd.NaT:
-        return True
-    if isinstance(value, str):
-        return value.strip().lower() in ("", "nan")
-    if isinstance(value, bool | np.bool_):
-        return False
-    try:
-        return math.isnan(float(value))
-    except (TypeError, ValueError):
-        return False
-
-
 def format_value(value: Any) -> str:
     """A measured value for the claims table: ``%.10g``, ``inf``, ``True``/``False``
     (missing, :func:`is_missing`: empty)."""
@@ -383,13 +369,10 @@ def allowed_range(claim: Claim) -> str:
 def margin(claim: Claim, value: Any) -> float:
     """Signed distance of ``value`` to the threshold the verdict turns on, over the
     tolerance (over ``|value|`` without tolerance); positive inside, negative outside;
-    NaN where not defined (see the module docs).
-
-    The distance is :func:`rwp.claims.reduce.edge_distance`, the one :func:`passes`
-    decides on, less its slack (the distance to the printed edge); a value that passes
-    within the slack of the printed edge is on it (``0``). So a value that passes never has
-    a negative margin and one that fails never a positive one.
-    """
+    NaN where not defined (see the module docs). The distance is that of
+    :func:`~rwp.claims.reduce.edge_distance`, which :func:`passes` decides on, less its
+    slack; a passing value within the slack of the printed edge is on it (0): the sign
+    never contradicts the verdict."""
     c = claim.compare
     if isinstance(c.value, bool) or c.op == "eq" or isinstance(value, bool | np.bool_):
         return math.nan

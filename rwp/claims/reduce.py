@@ -12,6 +12,7 @@ bar fell or that diverged, where the rows carry a ``fell`` column).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -123,6 +124,21 @@ def selection_values(rows: pd.DataFrame, selection: Selection) -> pd.Series:
     columns = {c: pd.to_numeric(rows[c], errors="coerce").to_numpy(float) for c in parsed.columns}
     values = np.broadcast_to(parsed.evaluate(columns), (len(rows),))
     return pd.Series(values, index=rows.index)
+
+
+def is_missing(value: Any) -> bool:
+    """Whether one measured value is missing: None, NaN, ``pd.NA``, or blank or ``nan``
+    text (a value read back from a table); a boolean or a number never is."""
+    if value is None or value is pd.NA or value is pd.NaT:
+        return True
+    if isinstance(value, str):
+        return value.strip().lower() in ("", "nan")
+    if isinstance(value, bool | np.bool_):
+        return False
+    try:
+        return math.isnan(float(value))
+    except (TypeError, ValueError):
+        return False
 
 
 def is_blank(series: pd.Series) -> pd.Series:
