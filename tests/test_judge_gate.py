@@ -315,3 +315,23 @@ def test_a_current_outcome_passes_and_counts_no_failure(judged, expected):
     suite = ET.fromstring(junit_xml(outcome)).find("testsuite")
     assert suite.get("failures") == "0"
     assert "passed" in outcome.summary() and "0 failed" in outcome.summary()
+
+
+def test_written_with_specs_beyond_the_replication_the_table_is_the_replications(
+    judged, tmp_path
+):
+    """``evaluate_replication(write=True)`` where the folder holds a spec the replication
+    does not list: claims.csv is written, with the replication's rows only."""
+    import shutil
+
+    exp, res = tmp_path / "experiments", tmp_path / "results"
+    shutil.copytree(EXPERIMENTS, exp)
+    shutil.copy(exp / "fig3_x0_ref8.yaml", exp / "extra_fig3.yaml")
+    shutil.copytree(RESULTS, res, ignore=shutil.ignore_patterns(".cache", "*.png", "*.html"))
+    (res / "claims.csv").unlink()
+    table = evaluate_replication(res, exp)
+    assert not (res / "claims.csv").exists()
+    table = evaluate_replication(res, exp, write=True)
+    assert "extra_fig3" not in set(table["experiment"])
+    written = read_claims_csv(res / "claims.csv")
+    assert not _differences(written, _read_back(judged, tmp_path))

@@ -310,3 +310,12 @@ def test_a_perturbation_that_changes_nothing_gives_the_committed_verdicts(replay
     claims = robustness.load_claims(EXPERIMENTS / "claims.yaml").claims
     kinds = {c.id: c.source.kind for c in claims}
     assert {kinds[c] for c in table["claim_id"]} <= {"metrics", "trajectories"}
+
+
+def test_at_most_twenty_perturbations():
+    many = [{"name": f"p{i}", "description": "d", "kind": "reference"} for i in range(21)]
+    assert len(RobustnessConfig(perturbations=many[:20]).perturbations) == 20
+    with pytest.raises(ValueError):
+        RobustnessConfig(perturbations=many)
+    with pytest.raises(ValueError):
+        RobustnessConfig(perturbations=[])

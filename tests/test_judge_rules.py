@@ -293,3 +293,13 @@ def test_format_value_of_every_kind():
     assert format_value(np.bool_(True)) == "True" and format_value(False) == "False"
     assert format_value(0.1 + 0.2) == "0.3" and format_value(1234567.891234) == "1234567.891"
     assert format_value(np.float32(0.5)) == "0.5" and format_value(3) == "3"
+
+
+def test_describe_where_of_each_condition():
+    from rwp.claims.reduce import describe_where
+
+    assert describe_where({}) == "all rows"
+    assert describe_where({"law": "ioc", "q21": {"ge": 3e7}, "Ts": 0.001}) == (
+        "law=ioc, q21>=3e+07, Ts=0.001"
+    )
+    assert describe_where({"law": {"in": ["ioc", "lqr"]}}) == "law in ['ioc', 'lqr']"

@@ -289,9 +289,7 @@ INCLUSIVE_OPS = ("approx", "eq", "le", "ge")
 def added_slack(comparison: Comparison) -> float:
     """The slack :func:`edge_distance` adds to the tolerance: :func:`edge_slack` where the
     comparison has a tolerance or includes its edge, none for a strict ``lt``/``gt``
-    without tolerance (``measured < value`` stays strict)."""
-    if isinstance(comparison.value, bool):
-        return 0.0
+    without tolerance (``measured < value`` stays strict); none for a boolean."""
     if comparison.tolerance > 0 or comparison.op in INCLUSIVE_OPS:
         return edge_slack(comparison)
     return 0.0
