@@ -335,3 +335,11 @@ def test_written_with_specs_beyond_the_replication_the_table_is_the_replications
     assert "extra_fig3" not in set(table["experiment"])
     written = read_claims_csv(res / "claims.csv")
     assert not _differences(written, _read_back(judged, tmp_path))
+
+
+def test_the_states_are_those_of_the_specs_asked_not_of_their_dependencies():
+    """``verdict_robustness`` depends on the Fig. 2, Fig. 3 and appendix experiments; asked
+    for it alone, the gate states it alone."""
+    states = experiment_states([EXPERIMENTS / "verdict_robustness.yaml"], RESULTS)
+    assert [s.name for s in states] == ["verdict_robustness"]
+    assert states[0].state in ("current", "stale")
