@@ -53,7 +53,7 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
 SCRATCH = Path(os.environ.get("RWP_MUTATE_SCRATCH", "/tmp/rwp-mutate"))
-RECORD = REPO / "tools" / "mutation_record.json"
+RECORD = Path(os.environ.get("RWP_MUTATE_RECORD", REPO / "tools" / "mutation_record.json"))
 #: The record for people (written from :data:`RECORD` after each module).
 REPORT = REPO / "tools" / "MUTATION.md"
 EQUIVALENT = REPO / "tools" / "mutation_equivalent.json"
