@@ -303,3 +303,20 @@ def test_describe_where_of_each_condition():
         "law=ioc, q21>=3e+07, Ts=0.001"
     )
     assert describe_where({"law": {"in": ["ioc", "lqr"]}}) == "law in ['ioc', 'lqr']"
+
+
+def test_the_claims_check_reads_no_metrics_table_through_a_link(tmp_path):
+    """metrics.csv is read as a regular file (rwp.runs.tables): a link is refused."""
+    from rwp.claims.evaluate import ResultFiles
+    from rwp.runs.tables import ResultFileError
+
+    real = tmp_path / "real.csv"
+    real.write_text("run_id,settling_time_s\n0,0.4\n")
+    folder = tmp_path / "exp"
+    folder.mkdir()
+    (folder / "metrics.csv").symlink_to(real)
+    with pytest.raises(ResultFileError, match="symbolic link"):
+        ResultFiles().read(folder / "metrics.csv")
+    (folder / "metrics.csv").unlink()
+    (folder / "metrics.csv").write_text(real.read_text())
+    assert ResultFiles().read(folder / "metrics.csv")["settling_time_s"].tolist() == [0.4]
