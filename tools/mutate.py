@@ -336,8 +336,11 @@ def _baseline_failures(scratch: Path, tests: list[str]) -> list[str]:
     return [line for line in report.read_text().splitlines() if line] if report.exists() else []
 
 
-def run_module(module: str, record: dict, every: int = 1, verbose: bool = True) -> dict:
-    """Run the mutants of one module (``every``: only each ``every``-th site, a sample)."""
+def run_module(
+    module: str, record: dict, every: int = 1, verbose: bool = True, survivors: bool = False
+) -> dict:
+    """Run the mutants of one module (``every``: only each ``every``-th site, a sample;
+    ``survivors``: only the survivors of the record's last run, after new tests)."""
     tests = MODULES[module]
     scratch = SCRATCH / module.replace("/", "_")
     _prepare(scratch)
@@ -352,7 +355,12 @@ def run_module(module: str, record: dict, every: int = 1, verbose: bool = True) 
     limit = max(TIMEOUT_MIN, TIMEOUT_FACTOR * base_time)
     equivalent = json.loads(EQUIVALENT.read_text()) if EQUIVALENT.is_file() else {}
     killed, survived = [], []
-    found = [m for m in mutants(source) if m.index % every == 0]
+    previous = record.get(module) if survivors else None
+    if previous is not None:
+        wanted = {(s["line"], s["what"]) for s in previous["survivors"]}
+        found = [m for m in mutants(source) if (m.line, m.what) in wanted]
+    else:
+        found = [m for m in mutants(source) if m.index % every == 0]
     lines = source.splitlines()
     for m in found:
         target.write_text(mutated_source(source, m.index), encoding="utf-8")
@@ -371,19 +379,26 @@ def run_module(module: str, record: dict, every: int = 1, verbose: bool = True) 
             print(f"{module}:{m.line}: {m.what}: {state}", flush=True)
     target.write_text(source, encoding="utf-8")
     _forget_bytecode(target)
+    if previous is not None:  # the mutants killed before stay killed
+        total = previous["mutants"]
+        n_killed = previous["killed"] + len(killed)
+        every_text = previous.get("sample", "every mutant")
+    else:
+        total, n_killed = len(found), len(killed)
+        every_text = "every mutant" if every == 1 else f"every {every}th mutant (a sample)"
     n_equiv = sum(bool(s["equivalent"]) for s in survived)
-    meaningful = len(found) - n_equiv
+    meaningful = total - n_equiv
     result = {
         "tests": tests,
         "deselected_failing_unmutated": failing,
-        "mutants": len(found),
-        "killed": len(killed),
+        "mutants": total,
+        "killed": n_killed,
         "survived": len(survived),
         "equivalent": n_equiv,
-        "score_non_equivalent": round(len(killed) / meaningful, 4) if meaningful else 1.0,
+        "score_non_equivalent": round(n_killed / meaningful, 4) if meaningful else 1.0,
         "survivors": survived,
         "seconds_unmutated": round(base_time, 1),
-        "sample": "every mutant" if every == 1 else f"every {every}th mutant (a sample)",
+        "sample": every_text,
     }
     record[module] = result
     return result
@@ -441,6 +456,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("modules", nargs="*", help="keys of MODULES (default: all)")
     parser.add_argument("--list", action="store_true", help="list the mutants, run nothing")
     parser.add_argument(
+        "--survivors", action="store_true",
+        help="run again only the survivors recorded for each module (after adding tests)",
+    )
+    parser.add_argument(
         "--rejudge", action="store_true",
         help="apply the equivalence judgements to the record again and rewrite it, run nothing",
     )
@@ -471,7 +490,7 @@ def main(argv: list[str] | None = None) -> int:
             pass
     record = json.loads(RECORD.read_text()) if RECORD.is_file() else {}
     for module in chosen:
-        result = run_module(module, record, every=args.every)
+        result = run_module(module, record, every=args.every, survivors=args.survivors)
         RECORD.write_text(json.dumps(record, indent=1, sort_keys=True) + "\n")
         REPORT.write_text(report(record))
         print(
