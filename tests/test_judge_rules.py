@@ -320,3 +320,18 @@ def test_the_claims_check_reads_no_metrics_table_through_a_link(tmp_path):
     (folder / "metrics.csv").unlink()
     (folder / "metrics.csv").write_text(real.read_text())
     assert ResultFiles().read(folder / "metrics.csv")["settling_time_s"].tolist() == [0.4]
+
+
+def test_a_time_that_did_not_settle_names_the_runs_samples(tmp_path):
+    from rwp.claims.evaluate import judge
+
+    pd.DataFrame({"run_id": [0, 1], "controller": ["IOC", "IOC"], "n_samples": [1000, 2000],
+                  "settling_time_s": [math.inf, math.inf], "fell": [False, False]}).to_csv(
+        tmp_path / "metrics.csv", index=False)  # fmt: skip
+    data = claim_of("approx", 0.4, rel=0.1).model_dump(mode="json", exclude_none=True)
+    data["measure"] = {"select": {"column": "settling_time_s", "aggregate": "min"}}
+    claim = Claim.model_validate(data)
+    value, outcome, reason, m = judge(claim, tmp_path)
+    assert value == math.inf and outcome == "not reproduced" and math.isnan(m)
+    assert reason.startswith("Did not settle within its 2000 samples:")
+    assert verdict(claim, math.inf)[1].startswith("Did not settle within the run:")
