@@ -335,3 +335,25 @@ def test_a_time_that_did_not_settle_names_the_runs_samples(tmp_path):
     assert value == math.inf and outcome == "not reproduced" and math.isnan(m)
     assert reason.startswith("Did not settle within its 2000 samples:")
     assert verdict(claim, math.inf)[1].startswith("Did not settle within the run:")
+
+
+def test_a_pair_side_that_matches_no_trajectory_says_so(tmp_path):
+    from rwp.claims.evaluate import judge
+
+    pd.DataFrame({"run_id": [0, 1], "law": ["lyapunov", "idapbc"], "fell": [False, False]}).to_csv(
+        tmp_path / "metrics.csv", index=False
+    )
+    k = np.arange(4)
+    pd.DataFrame({"run_id": np.repeat([0, 1], 4), "k": np.tile(k, 2),
+                  "x1": [0.2, 0.1, 0.05, 0.0, 0.2, 0.12, 0.05, 0.01]}).to_csv(
+        tmp_path / "trajectories.csv", index=False)  # fmt: skip
+    data = claim_of("le", 0.01, unit="").model_dump(mode="json", exclude_none=True)
+    data["source"] = {"kind": "trajectories"}
+    data["measure"] = {"pair": {"left": {"column": "x1", "where": {"law": "lyapunov"}},
+                                "right": {"column": "x1", "where": {"law": "idapbc"}}}}  # fmt: skip
+    value, outcome, _, _ = judge(Claim.model_validate(data), tmp_path)
+    assert value == pytest.approx(0.02 / 0.2) and outcome == "not reproduced"
+    data["measure"]["pair"]["right"]["where"] = {"law": "ida"}
+    value, outcome, reason, _ = judge(Claim.model_validate(data), tmp_path)
+    assert value is None and outcome == "not applicable"
+    assert reason == "No trajectory matches {'law': 'ida'}."
