@@ -357,3 +357,35 @@ def test_a_pair_side_that_matches_no_trajectory_says_so(tmp_path):
     value, outcome, reason, _ = judge(Claim.model_validate(data), tmp_path)
     assert value is None and outcome == "not applicable"
     assert reason == "No trajectory matches {'law': 'ida'}."
+
+
+def test_a_fallen_reason_counts_the_diverged_runs():
+    from rwp.claims.evaluate import fallen_reason
+
+    assert "(1 of them diverged)" in fallen_reason(3, 2, 1)
+    assert "diverged" not in fallen_reason(3, 2, 0)
+    assert fallen_reason(3, 2, 2).startswith("The state diverged")
+    assert "in the selected run," in fallen_reason(1, 1)
+
+
+def _chatter_table(tmp_path, switches: float, settling: float) -> None:
+    pd.DataFrame({"run_id": [0], "controller": ["Lyapunov"], "law": ["lyapunov"], "Ts": [1e-3],
+                  "u_sign_changes_per_s": [switches], "frac_at_bound": [0.9],
+                  "settling_time_s": [settling], "fell": [False]}).to_csv(
+        tmp_path / "metrics.csv", index=False)  # fmt: skip
+
+
+def test_a_law_switching_exactly_at_the_limit_chatters_and_only_judged_rows_say_so(tmp_path):
+    from rwp.claims.evaluate import CHATTER_SWITCHES_PER_SAMPLE, judge
+
+    data = claim_of("approx", 0.4, rel=0.1).model_dump(mode="json", exclude_none=True)
+    data["note_chattering"] = True
+    claim = Claim.model_validate(data)
+    _chatter_table(tmp_path, CHATTER_SWITCHES_PER_SAMPLE / 1e-3, 0.41)
+    _, outcome, reason, _ = judge(claim, tmp_path)
+    assert outcome == "reproduced" and "Lyapunov chatters (100 sign changes" in reason
+    _chatter_table(tmp_path, 99.0, 0.41)
+    assert "chatters" not in judge(claim, tmp_path)[2]
+    _chatter_table(tmp_path, 500.0, math.nan)
+    value, outcome, reason, _ = judge(claim, tmp_path)
+    assert outcome == "not applicable" and "chatters" not in reason
