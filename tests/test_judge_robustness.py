@@ -290,7 +290,7 @@ def test_a_perturbation_that_changes_nothing_gives_the_committed_verdicts(replay
         perturbations=[
             {"name": "same", "kind": "n_scale", "factor": 1.0, "description": "d"},
             {"name": "same_printed", "kind": "n_scale", "factor": 1.0, "description": "d",
-             "family": "printed", "experiments": ["fig3_*"]},
+             "family": "printed", "experiments": ["nothing_*", "fig3_*"]},
         ],
     )  # fmt: skip
     table = robustness.perturbed_verdicts(cfg, EXPERIMENTS, RESULTS)
@@ -319,3 +319,12 @@ def test_at_most_twenty_perturbations():
         RobustnessConfig(perturbations=many)
     with pytest.raises(ValueError):
         RobustnessConfig(perturbations=[])
+
+
+@needs_results
+def test_a_short_horizon_keeps_at_least_two_samples(fig3, recorder):
+    spec, _, runs = fig3
+    short = spec.model_copy(update={"n_samples": 4})
+    p = Perturbation(name="p", description="d", kind="ts_scale", factor=4.0)
+    _resimulate(short, runs, p, keep_trajectories=False)
+    assert recorder[-1][0].n_samples == 2
