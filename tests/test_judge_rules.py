@@ -389,3 +389,14 @@ def test_a_law_switching_exactly_at_the_limit_chatters_and_only_judged_rows_say_
     _chatter_table(tmp_path, 500.0, math.nan)
     value, outcome, reason, _ = judge(claim, tmp_path)
     assert outcome == "not applicable" and "chatters" not in reason
+
+
+def test_a_group_column_not_set_on_every_selected_row_does_not_group():
+    from rwp.claims.reduce import reduce_selection
+    from rwp.claims.schema import Selection
+
+    frame = pd.DataFrame({"q21": [1.0, np.nan, 2.0], "settling_time_s": [0.3, 0.5, 0.4]})
+    out = reduce_selection(frame, Selection(column="settling_time_s", aggregate="min"),
+                           by=["q21"])  # fmt: skip
+    assert list(out.columns) == ["value", "n", "n_fell"]
+    assert out["value"].tolist() == [0.3] and out["n"].tolist() == [3]
