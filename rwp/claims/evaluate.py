@@ -62,7 +62,10 @@ from rwp.claims.reduce import (
     MissingColumn,
     NoRunMatches,
     SelectionError,
+    added_slack,
+    edge_distance,
     edge_slack,
+    is_missing,
     pair_difference,
     passes,
     selection_values,
@@ -338,8 +341,9 @@ def summary_value(key: str, folder: Path) -> Any:
 
 
 def format_value(value: Any) -> str:
-    """A measured value for the claims table: ``%.10g``, ``inf``, ``True``/``False``."""
-    if value is None:
+    """A measured value for the claims table: ``%.10g``, ``inf``, ``True``/``False``
+    (missing, :func:`is_missing`: empty)."""
+    if is_missing(value):
         return ""
     if isinstance(value, bool | np.bool_):
         return str(bool(value))
@@ -370,7 +374,10 @@ def allowed_range(claim: Claim) -> str:
 def margin(claim: Claim, value: Any) -> float:
     """Signed distance of ``value`` to the threshold the verdict turns on, over the
     tolerance (over ``|value|`` without tolerance); positive inside, negative outside;
-    NaN where not defined (see the module docs)."""
+    NaN where not defined (see the module docs). The distance is that of
+    :func:`~rwp.claims.reduce.edge_distance`, which :func:`passes` decides on, less its
+    slack; a passing value within the slack of the printed edge is on it (0): the sign
+    never contradicts the verdict."""
     c = claim.compare
     if isinstance(c.value, bool) or c.op == "eq" or isinstance(value, bool | np.bool_):
         return math.nan
@@ -382,15 +389,10 @@ def margin(claim: Claim, value: Any) -> float:
     scale = tol if tol > 0 else abs(v)
     if not math.isfinite(m) or scale == 0:
         return math.nan
-    if c.op == "approx":
-        distance = tol - abs(m - v)
-    elif c.op in ("le", "lt"):
-        distance = v + tol - m
-    else:
-        distance = m - (v - tol)
-    if abs(distance) <= edge_slack(c):  # on the edge (inclusive, see rwp.claims.reduce)
-        return 0.0
-    return distance / scale
+    to_printed_edge = float(edge_distance([m], c)[0]) - added_slack(c)
+    if bool(passes([m], c)[0]):
+        return 0.0 if to_printed_edge <= edge_slack(c) else to_printed_edge / scale
+    return min(to_printed_edge, 0.0) / scale
 
 
 def fallen_reason(n: int, n_fell: int, n_diverged: int = 0) -> str:
@@ -427,7 +429,7 @@ def verdict(
         shown = f"{float(value):.4g}"
     if claim.fallen_runs == "fail" and n_fell > 0:
         return "not reproduced", fallen_reason(n, n_fell, n_diverged)
-    if not shown:
+    if not shown:  # missing (is_missing): nothing to judge
         return "not applicable", "There is no measured value: every selected value is missing."
     ok = bool(passes(np.array([value], dtype=object), claim.compare)[0])
     allowed = allowed_range(claim)

@@ -12,6 +12,7 @@ bar fell or that diverged, where the rows carry a ``fell`` column).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -125,16 +126,39 @@ def selection_values(rows: pd.DataFrame, selection: Selection) -> pd.Series:
     return pd.Series(values, index=rows.index)
 
 
+def is_missing(value: Any) -> bool:
+    """Whether one measured value is missing: None, NaN, ``pd.NA``, or blank or ``nan``
+    text (a value read back from a table); a boolean or a number never is."""
+    if value is None or value is pd.NA or value is pd.NaT:
+        return True
+    if isinstance(value, str):
+        return value.strip().lower() in ("", "nan")
+    if isinstance(value, bool | np.bool_):
+        return False
+    try:
+        return math.isnan(float(value))
+    except (TypeError, ValueError):
+        return False
+
+
+def is_blank(series: pd.Series) -> pd.Series:
+    """Values that are not there: NaN, None or blank text."""
+    return series.isna() | (series.astype(str).str.strip() == "")
+
+
 def _aggregate(values: pd.Series, how: str, by: Sequence[pd.Series] | None) -> pd.Series:
     boolean = how in ("all", "any")
     if boolean:
+        blank = is_blank(values) if values.dtype == object else values.isna()
         values = as_bool(values)
     else:
         values = pd.to_numeric(values, errors="coerce")
-    if not by:
-        grouped = values.groupby(np.zeros(len(values), dtype=int))
-    else:
-        grouped = values.groupby(list(by), sort=True)
+    keys = list(by) if by else np.zeros(len(values), dtype=int)
+    grouped = values.groupby(keys, sort=True)
+    if boolean:  # a blank counts as False, but a group of blanks only has no value at all
+        present = (~blank).groupby(keys, sort=True).any()
+        value = getattr(grouped, how)()
+        return value if present.all() else value.astype(object).where(present, np.nan)
     if how == "only":
         counts = grouped.size()
         if (counts != 1).any():
@@ -258,10 +282,44 @@ def edge_slack(comparison: Comparison) -> float:
     return EDGE_RTOL * max(abs(float(comparison.value)), comparison.tolerance)
 
 
+#: The comparisons whose edge is part of what they allow (``lt``/``gt`` are strict).
+INCLUSIVE_OPS = ("approx", "eq", "le", "ge")
+
+
+def added_slack(comparison: Comparison) -> float:
+    """The slack :func:`edge_distance` adds to the tolerance: :func:`edge_slack` where the
+    comparison has a tolerance or includes its edge, none for a strict ``lt``/``gt``
+    without tolerance (``measured < value`` stays strict); none for a boolean."""
+    if comparison.tolerance > 0 or comparison.op in INCLUSIVE_OPS:
+        return edge_slack(comparison)
+    return 0.0
+
+
+def edge_distance(values: ArrayLike, comparison: Comparison) -> NDArray:
+    """Signed distance of each measured value to the edge of what a numeric comparison
+    allows, the slack (:func:`added_slack`) included: positive inside, negative outside.
+
+    The one computation of the edge: :func:`passes` holds where it is ``>= 0`` (``> 0``
+    for ``lt``/``gt``) and :func:`rwp.claims.evaluate.margin` scales it, so a verdict and
+    its margin cannot disagree on which side of the edge a value lies. The edge is
+    computed first and the value subtracted from it, so ``edge - v >= 0`` is exactly
+    ``v <= edge`` in floating point. NaN stays NaN.
+    """
+    v = np.asarray(values, dtype=float)
+    target = float(comparison.value)
+    tol = comparison.tolerance + added_slack(comparison)
+    with np.errstate(invalid="ignore"):
+        if comparison.op in ("approx", "eq"):
+            return tol - np.abs(v - target)
+        if comparison.op in ("le", "lt"):
+            return (target + tol) - v
+        return v - (target - tol)
+
+
 def passes(values: ArrayLike, comparison: Comparison) -> NDArray:
     """Whether each measured value meets the comparison (see :class:`Comparison`), the edge
     included (:data:`EDGE_RTOL`: a value on the edge up to floating-point rounding passes;
-    ``lt``/``gt`` stay strict where there is no tolerance).
+    ``lt``/``gt`` stay strict where there is no tolerance), by :func:`edge_distance`.
 
     NaN never passes; ``inf`` fails where ``require_finite`` is set.
     """
@@ -270,19 +328,9 @@ def passes(values: ArrayLike, comparison: Comparison) -> NDArray:
         flat = [_to_bool(x) for x in v.ravel()]
         return np.array([f is comparison.value for f in flat], dtype=bool).reshape(v.shape)
     v = np.asarray(values, dtype=float)
-    target = float(comparison.value)
-    tol = comparison.tolerance
-    if tol > 0 or comparison.op in ("approx", "le", "ge", "eq"):
-        tol += edge_slack(comparison)
+    distance = edge_distance(v, comparison)
     with np.errstate(invalid="ignore"):
-        result = {
-            "approx": np.abs(v - target) <= tol,
-            "eq": np.abs(v - target) <= tol,
-            "le": v <= target + tol,
-            "lt": v < target + tol,
-            "ge": v >= target - tol,
-            "gt": v > target - tol,
-        }[comparison.op]
+        result = distance >= 0 if comparison.op in INCLUSIVE_OPS else distance > 0
     result &= ~np.isnan(v)
     if comparison.require_finite:
         result &= np.isfinite(v)
