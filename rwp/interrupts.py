@@ -17,6 +17,12 @@ interruption. So :func:`interrupt` raises nothing inside such a callback: it sen
 signal again a moment later (:data:`RESEND_S`), and raises once the main thread runs rwp's
 own code again. :func:`signal_of` still finds an interruption wrapped that way (in an
 exception's ``__cause__`` or ``__context__``), for the error boundary.
+
+An interruption raised where a library catches ``Exception`` (a ``SystemError`` raised over
+it in a C callback and swallowed by an ``except Exception``, as matplotlib does around an
+optional import) would otherwise be lost and the command end 0: :func:`interrupt` records
+every signal it raises (:data:`_RAISED`), and :func:`handled` raises it again when its body
+ends (normally or with another exception) without the interruption passing out of it.
 """
 
 from __future__ import annotations
@@ -47,7 +53,9 @@ class Interrupted(KeyboardInterrupt):
 
 
 def exit_status(exc: BaseException) -> int:
-    """128 + the signal's number of an interruption (130 for a plain KeyboardInterrupt)."""
+    """128 + the signal's number of an interruption (130 for a plain KeyboardInterrupt);
+    the interruption is then acted on, so :func:`handled` does not raise it again."""
+    _RAISED.clear()
     return 128 + int(getattr(exc, "signum", signal.SIGINT))
 
 
@@ -80,6 +88,9 @@ def in_callback(frame: FrameType | None) -> bool:
 
 #: The signal deferred in a callback and not yet raised (at most one entry).
 _PENDING: list[int] = []
+#: The signal raised by :func:`interrupt` and not yet seen leaving a :func:`handled` block
+#: (at most one entry): still set when the block ends, it was swallowed on the way.
+_RAISED: list[int] = []
 
 
 def _resend(signum: int) -> None:
@@ -101,6 +112,7 @@ def interrupt(signum: int, frame: FrameType | None) -> None:
         timer.start()
         return
     _PENDING.clear()
+    _RAISED[:] = [signum]
     raise Interrupted(signum)
 
 
@@ -121,8 +133,15 @@ def handled(handler: Any = interrupt) -> Iterator[None]:
         previous[sig] = signal.signal(sig, handler)
     try:
         yield
+    except BaseException as exc:
+        if signal_of(exc) is not None:  # the interruption leaves the block: not swallowed
+            _RAISED.clear()
+        raise
     finally:
         for sig, before in previous.items():
             signal.signal(sig, before if before is not None else signal.SIG_DFL)
         if _PENDING:  # deferred, and the command ended before it came back: raise it here
+            _RAISED.clear()
             raise Interrupted(_PENDING.pop())
+        if _RAISED:  # raised, then caught on the way by a library: raise it again here
+            raise Interrupted(_RAISED.pop())

@@ -228,3 +228,30 @@ def test_a_signal_deferred_at_the_very_end_is_raised_when_the_command_ends(monke
     assert info.value.signum == signal.SIGTERM
     assert interrupts._PENDING == []
     time.sleep(0.7)  # the resend finds nothing pending: this process goes on
+
+
+def test_an_interruption_a_library_swallows_still_ends_the_block():
+    """An interruption raised inside the block and caught there by an ``except Exception``
+    around a wrapping ``SystemError`` (as a C callback reports it) is raised again when the
+    block ends: the command does not end 0."""
+    def swallowing_library():
+        try:
+            try:
+                interrupts.interrupt(signal.SIGTERM, None)
+            except KeyboardInterrupt as inner:
+                raise SystemError("returned a result with an exception set") from inner
+        except Exception:  # noqa: BLE001 - what the library does
+            pass
+
+    with pytest.raises(interrupts.Interrupted) as caught, interrupts.handled():
+        swallowing_library()
+    assert caught.value.signum == signal.SIGTERM
+    with interrupts.handled():  # nothing left over for the next block
+        pass
+
+
+def test_an_interruption_that_leaves_the_block_is_raised_once():
+    with pytest.raises(interrupts.Interrupted), interrupts.handled():
+        interrupts.interrupt(signal.SIGINT, None)
+    with interrupts.handled():
+        pass
