@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from rwp import controllers, sim
-from rwp.controllers.registry import PARAM_DOMAINS
+from rwp.controllers.registry import MAX_GAIN, PARAM_DOMAINS
 from rwp.model import MAX_ABS_X1
 from rwp.registry import UnknownNameError
 from rwp.spec.schema import MAX_ANGLE, ControllerSpec, controller_problem
@@ -53,9 +53,9 @@ def test_a_non_finite_state_is_refused(bad, column):
 def _outside(domain):
     """Values just outside a domain, and the non-finite ones."""
     out = [np.nan, np.inf, -np.inf]
-    if domain.low > -1e15:
+    if domain.low > -MAX_GAIN:
         out.append(domain.low if domain.low_open else np.nextafter(domain.low, -np.inf))
-    if domain.high < 1e15:
+    if domain.high < MAX_GAIN:
         out.append(domain.high if domain.high_open else np.nextafter(domain.high, np.inf))
     return out
 
@@ -85,7 +85,7 @@ def test_a_parameter_outside_its_domain_is_refused_as_the_spec_loader_refuses_it
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_q22_minus_one_and_nan_are_refused(backend):
     for value in (-1.0, 0.0, np.nan):
-        with pytest.raises(ValueError, match=r"q22 = .* outside its domain \(0, 1e\+15\]"):
+        with pytest.raises(ValueError, match=r"q22 = .* outside its domain \(0, 1e\+20\]"):
             sim.simulate("ioc", X0, 50, params={"q22": value}, backend=backend)
         with pytest.raises(ValueError, match="q22"):
             sim.runner("ioc", 50, backend=backend)(0.1, q22=value)

@@ -30,10 +30,12 @@ N_P = 8
 
 Params = Mapping[str, NDArray]
 
-#: Largest magnitude of a weight or gain: far beyond any law's useful range (the paper's
-#: largest, q21 = 3.2e7, times Ts b = 1.08e-3 stays near 3.5e4) and far below the float64
-#: range, so products with states and Ts stay finite.
-MAX_GAIN = 1.0e15
+#: Largest magnitude of a weight or gain: beyond any law's useful range (the paper's largest,
+#: q21 = 3.2e7, times Ts b = 1.08e-3 stays near 3.5e4) and beyond the weights the search's
+#: readings need (the invariance (b, U, q) -> (λb, U/λ, q/λ²) takes q21 = 3e7 to about
+#: 1.3e15 where a search point's b = 1e4 is read at the printed b = 1.08), yet far below the
+#: float64 range, so products with states and Ts stay finite.
+MAX_GAIN = 1.0e20
 
 
 @dataclass(frozen=True)
@@ -65,7 +67,7 @@ class Domain:
         return above and below
 
     def describe(self) -> str:
-        """The interval in the usual notation, e.g. ``(0, 1e+15]``."""
+        """The interval in the usual notation, e.g. ``(0, 1e+20]``."""
         return (
             f"{'(' if self.low_open else '['}{self.low:g}, "
             f"{self.high:g}{')' if self.high_open else ']'}"
