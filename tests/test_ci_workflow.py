@@ -108,8 +108,11 @@ def _install_lines() -> list[str]:
     make = shutil.which("make")
     if make is None:
         pytest.skip("make not installed")
-    done = subprocess.run([make, "-n", "-B", ".venv/.installed-stamp"], cwd=REPO,
-                          capture_output=True, text=True, timeout=60, check=True)  # fmt: skip
+    # --no-print-directory: under a parent make (make test) the nested make would add its
+    # "Entering/Leaving directory" lines
+    done = subprocess.run([make, "-n", "-B", "--no-print-directory", ".venv/.installed-stamp"],
+                          cwd=REPO, capture_output=True, text=True, timeout=60,
+                          check=True)  # fmt: skip
     return done.stdout.splitlines()
 
 

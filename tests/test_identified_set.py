@@ -11,6 +11,7 @@ import math
 import numpy as np
 import pandas as pd
 import pytest
+from test_report_tree import write_manifest
 
 from rwp.analyses import edges as E
 from rwp.analyses import identified_set as S
@@ -159,6 +160,8 @@ def test_the_report_states_each_edge_with_its_bracket_or_rule(tmp_path):
                                     "changed": ["U"]})  # fmt: skip
     (tmp_path / "search").mkdir()
     (tmp_path / "search" / "identified_set.json").write_text(json.dumps(doc))
+    # the report reads only files the folder's manifest digests, as a run records them
+    write_manifest(tmp_path / "search", {"name": "search", "title": "search", "kind": "analysis"})
     blocks = identified_set_section(Inputs(tmp_path, (), None, None, ()))
     text = " ".join(b.text for b in blocks if isinstance(b, Paragraph))
     assert "x₁(0) 43–90°" in text and "(42, 43]" in text and "[90, 91)" in text

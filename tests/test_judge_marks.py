@@ -22,8 +22,8 @@ def _perturbed(*rows: tuple[str, str, str, str]) -> pd.DataFrame:
     )  # fmt: skip
 
 
-def test_the_families_are_arbitrary_and_printed():
-    assert FAMILIES == ("arbitrary", "printed")
+def test_the_families_are_arbitrary_printed_and_reading():
+    assert FAMILIES == ("arbitrary", "printed", "reading")
 
 
 def test_a_printed_flip_marks_printed_sensitive_not_fragile():

@@ -214,17 +214,19 @@ def test_no_reference_columns_gives_no_reference(fig3):
 
 
 def test_each_family_holds_only_its_kind_of_perturbation():
-    """``printed``: a parameter the paper prints (Ts, the comparators' gain scaling);
+    """``printed``: a parameter the paper prints (Ts); ``reading``: another reading of the
+    paper (the comparators' gain scaling 1/b of ref. [8] against the printed 1/(Ts b));
     ``arbitrary``: a choice of this replication (band, its kind, the reference, N, a
     reconstructed angle). A printed-parameter flip counted as arbitrary would show the
     replication as fragile for the paper's own values."""
     data = load_yaml_file(EXPERIMENTS / "verdict_robustness.yaml", ValueError)
     cfg = RobustnessConfig.model_validate(data["config"])
-    printed_kinds = {"ts_scale", "scaling"}
+    kinds = {"printed": {"ts_scale"}, "reading": {"scaling"}}
     families = {p.name: p.family for p in cfg.perturbations}
-    assert set(families.values()) == {"arbitrary", "printed"}
+    assert set(families.values()) == {"arbitrary", "printed", "reading"}
     for p in cfg.perturbations:
-        assert (p.family == "printed") == (p.kind in printed_kinds), p.name
+        for family, of_family in kinds.items():
+            assert (p.family == family) == (p.kind in of_family), p.name
     names = {p.name: p for p in cfg.perturbations}
     assert names["n_doubled"].kind == "n_scale" and names["n_doubled"].factor == 2.0
     assert names["ts_halved"].factor == 0.5 and names["ts_tenth"].factor == 0.1

@@ -145,6 +145,20 @@ def _identified(root: Path) -> str:
 
 
 @needs_results
+def _write_identified(copy: Path, doc: dict) -> None:
+    """Write an edited identified_set.json and its digest into the search's manifest (the
+    report reads only files whose digest the manifest records)."""
+    import hashlib
+    import json
+
+    data = json.dumps(doc).encode()
+    (copy / IDENTIFIED).write_bytes(data)
+    manifest_path = copy / "search" / "manifest.json"
+    manifest = json.loads(manifest_path.read_text())
+    manifest["files"][Path(IDENTIFIED).name] = hashlib.sha256(data).hexdigest()
+    manifest_path.write_text(json.dumps(manifest, indent=2))
+
+
 def test_the_identified_sentence_follows_the_identified_set(tmp_path):
     """Its ranges are the measured edges of identified_set.json at the best score; the
     printed start's b·U is the level below's where none ties at the best; the split of
@@ -160,21 +174,21 @@ def test_the_identified_sentence_follows_the_identified_set(tmp_path):
     # a tie at the printed start at the best level is said at that level, not "at most"
     at76 = next(c for c in doc["level_below"]["conditional"] if c["parameter"] == "b_times_U")
     doc["conditional"][0] = {**at76, "given": doc["conditional"][0]["given"]}
-    (copy / IDENTIFIED).write_text(json.dumps(doc))
+    _write_identified(copy, doc)
     assert f"from 76°, {doc['level']} hold" in _identified(copy)
     # no setting at the printed start ties at either level: nothing said of it
     doc["conditional"][0]["ties"] = False
     for c in doc["level_below"]["conditional"]:
         c["ties"] = False
-    (copy / IDENTIFIED).write_text(json.dumps(doc))
+    _write_identified(copy, doc)
     assert "from 76°" not in _identified(copy)
     # the readings at the printed b with the guess's weights tie: the split is not told at all
     for r in doc["best_guess"]["readings"]:
         r["ties"] = True
-    (copy / IDENTIFIED).write_text(json.dumps(doc))
+    _write_identified(copy, doc)
     assert _identified(copy).endswith("cannot split b·U between b and the bound.")
     # no reading at the printed b ties: nothing said of the split
     for r in doc["best_guess"]["readings"]:
         r["ties"] = r["b"] != 1.08 and r["ties"]
-    (copy / IDENTIFIED).write_text(json.dumps(doc))
+    _write_identified(copy, doc)
     assert "cannot split" not in _identified(copy)
