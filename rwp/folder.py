@@ -31,6 +31,7 @@ The standard library has the pieces (``os.open`` with ``dir_fd``, ``os.fstat``,
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import errno
 import hashlib
@@ -408,30 +409,43 @@ class Folder:
         """Make the folder ``name`` (and its parents) where absent; no link on the way."""
         os.close(self._open_dir(self._parts(name), create=True))
 
-    def write_bytes(self, name: str, data: bytes) -> None:
-        """Write ``data`` as ``name``: a temporary file beside it, then a rename (its folders
-        made where absent). An existing link at ``name`` is replaced, never written through."""
-        parents, last = self._split(name)
+    def _temp(self, parents: tuple[str, ...], last: str) -> tuple[int, int, str]:
+        """A new temporary file beside ``last`` in the folder ``parents`` (made where absent),
+        owner-writable and readable by all: its descriptor, the folder's descriptor and its
+        name. Never an existing file or a link (``O_EXCL | O_NOFOLLOW``)."""
         dfd = self._open_dir(parents, create=True)
         tmp = f".{last}.{os.getpid()}.{secrets.token_hex(4)}.tmp"
         try:
             fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW | os.O_CLOEXEC,
                          FILE_MODE, dir_fd=dfd)  # fmt: skip
+        except OSError as exc:
+            error = self._error((*self.base, *parents, last), exc, dfd, last)
+            os.close(dfd)
+            raise error from None
+        try:
+            os.fchmod(fd, FILE_MODE)
+        except OSError as exc:
+            os.close(fd)
+            with contextlib.suppress(OSError):
+                os.unlink(tmp, dir_fd=dfd)
+            os.close(dfd)
+            raise self._error((*self.base, *parents, last), exc) from None
+        return fd, dfd, tmp
+
+    def write_bytes(self, name: str, data: bytes) -> None:
+        """Write ``data`` as ``name``: a temporary file beside it, then a rename (its folders
+        made where absent). An existing link at ``name`` is replaced, never written through."""
+        parents, last = self._split(name)
+        fd, dfd, tmp = self._temp(parents, last)
+        try:
             with os.fdopen(fd, "wb") as handle:
-                os.fchmod(handle.fileno(), FILE_MODE)
                 handle.write(data)
             os.replace(tmp, last, src_dir_fd=dfd, dst_dir_fd=dfd)
-        except OSError as exc:
-            try:
+        except BaseException as exc:
+            with contextlib.suppress(OSError):
                 os.unlink(tmp, dir_fd=dfd)
-            except OSError:
-                pass
-            raise self._error((*self.base, *parents, last), exc, dfd, last) from None
-        except BaseException:
-            try:
-                os.unlink(tmp, dir_fd=dfd)
-            except OSError:
-                pass
+            if isinstance(exc, OSError):
+                raise self._error((*self.base, *parents, last), exc, dfd, last) from None
             raise
         finally:
             os.close(dfd)
@@ -536,15 +550,7 @@ class Folder:
         place when closed without error (removed on an error); for writers that take a file
         object (CSV blocks, Parquet row groups)."""
         parents, last = self._split(name)
-        dfd = self._open_dir(parents, create=True)
-        tmp = f".{last}.{os.getpid()}.{secrets.token_hex(4)}.tmp"
-        try:
-            fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW | os.O_CLOEXEC,
-                         FILE_MODE, dir_fd=dfd)  # fmt: skip
-            os.fchmod(fd, FILE_MODE)
-        except OSError as exc:
-            os.close(dfd)
-            raise self._error((*self.base, *parents, last), exc, dfd, last) from None
+        fd, dfd, tmp = self._temp(parents, last)
         return _Writer(fd, dfd, tmp, last)
 
     def open_read(self, name: str) -> io.BufferedReader:

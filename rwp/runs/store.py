@@ -122,8 +122,7 @@ def read_bytes_regular(path: Path | str) -> bytes:
     try:
         return Folder(path.parent).read_bytes(path.name)
     except FolderError as exc:
-        code = errno.ENOENT if exc.missing else errno.EINVAL
-        raise (FileNotFoundError if exc.missing else OSError)(code, exc.reason, str(path)) from None
+        raise _as_os_error(exc, path) from None
 
 
 def sha256_of(path: Path | str) -> str:
@@ -132,8 +131,14 @@ def sha256_of(path: Path | str) -> str:
     try:
         return Folder(path.parent).sha256(path.name)
     except FolderError as exc:
-        code = errno.ENOENT if exc.missing else errno.EINVAL
-        raise (FileNotFoundError if exc.missing else OSError)(code, exc.reason, str(path)) from None
+        raise _as_os_error(exc, path) from None
+
+
+def _as_os_error(exc: FolderError, path: Path) -> OSError:
+    """The door's refusal of ``path`` as the OSError callers of a plain file read expect:
+    ``ENOENT`` (FileNotFoundError) where missing, else ``EINVAL``."""
+    code = errno.ENOENT if exc.missing else errno.EINVAL
+    return (FileNotFoundError if exc.missing else OSError)(code, exc.reason, str(path))
 
 
 def experiment_digests(folder: Folder) -> dict[str, str] | None:
