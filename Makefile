@@ -54,7 +54,7 @@ notebooks: $(STAMP)
 	@echo "Notebooks in step in notebooks/ (.py source, .ipynb with outputs). Open them with: make lab"
 
 # Mutation run of the judging code (tools/mutate.py: each module's mutants against its own
-# tests; minutes per module, so not part of `make test`). Writes tools/mutation_record.json
+# tests; minutes per module, so not part of `make test`). Writes tools/mutation/<module>.json
 # and tools/MUTATION.md. MUTATE_ARGS picks modules or a sample, e.g.
 # make mutate MUTATE_ARGS="--every 3 rwp/claims/evaluate.py".
 .PHONY: mutate

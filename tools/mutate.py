@@ -29,10 +29,12 @@ pytest. It
   time limit (a mutant that hangs is killed: counted as caught);
 * deselects the tests that already fail on the unmutated copy (e.g. the freshness check of
   the committed results after a code change) and says so;
-* writes the record (:data:`RECORD`): per module, mutants killed and survived, each survivor
-  with its line, and the judgement of those listed in :data:`EQUIVALENT` (a mutant that
-  cannot change any result, with a one-line reason); the score is killed over
-  non-equivalent mutants.
+* writes the record (:data:`RECORDS`, a file per module, with the SHA-256 of the module it
+  was made on): mutants killed and survived, each survivor with its line, and the judgement
+  of those judged equivalent in the module's ``.equivalent.json`` (a mutant that cannot
+  change any result, with a one-line reason); the score is killed over non-equivalent
+  mutants;
+* records each mutant's outcome as it goes, so a stopped run resumes where it stopped.
 
 Keep it modest on a shared machine: one module at a time, one mutant at a time.
 """
@@ -42,6 +44,7 @@ from __future__ import annotations
 import argparse
 import ast
 import copy
+import hashlib
 import json
 import os
 import shutil
@@ -53,10 +56,12 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
 SCRATCH = Path(os.environ.get("RWP_MUTATE_SCRATCH", "/tmp/rwp-mutate"))
-RECORD = Path(os.environ.get("RWP_MUTATE_RECORD", REPO / "tools" / "mutation_record.json"))
-#: The record for people (written from :data:`RECORD` after each module).
+#: One record per module, ``<slug>.json``, and its judgements of equivalent mutants,
+#: ``<slug>.equivalent.json`` (``{"<what> @ <source line>": "<reason>"}``: keyed by the
+#: line's text, not its number, so a judgement survives an edit elsewhere in the module).
+RECORDS = REPO / "tools" / "mutation"
+#: The record for people (written from :data:`RECORDS` after each module).
 REPORT = REPO / "tools" / "MUTATION.md"
-EQUIVALENT = REPO / "tools" / "mutation_equivalent.json"
 #: Seconds a mutant's tests may take, over the unmutated run's time (then: killed, caught).
 TIMEOUT_FACTOR, TIMEOUT_MIN = 3.0, 30.0
 
@@ -101,6 +106,49 @@ BINOP_SWAPS = {ast.Add: ast.Sub, ast.Sub: ast.Add, ast.Mult: ast.Div, ast.Div: a
 NAME_SWAPS = {"min": "max", "max": "min", "any": "all", "all": "any"}
 
 
+def slug(module: str) -> str:
+    """``rwp/claims/gate.py`` -> ``rwp_claims_gate``: the stem of the module's record files."""
+    return module.removesuffix(".py").replace("/", "_")
+
+
+def digest(paths: list[Path]) -> str:
+    """SHA-256 over the files' names and bytes (a folder: every ``.py`` file under it)."""
+    h = hashlib.sha256()
+    for path in paths:
+        files = sorted(path.rglob("*.py")) if path.is_dir() else [path]
+        for f in files:
+            h.update(str(f.relative_to(REPO)).encode() + b"\0" + f.read_bytes() + b"\0")
+    return h.hexdigest()
+
+
+def test_files(tests: list[str]) -> list[Path]:
+    """The files a module's tests read code from: their modules, the helpers and conftest."""
+    named = {REPO / t.split("::")[0] for t in tests}
+    helpers = {p for p in (REPO / "tests").glob("*.py") if not p.name.startswith("test_")}
+    return sorted(named | helpers)
+
+
+def load_equivalent(module: str) -> dict[str, str]:
+    path = RECORDS / f"{slug(module)}.equivalent.json"
+    return json.loads(path.read_text(encoding="utf-8")) if path.is_file() else {}
+
+
+def load_record() -> dict:
+    """Every module's record, by module."""
+    out = {}
+    for path in sorted(RECORDS.glob("*.json")):
+        if not path.name.endswith(".equivalent.json"):
+            r = json.loads(path.read_text(encoding="utf-8"))
+            out[r["module"]] = r
+    return out
+
+
+def write_record(module: str, result: dict) -> None:
+    RECORDS.mkdir(exist_ok=True)
+    path = RECORDS / f"{slug(module)}.json"
+    path.write_text(json.dumps(result, indent=1, sort_keys=True) + "\n", encoding="utf-8")
+
+
 @dataclass(frozen=True)
 class Mutant:
     """One change: the ``index``-th site of the module, at ``line``, described."""
@@ -109,8 +157,13 @@ class Mutant:
     line: int
     what: str
 
-    def key(self, module: str) -> str:
-        return f"{module}:{self.line}:{self.what}"
+    def key(self, line_text: str) -> str:
+        """The judgement key: the mutation and the stripped text of its line."""
+        return equivalence_key(self.what, line_text)
+
+
+def equivalence_key(what: str, line_text: str) -> str:
+    return f"{what} @ {line_text.strip()}"
 
 
 def _skipped_nodes(tree: ast.AST) -> set[int]:
@@ -249,6 +302,13 @@ def _replace(tree: ast.AST, old: ast.AST, new: ast.AST) -> None:
 # ----------------------------------------------------------------------------- running
 
 
+#: Written into the copy's package so that its code digest differs from the committed
+#: results' before any mutant: the tests that judge freshness (the results were made by this
+#: code) then fail on the unmutated copy and are deselected. Without it they pass unmutated
+#: and fail for every mutant, whatever it changes: a kill that tells nothing.
+DIGEST_MARK = ("rwp/_mutation_copy.py", '"""A copy of the package under mutation."""\n')
+
+
 def _prepare(scratch: Path) -> None:
     if scratch.exists():
         shutil.rmtree(scratch)
@@ -260,6 +320,8 @@ def _prepare(scratch: Path) -> None:
             shutil.copytree(src, scratch / name, symlinks=True, ignore=ignore)
         elif src.exists():
             shutil.copy2(src, scratch / name)
+    mark, text = DIGEST_MARK
+    (scratch / mark).write_text(text, encoding="utf-8")
 
 
 def _run_tests(
@@ -340,12 +402,25 @@ def run_module(
     module: str, record: dict, every: int = 1, verbose: bool = True, survivors: bool = False
 ) -> dict:
     """Run the mutants of one module (``every``: only each ``every``-th site, a sample;
-    ``survivors``: only the survivors of the record's last run, after new tests)."""
+    ``survivors``: only the survivors of the record's last run, after new tests).
+
+    Each mutant's outcome is appended to a progress file in the scratch folder, keyed by the
+    digest of the module and of its tests: a run stopped half-way resumes where it stopped,
+    and an edit of the module or its tests starts it afresh.
+    """
     tests = MODULES[module]
-    scratch = SCRATCH / module.replace("/", "_")
+    scratch = SCRATCH / slug(module)
+    source = (REPO / module).read_text(encoding="utf-8")
+    source_digest = digest([REPO / module])
+    tests_digest = digest(test_files(tests))
+    progress_path = SCRATCH / f"{slug(module)}.{source_digest[:12]}.{tests_digest[:12]}.jsonl"
+    done: dict[str, dict] = {}
+    if progress_path.is_file():
+        for line in progress_path.read_text(encoding="utf-8").splitlines():
+            entry = json.loads(line)
+            done[f"{entry['index']}"] = entry
     _prepare(scratch)
     os.environ.setdefault("NUMBA_CACHE_DIR", str(SCRATCH / "numba-cache"))
-    source = (REPO / module).read_text(encoding="utf-8")
     target = scratch / module
     failing = _baseline_failures(scratch, tests)
     extra = [f"--deselect={node}" for node in failing]
@@ -353,30 +428,40 @@ def run_module(
     if code != 0:
         raise SystemExit(f"{module}: its tests fail unmutated (exit {code}); fix them first")
     limit = max(TIMEOUT_MIN, TIMEOUT_FACTOR * base_time)
-    equivalent = json.loads(EQUIVALENT.read_text()) if EQUIVALENT.is_file() else {}
+    equivalent = load_equivalent(module)
     killed, survived = [], []
     previous = record.get(module) if survivors else None
     if previous is not None:
-        wanted = {(s["line"], s["what"]) for s in previous["survivors"]}
-        found = [m for m in mutants(source) if (m.line, m.what) in wanted]
+        wanted = {(s["what"], s["source"]) for s in previous["survivors"]}
+        lines = source.splitlines()
+        found = [
+            m for m in mutants(source) if (m.what, lines[m.line - 1].strip()[:120]) in wanted
+        ]
     else:
         found = [m for m in mutants(source) if m.index % every == 0]
     lines = source.splitlines()
-    for m in found:
-        target.write_text(mutated_source(source, m.index), encoding="utf-8")
-        _forget_bytecode(target)
-        code, _ = _run_tests(scratch, tests, extra, limit)
-        entry = {"line": m.line, "what": m.what, "source": lines[m.line - 1].strip()[:120]}
-        if code == 0:
-            judged = equivalent.get(m.key(module))
-            entry["equivalent"] = judged or ""
-            survived.append(entry)
-        else:
-            entry["caught_by"] = "timeout" if code == -1 else f"exit {code}"
-            killed.append(entry)
-        if verbose:
-            state = "survived" if code == 0 else "killed"
-            print(f"{module}:{m.line}: {m.what}: {state}", flush=True)
+    with progress_path.open("a", encoding="utf-8") as progress:
+        for m in found:
+            cached = done.get(f"{m.index}")
+            if cached is not None and cached["what"] == m.what:
+                code = cached["code"]
+            else:
+                target.write_text(mutated_source(source, m.index), encoding="utf-8")
+                _forget_bytecode(target)
+                code, _ = _run_tests(scratch, tests, extra, limit)
+                progress.write(json.dumps({"index": m.index, "what": m.what, "code": code}) + "\n")
+                progress.flush()
+            text = lines[m.line - 1].strip()
+            entry = {"line": m.line, "what": m.what, "source": text[:120]}
+            if code == 0:
+                entry["equivalent"] = equivalent.get(m.key(text), "")
+                survived.append(entry)
+            else:
+                entry["caught_by"] = "timeout" if code == -1 else f"exit {code}"
+                killed.append(entry)
+            if verbose:
+                state = "survived" if code == 0 else "killed"
+                print(f"{module}:{m.line}: {m.what}: {state}", flush=True)
     target.write_text(source, encoding="utf-8")
     _forget_bytecode(target)
     if previous is not None:  # the mutants killed before stay killed
@@ -385,13 +470,17 @@ def run_module(
         every_text = previous.get("sample", "every mutant")
     else:
         total, n_killed = len(found), len(killed)
-        every_text = "every mutant" if every == 1 else f"every {every}th mutant (a sample)"
+        every_text = "every mutant" if every == 1 else f"one mutant in {every} (a sample)"
     n_equiv = sum(bool(s["equivalent"]) for s in survived)
     meaningful = total - n_equiv
     result = {
+        "module": module,
+        "source_sha256": source_digest,
+        "tests_sha256": tests_digest,
         "tests": tests,
         "deselected_failing_unmutated": failing,
         "mutants": total,
+        "sites": len(mutants(source)),
         "killed": n_killed,
         "survived": len(survived),
         "equivalent": n_equiv,
@@ -404,23 +493,30 @@ def run_module(
     return result
 
 
+def is_current(module: str, r: dict) -> bool:
+    """The record was made on the module's present source."""
+    return r.get("source_sha256") == digest([REPO / module])
+
+
 def report(record: dict) -> str:
     """The record as Markdown: a table per module, then each survivor and its judgement."""
     out = [
         "# Mutation record of the judging code",
         "",
-        "Written by `make mutate` (`tools/mutate.py`) from `tools/mutation_record.json`; the",
-        "judgements of equivalent mutants are in `tools/mutation_equivalent.json`. Score:",
-        "killed over the mutants not judged equivalent.",
+        "Written by `make mutate` (`tools/mutate.py`) from `tools/mutation/*.json`; the",
+        "judgements of equivalent mutants are in `tools/mutation/*.equivalent.json`. Score:",
+        "killed over the mutants not judged equivalent. *Current*: the record was made on the",
+        "module's present source (its SHA-256 matches).",
         "",
-        "| module | mutants run | killed | survived | judged equivalent | score | sample |",
-        "|---|---|---|---|---|---|---|",
+        "| module | mutants run | of sites | killed | survived | judged equivalent | score "
+        "| sample | current |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for module, r in sorted(record.items()):
         out.append(
-            f"| `{module}` | {r['mutants']} | {r['killed']} | {r['survived']} | "
-            f"{r['equivalent']} | {100 * r['score_non_equivalent']:.0f} % | "
-            f"{r.get('sample', 'every mutant')} |"
+            f"| `{module}` | {r['mutants']} | {r.get('sites', '')} | {r['killed']} | "
+            f"{r['survived']} | {r['equivalent']} | {100 * r['score_non_equivalent']:.0f} % | "
+            f"{r.get('sample', 'every mutant')} | {'yes' if is_current(module, r) else 'no'} |"
         )
     for module, r in sorted(record.items()):
         out += ["", f"## `{module}`", "", f"Tests: {', '.join(r['tests'])}."]
@@ -441,11 +537,11 @@ def report(record: dict) -> str:
 
 
 def rejudge(record: dict) -> None:
-    """Apply the judgements of :data:`EQUIVALENT` to the survivors of the record again."""
-    equivalent = json.loads(EQUIVALENT.read_text()) if EQUIVALENT.is_file() else {}
+    """Apply the equivalence judgements to the survivors of the record again."""
     for module, r in record.items():
+        equivalent = load_equivalent(module)
         for s in r["survivors"]:
-            s["equivalent"] = equivalent.get(f"{module}:{s['line']}:{s['what']}", "")
+            s["equivalent"] = equivalent.get(equivalence_key(s["what"], s["source"]), "")
         r["equivalent"] = sum(bool(s["equivalent"]) for s in r["survivors"])
         meaningful = r["mutants"] - r["equivalent"]
         r["score_non_equivalent"] = round(r["killed"] / meaningful, 4) if meaningful else 1.0
@@ -473,9 +569,10 @@ def main(argv: list[str] | None = None) -> int:
         print(f"mutate: not in MODULES: {', '.join(unknown)}", file=sys.stderr)
         return 2
     if args.rejudge:
-        record = json.loads(RECORD.read_text()) if RECORD.is_file() else {}
+        record = load_record()
         rejudge(record)
-        RECORD.write_text(json.dumps(record, indent=1, sort_keys=True) + "\n")
+        for module, r in record.items():
+            write_record(module, r)
         REPORT.write_text(report(record))
         return 0
     if args.list:
@@ -488,11 +585,12 @@ def main(argv: list[str] | None = None) -> int:
             __import__(name)
         except ImportError:
             pass
-    record = json.loads(RECORD.read_text()) if RECORD.is_file() else {}
+    SCRATCH.mkdir(parents=True, exist_ok=True)
+    record = load_record()
     for module in chosen:
         result = run_module(module, record, every=args.every, survivors=args.survivors)
-        RECORD.write_text(json.dumps(record, indent=1, sort_keys=True) + "\n")
-        REPORT.write_text(report(record))
+        write_record(module, result)
+        REPORT.write_text(report(load_record()))
         print(
             f"{module}: {result['killed']} of {result['mutants']} killed, "
             f"{result['equivalent']} judged equivalent, score "
