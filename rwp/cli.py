@@ -171,7 +171,8 @@ def build_parser() -> argparse.ArgumentParser:
     report.add_argument(
         "--out",
         default=None,
-        help="results folder (default: results); with SPEC_OR_DIR, where its report goes",
+        help="results folder (default: results); with a SPEC, the folder it was run into; "
+        "with a results DIR, where its report goes (default: beside it)",
     )
     report.add_argument(
         "--experiments",

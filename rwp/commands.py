@@ -391,7 +391,12 @@ def cmd_report(args: argparse.Namespace) -> int:
     if _formats(args) != ("png",):
         _progress("one experiment's figures are written in the formats of its run "
                   "(rwp run --formats ...); --formats here applies to the replication report")
-    written = render_single(Path(args.target), Path(args.out) if args.out else None)
+    target = Path(args.target)
+    out = Path(args.out) if args.out else None
+    if target.is_dir():  # a results folder: --out is where its report goes
+        written = render_single(target, report_dir=out)
+    else:  # a spec: --out is the folder it was run into; the report goes beside its folder
+        written = render_single(target, out)
     _progress("report written: " + ", ".join(str(p) for p in written))
     return 0
 

@@ -4,15 +4,20 @@ For a user's own experiment (``runs/<stem>/``) as much as for one of the replica
 same sections as in the replication report (:func:`rwp.report.sections.simulation_section`,
 :func:`~rwp.report.sections.analysis_section`), without claims, deviations or comparisons.
 It is written beside the experiment's folder, as ``<stem>-REPORT.md`` and
-``<stem>-report.html``, so the folder rwp wrote stays as it was.
+``<stem>-report.html``, so the folder rwp wrote stays as it was; or, for a results folder
+given with ``--out``, into that folder (the Markdown's figure links then lead back to the
+experiment's folder; the HTML embeds its figures).
 """
 
 from __future__ import annotations
 
+import dataclasses
+import os
+import posixpath
 from pathlib import Path
 
 from rwp.folder import Folder
-from rwp.report.document import Block, Heading, Image, Paragraph
+from rwp.report.document import Block, Collapsed, Heading, Image, Links, Paragraph
 from rwp.report.html import to_html
 from rwp.report.markdown import to_markdown
 from rwp.report.results import Experiment, ReportInputError, read_json
@@ -36,8 +41,19 @@ def experiment_folder(target: Path, out: Path | None = None) -> Path:
     return Path(out) / target.stem
 
 
-def render_single(target: Path, out: Path | None = None) -> tuple[Path, Path]:
+def render_single(
+    target: Path, out: Path | None = None, report_dir: Path | None = None
+) -> tuple[Path, Path]:
     """Write the report of one experiment; returns the Markdown and HTML paths.
+
+    Parameters
+    ----------
+    target
+        The experiment's spec or its results folder.
+    out
+        For a spec: the results folder it was run into (default: where ``rwp run`` writes it).
+    report_dir
+        Where the two files go (made if missing); default: beside the experiment's folder.
 
     Raises
     ------
@@ -65,12 +81,35 @@ def render_single(target: Path, out: Path | None = None) -> tuple[Path, Path]:
     ]
     # only digested figures of the experiment, read through the door (rwp.folder)
     images = {b.path: _verified(exp, root, b.path) for b in blocks if isinstance(b, Image)}
-    md_path = root / f"{exp.name}-REPORT.md"
-    html_path = root / f"{exp.name}-report.html"
-    here = Folder(root)
-    here.write_bytes(md_path.name, to_markdown(blocks).encode("utf-8"))
+    where = root if report_dir is None else Path(report_dir)
+    md_path = where / f"{exp.name}-REPORT.md"
+    html_path = where / f"{exp.name}-report.html"
+    here = Folder(where)
+    if where != root:
+        here.mkdir("")
+        back = os.path.relpath(root.resolve(), where.resolve()).replace(os.sep, "/")
+        markdown = to_markdown([_rebased(b, back) for b in blocks])
+    else:
+        markdown = to_markdown(blocks)
+    here.write_bytes(md_path.name, markdown.encode("utf-8"))
     here.write_bytes(html_path.name, to_html(blocks, images, f"rwp: {exp.name}").encode("utf-8"))
     return md_path, html_path
+
+
+def _rebased(block: Block, prefix: str) -> Block:
+    """``block`` with its file links (relative to the results root) seen from a folder
+    whose way to the root is ``prefix``; anchors (``#...``) stay as they are."""
+
+    def move(path: str) -> str:
+        return path if path.startswith("#") else posixpath.normpath(posixpath.join(prefix, path))
+
+    if isinstance(block, Image):
+        return dataclasses.replace(block, path=move(block.path))
+    if isinstance(block, Links):
+        return dataclasses.replace(block, items=tuple((t, move(p)) for t, p in block.items))
+    if isinstance(block, Collapsed):
+        return dataclasses.replace(block, blocks=tuple(_rebased(b, prefix) for b in block.blocks))
+    return block
 
 
 def _verified(exp: Experiment, root: Path, relative: str) -> bytes:
