@@ -411,6 +411,9 @@ def test_the_key_figure_is_drawn_from_the_claims_written_after_it_was_started(tm
     pending = start_comparisons(root, 1, repo / "experiments", names=names)
     # the claims check of this run writes other claims (here: one verdict no longer holds)
     (root / "claims.csv").write_bytes(claims.replace(b",reproduced,", b",not reproduced,", 1))
+    record = json.loads((root / "claims.inputs.json").read_text(encoding="utf-8"))
+    record["outputs"]["claims.csv"] = hashlib.sha256((root / "claims.csv").read_bytes()).hexdigest()
+    (root / "claims.inputs.json").write_text(json.dumps(record), encoding="utf-8")  # as it does
     key = next(c for c in pending.result() if c.key == "key_fig3")
     pending.close()
     assert key.digest == comparison_digest(root, "key", repo / "experiments", ("png",), names)

@@ -203,6 +203,37 @@ def _raw(where: Folder, name: str) -> bytes | None:
         raise ReportInputError(str(exc)) from None
 
 
+def _claims_output(results_root: Path, name: str) -> bytes | None:
+    """The bytes of ``name``, a file of the results folder itself (``claims.csv``,
+    ``deviations_measured.csv``), None if absent. Where the claims check's record
+    (:data:`rwp.runs.derived.CLAIMS_RECORD`) lists the file, its bytes must have the
+    recorded SHA-256: a table edited after the check wrote it is refused, never shown as a
+    verdict. A folder without that record (one made by hand) is read as it is.
+
+    Raises
+    ------
+    ReportInputError
+        The file is refused by the door, or differs from the one the claims check wrote.
+    """
+    import hashlib
+
+    from rwp.runs.derived import CLAIMS_RECORD, read_record
+
+    root = Path(results_root)
+    data = _raw(Folder(root), name)
+    if data is None:
+        return None
+    record = read_record(root, CLAIMS_RECORD)
+    outputs = record.get("outputs") if isinstance(record, dict) else None
+    expected = outputs.get(name) if isinstance(outputs, dict) else None
+    if expected is not None and hashlib.sha256(data).hexdigest() != expected:
+        raise ReportInputError(
+            f"{root / name}: not the file the claims check wrote (its SHA-256 differs from "
+            f"{CLAIMS_RECORD}); run rwp reproduce to judge the claims again"
+        )
+    return data
+
+
 def result_bytes(
     results_root: Path, relative: str, digests: Mapping[str, str] | None = None
 ) -> bytes:
@@ -301,7 +332,7 @@ def source_csv(results_root: Path, source: str) -> pd.DataFrame | None:
     (``claims.csv``, through the door: :func:`read_csv`)."""
     name = door.confined(source)
     if name is not None and "/" not in name:
-        data = _raw(Folder(results_root), name)
+        data = _claims_output(results_root, name)
         return None if data is None else _csv(data, Path(results_root) / name)
     return result_csv(results_root, source)
 
@@ -310,7 +341,7 @@ def source_json(results_root: Path, source: str) -> dict[str, Any] | None:
     """A JSON object the report quotes (see :func:`source_csv`); None if absent."""
     name = door.confined(source)
     if name is not None and "/" not in name:
-        data = _raw(Folder(results_root), name)
+        data = _claims_output(results_root, name)
         return None if data is None else _json(data, Path(results_root) / name)
     return result_json(results_root, source)
 
@@ -375,9 +406,10 @@ def load_experiments(results_root: Path, names: Collection[str] | None = None) -
 def load_claims(results_root: Path) -> pd.DataFrame | None:
     """``results/claims.csv`` (None if absent); refuses a file without the claim columns."""
     path = Path(results_root) / "claims.csv"
-    claims = read_csv(path)
-    if claims is None:
+    data = _claims_output(results_root, path.name)
+    if data is None:
         return None
+    claims = _csv(data, path)
     for column in CLAIMS_COLUMNS:
         if column not in claims.columns:
             raise ReportInputError(f"{path}: missing column {column!r}")

@@ -15,7 +15,7 @@ from matplotlib.figure import Figure
 from rwp.report.figures.base import Comparison
 from rwp.report.figures.curves import as_bool
 from rwp.report.figures.panels import figure_title, legend_right
-from rwp.report.results import read_csv, read_json
+from rwp.report.results import result_csv, result_json
 from rwp.style import MAX_WIDTH_INCHES
 
 KEY = "identified_ridge"
@@ -32,9 +32,9 @@ def ridge_figure(
 ) -> Comparison | None:
     """x1(0) against b U at the printed a: tied cells, untied cells, the holding limit, the
     ridge's line, the edges and the best guess (None without the files)."""
-    folder = Path(results_root) / SEARCH_DIR
-    cells = read_csv(folder / CELLS_FILE)
-    doc = read_json(folder / SET_FILE, required=False)
+    # both verified against the search's manifest: a file edited after the run is refused
+    cells = result_csv(results_root, f"{SEARCH_DIR}/{CELLS_FILE}")
+    doc = result_json(results_root, f"{SEARCH_DIR}/{SET_FILE}")
     if cells is None or doc is None or cells.empty or any(c not in cells for c in REQUIRED):
         return None
     tie = as_bool(cells["tie"])
