@@ -443,3 +443,29 @@ def test_without_the_new_columns_no_lines_apart(tree):
     results, _ = tree
     claims = load_claims(results)
     assert beyond_line(results, claims) is None and printed_ts_line(results, claims) is None
+
+
+@pytest.mark.skipif(not (REPO_RESULTS / "claims.csv").is_file(), reason="no committed results")
+def test_a_lemma_row_says_the_symmetric_fix_helps_only_where_its_checks_hold():
+    """Where no check with the symmetric Q holds (Lemma 3: an error in the derivation), the
+    row does not offer the matrix as the fix; where some hold (Lemmas 1 and 2), it does.
+    Counted here from claims.csv by hand."""
+    claims = pd.read_csv(REPO_RESULTS / "claims.csv")
+    by_key = {line.result.key: line for line in _lines(REPO_RESULTS)}
+    owners = {"lemma1": ("q_", "ineq12_"), "lemma2": ("lemma2_",), "lemma3": ("lemma3_",)}
+    seen = 0
+    for key, prefixes in owners.items():
+        if key not in by_key:
+            continue
+        seen += 1
+        ids = claims["claim_id"].astype(str)
+        symmetric = ids.str.endswith("_qsym") | ids.str.startswith("q_sym")
+        sym = claims[ids.str.startswith(prefixes) & symmetric]
+        held = int((sym["verdict"] == REPRODUCED).sum())
+        text = by_key[key].reproduces
+        if held == 0:
+            assert text.startswith("Nothing evaluated") and "The fix" not in text, text
+            assert f"none of its {len(sym)} checks" in text
+        else:
+            assert text.startswith("The fix") and f"{held} of {len(sym)} checks hold" in text
+    assert seen == 3

@@ -330,10 +330,13 @@ def _theory_reproduces(read: Reader, result: Published) -> str:
         return "no other setup evaluated."
     ok = read.count(CLAIMS_FILE, claim_id=sym, verdict=[REPRODUCED])
     total = read.count(CLAIMS_FILE, claim_id=sym)
-    return (
-        "The fix: a symmetric positive definite Q with the printed second row (q12 = q21), "
-        f"which gives the same law eq. (33); with it {ok} of {total} checks hold."
+    fix = (
+        "a symmetric positive definite Q with the printed second row (q12 = q21), which "
+        "gives the same law eq. (33)"
     )
+    if int(ok) == 0:  # the matrix is not the cause: no reading of Q reproduces the result
+        return f"Nothing evaluated: with {fix}, none of its {total} checks holds."
+    return f"The fix: {fix}; with it {ok} of {total} checks hold."
 
 
 def verdict_lines(
