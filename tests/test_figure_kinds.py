@@ -138,10 +138,10 @@ def test_key_figure_marks_the_mpc_of_the_reconstruction_and_says_no_reference(tr
     results, experiments = tree
     _write_limits(results, "fig3_reconstructed", 0.2, 0.15)
     comp = _draw(results, "key", experiments)
-    left, right = comp.figure.get_axes()
+    left, right, _, right_input = comp.figure.get_axes()  # x1 on top, u under each
     assert _markers(left, "v") == []
     assert _markers(right, "v")[0][0] == pytest.approx(200.0)
-    texts = [t.get_text().replace("\n", " ") for t in right.get_legend().get_texts()]
+    texts = [t.get_text().replace("\n", " ") for t in right_input.get_legend().get_texts()]
     assert "continuous reference: not drawn for any law" in texts
 
 

@@ -126,8 +126,8 @@ def test_both_key_panels_state_their_settling_band_and_how_it_is_set(tree):
     with context():
         comp = comparison(results, "key", experiments)
     panels = comp.figure.get_axes()
-    assert len(panels) == 2
-    for ax in panels:
+    assert len(panels) == 4  # x1 on top, u under each; the legends under the u panels
+    for ax in panels[2:]:
         texts = [t.get_text().replace("\n", " ") for t in ax.get_legend().get_texts()]
         band = [t for t in texts if t.startswith("settling band ±")]
         assert len(band) == 1

@@ -125,11 +125,21 @@ def test_key_figure_marks_the_published_times_beside_the_best_reconstruction(
     assert comp is not None
     assert comp.experiments == ("fig3_as_printed", "fig3_reconstructed")
     axes = comp.figure.get_axes()
-    assert len(axes) == 2
-    for ax in axes:
+    assert len(axes) == 4  # x1 of each setup on top, its input u under it
+    for ax in axes[:2]:
         verticals = sorted(ln.get_xdata()[0] for ln in ax.get_lines() if ln.get_linestyle() == "-.")
         assert verticals == [370.0, 470.0]
         assert [p for p in ax.patches if isinstance(p, Rectangle)]  # the band
+    for ax, exp in zip(axes[2:], comp.experiments, strict=True):
+        metrics = pd.read_csv(results / exp / "metrics.csv")
+        bound = float(metrics["u_bound"].iloc[0])
+        dotted = sorted(ln.get_ydata()[0] for ln in ax.get_lines() if ln.get_linestyle() == ":")
+        assert dotted == [-bound, bound]  # the bound |u| <= U, from the run's metrics
+        drawn = [ln for ln in ax.get_lines() if ln.get_linestyle() != ":"]
+        peaks = [float(np.max(np.abs(ln.get_ydata()))) for ln in drawn]
+        assert peaks and max(peaks) <= bound + 1e-9  # u never beyond its bound
+        assert ax.get_legend() is not None  # the legend under the input panel
+    assert all(ax.get_legend() is None for ax in axes[:2])  # not over the x1 data
     assert "experiments/fig3_as_printed.yaml" in comp.caption
     assert "rwp run experiments/fig3_as_printed.yaml experiments/fig3_reconstructed.yaml" in (
         comp.caption

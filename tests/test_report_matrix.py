@@ -192,7 +192,7 @@ def test_figure_alt_text_is_the_short_title(tmp_path_factory, tmp_path):
     assert "![Fig3 reconstructed: wheel speed](../fig3_reconstructed/wheel_speed.png)" in readme
     alts = re.findall(r'<img [^>]*alt="([^"]*)"', html)
     assert "Fig. 3 across setups" in alts
-    assert "Fig. 3 as printed (left) and its best reconstruction (right)" in alts
+    assert "Fig. 3 as printed (left) and the setup reproducing most of it (right)" in alts
     assert all(len(alt) < 70 for alt in alts)
     captions = re.findall(r"<figcaption>(.*?)</figcaption>", html, re.DOTALL)
     assert len(captions) == len(alts) and not set(alts) & set(captions)

@@ -1,6 +1,7 @@
-"""The key figure: Fig. 3 as printed beside its best reconstruction, x1 of each law against
-time with the paper's printed settling times, the settling band and the NMPC baseline's
-settling time (where the limits analysis ran it)."""
+"""The key figure: Fig. 3 as printed beside the setup that reproduces the most of it: x1
+of each law against time with the paper's printed settling times, the settling band and
+the NMPC baseline's settling time (where the limits analysis ran it), and under it the
+input u with its bound."""
 
 from __future__ import annotations
 
@@ -19,6 +20,7 @@ from rwp.report.figures.base import Comparison
 from rwp.report.figures.baselines import MPC_NAME, Baseline, baselines
 from rwp.report.figures.curves import (
     BAND_STYLE,
+    U_LABEL,
     band_half_width,
     band_label,
     build_curves,
@@ -40,7 +42,7 @@ from rwp.style import MAX_WIDTH_INCHES, TEXT_PT
 
 KEY_FIGURE_KEY = "key_fig3"
 #: Width and height in inches: the report's column wide, legends under the panels.
-KEY_FIGURE_SIZE = (MAX_WIDTH_INCHES, 6.1)
+KEY_FIGURE_SIZE = (MAX_WIDTH_INCHES, 8.4)
 #: Marker of the NMPC baseline's settling time (its trajectory is not stored).
 MPC_STYLE: dict[str, Any] = {"marker": "v", "ms": 8, "color": "black", "ls": "none"}
 #: Panel titles are wrapped at this many characters (two lines at most).
@@ -107,6 +109,7 @@ def _overlap(claims: pd.DataFrame | None, name: str) -> bool:
 
 def _key_panel(
     ax: Axes,
+    u_ax: Axes,
     exp: Experiment,
     metrics: pd.DataFrame,
     traj: pd.DataFrame,
@@ -165,21 +168,47 @@ def _key_panel(
         fontsize=TEXT_PT + 1,
         pad=16,  # room for the printed times' labels above the axes
     )
-    xlabel = "time [ms] (samples k at Ts = 1 ms)" if ts == 1e-3 else "time [ms]"
-    ax.set_xlabel(f"{xlabel}; {run_values(metrics)}")
+    ax.set_xlabel("time [ms]")
     ax.set_ylabel("x₁ [rad]")
     ax.grid(True, lw=0.4, alpha=0.6)
+    _input_panel(u_ax, metrics, curves, ts, n)
+    xlabel = "time [ms] (samples k at Ts = 1 ms)" if ts == 1e-3 else "time [ms]"
+    u_ax.set_xlabel(f"{xlabel}; {run_values(metrics)}")
     handles, labels = ax.get_legend_handles_labels()
     handles += [Line2D([], [], **PUBLISHED_STYLE), Line2D([], [], ls="none")]
     labels += [legend_text(published), NO_REFERENCE]
-    ax.legend(
+    u_ax.legend(  # under the input panel: it covers no data
         handles,
         [textwrap.fill(t, 44) for t in labels],
         fontsize=TEXT_PT,
         loc="upper left",
-        bbox_to_anchor=(0.0, -0.2),
+        bbox_to_anchor=(0.0, -0.3),
         framealpha=0.85,
     )
+
+
+def _input_panel(
+    ax: Axes, metrics: pd.DataFrame, curves: Sequence[Any], ts: float, n: int
+) -> None:
+    """The input u of each law against time, under its x1 panel, with the bound |u| <= U
+    dotted (``metrics.csv`` ``u_bound``): where the input saturates, the law is not the
+    one the paper's equations give."""
+    bounds = sorted(
+        {float(b) for b in metrics.get("u_bound", pd.Series(dtype=float)) if is_number(b)}
+        - {float("inf")}
+    )
+    for i, curve in enumerate(curves):
+        ax.plot(curve.k * ts * 1e3, curve.signals["u"], label="_nolegend_", **curve_style(curve, i))
+    for bound in bounds:
+        for sign in (1.0, -1.0):
+            ax.axhline(sign * bound, color="0.5", lw=0.8, ls=":", label="_nolegend_")
+    limits = y_range(curves, "u", bounds)
+    if limits is not None:
+        ax.set_ylim(limits.lo, limits.hi)
+    ax.set_xlim(0, n * ts * 1e3)
+    ax.set_title("control input u, bound dotted", fontsize=TEXT_PT + 1)
+    ax.set_ylabel(U_LABEL)
+    ax.grid(True, lw=0.4, alpha=0.6)
 
 
 def key_comparison(
@@ -206,12 +235,17 @@ def key_comparison(
     published = published_times(experiments_dir)
     base = baselines(root)
     fig = Figure(figsize=KEY_FIGURE_SIZE)
-    axes = grid_axes(fig, 1, 2, top=1.1, right=0.25, left=0.75, bottom=2.75, wspace=0.75)[0]
-    for ax, exp in zip(axes, (printed, best), strict=True):
+    grid = grid_axes(
+        fig, 2, 2, top=1.1, right=0.25, left=0.75, bottom=2.75, wspace=0.75, hspace=0.75
+    )
+    for column, exp in enumerate((printed, best)):
         metrics, traj = exp.metrics(), exp.trajectories()
         assert metrics is not None and traj is not None
-        _key_panel(ax, exp, metrics, traj, published, claims, base.get(exp.name))
-    title = "Fig. 3 as printed (left) and its best reconstruction (right)"
+        _key_panel(
+            grid[0, column], grid[1, column], exp, metrics, traj, published, claims,
+            base.get(exp.name),
+        )
+    title = "Fig. 3 as printed (left) and the setup reproducing most of it (right)"
     figure_title(fig, title)
     marks = "; ".join(
         f"{m.seconds * 1e3:.0f} ms for {', '.join(LAW_NAMES.get(x, x) for x in m.laws)} ({m.where})"
@@ -221,7 +255,8 @@ def key_comparison(
         str(e.manifest.get("spec_file") or f"experiments/{e.name}.yaml") for e in (printed, best)
     ]
     caption = (
-        f"x₁ of each controller against time. Left: {printed.title} ({specs[0]}); right: "
+        f"x₁ of each controller against time (top) and its input u (bottom; dotted: the "
+        f"bound). Left: {printed.title} ({specs[0]}); right: "
         f"{best.title} ({specs[1]}), the setup that reproduces the most Fig. 3 claims in "
         "claims.csv. Shaded: the settling band; dash-dotted verticals: the settling times the "
         f"paper prints ({marks or 'experiments/claims.yaml not available'}); the legend gives "

@@ -26,7 +26,7 @@ SEARCH_DIR = "search"
 FILES = ("map.csv", "summary.json", "provenance.json")
 SIZE = (9.0, 5.0)
 PRINTED_LABEL = "as printed"
-BEST_LABEL = "best point (rank 1)"
+BEST_LABEL = "best point of the main grid (rank 1)"
 PRINTED_STYLE: dict[str, Any] = {"marker": "X", "ms": 11, "color": "red", "mec": "white"}
 BEST_STYLE: dict[str, Any] = {"marker": "*", "ms": 14, "color": "white", "mec": "black"}
 
@@ -169,7 +169,9 @@ def search_map(
         "most observables any setup there reproduces, over the f variant, scaling, Fig. 3 "
         f"q21 and band. Cross: the printed point ({printed[0]:g}°, |u| ≤ {printed[1]:g})"
         + (f", which reproduces {score} of {n}" if score is not None else "")
-        + "; star: the best point (summary.json rank1_setup); white line: the holding limit "
+        + "; star: the best point of the main grid, before its edges are refined "
+        "(summary.json rank1_setup; the source of the setups called reconstructed, not the "
+        "best guess); white line: the holding limit "
         "asin(bU/a), above which no input |u| ≤ U holds the bar. Found after the fact; not "
         "what the authors ran."
     )
