@@ -34,6 +34,7 @@ from rwp.report.figures.curves import (
 )
 from rwp.report.figures.panels import (
     TEXT_PT,
+    Drawn,
     draw_panel,
     grid_axes,
     heading,
@@ -48,6 +49,34 @@ from rwp.style import MAX_WIDTH_INCHES
 TITLE_WIDTH = 80
 
 
+def _panels(
+    axes: Sequence[Any],
+    panels: Sequence[tuple[str, str, str]],
+    curves: Sequence[Curve],
+    bounds: Sequence[float],
+    band: float | None,
+    band_text: str | None,
+    *,
+    markers: bool = False,
+) -> list[Drawn]:
+    """One panel per ``(signal, title, ylabel)`` of ``panels`` on the matching axes; the
+    input bound drawn on the u panel only (:func:`rwp.report.figures.panels.draw_panel`)."""
+    return [
+        draw_panel(
+            ax,
+            curves,
+            signal,
+            title=panel_title,
+            ylabel=ylabel,
+            bounds=bounds if signal == "u" else (),
+            band=band,
+            band_text=band_text,
+            markers=markers,
+        )
+        for ax, (signal, panel_title, ylabel) in zip(axes, panels, strict=True)
+    ]
+
+
 def _fig2(
     title: str,
     curves: Sequence[Curve],
@@ -58,20 +87,7 @@ def _fig2(
 ) -> Figure:
     fig = Figure(figsize=(8.5, 8.0))
     axes = grid_axes(fig, 3, 1, top=0.95, right=LEGEND_MARGIN)[:, 0]
-    drawn = [
-        draw_panel(
-            ax,
-            curves,
-            signal,
-            title=panel_title,
-            ylabel=ylabel,
-            bounds=bounds if signal == "u" else (),
-            band=band,
-            band_text=band_text,
-            markers=True,
-        )
-        for ax, (signal, panel_title, ylabel) in zip(axes, FIG2_PANELS, strict=True)
-    ]
+    drawn = _panels(axes, FIG2_PANELS, curves, bounds, band, band_text, markers=True)
     reference, offs = notes(drawn)
     legend(axes[0], curves, legend_title(column), reference, offs=offs)
     fig.suptitle(two_lines(title, TITLE_WIDTH), fontsize=TEXT_PT + 2)
@@ -89,19 +105,7 @@ def _fig3(
     """Fig. 3's form: x1 of each controller and, beside it, the input u with the bound."""
     fig = Figure(figsize=(MAX_WIDTH_INCHES, 4.2))
     axes = grid_axes(fig, 1, 2, top=0.85, right=LEGEND_MARGIN, wspace=0.85)[0]
-    drawn = [
-        draw_panel(
-            ax,
-            curves,
-            signal,
-            title=panel_title,
-            ylabel=ylabel,
-            bounds=bounds if signal == "u" else (),
-            band=band,
-            band_text=band_text,
-        )
-        for ax, (signal, panel_title, ylabel) in zip(axes, FIG3_PANELS, strict=True)
-    ]
+    drawn = _panels(axes, FIG3_PANELS, curves, bounds, band, band_text)
     reference, offs = notes(drawn)
     handles, labels = axes[0].get_legend_handles_labels()
     legend(axes[1], curves, legend_title(column), reference, offs=offs, entries=(handles, labels))
