@@ -49,7 +49,7 @@ from rwp.claims.evaluate import (
     verdict,
     write_golden,
 )
-from rwp.claims.reduce import SelectionError, added_slack
+from rwp.claims.reduce import SelectionError, added_slack, edge_slack
 from rwp.claims.schema import Claim, ClaimsFile
 from rwp.runs.tables import ResultFileError
 
@@ -416,6 +416,11 @@ def test_a_value_within_the_slack_of_the_printed_edge_has_margin_zero():
     assert verdict(le, slackened)[0] == "reproduced" and margin(le, slackened) == 0.0
     beyond = float(np.nextafter(slackened, math.inf))
     assert verdict(le, beyond)[0] == "not reproduced" and margin(le, beyond) < 0
+    # approx 1e6 +- 1e-3: the slack (1e-9 of 1e6) is the whole tolerance, so the centre lies
+    # exactly the slack inside either printed edge: on the edge, inclusive (margin 0)
+    narrow = claim_of(compare={"op": "approx", "value": 1e6, "abs": 1e-3})
+    assert edge_slack(narrow.compare) == 1e-3 and verdict(narrow, 1e6)[0] == "reproduced"
+    assert margin(narrow, 1e6) == 0.0
     ge = claim_of(compare={"op": "ge", "value": 2.0, "abs": 0.5})
     below = float(np.nextafter(2.0 - (0.5 + added_slack(ge.compare)), -math.inf))
     assert verdict(ge, below)[0] == "not reproduced" and margin(ge, below) < 0
@@ -791,6 +796,14 @@ def test_evaluate_a_claims_file_in_order_with_robustness_marks(tmp_path):
     marked = evaluate(claims, specs, tmp_path)
     assert marked["robustness"].tolist() == ["fragile", "robust"]
     assert marked["flipped_by"].tolist() == ["Ts halved", ""]
+    (tmp_path / "rob" / "verdicts.csv").write_text(  # read as text: "None" is a name here
+        "claim_id,setup,experiment,perturbation,verdict\n"
+        "second,reading,fig3_a,None,not reproduced\n"
+        "first,reading,fig3_a,NA,not reproduced\n"
+    )
+    named = evaluate(claims, specs, tmp_path)
+    assert named["flipped_by"].tolist() == ["None", ""]
+    assert named["robustness"].tolist() == ["fragile", "robust"]
     empty = evaluate(ClaimsFile(claims=[claim_of(setups=["reading"])]), [], tmp_path)
     assert empty["verdict"].tolist() == ["not applicable"]
 

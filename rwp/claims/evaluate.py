@@ -70,7 +70,7 @@ from rwp.claims.reduce import (
     passes,
     selection_values,
 )
-from rwp.claims.schema import Claim, ClaimsFile, unknown_column
+from rwp.claims.schema import Claim, ClaimsFile, Pair, unknown_column
 from rwp.claims.types import (
     BASE_COLUMNS,
     CLAIMS_FILE,
@@ -272,10 +272,8 @@ def _header(path: Path) -> list[str]:
         return []
 
 
-def _pair_value(claim: Claim, rows: IndexedRows) -> tuple[float, int, int]:
+def _pair_value(pair: Pair, rows: IndexedRows) -> tuple[float, int, int]:
     """Measured value, runs and fallen runs of a ``pair`` measure on trajectory rows."""
-    assert claim.measure is not None and claim.measure.pair is not None  # checked by Claim
-    pair = claim.measure.pair
     signals, n_fell = [], 0
     for side in (pair.left, pair.right):
         mask = rows.where(side.where)
@@ -311,7 +309,7 @@ def measured_value(
     if claim.measure is None:
         raise SelectionError("a summary claim has no rows to reduce")
     if claim.measure.pair is not None:
-        return _pair_value(claim, rows)
+        return _pair_value(claim.measure.pair, rows)
     value, n, n_fell = measure_one(rows, claim.measure)
     if isinstance(value, np.bool_):
         value = bool(value)
@@ -341,18 +339,13 @@ def summary_value(key: str, folder: Path) -> Any:
 
 
 def format_value(value: Any) -> str:
-    """A measured value for the claims table: ``%.10g``, ``inf``, ``True``/``False``
-    (missing, :func:`is_missing`: empty)."""
+    """A measured value for the claims table: ``%.10g`` (``inf``, ``-inf`` for the
+    infinities), ``True``/``False`` (missing, :func:`is_missing`, NaN included: empty)."""
     if is_missing(value):
         return ""
     if isinstance(value, bool | np.bool_):
         return str(bool(value))
-    number = float(value)
-    if math.isnan(number):
-        return ""
-    if math.isinf(number):
-        return "inf" if number > 0 else "-inf"
-    return f"{number:.10g}"
+    return f"{float(value):.10g}"
 
 
 def allowed_range(claim: Claim) -> str:
@@ -492,8 +485,6 @@ def chattering_note(
     picked = selected_mask(claim, table) if picked is None else picked
     if "diverged" in table.columns:  # a diverged run is unbounded, not a relay
         picked = picked & ~table.truthy("diverged")
-    if not picked.any():
-        return ""
     with np.errstate(divide="ignore", invalid="ignore"):
         limit = CHATTER_SWITCHES_PER_SAMPLE / table.numeric("Ts")
         loud = picked & (table.numeric("u_sign_changes_per_s") >= limit)
@@ -505,8 +496,6 @@ def chattering_note(
         f"{100 * r.frac_at_bound:.0f} % of samples at the bound)"
         for r in table.frame.loc[loud, columns].itertuples()
     ]
-    if not parts:
-        return ""
     return " " + "; ".join(parts) + ": a relay, not a smooth response, is judged here."
 
 
