@@ -69,10 +69,7 @@ TIMEOUT_FACTOR, TIMEOUT_MIN = 3.0, 30.0
 #: edit it to point a module's mutants at other tests.
 MODULES: dict[str, list[str]] = {
     "rwp/claims/gate.py": ["tests/test_judge_gate.py", "tests/test_claims_gate.py"],
-    "rwp/claims/evaluate.py": [
-        "tests/test_judge_rules.py", "tests/test_judge_gate.py", "tests/test_claims_mutants.py",
-        "tests/test_claims_evaluate.py",
-    ],
+    "rwp/claims/evaluate.py": ["tests/test_judge_evaluate.py"],
     "rwp/claims/robustness.py": ["tests/test_judge_robustness.py"],
     "rwp/claims/reduce.py": [
         "tests/test_judge_rules.py", "tests/test_claims_mutants.py", "tests/test_claims_reduce.py",
