@@ -94,6 +94,11 @@ PRELOADED = (
     "hypothesis", "pytest", "matplotlib", "numba",
 )  # fmt: skip
 
+#: pytest plugins the judged tests do not use, kept out of each mutant's run: nbmake alone
+#: imports jsonschema at start, about 2.7 s of CPU per mutant (a pytest start of 3.8 s
+#: becomes 1.1 s).
+PLUGINS_OFF = ("-p", "no:nbmake", "-p", "no:anyio", "-p", "no:benchmark")
+
 COMPARE_SWAPS = {
     ast.Lt: ast.LtE, ast.LtE: ast.Lt, ast.Gt: ast.GtE, ast.GtE: ast.Gt,
     ast.Eq: ast.NotEq, ast.NotEq: ast.Eq, ast.In: ast.NotIn, ast.NotIn: ast.In,
@@ -338,7 +343,7 @@ def _run_tests(
             import pytest
 
             code = pytest.main([
-                "-x", "-q", "-p", "no:cacheprovider", "-m", "not slow",
+                "-x", "-q", "-p", "no:cacheprovider", *PLUGINS_OFF, "-m", "not slow",
                 *extra, *tests,
             ])  # fmt: skip
             os._exit(int(code))
@@ -385,8 +390,8 @@ def _baseline_failures(scratch: Path, tests: list[str]) -> list[str]:
                         self.ids.append(report.nodeid)
 
             plugin = Failed()
-            pytest.main(["-q", "-p", "no:cacheprovider", "-m", "not slow", *tests],
-                        plugins=[plugin])
+            pytest.main(["-q", "-p", "no:cacheprovider", *PLUGINS_OFF, "-m", "not slow",
+                         *tests], plugins=[plugin])
             report.write_text("\n".join(dict.fromkeys(plugin.ids)))
             os._exit(0)
         except BaseException:
