@@ -68,7 +68,7 @@ TIMEOUT_FACTOR, TIMEOUT_MIN = 3.0, 30.0
 #: The modules mutated and the tests that judge each (pytest paths or node ids). One list:
 #: edit it to point a module's mutants at other tests.
 MODULES: dict[str, list[str]] = {
-    "rwp/claims/gate.py": ["tests/test_judge_gate.py", "tests/test_claims_gate.py"],
+    "rwp/claims/gate.py": ["tests/test_judge_gate_units.py"],
     "rwp/claims/evaluate.py": [
         "tests/test_judge_rules.py", "tests/test_judge_gate.py", "tests/test_claims_mutants.py",
         "tests/test_claims_evaluate.py",
