@@ -73,7 +73,7 @@ MODULES: dict[str, list[str]] = {
         "tests/test_judge_rules.py", "tests/test_judge_gate.py", "tests/test_claims_mutants.py",
         "tests/test_claims_evaluate.py",
     ],
-    "rwp/claims/robustness.py": ["tests/test_judge_robustness.py"],
+    "rwp/claims/robustness.py": ["tests/test_judge_robustness_units.py"],
     "rwp/claims/reduce.py": [
         "tests/test_judge_rules.py", "tests/test_claims_mutants.py", "tests/test_claims_reduce.py",
     ],

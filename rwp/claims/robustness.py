@@ -123,9 +123,8 @@ class Perturbation(_Strict):
             raise ValueError(f"{self.kind}: scaling only (and always) for kind scaling")
         if self.kind == "band_kind" and set(self.values or {}) != {"relative", "absolute"}:
             raise ValueError("band_kind: values needs both relative and absolute")
-        if self.kind in ("ts_scale", "n_scale") and self.factor is not None:
-            if self.kind == "n_scale" and self.factor < 1:
-                raise ValueError("n_scale: factor must be at least 1")
+        if self.kind == "n_scale" and self.factor is not None and self.factor < 1:
+            raise ValueError("n_scale: factor must be at least 1")
         return self
 
 
@@ -209,12 +208,12 @@ def _on_reference(spec, metrics: pd.DataFrame, traj: pd.DataFrame):
         return None
     traj = traj.sort_values(["run_id", "k"])
     ids = metrics["run_id"].to_numpy()
-    n = int(traj.groupby("run_id").size().iloc[0])
     arrays = {}
     for s in signals:
         wide = traj.pivot(index="run_id", columns="k", values=f"{s}_ref").loc[ids]
         arrays[s] = wide.to_numpy(float)
     x1 = arrays["x1"]
+    n = x1.shape[1]  # the samples of each run
     ref = Trajectories(
         x1=x1, x2=arrays["x2"], u=arrays["u"], wheel_speed=arrays["wheel_speed"],
         Ts=metrics["Ts"].to_numpy(float), u_bound=metrics["u_bound"].to_numpy(float),
