@@ -145,6 +145,15 @@ def _exchange_at(fa: int, a: str, fb: int, b: str) -> bool:
     raise OSError(err, os.strerror(err), b)
 
 
+def _kind_of(mode: int) -> str:
+    """The kind of :meth:`Folder.kind` of an ``lstat`` mode."""
+    if stat.S_ISLNK(mode):
+        return "link"
+    if stat.S_ISREG(mode):
+        return "file"
+    return "dir" if stat.S_ISDIR(mode) else "other"
+
+
 class Folder:
     """A results folder (or a folder below it, :meth:`sub`), reached only through this door.
 
@@ -188,14 +197,19 @@ class Folder:
         except ValueError as exc:
             raise FolderError(self.root, "/".join((*self.base, str(name))), str(exc)) from None
 
-    def _error(self, parts: tuple[str, ...], exc: OSError, dir_fd: int | None = None,
-               last: str | None = None) -> FolderError:  # fmt: skip
+    def _error(
+        self, parts: tuple[str, ...], exc: OSError, dir_fd: int | None = None
+    ) -> FolderError:
+        """``exc`` of the name ``parts`` (from the root) as a :class:`FolderError`; ``dir_fd``:
+        the descriptor of the folder holding the name's last component, to say what is there
+        (a link, a file where a folder is expected) where the system says only ``ELOOP`` or
+        ``ENOTDIR``."""
         label = "/".join(parts)
         if exc.errno == errno.ENOENT:
             return FolderError(self.root, label, "not found", missing=True)
         if exc.errno in (errno.ELOOP, errno.ENOTDIR, errno.EMLINK) and dir_fd is not None:
             try:
-                mode = os.stat(last or parts[-1], dir_fd=dir_fd, follow_symlinks=False).st_mode
+                mode = os.stat(parts[-1], dir_fd=dir_fd, follow_symlinks=False).st_mode
             except OSError:
                 mode = 0
             if stat.S_ISLNK(mode):
@@ -231,7 +245,7 @@ class Folder:
                     child = os.open(part, _DIR_FLAGS, dir_fd=fd)
                     os.fchmod(child, DIR_MODE)
             except OSError as exc:
-                error = self._error(walked, exc, fd, part)
+                error = self._error(walked, exc, fd)
                 os.close(fd)
                 raise error from None
             os.close(fd)
@@ -253,7 +267,7 @@ class Folder:
             try:
                 fd = os.open(last, _FILE_FLAGS, dir_fd=dfd)
             except OSError as exc:
-                raise self._error(label, exc, dfd, last) from None
+                raise self._error(label, exc, dfd) from None
             info = os.fstat(fd)
             if not stat.S_ISREG(info.st_mode):
                 os.close(fd)
@@ -301,9 +315,7 @@ class Folder:
             raise self._error((*self.base, *parts), exc) from None
         finally:
             os.close(dfd)
-        if stat.S_ISLNK(mode):
-            return "link"
-        return "file" if stat.S_ISREG(mode) else "dir" if stat.S_ISDIR(mode) else "other"
+        return _kind_of(mode)
 
     def is_file(self, name: str) -> bool:
         """Whether ``name`` is a regular file reached without a link (a link, a pipe: False)."""
@@ -361,11 +373,8 @@ class Folder:
 
     def sha256(self, name: str) -> str:
         """SHA-256 of the regular file ``name`` (hex)."""
-        digest = hashlib.sha256()
         with os.fdopen(self._open_file(name), "rb") as handle:
-            for block in iter(lambda: handle.read(1 << 20), b""):
-                digest.update(block)
-        return digest.hexdigest()
+            return hashlib.file_digest(handle, "sha256").hexdigest()
 
     def entries(self, name: str = "") -> list[tuple[str, str]]:
         """``(entry, kind)`` of the folder ``name``, sorted (kinds as :meth:`kind`); empty
@@ -380,15 +389,11 @@ class Folder:
         try:
             with os.scandir(fd) as listing:
                 for entry in listing:
-                    if entry.is_symlink():
-                        kind = "link"
-                    elif entry.is_dir(follow_symlinks=False):
-                        kind = "dir"
-                    elif entry.is_file(follow_symlinks=False):
-                        kind = "file"
-                    else:
-                        kind = "other"
-                    out.append((entry.name, kind))
+                    try:
+                        mode = entry.stat(follow_symlinks=False).st_mode
+                    except FileNotFoundError:  # removed since it was listed
+                        continue
+                    out.append((entry.name, _kind_of(mode)))
         finally:
             os.close(fd)
         return sorted(out)
@@ -419,7 +424,7 @@ class Folder:
             fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW | os.O_CLOEXEC,
                          FILE_MODE, dir_fd=dfd)  # fmt: skip
         except OSError as exc:
-            error = self._error((*self.base, *parents, last), exc, dfd, last)
+            error = self._error((*self.base, *parents, last), exc, dfd)
             os.close(dfd)
             raise error from None
         try:
@@ -445,7 +450,7 @@ class Folder:
             with contextlib.suppress(OSError):
                 os.unlink(tmp, dir_fd=dfd)
             if isinstance(exc, OSError):
-                raise self._error((*self.base, *parents, last), exc, dfd, last) from None
+                raise self._error((*self.base, *parents, last), exc, dfd) from None
             raise
         finally:
             os.close(dfd)
@@ -465,11 +470,11 @@ class Folder:
             raise
         try:
             os.unlink(last, dir_fd=dfd)
-        except FileNotFoundError:
+        except FileNotFoundError as exc:
             if not missing_ok:
-                raise self._error((*self.base, *parents, last), FileNotFoundError()) from None
+                raise self._error((*self.base, *parents, last), exc) from None
         except OSError as exc:
-            raise self._error((*self.base, *parents, last), exc, dfd, last) from None
+            raise self._error((*self.base, *parents, last), exc, dfd) from None
         finally:
             os.close(dfd)
 
@@ -492,7 +497,7 @@ class Folder:
         except FileNotFoundError:
             pass
         except OSError as exc:
-            raise self._error((*self.base, *parents, last), exc, dfd, last) from None
+            raise self._error((*self.base, *parents, last), exc, dfd) from None
         finally:
             os.close(dfd)
 
@@ -568,7 +573,7 @@ class Folder:
                 fd = os.open(last, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW | os.O_NONBLOCK
                              | os.O_CLOEXEC, FILE_MODE, dir_fd=dfd)  # fmt: skip
             except OSError as exc:
-                raise self._error((*self.base, *parents, last), exc, dfd, last) from None
+                raise self._error((*self.base, *parents, last), exc, dfd) from None
             if not stat.S_ISREG(os.fstat(fd).st_mode):
                 os.close(fd)
                 raise FolderError(self.root, self.label(name), "is not a regular file")
@@ -620,9 +625,9 @@ CACHE_MAGIC = b"rwp-cache-1 sha256="
 class Cache:
     """Entries ``<folder>/<key><suffix>``: the header :data:`CACHE_MAGIC`, the SHA-256 of the
     content and a newline, then the content. :meth:`get` returns the content only where the
-    digest matches; an entry that cannot be read, is malformed or does not match is deleted
-    and reported absent, so the caller computes it again. Never fatal: a failed write is
-    skipped."""
+    digest matches; an entry that cannot be read, is malformed, does not match or is larger
+    than ``max_bytes`` (64 MiB by default: not even read) is deleted and reported absent, so
+    the caller computes it again. Never fatal: a failed write is skipped."""
 
     def __init__(self, folder: Folder, suffix: str = ".entry", max_bytes: int = 64 * 2**20):
         self.folder = folder

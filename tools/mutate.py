@@ -86,7 +86,10 @@ MODULES: dict[str, list[str]] = {
     "rwp/metrics.py": ["tests/test_metrics.py"],
     "rwp/analyses/search.py": ["tests/test_search_rules.py"],
     "rwp/analyses/identifiability.py": ["tests/test_search_rules.py"],
-    "rwp/folder.py": ["tests/test_door.py", "tests/test_folder_rules.py"],
+    "rwp/folder.py": [
+        "tests/test_folder_contract.py", "tests/test_folder_rules.py",
+        "tests/test_folder_cache_limit.py",
+    ],
 }  # fmt: skip
 
 #: What the scratch copy needs: the package, the tests, the specs and the committed results.
