@@ -635,3 +635,23 @@ def test_a_cache_entry_without_its_newline_is_dropped(root):
     cache.put("e", b"")
     assert cache.get("e") == b""
     assert (root / "e.entry").read_bytes() == CACHE_MAGIC + door.sha256_bytes(b"").encode() + b"\n"
+
+
+def test_a_lock_name_is_opened_without_waiting(root, monkeypatch):
+    """A spy on the open's flags, for a security contract no file here can show: a device
+    planted at a lock name (a terminal line waiting for its carrier) would hang a blocking
+    open, and Linux opens a named pipe read-write at once either way, so only the flag tells.
+    The lock's open must carry ``O_NONBLOCK`` (cleared once ``fstat`` found a regular file)
+    and ``O_NOFOLLOW``."""
+    real = door.os.open
+    seen: list[int] = []
+
+    def spy(path, flags, *args, **kwargs):
+        if path == "l":
+            seen.append(flags)
+        return real(path, flags, *args, **kwargs)
+
+    monkeypatch.setattr(door.os, "open", spy)
+    os.close(Folder(root).open_lock("l"))
+    assert len(seen) == 1
+    assert seen[0] & os.O_NONBLOCK and seen[0] & os.O_NOFOLLOW
