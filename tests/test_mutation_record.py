@@ -91,6 +91,15 @@ def test_a_judgement_key_survives_an_edit_above_its_line():
     assert before == after
 
 
+def test_two_same_mutations_on_one_line_are_judged_apart():
+    source = "def g(a, b):\n    return a if b != 0 else (1 if b != 0 else 0)\n"
+    zeros = [m for m in mutate.mutants(source) if m.what == "0 -> 1"]
+    assert [m.occurrence for m in zeros] == [1, 2, 3]
+    text = source.splitlines()[1]
+    keys = {m.key(text) for m in zeros}
+    assert len(keys) == 3 and mutate.equivalence_key("0 -> 1", text) in keys
+
+
 def test_the_copy_under_mutation_has_its_own_code_digest(tmp_path, monkeypatch):
     from rwp.runs.provenance import code_hash
 
@@ -122,7 +131,9 @@ def test_the_record_is_current_consistent_and_meets_the_goal(module):
     assert len(r["survivors"]) == r["survived"]
     judged = mutate.load_equivalent(module)
     for s in r["survivors"]:
-        reason = judged.get(mutate.equivalence_key(s["what"], s["source"]), "")
+        reason = judged.get(
+            mutate.equivalence_key(s["what"], s["source"], s.get("occurrence", 1)), ""
+        )
         assert s["equivalent"] == reason, (module, s)
     equivalent = sum(bool(s["equivalent"]) for s in r["survivors"])
     assert equivalent == r["equivalent"]

@@ -161,14 +161,19 @@ class Mutant:
     index: int
     line: int
     what: str
+    #: The same mutation on the same line text a second time (``0 -> 1`` of two zeros
+    #: on one line): 2, 3, ... in the order of the sites; 1 for the first.
+    occurrence: int = 1
 
     def key(self, line_text: str) -> str:
-        """The judgement key: the mutation and the stripped text of its line."""
-        return equivalence_key(self.what, line_text)
+        """The judgement key: the mutation, the stripped text of its line, its occurrence."""
+        return equivalence_key(self.what, line_text, self.occurrence)
 
 
-def equivalence_key(what: str, line_text: str) -> str:
-    return f"{what} @ {line_text.strip()}"
+def equivalence_key(what: str, line_text: str, occurrence: int = 1) -> str:
+    """``"<what> @ <line text>"``, with `` [n]`` for the n-th same mutation on that text."""
+    key = f"{what} @ {line_text.strip()}"
+    return key if occurrence == 1 else f"{key} [{occurrence}]"
 
 
 def _skipped_nodes(tree: ast.AST) -> set[int]:
@@ -259,10 +264,15 @@ def _is_type_union(node: ast.BinOp) -> bool:
 
 def mutants(source: str) -> list[Mutant]:
     tree = ast.parse(source)
-    return [
-        Mutant(i, getattr(node, "lineno", 0), what)
-        for i, (node, what, _) in enumerate(_sites(tree))
-    ]
+    lines = source.splitlines()
+    seen: dict[tuple[str, str], int] = {}
+    out = []
+    for i, (node, what, _) in enumerate(_sites(tree)):
+        line = getattr(node, "lineno", 0)
+        text = lines[line - 1].strip() if 0 < line <= len(lines) else ""
+        seen[(what, text)] = seen.get((what, text), 0) + 1
+        out.append(Mutant(i, line, what, seen[(what, text)]))
+    return out
 
 
 def mutated_source(source: str, index: int) -> str:
@@ -437,11 +447,12 @@ def run_module(
     killed, survived = [], []
     previous = record.get(module) if survivors else None
     if previous is not None:
-        wanted = {(s["what"], s["source"]) for s in previous["survivors"]}
+        wanted = {(s["what"], s["source"], s.get("occurrence", 1)) for s in previous["survivors"]}
         lines = source.splitlines()
         found = [
-            m for m in mutants(source) if (m.what, lines[m.line - 1].strip()[:120]) in wanted
-        ]
+            m for m in mutants(source)
+            if (m.what, lines[m.line - 1].strip()[:120], m.occurrence) in wanted
+        ]  # fmt: skip
     else:
         found = [m for m in mutants(source) if m.index % every == 0]
     lines = source.splitlines()
@@ -458,6 +469,8 @@ def run_module(
                 progress.flush()
             text = lines[m.line - 1].strip()
             entry = {"line": m.line, "what": m.what, "source": text[:120]}
+            if m.occurrence > 1:
+                entry["occurrence"] = m.occurrence
             if code == 0:
                 entry["equivalent"] = equivalent.get(m.key(text), "")
                 survived.append(entry)
@@ -546,7 +559,8 @@ def rejudge(record: dict) -> None:
     for module, r in record.items():
         equivalent = load_equivalent(module)
         for s in r["survivors"]:
-            s["equivalent"] = equivalent.get(equivalence_key(s["what"], s["source"]), "")
+            key = equivalence_key(s["what"], s["source"], s.get("occurrence", 1))
+            s["equivalent"] = equivalent.get(key, "")
         r["equivalent"] = sum(bool(s["equivalent"]) for s in r["survivors"])
         meaningful = r["mutants"] - r["equivalent"]
         r["score_non_equivalent"] = round(r["killed"] / meaningful, 4) if meaningful else 1.0
