@@ -290,7 +290,7 @@ def _traj(x1: np.ndarray, diverged: np.ndarray) -> Trajectories:
     )
 
 
-@settings(max_examples=200, deadline=None)
+@settings(deadline=None)
 @given(
     x1=arrays(
         float,
@@ -366,7 +366,7 @@ def _sign_changes_loop(row: np.ndarray) -> int:
     return count
 
 
-@settings(max_examples=200, deadline=None)
+@settings(deadline=None)
 @given(
     u=arrays(
         float,

@@ -75,7 +75,8 @@ MODULES: dict[str, list[str]] = {
     ],
     "rwp/claims/robustness.py": ["tests/test_judge_robustness.py"],
     "rwp/claims/reduce.py": [
-        "tests/test_judge_rules.py", "tests/test_claims_mutants.py", "tests/test_claims_reduce.py",
+        "tests/test_judge_reduce.py", "tests/test_claims_reduce.py", "tests/test_claims_mutants.py",
+        "tests/test_judge_rules.py",
     ],
     "rwp/claims/marks.py": [
         "tests/test_judge_marks.py", "tests/test_claims_robustness.py::test_robustness_columns",
@@ -83,7 +84,7 @@ MODULES: dict[str, list[str]] = {
     "rwp/claims/tolerances.py": [
         "tests/test_claims_mutants.py", "tests/test_golden_claims.py", "tests/test_judge_gate.py",
     ],
-    "rwp/metrics.py": ["tests/test_metrics.py"],
+    "rwp/metrics.py": ["tests/test_metrics_rules.py", "tests/test_metrics.py"],
     "rwp/analyses/search.py": ["tests/test_search_rules.py"],
     "rwp/analyses/identifiability.py": ["tests/test_search_rules.py"],
     "rwp/folder.py": ["tests/test_door.py", "tests/test_folder_rules.py"],
