@@ -1,11 +1,20 @@
-"""rwp.claims.reduce: the size of the edge slack, stated in the module (EDGE_RTOL)."""
+"""rwp.claims.reduce: the size of the edge slack (EDGE_RTOL), booleans and missing values."""
 
 from __future__ import annotations
 
+import numpy as np
+import pandas as pd
 import pytest
 
-from rwp.claims.reduce import edge_slack, passes
-from rwp.claims.schema import Comparison
+from rwp.claims.reduce import (
+    as_bool,
+    edge_slack,
+    is_missing,
+    passes,
+    reduce_measure,
+    reduce_selection,
+)
+from rwp.claims.schema import Comparison, Measure, Selection
 
 
 @pytest.mark.parametrize(
@@ -20,3 +29,37 @@ def test_the_edge_slack_is_1e_9_of_the_larger_of_value_and_tolerance(value, abs_
     assert passes([edge + 0.5e-9 * scale, edge + 1.5e-9 * scale], comparison).tolist() == [
         True, False,
     ]  # fmt: skip
+
+
+def test_as_bool_reads_booleans_0_1_numbers_and_their_text_and_nothing_else():
+    """True/False, 1/0 and the text "True"/"False" as such; blanks and other text False."""
+    assert as_bool(pd.Series([1, 0, 1])).tolist() == [True, False, True]
+    mixed = pd.Series([True, False, "True", "False", None, "yes", 1.0, 0.0, np.nan], dtype=object)
+    assert as_bool(mixed).tolist() == [True, False, True, False, False, False, True, False, False]
+    assert as_bool(mixed).dtype == bool
+
+
+@pytest.mark.parametrize("value", [None, np.nan, pd.NA, pd.NaT, "", "  ", "nan", " NaN "])
+def test_a_value_that_is_not_there_is_missing(value):
+    assert is_missing(value) is True
+
+
+@pytest.mark.parametrize(
+    "value", [False, True, np.False_, 0, 0.0, np.inf, "0", "False", "n/a", [1.0], object()]
+)
+def test_a_boolean_a_number_or_other_text_is_not_missing(value):
+    assert is_missing(value) is False
+
+
+def test_a_measure_of_one_selection_is_that_selection_reduced():
+    """Without ``minus`` or ``divide_by`` a measure is its ``select``, grouped the same way."""
+    frame = pd.DataFrame({"g": [0, 0, 1], "t": [0.5, 0.25, 1.0], "fell": [False, True, False]})
+    picked = Selection(column="t", aggregate="min")
+    for by in ((), ("g",)):
+        pd.testing.assert_frame_equal(
+            reduce_measure(frame, Measure(select=picked), by),
+            reduce_selection(frame, picked, by),
+        )
+    assert reduce_measure(frame, Measure(select=picked)).to_dict("records") == [
+        {"value": 0.25, "n": 3, "n_fell": 1}
+    ]
