@@ -6,7 +6,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from rwp.claims.indexed import measure_one
 from rwp.claims.reduce import (
+    SelectionError,
     as_bool,
     edge_slack,
     is_missing,
@@ -63,3 +65,22 @@ def test_a_measure_of_one_selection_is_that_selection_reduced():
     assert reduce_measure(frame, Measure(select=picked)).to_dict("records") == [
         {"value": 0.25, "n": 3, "n_fell": 1}
     ]
+
+
+def test_only_refuses_a_group_with_more_than_one_run_beside_groups_with_one():
+    """Grouped, ``only`` is ambiguous as soon as one group has two runs, not only when all do."""
+    frame = pd.DataFrame({"g": [0, 1, 1, 2], "t": [0.1, 0.2, 0.3, 0.4]})
+    with pytest.raises(SelectionError, match="expected exactly one run, found 2"):
+        reduce_selection(frame, Selection(column="t", aggregate="only"), by=["g"])
+
+
+@pytest.mark.parametrize("how", ["all", "any"])
+def test_all_or_any_with_a_value_is_a_numpy_boolean_as_measure_one_gives(how):
+    """Where every group has a value the column stays boolean: the value's type is the one
+    measure_one (the claims check's fast path) gives, numpy's bool, not an object."""
+    frame = pd.DataFrame({"g": [0, 0, 1], "ok": [True, False, True]})
+    picked = Selection(column="ok", aggregate=how)
+    value = reduce_selection(frame, picked)["value"].iloc[0]
+    fast = measure_one(frame, Measure(select=picked))[0]
+    assert type(value) is type(fast) is np.bool_
+    assert reduce_selection(frame, picked, by=["g"])["value"].dtype == bool
