@@ -84,3 +84,17 @@ def test_all_or_any_with_a_value_is_a_numpy_boolean_as_measure_one_gives(how):
     fast = measure_one(frame, Measure(select=picked))[0]
     assert type(value) is type(fast) is np.bool_
     assert reduce_selection(frame, picked, by=["g"])["value"].dtype == bool
+
+
+def test_a_where_that_matches_no_run_of_a_table_with_runs_is_a_misnamed_run():
+    """A table with runs, none matching: NoRunMatches (the claims check refuses the claims
+    file); an empty table: a plain SelectionError (not applicable), never NoRunMatches."""
+    from rwp.claims.reduce import NoRunMatches
+
+    frame = pd.DataFrame({"label": ["IOC", "Lyapunov"], "t": [0.4, 0.5], "fell": [False, False]})
+    picked = Selection(column="t", aggregate="min", where={"label": "IDA-PBC"})
+    with pytest.raises(NoRunMatches, match="IDA-PBC"):
+        reduce_selection(frame, picked)
+    with pytest.raises(SelectionError) as err:
+        reduce_selection(frame.iloc[:0], picked)
+    assert not isinstance(err.value, NoRunMatches)
