@@ -84,7 +84,10 @@ MODULES: dict[str, list[str]] = {
         "tests/test_claims_mutants.py", "tests/test_golden_claims.py", "tests/test_judge_gate.py",
     ],
     "rwp/metrics.py": ["tests/test_metrics.py"],
-    "rwp/analyses/search.py": ["tests/test_search_rules.py"],
+    "rwp/analyses/search.py": [
+        "tests/test_search_stages.py", "tests/test_search_stages_identify.py",
+        "tests/test_search_rules.py",
+    ],
     "rwp/analyses/identifiability.py": ["tests/test_search_rules.py"],
     "rwp/folder.py": ["tests/test_door.py", "tests/test_folder_rules.py"],
 }  # fmt: skip

@@ -136,15 +136,13 @@ def _runs(
         frame = pd.DataFrame({**{k: v.astype(float) for k, v in codes.items()}, **cols})
         frame["iband"] = float(iband)
         frame["law"] = law
-        if "q21" in params:
-            frame["q21"] = np.broadcast_to(params["q21"], (n,)).astype(float)
         frames.append(frame)
     curves = np.concatenate(ctx.executor.map(_x1_task, tasks)) if x1_curves else None
     return pd.concat(frames, ignore_index=True), curves
 
 
 def simulate_grid(
-    ctx: AnalysisContext, cfg: SearchConfig, grid: Grid, q_scale: float = 1.0
+    ctx: AnalysisContext, cfg: SearchConfig, grid: Grid, q_scale: float
 ) -> tuple[pd.DataFrame, pd.DataFrame, dict[str, np.ndarray]]:
     """Run frames for Fig. 2 (IOC) and Fig. 3 (IOC + comparators), and the overlap data.
 
@@ -233,7 +231,6 @@ def score_claim(
         raise ValueError(f"claim {claim.id}: a searched claim needs a measure")
     if measure.pair is not None:
         result = pd.DataFrame({k: v for k, v in overlap.items()})
-        result["n"] = 2
     elif "fig2" in figure:
         result = reduce_measure(ioc, measure, FIG2_KEYS)
     else:
@@ -457,7 +454,9 @@ def _run(
     documents = {"region": region_document(region)}
     advance(1)
     if cfg.identifiability is not None:
-        more = identify(cfg, claims, ctx, grid, score, fit, advance)
+        # the claims the main grid could score: the stages count the same observables
+        scorable = [c for c in claims if c.id in flags]
+        more = identify(cfg, scorable, ctx, grid, score, fit, advance)
         tables.update(more["tables"])
         figures.update(more["figures"])
         captions.update(more["captions"])
