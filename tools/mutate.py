@@ -85,8 +85,8 @@ MODULES: dict[str, list[str]] = {
     ],
     "rwp/metrics.py": ["tests/test_metrics.py"],
     "rwp/analyses/search.py": [
-        "tests/test_search_stages.py", "tests/test_search_stages_identify.py",
-        "tests/test_search_rules.py",
+        "tests/test_search_stages.py", "tests/test_search_stages_extra.py",
+        "tests/test_search_stages_identify.py", "tests/test_search_rules.py",
     ],
     "rwp/analyses/identifiability.py": ["tests/test_search_rules.py"],
     "rwp/folder.py": ["tests/test_door.py", "tests/test_folder_rules.py"],
