@@ -131,6 +131,24 @@ def test_ridge_reports_the_start_under_the_holding_limit():
     assert r["r2_holding"] == pytest.approx(1.0)
 
 
+def test_an_unbounded_cell_is_counted_apart_from_the_ridges_line():
+    """A tie at U = inf (b U infinite) holds from any start: the line through the bounded
+    cells is the same with it or without it, and it is counted as unbounded."""
+    bu = np.linspace(50, 110, 12)
+    x1 = -21.0 + 1.08 * bu
+    cells = pd.DataFrame({"x1_0_deg": x1, "b_times_U": bu, "a": A0})
+    with_inf = pd.concat(
+        [cells, pd.DataFrame({"x1_0_deg": [80.0], "b_times_U": [np.inf], "a": [A0]})],
+        ignore_index=True,
+    )
+    plain, r = S.ridge(cells), S.ridge(with_inf)
+    assert r["n_unbounded"] == 1 and plain["n_unbounded"] == 0
+    assert r["n_cells"] == 13
+    assert r["linear"]["slope_deg_per_b_times_U"] == pytest.approx(1.08)
+    assert r["linear"]["intercept_deg"] == pytest.approx(-21.0)
+    assert r["linear"] == plain["linear"] and r["principal"] == plain["principal"]
+
+
 def test_the_best_guess_changes_the_fewest_printed_values():
     ties = pd.DataFrame([
         {"x1_0_deg": 80.0, "b": B0, "U": 90.0, "q21": 30e6, "f_variant": "paper",

@@ -21,7 +21,8 @@ after the fact by the search: not what the authors ran.
     ``closed``: both edges bracketed.
 ``ridge``
     The shape of the tie set at the printed a in the (x1(0), b U) plane, over its tied
-    cells: ``n_cells``; ``combination`` (the tested physical coordinate,
+    cells: ``n_cells`` (of them ``n_unbounded`` at U = inf, left out of ``linear`` and
+    ``principal``: they have no place along b U); ``combination`` (the tested physical coordinate,
     ``x1(0) - asin(b U / a)`` in deg: how far under the holding limit the start lies);
     ``fit`` ({``median``, ``lo``, ``hi``} of that coordinate, deg); ``spread`` (its range,
     ``hi - lo``, against the spread of x1(0) itself, ``x1_spread``);
@@ -131,13 +132,22 @@ def ridge(cells: pd.DataFrame) -> dict[str, Any]:
     under = x1 - hold
     var = float(np.var(x1)) or 1.0
     r2_hold = 1.0 - float(np.var(x1 - hold - np.mean(under))) / var
-    coef = np.polyfit(bu, x1, 1) if len(np.unique(bu)) > 1 else np.array([0.0, x1.mean()])
-    resid = x1 - np.polyval(coef, bu)
-    r2_lin = 1.0 - float(np.var(resid)) / var
-    pts = np.stack([x1, 100.0 * bu / a], axis=1)
+    # the line and the principal axes over the bounded cells: an unbounded U (b U = inf)
+    # has no place along b U (it holds the bar from any start), so it is counted apart
+    finite = np.isfinite(bu)
+    fx, fbu = x1[finite], bu[finite]
+    if len(np.unique(fbu)) > 1:
+        coef = np.polyfit(fbu, fx, 1)
+    else:
+        coef = np.array([0.0, fx.mean() if len(fx) else math.nan])
+    resid = fx - np.polyval(coef, fbu)
+    r2_lin = 1.0 - float(np.var(resid)) / (float(np.var(fx)) or 1.0) if len(fx) else math.nan
+    pts = np.stack([fx, 100.0 * fbu / a[finite]], axis=1)
     w, v = np.linalg.eigh(np.cov(pts.T)) if len(pts) > 2 else (np.zeros(2), np.eye(2))
+    empty = len(resid) == 0
     return {
         "n_cells": int(len(cells)),
+        "n_unbounded": int((~finite).sum()),
         "combination": "x1(0) - asin(b U / a) (deg): the start against the holding limit",
         "fit": {"median": float(np.median(under)), "lo": float(under.min()),
                 "hi": float(under.max())},
@@ -149,8 +159,9 @@ def ridge(cells: pd.DataFrame) -> dict[str, Any]:
         "r2_holding": r2_hold,
         "r2_linear": r2_lin,
         "linear": {"slope_deg_per_b_times_U": float(coef[0]), "intercept_deg": float(coef[1]),
-                   "residual_lo": float(resid.min()), "residual_hi": float(resid.max()),
-                   "residual_sd": float(resid.std())},
+                   "residual_lo": math.nan if empty else float(resid.min()),
+                   "residual_hi": math.nan if empty else float(resid.max()),
+                   "residual_sd": math.nan if empty else float(resid.std())},
     }  # fmt: skip
 
 
