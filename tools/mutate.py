@@ -85,7 +85,10 @@ MODULES: dict[str, list[str]] = {
     ],
     "rwp/metrics.py": ["tests/test_metrics.py"],
     "rwp/analyses/search.py": ["tests/test_search_rules.py"],
-    "rwp/analyses/identifiability.py": ["tests/test_search_rules.py"],
+    "rwp/analyses/identifiability.py": [
+        "tests/test_identifiability_rules.py", "tests/test_identifiability_stages.py",
+        "tests/test_identifiability_figure.py",
+    ],
     "rwp/folder.py": ["tests/test_door.py", "tests/test_folder_rules.py"],
 }  # fmt: skip
 

@@ -34,11 +34,11 @@ The main grid of the search (x1(0), U, f, scaling, q21, band at the printed a an
 joined by stages, coarse to fine: the printed a and b at x1(0) up to the physical domain
 (x1(0) < 180 deg), and coarse (x1(0), b U) grids at other b (printed a) and other a
 (printed b; the b U axis scaled by ``a / a_printed``, where the holding limit
-``asin(b U / a)`` sits). The b and a lists are extended outward (x2, /2) while their
-outermost value still ties. A point's score is the joint score of
-:mod:`rwp.analyses.search_region`; the profile of a parameter is the best score over all
-points at each of its values (the others free); the tie set is every point at the best
-score of all stages.
+``asin(b U / a)`` sits). The b and a lists are extended outward (x2, /2; b only downward,
+its list ends at :data:`B_LIMIT`) while their outermost value still ties. A point's score
+is the joint score of :mod:`rwp.analyses.search_region`; the profile of a parameter is the
+best score over all points at each of its values (the others free); the tie set is every
+point at the best score of all stages.
 """
 
 from __future__ import annotations
@@ -159,8 +159,8 @@ class CellMemo:
             frame = self.score_cells(new).reset_index(drop=True)
             if len(frame) != len(new) * self.block:
                 raise ValueError(f"{len(frame)} points scored for {len(new)} cells")
-            parts = [frame] if self.scored is None else [self.scored, frame]
-            self.scored = pd.concat(parts, ignore_index=True)
+            # the first batch: pd.concat drops the None
+            self.scored = pd.concat([self.scored, frame], ignore_index=True)
         scored = self.scored
         if scored is None:
             raise ValueError("no stage of the batch has a point to score")
@@ -364,14 +364,15 @@ def run_stages(
 ) -> tuple[list[pd.DataFrame], list[dict[str, Any]]]:  # fmt: skip
     """Score the stages coordinate by coordinate: the domain stage, then in rounds the b
     list (with :data:`B_LIMIT`) at the best point's a and the a list at its b, widening a
-    stage once where its own best points touch its axes, and extending the b and a lists
-    outward (/2, x2, at most ``cfg.extend`` times each side) while their ends tie. Stops
-    when a round adds no stage. Each round's stages are scored in one batch. Returns the
-    point frames (the main grid's first) and one record per stage."""
+    stage once where its own best points touch its axes, and extending the b list downward
+    (/2) and the a list both ways (/2, x2), at most ``cfg.extend`` times each side, while
+    their ends tie (b's upper end is :data:`B_LIMIT`). Stops when a round adds no stage.
+    Each round's stages are scored in one batch. Returns the point frames (the main grid's
+    first) and one record per stage."""
     frames, records = [main], []
     done: set[str] = {f"a={a0:g} b={b0:g}"}  # the main grid
     b_list, a_list = sorted({*cfg.b, b0, B_LIMIT}), sorted({*cfg.a, a0})
-    grown = {"b_lo": 0, "b_hi": 0, "a_lo": 0, "a_hi": 0}
+    grown = {"b_lo": 0, "a_lo": 0, "a_hi": 0}
 
     pending: list[Stage] = []  # stages to score again, widened
     # Each frame's best point and per-value best scores, kept while frames is only appended
@@ -422,13 +423,13 @@ def run_stages(
                 values.insert(0, float(rows["value"].iloc[0]) / 2)
                 grown[f"{p}_lo"] += 1
                 added = True
-            top = float(rows["value"].iloc[-1])
-            if (bool(rows["ties"].iloc[-1]) and grown[f"{p}_hi"] < cfg.extend
-                    and not (p == "b" and top >= B_LIMIT)):  # fmt: skip
-                values.append(top * 2)
-                grown[f"{p}_hi"] += 1
+            # b's list ends at B_LIMIT (the end of its domain, scored in the first round):
+            # only a's list is extended upward
+            if p == "a" and bool(rows["ties"].iloc[-1]) and grown["a_hi"] < cfg.extend:
+                values.append(float(rows["value"].iloc[-1]) * 2)
+                grown["a_hi"] += 1
                 added = True
-        if not added and not pending:
+        if not added:  # nothing scored this round, so nothing is pending either
             break
     if cfg.refine:
         best = _best(frames, tops)
