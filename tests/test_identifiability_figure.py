@@ -74,3 +74,20 @@ def test_only_the_parameters_profiled_get_a_panel():
     fig = ident.profile_figure(profile(("x1_0_deg", "b", "q21")))
     assert [ax.get_title().split()[0] for ax in fig.axes] == ["x1_0_deg", "b", "q21"]
     assert [ax.get_xscale() for ax in fig.axes] == ["linear", "log", "linear"]
+
+
+def test_every_panel_lies_inside_the_figure_without_overlapping_another():
+    """The panels and the title fit the figure (nothing cut off at an edge), and the figure
+    fits the report's column (rwp.style.MAX_WIDTH_INCHES)."""
+    from rwp.style import MAX_WIDTH_INCHES
+
+    fig = ident.profile_figure(profile())
+    assert fig.get_size_inches()[0] <= MAX_WIDTH_INCHES
+    boxes = [ax.get_position() for ax in fig.axes]
+    for box in boxes:
+        assert 0.0 < box.x0 < box.x1 < 1.0 and 0.0 < box.y0 < box.y1 < 1.0
+    for i, one in enumerate(boxes):
+        for other in boxes[i + 1 :]:
+            assert not one.overlaps(other)
+    title_y = fig._suptitle.get_position()[1]
+    assert max(box.y1 for box in boxes) < title_y <= 1.0

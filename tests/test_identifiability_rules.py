@@ -367,6 +367,12 @@ def test_widening_adds_a_quarter_of_the_axis_at_the_touched_ends():
     assert wide.x1_0_deg.tolist() == [100.0, 103.0, 106.0, 109.0, 112.0]
     assert wide.u_bound.tolist() == [3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0, 10.0, 11.0, 12.0]
     assert ident.widen(up, NO_EDGE).u_bound.tolist() == up.u_bound.tolist()
+    eight = _stage([20.0, 24.0, 28.0, 32.0, 36.0, 40.0, 44.0, 48.0],
+                   [3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0, 10.0, math.inf])  # fmt: skip
+    wide = ident.widen(eight, dict.fromkeys(NO_EDGE, True))  # two values at each end
+    assert wide.x1_0_deg.tolist() == [12.0, 16.0, *eight.x1_0_deg.tolist(), 52.0, 56.0]
+    assert wide.u_bound.tolist() == [1.0, 2.0, *eight.u_bound[:-1].tolist(), 11.0, 12.0,
+                                     math.inf]  # fmt: skip
 
 
 def test_widening_an_axis_of_one_or_two_values():
