@@ -86,7 +86,10 @@ MODULES: dict[str, list[str]] = {
         "tests/test_search_stages.py", "tests/test_search_stages_extra.py",
         "tests/test_search_stages_identify.py", "tests/test_search_rules.py",
     ],
-    "rwp/analyses/identifiability.py": ["tests/test_search_rules.py"],
+    "rwp/analyses/identifiability.py": [
+        "tests/test_identifiability_rules.py", "tests/test_identifiability_stages.py",
+        "tests/test_identifiability_figure.py",
+    ],
     "rwp/folder.py": [
         "tests/test_folder_contract.py", "tests/test_folder_rules.py",
         "tests/test_folder_cache_limit.py",
