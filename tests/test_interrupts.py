@@ -211,6 +211,19 @@ def test_the_handler_defers_inside_a_callback_of_compiled_code_and_raises_after(
     assert caught == ["returned from the callback", signal.SIGTERM]
 
 
+def test_an_ignored_sigint_stays_ignored_inside():
+    """A command started in the background (SIGINT ignored) is not made interruptible by
+    rwp; SIGTERM is handled all the same."""
+    before = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        with interrupts.handled():
+            assert signal.getsignal(signal.SIGINT) is signal.SIG_IGN
+            assert signal.getsignal(signal.SIGTERM) is interrupts.interrupt
+        assert signal.getsignal(signal.SIGINT) is signal.SIG_IGN
+    finally:
+        signal.signal(signal.SIGINT, before)
+
+
 def test_the_handler_raises_at_once_outside_a_callback():
     with pytest.raises(interrupts.Interrupted) as info, interrupts.handled():
         signal.raise_signal(signal.SIGINT)
