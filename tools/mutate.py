@@ -346,6 +346,17 @@ def _prepare(scratch: Path) -> None:
     (scratch / mark).write_text(text, encoding="utf-8")
 
 
+def _enter_copy(scratch: Path) -> None:
+    """In a forked child: the copy as the working folder and first on the path, output
+    silenced."""
+    os.chdir(scratch)
+    sys.path.insert(0, str(scratch))
+    os.environ["PYTHONPATH"] = str(scratch)
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, 1)
+    os.dup2(devnull, 2)
+
+
 def _run_tests(
     scratch: Path, tests: list[str], extra: list[str], limit: float
 ) -> tuple[int, float]:
@@ -354,12 +365,7 @@ def _run_tests(
     pid = os.fork()
     if pid == 0:  # the child: the copy first on the path, then pytest, then out
         try:
-            os.chdir(scratch)
-            sys.path.insert(0, str(scratch))
-            os.environ["PYTHONPATH"] = str(scratch)
-            devnull = os.open(os.devnull, os.O_WRONLY)
-            os.dup2(devnull, 1)
-            os.dup2(devnull, 2)
+            _enter_copy(scratch)
             import pytest
 
             code = pytest.main([
@@ -393,12 +399,7 @@ def _baseline_failures(scratch: Path, tests: list[str]) -> list[str]:
     pid = os.fork()
     if pid == 0:
         try:
-            os.chdir(scratch)
-            sys.path.insert(0, str(scratch))
-            os.environ["PYTHONPATH"] = str(scratch)
-            devnull = os.open(os.devnull, os.O_WRONLY)
-            os.dup2(devnull, 1)
-            os.dup2(devnull, 2)
+            _enter_copy(scratch)
             import pytest
 
             class Failed:
@@ -453,16 +454,15 @@ def run_module(
     equivalent = load_equivalent(module)
     killed, survived = [], []
     previous = record.get(module) if survivors else None
+    lines = source.splitlines()
+    sites = mutants(source)
     if previous is not None:
         wanted = {(s["what"], s["source"], s.get("occurrence", 1)) for s in previous["survivors"]}
-        lines = source.splitlines()
         found = [
-            m for m in mutants(source)
-            if (m.what, lines[m.line - 1].strip()[:120], m.occurrence) in wanted
-        ]  # fmt: skip
+            m for m in sites if (m.what, lines[m.line - 1].strip()[:120], m.occurrence) in wanted
+        ]
     else:
-        found = [m for m in mutants(source) if m.index % every == 0]
-    lines = source.splitlines()
+        found = [m for m in sites if m.index % every == 0]
     with progress_path.open("a", encoding="utf-8") as progress:
         for m in found:
             cached = done.get(f"{m.index}")
@@ -505,7 +505,7 @@ def run_module(
         "tests": tests,
         "deselected_failing_unmutated": failing,
         "mutants": total,
-        "sites": len(mutants(source)),
+        "sites": len(sites),
         "killed": n_killed,
         "survived": len(survived),
         "equivalent": n_equiv,
