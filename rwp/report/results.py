@@ -215,9 +215,8 @@ def _claims_output(results_root: Path, name: str) -> bytes | None:
     ReportInputError
         The file is refused by the door, or differs from the one the claims check wrote.
     """
-    import hashlib
-
     from rwp.runs.derived import CLAIMS_RECORD, read_record
+    from rwp.runs.provenance import sha256_bytes
 
     root = Path(results_root)
     data = _raw(Folder(root), name)
@@ -226,7 +225,7 @@ def _claims_output(results_root: Path, name: str) -> bytes | None:
     record = read_record(root, CLAIMS_RECORD)
     outputs = record.get("outputs") if isinstance(record, dict) else None
     expected = outputs.get(name) if isinstance(outputs, dict) else None
-    if expected is not None and hashlib.sha256(data).hexdigest() != expected:
+    if expected is not None and sha256_bytes(data) != expected:
         raise ReportInputError(
             f"{root / name}: not the file the claims check wrote (its SHA-256 differs from "
             f"{CLAIMS_RECORD}); run rwp reproduce to judge the claims again"

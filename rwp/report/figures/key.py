@@ -23,12 +23,19 @@ from rwp.report.figures.curves import (
     U_LABEL,
     band_half_width,
     band_label,
+    bounds_of,
     build_curves,
     fmt,
     honest_title,
     is_number,
 )
-from rwp.report.figures.panels import curve_style, figure_title, grid_axes, y_range
+from rwp.report.figures.panels import (
+    curve_style,
+    draw_bounds,
+    figure_title,
+    grid_axes,
+    y_range,
+)
 from rwp.report.figures.published import (
     LAW_NAMES,
     PUBLISHED_STYLE,
@@ -193,15 +200,10 @@ def _input_panel(
     """The input u of each law against time, under its x1 panel, with the bound |u| <= U
     dotted (``metrics.csv`` ``u_bound``): where the input saturates, the law is not the
     one the paper's equations give."""
-    bounds = sorted(
-        {float(b) for b in metrics.get("u_bound", pd.Series(dtype=float)) if is_number(b)}
-        - {float("inf")}
-    )
+    bounds = bounds_of(metrics)
     for i, curve in enumerate(curves):
         ax.plot(curve.k * ts * 1e3, curve.signals["u"], label="_nolegend_", **curve_style(curve, i))
-    for bound in bounds:
-        for sign in (1.0, -1.0):
-            ax.axhline(sign * bound, color="0.5", lw=0.8, ls=":", label="_nolegend_")
+    draw_bounds(ax, bounds)
     limits = y_range(curves, "u", bounds)
     if limits is not None:
         ax.set_ylim(limits.lo, limits.hi)

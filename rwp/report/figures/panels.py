@@ -177,9 +177,7 @@ def draw_panel(
         ref = curve.ref(signal)
         if with_ref and ref is not None:
             ax.plot(curve.k, ref, color=style["color"], lw=1.0, ls="--", label="_nolegend_")
-    for bound in bounds:
-        for sign in (1.0, -1.0):
-            ax.axhline(sign * bound, color="0.5", lw=0.8, ls=":", label="_nolegend_")
+    draw_bounds(ax, bounds)
     if band is not None and signal == "x1":
         label = band_text or f"settling band ±{band:.3g} rad"
         ax.axhspan(-band, band, label=label, **BAND_STYLE)
@@ -193,6 +191,13 @@ def draw_panel(
     ax.set_ylabel(ylabel)
     ax.grid(True, lw=0.4, alpha=0.6)
     return Drawn(reference_note(curves, signal), note, off)
+
+
+def draw_bounds(ax: Axes, bounds: Sequence[float]) -> None:
+    """The input bounds ``±U`` as dotted grey lines, out of the legend."""
+    for bound in bounds:
+        for sign in (1.0, -1.0):
+            ax.axhline(sign * bound, color="0.5", lw=0.8, ls=":", label="_nolegend_")
 
 
 def notes(drawn: Sequence[Drawn]) -> tuple[str, tuple[str, ...]]:
